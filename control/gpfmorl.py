@@ -1,0 +1,266 @@
+"""GPFMORL: generalised probabilistic fuzzy multi-objective reinforcement learning.
+
+An actor-critic over normalised fuzzy firing strengths β(x) (ALGORITHMS.md §3):
+
+- actor: weights ``W[i, j]`` per rule i and action j; rule action probabilities
+  ``p_ij = softmax_j(W[i, ·])``; policy ``π(j | x) = Σ_i β_i(x) p_ij``;
+- critic: ``V(x) = Σ_i β_i(x) v_i`` on the linearly scalarised reward ``r_w = Σ_k w_k r_k``,
+  plus one risk-neutral critic ``V_k`` per objective for reporting the vector value;
+- TD error ``δ = r_w + γ (1 - terminal) V(x') - V(x)`` passed through the prospect-theory
+  value function ``u`` (loss-averse, strictly increasing: ``u(δ) = δ`` for gains and
+  ``λ δ`` for losses; the 0.88 power curve, linearised near 0, as an option);
+- updates ``v_i += β_c u(δ) β_i(x)`` and ``W[i, j] += α u(δ) ∂ ln π(a | x) / ∂W[i, j]``;
+- exploration: GPFRL's stochastic action modifier (Gaussian noise on the action scores with
+  ``σ = 1 / (1 + e^{2 V(x)})``, shrinking as the predicted value grows) or sampling from π.
+
+A crisp grid state is the special case of one rule per cell: β is one-hot, and the
+``*_crisp`` functions are that case written without the β sums (a test checks they agree).
+All functions are plain numpy in the subset numba compiles; randomness arrives as uniforms.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+import numpy.typing as npt
+
+from control.tabular import argmax_ties, dot
+
+__all__ = [
+    "EXPLORATION_MODES",
+    "VALUE_FUNCTIONS",
+    "GpfmorlConfig",
+    "act_crisp",
+    "act_fuzzy",
+    "box_muller",
+    "exploration_sigma",
+    "policy_fuzzy",
+    "prospect_value",
+    "softmax",
+    "update_crisp",
+    "update_fuzzy",
+]
+
+FloatArray = npt.NDArray[np.float64]
+EXPLORATION_MODES = ("modifier", "sample")
+VALUE_FUNCTIONS = ("linear", "power")
+_POWER = 0.88
+_POWER_LINEAR_BELOW = 0.01
+
+
+@dataclass(frozen=True)
+class GpfmorlConfig:
+    """GPFMORL hyperparameters; defaults from ALGORITHMS.md §3."""
+
+    gamma: float = 0.95
+    actor_rate: float = 0.05
+    critic_rate: float = 0.1
+    loss_aversion: float = 2.25
+    value_function: Literal["linear", "power"] = "linear"
+    exploration: Literal["modifier", "sample"] = "modifier"
+    # Below this best score the modifier falls back to a uniform action.
+    score_threshold: float = 1e-6
+    tie_tol: float = 1e-9
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.gamma < 1.0:
+            raise ValueError(f"gamma (discount) must be in [0, 1), got {self.gamma}")
+        for name in ("actor_rate", "critic_rate"):
+            value = getattr(self, name)
+            if not 0.0 < value <= 1.0:
+                raise ValueError(f"{name} must be in (0, 1], got {value}")
+        if not 1.0 <= self.loss_aversion <= 10.0:
+            raise ValueError(
+                f"loss_aversion λ must be in [1, 10] (1 turns it off), got {self.loss_aversion}"
+            )
+        if self.value_function not in VALUE_FUNCTIONS:
+            raise ValueError(f"value_function must be one of {VALUE_FUNCTIONS}")
+        if self.exploration not in EXPLORATION_MODES:
+            raise ValueError(f"exploration must be one of {EXPLORATION_MODES}")
+
+    @property
+    def exploration_code(self) -> int:
+        return EXPLORATION_MODES.index(self.exploration)
+
+    @property
+    def value_function_code(self) -> int:
+        return VALUE_FUNCTIONS.index(self.value_function)
+
+
+def prospect_value(delta: float, loss_aversion: float, power: int) -> float:
+    """u(δ): δ for gains, λ δ for losses; ``power == 1`` uses the 0.88 curve, linear near 0."""
+    mag = abs(delta)
+    if power == 1:
+        if mag < _POWER_LINEAR_BELOW:
+            mag = mag * _POWER_LINEAR_BELOW ** (_POWER - 1.0)
+        else:
+            mag = mag**_POWER
+    if delta >= 0.0:
+        return mag
+    return -loss_aversion * mag
+
+
+def exploration_sigma(value: float) -> float:
+    """Noise scale of the stochastic action modifier: 1 / (1 + e^{2V}), overflow-safe."""
+    x = 2.0 * value
+    if x > 700.0:
+        return 0.0
+    return 1.0 / (1.0 + math.exp(x))
+
+
+def softmax(w_row: FloatArray) -> FloatArray:
+    """Numerically stable softmax of one rule's action weights."""
+    m = np.max(w_row)
+    e = np.exp(w_row - m)
+    out: FloatArray = e / np.sum(e)
+    return out
+
+
+def box_muller(u1: float, u2: float) -> tuple[float, float]:
+    """Two independent standard normals from two uniforms in [0, 1)."""
+    radius = math.sqrt(-2.0 * math.log(1.0 - u1))
+    angle = 2.0 * math.pi * u2
+    return radius * math.cos(angle), radius * math.sin(angle)
+
+
+def _choose(
+    probs: FloatArray,
+    value: float,
+    u_act: float,
+    noise_u: FloatArray,
+    mode: int,
+    threshold: float,
+    tie_tol: float,
+) -> int:
+    """Pick an action from policy probabilities: modifier (mode 0) or sampling (mode 1)."""
+    n = probs.shape[0]
+    if mode == 1:
+        acc = 0.0
+        for j in range(n):
+            acc += probs[j]
+            if u_act < acc:
+                return j
+        return n - 1
+    sigma = exploration_sigma(value)
+    scores = probs.copy()
+    for j in range(0, n, 2):
+        z0, z1 = box_muller(noise_u[j], noise_u[j + 1])
+        scores[j] += sigma * z0
+        if j + 1 < n:
+            scores[j + 1] += sigma * z1
+    if np.max(scores) < threshold:
+        return min(int(u_act * n), n - 1)
+    return argmax_ties(scores, u_act, tie_tol)
+
+
+def act_crisp(
+    w: FloatArray,
+    v: FloatArray,
+    s: int,
+    u_act: float,
+    noise_u: FloatArray,
+    mode: int,
+    threshold: float,
+    tie_tol: float,
+) -> int:
+    """Behaviour action in crisp state ``s``; ``noise_u`` holds one uniform per action."""
+    return _choose(softmax(w[s]), v[s], u_act, noise_u, mode, threshold, tie_tol)
+
+
+def update_crisp(
+    w: FloatArray,
+    v: FloatArray,
+    vk: FloatArray,
+    weights: FloatArray,
+    s: int,
+    a: int,
+    r: FloatArray,
+    s2: int,
+    terminal: bool,
+    gamma: float,
+    actor_rate: float,
+    critic_rate: float,
+    loss_aversion: float,
+    power: int,
+) -> float:
+    """One GPFMORL step on a crisp state; returns the TD error δ (before u)."""
+    r_w = dot(weights, r)
+    cont = 0.0 if terminal else gamma
+    delta = r_w + cont * v[s2] - v[s]
+    u = prospect_value(delta, loss_aversion, power)
+    probs = softmax(w[s])
+    for j in range(w.shape[1]):
+        grad = (1.0 if j == a else 0.0) - probs[j]
+        w[s, j] += actor_rate * u * grad
+    v[s] += critic_rate * u
+    for k in range(vk.shape[1]):
+        vk[s, k] += critic_rate * (r[k] + cont * vk[s2, k] - vk[s, k])
+    return delta
+
+
+def policy_fuzzy(w: FloatArray, beta: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """π(· | x) = Σ_i β_i p_i· and the rule probabilities p (n_rules, A)."""
+    n_rules, n_a = w.shape
+    p = np.zeros((n_rules, n_a))
+    pi = np.zeros(n_a)
+    for i in range(n_rules):
+        p[i] = softmax(w[i])
+        pi += beta[i] * p[i]
+    return pi, p
+
+
+def act_fuzzy(
+    w: FloatArray,
+    v: FloatArray,
+    beta: FloatArray,
+    u_act: float,
+    noise_u: FloatArray,
+    mode: int,
+    threshold: float,
+    tie_tol: float,
+) -> int:
+    """Behaviour action for fuzzy features β(x)."""
+    pi, _ = policy_fuzzy(w, beta)
+    return _choose(pi, dot(beta, v), u_act, noise_u, mode, threshold, tie_tol)
+
+
+def update_fuzzy(
+    w: FloatArray,
+    v: FloatArray,
+    vk: FloatArray,
+    weights: FloatArray,
+    beta: FloatArray,
+    a: int,
+    r: FloatArray,
+    beta2: FloatArray,
+    terminal: bool,
+    gamma: float,
+    actor_rate: float,
+    critic_rate: float,
+    loss_aversion: float,
+    power: int,
+) -> float:
+    """One GPFMORL step for fuzzy features β(x) → β(x'); returns δ.
+
+    ∂ ln π(a|x) / ∂W[i, j] = β_i p_ia (1[j = a] - p_ij) / π(a|x).
+    """
+    r_w = dot(weights, r)
+    cont = 0.0 if terminal else gamma
+    delta = r_w + cont * dot(beta2, v) - dot(beta, v)
+    u = prospect_value(delta, loss_aversion, power)
+    pi, p = policy_fuzzy(w, beta)
+    pi_a = max(pi[a], 1e-300)
+    for i in range(w.shape[0]):
+        if beta[i] == 0.0:
+            continue
+        scale = actor_rate * u * beta[i] * p[i, a] / pi_a
+        for j in range(w.shape[1]):
+            w[i, j] += scale * ((1.0 if j == a else 0.0) - p[i, j])
+    v += critic_rate * u * beta
+    for k in range(vk.shape[1]):
+        dk = r[k] + cont * dot(beta2, vk[:, k]) - dot(beta, vk[:, k])
+        vk[:, k] += critic_rate * dk * beta
+    return delta

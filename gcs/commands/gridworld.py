@@ -1,0 +1,146 @@
+"""``helipad gridworld``: solve the thesis's grid worlds exactly, compare the learners, bench.
+
+    helipad gridworld solve   --world windy-hill --wind 0.1 --weights 1,1,1 [--json]
+    helipad gridworld compare --world windy-hill --wind 0.2 --runs 100 --episodes 300 --seed 0
+    helipad gridworld study   [--out DIR]   (the four settings of the thesis comparison)
+    helipad gridworld bench   [--json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gcs.errors import UsageError
+from gcs.output import check_output_dir
+from sim.gridworld.study import StudyConfig
+from sim.gridworld.world import GridWorldConfig, random_walk, windy_hill
+
+__all__ = [
+    "STUDY_SETTINGS",
+    "make_world",
+    "output_dir",
+    "parse_weights",
+    "positive_int",
+    "register",
+    "setting_from_args",
+    "study_config",
+]
+
+WORLDS = ("random-walk", "windy-hill")
+STUDY_SETTINGS = ((0.1, (1.0, 1.0, 1.0)), (0.2, (1.0, 1.0, 1.0)),
+                  (0.1, (1.0, 1.0, 0.1)), (0.2, (1.0, 1.0, 0.1)))  # fmt: skip
+
+
+def parse_weights(text: str | None, n_objectives: int, world: str) -> tuple[float, ...]:
+    """``"1,1,0.1"`` → (1.0, 1.0, 0.1), checked against the world's objectives."""
+    if text is None:
+        return (1.0,) * n_objectives
+    try:
+        weights = tuple(float(x) for x in text.split(","))
+    except ValueError:
+        raise UsageError(f"--weights must be comma-separated numbers like 1,1,0.1, got {text!r}")
+    if any(not math.isfinite(w) or w < 0 for w in weights):
+        raise UsageError(f"--weights must be finite and non-negative, got {text!r}")
+    if len(weights) != n_objectives:
+        raise UsageError(
+            f"--weights needs {n_objectives} values for {world} (one per objective), "
+            f"got {len(weights)}"
+        )
+    return weights
+
+
+def make_world(name: str, wind: float | None) -> GridWorldConfig:
+    if wind is not None and not (0.0 <= wind <= 1.0):
+        raise UsageError(f"--wind must be a probability in [0, 1], got {wind}")
+    if name == "random-walk":
+        if wind:
+            return random_walk(wind_mode="cross", wind_prob=wind)
+        return random_walk()
+    return windy_hill(0.2 if wind is None else wind)
+
+
+def positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a positive whole number, got {text!r}")
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive whole number, got {value}")
+    return value
+
+
+def _world_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--world", choices=WORLDS, default="windy-hill", help="which grid world")
+    p.add_argument("--wind", type=float, default=None,
+                   help="cross-wind probability in [0, 1] (windy-hill default 0.2)")  # fmt: skip
+    p.add_argument("--weights", default=None,
+                   help="objective weights W1,W2[,W3] (helipad, boundary[, hills]); default all 1")  # fmt: skip
+
+
+def _setting(args: argparse.Namespace) -> tuple[GridWorldConfig, tuple[float, ...]]:
+    world = make_world(args.world, args.wind)
+    return world, parse_weights(args.weights, world.n_objectives, args.world)
+
+
+def register(sub: Any) -> None:
+    """Add ``helipad gridworld …`` to the CLI's sub-parsers."""
+    from gcs.commands import gridworld_bench, gridworld_study
+
+    gw = sub.add_parser("gridworld", help="grid-world solver, learner comparison and benchmark",
+                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+    gsub = gw.add_subparsers(dest="gridworld_command", metavar="ACTION")
+    gsub.required = True
+    solve_p = gsub.add_parser("solve", help="exact optimal value and path (value iteration)")
+    _world_args(solve_p)
+    solve_p.add_argument("--json", action="store_true", help="print value, path, moves as JSON")
+    solve_p.set_defaults(handler=_solve)
+    cmp_p = gsub.add_parser("compare", help="train all five learners with the same seeds")
+    _world_args(cmp_p)
+    gridworld_study.add_run_args(cmp_p)
+    cmp_p.set_defaults(handler=gridworld_study.compare)
+    study_p = gsub.add_parser("study", help="the thesis comparison: four Windy Hill settings")
+    gridworld_study.add_run_args(study_p, study=True)
+    study_p.set_defaults(handler=gridworld_study.study)
+    bench_p = gsub.add_parser("bench", help="environment steps per second of each learner")
+    gridworld_bench.add_args(bench_p)
+    bench_p.set_defaults(handler=gridworld_bench.bench)
+
+
+def _solve(args: argparse.Namespace) -> int:
+    from sim.gridworld.solver import solve
+    from sim.gridworld.world import build_table
+
+    world, weights = _setting(args)
+    sol = solve(build_table(world), np.asarray(weights))
+    if args.json:
+        print(json.dumps({"value": round(sol.value_at_start, 6), "path": sol.path,
+                          "moves": sol.moves, "world": world.name, "wind": world.wind_prob,
+                          "weights": list(weights)}))  # fmt: skip
+    else:
+        print(f"{world.name}  wind {world.wind_prob:g}  weights {','.join(f'{w:g}' for w in weights)}")
+        print(f"V*(start {world.start}) = {sol.value_at_start:.4f}")
+        print(f"optimal path ({sol.moves} moves): {'-'.join(str(s) for s in sol.path)}")
+    return 0
+
+
+def setting_from_args(args: argparse.Namespace) -> tuple[GridWorldConfig, tuple[float, ...]]:
+    return _setting(args)
+
+
+def output_dir(args: argparse.Namespace, default: str) -> Path:
+    return check_output_dir(Path(args.out) if args.out else Path("helipad-out") / default)
+
+
+def study_config(world: GridWorldConfig, weights: tuple[float, ...],
+                 args: argparse.Namespace) -> StudyConfig:  # fmt: skip
+    try:
+        return StudyConfig(world, weights, runs=args.runs, episodes=args.episodes,
+                           seed=args.seed, engine=args.engine)  # fmt: skip
+    except ValueError as exc:
+        raise UsageError(str(exc)) from exc

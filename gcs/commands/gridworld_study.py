@@ -1,0 +1,184 @@
+"""``helipad gridworld compare`` and ``study``: train, tabulate, write JSON and plots."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+from gcs.commands.gridworld import (
+    STUDY_SETTINGS,
+    positive_int,
+    output_dir,
+    setting_from_args,
+    study_config,
+)
+from gcs.output import staged_output
+from sim.gridworld.study import StudyConfig, run_study
+from sim.gridworld.world import windy_hill
+
+__all__ = ["add_run_args", "compare", "render_markdown", "study", "verdict"]
+
+COLUMNS = ("algorithm", "converged", "median ep. to converge", "final steps",
+           "final greedy V", "final return (per objective)", "boundary hits", "wall s")  # fmt: skip
+
+
+def add_run_args(p: argparse.ArgumentParser, study: bool = False) -> None:
+    p.add_argument("--runs", type=positive_int, default=100, help="independent runs per learner")
+    p.add_argument("--episodes", type=positive_int, default=300, help="episodes per run")
+    p.add_argument("--seed", type=int, default=0, help="root seed (run r uses child seed r)")
+    p.add_argument("--engine", choices=("loop", "batched"), default="loop",
+                   help="compiled per-run loop, or all runs stepped together with numpy")  # fmt: skip
+    p.add_argument("--out", default=None, help="output folder for JSON, table and plots")
+    p.add_argument("--json", action="store_true",
+                   help="print the summary as JSON (the file in --out also has the curves)")  # fmt: skip
+    p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+
+
+@contextmanager
+def _progress(total: int, quiet: bool) -> Iterator[Any]:
+    """A rich progress bar on stderr; yields the study's progress callback."""
+    console = Console(stderr=True)
+    columns = (TextColumn("{task.description:<8}"), BarColumn(), MofNCompleteColumn(),
+               TimeElapsedColumn())  # fmt: skip
+    with Progress(*columns, console=console, disable=quiet, transient=False) as bar:
+        task = bar.add_task("training", total=total)
+
+        def advance(algorithm: str, runs: int) -> None:
+            bar.update(task, advance=runs, description=algorithm)
+
+        yield advance
+
+
+def _fmt(x: Any) -> str:
+    if x is None:
+        return "—"
+    if isinstance(x, float):
+        return f"{x:.4g}"
+    if isinstance(x, list):
+        return "(" + ", ".join(f"{v:+.3f}" for v in x) + ")"
+    return str(x)
+
+
+def _row(name: str, rec: dict[str, Any]) -> list[str]:
+    return [name, f"{100 * rec['converged_fraction']:.0f} %", _fmt(rec["median_episodes_to_converge"]),
+            _fmt(rec["final_steps_mean"]), _fmt(rec["final_greedy_value_mean"]),
+            _fmt(rec["final_return_vector"]), _fmt(rec["boundary_hits_mean"]), _fmt(rec["wall_s"])]  # fmt: skip
+
+
+def _title(result: dict[str, Any]) -> str:
+    w = result["world"]
+    weights = ",".join(f"{x:g}" for x in result["weights"])
+    return (f"{w['name']}, wind {w['wind_prob']:g}, weights {weights}: V* = "
+            f"{result['optimal']['value']:.4f} ({result['optimal']['moves']} moves), "
+            f"{result['runs']} runs × {result['episodes']} episodes, seed {result['seed']}")  # fmt: skip
+
+
+def _table(result: dict[str, Any]) -> Table:
+    table = Table(title=_title(result))
+    for col in COLUMNS:
+        table.add_column(col, justify="left" if col == "algorithm" else "right")
+    for name, rec in result["algorithms"].items():
+        table.add_row(*_row(name, rec))
+    return table
+
+
+def verdict(result: dict[str, Any]) -> str:
+    """Does GPFMORL converge more strongly and faster than MOQ and MOSARSA here?"""
+    algs = result["algorithms"]
+    if not {"gpfmorl", "moq", "mosarsa"} <= algs.keys():
+        return "needs gpfmorl, moq and mosarsa"
+    g = algs["gpfmorl"]
+    inf = float("inf")
+    parts = []
+    for other in ("moq", "mosarsa"):
+        o = algs[other]
+        stronger = g["converged_fraction"] > o["converged_fraction"]
+        g_med, o_med = g["median_episodes_to_converge"], o["median_episodes_to_converge"]
+        faster = (g_med if g_med is not None else inf) < (o_med if o_med is not None else inf)
+        parts.append(f"vs {other}: {'stronger' if stronger else 'not stronger'}, "
+                     f"{'faster' if faster else 'not faster'}")  # fmt: skip
+    return "; ".join(parts)
+
+
+def render_markdown(results: Sequence[dict[str, Any]]) -> str:
+    lines = []
+    for result in results:
+        lines += [f"### {_title(result)}", "", "| " + " | ".join(COLUMNS) + " |",
+                  "|" + "---|" * len(COLUMNS)]  # fmt: skip
+        for name, rec in result["algorithms"].items():
+            lines.append("| " + " | ".join(_row(name, rec)) + " |")
+        lines += ["", f"GPFMORL {verdict(result)}.", ""]
+    return "\n".join(lines)
+
+
+def _summary(result: dict[str, Any]) -> dict[str, Any]:
+    out = dict(result)
+    out["algorithms"] = {k: {kk: vv for kk, vv in v.items() if kk != "curves"}
+                         for k, v in result["algorithms"].items()}  # fmt: skip
+    return out
+
+
+def _write(result: dict[str, Any], folder: Path, plots: bool) -> None:
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "compare.json").write_text(json.dumps(result, indent=1) + "\n")
+    (folder / "table.md").write_text(render_markdown([result]))
+    if plots:
+        from gcs.plots.gridworld import write_all
+
+        write_all(result, folder)
+
+
+def _run(cfgs: Sequence[StudyConfig], quiet: bool) -> list[dict[str, Any]]:
+    total = sum(c.runs * len(c.algorithms) for c in cfgs)
+    with _progress(total, quiet) as advance:
+        return [run_study(c, time.perf_counter, advance) for c in cfgs]
+
+
+def compare(args: argparse.Namespace) -> int:
+    world, weights = setting_from_args(args)
+    cfg = study_config(world, weights, args)
+    wtag = ",".join(f"{w:g}" for w in weights)
+    out = output_dir(args, f"compare-{world.name}-wind{world.wind_prob:g}-w{wtag}")
+    with staged_output(out) as stage:
+        (result,) = _run([cfg], quiet=args.json)
+        _write(result, stage, plots=not args.no_plots)
+    if args.json:
+        print(json.dumps(_summary(result), indent=1))
+    else:
+        console = Console()
+        console.print(_table(result))
+        console.print(f"GPFMORL {verdict(result)}.")
+        console.print(f"JSON, table and plots in {out}")
+    return 0
+
+
+def _setting_dir(cfg: StudyConfig) -> str:
+    return f"wind{cfg.world.wind_prob:g}-w{','.join(f'{w:g}' for w in cfg.weights)}"
+
+
+def study(args: argparse.Namespace) -> int:
+    cfgs = [study_config(windy_hill(wind), weights, args) for wind, weights in STUDY_SETTINGS]
+    out = output_dir(args, "study")
+    with staged_output(out) as stage:
+        results = _run(cfgs, quiet=args.json)
+        for cfg, result in zip(cfgs, results, strict=True):
+            _write(result, stage / _setting_dir(cfg), plots=not args.no_plots)
+        (stage / "study.md").write_text(render_markdown(results))
+    if args.json:
+        print(json.dumps([_summary(r) for r in results], indent=1))
+    else:
+        console = Console()
+        for result in results:
+            console.print(_table(result))
+            console.print(f"GPFMORL {verdict(result)}.\n")
+        console.print(f"Tables (study.md), JSON and plots in {out}")
+    return 0

@@ -1,0 +1,50 @@
+"""Writing a command's output folder all at once: nothing partial is ever left behind.
+
+Files are written into a hidden staging folder beside the target and moved into the target
+only when the command has succeeded; on failure the staging folder is removed.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+from gcs.errors import UsageError
+
+__all__ = ["check_output_dir", "staged_output"]
+
+
+def check_output_dir(path: Path) -> Path:
+    """Fail early, with a fix, if ``path`` cannot become a writable folder."""
+    path = path.expanduser()
+    if path.exists() and not path.is_dir():
+        raise UsageError(f"output folder {path} exists and is not a folder; pass another --out")
+    parent = path if path.exists() else path.parent
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise UsageError(f"cannot write to {parent} (for output folder {path}); pass another --out")
+    return path
+
+
+@contextmanager
+def staged_output(path: Path) -> Iterator[Path]:
+    """Yield a staging folder; on success move its files into ``path``, else discard them."""
+    target = check_output_dir(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    stage = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent))
+    try:
+        yield stage
+        target.mkdir(parents=True, exist_ok=True)
+        for item in sorted(stage.rglob("*")):
+            dest = target / item.relative_to(stage)
+            if item.is_dir():
+                dest.mkdir(exist_ok=True)
+            else:
+                os.replace(item, dest)
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)

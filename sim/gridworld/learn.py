@@ -1,0 +1,230 @@
+"""Fast training of the five learners on a grid world's transition table.
+
+The loop below is the plain form of every learner, read top to bottom; numba compiles it
+(with the update rules from ``control.tabular`` and ``control.gpfmorl``) so one run steps at
+millions of environment steps a second. ``sim.gridworld.batched`` steps many runs together
+with numpy and must give the same result for the same seeds (a test checks it).
+
+Randomness: each run owns one ``np.random.Generator``; every environment step draws exactly
+``ROW_WIDTH`` uniforms from it, in this order: ``u_env`` (which outcome of the transition),
+``u_eps`` (explore or not), ``u_act`` (which action), then one noise uniform per action slot
+for GPFMORL's action modifier. A fixed draw per step is what lets the batched path consume
+the same streams.
+
+SARSA-style learners update a transition once the next action is chosen (at the start of
+the next step); a transition cut by the step cap has no next action and is not updated.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numba
+import numpy as np
+import numpy.typing as npt
+
+from control import gpfmorl as gp
+from control import tabular as tb
+from control.gpfmorl import GpfmorlConfig
+from control.tabular import TabularConfig
+from sim._jit import compile_pure
+from sim.gridworld.world import TransitionTable
+
+__all__ = [
+    "ALGORITHMS",
+    "ROW_WIDTH",
+    "LearnerSpec",
+    "RunResult",
+    "agent_arrays",
+    "init_arrays",
+    "run_single",
+]
+
+ALGORITHMS = ("gpfmorl", "moq", "mosarsa", "q", "sarsa")
+CODES = {"q": 0, "sarsa": 1, "moq": 2, "mosarsa": 3, "gpfmorl": 4}
+ROW_WIDTH = 7  # u_env, u_eps, u_act, 4 noise uniforms
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
+
+_pure = compile_pure(tb, gp)
+_argmax_ties = _pure.argmax_ties
+_dot = _pure.dot
+_scalarised = _pure.scalarised
+_epsilon_greedy = _pure.epsilon_greedy
+_q_update = _pure.q_update
+_sarsa_update = _pure.sarsa_update
+_moq_update = _pure.moq_update
+_mosarsa_update = _pure.mosarsa_update
+_gp_act = _pure.act_crisp
+_gp_update = _pure.update_crisp
+
+
+@dataclass(frozen=True)
+class LearnerSpec:
+    """Which learner and its hyperparameters."""
+
+    algorithm: str
+    tabular: TabularConfig = field(default_factory=TabularConfig)
+    gpfmorl: GpfmorlConfig = field(default_factory=GpfmorlConfig)
+
+    def __post_init__(self) -> None:
+        if self.algorithm not in CODES:
+            raise ValueError(
+                f"unknown algorithm {self.algorithm!r}; choose one of {', '.join(ALGORITHMS)}"
+            )
+
+    @property
+    def code(self) -> int:
+        return CODES[self.algorithm]
+
+    def params(self) -> FloatArray:
+        t, g = self.tabular, self.gpfmorl
+        return np.array(
+            [
+                t.alpha, t.gamma, t.epsilon, t.tie_tol,
+                g.gamma, g.actor_rate, g.critic_rate, g.loss_aversion,
+                float(g.exploration_code), g.score_threshold, float(g.value_function_code),
+                g.tie_tol,
+            ]
+        )  # fmt: skip
+
+    def hyperparameters(self) -> dict[str, object]:
+        if self.algorithm == "gpfmorl":
+            g = self.gpfmorl
+            return {
+                "gamma": g.gamma, "actor_rate": g.actor_rate, "critic_rate": g.critic_rate,
+                "loss_aversion": g.loss_aversion, "value_function": g.value_function,
+                "exploration": g.exploration, "score_threshold": g.score_threshold,
+            }  # fmt: skip
+        t = self.tabular
+        return {"alpha": t.alpha, "gamma": t.gamma, "epsilon": t.epsilon, "tie_tol": t.tie_tol}
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """One run's learning record and final agent."""
+
+    steps: IntArray  # (E,) environment steps per episode
+    returns: FloatArray  # (E, K) undiscounted return per objective
+    greedy: npt.NDArray[np.int8]  # (E, S) greedy policy after each episode
+    arrays: dict[str, FloatArray]  # final agent tables
+
+
+def init_arrays(n_states: int, n_actions: int, n_obj: int) -> dict[str, FloatArray]:
+    """Zero-initialised tables for every learner (the unused ones cost nothing)."""
+    return {
+        "q": np.zeros((n_states, n_actions)),
+        "qk": np.zeros((n_states, n_actions, n_obj)),
+        "w": np.zeros((n_states, n_actions)),
+        "v": np.zeros(n_states),
+        "vk": np.zeros((n_states, n_obj)),
+    }
+
+
+def agent_arrays(algorithm: str, arrays: dict[str, FloatArray]) -> dict[str, FloatArray]:
+    """The tables that make up a trained agent of ``algorithm``."""
+    keys = {"q": ("q",), "sarsa": ("q",), "moq": ("qk",), "mosarsa": ("qk",)}
+    return {k: arrays[k] for k in keys.get(algorithm, ("w", "v", "vk"))}
+
+
+@numba.njit(cache=True)
+def _act(algo, s, row, q, qk, weights, w, v, p):  # type: ignore[no-untyped-def]
+    if algo <= 1:
+        return _epsilon_greedy(q[s], row[1], row[2], p[2], p[3])
+    if algo <= 3:
+        return _epsilon_greedy(_scalarised(qk[s], weights), row[1], row[2], p[2], p[3])
+    return _gp_act(w, v, s, row[2], row[3:], int(p[8]), p[9], p[11])
+
+
+@numba.njit(cache=True)
+def _greedy_row(algo, q, qk, weights, w, out, tie_tol):  # type: ignore[no-untyped-def]
+    for s in range(out.shape[0]):
+        if algo <= 1:
+            vals = q[s]
+        elif algo <= 3:
+            vals = _scalarised(qk[s], weights)
+        else:
+            vals = w[s]
+        out[s] = _argmax_ties(vals, 0.0, tie_tol)
+
+
+@numba.njit(cache=True)
+def _run(  # type: ignore[no-untyped-def]
+    algo, next_state, cum_prob, reward, terminal, start, weights, p,
+    episodes, step_cap, rng, q, qk, w, v, vk, out_steps, out_returns, out_greedy,
+):  # fmt: skip
+    n_obj = reward.shape[1]
+    n_k = cum_prob.shape[2]
+    row = np.empty(7)
+    for ep in range(episodes):
+        s = start
+        steps = 0
+        pending = False
+        ps = 0
+        pa = 0
+        while True:
+            for j in range(7):
+                row[j] = rng.random()
+            a = _act(algo, s, row, q, qk, weights, w, v, p)
+            if pending:  # SARSA-style: (ps, pa) → s, now that a' = a is known
+                if algo == 1:
+                    _sarsa_update(q, ps, pa, _dot(reward[s], weights), s, a, False, p[0], p[1])
+                else:
+                    _mosarsa_update(qk, ps, pa, reward[s], s, a, False, p[0], p[1])
+                pending = False
+            k = 0
+            while k < n_k - 1 and row[0] >= cum_prob[s, a, k]:
+                k += 1
+            s2 = next_state[s, a, k]
+            r = reward[s2]
+            term = terminal[s2]
+            steps += 1
+            for j in range(n_obj):
+                out_returns[ep, j] += r[j]
+            if algo == 0:
+                _q_update(q, s, a, _dot(r, weights), s2, term, p[0], p[1])
+            elif algo == 2:
+                _moq_update(qk, weights, s, a, r, s2, term, p[0], p[1], p[3])
+            elif algo == 4:
+                _gp_update(w, v, vk, weights, s, a, r, s2, term, p[4], p[5], p[6], p[7], int(p[10]))
+            elif term:
+                if algo == 1:
+                    _sarsa_update(q, s, a, _dot(r, weights), s2, 0, True, p[0], p[1])
+                else:
+                    _mosarsa_update(qk, s, a, r, s2, 0, True, p[0], p[1])
+            else:
+                pending = True
+                ps = s
+                pa = a
+            s = s2
+            if term or steps >= step_cap:
+                break
+        out_steps[ep] = steps
+        _greedy_row(algo, q, qk, weights, w, out_greedy[ep], p[3])
+
+
+def run_single(
+    table: TransitionTable,
+    weights: FloatArray,
+    spec: LearnerSpec,
+    episodes: int,
+    rng: np.random.Generator,
+    arrays: dict[str, FloatArray] | None = None,
+) -> RunResult:
+    """Train one learner for ``episodes`` episodes from zero (or from ``arrays``)."""
+    n_s, n_a = table.n_states, table.n_actions
+    n_obj = table.reward.shape[1]
+    w = np.ascontiguousarray(weights, dtype=np.float64)
+    if w.shape != (n_obj,):
+        raise ValueError(f"need {n_obj} weights for this world, got {w.shape[0]}")
+    tabs = arrays if arrays is not None else init_arrays(n_s, n_a, n_obj)
+    steps = np.zeros(episodes, dtype=np.int64)
+    returns = np.zeros((episodes, n_obj))
+    greedy = np.zeros((episodes, n_s), dtype=np.int8)
+    _run(
+        spec.code, table.next_state, table.cum_prob, table.reward, table.terminal,
+        table.start, w, spec.params(), episodes, table.config.step_cap, rng,
+        tabs["q"], tabs["qk"], tabs["w"], tabs["v"], tabs["vk"], steps, returns, greedy,
+    )  # fmt: skip
+    return RunResult(steps, returns, greedy, agent_arrays(spec.algorithm, tabs))

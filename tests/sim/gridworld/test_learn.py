@@ -1,0 +1,127 @@
+"""The learners: equivalences the spec demands, the fast paths against the plain one."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from control.gpfmorl import GpfmorlConfig
+from control.tabular import TabularConfig
+from sim.gridworld.batched import run_batched
+from sim.gridworld.learn import ALGORITHMS, LearnerSpec, RunResult, run_single
+from sim.gridworld.solver import solve
+from sim.gridworld.world import build_table, windy_hill
+
+SEEDS = [0, 1, 2, 3, 17]
+WEIGHTS = np.array([1.0, 1.0, 0.1])
+
+
+@pytest.fixture(scope="module")
+def table():  # type: ignore[no-untyped-def]
+    return build_table(windy_hill(0.2))
+
+
+def _run(table, algorithm: str, seed: int, episodes: int = 150) -> RunResult:  # type: ignore[no-untyped-def]
+    return run_single(table, WEIGHTS, LearnerSpec(algorithm), episodes, np.random.default_rng(seed))
+
+
+@pytest.mark.parametrize(("multi", "single"), [("moq", "q"), ("mosarsa", "sarsa")])
+@pytest.mark.parametrize("seed", SEEDS)
+def test_multi_objective_learner_is_its_scalar_twin_on_linear_weights(
+    table, multi: str, single: str, seed: int  # type: ignore[no-untyped-def]
+) -> None:
+    a, b = _run(table, multi, seed), _run(table, single, seed)
+    np.testing.assert_array_equal(a.steps, b.steps)  # same actions, same episodes
+    np.testing.assert_array_equal(a.greedy, b.greedy)
+    sq = np.einsum("sak,k->sa", a.arrays["qk"], WEIGHTS)
+    np.testing.assert_allclose(sq, b.arrays["q"], atol=1e-9)
+
+
+@pytest.mark.parametrize("algorithm", ALGORITHMS)
+def test_batched_runs_equal_single_runs(table, algorithm: str) -> None:  # type: ignore[no-untyped-def]
+    seeds = np.random.SeedSequence(11).spawn(6)
+    spec = LearnerSpec(algorithm)
+    singles = [run_single(table, WEIGHTS, spec, 80, np.random.default_rng(s)) for s in seeds]
+    batched = run_batched(table, WEIGHTS, spec, 80, [np.random.default_rng(s) for s in seeds],
+                          chunk=37)  # fmt: skip
+    for one, many in zip(singles, batched, strict=True):
+        np.testing.assert_array_equal(one.steps, many.steps)
+        np.testing.assert_array_equal(one.greedy, many.greedy)
+        np.testing.assert_allclose(one.returns, many.returns, atol=1e-12)
+        for key, value in one.arrays.items():
+            if algorithm == "gpfmorl":  # numpy's exp vs libm's may differ in the last bit
+                np.testing.assert_allclose(value, many.arrays[key], rtol=0, atol=1e-9)
+            else:
+                np.testing.assert_array_equal(value, many.arrays[key])
+
+
+@pytest.mark.parametrize(
+    "gp", [GpfmorlConfig(exploration="sample"), GpfmorlConfig(value_function="power")]
+)
+def test_batched_gpfmorl_options_equal_single(table, gp: GpfmorlConfig) -> None:  # type: ignore[no-untyped-def]
+    spec = LearnerSpec("gpfmorl", gpfmorl=gp)
+    seeds = np.random.SeedSequence(5).spawn(4)
+    singles = [run_single(table, WEIGHTS, spec, 60, np.random.default_rng(s)) for s in seeds]
+    batched = run_batched(table, WEIGHTS, spec, 60, [np.random.default_rng(s) for s in seeds])
+    for one, many in zip(singles, batched, strict=True):
+        np.testing.assert_array_equal(one.steps, many.steps)
+        np.testing.assert_allclose(one.arrays["w"], many.arrays["w"], atol=1e-9)
+
+
+_PLAIN = """
+import json, sys, numpy as np
+from sim.gridworld.learn import LearnerSpec, run_single
+from sim.gridworld.world import build_table, windy_hill
+t = build_table(windy_hill(0.2))
+out = {}
+for algo in sys.argv[1:]:
+    r = run_single(t, np.array([1.0, 1.0, 0.1]), LearnerSpec(algo), 25, np.random.default_rng(9))
+    out[algo] = {"steps": r.steps.tolist(), "arrays": {k: v.tolist() for k, v in r.arrays.items()}}
+print(json.dumps(out))
+"""
+
+
+def test_compiled_loop_equals_plain_python() -> None:
+    """The same loop with numba switched off (pure Python) gives the same result."""
+    algos = ["moq", "sarsa", "gpfmorl"]
+    runs = {}
+    for disable in ("0", "1"):
+        env = {**os.environ, "NUMBA_DISABLE_JIT": disable}
+        proc = subprocess.run([sys.executable, "-c", _PLAIN, *algos], env=env,
+                              capture_output=True, text=True, timeout=240, check=True)  # fmt: skip
+        runs[disable] = json.loads(proc.stdout)
+    for algo in algos:
+        assert runs["0"][algo]["steps"] == runs["1"][algo]["steps"]
+        for key, value in runs["0"][algo]["arrays"].items():
+            np.testing.assert_allclose(value, runs["1"][algo]["arrays"][key], atol=1e-9)
+
+
+def test_q_learning_converges_to_the_optimal_q(table) -> None:  # type: ignore[no-untyped-def]
+    spec = LearnerSpec("q", tabular=TabularConfig(alpha=0.05, epsilon=0.5))
+    result = run_single(table, WEIGHTS, spec, 20_000, np.random.default_rng(0))
+    sol = solve(table, WEIGHTS)
+    visited = np.abs(result.arrays["q"]).sum(axis=1) > 0
+    near_path = [s - 1 for s in (12, 13, 22, 23, 33, 43, 44, 45)]
+    assert visited[near_path].all()
+    q = result.arrays["q"]
+    np.testing.assert_allclose(q[near_path].max(axis=1), sol.v[near_path], atol=0.03)
+    assert np.abs(q[near_path] - sol.q[near_path]).max() < 0.1  # constant α: noisy off-policy
+    np.testing.assert_array_equal(result.greedy[-1][near_path], sol.policy[near_path])
+
+
+def test_results_are_reproducible_and_seed_dependent(table) -> None:  # type: ignore[no-untyped-def]
+    a, b, c = _run(table, "gpfmorl", 4), _run(table, "gpfmorl", 4), _run(table, "gpfmorl", 5)
+    np.testing.assert_array_equal(a.arrays["w"], b.arrays["w"])
+    assert not np.array_equal(a.steps, c.steps)
+
+
+def test_wrong_weights_and_unknown_algorithm(table) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(ValueError, match="3 weights"):
+        run_single(table, np.ones(2), LearnerSpec("q"), 1, np.random.default_rng(0))
+    with pytest.raises(ValueError, match="unknown algorithm"):
+        LearnerSpec("dqn")
