@@ -136,7 +136,7 @@ def _choose(
     tie_tol: float,
 ) -> int:
     """Pick an action from policy probabilities: modifier (mode 0) or sampling (mode 1)."""
-    n = probs.shape[0]
+    n = int(probs.shape[0])
     if mode == 1:
         acc = 0.0
         for j in range(n):
@@ -198,7 +198,7 @@ def update_crisp(
     v[s] += critic_rate * u
     for k in range(vk.shape[1]):
         vk[s, k] += critic_rate * (r[k] + cont * vk[s2, k] - vk[s, k])
-    return delta
+    return float(delta)
 
 
 def policy_fuzzy(w: FloatArray, beta: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -263,4 +263,4 @@ def update_fuzzy(
     for k in range(vk.shape[1]):
         dk = r[k] + cont * dot(beta2, vk[:, k]) - dot(beta, vk[:, k])
         vk[:, k] += critic_rate * dk * beta
-    return delta
+    return float(delta)

@@ -25,6 +25,7 @@ __all__ = [
     "ALGORITHMS",
     "TabularConfig",
     "argmax_ties",
+    "best_scalarised_action",
     "dot",
     "epsilon_greedy",
     "greedy_policy",
@@ -62,7 +63,7 @@ class TabularConfig:
 
 def argmax_ties(values: FloatArray, u: float, tie_tol: float) -> int:
     """Index of a best value; ``u`` in [0, 1) picks uniformly among values within tie_tol."""
-    n = values.shape[0]
+    n = int(values.shape[0])
     best = values[0]
     for j in range(1, n):
         if values[j] > best:
@@ -84,7 +85,7 @@ def epsilon_greedy(
     values: FloatArray, u_eps: float, u_act: float, epsilon: float, tie_tol: float
 ) -> int:
     """ε-greedy on ``values``: with probability ε a uniform action, else a best one."""
-    n = values.shape[0]
+    n = int(values.shape[0])
     if u_eps < epsilon:
         return min(int(u_act * n), n - 1)
     return argmax_ties(values, u_act, tie_tol)
@@ -156,6 +157,18 @@ def _vector_update(
         qk[s, a, k] += alpha * (target - qk[s, a, k])
 
 
+def best_scalarised_action(qk_s: FloatArray, weights: FloatArray, tie_tol: float) -> int:
+    """``argmax_ties(scalarised(qk_s, weights), 0.0, tie_tol)`` without building the row."""
+    n_a = int(qk_s.shape[0])
+    best = dot(qk_s[0], weights)
+    for a in range(1, n_a):
+        best = max(best, dot(qk_s[a], weights))
+    for a in range(n_a):
+        if dot(qk_s[a], weights) >= best - tie_tol:
+            return a
+    return n_a - 1
+
+
 def moq_update(
     qk: FloatArray,
     weights: FloatArray,
@@ -173,7 +186,7 @@ def moq_update(
     Which tied a* is used does not change Σ_k w_k Q_k, so the scalarised table follows
     Q-learning exactly; the first index keeps the rule deterministic.
     """
-    a_star = argmax_ties(scalarised(qk[s2], weights), 0.0, tie_tol)
+    a_star = best_scalarised_action(qk[s2], weights, tie_tol)
     _vector_update(qk, s, a, r, s2, a_star, terminal, alpha, gamma)
 
 

@@ -1,9 +1,9 @@
 """``helipad gridworld``: solve the thesis's grid worlds exactly, compare the learners, bench.
 
-    helipad gridworld solve   --world windy-hill --wind 0.1 --weights 1,1,1 [--json]
-    helipad gridworld compare --world windy-hill --wind 0.2 --runs 100 --episodes 300 --seed 0
-    helipad gridworld study   [--out DIR]   (the four settings of the thesis comparison)
-    helipad gridworld bench   [--json]
+helipad gridworld solve   --world windy-hill --wind 0.1 --weights 1,1,1 [--json]
+helipad gridworld compare --world windy-hill --wind 0.2 --runs 100 --episodes 300 --seed 0
+helipad gridworld study   [--out DIR]   (the four settings of the thesis comparison)
+helipad gridworld bench   [--json]
 """
 
 from __future__ import annotations
@@ -33,8 +33,12 @@ __all__ = [
 ]
 
 WORLDS = ("random-walk", "windy-hill")
-STUDY_SETTINGS = ((0.1, (1.0, 1.0, 1.0)), (0.2, (1.0, 1.0, 1.0)),
-                  (0.1, (1.0, 1.0, 0.1)), (0.2, (1.0, 1.0, 0.1)))  # fmt: skip
+STUDY_SETTINGS = (
+    (0.1, (1.0, 1.0, 1.0)),
+    (0.2, (1.0, 1.0, 1.0)),
+    (0.1, (1.0, 1.0, 0.1)),
+    (0.2, (1.0, 1.0, 0.1)),
+)
 
 
 def parse_weights(text: str | None, n_objectives: int, world: str) -> tuple[float, ...]:
@@ -44,7 +48,9 @@ def parse_weights(text: str | None, n_objectives: int, world: str) -> tuple[floa
     try:
         weights = tuple(float(x) for x in text.split(","))
     except ValueError:
-        raise UsageError(f"--weights must be comma-separated numbers like 1,1,0.1, got {text!r}")
+        raise UsageError(
+            f"--weights must be comma-separated numbers like 1,1,0.1, got {text!r}"
+        ) from None
     if any(not math.isfinite(w) or w < 0 for w in weights):
         raise UsageError(f"--weights must be finite and non-negative, got {text!r}")
     if len(weights) != n_objectives:
@@ -69,7 +75,7 @@ def positive_int(text: str) -> int:
     try:
         value = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a positive whole number, got {text!r}")
+        raise argparse.ArgumentTypeError(f"must be a positive whole number, got {text!r}") from None
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be a positive whole number, got {value}")
     return value
@@ -77,10 +83,17 @@ def positive_int(text: str) -> int:
 
 def _world_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--world", choices=WORLDS, default="windy-hill", help="which grid world")
-    p.add_argument("--wind", type=float, default=None,
-                   help="cross-wind probability in [0, 1] (windy-hill default 0.2)")  # fmt: skip
-    p.add_argument("--weights", default=None,
-                   help="objective weights W1,W2[,W3] (helipad, boundary[, hills]); default all 1")  # fmt: skip
+    p.add_argument(
+        "--wind",
+        type=float,
+        default=None,
+        help="cross-wind probability in [0, 1] (windy-hill default 0.2)",
+    )
+    p.add_argument(
+        "--weights",
+        default=None,
+        help="objective weights W1,W2[,W3] (helipad, boundary[, hills]); default all 1",
+    )
 
 
 def _setting(args: argparse.Namespace) -> tuple[GridWorldConfig, tuple[float, ...]]:
@@ -92,8 +105,12 @@ def register(sub: Any) -> None:
     """Add ``helipad gridworld …`` to the CLI's sub-parsers."""
     from gcs.commands import gridworld_bench, gridworld_study
 
-    gw = sub.add_parser("gridworld", help="grid-world solver, learner comparison and benchmark",
-                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+    gw = sub.add_parser(
+        "gridworld",
+        help="grid-world solver, learner comparison and benchmark",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     gsub = gw.add_subparsers(dest="gridworld_command", metavar="ACTION")
     gsub.required = True
     solve_p = gsub.add_parser("solve", help="exact optimal value and path (value iteration)")
@@ -119,11 +136,22 @@ def _solve(args: argparse.Namespace) -> int:
     world, weights = _setting(args)
     sol = solve(build_table(world), np.asarray(weights))
     if args.json:
-        print(json.dumps({"value": round(sol.value_at_start, 6), "path": sol.path,
-                          "moves": sol.moves, "world": world.name, "wind": world.wind_prob,
-                          "weights": list(weights)}))  # fmt: skip
+        print(
+            json.dumps(
+                {
+                    "value": round(sol.value_at_start, 6),
+                    "path": sol.path,
+                    "moves": sol.moves,
+                    "world": world.name,
+                    "wind": world.wind_prob,
+                    "weights": list(weights),
+                }
+            )
+        )
     else:
-        print(f"{world.name}  wind {world.wind_prob:g}  weights {','.join(f'{w:g}' for w in weights)}")
+        print(
+            f"{world.name}  wind {world.wind_prob:g}  weights {','.join(f'{w:g}' for w in weights)}"
+        )
         print(f"V*(start {world.start}) = {sol.value_at_start:.4f}")
         print(f"optimal path ({sol.moves} moves): {'-'.join(str(s) for s in sol.path)}")
     return 0
@@ -137,10 +165,17 @@ def output_dir(args: argparse.Namespace, default: str) -> Path:
     return check_output_dir(Path(args.out) if args.out else Path("helipad-out") / default)
 
 
-def study_config(world: GridWorldConfig, weights: tuple[float, ...],
-                 args: argparse.Namespace) -> StudyConfig:  # fmt: skip
+def study_config(
+    world: GridWorldConfig, weights: tuple[float, ...], args: argparse.Namespace
+) -> StudyConfig:
     try:
-        return StudyConfig(world, weights, runs=args.runs, episodes=args.episodes,
-                           seed=args.seed, engine=args.engine)  # fmt: skip
+        return StudyConfig(
+            world,
+            weights,
+            runs=args.runs,
+            episodes=args.episodes,
+            seed=args.seed,
+            engine=args.engine,
+        )
     except ValueError as exc:
         raise UsageError(str(exc)) from exc

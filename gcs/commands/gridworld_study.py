@@ -16,8 +16,8 @@ from rich.table import Table
 
 from gcs.commands.gridworld import (
     STUDY_SETTINGS,
-    positive_int,
     output_dir,
+    positive_int,
     setting_from_args,
     study_config,
 )
@@ -27,19 +27,35 @@ from sim.gridworld.world import windy_hill
 
 __all__ = ["add_run_args", "compare", "render_markdown", "study", "verdict"]
 
-COLUMNS = ("algorithm", "converged", "median ep. to converge", "final steps",
-           "final greedy V", "final return (per objective)", "boundary hits", "wall s")  # fmt: skip
+COLUMNS = (
+    "algorithm",
+    "converged",
+    "median ep. to converge",
+    "final steps",
+    "final greedy V",
+    "final return (per objective)",
+    "boundary hits",
+    "wall s",
+)
 
 
 def add_run_args(p: argparse.ArgumentParser, study: bool = False) -> None:
     p.add_argument("--runs", type=positive_int, default=100, help="independent runs per learner")
     p.add_argument("--episodes", type=positive_int, default=300, help="episodes per run")
     p.add_argument("--seed", type=int, default=0, help="root seed (run r uses child seed r)")
-    p.add_argument("--engine", choices=("loop", "batched"), default="loop",
-                   help="compiled per-run loop, or all runs stepped together with numpy")  # fmt: skip
+    p.add_argument(
+        "--engine",
+        choices=("threads", "loop", "batched"),
+        default="threads",
+        help="compiled per-run loop on every core (threads), one run after another "
+        "(loop), or all runs stepped together with numpy (batched); same results",
+    )
     p.add_argument("--out", default=None, help="output folder for JSON, table and plots")
-    p.add_argument("--json", action="store_true",
-                   help="print the summary as JSON (the file in --out also has the curves)")  # fmt: skip
+    p.add_argument(
+        "--json",
+        action="store_true",
+        help="print the summary as JSON (the file in --out also has the curves)",
+    )
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
 
 
@@ -47,8 +63,12 @@ def add_run_args(p: argparse.ArgumentParser, study: bool = False) -> None:
 def _progress(total: int, quiet: bool) -> Iterator[Any]:
     """A rich progress bar on stderr; yields the study's progress callback."""
     console = Console(stderr=True)
-    columns = (TextColumn("{task.description:<8}"), BarColumn(), MofNCompleteColumn(),
-               TimeElapsedColumn())  # fmt: skip
+    columns = (
+        TextColumn("{task.description:<8}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+    )
     with Progress(*columns, console=console, disable=quiet, transient=False) as bar:
         task = bar.add_task("training", total=total)
 
@@ -69,17 +89,26 @@ def _fmt(x: Any) -> str:
 
 
 def _row(name: str, rec: dict[str, Any]) -> list[str]:
-    return [name, f"{100 * rec['converged_fraction']:.0f} %", _fmt(rec["median_episodes_to_converge"]),
-            _fmt(rec["final_steps_mean"]), _fmt(rec["final_greedy_value_mean"]),
-            _fmt(rec["final_return_vector"]), _fmt(rec["boundary_hits_mean"]), _fmt(rec["wall_s"])]  # fmt: skip
+    return [
+        name,
+        f"{100 * rec['converged_fraction']:.0f} %",
+        _fmt(rec["median_episodes_to_converge"]),
+        _fmt(rec["final_steps_mean"]),
+        _fmt(rec["final_greedy_value_mean"]),
+        _fmt(rec["final_return_vector"]),
+        _fmt(rec["boundary_hits_mean"]),
+        _fmt(rec["wall_s"]),
+    ]
 
 
 def _title(result: dict[str, Any]) -> str:
     w = result["world"]
     weights = ",".join(f"{x:g}" for x in result["weights"])
-    return (f"{w['name']}, wind {w['wind_prob']:g}, weights {weights}: V* = "
-            f"{result['optimal']['value']:.4f} ({result['optimal']['moves']} moves), "
-            f"{result['runs']} runs × {result['episodes']} episodes, seed {result['seed']}")  # fmt: skip
+    return (
+        f"{w['name']}, wind {w['wind_prob']:g}, weights {weights}: V* = "
+        f"{result['optimal']['value']:.4f} ({result['optimal']['moves']} moves), "
+        f"{result['runs']} runs × {result['episodes']} episodes, seed {result['seed']}"
+    )
 
 
 def _table(result: dict[str, Any]) -> Table:
@@ -104,16 +133,22 @@ def verdict(result: dict[str, Any]) -> str:
         stronger = g["converged_fraction"] > o["converged_fraction"]
         g_med, o_med = g["median_episodes_to_converge"], o["median_episodes_to_converge"]
         faster = (g_med if g_med is not None else inf) < (o_med if o_med is not None else inf)
-        parts.append(f"vs {other}: {'stronger' if stronger else 'not stronger'}, "
-                     f"{'faster' if faster else 'not faster'}")  # fmt: skip
+        parts.append(
+            f"vs {other}: {'stronger' if stronger else 'not stronger'}, "
+            f"{'faster' if faster else 'not faster'}"
+        )
     return "; ".join(parts)
 
 
 def render_markdown(results: Sequence[dict[str, Any]]) -> str:
     lines = []
     for result in results:
-        lines += [f"### {_title(result)}", "", "| " + " | ".join(COLUMNS) + " |",
-                  "|" + "---|" * len(COLUMNS)]  # fmt: skip
+        lines += [
+            f"### {_title(result)}",
+            "",
+            "| " + " | ".join(COLUMNS) + " |",
+            "|" + "---|" * len(COLUMNS),
+        ]
         for name, rec in result["algorithms"].items():
             lines.append("| " + " | ".join(_row(name, rec)) + " |")
         lines += ["", f"GPFMORL {verdict(result)}.", ""]
@@ -122,8 +157,10 @@ def render_markdown(results: Sequence[dict[str, Any]]) -> str:
 
 def _summary(result: dict[str, Any]) -> dict[str, Any]:
     out = dict(result)
-    out["algorithms"] = {k: {kk: vv for kk, vv in v.items() if kk != "curves"}
-                         for k, v in result["algorithms"].items()}  # fmt: skip
+    out["algorithms"] = {
+        k: {kk: vv for kk, vv in v.items() if kk != "curves"}
+        for k, v in result["algorithms"].items()
+    }
     return out
 
 

@@ -5,6 +5,9 @@ Every run keeps its own generator and draws the same ``ROW_WIDTH`` uniforms per 
 update is the same arithmetic in the same order, so run ``r`` here equals ``run_single``
 with ``rngs[r]``: same actions, same episode lengths, same tables (a test checks it).
 Runs finish at different global steps; finished runs stop drawing and updating.
+
+Layout: each learner's tables are stacked over runs and flattened to rows
+``run * n_states + state`` so one gather fetches every active run's row at once.
 """
 
 from __future__ import annotations
@@ -15,19 +18,25 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from sim.gridworld.learn import ROW_WIDTH, LearnerSpec, RunResult, agent_arrays, init_arrays
+from sim.gridworld.learn import ROW_WIDTH, LearnerSpec, RunResult, agent_arrays
 from sim.gridworld.world import TransitionTable
 
 __all__ = ["run_batched"]
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
+BoolArray = npt.NDArray[np.bool_]
 
 
-def _argmax_ties(vals: FloatArray, u: FloatArray, tol: float) -> IntArray:
-    """Row-wise ``control.tabular.argmax_ties``: the ⌊u·count⌋-th of the tied best."""
-    best = vals.max(axis=1)
-    tied = vals >= (best - tol)[:, None]
+def _argmax_ties(vals: FloatArray, u: FloatArray | None, tol: float) -> IntArray:
+    """Row-wise ``control.tabular.argmax_ties``: the ⌊u·count⌋-th of the tied best.
+
+    ``u is None`` picks the first of the ties (what ``argmax_ties(…, 0.0, …)`` does).
+    """
+    tied = vals >= (vals.max(axis=1) - tol)[:, None]
+    if u is None:
+        first: IntArray = np.argmax(tied, axis=1)
+        return first
     count = tied.sum(axis=1)
     pick = np.minimum((u * count).astype(np.int64), count - 1)
     hit = tied & (np.cumsum(tied, axis=1) == (pick + 1)[:, None])
@@ -37,17 +46,18 @@ def _argmax_ties(vals: FloatArray, u: FloatArray, tol: float) -> IntArray:
 
 def _scalarise(qk: FloatArray, w: FloatArray) -> FloatArray:
     """Σ_k w_k Q_k summed in the same order as ``control.tabular.scalarised``."""
-    acc = np.zeros(qk.shape[:-1])
-    for k in range(qk.shape[-1]):
+    acc = w[0] * qk[..., 0]
+    for k in range(1, qk.shape[-1]):
         acc = acc + w[k] * qk[..., k]
-    return acc
+    out: FloatArray = acc + 0.0
+    return out
 
 
 def _softmax(w: FloatArray) -> FloatArray:
     e = np.exp(w - w.max(axis=-1, keepdims=True))
-    total = np.zeros(w.shape[:-1])
-    for j in range(w.shape[-1]):
-        total = total + e[..., j]
+    total = e[..., 0].copy()
+    for j in range(1, w.shape[-1]):
+        total += e[..., j]
     out: FloatArray = e / total[..., None]
     return out
 
@@ -59,55 +69,55 @@ class _Runs:
     s: IntArray
     steps: IntArray
     ep: IntArray
-    pending: npt.NDArray[np.bool_]
+    pending: BoolArray
     ps: IntArray
     pa: IntArray
 
 
 class _Batch:
+    """One learner's tables for all runs, and its vectorised act / learn steps."""
+
     def __init__(self, table: TransitionTable, w: FloatArray, spec: LearnerSpec, n: int) -> None:
-        self.t, self.w, self.spec = table, w, spec
-        self.algo = spec.code
-        self.p = spec.params()
-        n_s, n_a, n_k = table.n_states, table.n_actions, table.reward.shape[1]
-        self.tabs = {k: np.repeat(v[None], n, axis=0) for k, v in init_arrays(n_s, n_a, n_k).items()}
+        self.t, self.w, self.algo, self.p = table, w, spec.code, spec.params()
+        self.n_s, self.n_a, n_k = table.n_states, table.n_actions, table.reward.shape[1]
+        rows = n * self.n_s
+        self.q = np.zeros((rows, self.n_a))
+        self.qk = np.zeros((rows, self.n_a, n_k))
+        self.wa = np.zeros((rows, self.n_a))
+        self.v = np.zeros(rows)
+        self.vk = np.zeros((rows, n_k))
         self.r_w = _scalarise(table.reward, w)
-        # Greedy action per run and state, refreshed for each state whose values change.
-        self.greedy_table = np.zeros((n, n_s), dtype=np.int8)
+        # Greedy action per (run, state), refreshed for each row whose values change.
+        self.greedy_table = np.zeros(rows, dtype=np.int8)
 
-    def refresh(self, idx: IntArray, s: IntArray) -> None:
-        """Recompute the greedy action of state ``s`` in runs ``idx`` (after an update)."""
-        vals = self.values(idx, s)
-        self.greedy_table[idx, s] = _argmax_ties(vals, np.zeros(len(idx)), self.p[3])
-
-    def values(self, idx: IntArray, s: IntArray) -> FloatArray:
-        """What the greedy choice ranks: Q, SQ or the actor weights, per run at state s."""
+    def values(self, rs: IntArray) -> FloatArray:
+        """What the greedy choice ranks at rows ``rs``: Q, SQ or the actor weights."""
         if self.algo <= 1:
-            return self.tabs["q"][idx, s]
+            return self.q[rs]
         if self.algo <= 3:
-            return _scalarise(self.tabs["qk"][idx, s], self.w)
-        return self.tabs["w"][idx, s]
+            return _scalarise(self.qk[rs], self.w)
+        return self.wa[rs]
 
-    def act(self, idx: IntArray, s: IntArray, row: FloatArray) -> IntArray:
-        p = self.p
-        if self.algo <= 3:
-            n_a = self.t.n_actions
-            greedy = _argmax_ties(self.values(idx, s), row[:, 2], p[3])
-            rand = np.minimum((row[:, 2] * n_a).astype(np.int64), n_a - 1)
-            out: IntArray = np.where(row[:, 1] < p[2], rand, greedy)
-            return out
-        return self._act_gpfmorl(idx, s, row)
+    def refresh(self, rs: IntArray) -> None:
+        self.greedy_table[rs] = _argmax_ties(self.values(rs), None, self.p[3])
 
-    def _act_gpfmorl(self, idx: IntArray, s: IntArray, row: FloatArray) -> IntArray:
-        p = self.p
-        probs = _softmax(self.tabs["w"][idx, s])
-        n_a = probs.shape[1]
+    def act(self, rs: IntArray, row: FloatArray) -> IntArray:
+        if self.algo == 4:
+            return self._act_gpfmorl(rs, row)
+        greedy = _argmax_ties(self.values(rs), row[:, 2], self.p[3])
+        rand = np.minimum((row[:, 2] * self.n_a).astype(np.int64), self.n_a - 1)
+        out: IntArray = np.where(row[:, 1] < self.p[2], rand, greedy)
+        return out
+
+    def _act_gpfmorl(self, rs: IntArray, row: FloatArray) -> IntArray:
+        p, n_a = self.p, self.n_a
+        probs = _softmax(self.wa[rs])
         if int(p[8]) == 1:  # sample from π
             below = row[:, 2][:, None] < np.cumsum(probs, axis=1)
             return np.where(below.any(axis=1), np.argmax(below, axis=1), n_a - 1)
-        x = 2.0 * self.tabs["v"][idx, s]
+        x = 2.0 * self.v[rs]
         sigma = np.where(x > 700.0, 0.0, 1.0 / (1.0 + np.exp(np.minimum(x, 700.0))))
-        scores = probs.copy()
+        scores = probs
         for j in range(0, n_a, 2):
             radius = np.sqrt(-2.0 * np.log(1.0 - row[:, 3 + j]))
             angle = 2.0 * math.pi * row[:, 4 + j]
@@ -119,78 +129,95 @@ class _Batch:
         out: IntArray = np.where(scores.max(axis=1) < p[9], uniform, best)
         return out
 
-    def sarsa_flush(self, idx: IntArray, s: IntArray, a: IntArray, runs: _Runs) -> None:
+    def sarsa_flush(self, idx: IntArray, rs: IntArray, a: IntArray, runs: _Runs) -> None:
         """Pending SARSA transitions (ps, pa) → s, now that a' = a is known."""
         m = runs.pending[idx]
         if not m.any():
             return
-        i, s2, a2 = idx[m], s[m], a[m]
-        ps, pa = runs.ps[i], runs.pa[i]
+        i, rs2, a2 = idx[m], rs[m], a[m]
+        prs = i * self.n_s + runs.ps[i]
+        pa = runs.pa[i]
+        s2 = rs2 - i * self.n_s
         if self.algo == 1:
-            target = self.r_w[s2] + self.p[1] * self.tabs["q"][i, s2, a2]
-            q = self.tabs["q"]
-            q[i, ps, pa] += self.p[0] * (target - q[i, ps, pa])
+            target = self.r_w[s2] + self.p[1] * self.q[rs2, a2]
+            self.q[prs, pa] += self.p[0] * (target - self.q[prs, pa])
         else:
-            self._vector_update(i, ps, pa, s2, a2, np.zeros(len(i), dtype=np.bool_))
+            self._vector_update(prs, pa, s2, rs2, a2, None)
         runs.pending[i] = False
-        self.refresh(i, ps)
+        self.refresh(prs)
 
     def _vector_update(
-        self, i: IntArray, s: IntArray, a: IntArray, s2: IntArray, a2: IntArray,
-        term: npt.NDArray[np.bool_],
-    ) -> None:  # fmt: skip
-        qk, r = self.tabs["qk"], self.t.reward[s2]
-        for k in range(qk.shape[3]):
-            target = np.where(term, r[:, k], r[:, k] + self.p[1] * qk[i, s2, a2, k])
-            qk[i, s, a, k] += self.p[0] * (target - qk[i, s, a, k])
+        self,
+        rs: IntArray,
+        a: IntArray,
+        s2: IntArray,
+        rs2: IntArray,
+        a2: IntArray,
+        term: BoolArray | None,
+    ) -> None:
+        """Every Q_k(rs, a) towards r_k(s2) + γ Q_k(rs2, a2) (no bootstrap where term)."""
+        boot = self.p[1] * self.qk[rs2, a2]
+        if term is not None:
+            boot[term] = 0.0
+        target = self.t.reward[s2] + boot
+        self.qk[rs, a] += self.p[0] * (target - self.qk[rs, a])
 
     def learn(
-        self, idx: IntArray, s: IntArray, a: IntArray, s2: IntArray,
-        term: npt.NDArray[np.bool_], runs: _Runs,
-    ) -> None:  # fmt: skip
+        self, idx: IntArray, rs: IntArray, a: IntArray, s2: IntArray, term: BoolArray, runs: _Runs
+    ) -> None:
         p, algo = self.p, self.algo
+        rs2 = rs - runs.s[idx] + s2
         if algo == 0:
-            q = self.tabs["q"]
-            target = np.where(term, self.r_w[s2], self.r_w[s2] + p[1] * q[idx, s2].max(axis=1))
-            q[idx, s, a] += p[0] * (target - q[idx, s, a])
+            boot = p[1] * self.q[rs2].max(axis=1)
+            boot[term] = 0.0
+            self.q[rs, a] += p[0] * (self.r_w[s2] + boot - self.q[rs, a])
         elif algo == 2:
-            a_star = _argmax_ties(self.values(idx, s2), np.zeros(len(idx)), p[3])
-            self._vector_update(idx, s, a, s2, a_star, term)
+            a_star = _argmax_ties(self.values(rs2), None, p[3])
+            self._vector_update(rs, a, s2, rs2, a_star, term)
         elif algo == 4:
-            self._learn_gpfmorl(idx, s, a, s2, term)
+            self._learn_gpfmorl(rs, a, s2, rs2, term)
+            return
         else:
             if term.any():
                 m = term
                 if algo == 1:
-                    q = self.tabs["q"]
-                    i, ss, aa = idx[m], s[m], a[m]
-                    q[i, ss, aa] += p[0] * (self.r_w[s2[m]] - q[i, ss, aa])
+                    self.q[rs[m], a[m]] += p[0] * (self.r_w[s2[m]] - self.q[rs[m], a[m]])
                 else:
-                    self._vector_update(idx[m], s[m], a[m], s2[m], a[m], term[m])
+                    self._vector_update(rs[m], a[m], s2[m], rs2[m], a[m], term[m])
             m = ~term
             runs.pending[idx[m]] = True
-            runs.ps[idx[m]] = s[m]
+            runs.ps[idx[m]] = runs.s[idx[m]]
             runs.pa[idx[m]] = a[m]
-        self.refresh(idx, s)
+        self.refresh(rs)
 
     def _learn_gpfmorl(
-        self, idx: IntArray, s: IntArray, a: IntArray, s2: IntArray, term: npt.NDArray[np.bool_]
+        self, rs: IntArray, a: IntArray, s2: IntArray, rs2: IntArray, term: BoolArray
     ) -> None:
         p = self.p
-        w_, v, vk = self.tabs["w"], self.tabs["v"], self.tabs["vk"]
-        r = self.t.reward[s2]
         cont = np.where(term, 0.0, p[4])
-        delta = self.r_w[s2] + cont * v[idx, s2] - v[idx, s]
+        delta = self.r_w[s2] + cont * self.v[rs2] - self.v[rs]
         mag = np.abs(delta)
         if int(p[10]) == 1:
             mag = np.where(mag < 0.01, mag * 0.01 ** (0.88 - 1.0), mag**0.88)
         u = np.where(delta >= 0.0, mag, -p[7] * mag)
-        probs = _softmax(w_[idx, s])
-        grad = (np.arange(probs.shape[1])[None, :] == a[:, None]).astype(np.float64) - probs
-        w_[idx, s] += p[5] * u[:, None] * grad
-        v[idx, s] += p[6] * u
-        for k in range(vk.shape[2]):
-            vk[idx, s, k] += p[6] * (r[:, k] + cont * vk[idx, s2, k] - vk[idx, s, k])
+        probs = _softmax(self.wa[rs])
+        grad = -probs
+        grad[np.arange(len(a)), a] += 1.0
+        self.wa[rs] += p[5] * u[:, None] * grad
+        self.v[rs] += p[6] * u
+        self.vk[rs] += p[6] * (self.t.reward[s2] + cont[:, None] * self.vk[rs2] - self.vk[rs])
+        self.refresh(rs)
+
+    def arrays(self, run: int) -> dict[str, FloatArray]:
+        sl = slice(run * self.n_s, (run + 1) * self.n_s)
+        return {
+            "q": self.q[sl],
+            "qk": self.qk[sl],
+            "w": self.wa[sl],
+            "v": self.v[sl],
+            "vk": self.vk[sl],
+        }
+
 
 def run_batched(
     table: TransitionTable,
@@ -207,42 +234,54 @@ def run_batched(
         raise ValueError(f"need {n_k} weights for this world, got {w.shape[0]}")
     b = _Batch(table, w, spec, n)
     zeros = np.zeros(n, dtype=np.int64)
-    runs = _Runs(zeros + table.start, zeros.copy(), zeros.copy(), zeros.astype(np.bool_),
-                 zeros.copy(), zeros.copy())  # fmt: skip
-    out_steps = np.zeros((n, episodes), dtype=np.int64)
-    out_returns = np.zeros((n, episodes, n_k))
+    runs = _Runs(
+        zeros + table.start,
+        zeros.copy(),
+        zeros.copy(),
+        zeros.astype(np.bool_),
+        zeros.copy(),
+        zeros.copy(),
+    )
+    out_steps = np.zeros(n * episodes, dtype=np.int64)
+    out_returns = np.zeros((n * episodes, n_k))
     out_greedy = np.zeros((n, episodes, n_s), dtype=np.int8)
     rows = np.empty((n, chunk, ROW_WIDTH))
     cap, t = table.config.step_cap, 0
-    idx = np.flatnonzero(runs.ep < episodes)
+    idx = np.arange(n)
+    sarsa = spec.code in (1, 3)
     while idx.size:
         if t % chunk == 0:
             for r in idx:
                 rows[r] = rngs[r].random((chunk, ROW_WIDTH))
         row = rows[idx, t % chunk]
         s = runs.s[idx]
-        a = b.act(idx, s, row)
-        if spec.code in (1, 3):
-            b.sarsa_flush(idx, s, a, runs)
+        rs = idx * n_s + s
+        a = b.act(rs, row)
+        if sarsa:
+            b.sarsa_flush(idx, rs, a, runs)
         cum = table.cum_prob[s, a]
         k = (row[:, 0][:, None] >= cum[:, :-1]).sum(axis=1)
         s2 = table.next_state[s, a, k]
         term = table.terminal[s2]
-        runs.steps[idx] += 1
-        out_returns[idx, runs.ep[idx]] += table.reward[s2]
-        b.learn(idx, s, a, s2, term, runs)
+        slot = idx * episodes + runs.ep[idx]
+        out_returns[slot] += table.reward[s2]
+        b.learn(idx, rs, a, s2, term, runs)
         runs.s[idx] = s2
-        ended = term | (runs.steps[idx] >= cap)
+        steps = runs.steps[idx] + 1
+        runs.steps[idx] = steps
+        ended = term | (steps >= cap)
         if ended.any():
             e = idx[ended]
-            out_steps[e, runs.ep[e]] = runs.steps[e]
-            out_greedy[e, runs.ep[e]] = b.greedy_table[e]
+            out_steps[slot[ended]] = steps[ended]
+            out_greedy[e, runs.ep[e]] = b.greedy_table.reshape(n, n_s)[e]
             runs.ep[e] += 1
             runs.s[e], runs.steps[e], runs.pending[e] = table.start, 0, False
             idx = idx[runs.ep[idx] < episodes]
         t += 1
-    results = []
-    for r in range(n):
-        arrays = agent_arrays(spec.algorithm, {k: v[r] for k, v in b.tabs.items()})
-        results.append(RunResult(out_steps[r], out_returns[r], out_greedy[r], arrays))
-    return results
+    steps_2d, returns_3d = out_steps.reshape(n, episodes), out_returns.reshape(n, episodes, n_k)
+    return [
+        RunResult(
+            steps_2d[r], returns_3d[r], out_greedy[r], agent_arrays(spec.algorithm, b.arrays(r))
+        )
+        for r in range(n)
+    ]

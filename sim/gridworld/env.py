@@ -36,7 +36,7 @@ RewardVector = npt.NDArray[np.float32]
 class GridWorldEnv(gym.Env[np.int64, np.int64]):
     """One grid world; the episode ends at the helipad and is truncated at the step cap."""
 
-    metadata = {"render_modes": ["ansi"], "render_fps": 4}
+    metadata: dict[str, Any] = {"render_modes": ["ansi"], "render_fps": 4}  # noqa: RUF012
 
     def __init__(self, config: GridWorldConfig | None = None, render_mode: str | None = None):
         self.config = config if config is not None else random_walk()
@@ -60,7 +60,7 @@ class GridWorldEnv(gym.Env[np.int64, np.int64]):
 
     def step(
         self, action: np.int64 | int
-    ) -> tuple[np.int64, RewardVector, bool, bool, dict[str, Any]]:  # type: ignore[override]
+    ) -> tuple[np.int64, RewardVector, bool, bool, dict[str, Any]]:
         a = int(action)
         if not self.action_space.contains(np.int64(a)):
             raise ValueError(f"action must be 0..3 (N, E, S, W), got {action!r}")
@@ -74,15 +74,24 @@ class GridWorldEnv(gym.Env[np.int64, np.int64]):
         info = {"state_id": s2 + 1, "boundary": bool(self.table.boundary[s2])}
         return np.int64(s2), reward, terminated, truncated, info
 
-    def render(self) -> str | None:  # type: ignore[override]
+    def render(self) -> str | None:
         size, rows = self.config.size, []
         hills = {sid - 1 for sid, _ in self.config.hills}
         for r in range(size):
             cells = []
             for c in range(size):
                 s = r * size + c
-                mark = ("A" if s == self._state else "H" if s == self.table.goal
-                        else "^" if s in hills else "#" if self.table.boundary[s] else ".")  # fmt: skip
+                mark = (
+                    "A"
+                    if s == self._state
+                    else "H"
+                    if s == self.table.goal
+                    else "^"
+                    if s in hills
+                    else "#"
+                    if self.table.boundary[s]
+                    else "."
+                )
                 cells.append(mark)
             rows.append(" ".join(cells))
         return "\n".join(rows)

@@ -17,6 +17,8 @@ the next step); a transition cut by the step cap has no next action and is not u
 
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numba
@@ -38,6 +40,7 @@ __all__ = [
     "agent_arrays",
     "init_arrays",
     "run_single",
+    "run_threads",
 ]
 
 ALGORITHMS = ("gpfmorl", "moq", "mosarsa", "q", "sarsa")
@@ -82,21 +85,33 @@ class LearnerSpec:
         t, g = self.tabular, self.gpfmorl
         return np.array(
             [
-                t.alpha, t.gamma, t.epsilon, t.tie_tol,
-                g.gamma, g.actor_rate, g.critic_rate, g.loss_aversion,
-                float(g.exploration_code), g.score_threshold, float(g.value_function_code),
+                t.alpha,
+                t.gamma,
+                t.epsilon,
+                t.tie_tol,
+                g.gamma,
+                g.actor_rate,
+                g.critic_rate,
+                g.loss_aversion,
+                float(g.exploration_code),
+                g.score_threshold,
+                float(g.value_function_code),
                 g.tie_tol,
             ]
-        )  # fmt: skip
+        )
 
     def hyperparameters(self) -> dict[str, object]:
         if self.algorithm == "gpfmorl":
             g = self.gpfmorl
             return {
-                "gamma": g.gamma, "actor_rate": g.actor_rate, "critic_rate": g.critic_rate,
-                "loss_aversion": g.loss_aversion, "value_function": g.value_function,
-                "exploration": g.exploration, "score_threshold": g.score_threshold,
-            }  # fmt: skip
+                "gamma": g.gamma,
+                "actor_rate": g.actor_rate,
+                "critic_rate": g.critic_rate,
+                "loss_aversion": g.loss_aversion,
+                "value_function": g.value_function,
+                "exploration": g.exploration,
+                "score_threshold": g.score_threshold,
+            }
         t = self.tabular
         return {"alpha": t.alpha, "gamma": t.gamma, "epsilon": t.epsilon, "tie_tol": t.tie_tol}
 
@@ -149,11 +164,28 @@ def _greedy_row(algo, q, qk, weights, w, out, tie_tol):  # type: ignore[no-untyp
         out[s] = _argmax_ties(vals, 0.0, tie_tol)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _run(  # type: ignore[no-untyped-def]
-    algo, next_state, cum_prob, reward, terminal, start, weights, p,
-    episodes, step_cap, rng, q, qk, w, v, vk, out_steps, out_returns, out_greedy,
-):  # fmt: skip
+    algo,
+    next_state,
+    cum_prob,
+    reward,
+    terminal,
+    start,
+    weights,
+    p,
+    episodes,
+    step_cap,
+    rng,
+    q,
+    qk,
+    w,
+    v,
+    vk,
+    out_steps,
+    out_returns,
+    out_greedy,
+):
     n_obj = reward.shape[1]
     n_k = cum_prob.shape[2]
     row = np.empty(7)
@@ -223,8 +255,42 @@ def run_single(
     returns = np.zeros((episodes, n_obj))
     greedy = np.zeros((episodes, n_s), dtype=np.int8)
     _run(
-        spec.code, table.next_state, table.cum_prob, table.reward, table.terminal,
-        table.start, w, spec.params(), episodes, table.config.step_cap, rng,
-        tabs["q"], tabs["qk"], tabs["w"], tabs["v"], tabs["vk"], steps, returns, greedy,
-    )  # fmt: skip
+        spec.code,
+        table.next_state,
+        table.cum_prob,
+        table.reward,
+        table.terminal,
+        table.start,
+        w,
+        spec.params(),
+        episodes,
+        table.config.step_cap,
+        rng,
+        tabs["q"],
+        tabs["qk"],
+        tabs["w"],
+        tabs["v"],
+        tabs["vk"],
+        steps,
+        returns,
+        greedy,
+    )
     return RunResult(steps, returns, greedy, agent_arrays(spec.algorithm, tabs))
+
+
+def run_threads(
+    table: TransitionTable,
+    weights: FloatArray,
+    spec: LearnerSpec,
+    episodes: int,
+    rngs: list[np.random.Generator],
+    workers: int | None = None,
+) -> list[RunResult]:
+    """Many runs at once on every core: the compiled loop releases the GIL.
+
+    Run ``r`` is exactly ``run_single(…, rngs[r])``; threads only change when it runs.
+    """
+    n_workers = workers if workers is not None else (os.cpu_count() or 1)
+    run_single(table, weights, spec, 1, np.random.default_rng(0))  # compile before threading
+    with ThreadPoolExecutor(max_workers=n_workers) as pool:
+        return list(pool.map(lambda rng: run_single(table, weights, spec, episodes, rng), rngs))

@@ -104,7 +104,8 @@ def greedy_path(table: TransitionTable, policy: IntArray) -> list[int]:
 
 def evaluate_policy(table: TransitionTable, weights: FloatArray, policy: IntArray) -> FloatArray:
     """Exact V^π for one deterministic policy (S,) of action indices."""
-    return evaluate_policies(table, weights, np.asarray(policy)[None, :])[0]
+    out: FloatArray = evaluate_policies(table, weights, np.asarray(policy)[None, :])[0]
+    return out
 
 
 def evaluate_policies(

@@ -79,7 +79,9 @@ class GridWorldConfig:
             raise GridWorldConfigError(f"size must be at least 3, got {self.size}")
         for label, sid in (("start", self.start), ("goal", self.goal)):
             if not 1 <= sid <= n_states:
-                raise GridWorldConfigError(f"{label} must be a state id in 1..{n_states}, got {sid}")
+                raise GridWorldConfigError(
+                    f"{label} must be a state id in 1..{n_states}, got {sid}"
+                )
         if self.start == self.goal:
             raise GridWorldConfigError("start and goal must be different states")
         for sid, cost in self.hills:
@@ -88,9 +90,7 @@ class GridWorldConfig:
             if not math.isfinite(cost):
                 raise GridWorldConfigError(f"hill cost at state {sid} must be finite, got {cost}")
         if not (0.0 <= self.wind_prob <= 1.0) or math.isnan(self.wind_prob):
-            raise GridWorldConfigError(
-                f"wind probability must be in [0, 1], got {self.wind_prob}"
-            )
+            raise GridWorldConfigError(f"wind probability must be in [0, 1], got {self.wind_prob}")
         if self.wind_mode not in ("none", "cross", "fixed", "column"):
             raise GridWorldConfigError(
                 f"wind mode must be none, cross, fixed or column, got {self.wind_mode!r}"

@@ -33,7 +33,10 @@ def _run(table, algorithm: str, seed: int, episodes: int = 150) -> RunResult:  #
 @pytest.mark.parametrize(("multi", "single"), [("moq", "q"), ("mosarsa", "sarsa")])
 @pytest.mark.parametrize("seed", SEEDS)
 def test_multi_objective_learner_is_its_scalar_twin_on_linear_weights(
-    table, multi: str, single: str, seed: int  # type: ignore[no-untyped-def]
+    table,
+    multi: str,
+    single: str,
+    seed: int,  # type: ignore[no-untyped-def]
 ) -> None:
     a, b = _run(table, multi, seed), _run(table, single, seed)
     np.testing.assert_array_equal(a.steps, b.steps)  # same actions, same episodes
@@ -47,8 +50,9 @@ def test_batched_runs_equal_single_runs(table, algorithm: str) -> None:  # type:
     seeds = np.random.SeedSequence(11).spawn(6)
     spec = LearnerSpec(algorithm)
     singles = [run_single(table, WEIGHTS, spec, 80, np.random.default_rng(s)) for s in seeds]
-    batched = run_batched(table, WEIGHTS, spec, 80, [np.random.default_rng(s) for s in seeds],
-                          chunk=37)  # fmt: skip
+    batched = run_batched(
+        table, WEIGHTS, spec, 80, [np.random.default_rng(s) for s in seeds], chunk=37
+    )
     for one, many in zip(singles, batched, strict=True):
         np.testing.assert_array_equal(one.steps, many.steps)
         np.testing.assert_array_equal(one.greedy, many.greedy)
@@ -92,8 +96,14 @@ def test_compiled_loop_equals_plain_python() -> None:
     runs = {}
     for disable in ("0", "1"):
         env = {**os.environ, "NUMBA_DISABLE_JIT": disable}
-        proc = subprocess.run([sys.executable, "-c", _PLAIN, *algos], env=env,
-                              capture_output=True, text=True, timeout=240, check=True)  # fmt: skip
+        proc = subprocess.run(
+            [sys.executable, "-c", _PLAIN, *algos],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=240,
+            check=True,
+        )
         runs[disable] = json.loads(proc.stdout)
     for algo in algos:
         assert runs["0"][algo]["steps"] == runs["1"][algo]["steps"]

@@ -92,8 +92,12 @@ def _shortest_paths(table, start: int, goal: int) -> list[list[int]]:  # type: i
         frontier = nxt
     paths = [[start]]
     for _ in range(dist[goal]):
-        paths = [p + [s2] for p in paths for s2 in {int(table.next_state[p[-1], a, 0])
-                 for a in range(4)} if dist.get(s2) == dist[p[-1]] + 1]  # fmt: skip
+        paths = [
+            [*p, s2]
+            for p in paths
+            for s2 in {int(table.next_state[p[-1], a, 0]) for a in range(4)}
+            if dist.get(s2) == dist[p[-1]] + 1
+        ]
     return [p for p in paths if p[-1] == goal]
 
 
@@ -129,10 +133,16 @@ def test_values_of_the_three_thesis_policies() -> None:
 
 @pytest.mark.parametrize(
     ("wind", "weights", "value", "moves"),
-    [(0.0, (1, 1, 1), 0.6634, 9), (0.1, (1, 1, 1), 0.5158, None), (0.2, (1, 1, 1), 0.3970, None),
-     (0.0, (1, 1, 0.1), 0.7265, 7)],  # fmt: skip
+    [
+        (0.0, (1, 1, 1), 0.6634, 9),
+        (0.1, (1, 1, 1), 0.5158, None),
+        (0.2, (1, 1, 1), 0.3970, None),
+        (0.0, (1, 1, 0.1), 0.7265, 7),
+    ],
 )
-def test_issue_values(wind: float, weights: tuple[float, ...], value: float, moves: int | None) -> None:
+def test_issue_values(
+    wind: float, weights: tuple[float, ...], value: float, moves: int | None
+) -> None:
     sol = solve(build_table(windy_hill(wind)), np.asarray(weights, dtype=float))
     assert sol.value_at_start == pytest.approx(value, abs=5e-5)
     if moves is not None:
@@ -162,10 +172,17 @@ def test_policy_evaluation_matches_iteration() -> None:
 
 @pytest.mark.parametrize(
     ("kwargs", "message"),
-    [({"size": 2}, "size"), ({"start": 0}, "start"), ({"goal": 101}, "goal"),
-     ({"wind_prob": 1.5}, "wind probability"), ({"wind_prob": float("nan")}, "wind probability"),
-     ({"step_cap": 0}, "step cap"), ({"discount": 1.0}, "discount"),
-     ({"start": 46}, "different"), ({"wind_mode": "column"}, "column")],  # fmt: skip
+    [
+        ({"size": 2}, "size"),
+        ({"start": 0}, "start"),
+        ({"goal": 101}, "goal"),
+        ({"wind_prob": 1.5}, "wind probability"),
+        ({"wind_prob": float("nan")}, "wind probability"),
+        ({"step_cap": 0}, "step cap"),
+        ({"discount": 1.0}, "discount"),
+        ({"start": 46}, "different"),
+        ({"wind_mode": "column"}, "column"),
+    ],
 )
 def test_config_validation(kwargs: dict[str, object], message: str) -> None:
     with pytest.raises(GridWorldConfigError, match=message):
@@ -180,8 +197,11 @@ def test_config_round_trips_through_dict() -> None:
 def test_other_wind_modes_and_boundary_terminal() -> None:
     fixed = build_table(random_walk(wind_mode="fixed", wind_prob=1.0, wind_direction=E))
     assert fixed.next_state[12 - 1, S, 0] + 1 == 23  # south to 22, pushed east to 23
-    column = build_table(random_walk(wind_mode="column", wind_prob=1.0,
-                                     column_strength=(0, 0, 0, 1, 1, 1, 2, 2, 1, 0)))  # fmt: skip
+    column = build_table(
+        random_walk(
+            wind_mode="column", wind_prob=1.0, column_strength=(0, 0, 0, 1, 1, 1, 2, 2, 1, 0)
+        )
+    )
     assert column.next_state[57 - 1, S, 0] + 1 == 47  # south to 67, column 7 pushes north 2
     term = build_table(random_walk(boundary_terminal=True))
     assert term.terminal[np.flatnonzero(term.boundary)].all()
@@ -200,8 +220,8 @@ def test_env_steps_follow_the_table() -> None:
     counts: dict[int, int] = {}
     env.reset(seed=3)  # seed printed by the assertion message below on failure
     for _ in range(4000):
-        env._state = 36 - 1  # noqa: SLF001  (place the agent, then step the real env)
-        obs, reward, terminated, truncated, info = env.step(S)
+        env._state = 36 - 1
+        _, reward, terminated, truncated, info = env.step(S)
         counts[info["state_id"]] = counts.get(info["state_id"], 0) + 1
         assert terminated == (info["state_id"] == 46)
         assert reward.dtype == np.float32 and reward.shape == (3,)
