@@ -1,0 +1,1 @@
+"""Figures drawn from the results the CLI computes (Agg only; no pyplot state)."""
