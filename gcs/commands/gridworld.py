@@ -30,6 +30,7 @@ __all__ = [
     "register",
     "setting_from_args",
     "study_config",
+    "world_args",
 ]
 
 WORLDS = ("random-walk", "windy-hill")
@@ -81,7 +82,7 @@ def positive_int(text: str) -> int:
     return value
 
 
-def _world_args(p: argparse.ArgumentParser) -> None:
+def world_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--world", choices=WORLDS, default="windy-hill", help="which grid world")
     p.add_argument(
         "--wind",
@@ -103,7 +104,7 @@ def _setting(args: argparse.Namespace) -> tuple[GridWorldConfig, tuple[float, ..
 
 def register(sub: Any) -> None:
     """Add ``helipad gridworld …`` to the CLI's sub-parsers."""
-    from gcs.commands import gridworld_bench, gridworld_study
+    from gcs.commands import gridworld_agent, gridworld_bench, gridworld_study
 
     gw = sub.add_parser(
         "gridworld",
@@ -114,11 +115,11 @@ def register(sub: Any) -> None:
     gsub = gw.add_subparsers(dest="gridworld_command", metavar="ACTION")
     gsub.required = True
     solve_p = gsub.add_parser("solve", help="exact optimal value and path (value iteration)")
-    _world_args(solve_p)
+    world_args(solve_p)
     solve_p.add_argument("--json", action="store_true", help="print value, path, moves as JSON")
     solve_p.set_defaults(handler=_solve)
     cmp_p = gsub.add_parser("compare", help="train all five learners with the same seeds")
-    _world_args(cmp_p)
+    world_args(cmp_p)
     gridworld_study.add_run_args(cmp_p)
     cmp_p.set_defaults(handler=gridworld_study.compare)
     study_p = gsub.add_parser("study", help="the thesis comparison: four Windy Hill settings")
@@ -127,6 +128,7 @@ def register(sub: Any) -> None:
     bench_p = gsub.add_parser("bench", help="environment steps per second of each learner")
     gridworld_bench.add_args(bench_p)
     bench_p.set_defaults(handler=gridworld_bench.bench)
+    gridworld_agent.register(gsub)
 
 
 def _solve(args: argparse.Namespace) -> int:

@@ -1,9 +1,13 @@
 """``helipad gridworld bench``: environment steps per second of every learner.
 
-Two figures per learner on Windy Hill World (wind 0.2, weights 1,1,1): ``steps_per_s``
-for one run at a time (the compiled loop, after a warm-up that compiles it), and
-``batched_steps_per_s`` for many runs stepped together (numpy, vectorised over runs),
-counting every environment step of every run.
+Figures per learner on Windy Hill World (wind 0.2, weights 1,1,1), counting every
+environment step of every run:
+
+- ``steps_per_s``: one run at a time (the compiled loop, after a warm-up that compiles it);
+- ``batched_steps_per_s``: many runs stepped together, the fastest way this machine has —
+  the compiled loop on every core at once (``threaded_steps_per_s``) or numpy stepping all
+  runs in lockstep, vectorised over runs (``numpy_batched_steps_per_s``); ``batched_engine``
+  says which won. Both give the same results as one run at a time (tests check it).
 """
 
 from __future__ import annotations
@@ -19,7 +23,7 @@ from rich.table import Table
 
 from gcs.commands.gridworld import positive_int
 from sim.gridworld.batched import run_batched
-from sim.gridworld.learn import ALGORITHMS, LearnerSpec, run_single
+from sim.gridworld.learn import ALGORITHMS, LearnerSpec, run_single, run_threads
 from sim.gridworld.world import build_table, windy_hill
 
 __all__ = ["add_args", "bench", "measure"]
@@ -47,14 +51,21 @@ def measure(runs: int, batch: int, episodes: int, seed: int = 0) -> dict[str, di
         )
         t1 = time.perf_counter()
         rngs = [np.random.default_rng(s) for s in seeds[:batch]]
-        batched = sum(int(r.steps.sum()) for r in run_batched(table, w, spec, episodes, rngs))
+        numpy_steps = sum(int(r.steps.sum()) for r in run_batched(table, w, spec, episodes, rngs))
         t2 = time.perf_counter()
+        rngs = [np.random.default_rng(s) for s in seeds[:batch]]
+        threaded = sum(int(r.steps.sum()) for r in run_threads(table, w, spec, episodes, rngs))
+        t3 = time.perf_counter()
+        rates = {"threads": threaded / (t3 - t2), "numpy": numpy_steps / (t2 - t1)}
+        engine = max(rates, key=lambda k: rates[k])
         out[algorithm] = {
             "steps_per_s": round(single / (t1 - t0)),
-            "batched_steps_per_s": round(batched / (t2 - t1)),
-            "single_steps": single,
-            "batched_steps": batched,
+            "batched_steps_per_s": round(rates[engine]),
+            "batched_engine": engine,
+            "threaded_steps_per_s": round(rates["threads"]),
+            "numpy_batched_steps_per_s": round(rates["numpy"]),
             "batched_runs": batch,
+            "episodes": episodes,
         }
     return out
 
@@ -65,9 +76,15 @@ def bench(args: argparse.Namespace) -> int:
         print(json.dumps(result, indent=1))
         return 0
     table = Table(title=f"Windy Hill (wind 0.2), {args.episodes} episodes per run")
-    for col in ("learner", "one run at a time (steps/s)", f"{args.batch} runs together (steps/s)"):
+    cols = ("learner", "one run (steps/s)", f"{args.batch} runs: threads", "numpy lockstep")
+    for col in cols:
         table.add_column(col, justify="right")
     for name, rec in result.items():
-        table.add_row(name, f"{rec['steps_per_s']:,}", f"{rec['batched_steps_per_s']:,}")
+        table.add_row(
+            name,
+            f"{rec['steps_per_s']:,}",
+            f"{rec['threaded_steps_per_s']:,}",
+            f"{rec['numpy_batched_steps_per_s']:,}",
+        )
     Console().print(table)
     return 0

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
+from threadpoolctl import threadpool_limits
 
 from sim.gridworld.world import TransitionTable
 
@@ -117,27 +118,38 @@ def evaluate_policies(
     """
     pol = np.asarray(policies, dtype=np.int64)
     uniq, inverse = np.unique(pol, axis=0, return_inverse=True)
-    n = table.n_states
-    gamma = table.config.discount
     r_sa = expected_rewards(table, np.asarray(weights, dtype=np.float64))
-    states = np.arange(n)
     live = ~table.terminal
-    out = np.empty((uniq.shape[0], n))
+    out = np.empty((uniq.shape[0], table.n_states))
     chunk = 512
-    for lo in range(0, uniq.shape[0], chunk):
-        block = uniq[lo : lo + chunk]
-        b = block.shape[0]
-        nxt = table.next_state[states[None, :], block]  # (b, S, K)
-        prb = table.prob[states[None, :], block] * live[nxt]  # terminal successors worth 0
-        p_mat = np.zeros((b, n, n))
-        rows_b = np.arange(b)[:, None]
-        # Outcomes of one (state, action) are distinct states; padding slots repeat the last
-        # one with probability 0, so writing slots last-to-first leaves the real values.
-        for k in range(nxt.shape[2] - 1, -1, -1):
-            p_mat[rows_b, states[None, :], nxt[:, :, k]] = prb[:, :, k]
-        p_mat[:, ~live, :] = 0.0
-        a_mat = np.eye(n)[None] - gamma * p_mat
-        rhs = r_sa[states[None, :], block]
-        out[lo : lo + b] = np.linalg.solve(a_mat, rhs[..., None])[..., 0]
+    # Many small systems: BLAS threads only contend (100× slower on a loaded machine).
+    with threadpool_limits(limits=1, user_api="blas"):
+        for lo in range(0, uniq.shape[0], chunk):
+            _solve_block(table, uniq[lo : lo + chunk], r_sa, live, out[lo : lo + chunk])
     result: FloatArray = out[inverse.reshape(-1)]
     return result
+
+
+def _solve_block(
+    table: TransitionTable,
+    block: npt.NDArray[np.int64],
+    r_sa: FloatArray,
+    live: npt.NDArray[np.bool_],
+    out: FloatArray,
+) -> None:
+    """Solve (I - γ P_π) V = r_π for each policy row of ``block`` into ``out``."""
+    n, gamma = table.n_states, table.config.discount
+    states = np.arange(n)
+    b = block.shape[0]
+    nxt = table.next_state[states[None, :], block]  # (b, S, K)
+    prb = table.prob[states[None, :], block] * live[nxt]  # terminal successors worth 0
+    p_mat = np.zeros((b, n, n))
+    rows_b = np.arange(b)[:, None]
+    # Outcomes of one (state, action) are distinct states; padding slots repeat the last
+    # one with probability 0, so writing slots last-to-first leaves the real values.
+    for k in range(nxt.shape[2] - 1, -1, -1):
+        p_mat[rows_b, states[None, :], nxt[:, :, k]] = prb[:, :, k]
+    p_mat[:, ~live, :] = 0.0
+    a_mat = np.eye(n)[None] - gamma * p_mat
+    rhs = r_sa[states[None, :], block]
+    out[:] = np.linalg.solve(a_mat, rhs[..., None])[..., 0]

@@ -1,0 +1,137 @@
+"""Unit and property tests of the tabular and GPFMORL update rules (pure numpy)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from control import gpfmorl as gp
+from control import tabular as tb
+from control.fuzzy import one_hot_beta
+
+finite = st.floats(-50, 50, allow_nan=False)
+
+
+def test_argmax_ties_picks_uniformly_among_the_tied() -> None:
+    values = np.array([1.0, 3.0, 3.0, 3.0 - 1e-12, 0.0])
+    picks = [tb.argmax_ties(values, u, 1e-9) for u in np.linspace(0, 1, 300, endpoint=False)]
+    assert {p: picks.count(p) for p in set(picks)} == {1: 100, 2: 100, 3: 100}
+    assert tb.argmax_ties(values, 0.0, 0.0) == 1  # no tolerance: exact ties only
+
+
+def test_epsilon_greedy_explores_with_probability_epsilon() -> None:
+    values = np.array([0.0, 1.0, 0.0, 0.0])
+    rng = np.random.default_rng(1)  # seed fixed
+    acts = [tb.epsilon_greedy(values, rng.random(), rng.random(), 0.1, 1e-9) for _ in range(20000)]
+    share = np.bincount(acts, minlength=4) / len(acts)
+    assert share[1] == pytest.approx(0.9 + 0.1 / 4, abs=0.01)
+    assert share[0] == pytest.approx(0.025, abs=0.005)
+
+
+def test_q_and_sarsa_updates() -> None:
+    q = np.zeros((3, 2))
+    q[1] = [0.5, 1.0]
+    tb.q_update(q, 0, 1, 1.0, 1, False, 0.5, 0.9)
+    assert q[0, 1] == pytest.approx(0.5 * (1.0 + 0.9 * 1.0))
+    tb.sarsa_update(q, 0, 0, 1.0, 1, 0, False, 0.5, 0.9)
+    assert q[0, 0] == pytest.approx(0.5 * (1.0 + 0.9 * 0.5))
+    tb.q_update(q, 2, 0, 1.0, 1, True, 1.0, 0.9)  # terminal: no bootstrap
+    assert q[2, 0] == 1.0
+
+
+@given(st.lists(st.tuples(finite, finite, finite), min_size=4, max_size=4),
+       st.tuples(st.floats(0, 2), st.floats(0, 2), st.floats(0, 2)))  # fmt: skip
+def test_moq_target_scalarises_like_q_learning(
+    rows: list[tuple[float, ...]], w: tuple[float, ...]
+) -> None:
+    qk = np.zeros((2, 4, 3))
+    qk[1] = np.array(rows)
+    weights = np.array(w)
+    r = np.array([1.0, -1.0, -0.2])
+    before = tb.scalarised(qk[0], weights)[2]
+    q = np.zeros((2, 4))
+    q[0, 2] = before
+    q[1] = tb.scalarised(qk[1], weights)
+    tb.moq_update(qk, weights, 0, 2, r, 1, False, 0.3, 0.95, 1e-9)
+    tb.q_update(q, 0, 2, float(r @ weights), 1, False, 0.3, 0.95)
+    assert tb.scalarised(qk[0], weights)[2] == pytest.approx(q[0, 2], abs=1e-6)
+    best = tb.best_scalarised_action(qk[1], weights, 1e-9)
+    assert best == tb.argmax_ties(tb.scalarised(qk[1], weights), 0.0, 1e-9)
+
+
+@given(finite, st.floats(1.0, 10.0), st.sampled_from([0, 1]))
+def test_prospect_value_is_loss_averse_and_increasing(delta: float, lam: float, power: int) -> None:
+    u = gp.prospect_value(delta, lam, power)
+    assert math.copysign(1.0, u) == math.copysign(1.0, delta) or delta == 0.0
+    assert gp.prospect_value(delta + 0.5, lam, power) > u
+    if delta > 0:
+        assert -gp.prospect_value(-delta, lam, power) == pytest.approx(lam * u)
+
+
+@given(st.lists(st.floats(-1e6, 1e6), min_size=2, max_size=8))
+def test_softmax_is_a_distribution_even_for_huge_weights(w: list[float]) -> None:
+    p = gp.softmax(np.array(w))
+    assert np.all(np.isfinite(p)) and np.all(p >= 0) and p.sum() == pytest.approx(1.0)
+
+
+@given(st.floats(-1e6, 1e6))
+def test_exploration_sigma_shrinks_with_value(v: float) -> None:
+    s = gp.exploration_sigma(v)
+    assert 0.0 <= s <= 1.0
+    assert gp.exploration_sigma(v + 1.0) <= s
+
+
+def test_box_muller_gives_standard_normals() -> None:
+    rng = np.random.default_rng(3)  # seed fixed
+    z = np.array([gp.box_muller(rng.random(), rng.random()) for _ in range(20000)]).ravel()
+    assert abs(z.mean()) < 0.03 and abs(z.std() - 1.0) < 0.03
+
+
+@settings(max_examples=60)
+@given(st.integers(0, 7), st.integers(0, 3), st.integers(0, 7), st.booleans(),
+       st.lists(st.floats(-1, 1), min_size=3, max_size=3),
+       st.sampled_from([0, 1]), st.integers(0, 2**31))  # fmt: skip
+def test_crisp_update_is_the_one_hot_case_of_the_fuzzy_update(
+    s: int, a: int, s2: int, terminal: bool, r: list[float], power: int, seed: int
+) -> None:
+    rng = np.random.default_rng(seed)
+    w0, v0, vk0 = rng.normal(size=(8, 4)), rng.normal(size=8), rng.normal(size=(8, 3))
+    weights, reward = np.array([1.0, 1.0, 0.1]), np.array(r)
+    crisp = (w0.copy(), v0.copy(), vk0.copy())
+    fuzzy = (w0.copy(), v0.copy(), vk0.copy())
+    args = (0.95, 0.05, 0.1, 2.25, power)
+    d1 = gp.update_crisp(*crisp, weights, s, a, reward, s2, terminal, *args)
+    d2 = gp.update_fuzzy(*fuzzy, weights, one_hot_beta(s, 8), a, reward, one_hot_beta(s2, 8),
+                         terminal, *args)  # fmt: skip
+    assert d1 == pytest.approx(d2)
+    for x, y in zip(crisp, fuzzy, strict=True):
+        np.testing.assert_allclose(x, y, atol=1e-12)
+    noise = rng.random(4)
+    for mode in (0, 1):
+        assert gp.act_crisp(w0, v0, s, 0.37, noise, mode, 1e-6, 1e-9) == gp.act_fuzzy(
+            w0, v0, one_hot_beta(s, 8), 0.37, noise, mode, 1e-6, 1e-9
+        )
+
+
+def test_actor_learns_the_better_action_in_a_bandit() -> None:
+    """Two actions, one rewarded: the policy concentrates on it (seed fixed)."""
+    rng = np.random.default_rng(0)
+    w, v, vk = np.zeros((1, 2)), np.zeros(1), np.zeros((1, 1))
+    for _ in range(2000):
+        a = gp.act_crisp(w, v, 0, rng.random(), rng.random(2), 1, 1e-6, 1e-9)
+        r = np.array([1.0 if a == 1 else 0.0])
+        gp.update_crisp(w, v, vk, np.ones(1), 0, a, r, 0, True, 0.95, 0.1, 0.1, 2.25, 0)
+    assert gp.softmax(w[0])[1] > 0.95
+
+
+def test_config_validation_messages() -> None:
+    with pytest.raises(ValueError, match="alpha"):
+        tb.TabularConfig(alpha=0.0)
+    with pytest.raises(ValueError, match="loss_aversion"):
+        gp.GpfmorlConfig(loss_aversion=0.5)
+    with pytest.raises(ValueError, match="exploration"):
+        gp.GpfmorlConfig(exploration="boltzmann")  # type: ignore[arg-type]
