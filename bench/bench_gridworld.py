@@ -26,7 +26,8 @@ t = build_table(windy_hill(0.2)); w = np.ones(3); out = {}
 for algo in sys.argv[1:]:
     t0 = time.perf_counter(); steps = 0
     for seed in range(2):
-        steps += int(run_single(t, w, LearnerSpec(algo), 30, np.random.default_rng(seed)).steps.sum())
+        r = run_single(t, w, LearnerSpec(algo), 30, np.random.default_rng(seed))
+        steps += int(r.steps.sum())
     out[algo] = steps / (time.perf_counter() - t0)
 print(json.dumps(out))
 """
@@ -34,8 +35,13 @@ print(json.dumps(out))
 
 def plain_python_rates(algorithms: list[str]) -> dict[str, float]:
     env = {**os.environ, "NUMBA_DISABLE_JIT": "1"}
-    proc = subprocess.run([sys.executable, "-c", _PLAIN, *algorithms], env=env,
-                          capture_output=True, text=True, check=True)  # fmt: skip
+    proc = subprocess.run(
+        [sys.executable, "-c", _PLAIN, *algorithms],
+        env=env,
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     rates: dict[str, float] = json.loads(proc.stdout)
     return rates
 
@@ -44,8 +50,7 @@ def study_wall(engine: str, runs: int, episodes: int) -> float:
     from sim.gridworld.study import StudyConfig, run_study
     from sim.gridworld.world import windy_hill
 
-    cfg = StudyConfig(windy_hill(0.2), (1.0, 1.0, 1.0), runs=runs, episodes=episodes,
-                      engine=engine)  # type: ignore[arg-type]  # fmt: skip
+    cfg = StudyConfig(windy_hill(0.2), (1.0, 1.0, 1.0), runs=runs, episodes=episodes, engine=engine)  # type: ignore[arg-type]
     t0 = time.perf_counter()
     run_study(cfg, time.perf_counter)
     return time.perf_counter() - t0
@@ -59,17 +64,23 @@ def main() -> None:
     rates = measure(runs=runs, batch=batch, episodes=episodes)
     plain = plain_python_rates(["moq", "gpfmorl"])
     print(f"## Grid-world learners ({time.strftime('%Y-%m-%d')}, {os.cpu_count()} cores)\n")
-    print(f"Command: `.venv/bin/python bench/bench_gridworld.py` (bench: {runs} runs one at a "
-          f"time, {batch} runs together, {episodes} episodes, Windy Hill wind 0.2).\n")  # fmt: skip
+    print(
+        f"Command: `.venv/bin/python bench/bench_gridworld.py` (bench: {runs} runs one at a "
+        f"time, {batch} runs together, {episodes} episodes, Windy Hill wind 0.2).\n"
+    )
     print("| learner | one run (steps/s) | many runs: threads | many runs: numpy lockstep |")
     print("|---|---|---|---|")
     for name, rec in rates.items():
-        print(f"| {name} | {rec['steps_per_s']:,} | {rec['threaded_steps_per_s']:,} | "
-              f"{rec['numpy_batched_steps_per_s']:,} |")  # fmt: skip
+        print(
+            f"| {name} | {rec['steps_per_s']:,} | {rec['threaded_steps_per_s']:,} | "
+            f"{rec['numpy_batched_steps_per_s']:,} |"
+        )
     print("\nBaseline in the same run — the same loop as plain Python (NUMBA_DISABLE_JIT=1):\n")
     for name, rate in plain.items():
-        print(f"- {name}: {rate:,.0f} steps/s plain → {rates[name]['steps_per_s']:,} compiled "
-              f"({rates[name]['steps_per_s'] / rate:.0f}×)")  # fmt: skip
+        print(
+            f"- {name}: {rate:,.0f} steps/s plain → {rates[name]['steps_per_s']:,} compiled "
+            f"({rates[name]['steps_per_s'] / rate:.0f}×)"
+        )
     s_runs, s_eps = (10, 50) if quick else (100, 300)
     print(f"\nWhole comparison, one setting (5 learners × {s_runs} runs × {s_eps} episodes):\n")
     for engine in ("threads", "loop", "batched"):

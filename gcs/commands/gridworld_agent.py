@@ -42,16 +42,26 @@ def _report(agent: TrainedAgent, as_json: bool, path: Path) -> None:
     value = float(evaluate_policy(table, w, policy)[table.start])
     v_star = solve(table, w).value_at_start
     route = greedy_path(table, policy)
-    record = {"file": str(path), "algorithm": agent.spec.algorithm, "world": agent.world.name,
-              "wind": agent.world.wind_prob, "weights": list(agent.weights), "value": value,
-              "optimal_value": v_star, "within_2_percent": value >= v_star - 0.02 * abs(v_star),
-              "path": route, "training": agent.training}  # fmt: skip
+    record = {
+        "file": str(path),
+        "algorithm": agent.spec.algorithm,
+        "world": agent.world.name,
+        "wind": agent.world.wind_prob,
+        "weights": list(agent.weights),
+        "value": value,
+        "optimal_value": v_star,
+        "within_2_percent": value >= v_star - 0.02 * abs(v_star),
+        "path": route,
+        "training": agent.training,
+    }
     if as_json:
         print(json.dumps(record))
         return
-    print(f"{agent.spec.algorithm} on {agent.world.name} (wind {agent.world.wind_prob:g}), "
-          f"weights {','.join(f'{x:g}' for x in agent.weights)}: greedy value {value:.4f} "
-          f"vs V* {v_star:.4f}; path {'-'.join(map(str, route))}")  # fmt: skip
+    print(
+        f"{agent.spec.algorithm} on {agent.world.name} (wind {agent.world.wind_prob:g}), "
+        f"weights {','.join(f'{x:g}' for x in agent.weights)}: greedy value {value:.4f} "
+        f"vs V* {v_star:.4f}; path {'-'.join(map(str, route))}"
+    )
 
 
 def _train(args: argparse.Namespace) -> int:
@@ -61,10 +71,15 @@ def _train(args: argparse.Namespace) -> int:
         raise UsageError(f"folder {out.parent} for --out does not exist; create it first")
     spec = LearnerSpec(args.algorithm)
     table = build_table(world)
-    result = run_single(table, np.asarray(weights), spec, args.episodes,
-                        np.random.default_rng(args.seed))  # fmt: skip
-    training = {"episodes": args.episodes, "seed": args.seed,
-                "steps": int(result.steps.sum()), "engine": "loop"}  # fmt: skip
+    result = run_single(
+        table, np.asarray(weights), spec, args.episodes, np.random.default_rng(args.seed)
+    )
+    training = {
+        "episodes": args.episodes,
+        "seed": args.seed,
+        "steps": int(result.steps.sum()),
+        "engine": "loop",
+    }
     agent = TrainedAgent(spec, world, weights, result.arrays, training)
     try:
         save_agent(out, agent)

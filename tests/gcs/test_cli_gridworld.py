@@ -9,13 +9,24 @@ from pathlib import Path
 
 import pytest
 
-REQUIRED = {"converged_fraction", "median_episodes_to_converge", "final_steps_mean",
-            "final_return_vector", "boundary_hits_mean", "wall_s"}  # fmt: skip
+REQUIRED = {
+    "converged_fraction",
+    "median_episodes_to_converge",
+    "final_steps_mean",
+    "final_return_vector",
+    "boundary_hits_mean",
+    "wall_s",
+}
 
 
 def helipad(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "gcs.cli", *args], capture_output=True,
-                          text=True, timeout=600, cwd=cwd)  # fmt: skip
+    return subprocess.run(
+        [sys.executable, "-m", "gcs.cli", *args],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        cwd=cwd,
+    )
 
 
 def test_help_lists_every_command() -> None:
@@ -72,8 +83,11 @@ def test_solve_prints_the_issue_numbers(
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(args: list[str], tmp_path: Path) -> None:
-    out = helipad("gridworld", *args, "--out", str(tmp_path / "o")) if args[0] != "solve" \
-        else helipad("gridworld", *args)  # fmt: skip
+    out = (
+        helipad("gridworld", *args, "--out", str(tmp_path / "o"))
+        if args[0] != "solve"
+        else helipad("gridworld", *args)
+    )
     assert out.returncode == 2
     assert out.stderr.count("\n") == 1 and "error" in out.stderr
     assert not (tmp_path / "o").exists()
@@ -92,25 +106,59 @@ def test_unusable_output_folder(tmp_path: Path) -> None:
 
 def test_compare_writes_json_table_and_plots(tmp_path: Path) -> None:
     out_dir = tmp_path / "cmp"
-    out = helipad("gridworld", "compare", "--wind", "0.1", "--runs", "3", "--episodes", "40",
-                  "--seed", "7", "--out", str(out_dir), "--json")  # fmt: skip
+    out = helipad(
+        "gridworld",
+        "compare",
+        "--wind",
+        "0.1",
+        "--runs",
+        "3",
+        "--episodes",
+        "40",
+        "--seed",
+        "7",
+        "--out",
+        str(out_dir),
+        "--json",
+    )
     assert out.returncode == 0, out.stderr
     summary = json.loads(out.stdout)
     assert set(summary["algorithms"]) == {"gpfmorl", "moq", "mosarsa", "q", "sarsa"}
     for record in summary["algorithms"].values():
-        assert REQUIRED <= record.keys()
+        assert record.keys() >= REQUIRED
         assert 0.0 <= record["converged_fraction"] <= 1.0
     full = json.loads((out_dir / "compare.json").read_text())
     assert len(full["algorithms"]["gpfmorl"]["curves"]["steps"]["mean"]) == 40
     assert full["algorithms"]["moq"]["curves"] == full["algorithms"]["q"]["curves"] | {
         "objective_returns": full["algorithms"]["moq"]["curves"]["objective_returns"]
     }
-    for name in ("table.md", "curves_steps.png", "curves_return.png", "curves_objectives.png",
-                 "curves_greedy_value.png", "greedy_paths.png"):  # fmt: skip
+    for name in (
+        "table.md",
+        "curves_steps.png",
+        "curves_return.png",
+        "curves_objectives.png",
+        "curves_greedy_value.png",
+        "greedy_paths.png",
+    ):
         assert (out_dir / name).stat().st_size > 0
     assert sorted(p.name for p in tmp_path.iterdir()) == ["cmp"]  # no staging folder left
-    again = helipad("gridworld", "compare", "--wind", "0.1", "--runs", "3", "--episodes", "40",
-                    "--seed", "7", "--engine", "batched", "--json", "--out", str(tmp_path / "b"))  # fmt: skip
+    again = helipad(
+        "gridworld",
+        "compare",
+        "--wind",
+        "0.1",
+        "--runs",
+        "3",
+        "--episodes",
+        "40",
+        "--seed",
+        "7",
+        "--engine",
+        "batched",
+        "--json",
+        "--out",
+        str(tmp_path / "b"),
+    )
     batched = json.loads(again.stdout)["algorithms"]
     for name, record in summary["algorithms"].items():
         assert batched[name]["converged_fraction"] == record["converged_fraction"]
@@ -128,8 +176,21 @@ def test_bench_json_has_both_rates() -> None:
 
 def test_train_save_and_evaluate_round_trip(tmp_path: Path) -> None:
     agent = tmp_path / "agent.hpol"
-    out = helipad("gridworld", "train", "--algorithm", "gpfmorl", "--wind", "0.1",
-                  "--episodes", "50", "--seed", "3", "--out", str(agent), "--json")  # fmt: skip
+    out = helipad(
+        "gridworld",
+        "train",
+        "--algorithm",
+        "gpfmorl",
+        "--wind",
+        "0.1",
+        "--episodes",
+        "50",
+        "--seed",
+        "3",
+        "--out",
+        str(agent),
+        "--json",
+    )
     assert out.returncode == 0, out.stderr
     trained = json.loads(out.stdout)
     loaded = json.loads(helipad("gridworld", "evaluate", str(agent), "--json").stdout)
