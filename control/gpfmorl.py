@@ -13,6 +13,12 @@ An actor-critic over normalised fuzzy firing strengths β(x) (ALGORITHMS.md §3)
 - exploration: GPFRL's stochastic action modifier (Gaussian noise on the action scores with
   ``σ = 1 / (1 + e^{2 V(x)})``, shrinking as the predicted value grows) or sampling from π.
 
+The published GPFRL code keeps one actor-critic learner per action; ``structure =
+"per-action"`` offers that layout: a critic ``Q_j`` per action (rule values ``q_ij``) whose TD
+error for the action taken is ``δ = r_w + γ (1 - terminal) Σ_j π(j|x') Q_j(x') - Q_a(x)``,
+with the same normalised softmax actor (the published unnormalised probabilities and raw
+exponentials overflow; this keeps the structure and drops the fragility).
+
 A crisp grid state is the special case of one rule per cell: β is one-hot, and the
 ``*_crisp`` functions are that case written without the β sums (a test checks they agree).
 All functions are plain numpy in the subset numba compiles; randomness arrives as uniforms.
@@ -31,6 +37,7 @@ from control.tabular import argmax_ties, dot
 
 __all__ = [
     "EXPLORATION_MODES",
+    "STRUCTURES",
     "VALUE_FUNCTIONS",
     "GpfmorlConfig",
     "act_crisp",
@@ -41,11 +48,13 @@ __all__ = [
     "prospect_value",
     "softmax",
     "update_crisp",
+    "update_per_action_crisp",
     "update_fuzzy",
 ]
 
 FloatArray = npt.NDArray[np.float64]
 EXPLORATION_MODES = ("modifier", "sample")
+STRUCTURES = ("canonical", "per-action")
 VALUE_FUNCTIONS = ("linear", "power")
 _POWER = 0.88
 _POWER_LINEAR_BELOW = 0.01
@@ -64,8 +73,12 @@ class GpfmorlConfig:
     # Below this best score the modifier falls back to a uniform action.
     score_threshold: float = 1e-6
     tie_tol: float = 1e-9
+    # "per-action": the published GPFRL layout, one critic per action (see module docs).
+    structure: Literal["canonical", "per-action"] = "canonical"
 
     def __post_init__(self) -> None:
+        if self.structure not in STRUCTURES:
+            raise ValueError(f"structure must be one of {STRUCTURES}, got {self.structure!r}")
         if not 0.0 <= self.gamma < 1.0:
             raise ValueError(f"gamma (discount) must be in [0, 1), got {self.gamma}")
         for name in ("actor_rate", "critic_rate"):
@@ -84,6 +97,10 @@ class GpfmorlConfig:
     @property
     def exploration_code(self) -> int:
         return EXPLORATION_MODES.index(self.exploration)
+
+    @property
+    def structure_code(self) -> int:
+        return STRUCTURES.index(self.structure)
 
     @property
     def value_function_code(self) -> int:
@@ -196,6 +213,37 @@ def update_crisp(
         grad = (1.0 if j == a else 0.0) - probs[j]
         w[s, j] += actor_rate * u * grad
     v[s] += critic_rate * u
+    for k in range(vk.shape[1]):
+        vk[s, k] += critic_rate * (r[k] + cont * vk[s2, k] - vk[s, k])
+    return float(delta)
+
+
+def update_per_action_crisp(
+    w: FloatArray,
+    qa: FloatArray,
+    v: FloatArray,
+    vk: FloatArray,
+    weights: FloatArray,
+    s: int,
+    a: int,
+    r: FloatArray,
+    s2: int,
+    terminal: bool,
+    gamma: float,
+    actor_rate: float,
+    critic_rate: float,
+    loss_aversion: float,
+    power: int,
+) -> float:
+    """One step of the per-action structure; keeps ``v[s] = Σ_j π_j Q_j(s)`` for exploration."""
+    cont = 0.0 if terminal else gamma
+    delta = dot(weights, r) + cont * dot(softmax(w[s2]), qa[s2]) - qa[s, a]
+    u = prospect_value(delta, loss_aversion, power)
+    probs = softmax(w[s])
+    for j in range(w.shape[1]):
+        w[s, j] += actor_rate * u * ((1.0 if j == a else 0.0) - probs[j])
+    qa[s, a] += critic_rate * u
+    v[s] = dot(softmax(w[s]), qa[s])
     for k in range(vk.shape[1]):
         vk[s, k] += critic_rate * (r[k] + cont * vk[s2, k] - vk[s, k])
     return float(delta)

@@ -9,6 +9,7 @@ helipad gridworld bench   [--json]
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -16,7 +17,10 @@ from typing import Any
 
 import numpy as np
 
+from control.gpfmorl import GpfmorlConfig
+from control.tabular import TabularConfig
 from gcs.errors import UsageError
+from sim.gridworld.learn import ALGORITHMS, LearnerSpec
 from gcs.output import check_output_dir
 from sim.gridworld.study import StudyConfig
 from sim.gridworld.world import GridWorldConfig, random_walk, windy_hill
@@ -25,11 +29,13 @@ __all__ = [
     "STUDY_SETTINGS",
     "make_world",
     "output_dir",
+    "parse_settings",
     "parse_weights",
     "positive_int",
     "register",
     "setting_from_args",
     "study_config",
+    "set_arg",
     "world_args",
 ]
 
@@ -62,6 +68,43 @@ def parse_weights(text: str | None, n_objectives: int, world: str) -> tuple[floa
     return weights
 
 
+def parse_settings(items: list[str] | None) -> dict[str, LearnerSpec]:
+    """``["gpfmorl.actor_rate=0.2", "q.epsilon=0.2"]`` → a LearnerSpec per named learner."""
+    changes: dict[str, dict[str, str]] = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        algo, dot, field = key.partition(".")
+        if not sep or not dot or algo not in ALGORITHMS:
+            raise UsageError(
+                f"--set takes LEARNER.FIELD=VALUE with LEARNER one of {', '.join(ALGORITHMS)}, "
+                f"got {item!r}"
+            )
+        changes.setdefault(algo, {})[field] = value
+    return {algo: _spec_with(algo, fields) for algo, fields in changes.items()}
+
+
+def _spec_with(algo: str, fields: dict[str, str]) -> LearnerSpec:
+    base = GpfmorlConfig() if algo == "gpfmorl" else TabularConfig()
+    known = {f.name: type(getattr(base, f.name)) for f in dataclasses.fields(base)}
+    values: dict[str, object] = {}
+    for name, text in fields.items():
+        if name not in known:
+            raise UsageError(f"{algo} has no setting {name!r}; known: {', '.join(known)}")
+        try:
+            values[name] = known[name](text)
+        except ValueError:
+            raise UsageError(
+                f"{algo}.{name} must be a {known[name].__name__}, got {text!r}"
+            ) from None
+    try:
+        cfg = dataclasses.replace(base, **values)  # type: ignore[arg-type]
+    except ValueError as exc:
+        raise UsageError(f"{algo}: {exc}") from None
+    if isinstance(cfg, GpfmorlConfig):
+        return LearnerSpec(algo, gpfmorl=cfg)
+    return LearnerSpec(algo, tabular=cfg)
+
+
 def make_world(name: str, wind: float | None) -> GridWorldConfig:
     if wind is not None and not (0.0 <= wind <= 1.0):
         raise UsageError(f"--wind must be a probability in [0, 1], got {wind}")
@@ -80,6 +123,16 @@ def positive_int(text: str) -> int:
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be a positive whole number, got {value}")
     return value
+
+
+def set_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--set",
+        action="append",
+        metavar="LEARNER.FIELD=VALUE",
+        help="change a hyperparameter, e.g. gpfmorl.actor_rate=0.2 or "
+        "gpfmorl.structure=per-action (repeatable)",
+    )
 
 
 def world_args(p: argparse.ArgumentParser) -> None:
@@ -178,6 +231,7 @@ def study_config(
             episodes=args.episodes,
             seed=args.seed,
             engine=args.engine,
+            specs=parse_settings(args.set),
         )
     except ValueError as exc:
         raise UsageError(str(exc)) from exc

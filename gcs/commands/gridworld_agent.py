@@ -10,7 +10,13 @@ from typing import Any
 import numpy as np
 
 from control.policy_file import PolicyFileError
-from gcs.commands.gridworld import positive_int, setting_from_args, world_args
+from gcs.commands.gridworld import (
+    parse_settings,
+    positive_int,
+    set_arg,
+    setting_from_args,
+    world_args,
+)
 from gcs.errors import UsageError
 from sim.gridworld.agent_file import TrainedAgent, load_agent, save_agent
 from sim.gridworld.learn import ALGORITHMS, LearnerSpec, run_single
@@ -26,6 +32,7 @@ def register(gsub: Any) -> None:
     train_p.add_argument("--algorithm", choices=ALGORITHMS, default="gpfmorl")
     train_p.add_argument("--episodes", type=positive_int, default=300)
     train_p.add_argument("--seed", type=int, default=0)
+    set_arg(train_p)
     train_p.add_argument("--out", required=True, help="policy file to write (atomically)")
     train_p.add_argument("--json", action="store_true", help="print the evaluation as JSON")
     train_p.set_defaults(handler=_train)
@@ -69,7 +76,7 @@ def _train(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if not out.parent.is_dir():
         raise UsageError(f"folder {out.parent} for --out does not exist; create it first")
-    spec = LearnerSpec(args.algorithm)
+    spec = parse_settings(args.set).get(args.algorithm, LearnerSpec(args.algorithm))
     table = build_table(world)
     result = run_single(
         table, np.asarray(weights), spec, args.episodes, np.random.default_rng(args.seed)

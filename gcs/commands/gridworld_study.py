@@ -18,6 +18,7 @@ from gcs.commands.gridworld import (
     STUDY_SETTINGS,
     output_dir,
     positive_int,
+    set_arg,
     setting_from_args,
     study_config,
 )
@@ -50,6 +51,7 @@ def add_run_args(p: argparse.ArgumentParser, study: bool = False) -> None:
         help="compiled per-run loop on every core (threads), one run after another "
         "(loop), or all runs stepped together with numpy (batched); same results",
     )
+    set_arg(p)
     p.add_argument("--out", default=None, help="output folder for JSON, table and plots")
     p.add_argument(
         "--json",

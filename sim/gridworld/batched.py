@@ -62,6 +62,15 @@ def _softmax(w: FloatArray) -> FloatArray:
     return out
 
 
+def _dot_rows(x: FloatArray, y: FloatArray) -> FloatArray:
+    """Row-wise Σ_j x_j y_j in the order of ``control.tabular.dot``."""
+    acc = x[:, 0] * y[:, 0]
+    for j in range(1, x.shape[1]):
+        acc = acc + x[:, j] * y[:, j]
+    out: FloatArray = acc + 0.0
+    return out
+
+
 @dataclass
 class _Runs:
     """Mutable per-run cursor of the batched loop."""
@@ -195,7 +204,11 @@ class _Batch:
     ) -> None:
         p = self.p
         cont = np.where(term, 0.0, p[4])
-        delta = self.r_w[s2] + cont * self.v[rs2] - self.v[rs]
+        if p[12] == 1.0:
+            boot = _dot_rows(_softmax(self.wa[rs2]), self.q[rs2])
+            delta = self.r_w[s2] + cont * boot - self.q[rs, a]
+        else:
+            delta = self.r_w[s2] + cont * self.v[rs2] - self.v[rs]
         mag = np.abs(delta)
         if int(p[10]) == 1:
             mag = np.where(mag < 0.01, mag * 0.01 ** (0.88 - 1.0), mag**0.88)
@@ -204,7 +217,11 @@ class _Batch:
         grad = -probs
         grad[np.arange(len(a)), a] += 1.0
         self.wa[rs] += p[5] * u[:, None] * grad
-        self.v[rs] += p[6] * u
+        if p[12] == 1.0:  # per-action critics; v tracks Σ_j π_j Q_j for exploration
+            self.q[rs, a] += p[6] * u
+            self.v[rs] = _dot_rows(_softmax(self.wa[rs]), self.q[rs])
+        else:
+            self.v[rs] += p[6] * u
         self.vk[rs] += p[6] * (self.t.reward[s2] + cont[:, None] * self.vk[rs2] - self.vk[rs])
         self.refresh(rs)
 
@@ -281,7 +298,7 @@ def run_batched(
     steps_2d, returns_3d = out_steps.reshape(n, episodes), out_returns.reshape(n, episodes, n_k)
     return [
         RunResult(
-            steps_2d[r], returns_3d[r], out_greedy[r], agent_arrays(spec.algorithm, b.arrays(r))
+            steps_2d[r], returns_3d[r], out_greedy[r], agent_arrays(spec, b.arrays(r))
         )
         for r in range(n)
     ]

@@ -61,6 +61,7 @@ _moq_update = _pure.moq_update
 _mosarsa_update = _pure.mosarsa_update
 _gp_act = _pure.act_crisp
 _gp_update = _pure.update_crisp
+_gp_update_per_action = _pure.update_per_action_crisp
 
 
 @dataclass(frozen=True)
@@ -97,6 +98,7 @@ class LearnerSpec:
                 g.score_threshold,
                 float(g.value_function_code),
                 g.tie_tol,
+                float(g.structure_code),
             ]
         )
 
@@ -111,6 +113,7 @@ class LearnerSpec:
                 "value_function": g.value_function,
                 "exploration": g.exploration,
                 "score_threshold": g.score_threshold,
+                "structure": g.structure,
             }
         t = self.tabular
         return {"alpha": t.alpha, "gamma": t.gamma, "epsilon": t.epsilon, "tie_tol": t.tie_tol}
@@ -137,10 +140,13 @@ def init_arrays(n_states: int, n_actions: int, n_obj: int) -> dict[str, FloatArr
     }
 
 
-def agent_arrays(algorithm: str, arrays: dict[str, FloatArray]) -> dict[str, FloatArray]:
-    """The tables that make up a trained agent of ``algorithm``."""
+def agent_arrays(spec: LearnerSpec, arrays: dict[str, FloatArray]) -> dict[str, FloatArray]:
+    """The tables that make up a trained agent of ``spec``'s learner."""
     keys = {"q": ("q",), "sarsa": ("q",), "moq": ("qk",), "mosarsa": ("qk",)}
-    return {k: arrays[k] for k in keys.get(algorithm, ("w", "v", "vk"))}
+    picked = {k: arrays[k] for k in keys.get(spec.algorithm, ("w", "v", "vk"))}
+    if spec.algorithm == "gpfmorl" and spec.gpfmorl.structure == "per-action":
+        picked["qa"] = arrays["q"]  # the per-action critics
+    return picked
 
 
 @numba.njit(cache=True)
@@ -218,6 +224,10 @@ def _run(  # type: ignore[no-untyped-def]
                 _q_update(q, s, a, _dot(r, weights), s2, term, p[0], p[1])
             elif algo == 2:
                 _moq_update(qk, weights, s, a, r, s2, term, p[0], p[1], p[3])
+            elif algo == 4 and p[12] == 1.0:
+                _gp_update_per_action(
+                    w, q, v, vk, weights, s, a, r, s2, term, p[4], p[5], p[6], p[7], int(p[10])
+                )
             elif algo == 4:
                 _gp_update(w, v, vk, weights, s, a, r, s2, term, p[4], p[5], p[6], p[7], int(p[10]))
             elif term:
@@ -275,7 +285,7 @@ def run_single(
         returns,
         greedy,
     )
-    return RunResult(steps, returns, greedy, agent_arrays(spec.algorithm, tabs))
+    return RunResult(steps, returns, greedy, agent_arrays(spec, tabs))
 
 
 def run_threads(

@@ -65,7 +65,12 @@ def test_batched_runs_equal_single_runs(table, algorithm: str) -> None:  # type:
 
 
 @pytest.mark.parametrize(
-    "gp", [GpfmorlConfig(exploration="sample"), GpfmorlConfig(value_function="power")]
+    "gp",
+    [
+        GpfmorlConfig(exploration="sample"),
+        GpfmorlConfig(value_function="power"),
+        GpfmorlConfig(structure="per-action", actor_rate=0.003, critic_rate=0.005),
+    ],
 )
 def test_batched_gpfmorl_options_equal_single(table, gp: GpfmorlConfig) -> None:  # type: ignore[no-untyped-def]
     spec = LearnerSpec("gpfmorl", gpfmorl=gp)
@@ -74,7 +79,9 @@ def test_batched_gpfmorl_options_equal_single(table, gp: GpfmorlConfig) -> None:
     batched = run_batched(table, WEIGHTS, spec, 60, [np.random.default_rng(s) for s in seeds])
     for one, many in zip(singles, batched, strict=True):
         np.testing.assert_array_equal(one.steps, many.steps)
-        np.testing.assert_allclose(one.arrays["w"], many.arrays["w"], atol=1e-9)
+        assert one.arrays.keys() == many.arrays.keys()
+        for key in one.arrays:
+            np.testing.assert_allclose(one.arrays[key], many.arrays[key], atol=1e-9)
 
 
 _PLAIN = """
