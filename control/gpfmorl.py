@@ -48,8 +48,8 @@ __all__ = [
     "prospect_value",
     "softmax",
     "update_crisp",
-    "update_per_action_crisp",
     "update_fuzzy",
+    "update_per_action_crisp",
 ]
 
 FloatArray = npt.NDArray[np.float64]

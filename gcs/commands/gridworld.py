@@ -20,8 +20,8 @@ import numpy as np
 from control.gpfmorl import GpfmorlConfig
 from control.tabular import TabularConfig
 from gcs.errors import UsageError
-from sim.gridworld.learn import ALGORITHMS, LearnerSpec
 from gcs.output import check_output_dir
+from sim.gridworld.learn import ALGORITHMS, LearnerSpec
 from sim.gridworld.study import StudyConfig
 from sim.gridworld.world import GridWorldConfig, random_walk, windy_hill
 
@@ -33,9 +33,9 @@ __all__ = [
     "parse_weights",
     "positive_int",
     "register",
+    "set_arg",
     "setting_from_args",
     "study_config",
-    "set_arg",
     "world_args",
 ]
 
