@@ -114,4 +114,5 @@ def register_envs() -> None:
         ("helipad/WindyHill-v0", "sim.gridworld.env:make_windy_hill"),
     ):
         if env_id not in gym.registry:
-            gym.register(id=env_id, entry_point=entry)
+            # Vector rewards: the passive checker expects a scalar (MO-Gymnasium does the same).
+            gym.register(id=env_id, entry_point=entry, disable_env_checker=True)
