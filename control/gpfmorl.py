@@ -75,8 +75,13 @@ class GpfmorlConfig:
     tie_tol: float = 1e-9
     # "per-action": the published GPFRL layout, one critic per action (see module docs).
     structure: Literal["canonical", "per-action"] = "canonical"
+    # Initial critic value: 0 by default; an optimistic value (the largest return, 1 in the
+    # grid worlds) makes early TD errors negative for untried routes: directed exploration.
+    critic_init: float = 0.0
 
     def __post_init__(self) -> None:
+        if not math.isfinite(self.critic_init):
+            raise ValueError(f"critic_init must be a finite number, got {self.critic_init}")
         if self.structure not in STRUCTURES:
             raise ValueError(f"structure must be one of {STRUCTURES}, got {self.structure!r}")
         if not 0.0 <= self.gamma < 1.0:

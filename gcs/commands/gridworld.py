@@ -157,7 +157,7 @@ def _setting(args: argparse.Namespace) -> tuple[GridWorldConfig, tuple[float, ..
 
 def register(sub: Any) -> None:
     """Add ``helipad gridworld …`` to the CLI's sub-parsers."""
-    from gcs.commands import gridworld_agent, gridworld_bench, gridworld_study
+    from gcs.commands import gridworld_agent, gridworld_bench, gridworld_study, gridworld_sweep
 
     gw = sub.add_parser(
         "gridworld",
@@ -182,6 +182,7 @@ def register(sub: Any) -> None:
     gridworld_bench.add_args(bench_p)
     bench_p.set_defaults(handler=gridworld_bench.bench)
     gridworld_agent.register(gsub)
+    gridworld_sweep.register(gsub)
 
 
 def _solve(args: argparse.Namespace) -> int:

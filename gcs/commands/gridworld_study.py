@@ -26,7 +26,7 @@ from gcs.output import staged_output
 from sim.gridworld.study import StudyConfig, run_study
 from sim.gridworld.world import windy_hill
 
-__all__ = ["add_run_args", "compare", "render_markdown", "study", "verdict"]
+__all__ = ["add_run_args", "compare", "render_markdown", "run_configs", "study", "verdict"]
 
 COLUMNS = (
     "algorithm",
@@ -176,7 +176,7 @@ def _write(result: dict[str, Any], folder: Path, plots: bool) -> None:
         write_all(result, folder)
 
 
-def _run(cfgs: Sequence[StudyConfig], quiet: bool) -> list[dict[str, Any]]:
+def run_configs(cfgs: Sequence[StudyConfig], quiet: bool) -> list[dict[str, Any]]:
     total = sum(c.runs * len(c.algorithms) for c in cfgs)
     with _progress(total, quiet) as advance:
         return [run_study(c, time.perf_counter, advance) for c in cfgs]
@@ -188,7 +188,7 @@ def compare(args: argparse.Namespace) -> int:
     wtag = ",".join(f"{w:g}" for w in weights)
     out = output_dir(args, f"compare-{world.name}-wind{world.wind_prob:g}-w{wtag}")
     with staged_output(out) as stage:
-        (result,) = _run([cfg], quiet=args.json)
+        (result,) = run_configs([cfg], quiet=args.json)
         _write(result, stage, plots=not args.no_plots)
     if args.json:
         print(json.dumps(_summary(result), indent=1))
@@ -208,7 +208,7 @@ def study(args: argparse.Namespace) -> int:
     cfgs = [study_config(windy_hill(wind), weights, args) for wind, weights in STUDY_SETTINGS]
     out = output_dir(args, "study")
     with staged_output(out) as stage:
-        results = _run(cfgs, quiet=args.json)
+        results = run_configs(cfgs, quiet=args.json)
         for cfg, result in zip(cfgs, results, strict=True):
             _write(result, stage / _setting_dir(cfg), plots=not args.no_plots)
         (stage / "study.md").write_text(render_markdown(results))

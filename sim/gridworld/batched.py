@@ -93,7 +93,7 @@ class _Batch:
         self.q = np.zeros((rows, self.n_a))
         self.qk = np.zeros((rows, self.n_a, n_k))
         self.wa = np.zeros((rows, self.n_a))
-        self.v = np.zeros(rows)
+        self.v = np.full(rows, spec.gpfmorl.critic_init)
         self.vk = np.zeros((rows, n_k))
         self.r_w = _scalarise(table.reward, w)
         # Greedy action per (run, state), refreshed for each row whose values change.

@@ -114,6 +114,7 @@ class LearnerSpec:
                 "exploration": g.exploration,
                 "score_threshold": g.score_threshold,
                 "structure": g.structure,
+                "critic_init": g.critic_init,
             }
         t = self.tabular
         return {"alpha": t.alpha, "gamma": t.gamma, "epsilon": t.epsilon, "tie_tol": t.tie_tol}
@@ -129,13 +130,19 @@ class RunResult:
     arrays: dict[str, FloatArray]  # final agent tables
 
 
-def init_arrays(n_states: int, n_actions: int, n_obj: int) -> dict[str, FloatArray]:
-    """Zero-initialised tables for every learner (the unused ones cost nothing)."""
+def init_arrays(
+    n_states: int, n_actions: int, n_obj: int, spec: LearnerSpec | None = None
+) -> dict[str, FloatArray]:
+    """Initial tables for every learner (the unused ones cost nothing).
+
+    Everything starts at zero except GPFMORL's critic, which starts at ``critic_init``.
+    """
+    critic = spec.gpfmorl.critic_init if spec is not None else 0.0
     return {
         "q": np.zeros((n_states, n_actions)),
         "qk": np.zeros((n_states, n_actions, n_obj)),
         "w": np.zeros((n_states, n_actions)),
-        "v": np.zeros(n_states),
+        "v": np.full(n_states, critic),
         "vk": np.zeros((n_states, n_obj)),
     }
 
@@ -260,7 +267,7 @@ def run_single(
     w = np.ascontiguousarray(weights, dtype=np.float64)
     if w.shape != (n_obj,):
         raise ValueError(f"need {n_obj} weights for this world, got {w.shape[0]}")
-    tabs = arrays if arrays is not None else init_arrays(n_s, n_a, n_obj)
+    tabs = arrays if arrays is not None else init_arrays(n_s, n_a, n_obj, spec)
     steps = np.zeros(episodes, dtype=np.int64)
     returns = np.zeros((episodes, n_obj))
     greedy = np.zeros((episodes, n_s), dtype=np.int8)

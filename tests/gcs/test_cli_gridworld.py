@@ -207,3 +207,34 @@ def test_ci_runs_the_readme_test_command() -> None:
     ci = (root / ".ci" / "run").read_text()
     command = next(line.strip() for line in ci.splitlines() if "pytest" in line)
     assert command in readme
+
+
+def test_sweep_scores_every_grid_point(tmp_path: Path) -> None:
+    out = helipad(
+        "gridworld",
+        "sweep",
+        "--algorithm",
+        "gpfmorl",
+        "--grid",
+        "actor_rate=0.05,0.2",
+        "--grid",
+        "critic_init=0,1",
+        "--runs",
+        "2",
+        "--episodes",
+        "20",
+        "--json",
+        "--out",
+        str(tmp_path / "s"),
+    )
+    assert out.returncode == 0, out.stderr
+    record = json.loads(out.stdout)
+    assert len(record["points"]) == 4 and record["seed"] == 2000
+    means = [p["mean"] for p in record["points"]]
+    assert means == sorted(means, reverse=True)
+    for p in record["points"]:
+        assert len(p["converged"]) == 4
+        assert p["hyperparameters"]["actor_rate"] in (0.05, 0.2)
+    assert json.loads((tmp_path / "s" / "sweep.json").read_text()) == record
+    bad = helipad("gridworld", "sweep", "--algorithm", "q", "--grid", "alpha=0.1,x")
+    assert bad.returncode == 2 and "alpha" in bad.stderr

@@ -70,6 +70,7 @@ def test_batched_runs_equal_single_runs(table, algorithm: str) -> None:  # type:
         GpfmorlConfig(exploration="sample"),
         GpfmorlConfig(value_function="power"),
         GpfmorlConfig(structure="per-action", actor_rate=0.003, critic_rate=0.005),
+        GpfmorlConfig(loss_aversion=1.0, actor_rate=0.2, critic_rate=0.05, critic_init=1.0),
     ],
 )
 def test_batched_gpfmorl_options_equal_single(table, gp: GpfmorlConfig) -> None:  # type: ignore[no-untyped-def]
