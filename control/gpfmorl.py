@@ -41,13 +41,16 @@ __all__ = [
     "VALUE_FUNCTIONS",
     "GpfmorlConfig",
     "act_crisp",
+    "act_crisp_into",
     "act_fuzzy",
     "box_muller",
     "exploration_sigma",
     "policy_fuzzy",
     "prospect_value",
     "softmax",
+    "softmax_into",
     "update_crisp",
+    "update_crisp_into",
     "update_fuzzy",
     "update_per_action_crisp",
 ]
@@ -133,12 +136,24 @@ def exploration_sigma(value: float) -> float:
     return 1.0 / (1.0 + math.exp(x))
 
 
-def softmax(w_row: FloatArray) -> FloatArray:
-    """Numerically stable softmax of one rule's action weights."""
-    m = np.max(w_row)
-    e = np.exp(w_row - m)
-    out: FloatArray = e / np.sum(e)
+def softmax_into(w_row: FloatArray, out: FloatArray) -> FloatArray:
+    """Numerically stable softmax of one rule's action weights, written into ``out``."""
+    n = w_row.shape[0]
+    m = w_row[0]
+    for j in range(1, n):
+        m = max(m, w_row[j])
+    total = 0.0
+    for j in range(n):
+        out[j] = math.exp(w_row[j] - m)
+        total += out[j]
+    for j in range(n):
+        out[j] = out[j] / total
     return out
+
+
+def softmax(w_row: FloatArray) -> FloatArray:
+    """Softmax as a new array."""
+    return softmax_into(w_row, np.empty(w_row.shape[0]))
 
 
 def box_muller(u1: float, u2: float) -> tuple[float, float]:
@@ -156,8 +171,12 @@ def _choose(
     mode: int,
     threshold: float,
     tie_tol: float,
+    scores: FloatArray,
 ) -> int:
-    """Pick an action from policy probabilities: modifier (mode 0) or sampling (mode 1)."""
+    """Pick an action from policy probabilities: modifier (mode 0) or sampling (mode 1).
+
+    ``scores`` is scratch space of the same length as ``probs``.
+    """
     n = int(probs.shape[0])
     if mode == 1:
         acc = 0.0
@@ -167,7 +186,8 @@ def _choose(
                 return j
         return n - 1
     sigma = exploration_sigma(value)
-    scores = probs.copy()
+    for j in range(n):
+        scores[j] = probs[j]
     for j in range(0, n, 2):
         z0, z1 = box_muller(noise_u[j], noise_u[j + 1])
         scores[j] += sigma * z0
@@ -189,7 +209,27 @@ def act_crisp(
     tie_tol: float,
 ) -> int:
     """Behaviour action in crisp state ``s``; ``noise_u`` holds one uniform per action."""
-    return _choose(softmax(w[s]), v[s], u_act, noise_u, mode, threshold, tie_tol)
+    n_a = w.shape[1]
+    return act_crisp_into(
+        w, v, s, u_act, noise_u, mode, threshold, tie_tol, np.empty(n_a), np.empty(n_a)
+    )
+
+
+def act_crisp_into(
+    w: FloatArray,
+    v: FloatArray,
+    s: int,
+    u_act: float,
+    noise_u: FloatArray,
+    mode: int,
+    threshold: float,
+    tie_tol: float,
+    probs: FloatArray,
+    scores: FloatArray,
+) -> int:
+    """``act_crisp`` with scratch arrays for the probabilities and scores (no allocation)."""
+    softmax_into(w[s], probs)
+    return _choose(probs, v[s], u_act, noise_u, mode, threshold, tie_tol, scores)
 
 
 def update_crisp(
@@ -209,11 +249,48 @@ def update_crisp(
     power: int,
 ) -> float:
     """One GPFMORL step on a crisp state; returns the TD error δ (before u)."""
+    return update_crisp_into(
+        w,
+        v,
+        vk,
+        weights,
+        s,
+        a,
+        r,
+        s2,
+        terminal,
+        gamma,
+        actor_rate,
+        critic_rate,
+        loss_aversion,
+        power,
+        np.empty(w.shape[1]),
+    )
+
+
+def update_crisp_into(
+    w: FloatArray,
+    v: FloatArray,
+    vk: FloatArray,
+    weights: FloatArray,
+    s: int,
+    a: int,
+    r: FloatArray,
+    s2: int,
+    terminal: bool,
+    gamma: float,
+    actor_rate: float,
+    critic_rate: float,
+    loss_aversion: float,
+    power: int,
+    probs: FloatArray,
+) -> float:
+    """``update_crisp`` with a scratch array for the rule probabilities (no allocation)."""
     r_w = dot(weights, r)
     cont = 0.0 if terminal else gamma
     delta = r_w + cont * v[s2] - v[s]
     u = prospect_value(delta, loss_aversion, power)
-    probs = softmax(w[s])
+    softmax_into(w[s], probs)
     for j in range(w.shape[1]):
         grad = (1.0 if j == a else 0.0) - probs[j]
         w[s, j] += actor_rate * u * grad
@@ -277,7 +354,7 @@ def act_fuzzy(
 ) -> int:
     """Behaviour action for fuzzy features β(x)."""
     pi, _ = policy_fuzzy(w, beta)
-    return _choose(pi, dot(beta, v), u_act, noise_u, mode, threshold, tie_tol)
+    return _choose(pi, dot(beta, v), u_act, noise_u, mode, threshold, tie_tol, np.empty_like(pi))
 
 
 def update_fuzzy(

@@ -34,6 +34,7 @@ __all__ = [
     "q_update",
     "sarsa_update",
     "scalarised",
+    "scalarised_into",
 ]
 
 ALGORITHMS = ("q", "sarsa", "moq", "mosarsa")
@@ -99,16 +100,20 @@ def dot(x: FloatArray, y: FloatArray) -> float:
     return acc
 
 
-def scalarised(qk_s: FloatArray, weights: FloatArray) -> FloatArray:
-    """SQ(s, ·) = Σ_k w_k Q_k(s, ·) for one state's (A, K) slice."""
+def scalarised_into(qk_s: FloatArray, weights: FloatArray, out: FloatArray) -> FloatArray:
+    """SQ(s, ·) = Σ_k w_k Q_k(s, ·) for one state's (A, K) slice, written into ``out``."""
     n_a, n_k = qk_s.shape
-    out = np.zeros(n_a)
     for a in range(n_a):
         acc = 0.0
         for k in range(n_k):
             acc += weights[k] * qk_s[a, k]
         out[a] = acc
     return out
+
+
+def scalarised(qk_s: FloatArray, weights: FloatArray) -> FloatArray:
+    """SQ(s, ·) as a new array."""
+    return scalarised_into(qk_s, weights, np.zeros(qk_s.shape[0]))
 
 
 def q_update(

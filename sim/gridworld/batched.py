@@ -297,8 +297,6 @@ def run_batched(
         t += 1
     steps_2d, returns_3d = out_steps.reshape(n, episodes), out_returns.reshape(n, episodes, n_k)
     return [
-        RunResult(
-            steps_2d[r], returns_3d[r], out_greedy[r], agent_arrays(spec, b.arrays(r))
-        )
+        RunResult(steps_2d[r], returns_3d[r], out_greedy[r], agent_arrays(spec, b.arrays(r)))
         for r in range(n)
     ]

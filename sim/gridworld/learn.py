@@ -53,14 +53,14 @@ IntArray = npt.NDArray[np.int64]
 _pure = compile_pure(tb, gp)
 _argmax_ties = _pure.argmax_ties
 _dot = _pure.dot
-_scalarised = _pure.scalarised
 _epsilon_greedy = _pure.epsilon_greedy
 _q_update = _pure.q_update
 _sarsa_update = _pure.sarsa_update
 _moq_update = _pure.moq_update
 _mosarsa_update = _pure.mosarsa_update
-_gp_act = _pure.act_crisp
-_gp_update = _pure.update_crisp
+_scalarised_into = _pure.scalarised_into
+_gp_act = _pure.act_crisp_into
+_gp_update = _pure.update_crisp_into
 _gp_update_per_action = _pure.update_per_action_crisp
 
 
@@ -157,21 +157,22 @@ def agent_arrays(spec: LearnerSpec, arrays: dict[str, FloatArray]) -> dict[str, 
 
 
 @numba.njit(cache=True)
-def _act(algo, s, row, q, qk, weights, w, v, p):  # type: ignore[no-untyped-def]
+def _act(algo, s, row, q, qk, weights, w, v, p, buf1, buf2):  # type: ignore[no-untyped-def]
     if algo <= 1:
         return _epsilon_greedy(q[s], row[1], row[2], p[2], p[3])
     if algo <= 3:
-        return _epsilon_greedy(_scalarised(qk[s], weights), row[1], row[2], p[2], p[3])
-    return _gp_act(w, v, s, row[2], row[3:], int(p[8]), p[9], p[11])
+        sq = _scalarised_into(qk[s], weights, buf1)
+        return _epsilon_greedy(sq, row[1], row[2], p[2], p[3])
+    return _gp_act(w, v, s, row[2], row[3:], int(p[8]), p[9], p[11], buf1, buf2)
 
 
 @numba.njit(cache=True)
-def _greedy_row(algo, q, qk, weights, w, out, tie_tol):  # type: ignore[no-untyped-def]
+def _greedy_row(algo, q, qk, weights, w, out, tie_tol, buf):  # type: ignore[no-untyped-def]
     for s in range(out.shape[0]):
         if algo <= 1:
             vals = q[s]
         elif algo <= 3:
-            vals = _scalarised(qk[s], weights)
+            vals = _scalarised_into(qk[s], weights, buf)
         else:
             vals = w[s]
         out[s] = _argmax_ties(vals, 0.0, tie_tol)
@@ -202,6 +203,8 @@ def _run(  # type: ignore[no-untyped-def]
     n_obj = reward.shape[1]
     n_k = cum_prob.shape[2]
     row = np.empty(7)
+    buf1 = np.empty(q.shape[1])
+    buf2 = np.empty(q.shape[1])
     for ep in range(episodes):
         s = start
         steps = 0
@@ -211,7 +214,7 @@ def _run(  # type: ignore[no-untyped-def]
         while True:
             for j in range(7):
                 row[j] = rng.random()
-            a = _act(algo, s, row, q, qk, weights, w, v, p)
+            a = _act(algo, s, row, q, qk, weights, w, v, p, buf1, buf2)
             if pending:  # SARSA-style: (ps, pa) → s, now that a' = a is known
                 if algo == 1:
                     _sarsa_update(q, ps, pa, _dot(reward[s], weights), s, a, False, p[0], p[1])
@@ -236,7 +239,9 @@ def _run(  # type: ignore[no-untyped-def]
                     w, q, v, vk, weights, s, a, r, s2, term, p[4], p[5], p[6], p[7], int(p[10])
                 )
             elif algo == 4:
-                _gp_update(w, v, vk, weights, s, a, r, s2, term, p[4], p[5], p[6], p[7], int(p[10]))
+                _gp_update(
+                    w, v, vk, weights, s, a, r, s2, term, p[4], p[5], p[6], p[7], int(p[10]), buf1
+                )
             elif term:
                 if algo == 1:
                     _sarsa_update(q, s, a, _dot(r, weights), s2, 0, True, p[0], p[1])
@@ -250,7 +255,7 @@ def _run(  # type: ignore[no-untyped-def]
             if term or steps >= step_cap:
                 break
         out_steps[ep] = steps
-        _greedy_row(algo, q, qk, weights, w, out_greedy[ep], p[3])
+        _greedy_row(algo, q, qk, weights, w, out_greedy[ep], p[3], buf1)
 
 
 def run_single(
