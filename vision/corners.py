@@ -1,0 +1,136 @@
+"""Sub-pixel corners of a decoded square fiducial.
+
+The corners OpenCV returns come from a polygon fitted to a thresholded contour: off by up
+to a pixel, and by several at the blunt corners of a marker seen at a shallow angle, where
+a corner detector cannot tell along which edge to slide. So for markers big enough, each
+of the four outer edges is located instead: at points along its middle 70 %, the image is
+sampled across the edge and the point half-way from its dark to its light level found
+to a fraction of a pixel; a line is fitted through those points, and neighbouring lines
+meet at the corners.
+The profiles stay within half a code cell of the edge, inside the black border on one side
+and the white quiet zone on the other. Small markers fall back to ``cornerSubPix``.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["quad_area", "quad_side", "refine_corners"]
+
+_EDGE_REFINE_FROM_PX = 16.0  # narrower markers have too few edge pixels for line fitting
+_STEP_PX = 0.25  # sampling step across an edge
+_SUBPIX_CRITERIA = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 30, 0.01)
+_NEXT = [1, 2, 3, 0]
+
+
+def quad_side(quad: NDArray[np.float64]) -> float:
+    """Mean side length of a 4x2 quadrilateral."""
+    d = quad[_NEXT] - quad
+    return float(np.sqrt(d[:, 0] ** 2 + d[:, 1] ** 2).mean())
+
+
+def quad_area(quad: NDArray[np.float64]) -> float:
+    """Area of a 4x2 quadrilateral (shoelace formula, either orientation)."""
+    x, y = quad[:, 0], quad[:, 1]
+    return 0.5 * abs(float(x @ y[_NEXT] - y @ x[_NEXT]))
+
+
+def refine_corners(grey: NDArray[np.uint8], quad: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Refined corners (4x2) of a dark square on a light quiet zone; the input if refining
+    fails or would move a corner implausibly far."""
+    widths = _widths(quad)
+    cell = float(widths.min()) / 6.0
+    if cell * 6.0 >= _EDGE_REFINE_FROM_PX:
+        refined = _from_edges(grey, quad, widths / 6.0)
+        if refined is not None:
+            return refined
+    return _subpix(grey, quad, cell)
+
+
+def _widths(quad: NDArray[np.float64]) -> NDArray[np.float64]:
+    """For each edge k (corner k to k+1), the quad's extent perpendicular to it."""
+    d = quad[_NEXT] - quad
+    unit = d / np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-9)[:, None]
+    normal = np.column_stack([-unit[:, 1], unit[:, 0]])
+    far = (quad[[2, 3, 0, 1]] + quad[[3, 0, 1, 2]]) / 2.0 - quad  # to the opposite edge
+    return np.asarray(np.abs(np.sum(far * normal, axis=1)), dtype=np.float64)
+
+
+def _from_edges(
+    grey: NDArray[np.uint8], quad: NDArray[np.float64], cells: NDArray[np.float64]
+) -> NDArray[np.float64] | None:
+    """All four edges at once: sample profiles, find half-way points, fit lines, meet."""
+    a, b = quad, quad[_NEXT]
+    length = np.hypot(*(b - a).T)
+    along = (b - a) / np.maximum(length, 1e-9)[:, None]
+    normal = np.column_stack([along[:, 1], -along[:, 0]])
+    outward = np.sign(np.sum(normal * ((a + b) / 2 - quad.mean(axis=0)), axis=1))
+    normal *= np.where(outward == 0, 1.0, outward)[:, None]  # dark (inside) to light
+    reach = float(np.clip(0.45 * cells.min(), 1.0, 6.0))
+    offsets = np.arange(-reach, reach + 1e-9, _STEP_PX)
+    count = int(np.clip(length.min() / 3, 6, 24))
+    t = np.linspace(0.15, 0.85, count)
+    stations = a[:, None, :] + t[None, :, None] * (b - a)[:, None, :]  # 4 x n x 2
+    pts = stations[:, :, None, :] + offsets[None, None, :, None] * normal[:, None, None, :]
+    flat = pts.reshape(4 * count, len(offsets), 2).astype(np.float32)
+    profile = np.asarray(cv2.remap(grey, flat[..., 0], flat[..., 1], cv2.INTER_LINEAR), np.float64)
+    lo, hi = profile.min(axis=1), profile.max(axis=1)
+    level = (lo + hi) / 2.0
+    first = np.argmax(profile >= level[:, None], axis=1)  # first reaching half-way up
+    ok = (first > 0) & (hi - lo > 10.0) & (profile[:, -1] > profile[:, 0])
+    rows = np.arange(len(first))
+    j = np.maximum(first, 1)
+    below, over = profile[rows, j - 1], profile[rows, j]
+    frac = np.clip((level - below) / np.maximum(over - below, 1e-9), 0.0, 1.0)
+    where = offsets[j - 1] + frac * _STEP_PX
+    edge = stations.reshape(-1, 2) + where[:, None] * np.repeat(normal, count, axis=0)
+    lines = []
+    for k in range(4):
+        sel = ok[k * count : (k + 1) * count]
+        if int(sel.sum()) < 4:
+            return None
+        lines.append(_fit_line(edge[k * count : (k + 1) * count][sel]))
+    corners = np.array([_intersect(lines[(k + 3) % 4], lines[k]) for k in range(4)])
+    limit = max(1.5, 0.5 * float(cells.min()))
+    if not np.all(np.isfinite(corners)) or np.any(np.hypot(*(corners - quad).T) > 3 * limit):
+        return None
+    return corners
+
+
+def _fit_line(pts: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Total least squares: the centroid and the principal direction of 2-D points."""
+    centre = pts.mean(axis=0)
+    d = pts - centre
+    sxx, syy, sxy = float(d[:, 0] @ d[:, 0]), float(d[:, 1] @ d[:, 1]), float(d[:, 0] @ d[:, 1])
+    angle = 0.5 * np.arctan2(2.0 * sxy, sxx - syy)
+    return centre, np.array([np.cos(angle), np.sin(angle)])
+
+
+def _intersect(
+    p: tuple[NDArray[np.float64], NDArray[np.float64]],
+    q: tuple[NDArray[np.float64], NDArray[np.float64]],
+) -> NDArray[np.float64]:
+    (p0, pd), (q0, qd) = p, q
+    det = float(qd[0] * pd[1] - pd[0] * qd[1])
+    if abs(det) < 1e-9:
+        return np.full(2, np.nan)
+    r = q0 - p0
+    s = float(qd[0] * r[1] - qd[1] * r[0]) / det
+    return np.asarray(p0 + s * pd, dtype=np.float64)
+
+
+def _subpix(grey: NDArray[np.uint8], pts: NDArray[np.float64], cell: float) -> NDArray[np.float64]:
+    half = 1 if cell < 2.8 else min(6, max(2, round(0.3 * cell)))
+    h, w = grey.shape
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    if lo[0] < half + 1 or lo[1] < half + 1 or hi[0] > w - half - 2 or hi[1] > h - half - 2:
+        return pts
+    start = pts.astype(np.float32).reshape(-1, 1, 2)
+    refined = cv2.cornerSubPix(grey, start, (half, half), (-1, -1), _SUBPIX_CRITERIA)
+    out = np.asarray(refined, dtype=np.float64).reshape(4, 2)
+    # a corner that wandered off by more than a cell is not refined, it is lost: keep the raw one
+    bad = np.hypot(*(out - pts).T) > max(1.5, cell)
+    out[bad] = pts[bad]
+    return out

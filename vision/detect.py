@@ -1,0 +1,382 @@
+"""Find the helipad in frames: detection, tracking between frames and temporal gating.
+
+``PadDetector.detect`` looks at one frame on its own: a search of the whole frame at half
+resolution, then at full resolution if that finds nothing. ``PadDetector.update`` tracks:
+it searches first where the pad should be (the last detection moved by its velocity, with
+a margin, scaled so the fiducials are a few dozen pixels wide), and falls back to the
+whole frame when the track is lost. A detection that jumps further or grows faster than
+the gate allows is rejected, unless the same new position is confirmed over a few frames.
+
+Conventions: pixels as in OpenCV (x right, y down, the top-left pixel's centre at (0, 0));
+``offset`` is the pad centre relative to the image centre, scaled so the image edges are
+at -1 and +1 (x right, y down) and clipped to [-1, 1].
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
+from typing import Any
+
+import cv2
+import numpy as np
+from numpy.typing import NDArray
+
+from vision.camera import CameraModel
+from vision.corners import quad_area, quad_side
+from vision.fiducials import FiducialObservation, FiducialSearch, Rect, as_frame
+from vision.marker import PadLayout, helipad_layout
+from vision.pose import PadEstimate, PadPose, estimate_pad, top_fiducials_px
+
+__all__ = [
+    "Detection",
+    "DetectorConfig",
+    "FiducialObservation",
+    "PadDetector",
+    "PadPose",
+    "detect_frames",
+    "detect_pad",
+    "detection_to_dict",
+    "draw_detection",
+]
+
+
+@dataclass(frozen=True)
+class DetectorConfig:
+    """Tuning of the search, the tracker and the gate."""
+
+    cold_scale: float = 0.5  # coarsest whole-frame pass (then twice as fine, up to full)
+    target_side_px: float = 40.0  # tracked fiducials are decoded at about this width
+    roi_margin: float = 0.35  # the tracking ROI grows by this fraction of its size per side
+    roi_margin_px: float = 12.0  # ... plus this, per frame since the pad was last seen
+    max_lost_frames: int = 5  # frames without the pad before the track is forgotten
+    gate_px: float = 20.0  # the centre may move this far from the prediction per frame ...
+    gate_fraction: float = 0.5  # ... plus this fraction of the pad's size
+    max_scale_change: float = 1.6  # the pad's size may change by this factor per frame
+    confirm_frames: int = 3  # frames a gated-out detection must persist to replace the track
+    min_fiducial_confidence: float = 0.5  # per fiducial: OpenCV's decoding x context check
+    tolerance_px: float = 3.0  # layout consistency: allowed corner error ...
+    tolerance_fraction: float = 0.15  # ... plus this fraction of the fiducial's side
+
+    def __post_init__(self) -> None:
+        if not 0.1 <= self.cold_scale <= 1.0:
+            raise ValueError(f"cold_scale must be in [0.1, 1], got {self.cold_scale}")
+        if self.target_side_px < 12.0:
+            raise ValueError(f"target_side_px must be >= 12 px, got {self.target_side_px}")
+        if self.max_scale_change <= 1.0:
+            raise ValueError(f"max_scale_change must exceed 1, got {self.max_scale_change}")
+        if self.max_lost_frames < 0 or self.confirm_frames < 1:
+            raise ValueError("max_lost_frames must be >= 0 and confirm_frames >= 1")
+        if not 0.0 <= self.min_fiducial_confidence <= 1.0:
+            raise ValueError("min_fiducial_confidence must be in [0, 1]")
+
+
+@dataclass(frozen=True)
+class Detection:
+    """The pad in one frame.
+
+    ``confidence`` is the fiducials' mean decoding confidence (OpenCV's, capped by how well
+    their surroundings match the art), divided by 1 + the layout fit's RMS residual in px,
+    scaled down for fiducials under 24 px, and halved when only walls placed the pad
+    through a nominal camera. ``pose`` is the pad frame in the camera frame
+    (x_cam = R(rvec) x_pad + tvec, metres); its ``distance_m`` is camera to pad centre.
+    """
+
+    center_px: tuple[float, float]
+    corners_px: tuple[tuple[float, float], ...]  # TL, TR, BR, BL of the printed art
+    ids: tuple[int, ...]
+    faces: tuple[str, ...]  # "top" and/or wall names
+    area_px: float  # area of the projected pad quadrilateral (may exceed the frame)
+    offset: tuple[float, float]  # centre offset from the image centre, each in [-1, 1]
+    confidence: float  # in [0, 1]
+    pose: PadPose | None  # when the camera's intrinsics are known
+    fiducials: tuple[FiducialObservation, ...]
+    image_size: tuple[int, int]  # width, height
+
+    @property
+    def corners(self) -> NDArray[np.float64]:
+        return np.array(self.corners_px, dtype=np.float64)
+
+    @property
+    def size_px(self) -> float:
+        return math.sqrt(self.area_px)
+
+
+@dataclass
+class _Track:
+    last: Detection | None = None
+    velocity: tuple[float, float] = (0.0, 0.0)
+    lost: int = 0
+    pending: Detection | None = None
+    pending_count: int = 0
+
+
+class PadDetector:
+    """Detects (``detect``) or tracks (``update``) the pad; holds only the track state."""
+
+    def __init__(
+        self,
+        layout: PadLayout | None = None,
+        camera: CameraModel | None = None,
+        config: DetectorConfig = DetectorConfig(),
+    ) -> None:
+        self.layout = layout if layout is not None else helipad_layout()
+        self.camera = camera
+        self.config = config
+        self._search = FiducialSearch(self.layout)
+        self._track = _Track()
+
+    def reset(self) -> None:
+        """Forget the track."""
+        self._track = _Track()
+
+    def detect(self, frame: NDArray[np.uint8]) -> Detection | None:
+        """The pad in this frame alone, or None; does not touch the track."""
+        frame = as_frame(frame)
+        return self._cold(frame)
+
+    def update(self, frame: NDArray[np.uint8]) -> Detection | None:
+        """Track the pad into this frame; None when it is not found or gated out."""
+        frame = as_frame(frame)
+        track, cfg = self._track, self.config
+        tracking = track.last is not None and track.lost <= cfg.max_lost_frames
+        found = self._in_roi(frame) if tracking else None
+        passed = found is not None and self._gate_ok(found)
+        if not passed:
+            found = self._cold(frame)
+            passed = found is not None and self._gate_ok(found)
+        if found is None:
+            track.lost += 1
+            return None
+        if not passed:
+            return self._contradiction(found)
+        self._accept(found)
+        return found
+
+    # -- searches ------------------------------------------------------------------------
+
+    def _cold(self, frame: NDArray[np.uint8]) -> Detection | None:
+        h, w = frame.shape[:2]
+        full = (0, 0, w, h)
+        scales, scale = [1.0], 1.0
+        while scale / 2.0 >= self.config.cold_scale - 1e-9:  # coarse to fine, e.g. 1/2, 1
+            scale /= 2.0
+            scales.insert(0, scale)
+        for scale in scales:
+            if scale < 1.0 and min(w, h) * scale < 64:
+                continue  # small frames are searched at full resolution only
+            det = self._estimate(frame, self._search.find(frame, full, scale))
+            if det is not None:
+                return det
+        return None
+
+    def _in_roi(self, frame: NDArray[np.uint8]) -> Detection | None:
+        last = self._track.last
+        assert last is not None
+        rect, scale = self._predict_roi(last, frame.shape[1], frame.shape[0])
+        return self._estimate(frame, self._search.find(frame, rect, scale, sized=True))
+
+    def _predict_roi(self, last: Detection, w: int, h: int) -> tuple[Rect, float]:
+        """Search around one fiducial: the largest seen last time that should still be
+        wholly in view, else the largest of the pad's face that should be."""
+        cfg, steps = self.config, self._track.lost + 1
+        shift = np.array(self._track.velocity) * steps
+        seen = {f.marker_id: f.corners + shift for f in last.fiducials}
+        predicted = {k: v + shift for k, v in top_fiducials_px(self.layout, last.corners).items()}
+        target = _largest_in_view(seen, w, h)
+        if target is None:
+            target = _largest_in_view(predicted, w, h)
+        quad = target if target is not None else np.vstack(list(seen.values()))
+        lo, hi = quad.min(axis=0), quad.max(axis=0)
+        margin = cfg.roi_margin * (hi - lo) + cfg.roi_margin_px * steps
+        x0, y0 = np.floor(np.maximum(lo - margin, 0)).astype(int)
+        x1, y1 = np.ceil(np.minimum(hi + margin + 1, [w, h])).astype(int)
+        side = quad_side(target) if target is not None else max(f.side_px for f in last.fiducials)
+        scale = min(2.0, max(0.02, cfg.target_side_px / max(side, 1.0)))
+        return (int(x0), int(y0), max(int(x1), int(x0) + 1), max(int(y1), int(y0) + 1)), scale
+
+    def _estimate(
+        self, frame: NDArray[np.uint8], observations: list[FiducialObservation]
+    ) -> Detection | None:
+        good = [o for o in observations if o.confidence >= self.config.min_fiducial_confidence]
+        if not good:
+            return None
+        h, w = frame.shape[:2]
+        camera = self.camera.scaled_to(w, h) if self.camera is not None else None
+        est = estimate_pad(
+            good,
+            self.layout,
+            (w, h),
+            camera,
+            self.config.tolerance_px,
+            self.config.tolerance_fraction,
+        )
+        return None if est is None else _detection(est, (w, h), camera is not None)
+
+    # -- gating ----------------------------------------------------------------------------
+
+    def _gate_ok(self, det: Detection) -> bool:
+        track, cfg = self._track, self.config
+        last = track.last
+        if last is None or track.lost > cfg.max_lost_frames:
+            return True
+        steps = track.lost + 1
+        predicted = np.array(last.center_px) + np.array(track.velocity) * steps
+        radius = cfg.gate_px * steps + cfg.gate_fraction * last.size_px * steps
+        jump = math.hypot(det.center_px[0] - predicted[0], det.center_px[1] - predicted[1])
+        growth = det.size_px / max(last.size_px, 1e-6)
+        limit = cfg.max_scale_change**steps
+        return jump <= radius and 1.0 / limit <= growth <= limit
+
+    def _contradiction(self, det: Detection) -> Detection | None:
+        """A detection the gate rejects; after enough agreeing frames it becomes the track."""
+        track, cfg = self._track, self.config
+        track.lost += 1
+        agrees = track.pending is not None and _close(track.pending, det, cfg)
+        track.pending_count = track.pending_count + 1 if agrees else 1
+        track.pending = det
+        if track.pending_count < cfg.confirm_frames:
+            return None
+        self.reset()
+        self._accept(det)
+        return det
+
+    def _accept(self, det: Detection) -> None:
+        track = self._track
+        if track.last is not None and track.lost <= self.config.max_lost_frames:
+            steps = track.lost + 1
+            step = (np.array(det.center_px) - np.array(track.last.center_px)) / steps
+            v = 0.5 * np.array(track.velocity) + 0.5 * step
+            track.velocity = (float(v[0]), float(v[1]))
+        else:
+            track.velocity = (0.0, 0.0)
+        track.last, track.lost, track.pending, track.pending_count = det, 0, None, 0
+
+
+def detect_pad(
+    frame: NDArray[np.uint8],
+    camera: CameraModel | None = None,
+    layout: PadLayout | None = None,
+) -> Detection | None:
+    """The pad in one frame, or None (builds a detector each call; keep one to go faster)."""
+    return PadDetector(layout, camera).detect(frame)
+
+
+def detect_frames(
+    frames: Iterable[NDArray[np.uint8]],
+    camera: CameraModel | None = None,
+    layout: PadLayout | None = None,
+    config: DetectorConfig = DetectorConfig(),
+    track: bool = True,
+) -> Iterator[dict[str, Any]]:
+    """One JSON-able dict per frame (see ``detection_to_dict``), tracking across frames."""
+    detector = PadDetector(layout, camera, config)
+    for index, frame in enumerate(frames):
+        det = detector.update(frame) if track else detector.detect(frame)
+        yield detection_to_dict(det, index)
+
+
+def detection_to_dict(det: Detection | None, frame_index: int | None = None) -> dict[str, Any]:
+    """Fields: frame, found, center_px, corners_px, ids, faces, area_px, offset, confidence,
+    pose {rvec, tvec, distance_m, reprojection_error_px} (only with intrinsics)."""
+    out: dict[str, Any] = {} if frame_index is None else {"frame": frame_index}
+    if det is None:
+        out["found"] = False
+        return out
+    out.update(
+        found=True,
+        center_px=[round(v, 3) for v in det.center_px],
+        corners_px=[[round(x, 3), round(y, 3)] for x, y in det.corners_px],
+        ids=list(det.ids),
+        faces=list(det.faces),
+        area_px=round(det.area_px, 1),
+        offset=[round(v, 4) for v in det.offset],
+        confidence=round(det.confidence, 3),
+    )
+    if det.pose is not None:
+        out["pose"] = {
+            "rvec": [round(v, 5) for v in det.pose.rvec],
+            "tvec": [round(v, 4) for v in det.pose.tvec],
+            "distance_m": round(det.pose.distance_m, 4),
+            "reprojection_error_px": round(det.pose.reprojection_error_px, 3),
+        }
+    return out
+
+
+def draw_detection(frame: NDArray[np.uint8], det: Detection | None) -> NDArray[np.uint8]:
+    """A BGR copy of the frame with the pad outline, fiducials, centre and ids drawn on."""
+    frame = as_frame(frame)
+    if frame.ndim == 2 or frame.shape[2] == 1:
+        out = cv2.cvtColor(np.ascontiguousarray(frame), cv2.COLOR_GRAY2BGR)
+    elif frame.shape[2] == 4:
+        out = cv2.cvtColor(np.ascontiguousarray(frame), cv2.COLOR_BGRA2BGR)
+    else:
+        out = frame.copy()
+    if det is None:
+        cv2.putText(out, "no pad", (4, 16), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 255), 1)
+        return np.asarray(out, dtype=np.uint8)
+    shift = 4  # fixed-point bits for sub-pixel drawing
+    for fid in det.fiducials:
+        pts = np.round(fid.corners * (1 << shift)).astype(np.int32)
+        cv2.polylines(out, [pts], True, (255, 128, 0), 1, cv2.LINE_AA, shift)
+    pad = np.round(det.corners * (1 << shift)).astype(np.int32)
+    cv2.polylines(out, [pad], True, (0, 255, 0), 2, cv2.LINE_AA, shift)
+    cx, cy = (round(v * (1 << shift)) for v in det.center_px)
+    cv2.drawMarker(out, (cx >> shift, cy >> shift), (0, 0, 255), cv2.MARKER_CROSS, 12, 2)
+    label = f"ids {list(det.ids)} conf {det.confidence:.2f}"
+    if det.pose is not None:
+        label += f" d {det.pose.distance_m:.2f} m"
+    cv2.putText(out, label, (4, 16), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 255, 0), 1)
+    return np.asarray(out, dtype=np.uint8)
+
+
+def _detection(est: PadEstimate, image_size: tuple[int, int], with_pose: bool) -> Detection:
+    w, h = image_size
+    cx, cy = est.center_px
+    offset = (
+        float(np.clip((cx + 0.5 - w / 2) / (w / 2), -1.0, 1.0)),
+        float(np.clip((cy + 0.5 - h / 2) / (h / 2), -1.0, 1.0)),
+    )
+    inliers = est.inliers
+    decode = sum(o.confidence for o in inliers) / len(inliers)
+    largest = max(o.side_px for o in inliers)
+    confidence = decode / (1.0 + est.fit_error_px) * min(1.0, largest / 24.0)
+    if not any(o.face == "top" for o in inliers) and not with_pose:
+        confidence *= 0.5  # placed through a nominal camera
+    faces = tuple(dict.fromkeys(o.face for o in sorted(inliers, key=lambda o: o.face != "top")))
+    return Detection(
+        center_px=(float(cx), float(cy)),
+        corners_px=tuple((float(x), float(y)) for x, y in est.corners_px),
+        ids=tuple(sorted(o.marker_id for o in inliers)),
+        faces=faces,
+        area_px=quad_area(est.corners_px),
+        offset=offset,
+        confidence=float(np.clip(confidence, 0.0, 1.0)),
+        pose=est.pose if with_pose else None,
+        fiducials=tuple(sorted(inliers, key=lambda o: o.marker_id)),
+        image_size=(w, h),
+    )
+
+
+def _largest_in_view(
+    quads: dict[int, NDArray[np.float64]], w: int, h: int, min_side_px: float = 10.0
+) -> NDArray[np.float64] | None:
+    """The largest quad lying wholly inside the image with a margin, if any."""
+    best: tuple[float, NDArray[np.float64]] | None = None
+    for quad in quads.values():
+        side = quad_side(quad)
+        margin = 2.0 + 0.1 * side
+        lo, hi = quad.min(axis=0), quad.max(axis=0)
+        inside = lo[0] >= margin and lo[1] >= margin and hi[0] <= w - 1 - margin
+        inside = inside and hi[1] <= h - 1 - margin
+        if inside and side >= min_side_px and (best is None or side > best[0]):
+            best = (side, quad)
+    return None if best is None else best[1]
+
+
+def _close(a: Detection, b: Detection, cfg: DetectorConfig) -> bool:
+    jump = math.hypot(a.center_px[0] - b.center_px[0], a.center_px[1] - b.center_px[1])
+    growth = b.size_px / max(a.size_px, 1e-6)
+    within = cfg.gate_px + cfg.gate_fraction * a.size_px
+    return jump <= within and 1.0 / cfg.max_scale_change <= growth <= cfg.max_scale_change
