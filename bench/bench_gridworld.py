@@ -60,7 +60,7 @@ def main() -> None:
     from gcs.commands.gridworld_bench import measure
 
     quick = "--quick" in sys.argv
-    runs, batch, episodes = (5, 256, 50) if quick else (40, 2048, 300)
+    runs, batch, episodes = (5, 256, 50) if quick else (40, 1024, 300)
     rates = measure(runs=runs, batch=batch, episodes=episodes)
     plain = plain_python_rates(["moq", "gpfmorl"])
     print(f"## Grid-world learners ({time.strftime('%Y-%m-%d')}, {os.cpu_count()} cores)\n")

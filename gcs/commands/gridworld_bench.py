@@ -31,7 +31,7 @@ __all__ = ["add_args", "bench", "measure"]
 
 def add_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--runs", type=positive_int, default=20, help="runs timed one at a time")
-    p.add_argument("--batch", type=positive_int, default=2048, help="runs stepped together")
+    p.add_argument("--batch", type=positive_int, default=1024, help="runs stepped together")
     p.add_argument("--episodes", type=positive_int, default=100, help="episodes per run")
     p.add_argument("--json", action="store_true", help="print {learner: {steps_per_s, …}}")
 

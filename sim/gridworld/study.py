@@ -76,10 +76,11 @@ def convergence(values: FloatArray, v_star: float, tolerance: float) -> npt.NDAr
 
 
 def _band(x: FloatArray) -> dict[str, list[float]]:
+    """Per-episode mean and 10th–90th percentile band over runs (6 decimals)."""
     return {
-        "mean": np.mean(x, axis=0).tolist(),
-        "lo": np.percentile(x, 10, axis=0).tolist(),
-        "hi": np.percentile(x, 90, axis=0).tolist(),
+        "mean": np.round(np.mean(x, axis=0), 6).tolist(),
+        "lo": np.round(np.percentile(x, 10, axis=0), 6).tolist(),
+        "hi": np.round(np.percentile(x, 90, axis=0), 6).tolist(),
     }
 
 
