@@ -1,9 +1,11 @@
 """``helipad gridworld``: solve the thesis's grid worlds exactly, compare the learners, bench.
 
-helipad gridworld solve   --world windy-hill --wind 0.1 --weights 1,1,1 [--json]
-helipad gridworld compare --world windy-hill --wind 0.2 --runs 100 --episodes 300 --seed 0
-helipad gridworld study   [--out DIR]   (the four settings of the thesis comparison)
-helipad gridworld bench   [--json]
+helipad gridworld solve    --world windy-hill --wind 0.1 --weights 1,1,1 [--json]
+helipad gridworld compare  --world windy-hill --wind 0.2 --runs 100 --episodes 300 --seed 0
+helipad gridworld study    [--out DIR]   (the four settings of the thesis comparison)
+helipad gridworld sweep    --algorithm A --grid FIELD=V1,V2 …   (tuning on other seeds)
+helipad gridworld train    --algorithm A --out FILE ; helipad gridworld evaluate FILE
+helipad gridworld bench    [--json]
 """
 
 from __future__ import annotations
@@ -91,7 +93,7 @@ def _spec_with(algo: str, fields: dict[str, str]) -> LearnerSpec:
         if name not in known:
             raise UsageError(f"{algo} has no setting {name!r}; known: {', '.join(known)}")
         try:
-            values[name] = known[name](text)
+            values[name] = _parse_value(known[name], text)
         except ValueError:
             raise UsageError(
                 f"{algo}.{name} must be a {known[name].__name__}, got {text!r}"
@@ -103,6 +105,14 @@ def _spec_with(algo: str, fields: dict[str, str]) -> LearnerSpec:
     if isinstance(cfg, GpfmorlConfig):
         return LearnerSpec(algo, gpfmorl=cfg)
     return LearnerSpec(algo, tabular=cfg)
+
+
+def _parse_value(kind: type, text: str) -> object:
+    if kind is bool:
+        if text.lower() not in ("true", "false", "1", "0"):
+            raise ValueError(text)
+        return text.lower() in ("true", "1")
+    return kind(text)
 
 
 def make_world(name: str, wind: float | None) -> GridWorldConfig:
@@ -150,7 +160,8 @@ def world_args(p: argparse.ArgumentParser) -> None:
     )
 
 
-def _setting(args: argparse.Namespace) -> tuple[GridWorldConfig, tuple[float, ...]]:
+def setting_from_args(args: argparse.Namespace) -> tuple[GridWorldConfig, tuple[float, ...]]:
+    """The world and weights named by ``--world``, ``--wind`` and ``--weights``."""
     world = make_world(args.world, args.wind)
     return world, parse_weights(args.weights, world.n_objectives, args.world)
 
@@ -176,7 +187,7 @@ def register(sub: Any) -> None:
     gridworld_study.add_run_args(cmp_p)
     cmp_p.set_defaults(handler=gridworld_study.compare)
     study_p = gsub.add_parser("study", help="the thesis comparison: four Windy Hill settings")
-    gridworld_study.add_run_args(study_p, study=True)
+    gridworld_study.add_run_args(study_p)
     study_p.set_defaults(handler=gridworld_study.study)
     bench_p = gsub.add_parser("bench", help="environment steps per second of each learner")
     gridworld_bench.add_args(bench_p)
@@ -189,7 +200,7 @@ def _solve(args: argparse.Namespace) -> int:
     from sim.gridworld.solver import solve
     from sim.gridworld.world import build_table
 
-    world, weights = _setting(args)
+    world, weights = setting_from_args(args)
     sol = solve(build_table(world), np.asarray(weights))
     if args.json:
         print(
@@ -211,10 +222,6 @@ def _solve(args: argparse.Namespace) -> int:
         print(f"V*(start {world.start}) = {sol.value_at_start:.4f}")
         print(f"optimal path ({sol.moves} moves): {'-'.join(str(s) for s in sol.path)}")
     return 0
-
-
-def setting_from_args(args: argparse.Namespace) -> tuple[GridWorldConfig, tuple[float, ...]]:
-    return _setting(args)
 
 
 def output_dir(args: argparse.Namespace, default: str) -> Path:

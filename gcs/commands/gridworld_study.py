@@ -38,9 +38,11 @@ COLUMNS = (
     "boundary hits",
     "wall s",
 )
+# The same columns, short enough for an 80-column terminal.
+TERMINAL_COLUMNS = ("learner", "conv.", "med. ep", "steps", "greedy V", "return", "bnd", "s")
 
 
-def add_run_args(p: argparse.ArgumentParser, study: bool = False) -> None:
+def add_run_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--runs", type=positive_int, default=100, help="independent runs per learner")
     p.add_argument("--episodes", type=positive_int, default=300, help="episodes per run")
     p.add_argument("--seed", type=int, default=0, help="root seed (run r uses child seed r)")
@@ -86,7 +88,7 @@ def _fmt(x: Any) -> str:
     if isinstance(x, float):
         return f"{x:.4g}"
     if isinstance(x, list):
-        return "(" + ", ".join(f"{v:+.3f}" for v in x) + ")"
+        return "/".join(f"{v:+.2f}" for v in x)
     return str(x)
 
 
@@ -115,8 +117,8 @@ def _title(result: dict[str, Any]) -> str:
 
 def _table(result: dict[str, Any]) -> Table:
     table = Table(title=_title(result))
-    for col in COLUMNS:
-        table.add_column(col, justify="left" if col == "algorithm" else "right")
+    for col in TERMINAL_COLUMNS:
+        table.add_column(col, justify="left" if col == "learner" else "right", overflow="fold")
     for name, rec in result["algorithms"].items():
         table.add_row(*_row(name, rec))
     return table
