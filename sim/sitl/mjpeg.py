@@ -1,0 +1,176 @@
+"""Cameras as MJPEG-over-HTTP streams that ``cv2.VideoCapture(url)`` opens like an IP camera.
+
+    GET /<camera>.mjpg   multipart/x-mixed-replace stream, one JPEG part per published frame
+    GET /<camera>.jpg    the latest frame once
+    GET /                a plain-text list of the cameras and their URLs
+
+Every part carries ``X-Timestamp`` (the frame's simulated time, seconds). The SITL asks
+``watchers(camera)`` before rendering, so a camera nobody reads is not rendered; frames are
+JPEG-encoded once per publish, whatever the number of clients. A client that cannot keep
+up skips frames (it always gets the newest), it never makes the others wait.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import errno
+from collections.abc import Iterable
+from types import TracebackType
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+
+__all__ = ["MjpegServer", "StreamError"]
+
+_BOUNDARY = b"helipadframe"
+
+
+class StreamError(Exception):
+    """The stream server could not start (port in use, bad address)."""
+
+
+class _Camera:
+    def __init__(self) -> None:
+        self.jpeg: bytes | None = None
+        self.stamp_s = 0.0
+        self.seq = 0
+        self.changed = asyncio.Condition()
+        self.watchers = 0
+
+
+class MjpegServer:
+    """An HTTP server for named cameras; ``publish`` frames, clients stream them."""
+
+    def __init__(
+        self, cameras: Iterable[str], host: str = "127.0.0.1", port: int = 0, quality: int = 85
+    ) -> None:
+        self._cams = {name: _Camera() for name in cameras}
+        self.host, self.port, self.quality = host, port, quality
+        self._server: asyncio.Server | None = None
+        self._tasks: set[asyncio.Task[None]] = set()
+
+    def url(self, camera: str) -> str:
+        return f"http://{self.host}:{self.port}/{camera}.mjpg"
+
+    def watchers(self, camera: str) -> int:
+        return self._cams[camera].watchers
+
+    async def publish(self, camera: str, frame: npt.NDArray[np.uint8], stamp_s: float) -> None:
+        """Encode ``frame`` once and wake every client of ``camera``."""
+        ok, buf = cv2.imencode(".jpg", frame, [cv2.IMWRITE_JPEG_QUALITY, self.quality])
+        if not ok:
+            raise ValueError(f"camera {camera}: frame could not be JPEG-encoded")
+        cam = self._cams[camera]
+        async with cam.changed:
+            cam.jpeg, cam.stamp_s, cam.seq = buf.tobytes(), stamp_s, cam.seq + 1
+            cam.changed.notify_all()
+
+    async def start(self) -> None:
+        try:
+            self._server = await asyncio.start_server(self._client, self.host, self.port)
+        except OSError as exc:
+            if exc.errno == errno.EADDRINUSE:
+                raise StreamError(f"video port {self.port} is already in use") from exc
+            raise StreamError(f"video server on {self.host}:{self.port}: {exc}") from exc
+        self.port = self._server.sockets[0].getsockname()[1]
+
+    async def _client(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
+        task = asyncio.current_task()
+        if task is not None:
+            self._tasks.add(task)
+        try:
+            path = await _read_request(reader)
+            await self._route(path, writer)
+        except (ConnectionError, asyncio.IncompleteReadError, ValueError):
+            pass
+        finally:
+            writer.close()
+            if task is not None:
+                self._tasks.discard(task)
+
+    async def _route(self, path: str, writer: asyncio.StreamWriter) -> None:
+        name, _, ext = path.lstrip("/").partition(".")
+        if path == "/":
+            body = "".join(f"{n}: {self.url(n)}\n" for n in self._cams).encode()
+            await _respond(writer, b"200 OK", b"text/plain", body)
+        elif name in self._cams and ext == "mjpg":
+            await self._stream(self._cams[name], writer)
+        elif name in self._cams and ext == "jpg" and self._cams[name].jpeg is not None:
+            await _respond(writer, b"200 OK", b"image/jpeg", self._cams[name].jpeg or b"")
+        else:
+            await _respond(writer, b"404 Not Found", b"text/plain", b"no such camera\n")
+
+    async def _stream(self, cam: _Camera, writer: asyncio.StreamWriter) -> None:
+        writer.write(
+            b"HTTP/1.0 200 OK\r\nCache-Control: no-cache\r\nConnection: close\r\n"
+            b"Content-Type: multipart/x-mixed-replace; boundary=" + _BOUNDARY + b"\r\n\r\n"
+        )
+        cam.watchers += 1
+        try:
+            seen = [-1]
+            while True:
+                async with cam.changed:
+                    await cam.changed.wait_for(lambda: cam.seq != seen[0] and cam.jpeg is not None)
+                    jpeg, stamp, seen[0] = cam.jpeg or b"", cam.stamp_s, cam.seq
+                writer.write(
+                    b"--"
+                    + _BOUNDARY
+                    + b"\r\nContent-Type: image/jpeg\r\n"
+                    + f"Content-Length: {len(jpeg)}\r\nX-Timestamp: {stamp:.6f}\r\n\r\n".encode()
+                    + jpeg
+                    + b"\r\n"
+                )
+                await writer.drain()
+        finally:
+            cam.watchers -= 1
+
+    async def close(self) -> None:
+        if self._server is not None:
+            self._server.close()
+        for task in tuple(self._tasks):
+            task.cancel()
+        for task in tuple(self._tasks):
+            with contextlib.suppress(asyncio.CancelledError, Exception):
+                await task
+        if self._server is not None:
+            with contextlib.suppress(Exception):
+                await self._server.wait_closed()
+
+    async def __aenter__(self) -> MjpegServer:
+        await self.start()
+        return self
+
+    async def __aexit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        await self.close()
+
+
+async def _read_request(reader: asyncio.StreamReader) -> str:
+    """The path of a GET request; headers are read and ignored (bounded)."""
+    line = await asyncio.wait_for(reader.readline(), timeout=5.0)
+    parts = line.decode("latin-1").split()
+    if len(parts) < 2 or parts[0] != "GET":
+        raise ValueError("not a GET request")
+    for _ in range(100):
+        header = await asyncio.wait_for(reader.readline(), timeout=5.0)
+        if header in (b"\r\n", b"\n", b""):
+            break
+    return parts[1].split("?")[0]
+
+
+async def _respond(writer: asyncio.StreamWriter, status: bytes, ctype: bytes, body: bytes) -> None:
+    writer.write(
+        b"HTTP/1.0 "
+        + status
+        + b"\r\nContent-Type: "
+        + ctype
+        + f"\r\nContent-Length: {len(body)}\r\nConnection: close\r\n\r\n".encode()
+        + body
+    )
+    await writer.drain()
