@@ -1,0 +1,164 @@
+"""What the autopilot does with each incoming message (commands are in ``commands``).
+
+Addressing: a message that names a target system other than the autopilot's is ignored,
+as is one for another component (0 and the autopilot's own component are both accepted).
+Target system 0 (broadcast) is honoured only by requests that change nothing: the
+parameter reads, the informational commands and PING; anything that can move the vehicle
+must name it. Messages with no target (TIMESYNC, LANDING_TARGET, HEARTBEAT) are taken from
+anyone. Messages of types the autopilot does not handle are ignored.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import TYPE_CHECKING
+
+from sim.autopilot.commands import BROADCAST_COMMANDS, CommandRequest, handle_command
+from sim.autopilot.dialect import Message, mav, source_component, source_system
+from sim.autopilot.inputs import decode_landing_target, decode_sticks
+from sim.autopilot.setpoints import decode_setpoint
+
+if TYPE_CHECKING:
+    from sim.autopilot.autopilot import Autopilot
+
+__all__ = ["addressed", "handle_message"]
+
+_BROADCAST_MESSAGES = frozenset(
+    {
+        mav.MAVLINK_MSG_ID_PARAM_REQUEST_READ, mav.MAVLINK_MSG_ID_PARAM_REQUEST_LIST,
+        mav.MAVLINK_MSG_ID_PING,
+    }
+)  # fmt: skip
+_COMMANDS = frozenset({mav.MAVLINK_MSG_ID_COMMAND_LONG, mav.MAVLINK_MSG_ID_COMMAND_INT})
+
+
+def addressed(msg: Message, system_id: int, component_id: int) -> bool:
+    """Whether a message is for this autopilot (see the module docstring)."""
+    msg_id = msg.get_msgId()
+    target = getattr(msg, "target_system", getattr(msg, "target", None))
+    if target is None:
+        return True
+    component = getattr(msg, "target_component", 0)
+    if component not in (0, component_id):
+        return False
+    if target == system_id:
+        return True
+    if target != 0:
+        return False
+    if msg_id in _COMMANDS:
+        return int(msg.command) in BROADCAST_COMMANDS
+    return msg_id in _BROADCAST_MESSAGES
+
+
+def _sender(msg: Message) -> tuple[int, int]:
+    return source_system(msg), source_component(msg)
+
+
+def _command(ap: Autopilot, msg: Message) -> list[Message]:
+    return handle_command(ap, CommandRequest.of(msg), _sender(msg))
+
+
+def _set_mode(ap: Autopilot, msg: Message) -> list[Message]:
+    """SET_MODE (#11, deprecated but still sent by pymavlink's ``set_mode``)."""
+    result = mav.MAV_RESULT_DENIED
+    spec = ap.firmware.mode_for_custom(int(msg.custom_mode))
+    if not int(msg.base_mode) & mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+        ap.flight.refuse(ap.time_s, ap.firmware.text("mode_custom_only"))
+    elif spec is None:
+        ap.flight.refuse(ap.time_s, ap.firmware.text("mode_unknown"))
+    else:
+        result = ap.flight.request_mode(ap.time_s, spec).result
+    ack = mav.MAVLink_command_ack_message(mav.MAVLINK_MSG_ID_SET_MODE, result, 0, 0, *_sender(msg))
+    return [ack]
+
+
+def _setpoint(ap: Autopilot, msg: Message) -> list[Message]:
+    fw = ap.firmware
+    sp = decode_setpoint(
+        msg, ap.time_s, ap.state, fw.setpoint_frames, fw.setpoint_limits(ap.params),
+        ap.setpoint_bounds,
+    )  # fmt: skip
+    ap.flight.on_setpoint(ap.time_s, sp)
+    return []
+
+
+def _manual(ap: Autopilot, msg: Message) -> list[Message]:
+    ap.flight.sticks = decode_sticks(msg, ap.time_s, ap.config.manual_deadzone)
+    return []
+
+
+def _landing_target(ap: Autopilot, msg: Message) -> list[Message]:
+    target = decode_landing_target(msg, ap.time_s)
+    if target is not None:
+        ap.flight.landing_target = target
+    return []
+
+
+def _param_read(ap: Autopilot, msg: Message) -> list[Message]:
+    index = int(msg.param_index)
+    if index < 0:
+        found = ap.params.index_of(str(msg.param_id))
+        index = found if found is not None else -1
+    if not 0 <= index < len(ap.params):
+        return []  # unknown parameter: no answer, as the firmware does
+    return [ap.params.value_message(index)]
+
+
+def _param_list(ap: Autopilot, msg: Message) -> list[Message]:
+    return [ap.params.value_message(i) for i in range(len(ap.params))]
+
+
+def _param_set(ap: Autopilot, msg: Message) -> list[Message]:
+    name, value = ap.params.decode_set(msg)
+    index = ap.params.index_of(name)
+    refusal = ap.params.set(name, value)
+    if refusal is not None:
+        ap.flight.refuse(ap.time_s, refusal)
+    else:
+        ap.flight.event(ap.time_s, "param", f"{name} = {ap.params.get(name):g}")
+    return [] if index is None else [ap.params.value_message(index)]
+
+
+def _ping(ap: Autopilot, msg: Message) -> list[Message]:
+    if msg.target_system != 0 or msg.target_component != 0:
+        return []  # a reply to someone's ping, not a request
+    return [mav.MAVLink_ping_message(msg.time_usec, msg.seq, *_sender(msg))]
+
+
+def _timesync(ap: Autopilot, msg: Message) -> list[Message]:
+    if msg.tc1 != 0:
+        return []  # a reply, not a request
+    return [mav.MAVLink_timesync_message(round(ap.time_s * 1e9), msg.ts1)]
+
+
+def _heartbeat(ap: Autopilot, msg: Message) -> list[Message]:
+    ap.peers[_sender(msg)] = ap.time_s
+    return []
+
+
+_HANDLERS: dict[int, Callable[[Autopilot, Message], list[Message]]] = {
+    mav.MAVLINK_MSG_ID_HEARTBEAT: _heartbeat,
+    mav.MAVLINK_MSG_ID_COMMAND_LONG: _command,
+    mav.MAVLINK_MSG_ID_COMMAND_INT: _command,
+    mav.MAVLINK_MSG_ID_SET_MODE: _set_mode,
+    mav.MAVLINK_MSG_ID_SET_POSITION_TARGET_LOCAL_NED: _setpoint,
+    mav.MAVLINK_MSG_ID_MANUAL_CONTROL: _manual,
+    mav.MAVLINK_MSG_ID_LANDING_TARGET: _landing_target,
+    mav.MAVLINK_MSG_ID_PARAM_REQUEST_READ: _param_read,
+    mav.MAVLINK_MSG_ID_PARAM_REQUEST_LIST: _param_list,
+    mav.MAVLINK_MSG_ID_PARAM_SET: _param_set,
+    mav.MAVLINK_MSG_ID_PING: _ping,
+    mav.MAVLINK_MSG_ID_TIMESYNC: _timesync,
+}
+
+
+def handle_message(ap: Autopilot, msg: Message) -> list[Message]:
+    """The autopilot's replies to one message (empty when it is ignored)."""
+    handler = _HANDLERS.get(msg.get_msgId())
+    if handler is None:
+        return []
+    if (source_system(msg), source_component(msg)) == (ap.config.system_id, ap.config.component_id):
+        return []  # our own message, looped back
+    if not addressed(msg, ap.config.system_id, ap.config.component_id):
+        return []
+    return handler(ap, msg)
