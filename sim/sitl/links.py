@@ -6,7 +6,8 @@
 - ``tcpin:HOST:PORT`` listens for TCP clients (e.g. 5760); each connected client is a peer.
 
 A link is an async context manager: ``send(data)`` goes to every peer, ``receive()`` yields
-byte chunks from any peer. MAVLink framing is the codec's job, not the link's: UDP
+``(peer, chunk)`` pairs, ``peer`` naming the sender so each gets its own MAVLink parser.
+MAVLink framing is the codec's job, not the link's: UDP
 datagrams and TCP stream chunks are both just bytes. A port already in use raises
 ``LinkError`` with a message that says so.
 """
@@ -65,7 +66,7 @@ class _Datagrams(asyncio.DatagramProtocol):
     def datagram_received(self, data: bytes, addr: tuple[str, int]) -> None:
         if self.link.url.kind == "udpin":
             self.link.udp_peers.add((str(addr[0]), int(addr[1])))
-        self.link.deliver(data)
+        self.link.deliver(f"udp:{addr[0]}:{addr[1]}", data)
 
 
 class Link:
@@ -74,7 +75,7 @@ class Link:
     def __init__(self, url: LinkUrl) -> None:
         self.url = url
         self.udp_peers: set[tuple[str, int]] = set()
-        self._queue: asyncio.Queue[bytes] = asyncio.Queue(_QUEUE_CHUNKS)
+        self._queue: asyncio.Queue[tuple[str, bytes]] = asyncio.Queue(_QUEUE_CHUNKS)
         self._udp: asyncio.DatagramTransport | None = None
         self._server: asyncio.Server | None = None
         self._writers: set[asyncio.StreamWriter] = set()
@@ -82,9 +83,9 @@ class Link:
         self.dropped_chunks = 0
         self.bound_port = url.port
 
-    def deliver(self, data: bytes) -> None:
+    def deliver(self, peer: str, data: bytes) -> None:
         try:
-            self._queue.put_nowait(data)
+            self._queue.put_nowait((peer, data))
         except asyncio.QueueFull:
             self.dropped_chunks += 1  # a reader that stalls loses the oldest traffic, not us
 
@@ -118,8 +119,9 @@ class Link:
         if task is not None:
             self._handlers.add(task)
         try:
+            peer = f"tcp:{id(writer)}"
             while data := await reader.read(65536):
-                self.deliver(data)
+                self.deliver(peer, data)
         except ConnectionError:
             pass
         finally:
@@ -146,9 +148,14 @@ class Link:
     def has_peer(self) -> bool:
         return bool(self.udp_peers or self._writers)
 
-    async def receive(self) -> AsyncIterator[bytes]:
+    async def receive(self) -> AsyncIterator[tuple[str, bytes]]:
         while True:
             yield await self._queue.get()
+
+    @property
+    def is_stream(self) -> bool:
+        """TCP: chunks are pieces of a byte stream, not whole datagrams."""
+        return self.url.kind == "tcpin"
 
     async def close(self) -> None:
         if self._udp is not None:

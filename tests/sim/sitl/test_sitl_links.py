@@ -21,7 +21,8 @@ def _free_udp_port() -> int:
 
 
 async def _next(link) -> bytes:  # type: ignore[no-untyped-def]
-    return await asyncio.wait_for(anext(link.receive()), timeout=5.0)
+    _peer, data = await asyncio.wait_for(anext(link.receive()), timeout=5.0)
+    return data  # type: ignore[no-any-return]
 
 
 def test_udpin_learns_its_peer_and_answers_it() -> None:
