@@ -11,7 +11,7 @@ import sys
 from collections.abc import Sequence
 from typing import NoReturn
 
-from gcs.commands import gridworld
+from gcs.commands import gridworld, sitl
 from gcs.errors import UsageError
 
 __all__ = ["build_parser", "main"]
@@ -33,6 +33,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
     gridworld.register(sub)
+    sitl.register(sub)
     return parser
 
 

@@ -23,8 +23,12 @@ __all__ = ["register"]
 
 
 def register(sub: Any) -> None:
-    p = sub.add_parser("sitl", help="run the bundled SITL quadcopter (MAVLink + camera streams)",
-                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+    p = sub.add_parser(
+        "sitl",
+        help="run the bundled SITL quadcopter (MAVLink + camera streams)",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     p.add_argument("--personality", choices=("px4", "ardupilot"), default="px4")
     p.add_argument("--mavlink", action="append", metavar="URL",
                    help="udpout:HOST:PORT pushes, udpin:HOST:PORT / tcpin:HOST:PORT listen "

@@ -65,7 +65,7 @@ def _truth_north(truth: Path) -> float:
 
 
 def test_mavsdk_flies_the_sitl_over_udp(sitl: tuple[str, int, Path]) -> None:
-    personality, port, truth = sitl
+    _personality, port, truth = sitl
     drone = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
     try:
         assert drone.add_any_connection(f"udpin://127.0.0.1:{port}") == 0
