@@ -1,0 +1,163 @@
+"""The same flight with raw pymavlink messages, over TCP (the SITL listens on tcpin)."""
+
+from __future__ import annotations
+
+import math
+import os
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from typing import Any
+
+import pytest
+
+os.environ.setdefault("MAVLINK20", "1")
+from pymavlink import mavutil
+
+SPEED = 2.0
+MAV = mavutil.mavlink
+
+
+def _free_tcp_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+class Gcs:
+    """A minimal ground station: heartbeats, commands with ACK and retries, telemetry."""
+
+    def __init__(self, port: int) -> None:
+        deadline = time.monotonic() + 15.0
+        while True:
+            try:
+                self.conn = mavutil.mavlink_connection(f"tcp:127.0.0.1:{port}", source_system=255)
+                break
+            except OSError:
+                assert time.monotonic() < deadline, "SITL did not start listening"
+                time.sleep(0.2)
+        self.last_hb = 0.0
+        self.beat()
+        hb = self.conn.wait_heartbeat(timeout=10)
+        assert hb is not None and hb.get_srcComponent() == 1 and hb.get_srcSystem() == 1
+        self.latest: dict[str, Any] = {}
+
+    def beat(self) -> None:
+        if time.monotonic() - self.last_hb > 0.5:
+            self.conn.mav.heartbeat_send(MAV.MAV_TYPE_GCS, MAV.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+            self.last_hb = time.monotonic()
+
+    def pump(self, wall_s: float = 0.0) -> None:
+        """Read everything waiting (never blocking), for ``wall_s`` seconds."""
+        end = time.monotonic() + wall_s
+        while True:
+            self.beat()
+            while (msg := self.conn.recv_match(blocking=False)) is not None:
+                self.latest[msg.get_type()] = msg
+            if time.monotonic() >= end:
+                return
+            time.sleep(0.005)
+
+    def command(self, command: int, *params: float) -> int:
+        p = list(params) + [0.0] * (7 - len(params))
+        for _ in range(6):
+            self.conn.mav.command_long_send(1, 1, command, 0, *p)
+            deadline = time.monotonic() + 0.5
+            while time.monotonic() < deadline:
+                self.beat()
+                msg = self.conn.recv_match(type="COMMAND_ACK", blocking=True, timeout=0.05)
+                if msg is not None and msg.command == command:
+                    return int(msg.result)
+        raise AssertionError(f"no COMMAND_ACK for command {command}")
+
+    def velocity(self, vn: float, ve: float = 0.0, vd: float = 0.0) -> None:
+        self.conn.mav.set_position_target_local_ned_send(
+            0, 1, 1, MAV.MAV_FRAME_LOCAL_NED, 0xDC7, 0, 0, 0, vn, ve, vd, 0, 0, 0, 0, 0
+        )
+
+    def stream(self, vn: float, sim_s: float) -> None:
+        end = time.monotonic() + sim_s / SPEED
+        while time.monotonic() < end:
+            self.velocity(vn)
+            self.pump(0.05)
+
+    def wait(self, kind: str, predicate: Any, sim_s: float) -> Any:
+        end = time.monotonic() + sim_s / SPEED
+        while time.monotonic() < end:
+            self.pump(0.02)
+            msg = self.latest.get(kind)
+            if msg is not None and predicate(msg):
+                return msg
+        raise AssertionError(f"timed out waiting for {kind}")
+
+
+@pytest.fixture(params=["px4", "ardupilot"])
+def gcs(request: pytest.FixtureRequest) -> Iterator[tuple[str, Gcs]]:
+    port = _free_tcp_port()
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "gcs.cli", "sitl", "--personality", request.param,
+         "--mavlink", f"tcpin:127.0.0.1:{port}", "--no-video", "--speed", str(SPEED)],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        yield request.param, Gcs(port)
+    finally:
+        proc.terminate()
+        _, err = proc.communicate(timeout=20)
+        assert proc.returncode == 0, err
+
+
+def test_raw_pymavlink_flight_over_tcp(gcs: tuple[str, Gcs]) -> None:
+    personality, g = gcs
+    accepted = MAV.MAV_RESULT_ACCEPTED
+    if personality == "ardupilot":
+        assert g.command(MAV.MAV_CMD_DO_SET_MODE, 1, 4) == accepted  # GUIDED
+    else:
+        g.conn.mav.param_set_send(1, 1, b"MIS_TAKEOFF_ALT", 1.5, MAV.MAV_PARAM_TYPE_REAL32)
+    assert g.command(MAV.MAV_CMD_COMPONENT_ARM_DISARM, 1) == accepted
+    takeoff_alt = 1.5 if personality == "ardupilot" else math.nan
+    assert g.command(MAV.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan, math.nan,
+                     takeoff_alt) == accepted  # fmt: skip
+    g.wait("LOCAL_POSITION_NED", lambda m: m.z < -1.4, 20.0)
+    g.pump(2.0 / SPEED)
+    if personality == "px4":
+        g.stream(0.0, 1.5)  # the setpoint stream first, then OFFBOARD
+        assert g.command(MAV.MAV_CMD_DO_SET_MODE, 1, 6) == accepted
+    north0 = g.latest["LOCAL_POSITION_NED"].x
+    g.stream(1.0, 3.0)
+    g.stream(0.0, 4.0)
+    assert g.latest["LOCAL_POSITION_NED"].x - north0 == pytest.approx(3.0, rel=0.2)
+    assert g.command(MAV.MAV_CMD_NAV_LAND) == accepted
+    g.wait("EXTENDED_SYS_STATE", lambda m: m.landed_state == MAV.MAV_LANDED_STATE_ON_GROUND, 30.0)
+    g.command(MAV.MAV_CMD_COMPONENT_ARM_DISARM, 0)
+    g.wait("HEARTBEAT", lambda m: not m.base_mode & MAV.MAV_MODE_FLAG_SAFETY_ARMED, 10.0)
+
+
+def test_setpoint_loss_failsafe_over_the_network(gcs: tuple[str, Gcs]) -> None:
+    personality, g = gcs
+    accepted = MAV.MAV_RESULT_ACCEPTED
+    if personality == "ardupilot":
+        assert g.command(MAV.MAV_CMD_DO_SET_MODE, 1, 4) == accepted
+    assert g.command(MAV.MAV_CMD_COMPONENT_ARM_DISARM, 1) == accepted
+    alt = 1.5 if personality == "ardupilot" else math.nan
+    assert (
+        g.command(MAV.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan, math.nan, alt) == accepted
+    )
+    g.wait("LOCAL_POSITION_NED", lambda m: m.z < -1.0, 20.0)
+    g.stream(0.0, 1.5)
+    if personality == "px4":
+        assert g.command(MAV.MAV_CMD_DO_SET_MODE, 1, 6) == accepted
+    g.stream(0.5, 1.0)  # moving north, then the setpoints stop
+    texts: list[str] = []
+    end = time.monotonic() + 6.0 / SPEED
+    while time.monotonic() < end:
+        g.pump(0.02)
+        msg = g.latest.pop("STATUSTEXT", None)
+        if msg is not None:
+            texts.append(msg.text)
+    said = " ".join(texts).lower()
+    assert "offboard" in said or "guided" in said or "timeout" in said or "lost" in said, texts
+    speed = math.hypot(g.latest["LOCAL_POSITION_NED"].vx, g.latest["LOCAL_POSITION_NED"].vy)
+    assert speed < 0.2  # each firmware stops the vehicle
