@@ -11,7 +11,7 @@ import sys
 from collections.abc import Sequence
 from typing import NoReturn
 
-from gcs.commands import gridworld, sitl
+from gcs.commands import gridworld, sitl, vision
 from gcs.errors import UsageError
 
 __all__ = ["build_parser", "main"]
@@ -34,6 +34,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub.required = True
     gridworld.register(sub)
     sitl.register(sub)
+    vision.register(sub)
     return parser
 
 

@@ -208,7 +208,7 @@ def read_calibration(path: str | Path) -> CameraModel:
     try:
         storage = cv2.FileStorage(str(src), cv2.FILE_STORAGE_READ)
     except (cv2.error, SystemError) as exc:
-        cause = exc.__cause__ or exc
+        cause = " ".join(str(exc.__cause__ or exc).split())  # OpenCV's message, on one line
         raise CalibrationError(f"{src}: not a valid OpenCV calibration file ({cause})") from exc
     try:
         if not storage.isOpened():

@@ -1,7 +1,8 @@
 """Find the helipad in frames: detection, tracking between frames and temporal gating.
 
 ``PadDetector.detect`` looks at one frame on its own: a search of the whole frame at half
-resolution, then at full resolution if that finds nothing. ``PadDetector.update`` tracks:
+resolution, then at full resolution if that finds nothing, then (for blurred frames and
+reflections) of a sharpened and of a relit copy of the frame. ``PadDetector.update`` tracks:
 it searches first where the pad should be (the last detection moved by its velocity, with
 a margin, scaled so the fiducials are a few dozen pixels wide), and falls back to the
 whole frame when the track is lost. A detection that jumps further or grows faster than
@@ -56,6 +57,8 @@ class DetectorConfig:
     max_scale_change: float = 1.6  # the pad's size may change by this factor per frame
     confirm_frames: int = 3  # frames a gated-out detection must persist to replace the track
     min_fiducial_confidence: float = 0.5  # per fiducial: OpenCV's decoding x context check
+    min_lone_wall_px: float = 12.0  # a wall fiducial seen alone must be this wide: smaller
+    # ones decode by chance in busy textures, and a plain wall round one says little
     tolerance_px: float = 3.0  # layout consistency: allowed corner error ...
     tolerance_fraction: float = 0.15  # ... plus this fraction of the fiducial's side
 
@@ -70,6 +73,8 @@ class DetectorConfig:
             raise ValueError("max_lost_frames must be >= 0 and confirm_frames >= 1")
         if not 0.0 <= self.min_fiducial_confidence <= 1.0:
             raise ValueError("min_fiducial_confidence must be in [0, 1]")
+        if self.min_lone_wall_px < 0.0:
+            raise ValueError(f"min_lone_wall_px must be >= 0, got {self.min_lone_wall_px}")
 
 
 @dataclass(frozen=True)
@@ -169,6 +174,12 @@ class PadDetector:
             det = self._estimate(frame, self._search.find(frame, full, scale))
             if det is not None:
                 return det
+        # last, for blurred frames and reflections: a sharpened, then a relit full search
+        for sharpen in (True, False):
+            found = self._search.find(frame, full, 1.0, sharpen=sharpen, relight=not sharpen)
+            det = self._estimate(frame, found)
+            if det is not None:
+                return det
         return None
 
     def _in_roi(self, frame: NDArray[np.uint8]) -> Detection | None:
@@ -212,7 +223,12 @@ class PadDetector:
             self.config.tolerance_px,
             self.config.tolerance_fraction,
         )
-        return None if est is None else _detection(est, (w, h), camera is not None)
+        if est is None:
+            return None
+        lone = est.inliers[0] if len(est.inliers) == 1 else None
+        if lone is not None and lone.face != "top" and lone.side_px < self.config.min_lone_wall_px:
+            return None
+        return _detection(est, (w, h), camera is not None)
 
     # -- gating ----------------------------------------------------------------------------
 

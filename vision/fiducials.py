@@ -4,7 +4,11 @@ A search crops a rectangle of the frame, converts only that crop to grey, scales
 the fiducials of interest are a few dozen pixels wide, decodes with ``ArucoDetector`` on a
 dictionary holding just the layout's codes, maps the corners back, refines them with
 ``vision.corners`` on the full-resolution crop, and drops any whose surroundings contradict
-the marker's art (``vision.verify``).
+the marker's art (``vision.verify``) or whose nested code is missing (``vision.cells``).
+Two harder searches serve the detector's last resorts: of an unsharp-masked crop (blur),
+and of one with its local white level taken out (a reflection across a marker), both
+decoded with each cell sampled finer. A relit crop stands in for the crop throughout, so
+its finds must also show their cells ordered as the art in the crop as it was.
 
 OpenCV skips any candidate that surrounds a decoded marker, so a fiducial nested in
 another hides its host. The search therefore "peels": when a nested fiducial is found and
@@ -21,6 +25,7 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from vision.cells import MIN_CELL_CONTRAST, MIN_NESTED_DARKNESS, cell_contrast, nested_darkness
 from vision.corners import quad_side, refine_corners
 from vision.marker import PadLayout, marker_dictionary
 from vision.verify import MAX_CONTEXT_SCORE, context_score
@@ -36,6 +41,9 @@ _EDGE_PX = 3.0
 _RESCUE_MIN_PX, _RESCUE_BELOW_PX, _RESCUE_MAX = 8.0, 32.0, 8  # small rejected candidates
 _ANY_SIZE = (3, 23, 10)  # adaptive threshold windows (min, max, step) for unknown sizes
 _KNOWN_SIZE = (9, 9, 1)  # ... and for fiducials scaled to a few dozen pixels
+_SHARPEN_SIGMA_PX, _SHARPEN_AMOUNT = 1.0, 2.0  # unsharp mask of the sharpened search
+_BLURRED_PX_PER_CELL = 8
+_RELIGHT_PX, _RELIGHT_WHITE = 25, 220.0  # window of the local white level; white after
 
 
 @dataclass(frozen=True)
@@ -88,6 +96,10 @@ class FiducialSearch:
         # A sized search sees its target at 40-64 px in an image at most ~4 times as wide;
         # smaller candidates (nested fiducials, noise) are not even looked at.
         self._known_size = cv2.aruco.ArucoDetector(self._dictionary, _parameters(_KNOWN_SIZE, 0.4))
+        # For sharpened (blurred) images: each cell sampled finer before its bit is read.
+        self._blurred = cv2.aruco.ArucoDetector(
+            self._dictionary, _parameters(_ANY_SIZE, 0.03, _BLURRED_PX_PER_CELL)
+        )
         self._hosts = _hosts(layout)
 
     def find(
@@ -98,27 +110,41 @@ class FiducialSearch:
         paint: tuple[NDArray[np.float64], ...] = (),
         peel: bool = True,
         sized: bool = False,
+        sharpen: bool = False,
+        relight: bool = False,
     ) -> list[FiducialObservation]:
         """Fiducials fully inside ``rect``, searched at ``scale`` (1 = full resolution).
 
         ``sized``: the scale brings the fiducials sought to about 40-60 px, so fewer
         thresholding windows are needed. ``paint``: quads (frame pixels) to paint white.
+        ``sharpen``: decode an unsharp-masked image (for blurred frames and washed-out
+        reflections); corners are still refined, and context checked, on the frame itself.
+        ``relight``: search the frame with its local white level taken out (for frames where
+        a reflection lifts part of a marker's black above its white elsewhere).
         """
         x0, y0, x1, y1 = rect
         factor = max(1, int(1.0 / scale + 1e-9)) if scale < 1.0 else 1
         x1, y1 = x0 + (x1 - x0) // factor * factor, y0 + (y1 - y0) // factor * factor
         if min(x1 - x0, y1 - y0) < _MIN_SIDE_PX * factor:
             return []
-        grey = _grey(frame[y0:y1, x0:x1])
+        grey = original = _grey(frame[y0:y1, x0:x1])
+        if relight:
+            grey = _relight(original)
         small = _rescale(grey, factor, min(scale, 2.0) if scale > 1.0 else 1.0)
         sx, sy = small.shape[1] / grey.shape[1], small.shape[0] / grey.shape[0]
+        if sharpen:
+            small = _sharpen(small, max(sx, sy))
         for quad in paint:
             _paint_white(small, (quad - (x0, y0) + 0.5) * (sx, sy) - 0.5)
         detector = self._known_size if sized else self._any_size
+        if (sharpen or relight) and not sized:
+            detector = self._blurred
         rescue = not sized and factor == 1 and scale <= 1.0
-        found = self._decode(detector, small, grey, (x0, y0), (sx, sy), rescue)
+        found = self._decode(detector, small, grey, (x0, y0), (sx, sy), rescue, sharpen)
+        if relight:  # the relit crop may show patterns the frame does not have
+            found = [o for o in found if _locally_ordered(original, o, (x0, y0), self.layout)]
         if peel:
-            found += self._peel(frame, found)
+            found += self._peel(frame, found, sharpen)
         return found
 
     def _decode(
@@ -129,6 +155,7 @@ class FiducialSearch:
         origin: tuple[int, int],
         scale: tuple[float, float],
         rescue: bool,
+        sharpen: bool = False,
     ) -> list[FiducialObservation]:
         """Decode, bring the corners to full resolution, and check each one's context."""
         corners, idx, conf, rejected = detector.detectMarkersWithConfidence(small)
@@ -140,13 +167,16 @@ class FiducialSearch:
             if 0 <= int(i) < len(self.ids) and _inside(raw, w, h, _EDGE_PX):  # else cut off
                 hits.append((self._to_full(raw, small, grey, scale, int(i)), int(i), float(c)))
         if rescue:
-            hits += self._rescue(grey, rejected, {i for _, i, _ in hits})
+            hits += self._rescue(grey, rejected, {i for _, i, _ in hits}, sharpen)
         out = []
         for pts, index, decoded in hits:
             fid = self.layout.fiducials[index]
             context = context_score(grey, pts, self.layout, fid.marker_id)
             if context is not None and context > MAX_CONTEXT_SCORE:
                 continue  # the right bits in the wrong surroundings: not our marker
+            nested = nested_darkness(grey, pts, self.layout, fid.marker_id)
+            if nested is not None and nested < MIN_NESTED_DARKNESS:
+                continue  # an H without the code nested in its crossbar: not the helipad
             confidence = decoded if context is None else min(decoded, 1.0 - context)
             corners_px = tuple((float(x), float(y)) for x, y in pts + origin)
             out.append(FiducialObservation(fid.marker_id, fid.face, corners_px, confidence))
@@ -168,7 +198,7 @@ class FiducialSearch:
         return self._full_resolution(grey, (raw + 0.5) / scale - 0.5, self.ids[index])
 
     def _rescue(
-        self, grey: NDArray[np.uint8], rejected: object, known: set[int]
+        self, grey: NDArray[np.uint8], rejected: object, known: set[int], sharpen: bool = False
     ) -> list[tuple[NDArray[np.float64], int, float]]:
         """Small candidates OpenCV could not decode, decoded again in an enlarged crop (tiny
         markers' contours are too coarse at their own size)."""
@@ -186,7 +216,10 @@ class FiducialSearch:
                 cv2.resize(crop, None, fx=factor, fy=factor, interpolation=cv2.INTER_CUBIC),
                 np.uint8,
             )
-            corners, idx, conf, _ = self._any_size.detectMarkersWithConfidence(up)
+            if sharpen:
+                up = _sharpen(up, float(factor))
+            decoder = self._blurred if sharpen else self._any_size
+            corners, idx, conf, _ = decoder.detectMarkersWithConfidence(up)
             ids = np.ravel(idx) if idx is not None else np.zeros(0, np.int32)
             for q, i, c in zip(corners, ids, np.ravel(conf), strict=True):
                 raw = np.asarray(q, np.float64).reshape(4, 2)
@@ -210,7 +243,7 @@ class FiducialSearch:
         return refine_corners(grey, approx)
 
     def _peel(
-        self, frame: NDArray[np.uint8], found: list[FiducialObservation]
+        self, frame: NDArray[np.uint8], found: list[FiducialObservation], sharpen: bool = False
     ) -> list[FiducialObservation]:
         """Search again for hosts hidden by the nested fiducials found in them."""
         extra: list[FiducialObservation] = []
@@ -232,7 +265,9 @@ class FiducialSearch:
                 rect = _rect_around(quad, 0.15 * side + 4.0, w, h)
                 paint = tuple(o.corners for o in found + extra if self._inside_host(o, host))
                 scale = min(1.0, _PEEL_TARGET_PX / max(side, 1.0))
-                hits = self.find(frame, rect, scale, _grow(paint), peel=False, sized=True)
+                hits = self.find(
+                    frame, rect, scale, _grow(paint), peel=False, sized=True, sharpen=sharpen
+                )
                 extra += [
                     o for o in hits if o.marker_id not in {e.marker_id for e in found + extra}
                 ]
@@ -258,9 +293,10 @@ class FiducialSearch:
 
 
 def _parameters(
-    windows: tuple[int, int, int], min_perimeter_rate: float
+    windows: tuple[int, int, int], min_perimeter_rate: float, px_per_cell: int = 4
 ) -> cv2.aruco.DetectorParameters:
     params = cv2.aruco.DetectorParameters()
+    params.perspectiveRemovePixelPerCell = px_per_cell
     params.minMarkerPerimeterRate = min_perimeter_rate
     params.adaptiveThreshWinSizeMin, params.adaptiveThreshWinSizeMax = windows[0], windows[1]
     params.adaptiveThreshWinSizeStep = windows[2]
@@ -308,6 +344,37 @@ def _rescale(grey: NDArray[np.uint8], factor: int, upscale: float) -> NDArray[np
         size = (round(w * upscale), round(h * upscale))
         return np.asarray(cv2.resize(grey, size, interpolation=cv2.INTER_LINEAR), dtype=np.uint8)
     return grey.copy()
+
+
+def _locally_ordered(
+    original: NDArray[np.uint8],
+    obs: FiducialObservation,
+    origin: tuple[int, int],
+    layout: PadLayout,
+) -> bool:
+    """Whether the crop as it was shows the fiducial's neighbouring cells ordered as its art."""
+    score = cell_contrast(original, obs.corners - origin, layout, obs.marker_id)
+    return score is not None and score >= MIN_CELL_CONTRAST
+
+
+def _relight(grey: NDArray[np.uint8]) -> NDArray[np.uint8]:
+    """The image less its local white level (a smoothed running maximum over a window wider
+    than a marker's black areas), lifted to a fixed white: a smooth highlight added over a
+    marker is taken out, the marker's black and white are kept."""
+    window = cv2.getStructuringElement(cv2.MORPH_RECT, (_RELIGHT_PX, _RELIGHT_PX))
+    white = cv2.GaussianBlur(cv2.dilate(grey, window).astype(np.float32), (0, 0), _RELIGHT_PX / 3)
+    flat = grey.astype(np.float32) - white + _RELIGHT_WHITE
+    return np.asarray(np.clip(flat, 0, 255), dtype=np.uint8)
+
+
+def _sharpen(img: NDArray[np.uint8], scale: float) -> NDArray[np.uint8]:
+    """Unsharp masking: the image plus twice its difference from a blur of about a frame
+    pixel (``scale`` image pixels per frame pixel)."""
+    sigma = max(0.5, _SHARPEN_SIGMA_PX * scale)
+    soft = cv2.GaussianBlur(img, (0, 0), sigma)
+    return np.asarray(
+        cv2.addWeighted(img, 1.0 + _SHARPEN_AMOUNT, soft, -_SHARPEN_AMOUNT, 0.0), np.uint8
+    )
 
 
 def _paint_white(img: NDArray[np.uint8], quad: NDArray[np.float64]) -> None:

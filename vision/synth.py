@@ -35,6 +35,7 @@ __all__ = [
 
 _ART_BASE_PX = 360  # every cell edge of the top face falls on a pixel at multiples of this
 _NEAR_M = 1e-3
+_TEXTURE_WIDTH_PX = 640
 
 
 @dataclass(frozen=True)
@@ -205,9 +206,19 @@ def _ground(
         return grey
     if rng is None:
         raise ValueError("a ground texture needs an rng: pass rng=np.random.default_rng(seed)")
+    # The octaves are summed at most _TEXTURE_WIDTH_PX wide (the finest has 256 cells across),
+    # then enlarged once: a supersampled frame's texture costs little more than a plain one.
+    tw = min(w, _TEXTURE_WIDTH_PX)
+    th = max(1, round(h * tw / w))
+    texture = np.zeros((th, tw), dtype=np.float32)
     for cells in (4, 16, 64, 256):
         coarse = rng.uniform(-1.0, 1.0, (max(2, cells * h // w), cells)).astype(np.float32)
-        grey += appearance.texture / 2.0 * cv2.resize(coarse, (w, h), interpolation=cv2.INTER_CUBIC)
+        texture += cv2.resize(coarse, (tw, th), interpolation=cv2.INTER_CUBIC)
+    if (tw, th) != (w, h):
+        texture = np.asarray(
+            cv2.resize(texture, (w, h), interpolation=cv2.INTER_LINEAR), np.float32
+        )
+    grey += appearance.texture / 2.0 * texture
     return grey
 
 
@@ -338,7 +349,7 @@ def _finish(
     if appearance.noise_std > 0.0:
         if rng is None:
             raise ValueError("noise needs an rng: pass rng=np.random.default_rng(seed)")
-        bgr = bgr + rng.normal(0.0, appearance.noise_std, bgr.shape).astype(np.float32)
+        bgr = bgr + appearance.noise_std * rng.standard_normal(bgr.shape, dtype=np.float32)
     return np.clip(np.rint(bgr), 0, 255).astype(np.uint8)
 
 

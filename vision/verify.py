@@ -11,6 +11,9 @@ art there: on pixels away from any edge of the art, the image is mapped to [0, 1
 the fiducial's own black and white levels, and the mean absolute difference from the art
 is the score (0 agrees, 1 is the negative). Pixels off the face (the ground) or off the
 image do not count; too few pixels left means there is nothing to check.
+
+At that resolution the code nested in a host is only a few pixels; ``vision.cells``
+checks it by mean levels over areas instead.
 """
 
 from __future__ import annotations

@@ -1,0 +1,124 @@
+"""``helipad marker``, ``detect``, ``calibrate`` and ``vision eval``: the helipad's vision.
+
+helipad marker    [--size-m S] [--out FILE.png|FILE.pdf] [--dpi N] [--face FACE]
+helipad detect    IMAGE_OR_VIDEO… [--camera FILE] [--json] [--annotate DIR]
+helipad calibrate IMAGES… --board chessboard|charuco [--rows R --cols C --square-m S]
+                  [--out FILE.yaml|.json]
+helipad vision eval [--frames N] [--seed S] [--json] [--out DIR] [--workers N]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from gcs.errors import UsageError
+from vision.marker import DEFAULT_DPI, DEFAULT_PAD_SIZE_M, FACES, helipad_layout, write_marker
+
+__all__ = ["positive_float", "quiet_opencv", "register", "write_atomically"]
+
+_INCH_M = 0.0254
+_MAX_MARKER_PX = 20_000  # a side this long is a 400-megapixel image already
+
+
+def positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}") from None
+    if not (value > 0.0 and value < float("inf")):
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
+    return value
+
+
+def quiet_opencv() -> None:
+    """Silence OpenCV's and FFmpeg's own messages on stderr: a file that will not decode
+    is reported by the command, in one line."""
+    import cv2
+
+    os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")  # read when FFmpeg first loads
+    cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)
+
+
+def write_atomically(path: Path, write: Callable[[Path], object]) -> Path:
+    """Call ``write`` on a temporary file beside ``path`` (same suffix), then move it into
+    place: ``path`` is either the old file or the whole new one, never half written."""
+    target = path.expanduser()
+    parent = target.parent if str(target.parent) else Path(".")
+    if not parent.is_dir():
+        raise UsageError(f"cannot write {target}: folder {parent} does not exist")
+    if target.is_dir():
+        raise UsageError(f"cannot write {target}: it is a folder; pass a file name")
+    # a hidden name of our own (not mkstemp: the file gets the usual permissions)
+    tmp = parent / f".{target.stem}.{os.getpid()}.partial{target.suffix}"
+    try:
+        write(Path(tmp))
+        os.replace(tmp, target)
+    except OSError as exc:
+        raise UsageError(f"cannot write {target}: {exc.strerror or exc}") from None
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return target
+
+
+def register(sub: Any) -> None:
+    """Add ``helipad marker``, ``detect``, ``calibrate`` and ``vision …`` to the CLI."""
+    from gcs.commands import vision_calibrate, vision_detect, vision_eval
+
+    marker_p = sub.add_parser(
+        "marker",
+        help="printable helipad marker art at true scale (PNG or PDF)",
+        description="Write one face of the helipad marker family (the pad, or a landing-box "
+        "wall) at true scale; the resolution is recorded in the file.",
+    )
+    marker_p.add_argument(
+        "--size-m", type=positive_float, default=DEFAULT_PAD_SIZE_M, help="pad side in metres"
+    )
+    marker_p.add_argument(
+        "--out", default=None, help="FILE.png or FILE.pdf (default: named after the face)"
+    )
+    marker_p.add_argument(
+        "--dpi", type=positive_float, default=DEFAULT_DPI, help="print resolution"
+    )
+    marker_p.add_argument("--face", choices=FACES, default="top", help="the pad (top) or a wall")
+    marker_p.set_defaults(handler=_marker)
+    vision_detect.register(sub)
+    vision_calibrate.register(sub)
+    vis = sub.add_parser(
+        "vision",
+        help="helipad vision: evaluation against rendered ground truth",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    vsub = vis.add_subparsers(dest="vision_command", metavar="ACTION")
+    vsub.required = True
+    vision_eval.register(vsub)
+
+
+def _marker(args: argparse.Namespace) -> int:
+    size, dpi, face = args.size_m, args.dpi, args.face
+    out = Path(args.out) if args.out else Path(f"helipad-marker-{face}-{size:g}m.png")
+    if out.suffix.lower() not in (".png", ".pdf"):
+        raise UsageError(f"--out must end in .png or .pdf, got {out}")
+    if not 10.0 <= dpi <= 2400.0:
+        raise UsageError(f"--dpi must be in [10, 2400], got {dpi:g}")
+    layout = helipad_layout(size)
+    spec = layout.face(face)
+    width_px, height_px = (round(m / _INCH_M * dpi) for m in (spec.width_m, spec.height_m))
+    if max(width_px, height_px) > _MAX_MARKER_PX:
+        raise UsageError(
+            f"a {spec.width_m:g} m face at {dpi:g} dpi is {width_px} px wide (limit "
+            f"{_MAX_MARKER_PX}); lower --dpi"
+        )
+    write_atomically(out, lambda tmp: write_marker(tmp, size, dpi, face))
+    ids = [f.marker_id for f in layout.fiducials if f.face == face]
+    print(
+        f"wrote {out}: {face} face of a {size:g} m pad, {spec.width_m:g} x {spec.height_m:g} m, "
+        f"{width_px} x {height_px} px at {dpi:g} dpi; ArUco DICT_4X4_1000 ids {ids}. "
+        "Print at 100 % (no fit-to-page) and check a side with a ruler."
+    )
+    return 0
