@@ -19,8 +19,9 @@ import contextlib
 import errno
 from collections.abc import AsyncIterator
 from dataclasses import dataclass
-from types import TracebackType
 from typing import Literal
+
+from sim.sitl.resource import AsyncResource
 
 __all__ = ["Link", "LinkError", "LinkUrl", "open_link", "parse_link_url"]
 
@@ -69,7 +70,7 @@ class _Datagrams(asyncio.DatagramProtocol):
         self.link.deliver(f"udp:{addr[0]}:{addr[1]}", data)
 
 
-class Link:
+class Link(AsyncResource):
     """One open link; use through ``open_link``."""
 
     def __init__(self, url: LinkUrl) -> None:
@@ -168,18 +169,6 @@ class Link:
                 task.cancel()
             with contextlib.suppress(Exception):
                 await self._server.wait_closed()
-
-    async def __aenter__(self) -> Link:
-        await self.start()
-        return self
-
-    async def __aexit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        await self.close()
 
 
 def open_link(url: str) -> Link:

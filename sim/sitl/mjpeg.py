@@ -16,11 +16,12 @@ import asyncio
 import contextlib
 import errno
 from collections.abc import Iterable
-from types import TracebackType
 
 import cv2
 import numpy as np
 import numpy.typing as npt
+
+from sim.sitl.resource import AsyncResource
 
 __all__ = ["MjpegServer", "StreamError"]
 
@@ -40,7 +41,7 @@ class _Camera:
         self.watchers = 0
 
 
-class MjpegServer:
+class MjpegServer(AsyncResource):
     """An HTTP server for named cameras; ``publish`` frames, clients stream them."""
 
     def __init__(
@@ -137,18 +138,6 @@ class MjpegServer:
         if self._server is not None:
             with contextlib.suppress(Exception):
                 await self._server.wait_closed()
-
-    async def __aenter__(self) -> MjpegServer:
-        await self.start()
-        return self
-
-    async def __aexit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        await self.close()
 
 
 async def _read_request(reader: asyncio.StreamReader) -> str:
