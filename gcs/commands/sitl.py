@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import math
 import signal
 import sys
 from pathlib import Path
@@ -39,6 +40,13 @@ def register(sub: Any) -> None:
     p.add_argument("--wind-north", type=float, default=0.0, help="steady wind towards north, m/s")
     p.add_argument("--wind-east", type=float, default=0.0, help="steady wind towards east, m/s")
     p.add_argument("--gusts", type=float, default=0.0, help="gust σ, m/s (Gauss–Markov)")
+    p.add_argument(
+        "--start-north", type=float, default=-5.0, help="start position, m north of the box"
+    )
+    p.add_argument(
+        "--start-east", type=float, default=0.0, help="start position, m east of the box"
+    )
+    p.add_argument("--start-yaw", type=float, default=0.0, help="start heading, degrees from north")
     p.add_argument("--video-port", type=int, default=8554, help="MJPEG server port (0: any)")
     p.add_argument("--no-video", action="store_true", help="serve no camera streams")
     p.add_argument("--realism", action="store_true", help="blur, noise, light changes, …")
@@ -55,7 +63,8 @@ def _config(args: argparse.Namespace) -> SitlConfig:
             seed=args.seed, wind_north_m_s=args.wind_north, wind_east_m_s=args.wind_east,
             gust_sigma_m_s=args.gusts, video=not args.no_video, video_port=args.video_port,
             realism=args.realism, truth_path=Path(args.truth) if args.truth else None,
-            duration_s=args.duration,
+            duration_s=args.duration, start_north_m=args.start_north,
+            start_east_m=args.start_east, start_yaw_rad=math.radians(args.start_yaw),
         )  # fmt: skip
     except ValueError as exc:
         raise UsageError(str(exc)) from None
