@@ -21,6 +21,7 @@ from collections.abc import AsyncIterator
 from dataclasses import dataclass
 from typing import Literal
 
+from sim.sitl.mjpeg import finish_handlers
 from sim.sitl.resource import AsyncResource
 
 __all__ = ["Link", "LinkError", "LinkUrl", "open_link", "parse_link_url"]
@@ -165,8 +166,7 @@ class Link(AsyncResource):
             writer.close()
         if self._server is not None:
             self._server.close()
-            for task in tuple(self._handlers):
-                task.cancel()
+            await finish_handlers(self._handlers)  # closed writers end their readers
             with contextlib.suppress(Exception):
                 await self._server.wait_closed()
 

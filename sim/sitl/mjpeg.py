@@ -23,7 +23,7 @@ import numpy.typing as npt
 
 from sim.sitl.resource import AsyncResource
 
-__all__ = ["MjpegServer", "StreamError"]
+__all__ = ["MjpegServer", "StreamError", "finish_handlers"]
 
 _BOUNDARY = b"helipadframe"
 
@@ -51,6 +51,7 @@ class MjpegServer(AsyncResource):
         self.host, self.port, self.quality = host, port, quality
         self._server: asyncio.Server | None = None
         self._tasks: set[asyncio.Task[None]] = set()
+        self._closing = False
 
     def url(self, camera: str) -> str:
         return f"http://{self.host}:{self.port}/{camera}.mjpg"
@@ -113,7 +114,11 @@ class MjpegServer(AsyncResource):
             seen = [-1]
             while True:
                 async with cam.changed:
-                    await cam.changed.wait_for(lambda: cam.seq != seen[0] and cam.jpeg is not None)
+                    await cam.changed.wait_for(
+                        lambda: self._closing or (cam.seq != seen[0] and cam.jpeg is not None)
+                    )
+                    if self._closing:
+                        return
                     jpeg, stamp, seen[0] = cam.jpeg or b"", cam.stamp_s, cam.seq
                 writer.write(
                     b"--"
@@ -128,16 +133,28 @@ class MjpegServer(AsyncResource):
             cam.watchers -= 1
 
     async def close(self) -> None:
+        """Stop accepting, let every client's stream end by itself, then close."""
+        self._closing = True
         if self._server is not None:
             self._server.close()
-        for task in tuple(self._tasks):
-            task.cancel()
-        for task in tuple(self._tasks):
-            with contextlib.suppress(asyncio.CancelledError, Exception):
-                await task
+        for cam in self._cams.values():
+            async with cam.changed:
+                cam.changed.notify_all()
+        await finish_handlers(self._tasks)
         if self._server is not None:
             with contextlib.suppress(Exception):
                 await self._server.wait_closed()
+
+
+async def finish_handlers(tasks: set[asyncio.Task[None]], grace_s: float = 1.0) -> None:
+    """Wait for connection handlers to end; cancel only those still running after grace."""
+    pending = [t for t in tasks if not t.done()]
+    if pending:
+        _, still = await asyncio.wait(pending, timeout=grace_s)
+        for task in still:
+            task.cancel()
+        if still:
+            await asyncio.wait(still, timeout=grace_s)
 
 
 async def _read_request(reader: asyncio.StreamReader) -> str:
