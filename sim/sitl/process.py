@@ -1,6 +1,6 @@
 """The SITL process: one autopilot, its cameras and its ground truth, on real sockets.
 
-Simulated time advances in fixed ticks (50 Hz); each tick feeds what arrived on every link
+Simulated time advances in fixed ticks (90 Hz, three per 30 Hz frame); each tick feeds what arrived on every link
 to the autopilot (one MAVLink parser per peer), sends what it answers to every link, logs
 ground truth, and renders a camera at 30 Hz of simulated time only while somebody watches
 its stream. ``speed`` simulated seconds pass per wall second; the loop sleeps to keep pace
@@ -65,7 +65,7 @@ class SitlConfig:
     realism: bool = False
     truth_path: Path | None = None
     duration_s: float | None = None
-    tick_hz: float = 50.0
+    tick_hz: float = 90.0  # 3 ticks per 30 Hz frame; the autopilot keeps its own 50 Hz loop
     world: WorldConfig = field(default_factory=WorldConfig)
 
     def __post_init__(self) -> None:
