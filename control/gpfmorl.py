@@ -43,8 +43,10 @@ __all__ = [
     "act_crisp",
     "act_crisp_into",
     "act_fuzzy",
+    "actor_step",
     "box_muller",
     "exploration_sigma",
+    "objective_critics_step",
     "policy_fuzzy",
     "prospect_value",
     "softmax",
@@ -290,14 +292,24 @@ def update_crisp_into(
     cont = 0.0 if terminal else gamma
     delta = r_w + cont * v[s2] - v[s]
     u = prospect_value(delta, loss_aversion, power)
-    softmax_into(w[s], probs)
-    for j in range(w.shape[1]):
-        grad = (1.0 if j == a else 0.0) - probs[j]
-        w[s, j] += actor_rate * u * grad
+    actor_step(w, s, a, actor_rate * u, softmax_into(w[s], probs))
     v[s] += critic_rate * u
-    for k in range(vk.shape[1]):
-        vk[s, k] += critic_rate * (r[k] + cont * vk[s2, k] - vk[s, k])
+    objective_critics_step(vk, s, r, s2, cont, critic_rate)
     return float(delta)
+
+
+def actor_step(w: FloatArray, s: int, a: int, step: float, probs: FloatArray) -> None:
+    """W[s, j] += step · (1[j = a] - π_j): the softmax policy gradient of a crisp state."""
+    for j in range(w.shape[1]):
+        w[s, j] += step * ((1.0 if j == a else 0.0) - probs[j])
+
+
+def objective_critics_step(
+    vk: FloatArray, s: int, r: FloatArray, s2: int, cont: float, rate: float
+) -> None:
+    """The risk-neutral per-objective critics: V_k(s) += rate · (r_k + cont V_k(s') - V_k(s))."""
+    for k in range(vk.shape[1]):
+        vk[s, k] += rate * (r[k] + cont * vk[s2, k] - vk[s, k])
 
 
 def update_per_action_crisp(
@@ -321,13 +333,10 @@ def update_per_action_crisp(
     cont = 0.0 if terminal else gamma
     delta = dot(weights, r) + cont * dot(softmax(w[s2]), qa[s2]) - qa[s, a]
     u = prospect_value(delta, loss_aversion, power)
-    probs = softmax(w[s])
-    for j in range(w.shape[1]):
-        w[s, j] += actor_rate * u * ((1.0 if j == a else 0.0) - probs[j])
+    actor_step(w, s, a, actor_rate * u, softmax(w[s]))
     qa[s, a] += critic_rate * u
     v[s] = dot(softmax(w[s]), qa[s])
-    for k in range(vk.shape[1]):
-        vk[s, k] += critic_rate * (r[k] + cont * vk[s2, k] - vk[s, k])
+    objective_critics_step(vk, s, r, s2, cont, critic_rate)
     return float(delta)
 
 

@@ -24,6 +24,7 @@ import numpy.typing as npt
 __all__ = [
     "ACTION_NAMES",
     "GridWorldConfig",
+    "GridWorldConfigError",
     "TransitionTable",
     "WindMode",
     "build_table",

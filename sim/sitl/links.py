@@ -21,8 +21,7 @@ from collections.abc import AsyncIterator
 from dataclasses import dataclass
 from typing import Literal
 
-from sim.sitl.mjpeg import finish_handlers
-from sim.sitl.resource import AsyncResource
+from sim.sitl.resource import AsyncResource, finish_handlers
 
 __all__ = ["Link", "LinkError", "LinkUrl", "open_link", "parse_link_url"]
 

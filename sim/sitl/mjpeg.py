@@ -21,9 +21,9 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
-from sim.sitl.resource import AsyncResource
+from sim.sitl.resource import AsyncResource, finish_handlers
 
-__all__ = ["MjpegServer", "StreamError", "finish_handlers"]
+__all__ = ["MjpegServer", "StreamError"]
 
 _BOUNDARY = b"helipadframe"
 
@@ -144,17 +144,6 @@ class MjpegServer(AsyncResource):
         if self._server is not None:
             with contextlib.suppress(Exception):
                 await self._server.wait_closed()
-
-
-async def finish_handlers(tasks: set[asyncio.Task[None]], grace_s: float = 1.0) -> None:
-    """Wait for connection handlers to end; cancel only those still running after grace."""
-    pending = [t for t in tasks if not t.done()]
-    if pending:
-        _, still = await asyncio.wait(pending, timeout=grace_s)
-        for task in still:
-            task.cancel()
-        if still:
-            await asyncio.wait(still, timeout=grace_s)
 
 
 async def _read_request(reader: asyncio.StreamReader) -> str:

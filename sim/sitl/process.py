@@ -1,10 +1,10 @@
 """The SITL process: one autopilot, its cameras and its ground truth, on real sockets.
 
-Simulated time advances in fixed ticks (90 Hz, three per 30 Hz frame); each tick feeds what arrived on every link
-to the autopilot (one MAVLink parser per peer), sends what it answers to every link, logs
-ground truth, and renders a camera at 30 Hz of simulated time only while somebody watches
-its stream. ``speed`` simulated seconds pass per wall second; the loop sleeps to keep pace
-and never tries to catch up by more than a tick's worth of work at once.
+Simulated time advances in fixed ticks (90 Hz, three per 30 Hz frame); each tick feeds what
+arrived on every link to the autopilot (one MAVLink parser per peer), sends what it answers
+to every link, logs ground truth, and renders a camera at 30 Hz of simulated time only
+while somebody watches its stream. ``speed`` simulated seconds pass per wall second; the
+loop sleeps to keep pace and never tries to catch up by more than a tick's worth of work.
 """
 
 from __future__ import annotations

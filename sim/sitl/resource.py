@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+import asyncio
 from types import TracebackType
 from typing import Self
 
-__all__ = ["AsyncResource"]
+__all__ = ["AsyncResource", "finish_handlers"]
 
 
 class AsyncResource:
@@ -28,3 +29,14 @@ class AsyncResource:
         tb: TracebackType | None,
     ) -> None:
         await self.close()
+
+
+async def finish_handlers(tasks: set[asyncio.Task[None]], grace_s: float = 1.0) -> None:
+    """Wait for connection handlers to end; cancel only those still running after grace."""
+    pending = [t for t in tasks if not t.done()]
+    if pending:
+        _, still = await asyncio.wait(pending, timeout=grace_s)
+        for task in still:
+            task.cancel()
+        if still:
+            await asyncio.wait(still, timeout=grace_s)
