@@ -1,0 +1,256 @@
+"""What both backends share: event and telemetry fan-out, the setpoint watchdog, and the
+context-manager exit that commands the safe action.
+
+:class:`SetpointWatchdog` is pure (the caller's clock): the service's own guard against a
+stalled producer, needed because a stream owner (our task, or MAVSDK's thread) would
+otherwise repeat the last setpoint forever.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+import math
+import time
+from collections.abc import AsyncIterator, Callable, Coroutine
+from contextlib import AsyncExitStack
+from types import TracebackType
+from typing import Any, Generic, Self, TypeVar
+
+from control.signals import Setpoint, Telemetry
+from gcs.vehicle.config import VehicleConfig
+from gcs.vehicle.port import (
+    AutopilotKind,
+    ConnectTimeout,
+    EventKind,
+    ModeChangeTimeout,
+    VehicleError,
+    VehicleEvent,
+    VehicleInfo,
+    VehicleTelemetry,
+)
+from gcs.vehicle.state import VehicleState
+
+__all__ = ["ZERO", "Broadcast", "SetpointWatchdog", "VehicleBase", "clean_setpoint"]
+
+log = logging.getLogger("gcs.vehicle")
+T = TypeVar("T")
+ZERO = Setpoint()
+
+
+def clean_setpoint(sp: Setpoint) -> Setpoint:
+    """Non-finite fields become 0 (a broken producer must not command NaN)."""
+    values = (sp.forward_m_s, sp.right_m_s, sp.down_m_s, sp.yaw_rate_rad_s)
+    if all(math.isfinite(v) for v in values):
+        return sp
+    return Setpoint(*(v if math.isfinite(v) else 0.0 for v in values))
+
+
+class Broadcast(Generic[T]):
+    """One producer, any number of async-iterating subscribers, each with its own queue.
+
+    ``maxsize`` 1 means newest-wins (telemetry); larger queues drop their oldest item.
+    """
+
+    def __init__(self, maxsize: int) -> None:
+        self.maxsize = maxsize
+        self._queues: set[asyncio.Queue[T]] = set()
+
+    def publish(self, item: T) -> None:
+        for q in self._queues:
+            if q.full():
+                q.get_nowait()
+            q.put_nowait(item)
+
+    async def subscribe(self) -> AsyncIterator[T]:
+        q: asyncio.Queue[T] = asyncio.Queue(self.maxsize)
+        self._queues.add(q)
+        try:
+            while True:
+                yield await q.get()
+        finally:
+            self._queues.discard(q)
+
+
+class SetpointWatchdog:
+    """Zero velocity once ``set`` has not been called for ``timeout_s``; hold after more."""
+
+    def __init__(self, timeout_s: float, hold_after_s: float | None) -> None:
+        self.timeout_s = timeout_s
+        self.hold_after_s = hold_after_s
+        self.setpoint = ZERO
+        self.set_s = -math.inf
+        self._stale = False
+        self._held = False
+
+    def set(self, sp: Setpoint, now_s: float) -> None:
+        self.setpoint, self.set_s = clean_setpoint(sp), now_s
+        self._stale = self._held = False
+
+    def restart(self, now_s: float) -> None:
+        """The stream starts (again): the current setpoint counts as fresh."""
+        self.set_s, self._stale, self._held = now_s, False, False
+
+    def current(self, now_s: float) -> tuple[Setpoint, EventKind | None]:
+        """What to send now, and the watchdog event this call causes (at most one)."""
+        age = now_s - self.set_s
+        if age <= self.timeout_s:
+            return self.setpoint, None
+        if not self._stale:
+            self._stale = True
+            return ZERO, EventKind.SETPOINT_STALE
+        if self.hold_after_s is not None and age > self.hold_after_s and not self._held:
+            self._held = True
+            return ZERO, EventKind.SETPOINT_HOLD
+        return ZERO, None
+
+
+class VehicleBase:
+    """Shared machinery; subclasses implement the port's commands and ``_open``/``_close``."""
+
+    def __init__(self, config: VehicleConfig) -> None:
+        self.config = config
+        self._events: Broadcast[VehicleEvent] = Broadcast(256)
+        self.watchdog = SetpointWatchdog(config.setpoint_timeout_s, config.stale_hold_after_s)
+        self.state = VehicleState(config.link_timeout_s)
+        self._telemetry: Broadcast[VehicleTelemetry] = Broadcast(1)
+        self._streaming = False
+        self._stack = AsyncExitStack()
+        self._tg: asyncio.TaskGroup | None = None
+        self._tasks: set[asyncio.Task[None]] = set()
+
+    async def _start_tasks(self) -> None:
+        """Enter this link's task group (on ``_stack``; closing the stack cancels its tasks)."""
+        self._tg = await self._stack.enter_async_context(asyncio.TaskGroup())
+        self._stack.push_async_callback(self._cancel_tasks)
+
+    def _spawn(self, coro: Coroutine[Any, Any, None], name: str) -> None:
+        assert self._tg is not None, "open the vehicle with async with first"
+        task = self._tg.create_task(coro, name=f"vehicle {name}")
+        self._tasks.add(task)
+        task.add_done_callback(self._tasks.discard)
+
+    async def _cancel_tasks(self) -> None:
+        for task in tuple(self._tasks):
+            task.cancel()
+
+    def events(self) -> AsyncIterator[VehicleEvent]:
+        return self._events.subscribe()
+
+    def telemetry(self) -> AsyncIterator[VehicleTelemetry]:
+        return self._telemetry.subscribe()
+
+    @property
+    def info(self) -> VehicleInfo | None:
+        return self.state.info
+
+    @property
+    def latest(self) -> Telemetry:
+        return self.state.snapshot(time.monotonic()).telemetry
+
+    def snapshot(self) -> VehicleTelemetry:
+        return self.state.snapshot(time.monotonic())
+
+    @property
+    def streaming(self) -> bool:
+        return self._streaming
+
+    def _armed(self) -> bool:
+        return self.state.armed
+
+    def _kind(self) -> AutopilotKind:
+        if self.state.info is None:
+            raise ConnectTimeout("no autopilot HEARTBEAT yet: call wait_connected first")
+        return self.state.info.autopilot
+
+    def _on_state_message(self, msg: Any, now: float) -> None:
+        """Feed one decoded message to the state; emit its events, publish telemetry."""
+        for event in self.state.on_message(msg, now):
+            self._emit(event)
+        info = self.state.info
+        position = msg.get_type() == "LOCAL_POSITION_NED"
+        if position and info is not None and msg.get_srcSystem() == info.system_id:
+            self._telemetry.publish(self.state.snapshot(now))
+
+    def _check_link(self, now: float) -> None:
+        events = self.state.check_link(now)
+        for event in events:
+            self._emit(event)
+        if events:
+            self._telemetry.publish(self.state.snapshot(now))
+
+    async def _wait_until(self, predicate: Callable[[], bool], timeout_s: float) -> None:
+        async with asyncio.timeout(timeout_s):
+            while not predicate():
+                await asyncio.sleep(0.01)
+
+    async def _confirm(self, predicate: Callable[[], bool], what: str) -> None:
+        """Wait for the HEARTBEAT to show what was accepted; ModeChangeTimeout if it never does."""
+        try:
+            await self._wait_until(predicate, self.config.mode_confirm_s)
+        except TimeoutError:
+            raise ModeChangeTimeout(
+                f"{what} accepted but not shown by the HEARTBEAT in "
+                f"{self.config.mode_confirm_s:g} s "
+                f"(mode {self.state.mode or '?'}, armed {self.state.armed})"
+            ) from None
+
+    async def _wait_connected(self, timeout_s: float) -> VehicleInfo:
+        try:
+            ready = lambda: self.state.info is not None and self.state.position_updates > 0  # noqa: E731
+            await self._wait_until(ready, timeout_s)
+        except TimeoutError:
+            raise ConnectTimeout(
+                f"no autopilot heartbeat and telemetry on {self.config.url} in {timeout_s:g} s"
+            ) from None
+        assert self.state.info is not None
+        return self.state.info
+
+    def _emit(self, event: VehicleEvent) -> None:
+        level = logging.WARNING if event.kind in _WARN else logging.INFO
+        log.log(level, "vehicle %s: %s", event.kind.value, event.text)
+        self._events.publish(event)
+
+    async def _open(self) -> None:
+        raise NotImplementedError
+
+    async def _close(self) -> None:
+        raise NotImplementedError
+
+    async def hold(self) -> None:
+        raise NotImplementedError
+
+    async def land(self) -> None:
+        raise NotImplementedError
+
+    async def __aenter__(self) -> Self:
+        try:
+            await self._open()
+        except BaseException:
+            await self._stack.aclose()
+            raise
+        return self
+
+    async def __aexit__(
+        self, et: type[BaseException] | None, e: BaseException | None, tb: TracebackType | None
+    ) -> None:
+        try:
+            if et is not None and self._armed():
+                await self._safe_action()
+        finally:
+            await self._close()
+
+    async def _safe_action(self) -> None:
+        action = self.config.safe_action
+        log.warning("vehicle: exceptional exit, commanding %s", action)
+        try:
+            async with asyncio.timeout(self.config.safe_exit_timeout_s):
+                await (self.land() if action == "land" else self.hold())
+        except (TimeoutError, VehicleError) as exc:
+            log.error("vehicle: safe action %s failed on exit: %r", action, exc)
+
+
+_WARN = frozenset(
+    {EventKind.FAILSAFE, EventKind.LINK_LOST, EventKind.SETPOINT_STALE, EventKind.SETPOINT_HOLD,
+     EventKind.GARBAGE}
+)  # fmt: skip

@@ -1,0 +1,62 @@
+"""LANDING_TARGET (#149) in each autopilot's expected frame (pure: values in, message out).
+
+- PX4 (landing_target_estimator): MAV_FRAME_LOCAL_NED, ``position_valid`` 1, ``x y z`` the
+  pad's position in the autopilot's own local frame.
+- ArduPilot (AC_PrecLand companion backend): MAV_FRAME_BODY_FRD, ``position_valid`` 1 with
+  ``x y z`` the body-frame offset and ``distance`` its length (> 0); the angles are filled
+  in too, as ArduPilot reads them without a position: its line of sight is
+  ``(-tan(angle_y), tan(angle_x), 1)``, so ``angle_x = atan(right/down)`` and
+  ``angle_y = atan(-forward/down)``. ArduPilot forgets a target after about a second or
+  two without updates: send at 10 Hz or more.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+from gcs.vehicle.port import AutopilotKind, LandingTargetBody, VehicleTelemetry
+from sim.autopilot.dialect import mav
+
+__all__ = ["landing_target_message"]
+
+_VISION_FIDUCIAL = mav.LANDING_TARGET_TYPE_VISION_FIDUCIAL
+
+
+def landing_target_message(
+    kind: AutopilotKind, target: LandingTargetBody, snap: VehicleTelemetry, yaw_rad: float
+) -> Any:
+    """The LANDING_TARGET for ``target`` given the vehicle's latest telemetry."""
+    f, r, d = target.forward_m, target.right_m, target.down_m
+    if not all(math.isfinite(v) for v in (f, r, d)) or d <= 0.0:
+        raise ValueError(f"landing target {target}: needs finite offsets and down_m > 0")
+    distance = math.sqrt(f * f + r * r + d * d)
+    angle_x, angle_y = math.atan2(r, d), math.atan2(-f, d)
+    usec = int(time.time() * 1e6)
+    if kind is AutopilotKind.PX4:
+        n0, e0, d0 = snap.local_ned_m
+        if not all(math.isfinite(v) for v in (n0, e0, d0, yaw_rad)):
+            raise ValueError("landing target for PX4: no local position or heading yet")
+        c, s = math.cos(yaw_rad), math.sin(yaw_rad)
+        x, y, z = n0 + f * c - r * s, e0 + f * s + r * c, d0 + d
+        frame = mav.MAV_FRAME_LOCAL_NED
+    else:
+        x, y, z = f, r, d
+        frame = mav.MAV_FRAME_BODY_FRD
+    return mav.MAVLink_landing_target_message(
+        usec,
+        0,
+        frame,
+        angle_x,
+        angle_y,
+        distance,
+        0.0,
+        0.0,
+        x,
+        y,
+        z,
+        [1.0, 0.0, 0.0, 0.0],
+        _VISION_FIDUCIAL,
+        1,
+    )

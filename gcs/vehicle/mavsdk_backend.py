@@ -1,0 +1,338 @@
+"""The MAVSDK backend: the native ``mavsdk`` 4.x binding behind the same port.
+
+MAVSDK owns the sockets, the heartbeat and the command protocol; we use its synchronous
+API (blocking calls in worker threads, so the event loop never waits on them):
+
+- ``Action`` for arm, disarm, take-off, land and hold; ``Offboard`` for the velocity stream
+  (MAVSDK switches PX4 to OFFBOARD and ArduPilot to GUIDED itself).
+- ``MavlinkDirect`` subscriptions for the autopilot's HEARTBEAT, STATUSTEXT and telemetry,
+  turned into message objects and fed to the same :class:`VehicleState` as the pymavlink
+  backend, so telemetry, mode names, events and link-loss detection mean the same here.
+  LANDING_TARGET is sent through ``MavlinkDirect`` too.
+
+MAVSDK re-sends the last offboard setpoint at 20 Hz from its own thread, whatever Python
+does. The service's watchdog is therefore a thread of its own (not an asyncio task, which
+a stalled event loop would stall too): when ``set_velocity`` has not been called for
+``setpoint_timeout_s`` it sets zero velocity, after ``stale_hold_after_s`` it commands hold.
+
+Refusals map MAVSDK's result to a MAV_RESULT for :class:`CommandRejected`: COMMAND_DENIED*
+→ DENIED, UNSUPPORTED → UNSUPPORTED, BUSY → TEMPORARILY_REJECTED, other failures → FAILED;
+TIMEOUT, NO_SYSTEM and CONNECTION_ERROR raise :class:`CommandTimeout`. The setpoint rate
+is MAVSDK's (20 Hz), not ``setpoint_rate_hz``; raw traffic and MANUAL_CONTROL taps are not
+available (``open_vehicle`` refuses them).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import math
+import threading
+import time
+from collections.abc import Callable
+from typing import Any, TypeVar
+
+from mavsdk import Configuration, Mavsdk
+from mavsdk.plugins.action import Action
+from mavsdk.plugins.mavlink_direct import MavlinkDirect, MavlinkMessage
+from mavsdk.plugins.offboard import Offboard, VelocityBodyYawspeed
+from mavsdk.system import System
+
+from control.signals import Setpoint
+from gcs.vehicle.base import ZERO, VehicleBase, log
+from gcs.vehicle.config import VehicleConfig, parse_url
+from gcs.vehicle.landing import landing_target_message
+from gcs.vehicle.port import (
+    AutopilotKind,
+    CommandRejected,
+    CommandTimeout,
+    ConnectTimeout,
+    EventKind,
+    LandingTargetBody,
+    LinkCounters,
+    VehicleError,
+    VehicleEvent,
+    VehicleInfo,
+)
+from sim.autopilot.dialect import mav
+
+__all__ = ["MavsdkVehicle", "mavsdk_url"]
+
+T = TypeVar("T")
+_WANTED = frozenset({
+    "HEARTBEAT", "STATUSTEXT", "LOCAL_POSITION_NED", "ATTITUDE", "GLOBAL_POSITION_INT",
+    "EXTENDED_SYS_STATE", "DISTANCE_SENSOR", "BATTERY_STATUS", "SYS_STATUS",
+})  # fmt: skip
+_HOLD_MODES = {AutopilotKind.PX4: {"AUTO.LOITER"},
+               AutopilotKind.ARDUPILOT: {"BRAKE", "LOITER", "POSHOLD"}}  # fmt: skip
+_LAND_MODES = {AutopilotKind.PX4: {"AUTO.LAND"}, AutopilotKind.ARDUPILOT: {"LAND"}}
+_EXTERNAL = {AutopilotKind.PX4: "OFFBOARD", AutopilotKind.ARDUPILOT: "GUIDED"}
+_TIMEOUTS = {"TIMEOUT", "NO_SYSTEM", "CONNECTION_ERROR"}
+_WATCHDOG_PERIOD_S = 0.05
+
+
+def mavsdk_url(url: str) -> str:
+    """Our connection URL as MAVSDK spells it (``udpin://``, ``udpout://``, ``tcpout://``)."""
+    e = parse_url(url)
+    scheme = {"udpin": "udpin", "udpout": "udpout", "tcp": "tcpout", "serial": "serial"}[e.kind]
+    return f"{scheme}://{e.host}:{e.port}"
+
+
+class _DirectMessage:
+    """A MavlinkDirect message with the few pymavlink methods :class:`VehicleState` uses."""
+
+    def __init__(self, m: MavlinkMessage) -> None:
+        self.__dict__.update(json.loads(m.fields_json))
+        self._type, self._sys, self._comp = m.message_name, m.system_id, m.component_id
+
+    def get_type(self) -> str:
+        return str(self._type)
+
+    def get_srcSystem(self) -> int:
+        return int(self._sys)
+
+    def get_srcComponent(self) -> int:
+        return int(self._comp)
+
+
+def _mav_result(exc: Exception) -> int | None:
+    """MAV_RESULT for a MAVSDK error, or None when it means no answer (a timeout)."""
+    name = getattr(getattr(exc, "result", None), "name", "FAILED")
+    if name in _TIMEOUTS:
+        return None
+    if name.startswith("COMMAND_DENIED"):
+        return int(mav.MAV_RESULT_DENIED)
+    if name == "UNSUPPORTED":
+        return int(mav.MAV_RESULT_UNSUPPORTED)
+    if name == "BUSY":
+        return int(mav.MAV_RESULT_TEMPORARILY_REJECTED)
+    return int(mav.MAV_RESULT_FAILED)
+
+
+class MavsdkVehicle(VehicleBase):
+    """A :class:`gcs.vehicle.port.Vehicle` over MAVSDK; open with ``async with``."""
+
+    def __init__(self, config: VehicleConfig) -> None:
+        super().__init__(config)
+        self._mavsdk: Mavsdk | None = None
+        self._system: System | None = None
+        self._action: Action | None = None
+        self._offboard: Offboard | None = None
+        self._direct: MavlinkDirect | None = None
+        self._loop: asyncio.AbstractEventLoop | None = None
+        self._lock = threading.Lock()  # the watchdog's state, shared with its thread
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._messages_in = 0
+        self._setpoints_out = 0
+
+    # -- lifetime ---------------------------------------------------------------------
+    async def _open(self) -> None:
+        self._loop = asyncio.get_running_loop()
+        cfg = self.config
+        drone = Mavsdk(Configuration.create_manual(cfg.system_id, cfg.component_id, True))
+        self._mavsdk = drone
+        result = await asyncio.to_thread(drone.add_any_connection, mavsdk_url(cfg.url))
+        if int(result) != 0:
+            await asyncio.to_thread(drone.destroy)
+            raise VehicleError(f"MAVSDK cannot open {cfg.url}: {result!r}")
+        await self._start_tasks()
+        self._spawn(self._housekeeping(), "link check")
+        self._thread = threading.Thread(target=self._watchdog_thread, name="vehicle watchdog",
+                                        daemon=True)  # fmt: skip
+        self._thread.start()
+
+    async def _close(self) -> None:
+        self._streaming = False
+        self._stop.set()
+        if self._thread is not None:
+            await asyncio.to_thread(self._thread.join, 2.0)
+        try:
+            await self._stack.aclose()
+        finally:
+            if self._mavsdk is not None:
+                await asyncio.to_thread(self._mavsdk.destroy)
+
+    async def _housekeeping(self) -> None:
+        while True:
+            self._check_link(time.monotonic())
+            await asyncio.sleep(0.1)
+
+    # -- input (MAVSDK's thread → the event loop) -------------------------------------
+    def _on_direct(self, m: MavlinkMessage, _user_data: Any) -> None:
+        if m.message_name not in _WANTED or self._loop is None:
+            return
+        try:
+            msg = _DirectMessage(m)
+            self._loop.call_soon_threadsafe(self._deliver, msg, time.monotonic())
+        except (ValueError, RuntimeError) as exc:  # bad JSON; or the loop has closed
+            log.debug("vehicle: MAVSDK message dropped: %s", exc)
+
+    def _deliver(self, msg: _DirectMessage, now: float) -> None:
+        self._messages_in += 1
+        try:
+            self._on_state_message(msg, now)
+        except Exception:  # a malformed field must never take the link down
+            log.exception("vehicle: error handling %s", msg.get_type())
+
+    # -- the watchdog thread ----------------------------------------------------------
+    def _watchdog_thread(self) -> None:
+        while not self._stop.wait(_WATCHDOG_PERIOD_S):
+            if not self._streaming:
+                continue
+            now = time.monotonic()
+            with self._lock:
+                sp, event = self.watchdog.current(now)
+                age = now - self.watchdog.set_s
+                if event is not None:
+                    self._offboard_setpoint(sp)
+            if event is None:
+                continue
+            text = f"no setpoint for {age:.2f} s"
+            self._threadsafe_emit(VehicleEvent(event, text, now))
+            if event is EventKind.SETPOINT_HOLD and self._action is not None:
+                self._streaming = False
+                try:
+                    self._action.hold()
+                except Exception as exc:
+                    log.error("vehicle: watchdog hold failed: %r", exc)
+
+    def _threadsafe_emit(self, event: VehicleEvent) -> None:
+        if self._loop is not None:
+            try:
+                self._loop.call_soon_threadsafe(self._emit, event)
+            except RuntimeError:
+                log.warning("vehicle %s: %s (loop closed)", event.kind.value, event.text)
+
+    def _offboard_setpoint(self, sp: Setpoint) -> None:
+        if self._offboard is not None:
+            deg_s = math.degrees(sp.yaw_rate_rad_s)
+            self._offboard.set_velocity_body(
+                VelocityBodyYawspeed(sp.forward_m_s, sp.right_m_s, sp.down_m_s, deg_s)
+            )
+            self._setpoints_out += 1
+
+    # -- the port ---------------------------------------------------------------------
+    @property
+    def counters(self) -> LinkCounters:
+        return LinkCounters(messages_in=self._messages_in, setpoints_out=self._setpoints_out,
+                            heartbeats_in=self.state.heartbeats)  # fmt: skip
+
+    async def wait_connected(self, timeout_s: float) -> VehicleInfo:
+        assert self._mavsdk is not None, "open the vehicle with async with first"
+        started = time.monotonic()
+        if self._system is None:
+            system = await asyncio.to_thread(self._mavsdk.first_autopilot, timeout_s)
+            if system is None:
+                raise ConnectTimeout(f"MAVSDK found no autopilot on {self.config.url} "
+                                     f"in {timeout_s:g} s")  # fmt: skip
+            self._system = system
+            self._action, self._offboard = Action(system), Offboard(system)
+            self._direct = MavlinkDirect(system)
+            self._direct.subscribe_message("", self._on_direct)
+        remaining = max(0.1, timeout_s - (time.monotonic() - started))
+        return await self._wait_connected(remaining)
+
+    async def _call(self, what: str, command: int, fn: Callable[[], T]) -> T:
+        try:
+            async with asyncio.timeout(self.config.command_timeout_s):
+                return await asyncio.to_thread(fn)
+        except TimeoutError:
+            raise CommandTimeout(command, f"{what}: no answer in "
+                                 f"{self.config.command_timeout_s:g} s") from None  # fmt: skip
+        except Exception as exc:
+            result = _mav_result(exc)
+            if result is None:
+                raise CommandTimeout(command, f"{what}: {exc}") from exc
+            raise CommandRejected(command, result, f"{what}: {exc}") from exc
+
+    def _plugins(self) -> tuple[Action, Offboard]:
+        if self._action is None or self._offboard is None:
+            raise ConnectTimeout("no autopilot yet: call wait_connected first")
+        return self._action, self._offboard
+
+    async def arm(self) -> None:
+        action, _ = self._plugins()
+        if not self.state.armed:
+            await self._call("arm", mav.MAV_CMD_COMPONENT_ARM_DISARM, action.arm)
+            await self._confirm(lambda: self.state.armed, "arming")
+
+    async def disarm(self) -> None:
+        action, _ = self._plugins()
+        if self.state.armed:
+            await self._call("disarm", mav.MAV_CMD_COMPONENT_ARM_DISARM, action.disarm)
+            await self._confirm(lambda: not self.state.armed, "disarming")
+
+    async def take_off(self, altitude_m: float) -> None:
+        if not (math.isfinite(altitude_m) and altitude_m > 0):
+            raise ValueError(f"take-off altitude {altitude_m!r}: must be > 0 m")
+        action, _ = self._plugins()
+        set_alt = mav.MAVLINK_MSG_ID_PARAM_SET
+        await self._call("set take-off altitude", set_alt,
+                         lambda: action.set_takeoff_altitude(altitude_m))  # fmt: skip
+        await self.arm()
+        await self._call("take-off", mav.MAV_CMD_NAV_TAKEOFF, action.takeoff)
+
+    async def _leave_offboard(self) -> None:
+        _, offboard = self._plugins()
+        self._streaming = False
+        if await asyncio.to_thread(offboard.is_active):
+            try:
+                await self._call("offboard stop", mav.MAV_CMD_DO_SET_MODE, offboard.stop)
+            except VehicleError as exc:
+                log.warning("vehicle: offboard stop: %s", exc)
+
+    async def land(self) -> None:
+        action, _ = self._plugins()
+        await self._leave_offboard()
+        modes = _LAND_MODES[self._kind()]
+        if self.state.mode not in modes:
+            await self._call("land", mav.MAV_CMD_NAV_LAND, action.land)
+            await self._confirm(lambda: self.state.mode in modes, f"mode {'/'.join(modes)}")
+
+    async def hold(self) -> None:
+        action, _ = self._plugins()
+        await self._leave_offboard()
+        modes = _HOLD_MODES[self._kind()]
+        if self.state.mode not in modes:
+            await self._call("hold", mav.MAV_CMD_DO_SET_MODE, action.hold)
+            await self._confirm(lambda: self.state.mode in modes, f"mode {'/'.join(modes)}")
+
+    async def start_velocity_control(self) -> None:
+        _, offboard = self._plugins()
+        kind = self._kind()
+        now = time.monotonic()
+        with self._lock:
+            self.watchdog.set(ZERO, now)  # a new stream never resumes an old velocity
+        self._offboard_setpoint(ZERO)
+        if self.state.mode != _EXTERNAL[kind]:
+            if kind is AutopilotKind.PX4:
+                await asyncio.sleep(self.config.offboard_prestream_s)  # MAVSDK streams at 20 Hz
+            await self._call("offboard start", mav.MAV_CMD_DO_SET_MODE, offboard.start)
+            name = _EXTERNAL[kind]
+            await self._confirm(lambda: self.state.mode == name, f"mode {name}")
+        with self._lock:
+            self.watchdog.restart(time.monotonic())
+        self._streaming = True
+
+    def set_velocity(self, setpoint: Setpoint) -> None:
+        with self._lock:
+            self.watchdog.set(setpoint, time.monotonic())
+            if self._streaming:
+                self._offboard_setpoint(self.watchdog.setpoint)
+
+    def stop_streaming(self) -> None:
+        if self._streaming and self._offboard is not None:
+            self._streaming = False
+            self._offboard.stop_async(lambda result, _ud: None)  # MAVSDK then holds
+
+    async def send_landing_target(self, target: LandingTargetBody) -> None:
+        if self._direct is None or self.state.info is None:
+            raise ConnectTimeout("no autopilot yet: call wait_connected first")
+        msg = landing_target_message(self._kind(), target, self.snapshot(), self.state.yaw_rad)
+        fields = {name: getattr(msg, name) for name in msg.get_fieldnames()}
+        info = self.state.info
+        direct = MavlinkMessage("LANDING_TARGET", self.config.system_id, self.config.component_id,
+                                info.system_id, info.component_id, json.dumps(fields))  # fmt: skip
+        send = self._direct.send_message
+        await self._call("landing target", mav.MAVLINK_MSG_ID_LANDING_TARGET, lambda: send(direct))

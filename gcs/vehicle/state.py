@@ -1,0 +1,221 @@
+"""What the link knows about the vehicle, updated from decoded MAVLink messages (no I/O).
+
+:class:`VehicleState` takes pymavlink messages and the caller's clock (``now_s``) and keeps
+the newest telemetry, the autopilot's identity, mode and armed state, and the link's
+liveness; it returns the :class:`VehicleEvent` each message or clock check causes.
+
+The autopilot is the first HEARTBEAT sender whose ``autopilot`` is PX4 (12) or
+ArduPilot (3); heartbeats from anyone else (other ground stations) are ignored.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from control.signals import Telemetry
+from gcs.vehicle.port import (
+    AutopilotKind,
+    EventKind,
+    LandedState,
+    VehicleEvent,
+    VehicleInfo,
+    VehicleTelemetry,
+)
+from sim.autopilot.dialect import mav
+
+__all__ = ["ARDUPILOT_MODES", "PX4_MODES", "VehicleState", "body_velocity", "mode_name"]
+
+PX4_MODES: dict[tuple[int, int], str] = {
+    (1, 0): "MANUAL", (2, 0): "ALTCTL", (3, 0): "POSCTL", (3, 1): "POSCTL.ORBIT",
+    (4, 1): "AUTO.READY", (4, 2): "AUTO.TAKEOFF", (4, 3): "AUTO.LOITER", (4, 4): "AUTO.MISSION",
+    (4, 5): "AUTO.RTL", (4, 6): "AUTO.LAND", (4, 8): "AUTO.FOLLOW", (4, 9): "AUTO.PRECLAND",
+    (5, 0): "ACRO", (6, 0): "OFFBOARD", (7, 0): "STABILIZED", (8, 0): "RATTITUDE",
+}  # fmt: skip
+ARDUPILOT_MODES: dict[int, str] = {
+    0: "STABILIZE", 1: "ACRO", 2: "ALT_HOLD", 3: "AUTO", 4: "GUIDED", 5: "LOITER", 6: "RTL",
+    7: "CIRCLE", 9: "LAND", 11: "DRIFT", 13: "SPORT", 14: "FLIP", 15: "AUTOTUNE",
+    16: "POSHOLD", 17: "BRAKE", 18: "THROW", 19: "AVOID_ADSB", 20: "GUIDED_NOGPS",
+    21: "SMART_RTL", 22: "FLOWHOLD", 23: "FOLLOW", 24: "ZIGZAG", 25: "SYSTEMID",
+    26: "AUTOROTATE", 27: "AUTO_RTL",
+}  # fmt: skip
+_FAILSAFE_WORDS = ("failsafe", "offboard lost", "timeout", "link lost", "lost")
+_RANGE_FRESH_S = 0.5
+_DOWNWARD = mav.MAV_SENSOR_ROTATION_PITCH_270
+_NAN = math.nan
+
+
+def mode_name(kind: AutopilotKind, custom_mode: int) -> str:
+    if kind is AutopilotKind.PX4:
+        main, sub = (custom_mode >> 16) & 0xFF, (custom_mode >> 24) & 0xFF
+        return PX4_MODES.get((main, sub), PX4_MODES.get((main, 0), f"PX4({main},{sub})"))
+    return ARDUPILOT_MODES.get(custom_mode, f"MODE({custom_mode})")
+
+
+def body_velocity(v_north: float, v_east: float, yaw_rad: float) -> tuple[float, float]:
+    """NED horizontal velocity → (forward, right) in the yaw-rotated body frame."""
+    c, s = math.cos(yaw_rad), math.sin(yaw_rad)
+    return v_north * c + v_east * s, -v_north * s + v_east * c
+
+
+def _kind_of(autopilot: int) -> AutopilotKind | None:
+    if autopilot == mav.MAV_AUTOPILOT_PX4:
+        return AutopilotKind.PX4
+    if autopilot == mav.MAV_AUTOPILOT_ARDUPILOTMEGA:
+        return AutopilotKind.ARDUPILOT
+    return None
+
+
+class VehicleState:
+    """Newest vehicle telemetry and link liveness (see the module docstring)."""
+
+    def __init__(self, link_timeout_s: float) -> None:
+        self.link_timeout_s = link_timeout_s
+        self.info: VehicleInfo | None = None
+        self.custom_mode: int | None = None
+        self.mode = ""
+        self.armed = False
+        self.landed = LandedState.UNDEFINED
+        self.link_ok = False
+        self.last_heartbeat_s = -math.inf
+        self.heartbeats = 0
+        self.boot_s = _NAN
+        self.local_ned = (_NAN, _NAN, _NAN)
+        self.vel_ned = (_NAN, _NAN, _NAN)
+        self.origin_ned: tuple[float, float, float] | None = None
+        self.yaw_rad = self.roll_rad = self.pitch_rad = _NAN
+        self.relative_alt_m = _NAN
+        self.home_amsl_m = _NAN
+        self.range_m, self.range_s = _NAN, -math.inf
+        self.battery = _NAN
+        self.received_s = _NAN
+        self.position_updates = 0
+
+    # -- messages ---------------------------------------------------------------------
+    def on_message(self, msg: Any, now_s: float) -> list[VehicleEvent]:
+        kind = msg.get_type()
+        if kind == "HEARTBEAT":
+            return self._heartbeat(msg, now_s)
+        if self.info is not None and msg.get_srcSystem() != self.info.system_id:
+            return []
+        if kind == "STATUSTEXT":
+            return self._statustext(msg, now_s)
+        handler = _TELEMETRY.get(kind)
+        if handler is not None:
+            handler(self, msg, now_s)
+        return []
+
+    def _heartbeat(self, msg: Any, now_s: float) -> list[VehicleEvent]:
+        kind = _kind_of(int(msg.autopilot))
+        if kind is None or msg.type == mav.MAV_TYPE_GCS:
+            return []
+        sysid, compid = msg.get_srcSystem(), msg.get_srcComponent()
+        if self.info is None:
+            self.info = VehicleInfo(kind, sysid, compid, int(msg.type))
+        elif (sysid, compid) != (self.info.system_id, self.info.component_id):
+            return []
+        events: list[VehicleEvent] = []
+        self.heartbeats += 1
+        self.last_heartbeat_s = now_s
+        if not self.link_ok:
+            self.link_ok = True
+            if self.heartbeats > 1:
+                events.append(VehicleEvent(EventKind.LINK_BACK, "heartbeat again", now_s))
+        custom = int(msg.custom_mode)
+        if custom != self.custom_mode:
+            self.custom_mode = custom
+            self.mode = mode_name(self.info.autopilot, custom)
+            events.append(VehicleEvent(EventKind.MODE, self.mode, now_s))
+        armed = bool(msg.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED)
+        if armed != self.armed:
+            self.armed = armed
+            kind_ = EventKind.ARMED if armed else EventKind.DISARMED
+            events.append(VehicleEvent(kind_, self.mode, now_s))
+        return events
+
+    def _statustext(self, msg: Any, now_s: float) -> list[VehicleEvent]:
+        text = str(msg.text).rstrip("\x00")
+        severity = int(msg.severity)
+        events = [VehicleEvent(EventKind.STATUSTEXT, text, now_s, severity)]
+        if any(word in text.lower() for word in _FAILSAFE_WORDS):
+            events.append(VehicleEvent(EventKind.FAILSAFE, text, now_s, severity))
+        return events
+
+    def check_link(self, now_s: float) -> list[VehicleEvent]:
+        """LINK_LOST once the HEARTBEAT has been silent for ``link_timeout_s``."""
+        if self.link_ok and now_s - self.last_heartbeat_s > self.link_timeout_s:
+            self.link_ok = False
+            silent = now_s - self.last_heartbeat_s
+            return [VehicleEvent(EventKind.LINK_LOST, f"no heartbeat for {silent:.1f} s", now_s)]
+        return []
+
+    # -- telemetry out ----------------------------------------------------------------
+    def snapshot(self, now_s: float) -> VehicleTelemetry:
+        n, e, d = self.local_ned
+        o = self.origin_ned if self.origin_ned is not None else self.local_ned
+        vn, ve, vd = self.vel_ned
+        forward, right = body_velocity(vn, ve, self.yaw_rad)
+        fresh_range = now_s - self.range_s <= _RANGE_FRESH_S
+        range_m = self.range_m if fresh_range else _NAN
+        # Above home (GLOBAL_POSITION_INT), else above the autopilot's local origin: never
+        # "above where we first heard it", which reads 0 after a restart in flight.
+        relative = self.relative_alt_m if math.isfinite(self.relative_alt_m) else -d
+        altitude = range_m if math.isfinite(range_m) else relative
+        in_air = self.landed in (LandedState.IN_AIR, LandedState.TAKEOFF, LandedState.LANDING)
+        t = Telemetry(
+            stamp_s=self.boot_s, altitude_m=altitude, north_m=n - o[0], east_m=e - o[1],
+            yaw_rad=self.yaw_rad, v_forward_m_s=forward, v_right_m_s=right, v_down_m_s=vd,
+            armed=self.armed, in_air=in_air, battery_fraction=self.battery, link_ok=self.link_ok,
+            roll_rad=self.roll_rad, pitch_rad=self.pitch_rad,
+        )  # fmt: skip
+        return VehicleTelemetry(
+            t, self.received_s, self.mode, self.landed, relative, range_m, self.local_ned
+        )
+
+
+def _local_position(s: VehicleState, msg: Any, now_s: float) -> None:
+    s.local_ned = (float(msg.x), float(msg.y), float(msg.z))
+    s.vel_ned = (float(msg.vx), float(msg.vy), float(msg.vz))
+    s.boot_s = msg.time_boot_ms / 1000.0
+    if not s.armed or s.origin_ned is None:
+        s.origin_ned = s.local_ned  # until arming: where the vehicle stands
+    s.received_s = now_s
+    s.position_updates += 1
+
+
+def _attitude(s: VehicleState, msg: Any, now_s: float) -> None:
+    s.yaw_rad = float(msg.yaw) % (2.0 * math.pi)
+    s.roll_rad, s.pitch_rad = float(msg.roll), float(msg.pitch)
+
+
+def _global_position(s: VehicleState, msg: Any, now_s: float) -> None:
+    s.relative_alt_m = msg.relative_alt / 1000.0
+    s.home_amsl_m = (msg.alt - msg.relative_alt) / 1000.0
+
+
+def _extended(s: VehicleState, msg: Any, now_s: float) -> None:
+    s.landed = LandedState(msg.landed_state) if 0 <= msg.landed_state <= 4 else LandedState(0)
+
+
+def _distance(s: VehicleState, msg: Any, now_s: float) -> None:
+    if msg.orientation != _DOWNWARD:
+        return
+    d_m = msg.current_distance / 100.0
+    if msg.min_distance <= msg.current_distance <= msg.max_distance:
+        s.range_m, s.range_s = d_m, now_s
+
+
+def _battery(s: VehicleState, msg: Any, now_s: float) -> None:
+    if 0 <= msg.battery_remaining <= 100:
+        s.battery = msg.battery_remaining / 100.0
+
+
+_TELEMETRY = {
+    "LOCAL_POSITION_NED": _local_position,
+    "ATTITUDE": _attitude,
+    "GLOBAL_POSITION_INT": _global_position,
+    "EXTENDED_SYS_STATE": _extended,
+    "DISTANCE_SENSOR": _distance,
+    "BATTERY_STATUS": _battery,
+    "SYS_STATUS": _battery,
+}

@@ -1,0 +1,171 @@
+"""The pymavlink backend over real loopback UDP against a scripted peer (a few lines of
+autopilot that misbehave on purpose): command retries and deadlines, refusals with their
+MAV_RESULT, garbage that is counted and never hijacks the reply address, link loss."""
+
+from __future__ import annotations
+
+import asyncio
+import socket
+from collections.abc import Callable
+from typing import cast
+
+import numpy as np
+import pytest
+
+from gcs.vehicle import (
+    AutopilotKind,
+    CommandRejected,
+    CommandTimeout,
+    EventKind,
+    MavlinkVehicle,
+    VehicleConfig,
+    open_vehicle,
+)
+from sim.autopilot.codec import Codec
+from sim.autopilot.dialect import mav
+from sim.autopilot.px4 import px4_custom_mode
+
+
+class Peer(asyncio.DatagramProtocol):
+    """A scripted PX4: heartbeats and positions on demand; answers commands via ``answer``."""
+
+    def __init__(self, answer: Callable[[int, int], int | None]) -> None:
+        self.codec, self.parser = Codec(1, 1), Codec(1, 1)
+        self.answer = answer  # (command, attempt) -> MAV_RESULT or None (stay silent)
+        self.attempts: dict[int, int] = {}
+        self.transport: asyncio.DatagramTransport | None = None
+        self.vehicle_addr: tuple[str, int] | None = None
+        self.received: list[str] = []
+
+    def connection_made(self, transport: asyncio.BaseTransport) -> None:
+        self.transport = cast(asyncio.DatagramTransport, transport)
+
+    def datagram_received(self, data: bytes, addr: tuple[str, int]) -> None:
+        for msg in self.parser.feed_datagram(data):
+            self.received.append(msg.get_type())
+            if msg.get_type() == "COMMAND_LONG":
+                n = self.attempts[msg.command] = self.attempts.get(msg.command, 0) + 1
+                result = self.answer(int(msg.command), n)
+                if result is not None:
+                    self.send(mav.MAVLink_command_ack_message(msg.command, result, 0, 0, 245, 191))
+
+    def send(self, msg: object) -> None:
+        assert self.transport is not None and self.vehicle_addr is not None
+        self.transport.sendto(self.codec.encode(msg), self.vehicle_addr)
+
+    def beat(self) -> None:
+        self.send(mav.MAVLink_heartbeat_message(2, 12, 1 | 128, px4_custom_mode(4, 3), 4, 3))
+        self.send(mav.MAVLink_local_position_ned_message(1000, 1.0, 2.0, -3.0, 0.0, 0.0, 0.0))
+
+
+async def _setup(
+    answer: Callable[[int, int], int | None],
+) -> tuple[Peer, asyncio.DatagramTransport]:
+    loop = asyncio.get_running_loop()
+    transport, peer = await loop.create_datagram_endpoint(
+        lambda: Peer(answer), local_addr=("127.0.0.1", 0)
+    )
+    return peer, transport
+
+
+def _config(port: int) -> VehicleConfig:
+    return VehicleConfig(
+        url=f"udpin:127.0.0.1:{port}",
+        command_retry_s=0.1,
+        command_timeout_s=0.6,
+        link_timeout_s=0.3,
+    )
+
+
+def _free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+async def _connected(peer: Peer, vehicle: MavlinkVehicle, port: int) -> None:
+    peer.vehicle_addr = ("127.0.0.1", port)
+    for _ in range(50):
+        peer.beat()
+        if vehicle.info is not None and vehicle.state.position_updates:
+            return
+        await asyncio.sleep(0.01)
+    raise AssertionError("no connection")
+
+
+def test_retries_deadline_and_refusals() -> None:
+    def answer(command: int, attempt: int) -> int | None:
+        if command == mav.MAV_CMD_COMPONENT_ARM_DISARM:
+            return None if attempt < 3 else int(mav.MAV_RESULT_ACCEPTED)  # two lost
+        if command == mav.MAV_CMD_NAV_LAND:
+            return int(mav.MAV_RESULT_DENIED)
+        if command == mav.MAV_CMD_DO_SET_MODE:
+            return int(mav.MAV_RESULT_TEMPORARILY_REJECTED)
+        return None  # NAV_TAKEOFF: never answered
+
+    async def main() -> None:
+        peer, transport = await _setup(answer)
+        port = _free_port()
+        async with open_vehicle(_config(port)) as vehicle:
+            assert isinstance(vehicle, MavlinkVehicle)
+            await _connected(peer, vehicle, port)
+            assert vehicle.info is not None and vehicle.info.autopilot is AutopilotKind.PX4
+            assert vehicle.latest.north_m == 0.0 and vehicle.latest.altitude_m == 3.0
+            await vehicle.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+            assert peer.attempts[mav.MAV_CMD_COMPONENT_ARM_DISARM] == 3
+            with pytest.raises(CommandRejected) as denied:
+                await vehicle.command(mav.MAV_CMD_NAV_LAND)
+            assert denied.value.result == mav.MAV_RESULT_DENIED
+            assert "DENIED" in str(denied.value)
+            with pytest.raises(CommandRejected) as busy:  # retried until the deadline
+                await vehicle.command(mav.MAV_CMD_DO_SET_MODE, 1, 6)
+            assert busy.value.result == mav.MAV_RESULT_TEMPORARILY_REJECTED
+            assert peer.attempts[mav.MAV_CMD_DO_SET_MODE] >= 3
+            with pytest.raises(CommandTimeout, match="no COMMAND_ACK"):
+                await vehicle.command(mav.MAV_CMD_NAV_TAKEOFF)
+            assert 4 <= peer.attempts[mav.MAV_CMD_NAV_TAKEOFF] <= 7
+        transport.close()
+
+    asyncio.run(main())
+
+
+def test_garbage_is_counted_never_hijacks_and_link_loss_is_seen() -> None:
+    seed = 7
+    print(f"seed {seed}")
+    rng = np.random.default_rng(seed)
+
+    async def main() -> None:
+        peer, transport = await _setup(lambda c, a: int(mav.MAV_RESULT_ACCEPTED))
+        port = _free_port()
+        async with open_vehicle(_config(port)) as vehicle:
+            assert isinstance(vehicle, MavlinkVehicle)
+            events = []
+
+            async def collect() -> None:
+                async for e in vehicle.events():
+                    events.append(e.kind)
+
+            collector = asyncio.create_task(collect())
+            await _connected(peer, vehicle, port)
+            with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as attacker:
+                for i in range(300):
+                    attacker.sendto(rng.bytes(int(rng.integers(1, 200))), ("127.0.0.1", port))
+                    if i % 10 == 0:
+                        peer.beat()
+                    await asyncio.sleep(0.001)
+            await asyncio.sleep(0.05)
+            c = vehicle.counters
+            assert c.bad_bytes > 1000 and c.messages_in >= 60, c
+            assert vehicle.latest.link_ok and EventKind.GARBAGE in events
+            received = len(peer.received)
+            await vehicle.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1)  # still answers the peer
+            assert len(peer.received) > received
+            await asyncio.sleep(0.5)  # the peer goes silent
+            assert not vehicle.latest.link_ok and EventKind.LINK_LOST in events
+            peer.beat()
+            await asyncio.sleep(0.05)
+            assert vehicle.latest.link_ok and EventKind.LINK_BACK in events
+            collector.cancel()
+        transport.close()
+
+    asyncio.run(main())
