@@ -1,0 +1,116 @@
+"""``helipad report FLIGHT_DIR``: plots and a short summary of one flight's log.
+
+helipad report FLIGHT_DIR [--out DIR] [--json]
+
+Writes ``deviation.png``, ``top_view.png``, ``altitude_velocity.png``, ``phases.png``,
+``report.json`` (the numbers) and ``report.txt`` into ``DIR`` (default
+``FLIGHT_DIR/report``), all at once, and prints the summary (``--json``: the numbers as
+JSON). A missing or corrupt log is a one-line error with exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from gcs.errors import UsageError
+from gcs.flightlog import FlightLogError, FlightStats, flight_stats, read_flight
+from gcs.output import staged_output
+
+__all__ = ["REPORT_SCHEMA", "ReportResult", "format_summary", "register", "write_report"]
+
+REPORT_SCHEMA = "helipad.report/1"
+
+
+@dataclass(frozen=True)
+class ReportResult:
+    out_dir: Path
+    stats: FlightStats
+    files: tuple[Path, ...]
+    notes: tuple[str, ...]
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "schema": REPORT_SCHEMA,
+            **self.stats.as_dict(),
+            "report_dir": str(self.out_dir),
+            "files": [p.name for p in self.files],
+            "notes": list(self.notes),
+        }
+
+
+def register(sub: Any) -> None:
+    p = sub.add_parser(
+        "report",
+        help="plots and a summary of one flight log",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("flight_dir", metavar="FLIGHT_DIR", help="a flight folder (helipad run/fly)")
+    p.add_argument("--out", default=None, metavar="DIR", help="default FLIGHT_DIR/report")
+    p.add_argument("--json", action="store_true", help="print the numbers as JSON")
+    p.set_defaults(handler=_report)
+
+
+def _fmt(value: float | None, unit: str, digits: int = 2) -> str:
+    return "unknown" if value is None else f"{value:.{digits}f} {unit}"
+
+
+def format_summary(result: ReportResult) -> str:
+    """The short text summary ``helipad report`` prints."""
+    s = result.stats
+    landed = "yes" if s.landed else "no"
+    if s.landed_on_pad is not None:
+        landed += " (on the pad)" if s.landed_on_pad else " (off the pad)"
+    lines = [
+        f"flight time      {s.flight_s:.1f} s ({s.ticks} ticks, final phase {s.final_phase})",
+        f"landed           {landed}",
+        f"touchdown error  {_fmt(s.touchdown_error_m, 'm')}",
+        f"max altitude     {_fmt(s.max_altitude_m, 'm')}",
+        f"deviation        {s.transitions} transitions, first reach "
+        f"{'never' if s.first_reach is None else s.first_reach}, reached {s.reached}, "
+        f"lost {s.lost}, flat ridges {s.flat_ridges}",
+        f"failsafes        {len(s.failsafes)}"
+        + (f" ({', '.join(s.failsafes)})" if s.failsafes else ""),
+    ]
+    lines += [f"note             {n}" for n in result.notes]
+    lines.append(f"report           {result.out_dir}")
+    return "\n".join(lines)
+
+
+def write_report(flight_dir: Path, out: Path | None = None) -> ReportResult:
+    """Read the flight, write plots and numbers into ``out``; UsageError if unreadable."""
+    from gcs.plots.flight import write_flight_plots
+
+    try:
+        flight = read_flight(flight_dir)
+    except FlightLogError as exc:
+        raise UsageError(str(exc)) from None
+    stats = flight_stats(flight)
+    notes = list(flight.notes)
+    if flight.torn_lines:
+        notes.append(f"skipped {flight.torn_lines} torn last line(s)")
+    out_dir = (out or flight.path / "report").expanduser()
+    with staged_output(out_dir) as stage:
+        files = write_flight_plots(flight, stage)
+        result = ReportResult(out_dir, stats, tuple(out_dir / p.name for p in files), tuple(notes))
+        (stage / "report.json").write_text(json.dumps(result.as_dict(), indent=2) + "\n")
+        (stage / "report.txt").write_text(format_summary(result) + "\n")
+    return ReportResult(
+        out_dir,
+        stats,
+        (*result.files, out_dir / "report.json", out_dir / "report.txt"),
+        result.notes,
+    )
+
+
+def _report(args: argparse.Namespace) -> int:
+    result = write_report(Path(args.flight_dir), Path(args.out) if args.out else None)
+    if args.json:
+        print(json.dumps(result.as_dict(), indent=2))
+    else:
+        print(format_summary(result))
+    return 0

@@ -1,0 +1,353 @@
+"""The daemon's configuration: one frozen dataclass per component, composed into
+:class:`ServiceConfig`.
+
+Every field has a ``help`` text (it becomes the comment in ``helipad config init``) and is
+checked in ``__post_init__``; a bad value raises :class:`ConfigError` naming the key, the
+value and what is allowed. Optional values (a path, a URL) are ``None`` when unset; in
+TOML and environment variables they are written as the empty string ``""``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any, Literal
+
+from control.signals import Mode
+from gcs.config.errors import ConfigError
+
+__all__ = [
+    "SECTIONS",
+    "AutonomyConfig",
+    "EnvelopeConfig",
+    "FailsafeConfig",
+    "LinkConfig",
+    "LoggingConfig",
+    "MqttConfig",
+    "PilotConfig",
+    "ServiceConfig",
+    "VideoConfig",
+]
+
+Backend = Literal["pymavlink", "mavsdk"]
+SafeAction = Literal["hold", "land"]
+
+
+def _help(text: str, **extra: Any) -> dict[str, Any]:
+    return {"help": text, **extra}
+
+
+def _range(section: str, obj: object, name: str, lo: float, hi: float, unit: str = "") -> None:
+    value = getattr(obj, name)
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ConfigError(
+            f"[{section}] {name} must be a number, got {value!r}", f"{section}.{name}"
+        )
+    if not (math.isfinite(value) and lo <= value <= hi):
+        raise ConfigError(
+            f"[{section}] {name} = {value!r} is out of range: use {lo:g}..{hi:g}{unit}",
+            f"{section}.{name}",
+        )
+
+
+def _choice(section: str, obj: object, name: str, allowed: tuple[str, ...]) -> None:
+    value = getattr(obj, name)
+    if value not in allowed:
+        raise ConfigError(
+            f"[{section}] {name} = {value!r} is not allowed: use one of {', '.join(allowed)}",
+            f"{section}.{name}",
+        )
+
+
+@dataclass(frozen=True)
+class LinkConfig:
+    """The MAVLink link to the autopilot."""
+
+    connect: str = field(
+        default="udpin:0.0.0.0:14540",
+        metadata=_help(
+            "where the autopilot is: udpin:HOST:PORT, udpout:HOST:PORT, "
+            "tcp:HOST:PORT or serial:/dev/ttyACM0:57600"
+        ),
+    )
+    backend: Backend = field(default="pymavlink", metadata=_help("pymavlink or mavsdk"))
+    sysid: int = field(default=1, metadata=_help("our MAVLink system id (1..255)"))
+    compid: int = field(
+        default=191, metadata=_help("our component id (191 = MAV_COMP_ID_ONBOARD_COMPUTER)")
+    )
+    target_sysid: int = field(
+        default=0, metadata=_help("the autopilot's system id (0 = the first one heard)")
+    )
+    setpoint_rate_hz: float = field(default=20.0, metadata=_help("velocity setpoint stream, Hz"))
+    heartbeat_rate_hz: float = field(default=1.0, metadata=_help("our HEARTBEAT rate, Hz"))
+    command_timeout_s: float = field(default=1.0, metadata=_help("wait for COMMAND_ACK, s"))
+    command_retries: int = field(default=3, metadata=_help("resends of an unanswered command"))
+    precision_landing: bool = field(
+        default=False,
+        metadata=_help("also send LANDING_TARGET for the autopilot's precision landing"),
+    )
+
+    def __post_init__(self) -> None:
+        if not self.connect.strip():
+            raise ConfigError(
+                "[link] connect is empty: give e.g. udpin:0.0.0.0:14540", "link.connect"
+            )
+        _choice("link", self, "backend", ("pymavlink", "mavsdk"))
+        _range("link", self, "sysid", 1, 255)
+        _range("link", self, "compid", 1, 255)
+        _range("link", self, "target_sysid", 0, 255)
+        _range("link", self, "setpoint_rate_hz", 2, 100, " Hz (PX4 needs >= 2 Hz)")
+        _range("link", self, "heartbeat_rate_hz", 0.2, 10, " Hz")
+        _range("link", self, "command_timeout_s", 0.05, 30, " s")
+        _range("link", self, "command_retries", 0, 20)
+
+
+@dataclass(frozen=True)
+class VideoConfig:
+    """Camera streams (see ``gcs.video.open_frame_source`` for the URL forms)."""
+
+    forward: str | None = field(
+        default="http://127.0.0.1:8554/forward.mjpg",
+        metadata=_help('forward camera: URL, file or device index ("" = none)'),
+    )
+    down: str | None = field(
+        default="http://127.0.0.1:8554/downward.mjpg",
+        metadata=_help('downward camera: URL, file or device index ("" = none)'),
+    )
+    reconnect_initial_s: float = field(default=0.1, metadata=_help("first reconnect delay, s"))
+    reconnect_max_s: float = field(default=5.0, metadata=_help("longest reconnect delay, s"))
+    open_timeout_s: float = field(default=5.0, metadata=_help("give up opening a stream after, s"))
+    read_timeout_s: float = field(
+        default=2.0, metadata=_help("a silent stream is dropped after, s")
+    )
+
+    def __post_init__(self) -> None:
+        if self.forward is None and self.down is None:
+            raise ConfigError("[video] give at least one camera: forward or down", "video.forward")
+        _range("video", self, "reconnect_initial_s", 0.01, 60, " s")
+        _range("video", self, "reconnect_max_s", self.reconnect_initial_s, 600, " s")
+        _range("video", self, "open_timeout_s", 0.1, 120, " s")
+        _range("video", self, "read_timeout_s", 0.1, 120, " s")
+
+
+@dataclass(frozen=True)
+class AutonomyConfig:
+    """What flies and how (ALGORITHMS.md §5)."""
+
+    mode: Mode = field(default=Mode.AUTONOMOUS, metadata=_help("autonomous, assistive or manual"))
+    grid: int = field(default=5, metadata=_help("image grid N x N: 5 or 10"))
+    actions: int = field(default=4, metadata=_help("policy actions: 4 or 8 (with diagonals)"))
+    policy: Path | None = field(
+        default=None, metadata=_help('GPFMORL policy file ("" = the bundled policy)')
+    )
+    learn_in_flight: bool = field(default=False, metadata=_help("keep learning while flying"))
+    takeoff_altitude_m: float = field(default=1.5, metadata=_help("take-off height, m"))
+
+    def __post_init__(self) -> None:
+        try:
+            object.__setattr__(self, "mode", Mode(self.mode))
+        except ValueError:
+            _choice("autonomy", self, "mode", tuple(m.value for m in Mode))
+        _choice_int("autonomy", self, "grid", (5, 10))
+        _choice_int("autonomy", self, "actions", (4, 8))
+        if self.policy is not None:
+            object.__setattr__(self, "policy", Path(self.policy).expanduser())
+        _range("autonomy", self, "takeoff_altitude_m", 0.5, 50, " m")
+
+
+def _choice_int(section: str, obj: object, name: str, allowed: tuple[int, ...]) -> None:
+    value = getattr(obj, name)
+    if isinstance(value, bool) or value not in allowed:
+        raise ConfigError(
+            f"[{section}] {name} = {value!r} is not allowed: use one of "
+            f"{', '.join(map(str, allowed))}",
+            f"{section}.{name}",
+        )
+
+
+@dataclass(frozen=True)
+class EnvelopeConfig:
+    """Limits the arbiter clamps every setpoint to."""
+
+    max_speed_m_s: float = field(default=1.0, metadata=_help("horizontal speed limit, m/s"))
+    max_climb_m_s: float = field(default=0.7, metadata=_help("climb rate limit, m/s"))
+    max_descent_m_s: float = field(default=0.5, metadata=_help("descent rate limit, m/s"))
+    max_yaw_rate_rad_s: float = field(default=0.8, metadata=_help("yaw rate limit, rad/s"))
+    min_altitude_m: float = field(
+        default=0.3, metadata=_help("floor above ground, m (except the final landing)")
+    )
+    max_altitude_m: float = field(default=10.0, metadata=_help("ceiling above ground, m"))
+    geofence_radius_m: float = field(
+        default=20.0, metadata=_help("hold when farther than this from take-off, m")
+    )
+
+    def __post_init__(self) -> None:
+        _range("envelope", self, "max_speed_m_s", 0.05, 20, " m/s")
+        _range("envelope", self, "max_climb_m_s", 0.05, 10, " m/s")
+        _range("envelope", self, "max_descent_m_s", 0.05, 5, " m/s")
+        _range("envelope", self, "max_yaw_rate_rad_s", 0.05, 6.3, " rad/s")
+        _range("envelope", self, "min_altitude_m", 0, 100, " m")
+        _range("envelope", self, "max_altitude_m", self.min_altitude_m + 0.5, 500, " m")
+        _range("envelope", self, "geofence_radius_m", 1, 10_000, " m")
+
+
+@dataclass(frozen=True)
+class FailsafeConfig:
+    """What the daemon's watchdog does when its inputs go stale (issue 6)."""
+
+    no_frame_zero_s: float = field(
+        default=0.5, metadata=_help("no new frame: zero velocity after, s")
+    )
+    no_frame_climb_s: float = field(
+        default=2.0, metadata=_help("no new frame: climb and hold after, s")
+    )
+    safe_altitude_m: float = field(default=3.0, metadata=_help("height of that climb, m"))
+    link_loss_s: float = field(
+        default=3.0, metadata=_help("no heartbeat/telemetry: stop streaming after, s")
+    )
+    on_signal: SafeAction = field(
+        default="land", metadata=_help("SIGINT/SIGTERM in flight: hold or land")
+    )
+    signal_deadline_s: float = field(
+        default=5.0, metadata=_help("bound on that action before exit, s")
+    )
+    low_battery_fraction: float = field(
+        default=0.2, metadata=_help("land below this battery fraction (0 = off)")
+    )
+
+    def __post_init__(self) -> None:
+        _range("failsafe", self, "no_frame_zero_s", 0.05, 10, " s")
+        _range("failsafe", self, "no_frame_climb_s", self.no_frame_zero_s, 60, " s")
+        _range("failsafe", self, "safe_altitude_m", 0.5, 100, " m")
+        _range("failsafe", self, "link_loss_s", 0.5, 60, " s")
+        _choice("failsafe", self, "on_signal", ("hold", "land"))
+        _range("failsafe", self, "signal_deadline_s", 0.5, 60, " s")
+        _range("failsafe", self, "low_battery_fraction", 0, 0.9)
+
+
+@dataclass(frozen=True)
+class LoggingConfig:
+    """Flight logs (one folder per flight under ``root``)."""
+
+    root: Path = field(
+        default=Path("~/.local/share/helipad/flights"), metadata=_help("flight log folder")
+    )
+    tlog: bool = field(default=True, metadata=_help("record all MAVLink traffic (mavlink.tlog)"))
+    flush_interval_s: float = field(default=0.5, metadata=_help("flush and fsync every, s"))
+    level: str = field(default="info", metadata=_help("log level: debug, info, warning, error"))
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "root", Path(self.root).expanduser())
+        if not str(self.root).strip():
+            raise ConfigError("[logging] root is empty: give a folder", "logging.root")
+        _range("logging", self, "flush_interval_s", 0.05, 1.0, " s (a crash loses at most 1 s)")
+        _choice("logging", self, "level", ("debug", "info", "warning", "error"))
+
+
+@dataclass(frozen=True)
+class MqttConfig:
+    """The optional MQTT bridge (off unless ``url`` is set)."""
+
+    url: str | None = field(
+        default=None, metadata=_help('broker, mqtt://HOST:1883 or mqtts://… ("" = off)')
+    )
+    vehicle_id: str = field(default="helipad-1", metadata=_help("topic name of this vehicle"))
+    topic_prefix: str = field(default="helipad", metadata=_help("first topic level"))
+    telemetry_rate_hz: float = field(default=5.0, metadata=_help("telemetry publish rate, Hz"))
+    status_rate_hz: float = field(default=1.0, metadata=_help("status publish rate, Hz"))
+    accept_commands: bool = field(default=False, metadata=_help("obey commands sent over MQTT"))
+
+    def __post_init__(self) -> None:
+        if self.url is not None and not self.url.startswith(("mqtt://", "mqtts://")):
+            raise ConfigError(
+                f"[mqtt] url = {self.url!r}: use mqtt://HOST:PORT or mqtts://HOST:PORT "
+                '(or "" for off)',
+                "mqtt.url",
+            )
+        for name in ("vehicle_id", "topic_prefix"):
+            value = getattr(self, name)
+            if not value or any(c in value for c in "/+# "):
+                raise ConfigError(
+                    f"[mqtt] {name} = {value!r}: use a non-empty name without / + # or spaces",
+                    f"mqtt.{name}",
+                )
+        _range("mqtt", self, "telemetry_rate_hz", 0.1, 100, " Hz")
+        _range("mqtt", self, "status_rate_hz", 0.1, 100, " Hz")
+
+
+@dataclass(frozen=True)
+class PilotConfig:
+    """The human pilot's inputs (joystick, MANUAL_CONTROL)."""
+
+    joystick: bool = field(default=False, metadata=_help("read a local joystick (pygame)"))
+    joystick_index: int = field(default=0, metadata=_help("which joystick"))
+    axes: tuple[int, ...] = field(
+        default=(4, 3, 1, 0), metadata=_help("joystick axis for forward, right, up, yaw")
+    )
+    invert: tuple[bool, ...] = field(
+        default=(True, False, True, False), metadata=_help("invert forward, right, up, yaw")
+    )
+    resume_button: int = field(default=0, metadata=_help("button that gives control back"))
+    dead_zone: float = field(default=0.05, metadata=_help("stick dead zone, 0..0.5"))
+    expo: float = field(default=0.3, metadata=_help("stick expo, 0 (linear) .. 1"))
+    override_threshold: float = field(
+        default=0.2, metadata=_help("stick deflection that takes over from the autonomy, 0..1")
+    )
+    manual_control: bool = field(default=True, metadata=_help("accept MAVLink MANUAL_CONTROL"))
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "axes", tuple(self.axes))
+        object.__setattr__(self, "invert", tuple(self.invert))
+        if len(self.axes) != 4 or not all(isinstance(a, int) and 0 <= a < 32 for a in self.axes):
+            raise ConfigError(
+                f"[pilot] axes = {list(self.axes)}: give 4 axis numbers 0..31 "
+                "(forward, right, up, yaw)",
+                "pilot.axes",
+            )
+        if len(self.invert) != 4 or not all(isinstance(b, bool) for b in self.invert):
+            raise ConfigError(
+                f"[pilot] invert = {list(self.invert)}: give 4 booleans (forward, right, up, yaw)",
+                "pilot.invert",
+            )
+        _range("pilot", self, "joystick_index", 0, 31)
+        _range("pilot", self, "resume_button", 0, 63)
+        _range("pilot", self, "dead_zone", 0, 0.5)
+        _range("pilot", self, "expo", 0, 1)
+        _range("pilot", self, "override_threshold", max(0.01, self.dead_zone), 1)
+
+
+@dataclass(frozen=True)
+class ServiceConfig:
+    """Everything ``helipad run`` needs, one section per component."""
+
+    link: LinkConfig = field(default_factory=LinkConfig)
+    video: VideoConfig = field(default_factory=VideoConfig)
+    autonomy: AutonomyConfig = field(default_factory=AutonomyConfig)
+    envelope: EnvelopeConfig = field(default_factory=EnvelopeConfig)
+    failsafe: FailsafeConfig = field(default_factory=FailsafeConfig)
+    logging: LoggingConfig = field(default_factory=LoggingConfig)
+    mqtt: MqttConfig = field(default_factory=MqttConfig)
+    pilot: PilotConfig = field(default_factory=PilotConfig)
+
+    def __post_init__(self) -> None:
+        if self.failsafe.safe_altitude_m > self.envelope.max_altitude_m:
+            raise ConfigError(
+                f"[failsafe] safe_altitude_m = {self.failsafe.safe_altitude_m} is above "
+                f"[envelope] max_altitude_m = {self.envelope.max_altitude_m}: lower one or "
+                "raise the other",
+                "failsafe.safe_altitude_m",
+            )
+
+
+SECTIONS: dict[str, type[Any]] = {
+    "link": LinkConfig,
+    "video": VideoConfig,
+    "autonomy": AutonomyConfig,
+    "envelope": EnvelopeConfig,
+    "failsafe": FailsafeConfig,
+    "logging": LoggingConfig,
+    "mqtt": MqttConfig,
+    "pilot": PilotConfig,
+}
+assert tuple(SECTIONS) == tuple(f.name for f in fields(ServiceConfig))

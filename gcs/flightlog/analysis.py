@@ -1,0 +1,162 @@
+"""The numbers of a flight, from its decision and event logs (what ``helipad report`` and
+``helipad fly`` print).
+
+Deviation counts use :class:`control.grid.DeviationLog` on the per-tick ``cell`` and
+``deviation`` (entries on every change of cell or zone), so they are the same measures
+the simulator reports: reached (runs of goal entries), lost (runs of lost entries), flat
+ridges (runs of at least two entries in one zone).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Any
+
+from control.grid import DeviationLog, Zone
+from gcs.flightlog.reader import Flight
+
+__all__ = [
+    "FlightStats",
+    "PhaseSpan",
+    "deviation_log",
+    "flight_stats",
+    "pad_position",
+    "phase_spans",
+]
+
+
+@dataclass(frozen=True)
+class PhaseSpan:
+    phase: str
+    start_s: float
+    end_s: float
+
+
+@dataclass(frozen=True)
+class FlightStats:
+    """A flight in numbers (``None`` where the log does not say)."""
+
+    flight_s: float
+    ticks: int
+    transitions: int
+    first_reach: int | None
+    reached: int
+    lost: int
+    flat_ridges: int
+    zone_share: tuple[float, float, float, float]
+    landed: bool
+    landed_on_pad: bool | None
+    touchdown_error_m: float | None
+    max_altitude_m: float | None
+    pad_north_m: float | None
+    pad_east_m: float | None
+    failsafes: tuple[str, ...]  # failsafe names in order
+    final_phase: str | None
+    torn_lines: int
+
+    def as_dict(self) -> dict[str, Any]:
+        data = asdict(self)
+        data["zone_share"] = list(self.zone_share)
+        data["failsafes"] = list(self.failsafes)
+        return data
+
+
+def _num(value: object) -> float | None:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return None
+    return float(value) if math.isfinite(value) else None
+
+
+def phase_spans(decisions: list[dict[str, Any]]) -> list[PhaseSpan]:
+    """Consecutive ticks of one phase, as (phase, first t_s, next phase's first t_s)."""
+    spans: list[PhaseSpan] = []
+    for record in decisions:
+        t, phase = _num(record.get("t_s")), str(record.get("phase"))
+        if t is None:
+            continue
+        if spans and spans[-1].phase == phase:
+            spans[-1] = PhaseSpan(phase, spans[-1].start_s, t)
+        else:
+            if spans:
+                spans[-1] = PhaseSpan(spans[-1].phase, spans[-1].start_s, t)
+            spans.append(PhaseSpan(phase, t, t))
+    return spans
+
+
+def pad_position(flight: Flight) -> tuple[float, float] | None:
+    """The pad's north/east (m from take-off) if the log records it (summary or event)."""
+    pad = (flight.summary or {}).get("pad")
+    if isinstance(pad, dict):
+        north, east = _num(pad.get("north_m")), _num(pad.get("east_m"))
+        if north is not None and east is not None:
+            return north, east
+    for event in reversed(flight.events):
+        if event.get("kind") == "pad":
+            north, east = _num(event.get("north_m")), _num(event.get("east_m"))
+            if north is not None and east is not None:
+                return north, east
+    return None
+
+
+def deviation_log(decisions: list[dict[str, Any]]) -> DeviationLog:
+    """The deviation entries of a decision log (a tick without a cell counts as lost)."""
+    log = DeviationLog()
+    for record in decisions:
+        cell = record.get("cell")
+        deviation = record.get("deviation")
+        if not isinstance(cell, int) or isinstance(cell, bool):
+            log.record(None, Zone.LOST)
+        elif isinstance(deviation, int) and deviation in (0, 1, 2):
+            log.record(cell, Zone(deviation))
+        else:
+            log.record(None, Zone.LOST)
+    return log
+
+
+def _max_altitude(decisions: list[dict[str, Any]]) -> float | None:
+    values = [
+        _num((r.get("telemetry") or {}).get("altitude_m"))
+        for r in decisions
+        if isinstance(r.get("telemetry"), dict)
+    ]
+    known = [v for v in values if v is not None]
+    return max(known) if known else None
+
+
+def flight_stats(flight: Flight) -> FlightStats:
+    """The numbers of ``flight`` (see the module docstring)."""
+    summary = flight.summary or {}
+    decisions = flight.decisions
+    times = [t for t in (_num(r.get("t_s")) for r in decisions) if t is not None]
+    flight_s = _num(summary.get("flight_s"))
+    if flight_s is None:
+        flight_s = times[-1] - times[0] if len(times) >= 2 else 0.0
+    deviation = deviation_log(decisions).summary()
+    final_phase = str(decisions[-1].get("phase")) if decisions else None
+    landed = summary.get("landed")
+    pad = pad_position(flight)
+    on_pad = summary.get("landed_on_pad")
+    return FlightStats(
+        flight_s=flight_s,
+        ticks=len(decisions),
+        transitions=deviation.transitions,
+        first_reach=deviation.first_reach,
+        reached=deviation.reached,
+        lost=deviation.lost,
+        flat_ridges=deviation.flat_ridges,
+        zone_share=deviation.zone_share,
+        landed=bool(landed) if isinstance(landed, bool) else final_phase == "landed",
+        landed_on_pad=on_pad if isinstance(on_pad, bool) else None,
+        touchdown_error_m=_num(summary.get("touchdown_error_m")),
+        max_altitude_m=_max_altitude(decisions),
+        pad_north_m=None if pad is None else pad[0],
+        pad_east_m=None if pad is None else pad[1],
+        failsafes=tuple(
+            str(e.get("name", e.get("message", "")))
+            for e in flight.events
+            if e.get("kind") == "failsafe"
+        ),
+        final_phase=final_phase,
+        torn_lines=flight.torn_lines,
+    )
