@@ -110,6 +110,10 @@ class Telemetry:
     in_air: bool
     battery_fraction: float = float("nan")  # 0..1
     link_ok: bool = True
+    # Attitude (NaN when unknown): lets the downward camera's pad offset be corrected for
+    # tilt (a 4 degree tilt at 1.2 m moves the pad 8 cm in the image).
+    roll_rad: float = float("nan")  # right side down positive
+    pitch_rad: float = float("nan")  # nose up positive
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,683 @@
+"""One pure autonomy tick for the helipad task: ``Autonomy.step(...) -> Decision``.
+
+``step(observation, telemetry, pilot, now_s)`` runs, in order: the arbiter (pilot takeover,
+resume, deadman), perception (image-grid cell and zone, deviation log, near/far, the pad
+estimate), the mission phase rule, the phase's guidance law, the optional GPFMORL policy,
+the potential-field safety layer, and last the safety envelope. No clock, no I/O; all
+randomness comes from the ``rng`` given to the constructor (used only when exploring).
+
+Conventions the shells follow (see also ``/work/plan/AUTONOMY_API.md``):
+
+- Call ``step`` once per camera frame of the camera ``Decision.camera`` asked for, with that
+  frame's :class:`Observation` or ``None`` when the detector found nothing. Passing the same
+  observation again (same ``stamp_s``) means "no new frame": it is used but not counted.
+  Observations from the other camera only refine the pad estimate; older than
+  ``guidance.max_observation_age_s`` they are ignored.
+- ``telemetry.altitude_m`` is the height above the surface under the vehicle (the box top
+  when over the box), like a rangefinder; ``north_m``/``east_m`` are from the take-off point.
+- The mission starts from IDLE by :meth:`Autonomy.start` or the ``"takeoff"`` command.
+- ``Decision.request`` is an edge: emitted on the tick a vehicle action is first needed
+  (take-off on entering TAKEOFF, land on entering LAND, hold on entering HOLD/ABORT) and
+  re-emitted every ``mission.request_retry_s`` while take-off or landing has not happened.
+- ``Decision.rewards`` is the (goal, danger, lost) reward of the grid transition completed at
+  this tick, ``()`` when the marker's state did not change.
+
+``step`` never raises: an internal error gives a hover decision with the reason.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from control.arbiter import Arbiter, ArbiterConfig, clamp_setpoint
+from control.drone_policy import DronePolicy, transition_rewards
+from control.fuzzy_control import (
+    AltitudeConfig,
+    AltitudeModeConfig,
+    SpeedConfig,
+    altitude_climb,
+    speed_m_s,
+)
+from control.geometry import DOWN_GEOMETRY, FORWARD_GEOMETRY, CameraGeometry, pad_offset_level
+from control.grid import DeviationLog, GridConfig, Zone, cell_of, zone_of
+from control.guidance import (
+    CentringConfig,
+    GuidanceConfig,
+    approach_move,
+    centring_move,
+    final_weight,
+    local_from_body,
+    search_yaw_rate,
+    toward_move,
+)
+from control.mission import (
+    FLYING_PHASES,
+    MissionConfig,
+    MissionFacts,
+    PhaseMachine,
+    camera_for,
+    next_phase,
+)
+from control.near_far import NearFarClassifier, NearFarConfig
+from control.safety import FieldConfig, Move, shape
+from control.signals import (
+    Authority,
+    CameraName,
+    Decision,
+    Mode,
+    Observation,
+    Phase,
+    PilotInput,
+    Setpoint,
+    Telemetry,
+    VehicleRequest,
+)
+
+__all__ = ["Autonomy", "AutonomyConfig", "CommandResult", "PadEstimate"]
+
+_TRACKING = frozenset({Phase.APPROACH, Phase.ALIGN, Phase.DESCEND, Phase.LAND, Phase.LOST})
+_DOWN_PHASES = frozenset({Phase.SWITCH, Phase.ALIGN, Phase.DESCEND, Phase.LAND})
+
+
+@dataclass(frozen=True)
+class AutonomyConfig:
+    """Everything the tick needs, one frozen config per component."""
+
+    grid: GridConfig = field(default_factory=GridConfig)
+    safety: FieldConfig = field(default_factory=FieldConfig)
+    speed: SpeedConfig = field(default_factory=SpeedConfig)
+    altitude: AltitudeConfig = field(default_factory=AltitudeConfig)
+    near_far: NearFarConfig = field(default_factory=NearFarConfig)
+    mission: MissionConfig = field(default_factory=MissionConfig)
+    arbiter: ArbiterConfig = field(default_factory=ArbiterConfig)
+    centring: CentringConfig = field(default_factory=CentringConfig)
+    guidance: GuidanceConfig = field(default_factory=GuidanceConfig)
+    forward_camera: CameraGeometry = FORWARD_GEOMETRY
+    down_camera: CameraGeometry = DOWN_GEOMETRY
+    learn_online: bool = False  # update the policy from its transitions in flight
+    explore: bool = False  # act with GPFMORL's exploration (needs rng) instead of greedily
+    policy_step_s: float = 1.0  # a policy step also ends after this long in one cell
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.policy_step_s) and self.policy_step_s > 0.0):
+            raise ValueError(f"AutonomyConfig.policy_step_s must be > 0, got {self.policy_step_s}")
+
+    def geometry(self, camera: CameraName) -> CameraGeometry:
+        return self.down_camera if camera == CameraName.DOWN else self.forward_camera
+
+
+@dataclass(frozen=True)
+class CommandResult:
+    ok: bool
+    message: str
+
+
+@dataclass(frozen=True)
+class PadEstimate:
+    """The pad's estimated position, metres from the take-off point."""
+
+    north_m: float
+    east_m: float
+    at_s: float
+    camera: CameraName
+
+
+@dataclass
+class _Track:
+    """What one camera has seen lately."""
+
+    last_seen_s: float = -math.inf
+    last_stamp_s: float = math.nan
+    seen_run: int = 0
+    uv: tuple[float, float] | None = None
+
+
+@dataclass
+class _PolicyStep:
+    state: tuple[float, float] | None = None
+    zone: Zone | None = None
+    action: int | None = None
+    since_s: float = 0.0
+
+
+def _finite_or(x: float, default: float) -> float:
+    return x if math.isfinite(x) else default
+
+
+class Autonomy:
+    """The helipad autonomy: one :meth:`step` per frame, :meth:`command` for operators."""
+
+    def __init__(
+        self,
+        config: AutonomyConfig | None = None,
+        policy: DronePolicy | None = None,
+        rng: np.random.Generator | None = None,
+    ) -> None:
+        self.config = config or AutonomyConfig()
+        if policy is not None and policy.config.grid != self.config.grid:
+            raise ValueError(
+                f"the policy was trained on a {policy.config.grid.n}x{policy.config.grid.n} "
+                f"grid but the autonomy uses {self.config.grid.n}x{self.config.grid.n}; "
+                "pass AutonomyConfig(grid=policy.config.grid) or load a matching policy"
+            )
+        if self.config.explore and rng is None:
+            raise ValueError("AutonomyConfig.explore needs an rng: Autonomy(..., rng=...)")
+        self.policy = policy
+        self.rng = rng
+        self.arbiter = Arbiter(self.config.arbiter)
+        self.machine = PhaseMachine(Phase.IDLE, 0.0)
+        self.near_far = NearFarClassifier(self.config.near_far)
+        self.deviation = DeviationLog()
+        self.estimate: PadEstimate | None = None
+        self._tracks = {c: _Track() for c in CameraName}
+        self._camera = CameraName.FORWARD
+        self._lost_camera = CameraName.FORWARD
+        self._resume_phase = Phase.SEARCH
+        self._pending: list[str] = []
+        self._request: tuple[VehicleRequest, float] | None = None
+        self._request_due = False
+        self._integral = (0.0, 0.0)
+        self._centred_since: float | None = None
+        self._down_offset: tuple[float, float, float] | None = None  # (f, r, at_s)
+        self._last_now = 0.0
+        self._last_zone: Zone | None = None
+        self._policy_step = _PolicyStep()
+        self._deadman = False
+
+    # --- public state -------------------------------------------------------------------
+
+    @property
+    def phase(self) -> Phase:
+        return self.machine.phase
+
+    @property
+    def mode(self) -> Mode:
+        return self.arbiter.mode
+
+    @property
+    def authority(self) -> Authority:
+        return self.arbiter.authority
+
+    @property
+    def camera(self) -> CameraName:
+        return self._camera
+
+    # --- commands -----------------------------------------------------------------------
+
+    def start(self, now_s: float) -> CommandResult:
+        """Begin the mission from IDLE (or LANDED): the same as the "takeoff" command."""
+        return self.command("takeoff", {}, now_s)
+
+    def command(self, name: str, args: Mapping[str, object], now_s: float) -> CommandResult:
+        """An operator command: takeoff, land, hold, resume, set_mode {"mode"}, abort.
+
+        A command that is not valid now returns ok=False with the reason and changes nothing.
+        """
+        phase = self.phase
+        if name == "takeoff":
+            if phase not in (Phase.IDLE, Phase.LANDED):
+                return CommandResult(False, f"takeoff needs idle or landed, phase is {phase}")
+            self._go(Phase.TAKEOFF, "takeoff command", now_s)
+            note = "" if self.authority == Authority.AUTONOMY else " (pilot has authority)"
+            return CommandResult(
+                True, f"taking off to {self.config.mission.search_altitude_m} m{note}"
+            )
+        if name in ("land", "hold", "abort"):
+            target = {"land": Phase.LAND, "hold": Phase.HOLD, "abort": Phase.ABORT}[name]
+            if phase not in FLYING_PHASES:
+                return CommandResult(False, f"{name} needs a flying vehicle, phase is {phase}")
+            if phase == target:
+                return CommandResult(False, f"already in {phase}")
+            if target == Phase.HOLD:
+                self._resume_phase = phase if phase != Phase.ABORT else Phase.SEARCH
+            self._go(target, f"{name} command", now_s)
+            return CommandResult(True, f"{name}: phase {target}")
+        if name == "resume":
+            return self._resume(now_s)
+        if name == "set_mode":
+            raw = args.get("mode")
+            try:
+                mode = Mode(str(raw))
+            except ValueError:
+                valid = ", ".join(m.value for m in Mode)
+                return CommandResult(False, f"set_mode needs args mode in {valid}, got {raw!r}")
+            self._pending.extend(self.arbiter.set_mode(mode, now_s))
+            return CommandResult(True, f"mode {mode}")
+        known = "takeoff, land, hold, resume, set_mode, abort"
+        return CommandResult(False, f"unknown command {name!r}; known: {known}")
+
+    def _resume(self, now_s: float) -> CommandResult:
+        phase = self.phase
+        events = self.arbiter.resume(now_s)
+        if phase in (Phase.HOLD, Phase.ABORT):
+            back = self._resume_phase if phase == Phase.HOLD else Phase.SEARCH
+            self._pending.extend(events)
+            self._go(back, "resume command", now_s)
+            return CommandResult(True, f"resumed: phase {back}")
+        if events:
+            self._pending.extend(events)
+            return CommandResult(True, "resumed: autonomy has authority")
+        return CommandResult(False, f"nothing to resume (phase {phase}, autonomy has authority)")
+
+    def _go(self, to: Phase, reason: str, now_s: float) -> None:
+        previous = self.phase
+        change = self.machine.go(to, reason, now_s)
+        if change is None:
+            return
+        self._pending.append(str(change))
+        if to == Phase.LOST:
+            self._lost_camera = CameraName.DOWN if previous in _DOWN_PHASES else CameraName.FORWARD
+        if to in (Phase.ALIGN, Phase.SWITCH, Phase.SEARCH):
+            self._integral = (0.0, 0.0)
+        if to == Phase.APPROACH or to == Phase.SEARCH:
+            self.near_far.reset()
+        self._centred_since = None
+        request = {
+            Phase.TAKEOFF: VehicleRequest.TAKEOFF,
+            Phase.LAND: VehicleRequest.LAND,
+            Phase.HOLD: VehicleRequest.HOLD,
+            Phase.ABORT: VehicleRequest.HOLD,
+        }.get(to)
+        self._request = None if request is None else (request, now_s)
+        self._request_due = request is not None
+
+    # --- the tick -----------------------------------------------------------------------
+
+    def step(
+        self,
+        observation: Observation | None,
+        telemetry: Telemetry,
+        pilot: PilotInput | None,
+        now_s: float,
+    ) -> Decision:
+        """One tick (see the module docstring). Never raises."""
+        now = now_s if math.isfinite(now_s) else self._last_now
+        try:
+            decision = self._step(observation, telemetry, pilot, now)
+        except Exception as err:  # a tick must always produce a safe decision
+            reason = f"autonomy error ({type(err).__name__}: {err}): hover"
+            try:
+                hover, _ = clamp_setpoint(self.config.arbiter.envelope, Setpoint(), telemetry)
+            except Exception:  # not even the envelope: a plain hover
+                hover = Setpoint()
+            decision = Decision(
+                hover,
+                self.phase,
+                self.mode,
+                self.authority,
+                self._camera,
+                reasons=(reason,),
+                events=(reason,),
+            )
+        self._last_now = now
+        return decision
+
+    def _step(
+        self, obs: Observation | None, tel: Telemetry, pilot: PilotInput | None, now: float
+    ) -> Decision:
+        events = self._pending
+        self._pending = []
+        events.extend(self.arbiter.update(pilot, now))
+        camera = self._camera
+        marker = self._perceive(obs, tel, now, camera)
+        cell, zone, rewards = self._deviation(marker, camera, now)
+        if self.authority == Authority.AUTONOMY:
+            self._advance_phase(tel, now, camera)
+        reasons: list[str] = []
+        if self.authority == Authority.AUTONOMY:
+            sp = self._autonomous(marker, zone, tel, now, reasons)
+        else:
+            sp = self._piloted(marker, camera, now, reasons)
+        deadman = self.arbiter.deadman_fired(now)
+        if deadman and not self._deadman:
+            events.append(f"deadman: no pilot input for {self.config.arbiter.deadman_s} s: hover")
+        self._deadman = deadman
+        sp, env_reasons = clamp_setpoint(self.config.arbiter.envelope, sp, tel)
+        reasons.extend(env_reasons)
+        self._camera = camera_for(self.phase, self._lost_camera, camera)
+        return Decision(
+            setpoint=sp,
+            phase=self.phase,
+            mode=self.mode,
+            authority=self.authority,
+            camera=self._camera,
+            request=self._take_request(tel, now),
+            takeoff_altitude_m=self.config.mission.search_altitude_m,
+            cell=cell,
+            deviation=int(zone),
+            rewards=rewards,
+            reasons=tuple(reasons),
+            events=tuple(events),
+        )
+
+    # --- perception ---------------------------------------------------------------------
+
+    def _perceive(
+        self, obs: Observation | None, tel: Telemetry, now: float, camera: CameraName
+    ) -> tuple[float, float] | None:
+        """Update the tracks and pad estimate; the marker (u, v) on ``camera`` if current."""
+        g = self.config.guidance
+        usable = (
+            obs is not None
+            and math.isfinite(obs.u)
+            and math.isfinite(obs.v)
+            and math.isfinite(obs.stamp_s)
+            and now - obs.stamp_s <= g.max_observation_age_s
+        )
+        track = self._tracks[camera]
+        if obs is None or not usable:
+            if obs is None or obs.camera == camera:
+                track.seen_run = 0
+        else:
+            u, v = min(max(obs.u, -1.0), 1.0), min(max(obs.v, -1.0), 1.0)
+            t = self._tracks[obs.camera]
+            new = obs.stamp_s != t.last_stamp_s
+            t.last_seen_s, t.last_stamp_s, t.uv = now, obs.stamp_s, (u, v)
+            if new:
+                t.seen_run += 1
+                self._update_estimate(obs, (u, v), tel, now)
+                if obs.camera == CameraName.FORWARD and math.isfinite(obs.area):
+                    self.near_far.update(obs.area, obs.stamp_s)
+            if obs.camera != camera:
+                track.seen_run = 0
+        if now - track.last_seen_s <= g.lost_grace_s:
+            return track.uv
+        return None
+
+    def _update_estimate(
+        self, obs: Observation, uv: tuple[float, float], tel: Telemetry, now: float
+    ) -> None:
+        g = self.config.guidance
+        down = obs.camera == CameraName.DOWN
+        height = tel.altitude_m if down else tel.altitude_m - g.pad_height_m
+        offset = pad_offset_level(
+            self.config.geometry(obs.camera), uv[0], uv[1], height, tel.roll_rad, tel.pitch_rad
+        )
+        if offset is None:
+            return
+        if down:
+            self._down_offset = (offset[0], offset[1], obs.stamp_s)
+        if not all(math.isfinite(x) for x in (tel.north_m, tel.east_m, tel.yaw_rad)):
+            return
+        dn, de = local_from_body(offset[0], offset[1], tel.yaw_rad)
+        n, e = tel.north_m + dn, tel.east_m + de
+        blend = 1.0 if down else g.estimate_blend
+        old = self.estimate
+        if old is not None and old.camera == obs.camera and now - old.at_s < 2.0:
+            n = old.north_m + blend * (n - old.north_m)
+            e = old.east_m + blend * (e - old.east_m)
+        self.estimate = PadEstimate(n, e, now, obs.camera)
+
+    def _deviation(
+        self, marker: tuple[float, float] | None, camera: CameraName, now: float
+    ) -> tuple[int | None, Zone, tuple[float, ...]]:
+        grid = self.config.grid
+        cell = None if marker is None else cell_of(grid, *marker)
+        zone = zone_of(grid, camera, cell)
+        rewards: tuple[float, ...] = ()
+        if (marker is not None or len(self.deviation)) and self.deviation.record(cell, zone):
+            rewards = transition_rewards(self._last_zone, zone)
+            self._last_zone = zone
+        self._policy_tick(marker, zone, camera, now, bool(rewards))
+        return cell, zone, rewards
+
+    # --- the mission --------------------------------------------------------------------
+
+    def _offset_now(self, tel: Telemetry, now: float) -> tuple[float, float] | None:
+        """The latest downward pad offset, moved by the vehicle's motion since its frame."""
+        if self._down_offset is None:
+            return None
+        f, r, at = self._down_offset
+        if now - at > self.config.mission.lost_after_s:
+            return None
+        dt = min(max(now - at, 0.0), 0.5)
+        f -= _finite_or(tel.v_forward_m_s, 0.0) * dt
+        r -= _finite_or(tel.v_right_m_s, 0.0) * dt
+        return f, r
+
+    def _facts(self, tel: Telemetry, now: float, camera: CameraName) -> MissionFacts:
+        phase = self.phase
+        wanted = camera_for(phase, self._lost_camera, camera)
+        track = self._tracks[wanted]
+        offset = self._offset_now(tel, now) if wanted == CameraName.DOWN else None
+        off = math.hypot(*offset) if offset is not None else math.nan
+        speed = math.hypot(tel.v_forward_m_s, tel.v_right_m_s)
+        radius = self.config.mission.centred_radius_m(tel.altitude_m)
+        centred = off <= radius and speed <= self.config.mission.slow_m_s
+        if not centred:
+            self._centred_since = None
+        elif self._centred_since is None:
+            self._centred_since = now
+        return MissionFacts(
+            in_air=tel.in_air,
+            altitude_m=_finite_or(tel.altitude_m, math.nan),
+            seen_run=track.seen_run if wanted == camera else 0,
+            lost_for_s=now - track.last_seen_s,
+            near_run=self.near_far.near_run,
+            offset_m=off,
+            speed_m_s=speed,
+            centred_for_s=0.0 if self._centred_since is None else now - self._centred_since,
+            lost_camera=self._lost_camera,
+        )
+
+    def _advance_phase(self, tel: Telemetry, now: float, camera: CameraName) -> None:
+        phase = self.phase
+        if phase in (Phase.IDLE, Phase.LANDED, Phase.HOLD, Phase.ABORT):
+            return
+        facts = self._facts(tel, now, camera)
+        step = next_phase(self.config.mission, phase, self.machine.elapsed_s(now), facts)
+        if step is not None:
+            self._go(step[0], step[1], now)
+
+    def _take_request(self, tel: Telemetry, now: float) -> VehicleRequest | None:
+        if self._request is None:
+            return None
+        kind, at = self._request
+        if self._request_due:
+            self._request_due = False
+            self._request = (kind, now)
+            return kind
+        pending = (kind == VehicleRequest.TAKEOFF and not tel.in_air) or (
+            kind == VehicleRequest.LAND and tel.in_air
+        )
+        if pending and now - at >= self.config.mission.request_retry_s:
+            self._request = (kind, now)
+            return kind
+        return None
+
+    # --- setpoints ----------------------------------------------------------------------
+
+    def _climb(self, tel: Telemetry, blend: tuple[tuple[AltitudeModeConfig, float], ...]) -> float:
+        return altitude_climb(blend, tel.altitude_m, -tel.v_down_m_s)
+
+    def _autonomous(
+        self,
+        marker: tuple[float, float] | None,
+        zone: Zone,
+        tel: Telemetry,
+        now: float,
+        reasons: list[str],
+    ) -> Setpoint:
+        phase = self.phase
+        alt = self.config.altitude
+        m = self.config.mission
+        g = self.config.guidance
+        if phase in (Phase.IDLE, Phase.LANDED, Phase.HOLD, Phase.ABORT):
+            reasons.append(f"{phase}: no motion")
+            return Setpoint()
+        if phase in (Phase.TAKEOFF, Phase.SEARCH):
+            climb = self._climb(tel, ((alt.cruise, 1.0),))
+            yaw = 0.0
+            if phase == Phase.SEARCH:
+                yaw = search_yaw_rate(g, m.search_yaw_rate_rad_s, self._bearing_error(tel))
+                reasons.append(
+                    "search: yaw scan"
+                    if yaw == m.search_yaw_rate_rad_s
+                    else "search: turning to the pad estimate"
+                )
+            return Setpoint(0.0, 0.0, -climb, yaw)
+        if phase == Phase.APPROACH:
+            return self._approach(marker, tel, reasons)
+        if phase == Phase.SWITCH:
+            move = self._toward_estimate(tel, g.switch_max_m_s, reasons, blind=True)
+            return Setpoint(
+                move.forward_m_s, move.right_m_s, -self._climb(tel, ((alt.align, 1.0),)), 0.0
+            )
+        if phase == Phase.LOST:
+            move = self._toward_estimate(tel, g.lost_max_m_s, reasons, blind=False)
+            return Setpoint(
+                move.forward_m_s, move.right_m_s, -self._climb(tel, ((alt.cruise, 1.0),)), 0.0
+            )
+        return self._over_pad(marker, zone, tel, now, reasons)
+
+    def _bearing_error(self, tel: Telemetry) -> float | None:
+        est = self.estimate
+        if est is None or not all(math.isfinite(x) for x in (tel.north_m, tel.east_m, tel.yaw_rad)):
+            return None
+        dn, de = est.north_m - tel.north_m, est.east_m - tel.east_m
+        if math.hypot(dn, de) < 0.5:
+            return None
+        return math.atan2(de, dn) - tel.yaw_rad
+
+    def _approach(
+        self, marker: tuple[float, float] | None, tel: Telemetry, reasons: list[str]
+    ) -> Setpoint:
+        cfg = self.config
+        p = self.near_far.p_near
+        goal = cfg.grid.goal_uv(CameraName.FORWARD)
+        low = final_weight(cfg.guidance, None if marker is None else marker[1], goal[1], p)
+        climb = self._climb(tel, ((cfg.altitude.cruise, 1.0 - low), (cfg.altitude.final, low)))
+        if marker is None:
+            reasons.append("approach: marker not in view, hovering")
+            return Setpoint(0.0, 0.0, -climb, 0.0)
+        move = approach_move(cfg.guidance, cfg.safety, cfg.speed, marker, goal, p)
+        verdict = shape(cfg.safety, CameraName.FORWARD, Mode.AUTONOMOUS, move, marker, goal)
+        reasons.append(f"approach: P(near) {p:.2f}")
+        reasons.extend(verdict.reasons)
+        mv = verdict.move
+        return Setpoint(mv.forward_m_s, mv.right_m_s, -climb, mv.yaw_rate_rad_s)
+
+    def _toward_estimate(
+        self, tel: Telemetry, max_m_s: float, reasons: list[str], blind: bool
+    ) -> Move:
+        est = self.estimate
+        g = self.config.guidance
+        if est is not None and all(math.isfinite(x) for x in (tel.north_m, tel.east_m)):
+            reasons.append("flying to the pad estimate")
+            dn, de = est.north_m - tel.north_m, est.east_m - tel.east_m
+            return toward_move(dn, de, tel.yaw_rad, g.switch_gain_per_s, max_m_s)
+        if blind:
+            reasons.append("no position: flying forward blind")
+            return Move(g.switch_blind_m_s, 0.0, 0.0)
+        return Move()
+
+    def _over_pad(
+        self,
+        marker: tuple[float, float] | None,
+        zone: Zone,
+        tel: Telemetry,
+        now: float,
+        reasons: list[str],
+    ) -> Setpoint:
+        cfg = self.config
+        phase = self.phase
+        offset = self._offset_now(tel, now)
+        alt = cfg.altitude
+        if offset is None:
+            reasons.append(f"{phase}: pad not in view, holding")
+            return Setpoint(0.0, 0.0, -self._climb(tel, ((alt.align, 1.0),)), 0.0)
+        goal = cfg.grid.goal_uv(CameraName.DOWN)
+        uv = marker if marker is not None else goal
+        error = math.hypot(uv[0] - goal[0], uv[1] - goal[1])
+        cap = speed_m_s(cfg.speed, error, 1.0)
+        # the fuzzy cap vanishes at the goal; the centring law there has its own cap
+        cap = max(cap, cfg.centring.max_speed_m_s) if zone == Zone.GOAL else max(cap, 0.15)
+        dt = now - self._last_now
+        move, self._integral = centring_move(
+            cfg.centring,
+            offset,
+            (tel.v_forward_m_s, tel.v_right_m_s),
+            self._integral,
+            dt,
+            tel.altitude_m,
+            cap,
+        )
+        action = self._policy_step.action
+        if self.policy is not None and action is not None and zone in (Zone.SAFE, Zone.DANGER):
+            df, dr = self.policy.direction(action)
+            move = Move(df * cap, dr * cap, 0.0)
+            reasons.append(f"policy: action {action}")
+        else:
+            reasons.append(f"{phase}: centring on the pad ({math.hypot(*offset):.3f} m off)")
+        scale = min(
+            max(_finite_or(tel.altitude_m, 1.0) / cfg.guidance.field_height_ref_m, 0.2), 1.5
+        )
+        verdict = shape(cfg.safety, CameraName.DOWN, Mode.AUTONOMOUS, move, marker, goal, scale)
+        reasons.extend(verdict.reasons)
+        mv = verdict.move
+        return Setpoint(mv.forward_m_s, mv.right_m_s, self._down_rate(offset, tel, reasons), 0.0)
+
+    def _down_rate(self, offset: tuple[float, float], tel: Telemetry, reasons: list[str]) -> float:
+        cfg = self.config
+        phase = self.phase
+        if phase == Phase.ALIGN:
+            return -self._climb(tel, ((cfg.altitude.align, 1.0),))
+        if phase == Phase.LAND:
+            return -cfg.altitude.descent.levels_m_s[1]  # a gentle descent; the autopilot lands
+        radius = cfg.mission.centred_radius_m(tel.altitude_m)
+        speed = math.hypot(tel.v_forward_m_s, tel.v_right_m_s)
+        if math.hypot(*offset) <= radius and speed <= cfg.mission.slow_m_s:
+            return -self._climb(tel, ((cfg.altitude.descent, 1.0),))
+        reasons.append("descend: paused until centred and slow")
+        return 0.0
+
+    def _piloted(
+        self,
+        marker: tuple[float, float] | None,
+        camera: CameraName,
+        now: float,
+        reasons: list[str],
+    ) -> Setpoint:
+        sp = self.arbiter.pilot_command(now)
+        if sp is None:
+            reasons.append("deadman: no pilot input, hover")
+            return Setpoint()
+        if self.mode == Mode.MANUAL:
+            reasons.append("manual: pilot sticks")
+            return sp
+        cfg = self.config
+        goal = cfg.grid.goal_uv(camera)
+        move = Move(sp.forward_m_s, sp.right_m_s, sp.yaw_rate_rad_s)
+        verdict = shape(cfg.safety, camera, Mode.ASSISTIVE, move, marker, goal)
+        reasons.extend(verdict.reasons)
+        mv = verdict.move
+        return Setpoint(mv.forward_m_s, mv.right_m_s, sp.down_m_s, mv.yaw_rate_rad_s)
+
+    # --- the policy ---------------------------------------------------------------------
+
+    def _policy_tick(
+        self,
+        marker: tuple[float, float] | None,
+        zone: Zone,
+        camera: CameraName,
+        now: float,
+        transition: bool,
+    ) -> None:
+        policy = self.policy
+        if policy is None or camera != policy.config.camera or self.phase not in _TRACKING:
+            self._policy_step = _PolicyStep()
+            return
+        ps = self._policy_step
+        timed_out = now - ps.since_s >= self.config.policy_step_s
+        if ps.action is not None and not (transition or timed_out):
+            return
+        if self.config.learn_online and ps.action is not None:
+            rewards = transition_rewards(ps.zone, zone)
+            policy.learn(ps.state, ps.action, rewards, marker, zone == Zone.LOST)
+        rng = self.rng if self.config.explore else None
+        action = None if marker is None else policy.act(marker, rng)
+        self._policy_step = _PolicyStep(marker, zone, action, now)

@@ -1,0 +1,251 @@
+"""Mission phases of the helipad task: the transitions, their reasons and timeouts.
+
+::
+
+    IDLE --start/takeoff--> TAKEOFF --altitude reached--> SEARCH --pad seen N frames--> APPROACH
+    APPROACH --near for N frames--> SWITCH --pad in the downward camera--> ALIGN
+    ALIGN --centred and slow for hold_s--> DESCEND --at touchdown height, centred--> LAND
+    LAND --on the ground--> LANDED
+    APPROACH/SWITCH/ALIGN/DESCEND --pad lost > lost_after_s (or a timeout)--> LOST
+    LOST --seen again--> APPROACH (forward camera) / ALIGN (downward); --search_after_s--> SEARCH
+    DESCEND --drifted off centre, or timeout--> ALIGN
+    TAKEOFF/SEARCH/LAND timeout --> ABORT;  commands: hold -> HOLD, abort -> ABORT, ...
+
+:func:`next_phase` is the pure rule: given the phase, the time spent in it and this
+tick's :class:`MissionFacts`, the next phase and the reason, or None. :class:`PhaseMachine`
+keeps the current phase and a log of every :class:`PhaseChange` with its reason.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field
+
+from control.signals import CameraName, Phase
+
+__all__ = [
+    "FLYING_PHASES",
+    "MissionConfig",
+    "MissionFacts",
+    "PhaseChange",
+    "PhaseMachine",
+    "PhaseTimeouts",
+    "camera_for",
+    "next_phase",
+]
+
+FLYING_PHASES = frozenset(
+    {
+        Phase.TAKEOFF,
+        Phase.SEARCH,
+        Phase.APPROACH,
+        Phase.SWITCH,
+        Phase.ALIGN,
+        Phase.DESCEND,
+        Phase.LAND,
+        Phase.LOST,
+        Phase.HOLD,
+        Phase.ABORT,
+    }
+)
+
+
+@dataclass(frozen=True)
+class PhaseTimeouts:
+    """Longest time in each phase (s) before its timeout transition."""
+
+    takeoff_s: float = 20.0
+    search_s: float = 120.0
+    approach_s: float = 60.0
+    switch_s: float = 10.0
+    align_s: float = 40.0
+    descend_s: float = 40.0
+    land_s: float = 20.0
+
+    def __post_init__(self) -> None:
+        for f in self.__dataclass_fields__:
+            value = getattr(self, f)
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"PhaseTimeouts.{f} must be > 0 s, got {value!r}")
+
+
+@dataclass(frozen=True)
+class MissionConfig:
+    search_altitude_m: float = 1.5  # take-off target and search altitude
+    takeoff_done_fraction: float = 0.85
+    seen_frames_to_approach: int = 3
+    near_frames_to_switch: int = 8
+    seen_frames_to_align: int = 2
+    lost_after_s: float = 1.0
+    search_after_s: float = 4.0  # in LOST: back to the yaw-scan search after this
+    centred_m: float = 0.05  # ALIGN -> DESCEND: offset below centred_m + centred_per_m * height
+    centred_per_m: float = 0.03
+    slow_m_s: float = 0.2
+    centred_hold_s: float = 0.5
+    touchdown_height_m: float = 0.3  # DESCEND -> LAND at or below this height over the pad
+    land_offset_m: float = 0.06
+    off_centre_m: float = 0.25  # DESCEND -> ALIGN beyond this offset
+    search_yaw_rate_rad_s: float = 0.4
+    request_retry_s: float = 2.0
+    timeouts: PhaseTimeouts = field(default_factory=PhaseTimeouts)
+
+    def __post_init__(self) -> None:
+        positive = (
+            "search_altitude_m",
+            "lost_after_s",
+            "search_after_s",
+            "centred_m",
+            "slow_m_s",
+            "touchdown_height_m",
+            "land_offset_m",
+            "off_centre_m",
+            "request_retry_s",
+        )
+        for name in positive:
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"MissionConfig.{name} must be > 0, got {value!r}")
+        for name in ("centred_per_m", "centred_hold_s", "search_yaw_rate_rad_s"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f"MissionConfig.{name} must be >= 0, got {value!r}")
+        for name in ("seen_frames_to_approach", "near_frames_to_switch", "seen_frames_to_align"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"MissionConfig.{name} must be >= 1 frame")
+        if not 0.0 < self.takeoff_done_fraction <= 1.0:
+            raise ValueError("MissionConfig.takeoff_done_fraction must be in (0, 1]")
+        if self.touchdown_height_m >= self.search_altitude_m:
+            raise ValueError("MissionConfig.touchdown_height_m must be below search_altitude_m")
+
+    def centred_radius_m(self, height_m: float) -> float:
+        h = height_m if math.isfinite(height_m) else 0.0
+        return self.centred_m + self.centred_per_m * max(h, 0.0)
+
+
+@dataclass(frozen=True)
+class MissionFacts:
+    """What the phase rule needs from one tick (NaN / inf where unknown)."""
+
+    in_air: bool
+    altitude_m: float
+    seen_run: int  # consecutive new frames with the pad on the phase's camera
+    lost_for_s: float  # since the pad was last seen on the phase's camera (inf: never)
+    near_run: int  # consecutive near frames (forward camera)
+    offset_m: float  # horizontal pad offset from the foot point (downward camera)
+    speed_m_s: float  # horizontal ground speed
+    centred_for_s: float  # how long the vehicle has been centred and slow
+    lost_camera: CameraName = CameraName.FORWARD  # in LOST: the camera it was lost on
+
+
+@dataclass(frozen=True)
+class PhaseChange:
+    at_s: float
+    from_phase: Phase
+    to_phase: Phase
+    reason: str
+
+    def __str__(self) -> str:
+        return f"phase {self.from_phase}->{self.to_phase}: {self.reason}"
+
+
+def camera_for(phase: Phase, lost_camera: CameraName, last: CameraName) -> CameraName:
+    """The camera a phase wants frames from."""
+    if phase in (Phase.TAKEOFF, Phase.SEARCH, Phase.APPROACH):
+        return CameraName.FORWARD
+    if phase in (Phase.SWITCH, Phase.ALIGN, Phase.DESCEND, Phase.LAND, Phase.LANDED):
+        return CameraName.DOWN
+    if phase == Phase.LOST:
+        return lost_camera
+    return last
+
+
+def _lost(config: MissionConfig, facts: MissionFacts) -> tuple[Phase, str] | None:
+    if facts.lost_for_s > config.lost_after_s:
+        return Phase.LOST, f"pad lost for {min(facts.lost_for_s, 999.0):.1f} s"
+    return None
+
+
+def _timeout(phase: Phase, elapsed_s: float, limit_s: float, to: Phase) -> tuple[Phase, str] | None:
+    if elapsed_s > limit_s:
+        return to, f"{phase} timeout ({limit_s:.0f} s)"
+    return None
+
+
+def next_phase(
+    config: MissionConfig, phase: Phase, elapsed_s: float, facts: MissionFacts
+) -> tuple[Phase, str] | None:
+    """The phase to go to and why, or None to stay (see the module docstring)."""
+    t = config.timeouts
+    if phase == Phase.TAKEOFF:
+        target = config.takeoff_done_fraction * config.search_altitude_m
+        if facts.in_air and facts.altitude_m >= target:
+            return Phase.SEARCH, f"take-off altitude reached ({facts.altitude_m:.2f} m)"
+        return _timeout(phase, elapsed_s, t.takeoff_s, Phase.ABORT)
+    if phase == Phase.SEARCH:
+        if facts.seen_run >= config.seen_frames_to_approach:
+            return Phase.APPROACH, f"pad seen for {facts.seen_run} frames"
+        return _timeout(phase, elapsed_s, t.search_s, Phase.ABORT)
+    if phase == Phase.APPROACH:
+        if facts.near_run >= config.near_frames_to_switch:
+            return Phase.SWITCH, f"near for {facts.near_run} frames"
+        return _lost(config, facts) or _timeout(phase, elapsed_s, t.approach_s, Phase.LOST)
+    if phase == Phase.SWITCH:
+        if facts.seen_run >= config.seen_frames_to_align:
+            return Phase.ALIGN, "pad in the downward camera"
+        return _timeout(phase, elapsed_s, t.switch_s, Phase.LOST)
+    if phase in (Phase.ALIGN, Phase.DESCEND) and not facts.in_air:
+        return Phase.LANDED, "on the ground"
+    if phase == Phase.ALIGN:
+        if facts.centred_for_s >= config.centred_hold_s:
+            return Phase.DESCEND, f"centred and slow for {facts.centred_for_s:.1f} s"
+        return _lost(config, facts) or _timeout(phase, elapsed_s, t.align_s, Phase.LOST)
+    if phase == Phase.DESCEND:
+        return _descend_rule(config, elapsed_s, facts)
+    if phase == Phase.LAND:
+        if not facts.in_air:
+            return Phase.LANDED, "on the ground"
+        return _timeout(phase, elapsed_s, t.land_s, Phase.ABORT)
+    if phase == Phase.LOST:
+        if facts.seen_run >= config.seen_frames_to_align:
+            back = Phase.ALIGN if facts.lost_camera == CameraName.DOWN else Phase.APPROACH
+            return back, f"pad found again on the {facts.lost_camera} camera"
+        if elapsed_s > config.search_after_s:
+            return Phase.SEARCH, f"not found again in {config.search_after_s:.0f} s"
+    return None
+
+
+def _descend_rule(
+    config: MissionConfig, elapsed_s: float, facts: MissionFacts
+) -> tuple[Phase, str] | None:
+    lost = _lost(config, facts)
+    if lost:
+        return lost
+    off = facts.offset_m
+    if math.isfinite(off) and off > config.off_centre_m:
+        return Phase.ALIGN, f"drifted off centre ({off:.2f} m)"
+    at_height = facts.altitude_m <= config.touchdown_height_m
+    if at_height and math.isfinite(off) and off <= config.land_offset_m:
+        return Phase.LAND, f"at touchdown height ({facts.altitude_m:.2f} m), {off:.3f} m off centre"
+    return _timeout(Phase.DESCEND, elapsed_s, config.timeouts.descend_s, Phase.ALIGN)
+
+
+class PhaseMachine:
+    """The current phase, since when, and the log of changes (the last ``keep`` of them)."""
+
+    def __init__(self, phase: Phase = Phase.IDLE, now_s: float = 0.0, keep: int = 1000) -> None:
+        self.phase = phase
+        self.since_s = now_s
+        self.history: deque[PhaseChange] = deque(maxlen=keep)
+
+    def elapsed_s(self, now_s: float) -> float:
+        return now_s - self.since_s
+
+    def go(self, to: Phase, reason: str, now_s: float) -> PhaseChange | None:
+        """Enter ``to`` (a change to the same phase is ignored); returns the logged change."""
+        if to == self.phase:
+            return None
+        change = PhaseChange(now_s, self.phase, to, reason)
+        self.history.append(change)
+        self.phase, self.since_s = to, now_s
+        return change

@@ -1,0 +1,234 @@
+"""Tests for control.autonomy: commands, a kinematic flight, and the tick's properties."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from control.autonomy import Autonomy, AutonomyConfig
+from control.drone_policy import DronePolicy, DronePolicyConfig
+from control.geometry import image_from_body
+from control.grid import GridConfig
+from control.safety import BORDERS, near_borders
+from control.signals import (
+    Authority,
+    CameraName,
+    Mode,
+    Observation,
+    Phase,
+    PilotInput,
+    Telemetry,
+    VehicleRequest,
+)
+from tests.control.kinematic import World, fly
+from tests.control.test_arbiter import inside
+
+SEED = 2016
+any_float = st.floats(allow_nan=True, allow_infinity=True)
+
+
+def tel(now: float = 0.0, alt: float = 1.2, in_air: bool = True) -> Telemetry:
+    return Telemetry(now, alt, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, True, in_air)
+
+
+def in_phase(phase: Phase, config: AutonomyConfig | None = None, **kw: object) -> Autonomy:
+    """An autonomy put straight into ``phase`` (camera switched) for property tests."""
+    a = Autonomy(config, **kw)  # type: ignore[arg-type]
+    a.start(0.0)
+    a.machine.go(phase, "test", 0.0)
+    camera = CameraName.FORWARD if phase == Phase.APPROACH else CameraName.DOWN
+    a.step(Observation(camera, 0.0, 0.3, 0.01, 0.9, 0.0), tel(0.0), None, 0.0)
+    return a
+
+
+def test_commands_and_their_refusals() -> None:
+    a = Autonomy()
+    assert not a.command("land", {}, 0.0).ok  # not flying: nothing changes
+    assert a.phase == Phase.IDLE
+    assert not a.command("fly-to-moon", {}, 0.0).ok
+    bad = a.command("set_mode", {"mode": "turbo"}, 0.0)
+    assert not bad.ok and "autonomous" in bad.message
+    assert a.start(0.0).ok and a.phase == Phase.TAKEOFF  # type: ignore[comparison-overlap]
+    d = a.step(None, tel(0.0, 0.0, False), None, 0.0)
+    assert d.request == VehicleRequest.TAKEOFF and d.takeoff_altitude_m == 1.5
+    assert "phase idle->takeoff: takeoff command" in d.events
+    assert a.step(None, tel(0.1, 0.0, False), None, 0.1).request is None  # an edge
+    assert a.step(None, tel(2.2, 0.0, False), None, 2.2).request == VehicleRequest.TAKEOFF
+    assert not a.command("takeoff", {}, 1.0).ok
+    assert a.command("hold", {}, 3.0).ok and a.phase == Phase.HOLD
+    d = a.step(None, tel(3.0), None, 3.0)
+    assert d.request == VehicleRequest.HOLD and d.setpoint.forward_m_s == 0.0
+    assert a.command("resume", {}, 4.0).ok and a.phase == Phase.TAKEOFF
+    assert not a.command("resume", {}, 4.1).ok  # nothing to resume
+    assert a.command("abort", {}, 5.0).ok and a.phase == Phase.ABORT
+    assert a.command("land", {}, 6.0).ok and a.phase == Phase.LAND
+    assert a.step(None, tel(6.0), None, 6.0).request == VehicleRequest.LAND
+    assert a.command("set_mode", {"mode": "manual"}, 7.0).ok and a.mode == Mode.MANUAL
+    assert a.authority == Authority.PILOT
+    assert a.command("resume", {}, 8.0).ok and a.authority == Authority.AUTONOMY
+
+
+@pytest.mark.parametrize("grid", [5, 10])
+def test_kinematic_flight_lands_on_the_pad(grid: int) -> None:
+    rng = np.random.default_rng(SEED + grid)
+    print("seed", SEED + grid)
+    for k in range(3):
+        bearing, dist = rng.uniform(0, 2 * math.pi), rng.uniform(3, 8)
+        world = World(
+            pad_north_m=dist * math.cos(bearing),
+            pad_east_m=dist * math.sin(bearing),
+            yaw_rad=rng.uniform(-math.pi, math.pi),
+            noise_px=0.5,
+            drop_fraction=0.03,
+            wind_n_m_s=0.1,
+        )
+        a = Autonomy(AutonomyConfig(grid=GridConfig(grid)))
+        decisions = fly(a, world, 120.0, rng)
+        assert decisions[-1].phase == Phase.LANDED, [str(c) for c in a.machine.history]
+        error = math.hypot(world.north_m - world.pad_north_m, world.east_m - world.pad_east_m)
+        assert error < 0.1, f"flight {k}: {error:.3f} m off"
+        phases = [c.to_phase for c in a.machine.history]
+        for p in (Phase.SEARCH, Phase.APPROACH, Phase.SWITCH, Phase.ALIGN, Phase.DESCEND):
+            assert p in phases
+        assert any(d.request == VehicleRequest.LAND for d in decisions)
+        summary = a.deviation.summary()
+        assert summary.reached >= 1 and summary.transitions >= 2
+
+
+def test_flight_with_a_policy_and_online_learning() -> None:
+    rng = np.random.default_rng(SEED)
+    print("seed", SEED)
+    policy = DronePolicy(DronePolicyConfig())
+    before = policy.w.copy()
+    a = Autonomy(AutonomyConfig(learn_online=True, explore=True), policy, rng)
+    world = World(pad_north_m=4.0, pad_east_m=1.0, noise_px=0.5)
+    decisions = fly(a, world, 150.0, rng)
+    assert decisions[-1].phase == Phase.LANDED
+    assert not np.array_equal(before, policy.w)  # it learnt in flight
+    assert any(d.rewards for d in decisions)
+
+
+def test_lost_pad_climbs_and_searches() -> None:
+    a = in_phase(Phase.ALIGN)
+    obs = Observation(CameraName.DOWN, 0.1, 0.1, 0.2, 0.9, 0.0)
+    a.step(obs, tel(0.0), None, 0.0)
+    d = a.step(None, tel(1.5), None, 1.5)
+    assert d.phase == Phase.LOST and d.camera == CameraName.DOWN
+    d = a.step(None, tel(1.6, alt=1.0), None, 1.6)
+    assert d.setpoint.down_m_s < 0  # climbing
+    d = a.step(None, tel(6.0), None, 6.0)
+    assert d.phase == Phase.SEARCH and d.camera == CameraName.FORWARD
+    assert d.setpoint.yaw_rate_rad_s != 0.0
+
+
+def test_policy_grid_must_match() -> None:
+    with pytest.raises(ValueError, match="grid"):
+        Autonomy(AutonomyConfig(), DronePolicy(DronePolicyConfig(GridConfig(10))))
+    with pytest.raises(ValueError, match="rng"):
+        Autonomy(AutonomyConfig(explore=True))
+
+
+obs_st = st.one_of(
+    st.none(),
+    st.builds(Observation, st.sampled_from(list(CameraName)), any_float, any_float, any_float,
+              any_float, any_float),
+)  # fmt: skip
+tel_st = st.builds(Telemetry, any_float, any_float, any_float, any_float, any_float, any_float,
+                   any_float, any_float, st.booleans(), st.booleans(), any_float, st.booleans(),
+                   any_float, any_float)  # fmt: skip
+pilot_st = st.one_of(
+    st.none(),
+    st.builds(PilotInput, any_float, any_float, any_float, any_float, any_float,
+              st.just("test"), st.booleans()),
+)  # fmt: skip
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.sampled_from(list(Phase)), st.lists(st.tuples(obs_st, tel_st, pilot_st, any_float),
+       min_size=1, max_size=8))  # fmt: skip
+def test_every_setpoint_is_finite_and_inside_the_envelope(
+    phase: Phase,
+    ticks: list[tuple[Observation | None, Telemetry, PilotInput | None, float]],
+) -> None:
+    a = in_phase(phase)
+    env = a.config.arbiter.envelope
+    for obs, t, pilot, now in ticks:
+        d = a.step(obs, t, pilot, now)
+        inside(env, d.setpoint, t)
+        assert not any("autonomy error" in r for r in d.reasons), d.reasons
+
+
+def _check_not_outward(camera: CameraName, d_limit: float, u: float, v: float, sp: object) -> None:
+    f, r = sp.forward_m_s, sp.right_m_s  # type: ignore[attr-defined]
+    du, dv = image_from_body(camera, f, r)
+    for border, _ in near_borders(u, v, d_limit):
+        nu, nv = BORDERS[border]
+        assert du * nu + dv * nv <= 1e-9, (border, f, r)
+
+
+near_edge = st.one_of(st.floats(-1.0, -0.82), st.floats(0.82, 1.0))
+coord = st.floats(-1.0, 1.0)
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.sampled_from([Phase.ALIGN, Phase.DESCEND, Phase.APPROACH]), near_edge, coord,
+       st.booleans(), st.floats(-2, 2), st.floats(-2, 2), st.floats(0.3, 3.0))  # fmt: skip
+def test_autonomous_moves_never_push_a_border_marker_out(
+    phase: Phase, a_: float, b_: float, swap: bool, vf: float, vr: float, alt: float
+) -> None:
+    u, v = (b_, a_) if swap else (a_, b_)
+    a = in_phase(phase)
+    camera = CameraName.FORWARD if phase == Phase.APPROACH else CameraName.DOWN
+    for k in range(3):
+        now = 0.05 * (k + 1)
+        t = Telemetry(now, alt, 0.0, 0.0, 0.0, vf, vr, 0.0, True, True)
+        d = a.step(Observation(camera, u, v, 0.05, 0.9, now), t, None, now)
+        assert d.authority == Authority.AUTONOMY
+        assert d.phase == phase or (phase == Phase.DESCEND and d.phase == Phase.ALIGN)
+        _check_not_outward(camera, a.config.safety.d0, u, v, d.setpoint)
+
+
+@settings(max_examples=80, deadline=None)
+@given(near_edge, coord, st.booleans(), st.floats(-1, 1), st.floats(-1, 1),
+       st.sampled_from([Phase.ALIGN, Phase.APPROACH]))  # fmt: skip
+def test_assisted_pilot_never_pushes_a_border_marker_out(
+    a_: float, b_: float, swap: bool, sf: float, sr: float, phase: Phase
+) -> None:
+    u, v = (b_, a_) if swap else (a_, b_)
+    a = in_phase(phase)
+    camera = CameraName.FORWARD if phase == Phase.APPROACH else CameraName.DOWN
+    now = 0.1
+    pilot = PilotInput(sf, sr, 0.0, 0.0, now, "test")
+    d = a.step(Observation(camera, u, v, 0.05, 0.9, now), tel(now), pilot, now)
+    if d.authority == Authority.PILOT:
+        assert d.mode == Mode.ASSISTIVE
+    _check_not_outward(camera, a.config.safety.d_hard, u, v, d.setpoint)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.sampled_from(list(Phase)), st.floats(-1, 1), st.floats(-1, 1), st.floats(-1, 1),
+       st.floats(-1, 1), obs_st)  # fmt: skip
+def test_pilot_deflection_takes_authority_in_that_tick(
+    phase: Phase, f: float, r: float, u: float, y: float, obs: Observation | None
+) -> None:
+    a = in_phase(phase)
+    now = 0.2
+    d = a.step(obs, tel(now), PilotInput(f, r, u, y, now, "test"), now)
+    big = max(abs(f), abs(r), abs(u), abs(y)) > a.config.arbiter.takeover_threshold
+    assert (d.authority == Authority.PILOT) == big
+    if big:
+        assert any("autonomy->pilot" in e for e in d.events)
+
+
+def test_deadman_hovers_in_assistive_mode() -> None:
+    a = in_phase(Phase.ALIGN)
+    d = a.step(None, tel(0.1), PilotInput(0.8, 0.0, 0.0, 0.0, 0.1), 0.1)
+    assert d.authority == Authority.PILOT and d.setpoint.forward_m_s > 0.5
+    d = a.step(None, tel(0.7), None, 0.7)
+    assert d.setpoint.forward_m_s == 0.0 and any("deadman" in e for e in d.events)
+    d = a.step(None, tel(0.8), PilotInput(0.0, 0.0, 0.0, 0.0, 0.8, resume_autonomy=True), 0.8)
+    assert d.authority == Authority.AUTONOMY and d.mode == Mode.AUTONOMOUS

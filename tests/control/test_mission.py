@@ -1,0 +1,94 @@
+"""Tests for control.mission: the phase rule and its log."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from control.mission import MissionConfig, MissionFacts, PhaseMachine, camera_for, next_phase
+from control.signals import CameraName, Phase
+
+CFG = MissionConfig()
+
+
+def facts(**kw: object) -> MissionFacts:
+    base: dict[str, object] = dict(
+        in_air=True, altitude_m=1.5, seen_run=0, lost_for_s=0.0, near_run=0,
+        offset_m=math.nan, speed_m_s=0.0, centred_for_s=0.0,
+    )  # fmt: skip
+    base.update(kw)
+    return MissionFacts(**base)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    ("phase", "kw", "to"),
+    [
+        (Phase.TAKEOFF, {"altitude_m": 1.4}, Phase.SEARCH),
+        (Phase.TAKEOFF, {"altitude_m": 0.5}, None),
+        (Phase.SEARCH, {"seen_run": 3}, Phase.APPROACH),
+        (Phase.SEARCH, {"seen_run": 2}, None),
+        (Phase.APPROACH, {"near_run": 8}, Phase.SWITCH),
+        (Phase.APPROACH, {"lost_for_s": 1.2}, Phase.LOST),
+        (Phase.SWITCH, {"seen_run": 2}, Phase.ALIGN),
+        (Phase.ALIGN, {"centred_for_s": 0.6}, Phase.DESCEND),
+        (Phase.ALIGN, {"lost_for_s": 1.5}, Phase.LOST),
+        (Phase.DESCEND, {"altitude_m": 0.25, "offset_m": 0.03}, Phase.LAND),
+        (Phase.DESCEND, {"altitude_m": 0.25, "offset_m": 0.1}, None),
+        (Phase.DESCEND, {"offset_m": 0.4}, Phase.ALIGN),
+        (Phase.DESCEND, {"in_air": False}, Phase.LANDED),
+        (Phase.LAND, {"in_air": False}, Phase.LANDED),
+        (Phase.LOST, {"seen_run": 2, "lost_camera": CameraName.DOWN}, Phase.ALIGN),
+        (Phase.LOST, {"seen_run": 2, "lost_camera": CameraName.FORWARD}, Phase.APPROACH),
+    ],
+)
+def test_transitions(phase: Phase, kw: dict[str, object], to: Phase | None) -> None:
+    step = next_phase(CFG, phase, 0.1, facts(**kw))
+    assert (None if step is None else step[0]) == to
+    if step is not None:
+        assert step[1]  # every transition has a reason
+
+
+@pytest.mark.parametrize(
+    ("phase", "elapsed", "to"),
+    [
+        (Phase.TAKEOFF, 21.0, Phase.ABORT),
+        (Phase.SEARCH, 121.0, Phase.ABORT),
+        (Phase.APPROACH, 61.0, Phase.LOST),
+        (Phase.SWITCH, 11.0, Phase.LOST),
+        (Phase.ALIGN, 41.0, Phase.LOST),
+        (Phase.DESCEND, 41.0, Phase.ALIGN),
+        (Phase.LAND, 21.0, Phase.ABORT),
+        (Phase.LOST, 5.0, Phase.SEARCH),
+    ],
+)
+def test_timeouts(phase: Phase, elapsed: float, to: Phase) -> None:
+    step = next_phase(CFG, phase, elapsed, facts(altitude_m=0.9))
+    assert step is not None and step[0] == to and ("timeout" in step[1] or "not found" in step[1])
+
+
+def test_idle_hold_abort_landed_never_move_on_their_own() -> None:
+    for phase in (Phase.IDLE, Phase.HOLD, Phase.ABORT, Phase.LANDED):
+        assert next_phase(CFG, phase, 1e6, facts(seen_run=99, near_run=99)) is None
+
+
+def test_machine_logs_changes_with_reasons() -> None:
+    m = PhaseMachine()
+    assert m.go(Phase.TAKEOFF, "cmd", 1.0) is not None
+    assert m.go(Phase.TAKEOFF, "again", 2.0) is None
+    assert m.elapsed_s(3.0) == 2.0
+    assert str(m.history[-1]) == "phase idle->takeoff: cmd"
+
+
+def test_cameras_per_phase() -> None:
+    assert camera_for(Phase.APPROACH, CameraName.DOWN, CameraName.DOWN) == CameraName.FORWARD
+    assert camera_for(Phase.ALIGN, CameraName.FORWARD, CameraName.FORWARD) == CameraName.DOWN
+    assert camera_for(Phase.LOST, CameraName.DOWN, CameraName.FORWARD) == CameraName.DOWN
+    assert camera_for(Phase.HOLD, CameraName.DOWN, CameraName.FORWARD) == CameraName.FORWARD
+
+
+def test_config_validation() -> None:
+    with pytest.raises(ValueError, match="lost_after_s"):
+        MissionConfig(lost_after_s=0.0)
+    with pytest.raises(ValueError, match="touchdown_height_m must be below"):
+        MissionConfig(touchdown_height_m=2.0)
