@@ -1,0 +1,86 @@
+"""``helipad train``: GPFMORL on the helipad task in fast closed-loop episodes.
+
+Trains :class:`control.drone_policy.DronePolicy` with :func:`sim.closedloop.training.train`
+(the downward camera's image-grid MDP, in the default gusty wind), shows a progress bar,
+writes the policy file (its metadata records how it was trained) and a learning-curve plot
+beside it (``<policy>.curve.png``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+from control.policy_file import PolicyFileError
+from gcs.commands.gridworld import positive_int
+from gcs.errors import UsageError
+from gcs.plots.autonomy import plot_learning_curve
+from sim.closedloop.training import EpisodeStats, TrainingConfig, train
+
+__all__ = ["register"]
+
+
+def register(sub: Any) -> None:
+    p = sub.add_parser(
+        "train",
+        help="train the GPFMORL helipad policy in closed-loop simulation",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--episodes", type=positive_int, default=300)
+    p.add_argument("--grid", type=int, choices=(5, 10), default=5)
+    p.add_argument("--actions", type=int, choices=(4, 8), default=4)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--transitions", type=positive_int, default=50, help="per episode, at most")
+    p.add_argument("--perception", choices=("truth", "rendered"), default="truth")
+    p.add_argument("--out", default="helipad.policy", help="policy file to write (atomically)")
+    p.add_argument("--json", action="store_true", help="print the training record as JSON")
+    p.set_defaults(handler=_train)
+
+
+def _train(args: argparse.Namespace) -> int:
+    out = Path(args.out).expanduser()
+    if not out.parent.is_dir():
+        raise UsageError(f"folder {out.parent} for --out does not exist; create it first")
+    if out.is_dir():
+        raise UsageError(f"--out {out} is a folder; give a policy file name")
+    config = TrainingConfig(
+        episodes=args.episodes, grid=args.grid, actions=args.actions, seed=args.seed,
+        transitions=args.transitions, perception=args.perception,
+    )  # fmt: skip
+    columns = (TextColumn("episodes"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+               TextColumn("{task.fields[status]}"))  # fmt: skip
+    bar = Progress(*columns, console=Console(stderr=True), disable=args.json)
+    task = bar.add_task("train", total=config.episodes, status="")
+    start = time.perf_counter()
+
+    def advance(stats: EpisodeStats) -> None:
+        bar.update(task, advance=1, status=f"return {stats.scalar_return:+.2f}")
+
+    with bar:
+        result = train(config, advance)
+    wall_s = time.perf_counter() - start
+    record = result.record(config) | {"wall_s": round(wall_s, 1)}
+    try:
+        result.policy.save(out, record)
+    except PolicyFileError as exc:
+        raise UsageError(str(exc)) from exc
+    curve = result.curve
+    plot = out.with_name(out.name + ".curve.png")
+    plot_learning_curve([e.scalar_return for e in curve], [e.reached for e in curve],
+                        [e.lost for e in curve], plot,
+                        f"GPFMORL {config.grid}x{config.grid}, {config.actions} actions, "
+                        f"seed {config.seed}")  # fmt: skip
+    record |= {"policy": str(out), "plot": str(plot)}
+    if args.json:
+        print(json.dumps(record, indent=1))
+    else:
+        print(f"policy {out} ({config.episodes} episodes, {result.simulated_s:.0f} s simulated "
+              f"in {wall_s:.1f} s); learning curve {plot}")  # fmt: skip
+    return 0

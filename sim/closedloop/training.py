@@ -1,0 +1,282 @@
+"""GPFMORL on the helipad task, trained in fast closed-loop episodes (ALGORITHMS.md §5.2).
+
+The task is the image-grid MDP of the downward camera: the vehicle hovers at
+``altitude_m`` in the scenario's gusty wind, the pad somewhere in view; the state is the
+pad's image position (:class:`control.drone_policy.DronePolicy`'s fuzzy grid), an action is
+one of 4 or 8 body translations flown at ``speed_m_s``, and a decision is taken at every
+grid transition (or after ``max_hold_s`` without one). Each decision learns from the last
+one with :func:`control.drone_policy.transition_rewards` (goal +1, entering the danger
+ring -1, losing the pad -1 with weight 2). An episode ends when the pad is lost (a terminal
+transition) or after ``transitions`` transitions.
+
+:class:`PolicyHover` is the controller (the autonomy port) that flies a policy this way,
+learning or not; :func:`train` runs the episodes and returns the learning curve. Episodes
+use the fast ``truth`` perception by default (the pad's projected position with noise:
+the policy sees only its grid state, which the renderer and detector reproduce to within
+a small fraction of a cell); ``perception="rendered"`` trains through the real renderer
+and detector.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from control.drone_policy import DronePolicy, DronePolicyConfig, transition_rewards
+from control.gpfmorl import GpfmorlConfig
+from control.grid import GridConfig, Zone, cell_of, zone_of
+from control.safety import FieldConfig, Move, shape
+from control.signals import (
+    Authority,
+    CameraName,
+    Decision,
+    Mode,
+    Observation,
+    Phase,
+    PilotInput,
+    Setpoint,
+    Telemetry,
+)
+from sim.closedloop.episode import EpisodeOptions, EpisodeResult, run_episode
+from sim.closedloop.scenario import DEFAULT_SCENARIO, ScenarioConfig
+
+__all__ = [
+    "HOVER_SCENARIO",
+    "EpisodeStats",
+    "PolicyHover",
+    "TrainingConfig",
+    "TrainingResult",
+    "hover_options",
+    "train",
+]
+
+# The hover task's flights: airborne over the pad's neighbourhood, the default wind.
+HOVER_SCENARIO = replace(
+    DEFAULT_SCENARIO, start_distance_m=(0.0, 0.45), start_height_m=1.2, max_flight_s=60.0
+)
+
+
+@dataclass(frozen=True)
+class TrainingConfig:
+    """How a policy is trained (defaults: the shipped default policy's settings).
+
+    The learner settings that make GPFMORL learn this task (measured, docs/autonomy.md):
+    ``exploration="sample"`` (GPFRL's action modifier draws σ = 1/(1 + e^{2V}) ≥ 0.5 for
+    the non-positive values of this task, which keeps it random), a decision held for at
+    least ``min_hold_s`` (the velocity loop needs ~0.7 s before an action shows in the
+    image; the rewards of every grid transition during the hold are summed), and
+    ``critic_init`` 0.
+    """
+
+    episodes: int = 300
+    grid: int = 5
+    actions: int = 4
+    seed: int = 0
+    transitions: int = 50  # per episode, at most
+    speed_m_s: float = 0.3
+    altitude_m: float = 1.2
+    max_hold_s: float = 1.0
+    min_hold_s: float = 0.5
+    perception: str = "truth"
+    exploration: str = "sample"
+    actor_rate: float = 0.05
+    critic_rate: float = 0.1
+    critic_init: float = 0.0
+    gamma: float = 0.95
+    scenario: ScenarioConfig = field(default_factory=lambda: HOVER_SCENARIO)
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.episodes, int) and self.episodes >= 1):
+            raise ValueError(f"episodes must be a positive integer, got {self.episodes!r}")
+        if self.grid not in (5, 10):
+            raise ValueError(f"grid must be 5 or 10, got {self.grid!r}")
+        if self.actions not in (4, 8):
+            raise ValueError(f"actions must be 4 or 8, got {self.actions!r}")
+        if self.transitions < 1:
+            raise ValueError(f"transitions must be >= 1, got {self.transitions}")
+        for name in ("speed_m_s", "altitude_m", "max_hold_s"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"{name} must be a positive number, got {value}")
+        if not (math.isfinite(self.min_hold_s) and 0.0 <= self.min_hold_s <= self.max_hold_s):
+            raise ValueError(
+                f"min_hold_s must be in [0, max_hold_s={self.max_hold_s}], got {self.min_hold_s}"
+            )
+        self.learner()  # validates exploration, rates, gamma, critic_init
+
+    def learner(self) -> GpfmorlConfig:
+        return GpfmorlConfig(
+            gamma=self.gamma, actor_rate=self.actor_rate, critic_rate=self.critic_rate,
+            exploration=self.exploration, critic_init=self.critic_init,  # type: ignore[arg-type]
+        )  # fmt: skip
+
+    def policy_config(self) -> DronePolicyConfig:
+        return DronePolicyConfig(
+            grid=GridConfig(n=self.grid), n_actions=self.actions, learner=self.learner()
+        )
+
+
+class PolicyHover:
+    """Flies a :class:`DronePolicy` on the downward camera; learns when ``learn``.
+
+    A decision (an action) is held until the pad's cell changes after at least
+    ``min_hold_s``, or for ``max_hold_s``, or until the pad is lost (terminal); the rewards
+    of all grid transitions during the hold are summed into the decision's reward.
+    ``safety`` (a :class:`control.safety.FieldConfig`) shapes every move with the
+    potential field (autonomous mode), as the autonomy does in flight.
+    """
+
+    def __init__(self, policy: DronePolicy, rng: np.random.Generator | None, *,
+                 learn: bool, speed_m_s: float = 0.3, altitude_m: float = 1.2,
+                 max_hold_s: float = 1.0, min_hold_s: float = 0.0,
+                 explore: bool | None = None,
+                 safety: FieldConfig | None = None) -> None:  # fmt: skip
+        self.policy, self.rng, self.learning = policy, rng, learn
+        self.explore = learn if explore is None else explore
+        self.speed_m_s, self.altitude_m = speed_m_s, altitude_m
+        self.max_hold_s, self.min_hold_s = max_hold_s, min_hold_s
+        self.safety = safety
+        self.grid = policy.config.grid
+        self._state: tuple[float, float] | None = None
+        self._cell: int | None = None
+        self._zone: Zone | None = None
+        self._action: int | None = None
+        self._since_s = -math.inf
+        self._pending = np.zeros(3)
+        self._changed = False
+        self.returns = 0.0
+        self.decisions = 0
+        self.td_errors: list[float] = []
+
+    def bind(self, rng: np.random.Generator) -> PolicyHover:
+        """Take the episode's controller generator (a controller factory for run_episode)."""
+        self.rng = rng
+        return self
+
+    def step(self, observation: Observation | None, telemetry: Telemetry,
+             pilot: PilotInput | None, now_s: float) -> Decision:  # fmt: skip
+        obs = (
+            observation
+            if observation is not None and observation.camera is CameraName.DOWN
+            else None
+        )
+        state = None if obs is None else (obs.u, obs.v)
+        cell = None if state is None else cell_of(self.grid, *state)
+        zone = zone_of(self.grid, CameraName.DOWN, cell)
+        if self._action is not None and cell != self._cell:
+            self._pending += transition_rewards(self._zone, zone)
+            self._changed = True
+        held = now_s - self._since_s
+        due = (self._changed and held >= self.min_hold_s - 1e-9) or held >= self.max_hold_s - 1e-9
+        if self._action is None or zone == Zone.LOST or due:
+            self._decide(state, zone, now_s)
+        self._cell, self._zone = cell, zone
+        return self._decision(telemetry, state, cell, zone)
+
+    def _decide(self, state: tuple[float, float] | None, zone: Zone, now_s: float) -> None:
+        lost = zone == Zone.LOST
+        if self._action is not None:
+            rewards = (float(self._pending[0]), float(self._pending[1]), float(self._pending[2]))
+            self.returns += float(np.dot(self.policy.weights, self._pending))
+            if self.learning:
+                delta = self.policy.learn(self._state, self._action, rewards, state, terminal=lost)
+                self.td_errors.append(delta)
+        self._pending[:] = 0.0
+        self._changed = False
+        self._state, self._since_s = state, now_s
+        rng = self.rng if self.explore else None
+        self._action = None if lost else self.policy.act(state, rng)
+        self.decisions += 1
+
+    def _decision(self, telemetry: Telemetry, state: tuple[float, float] | None,
+                  cell: int | None, zone: Zone) -> Decision:  # fmt: skip
+        climb = (
+            telemetry.altitude_m - self.altitude_m if math.isfinite(telemetry.altitude_m) else 0.0
+        )
+        down = max(-0.5, min(0.5, 0.8 * climb))
+        reasons: tuple[str, ...] = ()
+        if self._action is None:
+            sp, phase = Setpoint(down_m_s=down), Phase.LOST
+        else:
+            fwd, right = self.policy.direction(self._action)
+            move = Move(fwd * self.speed_m_s, right * self.speed_m_s, 0.0)
+            if self.safety is not None:
+                verdict = shape(self.safety, CameraName.DOWN, Mode.AUTONOMOUS, move, state,
+                                self.grid.goal_uv(CameraName.DOWN))  # fmt: skip
+                move, reasons = verdict.move, verdict.reasons
+            sp = Setpoint(move.forward_m_s, move.right_m_s, down)
+            phase = Phase.ALIGN
+        return Decision(sp, phase, Mode.AUTONOMOUS, Authority.AUTONOMY, CameraName.DOWN,
+                        cell=cell, deviation=int(zone), reasons=reasons)  # fmt: skip
+
+
+def hover_options(config: TrainingConfig, perception: str | None = None) -> EpisodeOptions:
+    return EpisodeOptions(
+        config.scenario, max_transitions=config.transitions, start_camera=CameraName.DOWN,
+        start_armed=True, perception=perception or config.perception,
+        stop_phases=frozenset({Phase.LOST}),
+    )  # fmt: skip
+
+
+@dataclass(frozen=True)
+class EpisodeStats:
+    episode: int
+    scalar_return: float
+    transitions: int
+    reached: int
+    lost: int
+    first_reach: int | None
+    duration_s: float
+
+
+@dataclass(frozen=True)
+class TrainingResult:
+    policy: DronePolicy
+    curve: tuple[EpisodeStats, ...]
+    simulated_s: float
+
+    def record(self, config: TrainingConfig) -> dict[str, object]:
+        """How the policy was trained (goes into the policy file's metadata)."""
+        last = self.curve[-min(len(self.curve), 50) :]
+        return {
+            "trainer": "sim.closedloop.training.train",
+            "episodes": config.episodes, "seed": config.seed, "grid": config.grid,
+            "actions": config.actions, "transitions_per_episode": config.transitions,
+            "speed_m_s": config.speed_m_s, "altitude_m": config.altitude_m,
+            "max_hold_s": config.max_hold_s, "perception": config.perception,
+            "scenario": "HOVER_SCENARIO (default wind 1 m/s + gusts 0.4 m/s, 2 s; start "
+                        "0-0.45 m from the pad at 1.2 m)",
+            "simulated_s": round(self.simulated_s, 1),
+            "last_50_mean_return": float(np.mean([e.scalar_return for e in last])),
+            "last_50_mean_lost": float(np.mean([e.lost for e in last])),
+        }  # fmt: skip
+
+
+def train(config: TrainingConfig, progress: Callable[[EpisodeStats], None] | None = None,
+          policy: DronePolicy | None = None) -> TrainingResult:  # fmt: skip
+    """Train a policy over ``config.episodes`` seeded episodes (episode i flies seed
+    ``config.seed * 100_000 + i``); ``progress`` is called after every episode."""
+    pol = policy if policy is not None else DronePolicy(config.policy_config())
+    options = hover_options(config)
+    curve: list[EpisodeStats] = []
+    simulated = 0.0
+    for i in range(config.episodes):
+        flier = PolicyHover(pol, None, learn=True, speed_m_s=config.speed_m_s,
+                            altitude_m=config.altitude_m, max_hold_s=config.max_hold_s,
+                            min_hold_s=config.min_hold_s)  # fmt: skip
+        result = run_episode(config.seed * 100_000 + i, flier.bind, options)
+        stats = _stats(i, result, flier)
+        simulated += result.duration_s
+        curve.append(stats)
+        if progress is not None:
+            progress(stats)
+    return TrainingResult(pol, tuple(curve), simulated)
+
+
+def _stats(i: int, result: EpisodeResult, flier: PolicyHover) -> EpisodeStats:
+    t = result.transitions
+    return EpisodeStats(i, flier.returns, t.count, t.reached, t.lost, t.first_reach,
+                        result.duration_s)  # fmt: skip
