@@ -1,0 +1,48 @@
+"""MQTT bridge of one vehicle: status, telemetry, events out; commands in (issue 7).
+
+See ``docs/mqtt.md`` for topics, payloads, authentication and the broker's ACL.
+"""
+
+from __future__ import annotations
+
+from .bridge import BridgeStats, MqttBridge, PilotSink
+from .commander import CommandTimeout, MqttCommander
+from .commands import (
+    CommandOutcome,
+    CommandReply,
+    CommandTarget,
+    ReplyCode,
+    decode_command,
+    encode_command,
+)
+from .config import (
+    ALL_COMMANDS,
+    BrokerAddress,
+    MqttConfig,
+    MqttConfigError,
+    TelemetryRates,
+    parse_mqtt_url,
+)
+from .telemetry import TELEMETRY_KINDS, TelemetryKind
+
+__all__ = [
+    "ALL_COMMANDS",
+    "TELEMETRY_KINDS",
+    "BridgeStats",
+    "BrokerAddress",
+    "CommandOutcome",
+    "CommandReply",
+    "CommandTarget",
+    "CommandTimeout",
+    "MqttBridge",
+    "MqttCommander",
+    "MqttConfig",
+    "MqttConfigError",
+    "PilotSink",
+    "ReplyCode",
+    "TelemetryKind",
+    "TelemetryRates",
+    "decode_command",
+    "encode_command",
+    "parse_mqtt_url",
+]

@@ -1,0 +1,363 @@
+"""The MQTT bridge: status, telemetry and events out; commands in, replies out.
+
+Topics, under ``{root}/{vehicle_id}/`` (root ``helipad`` by default):
+
+=========================  =====  ======  ==============================================
+topic                      QoS    retain  content
+=========================  =====  ======  ==============================================
+``status``                 1      yes     ``{"status": "online", ...}``; the last will
+                                          (and a clean exit) set ``"offline"``
+``telemetry/{kind}``       0      no      newest value of pose/state/vision/decision at
+                                          its configured rate
+``events``                 1      no      phase, mode, authority changes, failsafes
+``cmd/{name}``             1      never   commands (see :mod:`gcs.mqtt.commands`)
+``cmd/{name}/reply``       1      no      the reply to each command, same ``id``
+=========================  =====  ======  ==============================================
+
+The control path only calls the non-blocking ``offer*``/``publish_event`` methods. The
+bridge's own task (:meth:`MqttBridge.run`) connects, publishes and serves commands; when
+the broker goes away it reconnects with exponential backoff, re-publishes the retained
+status and re-subscribes. It never raises into its caller except ``CancelledError``.
+
+Usage in the daemon::
+
+    async with MqttBridge(config, target=autonomy_adapter, pilot_sink=pilot.mqtt.push) as bridge:
+        ...  # each tick: bridge.offer("pose", telemetry, now_s); bridge.offer_decision(d, now_s)
+
+or ``tg.create_task(bridge.run(), name="mqtt")`` inside the daemon's own TaskGroup.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import logging
+import math
+import random
+import socket
+import ssl
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from types import TracebackType
+from typing import Self
+
+import aiomqtt
+
+from control.signals import Decision, PilotInput
+
+from .commands import (
+    CommandError,
+    CommandReply,
+    CommandRequest,
+    CommandTarget,
+    RecentRequests,
+    ReplyCode,
+    decode_command,
+)
+from .config import MqttConfig
+from .telemetry import TELEMETRY_KINDS, TelemetryKind, TelemetrySlots, to_json_bytes
+
+__all__ = ["NO_DELAY", "BridgeStats", "MqttBridge", "PilotSink"]
+
+log = logging.getLogger("gcs.mqtt")
+
+PilotSink = Callable[[PilotInput], None]
+_CLOSE_TIMEOUT_S = 1.0
+# Without it Nagle holds a reply behind the PUBACK just written, until the broker's delayed
+# ACK (~40 ms on Linux): round trips go from ~1 ms to ~90 ms.
+NO_DELAY = ((socket.IPPROTO_TCP, socket.TCP_NODELAY, 1),)
+
+
+@dataclass
+class BridgeStats:
+    """Counters for tests, benchmarks and the daemon's status line."""
+
+    connected: bool = False
+    connections: int = 0
+    disconnects: int = 0
+    published: dict[str, int] = field(default_factory=lambda: dict.fromkeys(TELEMETRY_KINDS, 0))
+    superseded: dict[str, int] = field(default_factory=lambda: dict.fromkeys(TELEMETRY_KINDS, 0))
+    late: dict[str, int] = field(default_factory=lambda: dict.fromkeys(TELEMETRY_KINDS, 0))
+    events_published: int = 0
+    replies: dict[str, int] = field(default_factory=lambda: {c.value: 0 for c in ReplyCode})
+    last_error: str = ""
+
+
+class MqttBridge:
+    """One vehicle's MQTT presence. Off the control path: offers are O(1) stores."""
+
+    def __init__(
+        self,
+        config: MqttConfig,
+        target: CommandTarget,
+        *,
+        pilot_sink: PilotSink | None = None,
+        clock: Callable[[], float] = time.monotonic,
+        wall_clock: Callable[[], float] = time.time,
+    ) -> None:
+        """``clock`` gives the ``now_s`` passed to the target and stamped on pilot input
+        (use the daemon's tick clock); ``wall_clock`` (Unix time) checks command expiry."""
+        self.config = config
+        self.target = target
+        self.pilot_sink = pilot_sink
+        self._clock = clock
+        self._wall = wall_clock
+        self.slots = TelemetrySlots(config.event_queue_size)
+        self.stats = BridgeStats()
+        self._recent = RecentRequests()
+        self._wakeup_events = asyncio.Event()
+        self._connected = asyncio.Event()
+        self._task: asyncio.Task[None] | None = None
+        self._rng = random.Random()
+        p = config.prefix
+        self.status_topic = f"{p}/status"
+        self.events_topic = f"{p}/events"
+        self.command_filter = f"{p}/cmd/+"
+        self.telemetry_topics: dict[str, str] = {k: f"{p}/telemetry/{k}" for k in TELEMETRY_KINDS}
+
+    # ---- the control path's side: never blocks, never raises for I/O reasons ----
+
+    def offer(self, kind: TelemetryKind, value: object, now_s: float = math.nan) -> None:
+        """The newest ``pose``/``state``/``vision``/``decision`` (any dataclass or mapping)."""
+        self.slots.offer(kind, value, now_s)
+
+    def offer_decision(self, decision: Decision, now_s: float = math.nan) -> None:
+        """The tick's decision; its ``events`` also go to the ``events`` topic (QoS 1)."""
+        self.slots.offer("decision", decision, now_s)
+        for event in decision.events:
+            self.publish_event(
+                event,
+                now_s,
+                phase=decision.phase.value,
+                mode=decision.mode.value,
+                authority=decision.authority.value,
+            )
+
+    def publish_event(self, event: str, now_s: float = math.nan, **details: object) -> None:
+        """Queue one event for the ``events`` topic (call on the event loop's thread)."""
+        self.slots.push_event({"event": event, "stamp_s": now_s, **details})
+        self._wakeup_events.set()
+
+    # ---- lifecycle ----
+
+    @property
+    def connected(self) -> bool:
+        return self._connected.is_set()
+
+    async def wait_connected(self, timeout_s: float) -> None:
+        async with asyncio.timeout(timeout_s):
+            await self._connected.wait()
+
+    async def __aenter__(self) -> Self:
+        name = f"mqtt-bridge-{self.config.vehicle_id}"
+        self._task = asyncio.get_running_loop().create_task(self.run(), name=name)
+        return self
+
+    async def __aexit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        task, self._task = self._task, None
+        if task is None:
+            return
+        task.cancel()
+        with contextlib.suppress(asyncio.CancelledError):
+            await task
+
+    async def run(self) -> None:
+        """Connect, serve, reconnect with backoff -- until cancelled. Never raises otherwise."""
+        failures = 0
+        while True:
+            started = time.monotonic()
+            try:
+                await self._session()
+            except Exception as exc:  # nothing but cancellation reaches the daemon
+                self.stats.last_error = _describe(exc)
+                log.warning("MQTT %s: %s", self.config.broker.redacted(), self.stats.last_error)
+            finally:
+                if self._connected.is_set():
+                    self.stats.disconnects += 1
+                self._connected.clear()
+                self.stats.connected = False
+            lasted_s = time.monotonic() - started
+            failures = 1 if lasted_s > self.config.reconnect_max_s else failures + 1
+            await asyncio.sleep(self._backoff_s(failures))
+
+    def _backoff_s(self, failures: int) -> float:
+        c = self.config
+        ceiling = min(c.reconnect_max_s, c.reconnect_min_s * 2.0 ** max(failures - 1, 0))
+        return ceiling * self._rng.uniform(0.5, 1.0)
+
+    def _status(self, status: str, reason: str = "") -> bytes:
+        c = self.config
+        body = {
+            "status": status,
+            "vehicle_id": c.vehicle_id,
+            "client_id": c.effective_client_id,
+            "timestamp_s": round(self._wall(), 3),
+            "commands": sorted(c.allowed_commands),
+            "signed_commands": c.command_secret is not None,
+            "telemetry_hz": c.rates.as_dict(),
+        }
+        if reason:
+            body["reason"] = reason
+        return to_json_bytes(body)
+
+    def _client(self) -> aiomqtt.Client:
+        c, b = self.config, self.config.broker
+        tls_context = None
+        if b.tls:
+            cafile = str(c.ca_file) if c.ca_file is not None else None
+            tls_context = ssl.create_default_context(cafile=cafile)
+        will = aiomqtt.Will(
+            self.status_topic, self._status("offline", "connection lost"), qos=1, retain=True
+        )
+        return aiomqtt.Client(
+            b.host,
+            b.port,
+            username=b.username,
+            password=b.password,
+            identifier=c.effective_client_id,
+            will=will,
+            keepalive=c.keepalive_s,
+            timeout=c.connect_timeout_s,
+            tls_context=tls_context,
+            clean_session=True,
+            logger=log,
+            socket_options=NO_DELAY,
+        )
+
+    async def _session(self) -> None:
+        async with self._client() as client:
+            try:
+                await client.publish(self.status_topic, self._status("online"), qos=1, retain=True)
+                await client.subscribe(self.command_filter, qos=1)
+                self.stats.connections += 1
+                self.stats.connected = True
+                self._connected.set()
+                where = self.config.broker.redacted()
+                log.info("MQTT connected to %s as %s", where, client.identifier)
+                async with asyncio.TaskGroup() as tg:
+                    tg.create_task(self._serve_commands(client), name="mqtt-commands")
+                    tg.create_task(self._publish_telemetry(client), name="mqtt-telemetry")
+                    tg.create_task(self._publish_events(client), name="mqtt-events")
+            finally:
+                await self._say_offline(client)
+
+    async def _say_offline(self, client: aiomqtt.Client) -> None:
+        """On a clean exit (no will is sent then) mark the vehicle offline, within a bound."""
+        if not self._connected.is_set():
+            return
+        with contextlib.suppress(aiomqtt.MqttError, TimeoutError):
+            async with asyncio.timeout(_CLOSE_TIMEOUT_S):
+                payload = self._status("offline", "shutdown")
+                await client.publish(self.status_topic, payload, qos=1, retain=True)
+
+    # ---- the three tasks of one connection ----
+
+    async def _publish_telemetry(self, client: aiomqtt.Client) -> None:
+        periods = {k: 1.0 / hz for k, hz in self.config.rates.as_dict().items() if hz > 0.0}
+        if not periods:
+            await asyncio.Event().wait()  # nothing to publish: idle until cancelled
+        due = dict.fromkeys(periods, time.monotonic())
+        while True:
+            now = time.monotonic()
+            for kind, period in periods.items():
+                if now < due[kind]:
+                    continue
+                item = self.slots.take(kind)
+                if item is not None:
+                    value, superseded = item
+                    await client.publish(self.telemetry_topics[kind], to_json_bytes(value), qos=0)
+                    self.stats.published[kind] += 1
+                    self.stats.superseded[kind] += superseded
+                due[kind] += period
+                if due[kind] < now:  # fell a whole period behind: count it, do not burst
+                    self.stats.late[kind] += 1
+                    due[kind] = now + period
+            await asyncio.sleep(max(0.0, min(due.values()) - time.monotonic()))
+
+    async def _publish_events(self, client: aiomqtt.Client) -> None:
+        events = self.slots.events
+        while True:
+            while events:
+                await client.publish(self.events_topic, to_json_bytes(events[0]), qos=1)
+                events.popleft()  # only once the broker has it: a reconnect re-sends it
+                self.stats.events_published += 1
+            self._wakeup_events.clear()
+            if not events:
+                await self._wakeup_events.wait()
+
+    async def _serve_commands(self, client: aiomqtt.Client) -> None:
+        async for message in client.messages:
+            name = message.topic.value.rsplit("/", 1)[-1]
+            payload = message.payload if isinstance(message.payload, bytes) else b""
+            reply = self.handle(name, payload, retained=message.retain)
+            await client.publish(
+                f"{self.config.prefix}/cmd/{name}/reply", reply.to_json(self._wall()), qos=1
+            )
+
+    # ---- commands (synchronous: decoding and the target call never await) ----
+
+    def handle(self, name: str, payload: bytes, *, retained: bool = False) -> CommandReply:
+        """Check one command and execute it if valid; the reply to send (public for tests)."""
+        now_wall = self._wall()
+        try:
+            if retained:
+                raise CommandError(ReplyCode.MALFORMED, "retained commands are refused")
+            request = decode_command(name, payload, config=self.config, now_wall_s=now_wall)
+        except CommandError as err:
+            reply = CommandReply(err.request_id, name, err.code, err.message)
+        else:
+            cached = self._recent.get(name, request.request_id, now_wall)
+            if cached is not None:
+                return cached  # a repeat (QoS 1 redelivery or replay): same answer, no effect
+            reply = self._execute(request)
+            self._recent.remember(request, reply, self.config.max_clock_skew_s)
+        self.stats.replies[reply.code.value] += 1
+        if not reply.ok:
+            log.info("MQTT command %s refused: %s %s", name, reply.code.value, reply.message)
+        return reply
+
+    def _execute(self, request: CommandRequest) -> CommandReply:
+        name, rid, now_s = request.name, request.request_id, self._clock()
+        try:
+            if name == "pilot":
+                return self._pilot(request, now_s)
+            outcome = self.target.command(name, request.args, now_s)
+        except Exception as exc:  # a failing target must not kill the bridge
+            log.exception("MQTT command %s failed in the target", name)
+            return CommandReply(rid, name, ReplyCode.FAILED, _describe(exc))
+        code = ReplyCode.OK if outcome.ok else ReplyCode.REJECTED
+        return CommandReply(rid, name, code, outcome.message)
+
+    def _pilot(self, request: CommandRequest, now_s: float) -> CommandReply:
+        if self.pilot_sink is None:
+            msg = "this vehicle takes no remote pilot input"
+            return CommandReply(request.request_id, "pilot", ReplyCode.REJECTED, msg)
+        a = request.args
+        self.pilot_sink(
+            PilotInput(
+                forward=_f(a.get("forward")),
+                right=_f(a.get("right")),
+                up=_f(a.get("up")),
+                yaw=_f(a.get("yaw")),
+                stamp_s=now_s,
+                source="mqtt",
+                resume_autonomy=a.get("resume_autonomy") is True,
+            )
+        )
+        return CommandReply(request.request_id, "pilot", ReplyCode.OK, "")
+
+
+def _f(value: object) -> float:
+    return float(value) if isinstance(value, int | float) else 0.0
+
+
+def _describe(exc: BaseException) -> str:
+    if isinstance(exc, BaseExceptionGroup):
+        return "; ".join(_describe(e) for e in exc.exceptions)
+    return f"{type(exc).__name__}: {exc}"
