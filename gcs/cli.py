@@ -11,7 +11,7 @@ import sys
 from collections.abc import Sequence
 from typing import NoReturn
 
-from gcs.commands import gridworld, sitl, vision
+from gcs.commands import autonomy_train, config, fly, gridworld, report, run, sitl, vision
 from gcs.errors import UsageError
 
 __all__ = ["build_parser", "main"]
@@ -35,6 +35,12 @@ def build_parser() -> argparse.ArgumentParser:
     gridworld.register(sub)
     sitl.register(sub)
     vision.register(sub)
+    autonomy_train.register(sub)
+    config.register(sub)
+    report.register(sub)
+    run.register(sub)
+    fly.register(sub)
+    fly.register_teleop(sub)
     return parser
 
 

@@ -23,11 +23,16 @@ _UNUSED = 32767
 class ManualControlFields(Protocol):
     """What is read from a MANUAL_CONTROL message (a pymavlink message has these)."""
 
-    x: int
-    y: int
-    z: int
-    r: int
-    buttons: int
+    @property
+    def x(self) -> int: ...
+    @property
+    def y(self) -> int: ...
+    @property
+    def z(self) -> int: ...
+    @property
+    def r(self) -> int: ...
+    @property
+    def buttons(self) -> int: ...
 
 
 def _axis(value: int, centre: float, half_range: float) -> float:

@@ -1,0 +1,200 @@
+"""``helipad fly``: a full SITL flight, the README's main job.
+
+With no arguments it starts the bundled SITL (PX4 personality) as a separate process with
+the default scenario of seed 0 (start 3–8 m from the landing box, ~1 m/s wind with gusts,
+camera realism on), runs the daemon against it over real MAVLink/UDP and the real MJPEG
+video streams, takes off, finds the pad, lands on it, writes the flight log and its report,
+and prints a summary. Exit status 0 only for a landing on the pad (1 otherwise, 2 for bad
+input). ``--json`` prints the summary as JSON (``landed_on_pad``, ``touchdown_error_m``,
+``flight_s``, ``lost``, ``reached``, ``report_dir``, …).
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import math
+import tempfile
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+from gcs.commands.config import config_path, effective_config
+from gcs.commands.report import write_report
+from gcs.commands.run import add_service_flags, install_stop_handlers, progress, service_overrides
+from gcs.config import ServiceConfig
+from gcs.daemon.fly import FlyOptions, FlySummary, fly
+from gcs.daemon.service import ServiceOptions
+from gcs.daemon.sim_pilot import SimulatedPilotSource
+from gcs.errors import UsageError
+
+__all__ = ["register", "register_teleop"]
+
+
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text}")
+    return value
+
+
+def _non_negative(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not (math.isfinite(value) and value >= 0):
+        raise argparse.ArgumentTypeError(f"must be a number >= 0, got {text}")
+    return value
+
+
+def register(sub: Any) -> None:
+    p = sub.add_parser(
+        "fly",
+        help="fly the bundled SITL: take off, find the pad, land on it",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    _flags(p)
+    p.set_defaults(handler=_run)
+
+
+def register_teleop(sub: Any) -> None:
+    p = sub.add_parser(
+        "teleop",
+        help="fly the bundled SITL with a joystick, assisted by the safety field",
+        description="``helipad teleop``: ``helipad fly --mode assistive --pilot joystick``. "
+        "The autonomy takes off and searches; a stick deflection above the override "
+        "threshold hands you the vehicle at once, and the potential field keeps the pad in "
+        "view while you fly. Let go for 0.5 s and it hovers; the resume button hands back.",
+    )
+    _flags(p)
+    p.set_defaults(handler=_run, pilot="joystick", mode="assistive")
+
+
+def _flags(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--personality",
+        choices=("px4", "ardupilot"),
+        default="px4",
+        help="the SITL's autopilot (default px4)",
+    )
+    p.add_argument("--seed", type=int, default=0, help="scenario seed: start, wind, noise")
+    p.add_argument(
+        "--speed", type=_positive, default=1.0, help="simulated seconds per wall second (default 1)"
+    )
+    p.add_argument(
+        "--wind",
+        type=_non_negative,
+        default=None,
+        metavar="M_S",
+        help="steady wind speed (default: the scenario's 1 m/s)",
+    )
+    p.add_argument(
+        "--gusts",
+        type=_non_negative,
+        default=None,
+        metavar="M_S",
+        help="gust sigma (default: the scenario's 0.4 m/s)",
+    )
+    p.add_argument("--calm", action="store_true", help="no wind and no gusts")
+    p.add_argument(
+        "--no-realism",
+        action="store_true",
+        help="clean camera images (default: noise, blur, light changes)",
+    )
+    p.add_argument(
+        "--max-flight",
+        type=_positive,
+        default=180.0,
+        metavar="S",
+        help="land anyway after this many simulated seconds (default 180)",
+    )
+    p.add_argument(
+        "--sitl-arg",
+        action="append",
+        default=[],
+        metavar="ARG",
+        help="extra flag for `helipad sitl` (repeatable), e.g. --sitl-arg=--lane=…",
+    )
+    add_service_flags(p)
+
+
+def _options(args: argparse.Namespace) -> FlyOptions:
+    return FlyOptions(
+        personality=args.personality,
+        seed=args.seed,
+        speed=args.speed,
+        wind_m_s=0.0 if args.calm else args.wind,
+        gusts_m_s=0.0 if args.calm else args.gusts,
+        realism=not args.no_realism,
+        max_flight_s=args.max_flight,
+        sitl_args=tuple(args.sitl_arg),
+    )
+
+
+def _config(args: argparse.Namespace) -> ServiceConfig:
+    overrides = service_overrides(args)
+    if args.pilot == "joystick":
+        overrides["pilot.joystick"] = True
+        overrides["pilot.joystick_index"] = args.joystick
+    if args.log_dir is None:
+        overrides["logging.root"] = "flights"
+    return effective_config(config_path(args.config), overrides)
+
+
+def _run(args: argparse.Namespace) -> int:
+    cfg = _config(args)
+    opts = _options(args)
+    try:
+        cfg.logging.root.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise UsageError(f"cannot create the flight log folder {cfg.logging.root}: {err}") from None
+    summary = asyncio.run(
+        _fly(cfg, opts, quiet=args.quiet, simulated_pilot=args.pilot == "simulated")
+    )
+    report = write_report(Path(summary.flight_dir))
+    summary.report_dir = str(report.out_dir)
+    if args.json:
+        print(json.dumps(summary.as_dict()))
+    else:
+        print(_text(summary))
+    return 0 if summary.landed_on_pad else 1
+
+
+async def _fly(
+    cfg: ServiceConfig, opts: FlyOptions, *, quiet: bool, simulated_pilot: bool
+) -> FlySummary:
+    service = ServiceOptions(
+        stop=install_stop_handlers(), on_event=None if quiet else progress, seed=opts.seed
+    )
+    if simulated_pilot:
+        pilot = SimulatedPilotSource(seed=opts.seed)
+        service.pilot_sources = (pilot,)
+        service.on_sight = pilot.observe
+    with tempfile.TemporaryDirectory(prefix="helipad-fly-") as work:
+        summary, _result = await fly(cfg, opts, replace(service), Path(work))
+    return summary
+
+
+def _text(s: FlySummary) -> str:
+    verdict = (
+        "landed on the pad"
+        if s.landed_on_pad
+        else ("landed OFF the pad" if s.landed else "did not land")
+    )
+    error = "n/a" if s.touchdown_error_m is None else f"{s.touchdown_error_m:.3f} m"
+    return "\n".join([
+        f"helipad fly: {verdict} ({s.personality}, seed {s.seed})",
+        f"  touchdown error: {error} from the pad centre ({s.touchdown_surface or 'no touchdown'})",
+        f"  flight time:     {s.flight_s:.1f} s (simulated)",
+        f"  deviation:       reached the goal cell {s.reached} times, lost {s.lost} times, "
+        f"{s.flat_ridges} flat ridges",
+        f"  failsafes:       {', '.join(s.failsafes) or 'none'}",
+        f"  flight log:      {s.flight_dir}",
+        f"  report:          {s.report_dir}",
+    ])  # fmt: skip

@@ -1,0 +1,214 @@
+"""``helipad run``: the ground-control daemon beside a real drone (or any MAVLink vehicle).
+
+    helipad run --connect udpin:0.0.0.0:14540 --video http://drone.local:8080/forward.mjpg \\
+                --video-down http://drone.local:8080/bottom.mjpg [--backend pymavlink|mavsdk]
+                [--config FILE] [--start] [--check]
+
+Without ``--start`` the daemon connects, watches and logs, and waits for a command (MQTT
+``cmd/takeoff``) before it flies; ``--start`` takes off and flies the mission at once.
+``--check`` verifies the config, the policy, the link (an autopilot HEARTBEAT) and each
+video source (one frame), prints what it found and exits (0: all good, 1: something is
+not). SIGINT/SIGTERM in flight perform ``failsafe.on_signal`` (land by default) within
+``failsafe.signal_deadline_s`` and close the logs. Settings: the TOML config
+(``helipad config init``), ``HELIPAD_<SECTION>_<KEY>`` environment variables, then flags.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import signal
+import sys
+from typing import Any
+
+from control.signals import CameraName, Mode
+from gcs.commands.config import add_config_argument, config_path, effective_config
+from gcs.config import ServiceConfig
+from gcs.daemon.service import ServiceOptions, ServiceResult, run_service
+from gcs.daemon.wiring import build_autonomy, vehicle_config
+from gcs.errors import UsageError
+
+__all__ = [
+    "add_service_flags",
+    "install_stop_handlers",
+    "progress",
+    "register",
+    "service_overrides",
+    "service_with_signals",
+]
+
+
+def add_service_flags(p: argparse.ArgumentParser) -> None:
+    """Flags ``run`` and ``fly`` share (each overrides its config key)."""
+    add_config_argument(p)
+    p.add_argument(
+        "--backend",
+        choices=("pymavlink", "mavsdk"),
+        default=None,
+        help="vehicle link backend (config link.backend; default pymavlink)",
+    )
+    p.add_argument(
+        "--mode",
+        choices=[m.value for m in Mode],
+        default=None,
+        help="who flies: autonomous (default), assistive or manual",
+    )
+    p.add_argument(
+        "--policy",
+        metavar="FILE",
+        default=None,
+        help="GPFMORL policy file (default: the one shipped with helipad)",
+    )
+    p.add_argument(
+        "--log-dir",
+        metavar="DIR",
+        default=None,
+        help="flight logs go into DIR/<flight>/ (config logging.root)",
+    )
+    p.add_argument(
+        "--mqtt",
+        metavar="URL",
+        default=None,
+        help="MQTT broker: mqtt://user:password@host:port or mqtts://… (default off)",
+    )
+    p.add_argument(
+        "--vehicle-id",
+        metavar="NAME",
+        default=None,
+        help="MQTT topics live under helipad/NAME/ (config mqtt.vehicle_id)",
+    )
+    p.add_argument(
+        "--mqtt-commands",
+        action="store_true",
+        default=None,
+        help="accept commands over MQTT (config mqtt.accept_commands; default: telemetry only)",
+    )
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")  # fmt: skip
+
+
+def service_overrides(args: argparse.Namespace) -> dict[str, object]:
+    return {
+        "link.backend": args.backend,
+        "autonomy.mode": args.mode,
+        "autonomy.policy": args.policy,
+        "logging.root": args.log_dir,
+        "mqtt.url": args.mqtt,
+        "mqtt.vehicle_id": args.vehicle_id,
+        "mqtt.accept_commands": args.mqtt_commands,
+    }
+
+
+def register(sub: Any) -> None:
+    p = sub.add_parser(
+        "run",
+        help="the ground-control daemon for a real drone",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "--connect",
+        metavar="URL",
+        default=None,
+        help="autopilot link: udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT, "
+        "serial:/dev/ttyX:BAUD (config link.connect)",
+    )
+    p.add_argument(
+        "--video",
+        metavar="URL",
+        default=None,
+        help="forward camera: URL, file or device index (config video.forward)",
+    )
+    p.add_argument(
+        "--video-down", metavar="URL", default=None, help="downward camera (config video.down)"
+    )
+    p.add_argument("--start", action="store_true", help="take off and fly the mission at once")
+    p.add_argument("--check", action="store_true",
+                   help="verify config, policy, link and video, then exit")  # fmt: skip
+    add_service_flags(p)
+    p.set_defaults(handler=_run)
+
+
+def _config(args: argparse.Namespace) -> ServiceConfig:
+    overrides = service_overrides(args)
+    overrides.update({"link.connect": args.connect, "video.forward": args.video,
+                      "video.down": args.video_down})  # fmt: skip
+    return effective_config(config_path(args.config), overrides)
+
+
+def _run(args: argparse.Namespace) -> int:
+    cfg = _config(args)
+    if args.check:
+        return asyncio.run(_check(cfg, args.json))
+    opts = ServiceOptions(autostart=args.start, on_event=None if args.quiet else progress)
+    result = asyncio.run(service_with_signals(cfg, opts))
+    summary = {
+        "landed": result.landed,
+        "final_phase": str(result.final_phase),
+        "flight_s": result.flight_s,
+        "reached": result.reached,
+        "lost": result.lost,
+        "failsafes": result.failsafes,
+        "flight_dir": str(result.flight_dir),
+    }
+    print(json.dumps(summary) if args.json else _text(summary))
+    return 0
+
+
+async def service_with_signals(cfg: ServiceConfig, opts: ServiceOptions) -> ServiceResult:
+    """``run_service`` with SIGINT/SIGTERM setting its stop event (the safe action)."""
+    opts.stop = install_stop_handlers()
+    return await run_service(cfg, opts)
+
+
+def install_stop_handlers() -> asyncio.Event:
+    """An event that SIGINT or SIGTERM sets (call inside the running loop)."""
+    stop = asyncio.Event()
+    loop = asyncio.get_running_loop()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        loop.add_signal_handler(sig, stop.set)
+    return stop
+
+
+def progress(kind: str, message: str) -> None:
+    print(f"helipad: {kind}: {message}", file=sys.stderr, flush=True)
+
+
+def _text(summary: dict[str, Any]) -> str:
+    return "\n".join(f"{k}: {v}" for k, v in summary.items())
+
+
+async def _check(cfg: ServiceConfig, as_json: bool) -> int:
+    from gcs.vehicle import VehicleError, open_vehicle
+    from gcs.video import open_frame_source
+
+    results: dict[str, str] = {"config": "ok"}
+    try:
+        build_autonomy(cfg)
+        results["policy"] = "ok"
+    except UsageError as err:
+        results["policy"] = f"FAIL: {err}"
+    try:
+        async with open_vehicle(vehicle_config(cfg)) as vehicle:
+            info = await vehicle.wait_connected(10.0)
+            results["link"] = f"ok: {info.autopilot} system {info.system_id}"
+    except (VehicleError, OSError) as err:
+        results["link"] = f"FAIL: {err}"
+    for camera, spec in (
+        (CameraName.FORWARD, cfg.video.forward),
+        (CameraName.DOWN, cfg.video.down),
+    ):
+        if not spec:
+            continue
+        try:
+            async with open_frame_source(spec, camera, reconnect=False) as source:
+                async with asyncio.timeout(cfg.video.open_timeout_s + 2.0):
+                    frame = await source.next_frame()
+            h, w = frame.image.shape[:2]
+            results[f"video.{camera}"] = f"ok: {w}x{h}"
+        except Exception as err:
+            results[f"video.{camera}"] = f"FAIL: {err or type(err).__name__}"
+    good = all(not v.startswith("FAIL") for v in results.values())
+    print(json.dumps({"ok": good, **results}) if as_json else _text(results))
+    return 0 if good else 1

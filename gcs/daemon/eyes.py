@@ -1,0 +1,55 @@
+"""Frames to observations: one tracking detector per camera.
+
+The detector (``vision.detect.PadDetector``) tracks between frames, so each camera keeps its
+own. Intrinsics default to the SITL's cameras, rescaled to the frame's size; a calibration
+file (``helipad calibrate``) replaces them for a real camera.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from control.signals import CameraName, Observation
+from sim.closedloop.perception import observation_of
+from vision.camera import SITL_DOWNWARD, SITL_FORWARD, CameraModel
+from vision.detect import Detection, PadDetector
+
+__all__ = ["Eyes", "Sight"]
+
+_DEFAULT_MODELS = {CameraName.FORWARD: SITL_FORWARD, CameraName.DOWN: SITL_DOWNWARD}
+
+
+@dataclass(frozen=True)
+class Sight:
+    """What one frame showed: the detection (or None) and the observation for the tick."""
+
+    camera: CameraName
+    detection: Detection | None
+    observation: Observation | None
+
+
+@dataclass
+class Eyes:
+    """Per-camera detectors; ``look`` turns a frame into a :class:`Sight`."""
+
+    models: dict[CameraName, CameraModel] = field(default_factory=lambda: dict(_DEFAULT_MODELS))
+    _detectors: dict[tuple[CameraName, int, int], PadDetector] = field(default_factory=dict)
+
+    def look(self, camera: CameraName, image: NDArray[np.uint8], stamp_s: float) -> Sight:
+        detector = self._detector(camera, image)
+        detection = detector.update(image)
+        obs = None if detection is None else observation_of(detection, camera, stamp_s)
+        return Sight(camera, detection, obs)
+
+    def _detector(self, camera: CameraName, image: NDArray[np.uint8]) -> PadDetector:
+        h, w = image.shape[:2]
+        key = (camera, w, h)
+        if key not in self._detectors:
+            model = self.models[camera]
+            if (model.width_px, model.height_px) != (w, h):
+                model = model.scaled_to(w, h)
+            self._detectors[key] = PadDetector(camera=model)
+        return self._detectors[key]
