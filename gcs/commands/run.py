@@ -28,6 +28,7 @@ from gcs.config import ServiceConfig
 from gcs.daemon.service import ServiceOptions, ServiceResult, run_service
 from gcs.daemon.wiring import build_autonomy, vehicle_config
 from gcs.errors import UsageError
+from gcs.vehicle import VehicleError
 
 __all__ = [
     "add_service_flags",
@@ -124,6 +125,9 @@ def register(sub: Any) -> None:
         "--video-down", metavar="URL", default=None, help="downward camera (config video.down)"
     )
     p.add_argument("--start", action="store_true", help="take off and fly the mission at once")
+    p.add_argument(
+        "--once", action="store_true", help="exit after one flight (default: wait for the next one)"
+    )
     p.add_argument("--check", action="store_true",
                    help="verify config, policy, link and video, then exit")  # fmt: skip
     add_service_flags(p)
@@ -142,18 +146,32 @@ def _run(args: argparse.Namespace) -> int:
     if args.check:
         return asyncio.run(_check(cfg, args.json))
     opts = ServiceOptions(autostart=args.start, on_event=None if args.quiet else progress)
-    result = asyncio.run(service_with_signals(cfg, opts))
-    summary = {
-        "landed": result.landed,
-        "final_phase": str(result.final_phase),
-        "flight_s": result.flight_s,
-        "reached": result.reached,
-        "lost": result.lost,
-        "failsafes": result.failsafes,
-        "flight_dir": str(result.flight_dir),
-    }
-    print(json.dumps(summary) if args.json else _text(summary))
-    return 0
+    try:
+        return asyncio.run(_flights(cfg, opts, once=args.once, as_json=args.json))
+    except VehicleError as err:  # e.g. no autopilot: exit 1 so a supervisor restarts us
+        print(f"helipad: vehicle link: {err}", file=sys.stderr)
+        return 1
+
+
+async def _flights(cfg: ServiceConfig, opts: ServiceOptions, *, once: bool, as_json: bool) -> int:
+    """Flight after flight (a new log folder each) until SIGINT/SIGTERM or ``--once``."""
+    stop = install_stop_handlers()
+    while True:
+        opts.stop = stop
+        result = await run_service(cfg, opts)
+        summary = {
+            "landed": result.landed,
+            "final_phase": str(result.final_phase),
+            "flight_s": result.flight_s,
+            "reached": result.reached,
+            "lost": result.lost,
+            "failsafes": result.failsafes,
+            "flight_dir": str(result.flight_dir),
+        }
+        print(json.dumps(summary) if as_json else _text(summary), flush=True)
+        if once or stop.is_set():
+            return 0
+        opts.autostart = False  # the next flight starts on a command, never by itself
 
 
 async def service_with_signals(cfg: ServiceConfig, opts: ServiceOptions) -> ServiceResult:
@@ -180,7 +198,7 @@ def _text(summary: dict[str, Any]) -> str:
 
 
 async def _check(cfg: ServiceConfig, as_json: bool) -> int:
-    from gcs.vehicle import VehicleError, open_vehicle
+    from gcs.vehicle import open_vehicle
     from gcs.video import open_frame_source
 
     results: dict[str, str] = {"config": "ok"}
