@@ -2,7 +2,9 @@
 
 ``PadDetector.detect`` looks at one frame on its own: a search of the whole frame at half
 resolution, then at full resolution if that finds nothing, then (for blurred frames and
-reflections) of a sharpened and of a relit copy of the frame. ``PadDetector.update`` tracks:
+reflections) of a sharpened and of a relit copy of the frame, and last, for a small code
+in a heavily blurred frame (the big code cut by the frame's edge), of a copy enlarged two
+and three times and strongly sharpened. ``PadDetector.update`` tracks:
 it searches first where the pad should be (the last detection moved by its velocity, with
 a margin, scaled so the fiducials are a few dozen pixels wide), and falls back to the
 whole frame when the track is lost. A detection that jumps further or grows faster than
@@ -15,8 +17,9 @@ at -1 and +1 (x right, y down) and clipped to [-1, 1].
 
 from __future__ import annotations
 
+import functools
 import math
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -41,6 +44,10 @@ __all__ = [
     "detection_to_dict",
     "draw_detection",
 ]
+
+# The last resorts of a cold search: (scale, (unsharp sigma in frame px, amount)).
+_DEBLUR: tuple[tuple[float, tuple[float, float]], ...] = ((2.0, (1.5, 3.0)), (3.0, (2.0, 4.0)))
+_DEBLUR_MAX_PX = 1000  # frames whose enlarged copy would be wider than this skip the step
 
 
 @dataclass(frozen=True)
@@ -162,25 +169,36 @@ class PadDetector:
     # -- searches ------------------------------------------------------------------------
 
     def _cold(self, frame: NDArray[np.uint8]) -> Detection | None:
+        """Whole-frame searches, cheapest first, until one sees the pad's top; a pad placed
+        from wall codes alone is kept in case none does."""
+        walls_only = None
+        for search in self._cold_searches(frame):
+            det = self._estimate(frame, search())
+            if det is not None and "top" in det.faces:
+                return det
+            walls_only = walls_only or det
+        return walls_only
+
+    def _cold_searches(
+        self, frame: NDArray[np.uint8]
+    ) -> Iterator[Callable[[], list[FiducialObservation]]]:
+        """Coarse to fine (e.g. 1/2, then 1); then, for blurred frames and reflections, a
+        sharpened and a relit full search; last, for small codes in heavy blur, enlarged and
+        strongly sharpened ones."""
         h, w = frame.shape[:2]
-        full = (0, 0, w, h)
+        full, find = (0, 0, w, h), self._search.find
         scales, scale = [1.0], 1.0
-        while scale / 2.0 >= self.config.cold_scale - 1e-9:  # coarse to fine, e.g. 1/2, 1
+        while scale / 2.0 >= self.config.cold_scale - 1e-9:
             scale /= 2.0
             scales.insert(0, scale)
-        for scale in scales:
-            if scale < 1.0 and min(w, h) * scale < 64:
-                continue  # small frames are searched at full resolution only
-            det = self._estimate(frame, self._search.find(frame, full, scale))
-            if det is not None:
-                return det
-        # last, for blurred frames and reflections: a sharpened, then a relit full search
-        for sharpen in (True, False):
-            found = self._search.find(frame, full, 1.0, sharpen=sharpen, relight=not sharpen)
-            det = self._estimate(frame, found)
-            if det is not None:
-                return det
-        return None
+        for s in scales:
+            if s == 1.0 or min(w, h) * s >= 64:  # small frames: full resolution only
+                yield functools.partial(find, frame, full, s)
+        yield functools.partial(find, frame, full, 1.0, sharpen=True)
+        yield functools.partial(find, frame, full, 1.0, relight=True)
+        for s, deblur in _DEBLUR:
+            if max(w, h) * s <= _DEBLUR_MAX_PX:
+                yield functools.partial(find, frame, full, s, deblur=deblur)
 
     def _in_roi(self, frame: NDArray[np.uint8]) -> Detection | None:
         last = self._track.last

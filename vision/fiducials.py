@@ -112,6 +112,7 @@ class FiducialSearch:
         sized: bool = False,
         sharpen: bool = False,
         relight: bool = False,
+        deblur: tuple[float, float] | None = None,
     ) -> list[FiducialObservation]:
         """Fiducials fully inside ``rect``, searched at ``scale`` (1 = full resolution).
 
@@ -121,6 +122,9 @@ class FiducialSearch:
         reflections); corners are still refined, and context checked, on the frame itself.
         ``relight``: search the frame with its local white level taken out (for frames where
         a reflection lifts part of a marker's black above its white elsewhere).
+        ``deblur``: ``(sigma, amount)``, a stronger unsharp mask than ``sharpen``'s, with a
+        blur of ``sigma`` frame pixels, for small codes in heavily blurred frames; use it
+        with ``scale`` 2 or 3, so the cells are resampled finer before they are sharpened.
         """
         x0, y0, x1, y1 = rect
         factor = max(1, int(1.0 / scale + 1e-9)) if scale < 1.0 else 1
@@ -130,9 +134,12 @@ class FiducialSearch:
         grey = original = _grey(frame[y0:y1, x0:x1])
         if relight:
             grey = _relight(original)
-        small = _rescale(grey, factor, min(scale, 2.0) if scale > 1.0 else 1.0)
+        small = _rescale(grey, factor, min(scale, 3.0) if scale > 1.0 else 1.0)
         sx, sy = small.shape[1] / grey.shape[1], small.shape[0] / grey.shape[0]
-        if sharpen:
+        if deblur is not None:
+            small = _sharpen(small, max(sx, sy), *deblur)
+            sharpen = True
+        elif sharpen:
             small = _sharpen(small, max(sx, sy))
         for quad in paint:
             _paint_white(small, (quad - (x0, y0) + 0.5) * (sx, sy) - 0.5)
@@ -367,14 +374,17 @@ def _relight(grey: NDArray[np.uint8]) -> NDArray[np.uint8]:
     return np.asarray(np.clip(flat, 0, 255), dtype=np.uint8)
 
 
-def _sharpen(img: NDArray[np.uint8], scale: float) -> NDArray[np.uint8]:
-    """Unsharp masking: the image plus twice its difference from a blur of about a frame
-    pixel (``scale`` image pixels per frame pixel)."""
-    sigma = max(0.5, _SHARPEN_SIGMA_PX * scale)
+def _sharpen(
+    img: NDArray[np.uint8],
+    scale: float,
+    sigma_px: float = _SHARPEN_SIGMA_PX,
+    amount: float = _SHARPEN_AMOUNT,
+) -> NDArray[np.uint8]:
+    """Unsharp masking: the image plus ``amount`` times its difference from a blur of
+    ``sigma_px`` frame pixels (``scale`` image pixels per frame pixel)."""
+    sigma = max(0.5, sigma_px * scale)
     soft = cv2.GaussianBlur(img, (0, 0), sigma)
-    return np.asarray(
-        cv2.addWeighted(img, 1.0 + _SHARPEN_AMOUNT, soft, -_SHARPEN_AMOUNT, 0.0), np.uint8
-    )
+    return np.asarray(cv2.addWeighted(img, 1.0 + amount, soft, -amount, 0.0), np.uint8)
 
 
 def _paint_white(img: NDArray[np.uint8], quad: NDArray[np.float64]) -> None:

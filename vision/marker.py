@@ -17,7 +17,9 @@ Design (pad side P, one "cell" c = P / 7.5 of the big code):
   white 2x2 centre) for the last centimetres of the descent.
 * **The landing box's four walls** (north +y, east +x, south -y, west -x) carry ids 199,
   528, 327 and 571 on their outer faces, for the forward camera on the approach, where
-  the pad itself is foreshortened or hidden behind the near wall.
+  the pad itself is foreshortened, or hidden when the camera is below the box top. The
+  walls hang below the pad: a wall spans pad-frame z from -wall height to 0 (the box
+  stands on the floor, the pad on its top).
 
 All seven ids differ from one another by at least 7 bits under every rotation, and are
 decoded with no error correction, so an id off by a bit is unknown rather than mistaken.
@@ -192,7 +194,7 @@ def helipad_layout(
         n = np.array(normal, dtype=np.float64)
         up = np.array([0.0, 0.0, 1.0])
         right = np.cross(up, n)
-        centre = n * size_m / 2.0 + up * wall_h / 2.0
+        centre = n * size_m / 2.0 - up * wall_h / 2.0  # the box's side, below the top
         faces.append(Face(name, _vec(centre), _vec(right), _vec(up), size_m, wall_h))
         rotation = np.column_stack([right, up, n])
         fiducials.append(

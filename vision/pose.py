@@ -9,8 +9,10 @@
   corners without knowing the camera. With wall fiducials only, or with intrinsics and only
   the small nested fiducials in view (far extrapolation), the pose does it.
 * **Pose.** ``SOLVEPNP_IPPE_SQUARE`` on each square (both of its solutions), moved into
-  the pad frame through the layout; the candidate that best reprojects every inlier corner
-  is refined with Levenberg-Marquardt over all of them.
+  the pad frame through the layout; the candidate that best reprojects every inlier corner,
+  among those that keep the camera above the floor the box stands on, is refined with
+  Levenberg-Marquardt over all of them. (One small square's two solutions reproject
+  alike; for a wall code the mirrored one puts the camera under the floor.)
 
 Without intrinsics, checks between faces and wall-only estimates use a nominal camera.
 """
@@ -42,6 +44,7 @@ _NOMINAL_FOV_DEG = 75.0
 # With intrinsics, place the pad through the pose (6 unknowns) rather than a homography (8)
 # when only fiducials this many times smaller than the pad are seen: it extrapolates better.
 _POSE_LEVER = 3.0
+_FLOOR_SLACK_M = 0.05  # a camera this far under the floor is not taken for an error
 
 
 @dataclass(frozen=True)
@@ -160,7 +163,7 @@ def _agree(
         predicted = _predict_same_face(big, fb, fs, layout)
         slack = 1.0
     else:
-        predicted = _predict_via_pose(big, fb, fs, camera)
+        predicted = _predict_via_pose(big, fb, fs, camera, layout)
         slack = 3.0  # the pose of one square, and perhaps a nominal camera
     if predicted is None:
         return False
@@ -179,12 +182,17 @@ def _predict_same_face(
 
 
 def _predict_via_pose(
-    obs: FiducialObservation, src: Fiducial, dst: Fiducial, camera: CameraModel
+    obs: FiducialObservation,
+    src: Fiducial,
+    dst: Fiducial,
+    camera: CameraModel,
+    layout: PadLayout,
 ) -> NDArray[np.float64] | None:
     candidates = _square_poses(obs, src, camera)
     if not candidates:
         return None
-    rvec, tvec = candidates[0]
+    above = [c for c in candidates if not _below_floor(*c, layout)]
+    rvec, tvec = (above or candidates)[0]
     pts, _ = cv2.projectPoints(dst.corners_m(), rvec, tvec, camera.matrix, camera.distortion)
     out = np.asarray(pts, dtype=np.float64).reshape(-1, 2)
     return out if np.all(np.isfinite(out)) else None
@@ -221,15 +229,17 @@ def _solve_pose(
 ) -> PadPose | None:
     obj = np.vstack([layout.corners_3d[o.marker_id] for o in inliers])
     img = np.vstack([o.corners for o in inliers])
-    best: tuple[float, NDArray[np.float64], NDArray[np.float64]] | None = None
+    best: tuple[tuple[bool, float], NDArray[np.float64], NDArray[np.float64]] | None = None
     for obs in sorted(inliers, key=lambda o: -o.side_px)[:2]:
         for rvec, tvec in _square_poses(obs, layout.by_id[obs.marker_id], camera):
-            err = _rms(obj, img, rvec, tvec, camera)
-            if best is None or err < best[0]:
-                best = (err, rvec, tvec)
+            # IPPE's two solutions for one small square reproject alike; the mirrored one
+            # of a wall code puts the camera under the floor, where no camera can be
+            key = (_below_floor(rvec, tvec, layout), _rms(obj, img, rvec, tvec, camera))
+            if best is None or key < best[0]:
+                best = (key, rvec, tvec)
     if best is None:
         return None
-    err, rvec, tvec = best
+    (_, err), rvec, tvec = best
     if len(inliers) > 1:
         refined = cv2.solvePnPRefineLM(obj, img, camera.matrix, camera.distortion, rvec, tvec)
         rvec, tvec = np.asarray(refined[0], np.float64), np.asarray(refined[1], np.float64)
@@ -243,6 +253,13 @@ def _solve_pose(
         float(np.linalg.norm(t)),
         err,
     )
+
+
+def _below_floor(rvec: NDArray[np.float64], tvec: NDArray[np.float64], layout: PadLayout) -> bool:
+    """Whether this pad -> camera pose puts the camera under the floor the box stands on."""
+    rot, _ = cv2.Rodrigues(rvec)
+    eye = -np.asarray(rot).T @ np.ravel(tvec)
+    return bool(eye[2] < -layout.wall_height_m - _FLOOR_SLACK_M)
 
 
 def _rms(

@@ -1,8 +1,10 @@
 """Render evaluation frames with ground truth: the marker art seen by a camera, or decoys.
 
 Each face of the landing box is a plane, so its art reaches the image through one
-homography; faces are drawn far to near (floor first), supersampled and area-averaged,
-then lens distortion, brightness, glare, blur and noise are applied in that order. This is
+homography. The ground comes first, then the faces turned to the camera (the box is
+convex, so they never overlap; its walls hang below the pad, down to the ground), all
+supersampled and area-averaged; then lens distortion, brightness, glare, blur and noise
+are applied in that order. This is
 a stand-in for the SITL's scene renderer, for tests and evaluation sets.
 
 Poses are ``pad -> camera`` transforms in OpenCV's convention (x_cam = R x_pad + t, the
@@ -163,9 +165,8 @@ def render_pad(
     colour_mask = np.zeros((size[1], size[0]), dtype=np.uint8)
     face_map = np.zeros((size[1], size[0]), dtype=np.uint8)  # 1 + index of the face seen
     faces = [layout.face("top")]
-    if appearance.box_walls:
-        walls = [f for f in layout.faces if f.name != "top"]
-        faces += sorted(walls, key=lambda f: -_distance(pose, np.array(f.centre_m)))
+    if appearance.box_walls:  # a convex box: only faces turned to the camera show, and
+        faces = [f for f in layout.faces if _facing(pose, f)]  # they never overlap
     for face in faces:
         drawn = _draw_face(grey, colour_mask, layout, face, pose, k_ss)
         face_map[drawn] = 1 + layout.faces.index(face)
@@ -231,8 +232,11 @@ def _supersampled_matrix(camera: CameraModel, ss: int) -> NDArray[np.float64]:
     return k
 
 
-def _distance(pose: CameraPose, point: NDArray[np.float64]) -> float:
-    return float(np.linalg.norm(pose.rotation @ point + np.array(pose.tvec)))
+def _facing(pose: CameraPose, face: Face) -> bool:
+    """Whether the camera is on the printed side of the face's plane."""
+    rot, t = pose.rotation, np.array(pose.tvec)
+    centre_cam = rot @ np.array(face.centre_m) + t
+    return float((rot @ face.normal) @ centre_cam) < 0.0
 
 
 def _draw_face(
@@ -250,8 +254,7 @@ def _draw_face(
     polygon = _clip_near(corners_cam)
     if len(polygon) < 3:
         return nothing
-    centre_cam = rot @ np.array(face.centre_m) + t
-    facing = float((rot @ face.normal) @ centre_cam) < 0.0
+    facing = _facing(pose, face)
     poly_px = (k @ polygon.T).T
     poly_px = poly_px[:, :2] / poly_px[:, 2:3]
     if np.any(np.abs(poly_px) > 1e6):
@@ -259,7 +262,7 @@ def _draw_face(
     mask = np.zeros(grey.shape, dtype=np.uint8)
     cv2.fillPoly(mask, [np.round(poly_px * 16).astype(np.int32)], 255, cv2.LINE_8, 4)
     drawn = mask > 0
-    if not facing:  # the plain back of a wall
+    if not facing:  # the plain back of the printed pad, seen from below
         grey[drawn] = 200.0
         colour_mask[drawn] = 255
         return nothing

@@ -3,24 +3,78 @@
 By default it pushes MAVLink to UDP 14540 (APIs such as MAVSDK) and 14550 (ground stations
 such as QGroundControl), as PX4's SITL does, and serves its cameras as MJPEG over HTTP.
 Stop it with Ctrl-C or SIGTERM.
+
+Every flag can also be set in a TOML file given with --config (flags on the command line
+win); see the keys below and docs/sitl.md.
 """
 
 from __future__ import annotations
 
 import argparse
 import asyncio
-import math
 import signal
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from gcs.errors import UsageError
+from sim.sitl.config import SitlConfig, SitlConfigError
 from sim.sitl.links import LinkError
 from sim.sitl.mjpeg import StreamError
-from sim.sitl.process import SitlConfig, SitlInfo, run_sitl
+from sim.sitl.process import SitlInfo, run_sitl
+from sim.sitl.settings import KEYS, Key, describe_keys, load_settings, parse_lane, parse_range
+from sim.sitl.settings import sitl_config as build_config
 
 __all__ = ["register"]
+
+_EPILOG = f"""config-file keys (TOML; the flag is --KEY with dashes):
+{describe_keys()}
+
+example FILE.toml:
+  personality = "ardupilot"
+  mavlink = ["tcpin:127.0.0.1:5760"]
+  gusts = 0.5
+  gust_model = "dryden"
+  drop_frames = 0.02
+  [[lane]]
+  north_min = -1.0
+  north_max = 1.0
+  push_east = 1.5
+  on = 0.3
+"""
+
+
+def _argument_type(parse: Callable[[str], Any], flag: str) -> Callable[[str], Any]:
+    def convert(text: str) -> Any:
+        try:
+            return parse(text)
+        except SitlConfigError as exc:  # argparse names the flag itself
+            message = str(exc).removeprefix(flag).removeprefix(":").strip()
+            raise argparse.ArgumentTypeError(message) from None
+
+    convert.__name__ = parse.__name__
+    return convert
+
+
+def _add(p: argparse.ArgumentParser, key: Key) -> None:
+    common: dict[str, Any] = {"dest": key.name, "default": argparse.SUPPRESS, "help": key.help}
+    if key.kind == "bool":
+        p.add_argument(key.flag, action=argparse.BooleanOptionalAction, **common)
+    elif key.kind == "urls":
+        p.add_argument(key.flag, action="append", metavar="URL", **common)
+    elif key.kind == "lanes":
+        p.add_argument(key.flag, action="append", metavar="KEY=VALUE,…",
+                       type=_argument_type(parse_lane, key.flag), **common)  # fmt: skip
+    elif key.kind == "range":
+        p.add_argument(
+            key.flag, metavar="LOW,HIGH", type=_argument_type(parse_range, key.flag), **common
+        )
+    elif key.choices:
+        p.add_argument(key.flag, choices=key.choices, **common)
+    else:
+        kinds: dict[str, Callable[[str], Any]] = {"int": int, "float": float, "str": str}
+        p.add_argument(key.flag, type=kinds.get(key.kind, str), **common)
 
 
 def register(sub: Any) -> None:
@@ -28,45 +82,23 @@ def register(sub: Any) -> None:
         "sitl",
         help="run the bundled SITL quadcopter (MAVLink + camera streams)",
         description=__doc__,
+        epilog=_EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("--personality", choices=("px4", "ardupilot"), default="px4")
-    p.add_argument("--mavlink", action="append", metavar="URL",
-                   help="udpout:HOST:PORT pushes, udpin:HOST:PORT / tcpin:HOST:PORT listen "
-                   "(repeatable; default udpout:127.0.0.1:14540 and :14550)")  # fmt: skip
-    p.add_argument("--sysid", type=int, default=1)
-    p.add_argument("--speed", type=float, default=1.0, help="simulated seconds per wall second")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--wind-north", type=float, default=0.0, help="steady wind towards north, m/s")
-    p.add_argument("--wind-east", type=float, default=0.0, help="steady wind towards east, m/s")
-    p.add_argument("--gusts", type=float, default=0.0, help="gust σ, m/s (Gauss–Markov)")
-    p.add_argument(
-        "--start-north", type=float, default=-5.0, help="start position, m north of the box"
-    )
-    p.add_argument(
-        "--start-east", type=float, default=0.0, help="start position, m east of the box"
-    )
-    p.add_argument("--start-yaw", type=float, default=0.0, help="start heading, degrees from north")
-    p.add_argument("--video-port", type=int, default=8554, help="MJPEG server port (0: any)")
-    p.add_argument("--no-video", action="store_true", help="serve no camera streams")
-    p.add_argument("--realism", action="store_true", help="blur, noise, light changes, …")
-    p.add_argument("--truth", default=None, help="ground-truth JSON-lines file")
-    p.add_argument("--duration", type=float, default=None, help="stop after this many sim s")
+    p.add_argument("--config", metavar="FILE.toml", default=None,
+                   help="read settings from this TOML file first")  # fmt: skip
+    for key in KEYS:
+        _add(p, key)
     p.set_defaults(handler=_sitl)
 
 
 def _config(args: argparse.Namespace) -> SitlConfig:
-    urls = tuple(args.mavlink or ("udpout:127.0.0.1:14540", "udpout:127.0.0.1:14550"))
+    given = {key.name: getattr(args, key.name) for key in KEYS if hasattr(args, key.name)}
     try:
-        return SitlConfig(
-            personality=args.personality, mavlink=urls, sysid=args.sysid, speed=args.speed,
-            seed=args.seed, wind_north_m_s=args.wind_north, wind_east_m_s=args.wind_east,
-            gust_sigma_m_s=args.gusts, video=not args.no_video, video_port=args.video_port,
-            realism=args.realism, truth_path=Path(args.truth) if args.truth else None,
-            duration_s=args.duration, start_north_m=args.start_north,
-            start_east_m=args.start_east, start_yaw_rad=math.radians(args.start_yaw),
-        )  # fmt: skip
-    except ValueError as exc:
+        settings = load_settings(Path(args.config)) if args.config else {}
+        settings.update(given)
+        return build_config(settings)
+    except SitlConfigError as exc:
         raise UsageError(str(exc)) from None
 
 

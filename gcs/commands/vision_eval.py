@@ -3,8 +3,11 @@
 Renders the set (``vision.evalset``: 2,000 frames by default, a quarter without the pad)
 and scores every frame (``vision.evaluate``) in worker processes, one OpenCV thread
 each; the frames are independent, so the results do not depend on the number of
-workers. Prints the issue's metrics against their goals; ``--out`` writes metrics.json
-and frames.jsonl (one line per frame); ``--check`` exits 1 if a goal is missed.
+workers. ``--renderer sitl`` (the default) draws the frames with the SITL's scene
+renderer (``sim.render.evalset_renderer``: floor, decals, the landing box and its walls);
+``--renderer synth`` with ``vision.synth``'s plane homographies of the marker art.
+Prints the issue's metrics against their goals; ``--out`` writes metrics.json and
+frames.jsonl (one line per frame); ``--check`` exits 1 if a goal is missed.
 """
 
 from __future__ import annotations
@@ -25,7 +28,8 @@ from rich.table import Table
 
 from gcs.commands.gridworld import positive_int
 from gcs.output import check_output_dir, staged_output
-from vision.evalset import DEFAULT_FRAMES, FrameSpec, eval_specs
+from sim.render.evalset_renderer import SitlEvalRenderer
+from vision.evalset import DEFAULT_FRAMES, FrameRenderer, FrameSpec, SynthRenderer, eval_specs
 from vision.evaluate import (
     EvalMetrics,
     Evaluator,
@@ -36,9 +40,13 @@ from vision.evaluate import (
     summarise,
 )
 
-__all__ = ["default_workers", "evaluate_parallel", "register", "vision_eval"]
+__all__ = ["RENDERERS", "default_workers", "evaluate_parallel", "register", "vision_eval"]
 
 _CHUNK = 25
+RENDERERS: dict[str, Callable[[], FrameRenderer]] = {
+    "sitl": SitlEvalRenderer,
+    "synth": SynthRenderer,
+}
 
 
 def register(vsub: Any) -> None:
@@ -50,6 +58,9 @@ def register(vsub: Any) -> None:
     )
     p.add_argument("--frames", type=positive_int, default=DEFAULT_FRAMES, help="frames in the set")
     p.add_argument("--seed", type=int, default=0, help="the set's root seed")
+    p.add_argument("--renderer", choices=tuple(RENDERERS), default="sitl",
+                   help="who draws the frames: the SITL's scene renderer (default) or "
+                   "vision.synth's plane homographies")  # fmt: skip
     p.add_argument("--workers", type=positive_int, default=None, help="processes (all cores)")
     p.add_argument("--json", action="store_true", help="print the metrics as JSON")
     p.add_argument("--out", default=None, help="folder for metrics.json and frames.jsonl")
@@ -65,19 +76,22 @@ def evaluate_parallel(
     specs: Sequence[FrameSpec],
     workers: int,
     advance: Callable[[int], None] | None = None,
+    renderer: str = "sitl",
 ) -> list[FrameResult]:
     """Every spec scored, in index order, over ``workers`` processes (1: in this one)."""
     chunks = [list(specs[i : i + _CHUNK]) for i in range(0, len(specs), _CHUNK)]
     results: list[FrameResult] = []
     if workers == 1:
-        evaluator = Evaluator()
+        evaluator = Evaluator(RENDERERS[renderer]())
         for chunk in chunks:
             results += evaluator.evaluate(chunk)
             if advance is not None:
                 advance(len(chunk))
         return results
     context = multiprocessing.get_context("spawn")  # no fork of a process holding threads
-    with ProcessPoolExecutor(workers, mp_context=context, initializer=_init_worker) as pool:
+    with ProcessPoolExecutor(
+        workers, mp_context=context, initializer=_init_worker, initargs=(renderer,)
+    ) as pool:
         futures = [pool.submit(_evaluate_chunk, chunk) for chunk in chunks]
         for future in as_completed(futures):
             part = future.result()
@@ -90,15 +104,15 @@ def evaluate_parallel(
 _WORKER: dict[str, Evaluator] = {}
 
 
-def _init_worker() -> None:
+def _init_worker(renderer: str) -> None:
     import cv2
 
     cv2.setNumThreads(1)
+    _WORKER["evaluator"] = Evaluator(RENDERERS[renderer]())
 
 
 def _evaluate_chunk(chunk: list[FrameSpec]) -> list[FrameResult]:
-    evaluator = _WORKER.setdefault("evaluator", Evaluator())
-    return evaluator.evaluate(chunk)
+    return _WORKER["evaluator"].evaluate(chunk)
 
 
 def vision_eval(args: argparse.Namespace) -> int:
@@ -107,12 +121,13 @@ def vision_eval(args: argparse.Namespace) -> int:
     specs = eval_specs(args.frames, args.seed)
     start = time.perf_counter()
     with _Progress(len(specs), quiet=args.json) as advance:
-        results = evaluate_parallel(specs, min(workers, len(specs)), advance)
+        results = evaluate_parallel(specs, min(workers, len(specs)), advance, args.renderer)
     wall_s = time.perf_counter() - start
     metrics = summarise(results)
     record = {
         "frames": len(specs),
         "seed": args.seed,
+        "renderer": args.renderer,
         "workers": workers,
         "wall_s": round(wall_s, 2),
         **metrics_to_dict(metrics),
@@ -190,7 +205,8 @@ def _print(metrics: EvalMetrics, record: dict[str, Any], out: Path | None) -> No
 
 def _title(m: GroupMetrics, record: dict[str, Any]) -> str:
     return (
-        f"{record['frames']} frames, seed {record['seed']}: {m.pad_frames} with the pad "
+        f"{record['frames']} frames, seed {record['seed']}, {record['renderer']} renderer: "
+        f"{m.pad_frames} with the pad "
         f"({m.scored_frames} showing it ≥ 20 px across), {m.no_pad_frames} without; "
         f"{record['wall_s']:.1f} s, {record['workers']} worker process(es)"
     )

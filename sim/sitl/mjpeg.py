@@ -7,7 +7,9 @@
 Every part carries ``X-Timestamp`` (the frame's simulated time, seconds). The SITL asks
 ``watchers(camera)`` before rendering, so a camera nobody reads is not rendered; frames are
 JPEG-encoded once per publish, whatever the number of clients. A client that cannot keep
-up skips frames (it always gets the newest), it never makes the others wait.
+up skips frames (it gets the newest few), it never makes the others wait. Frames
+published in quick succession (a late frame and an on-time one due in the same tick) all
+reach a client that keeps up: each camera keeps its last :data:`BACKLOG` frames.
 """
 
 from __future__ import annotations
@@ -15,7 +17,9 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import errno
+from collections import deque
 from collections.abc import Iterable
+from typing import NamedTuple
 
 import cv2
 import numpy as np
@@ -26,19 +30,32 @@ from sim.sitl.resource import AsyncResource, finish_handlers
 __all__ = ["MjpegServer", "StreamError"]
 
 _BOUNDARY = b"helipadframe"
+BACKLOG = 4  # frames a client may be behind before it skips to the newest
 
 
 class StreamError(Exception):
     """The stream server could not start (port in use, bad address)."""
 
 
+class _Part(NamedTuple):
+    seq: int
+    jpeg: bytes
+    stamp_s: float
+
+
 class _Camera:
     def __init__(self) -> None:
-        self.jpeg: bytes | None = None
-        self.stamp_s = 0.0
+        self.parts: deque[_Part] = deque(maxlen=BACKLOG)
         self.seq = 0
         self.changed = asyncio.Condition()
         self.watchers = 0
+
+    @property
+    def jpeg(self) -> bytes | None:
+        return self.parts[-1].jpeg if self.parts else None
+
+    def after(self, seen: int) -> list[_Part]:
+        return [part for part in self.parts if part.seq > seen]
 
 
 class MjpegServer(AsyncResource):
@@ -66,7 +83,8 @@ class MjpegServer(AsyncResource):
             raise ValueError(f"camera {camera}: frame could not be JPEG-encoded")
         cam = self._cams[camera]
         async with cam.changed:
-            cam.jpeg, cam.stamp_s, cam.seq = buf.tobytes(), stamp_s, cam.seq + 1
+            cam.seq += 1
+            cam.parts.append(_Part(cam.seq, buf.tobytes(), stamp_s))
             cam.changed.notify_all()
 
     async def start(self) -> None:
@@ -111,23 +129,23 @@ class MjpegServer(AsyncResource):
         )
         cam.watchers += 1
         try:
-            seen = [-1]
+            seen = [cam.seq]  # from the next frame on
             while True:
                 async with cam.changed:
-                    await cam.changed.wait_for(
-                        lambda: self._closing or (cam.seq != seen[0] and cam.jpeg is not None)
-                    )
+                    await cam.changed.wait_for(lambda: self._closing or cam.seq != seen[0])
                     if self._closing:
                         return
-                    jpeg, stamp, seen[0] = cam.jpeg or b"", cam.stamp_s, cam.seq
-                writer.write(
-                    b"--"
-                    + _BOUNDARY
-                    + b"\r\nContent-Type: image/jpeg\r\n"
-                    + f"Content-Length: {len(jpeg)}\r\nX-Timestamp: {stamp:.6f}\r\n\r\n".encode()
-                    + jpeg
-                    + b"\r\n"
-                )
+                    parts, seen[0] = cam.after(seen[0]), cam.seq
+                for part in parts:
+                    writer.write(
+                        b"--"
+                        + _BOUNDARY
+                        + b"\r\nContent-Type: image/jpeg\r\n"
+                        + f"Content-Length: {len(part.jpeg)}\r\n".encode()
+                        + f"X-Timestamp: {part.stamp_s:.6f}\r\n\r\n".encode()
+                        + part.jpeg
+                        + b"\r\n"
+                    )
                 await writer.drain()
         finally:
             cam.watchers -= 1

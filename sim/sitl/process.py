@@ -3,7 +3,9 @@
 Simulated time advances in fixed ticks (90 Hz, three per 30 Hz frame); each tick feeds what
 arrived on every link to the autopilot (one MAVLink parser per peer), sends what it answers
 to every link, logs ground truth, and renders a camera at 30 Hz of simulated time only
-while somebody watches its stream. ``speed`` simulated seconds pass per wall second; the
+while somebody watches its stream; each camera's frames then go out when their delivery
+time comes (:mod:`sim.sitl.feeds`: dropped frames never, late ones late with their capture
+timestamp). ``speed`` simulated seconds pass per wall second; the
 loop sleeps to keep pace and never tries to catch up by more than a tick's worth of work.
 """
 
@@ -11,10 +13,9 @@ from __future__ import annotations
 
 import asyncio
 import json
-import math
 from collections.abc import Callable
 from contextlib import AsyncExitStack
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -22,61 +23,15 @@ import numpy as np
 
 from sim.autopilot import Autopilot, AutopilotConfig
 from sim.autopilot.codec import Codec
-from sim.autopilot.firmware import Personality
-from sim.render import (
-    DOWNWARD_MOUNT,
-    FORWARD_MOUNT,
-    Camera,
-    CameraConfig,
-    RealismConfig,
-    WorldConfig,
-    build_world,
-    render,
-)
+from sim.render import DOWNWARD_MOUNT, FORWARD_MOUNT, Camera, CameraConfig, build_world
+from sim.sitl.config import SitlConfig
+from sim.sitl.feeds import CameraFeed
 from sim.sitl.links import Link, open_link
 from sim.sitl.mjpeg import MjpegServer
-from sim.vehicle import VehicleConfig, VehicleModel, WindConfig
 
 __all__ = ["SitlConfig", "SitlInfo", "run_sitl"]
 
 CAMERAS = ("forward", "downward")
-
-
-@dataclass(frozen=True)
-class SitlConfig:
-    """Everything ``helipad sitl`` can set."""
-
-    personality: Personality = "px4"
-    mavlink: tuple[str, ...] = ("udpout:127.0.0.1:14540", "udpout:127.0.0.1:14550")
-    sysid: int = 1
-    speed: float = 1.0
-    seed: int = 0
-    wind_north_m_s: float = 0.0
-    wind_east_m_s: float = 0.0
-    gust_sigma_m_s: float = 0.0
-    gust_correlation_s: float = 2.0
-    start_north_m: float = -5.0
-    start_east_m: float = 0.0
-    start_yaw_rad: float = 0.0
-    video: bool = True
-    video_host: str = "127.0.0.1"
-    video_port: int = 8554
-    camera_hz: float = 30.0
-    realism: bool = False
-    truth_path: Path | None = None
-    duration_s: float | None = None
-    tick_hz: float = 90.0  # 3 ticks per 30 Hz frame; the autopilot keeps its own 50 Hz loop
-    world: WorldConfig = field(default_factory=WorldConfig)
-
-    def __post_init__(self) -> None:
-        if not self.mavlink:
-            raise ValueError("give at least one --mavlink URL")
-        if not (math.isfinite(self.speed) and 0.01 <= self.speed <= 1000.0):
-            raise ValueError(f"--speed must be between 0.01 and 1000, got {self.speed}")
-        if not 1 <= self.sysid <= 255:
-            raise ValueError(f"--sysid must be 1..255, got {self.sysid}")
-        if self.duration_s is not None and not self.duration_s > 0:
-            raise ValueError(f"--duration must be positive, got {self.duration_s}")
 
 
 @dataclass(frozen=True)
@@ -100,19 +55,8 @@ class _Truth:
             self.out.flush()
 
 
-def _vehicle(cfg: SitlConfig) -> VehicleModel:
-    wind = WindConfig(
-        steady_north_m_s=cfg.wind_north_m_s,
-        steady_east_m_s=cfg.wind_east_m_s,
-        gust_model="gauss_markov" if cfg.gust_sigma_m_s > 0 else "none",
-        gust_sigma_m_s=cfg.gust_sigma_m_s,
-        gust_correlation_s=cfg.gust_correlation_s,
-    )
-    return VehicleModel(VehicleConfig(wind=wind, ground=cfg.world.ground_config()))
-
-
 def _autopilot(cfg: SitlConfig, rng: np.random.Generator) -> Autopilot:
-    model = _vehicle(cfg)
+    model = cfg.vehicle_model()
     start = model.initial_state(
         north_m=cfg.start_north_m, east_m=cfg.start_east_m, yaw_rad=cfg.start_yaw_rad, rng=rng
     )
@@ -136,12 +80,12 @@ class _Loop:
         self.out = Codec(cfg.sysid, 1)
         self.parsers: dict[tuple[int, str], Codec] = {}
         self.world = build_world(cfg.world, np.random.default_rng(cfg.seed + 1))
-        realism = RealismConfig.everything() if cfg.realism else RealismConfig()
+        realism = cfg.realism_config()
         mounts = {"forward": FORWARD_MOUNT, "downward": DOWNWARD_MOUNT}
-        self.cameras = {
-            name: Camera(CameraConfig(mount, realism), np.random.default_rng(cfg.seed + 2 + i))
-            for i, (name, mount) in enumerate(mounts.items())
-        }
+        self.feeds: dict[str, CameraFeed] = {}
+        for i, (name, mount) in enumerate(mounts.items()):
+            rng = np.random.default_rng(cfg.seed + 2 + i)  # the camera's own: bank, then frames
+            self.feeds[name] = CameraFeed(name, Camera(CameraConfig(mount, realism), rng), rng)
         self.touchdowns = 0
 
     def decode(self, index: int, peer: str, data: bytes) -> list[Any]:
@@ -170,14 +114,21 @@ class _Loop:
                               "point_ned_m": [td.north_m, td.east_m, td.down_m],
                               "speed_m_s": td.speed_m_s})  # fmt: skip
 
-    async def cameras_tick(self, t: float) -> None:
+    def capture(self, t: float) -> None:
+        """Render every camera somebody watches (a frame of simulated time ``t``)."""
         if self.video is None:
             return
-        for name, camera in self.cameras.items():
+        for name, feed in self.feeds.items():
             if self.video.watchers(name) > 0:
-                frame = render(camera, self.ap.state, self.world, t, self.rng)
-                if not frame.dropped:
-                    await self.video.publish(name, frame.image, t)
+                feed.capture(self.ap.state, self.world, t)
+
+    async def deliver(self, t: float) -> None:
+        """Serve the frames due by ``t``, each stamped with its capture time."""
+        if self.video is None:
+            return
+        for name, feed in self.feeds.items():
+            for frame in feed.due(t):
+                await self.video.publish(name, frame.image, frame.time_s)
 
 
 async def _simulate(loop_state: _Loop, inbox: asyncio.Queue[tuple[int, str, bytes]],
@@ -201,9 +152,10 @@ async def _simulate(loop_state: _Loop, inbox: asyncio.Queue[tuple[int, str, byte
         if t >= next_log:
             loop_state.log(t)
             next_log += 0.1
-        if t >= next_cam:
-            await loop_state.cameras_tick(t)
+        if t >= next_cam - 1e-9:
+            loop_state.capture(t)
             next_cam += 1.0 / cfg.camera_hz
+        await loop_state.deliver(t)
         tick += 1
         delay = wall0 + tick * dt / cfg.speed - clock()
         await asyncio.sleep(max(0.0, delay))
@@ -226,7 +178,8 @@ async def run_sitl(
         out = stack.enter_context(open(cfg.truth_path, "w")) if cfg.truth_path else None  # noqa: SIM115
         state = _Loop(cfg, links, video, _Truth(out))
         state.truth.write({"t": 0.0, "kind": "world", "personality": cfg.personality,
-                           "seed": cfg.seed, "pad_corners_ned_m": _pad_corners(state)})  # fmt: skip
+                           "seed": cfg.seed, "pad_corners_ned_m": _pad_corners(state),
+                           "settings": cfg.summary()})  # fmt: skip
         if on_ready is not None:
             urls = {c: video.url(c) for c in CAMERAS} if video else {}
             on_ready(SitlInfo(tuple(str(link.url) for link in links), urls, cfg.truth_path))

@@ -51,6 +51,9 @@ def sitl(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[tuple[str, 
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
     try:
+        assert proc.stdout is not None
+        line = proc.stdout.readline()  # discovery is timed from here: the SITL is up
+        assert line.startswith("SITL up"), line + proc.stderr.read() if proc.stderr else line
         yield request.param, port, truth
     finally:
         proc.terminate()
@@ -72,7 +75,7 @@ def test_mavsdk_flies_the_sitl_over_udp(sitl: tuple[str, int, Path]) -> None:
         started = time.monotonic()
         system = drone.first_autopilot(10.0)
         assert system is not None, "MAVSDK found no autopilot"
-        assert time.monotonic() - started < 5.0 + 2.0  # process start-up included
+        assert time.monotonic() - started < 5.0  # discovered within 5 s of the SITL being up
         telemetry, action, offboard = Telemetry(system), Action(system), Offboard(system)
         wait_for(lambda: all(vars(telemetry.health()).values()), 20.0, "healthy")
         action.set_takeoff_altitude(1.5)

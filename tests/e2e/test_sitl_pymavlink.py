@@ -1,4 +1,5 @@
-"""The same flight with raw pymavlink messages, over TCP (the SITL listens on tcpin)."""
+"""The same flight with raw pymavlink messages, over UDP and over TCP (the SITL listens on
+udpin or tcpin); and the setpoint-loss failsafe over the network."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ import subprocess
 import sys
 import time
 from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import Any
 
 import pytest
@@ -20,8 +22,9 @@ SPEED = 2.0
 MAV = mavutil.mavlink
 
 
-def _free_tcp_port() -> int:
-    with socket.socket() as s:
+def _free_port(transport: str) -> int:
+    kind = socket.SOCK_STREAM if transport == "tcp" else socket.SOCK_DGRAM
+    with socket.socket(socket.AF_INET, kind) as s:
         s.bind(("127.0.0.1", 0))
         return int(s.getsockname()[1])
 
@@ -29,19 +32,22 @@ def _free_tcp_port() -> int:
 class Gcs:
     """A minimal ground station: heartbeats, commands with ACK and retries, telemetry."""
 
-    def __init__(self, port: int) -> None:
+    def __init__(self, url: str) -> None:
         deadline = time.monotonic() + 15.0
         while True:
             try:
-                self.conn = mavutil.mavlink_connection(f"tcp:127.0.0.1:{port}", source_system=255)
+                self.conn = mavutil.mavlink_connection(url, source_system=255)
                 break
             except OSError:
                 assert time.monotonic() < deadline, "SITL did not start listening"
                 time.sleep(0.2)
         self.last_hb = 0.0
-        self.beat()
-        hb = self.conn.wait_heartbeat(timeout=10)
-        assert hb is not None and hb.get_srcComponent() == 1 and hb.get_srcSystem() == 1
+        hb = None
+        while hb is None:  # over UDP the SITL hears us only once it is up: keep beating
+            assert time.monotonic() < deadline, "no HEARTBEAT from the SITL"
+            self.beat()
+            hb = self.conn.recv_match(type="HEARTBEAT", blocking=True, timeout=0.5)
+        assert hb.get_srcComponent() == 1 and hb.get_srcSystem() == 1
         self.latest: dict[str, Any] = {}
 
     def beat(self) -> None:
@@ -77,10 +83,21 @@ class Gcs:
             0, 1, 1, MAV.MAV_FRAME_LOCAL_NED, 0xDC7, 0, 0, 0, vn, ve, vd, 0, 0, 0, 0, 0
         )
 
+    def body_velocity(self, forward: float, yaw_rate: float) -> None:
+        self.conn.mav.set_position_target_local_ned_send(
+            0, 1, 1, MAV.MAV_FRAME_BODY_NED, 0x5C7, 0, 0, 0, forward, 0, 0, 0, 0, 0, 0, yaw_rate
+        )
+
     def stream(self, vn: float, sim_s: float) -> None:
         end = time.monotonic() + sim_s / SPEED
         while time.monotonic() < end:
             self.velocity(vn)
+            self.pump(0.05)
+
+    def stream_body(self, forward: float, yaw_rate: float, sim_s: float) -> None:
+        end = time.monotonic() + sim_s / SPEED
+        while time.monotonic() < end:
+            self.body_velocity(forward, yaw_rate)
             self.pump(0.05)
 
     def wait(self, kind: str, predicate: Any, sim_s: float) -> Any:
@@ -93,24 +110,39 @@ class Gcs:
         raise AssertionError(f"timed out waiting for {kind}")
 
 
-@pytest.fixture(params=["px4", "ardupilot"])
-def gcs(request: pytest.FixtureRequest) -> Iterator[tuple[str, Gcs]]:
-    port = _free_tcp_port()
+@contextmanager
+def _sitl(personality: str, transport: str) -> Iterator[Gcs]:
+    """``helipad sitl`` listening on udpin or tcpin, and a ground station connected to it."""
+    port = _free_port(transport)
     proc = subprocess.Popen(
-        [sys.executable, "-m", "gcs.cli", "sitl", "--personality", request.param,
-         "--mavlink", f"tcpin:127.0.0.1:{port}", "--no-video", "--speed", str(SPEED)],
+        [sys.executable, "-m", "gcs.cli", "sitl", "--personality", personality,
+         "--mavlink", f"{transport}in:127.0.0.1:{port}", "--no-video", "--speed", str(SPEED)],
         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
     try:
-        yield request.param, Gcs(port)
+        client = "tcp" if transport == "tcp" else "udpout"
+        yield Gcs(f"{client}:127.0.0.1:{port}")
     finally:
         proc.terminate()
         _, err = proc.communicate(timeout=20)
         assert proc.returncode == 0, err
 
 
-def test_raw_pymavlink_flight_over_tcp(gcs: tuple[str, Gcs]) -> None:
-    personality, g = gcs
+@pytest.fixture(params=["px4", "ardupilot"])
+def gcs(request: pytest.FixtureRequest) -> Iterator[tuple[str, Gcs]]:
+    with _sitl(request.param, "tcp") as g:
+        yield request.param, g
+
+
+@pytest.mark.parametrize("transport", ["udp", "tcp"])
+@pytest.mark.parametrize("personality", ["px4", "ardupilot"])
+def test_raw_pymavlink_flight(personality: str, transport: str) -> None:
+    with _sitl(personality, transport) as g:
+        _fly(personality, g)
+
+
+def _fly(personality: str, g: Gcs) -> None:
+    """Arm, take off to 1.5 m, 1 m/s north for 3 s, body velocity with a yaw rate, land."""
     accepted = MAV.MAV_RESULT_ACCEPTED
     if personality == "ardupilot":
         assert g.command(MAV.MAV_CMD_DO_SET_MODE, 1, 4) == accepted  # GUIDED
@@ -129,6 +161,11 @@ def test_raw_pymavlink_flight_over_tcp(gcs: tuple[str, Gcs]) -> None:
     g.stream(1.0, 3.0)
     g.stream(0.0, 4.0)
     assert g.latest["LOCAL_POSITION_NED"].x - north0 == pytest.approx(3.0, rel=0.2)
+    yaw0 = g.latest["ATTITUDE"].yaw
+    g.stream_body(0.5, 0.5, 3.0)  # 0.5 m/s forward turning at 0.5 rad/s: about 86 degrees
+    g.stream_body(0.0, 0.0, 2.0)
+    turned = (g.latest["ATTITUDE"].yaw - yaw0 + 3 * math.pi) % (2 * math.pi) - math.pi
+    assert math.degrees(turned) == pytest.approx(86.0, abs=25.0)
     assert g.command(MAV.MAV_CMD_NAV_LAND) == accepted
     g.wait("EXTENDED_SYS_STATE", lambda m: m.landed_state == MAV.MAV_LANDED_STATE_ON_GROUND, 30.0)
     g.command(MAV.MAV_CMD_COMPONENT_ARM_DISARM, 0)

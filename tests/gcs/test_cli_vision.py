@@ -217,13 +217,15 @@ def test_calibrate_without_a_board_fails_in_one_line(tmp_path: Path) -> None:
     one_line_error(helipad("calibrate", blanks[0], "--board", "chessboard", "--out", "c.txt"))
 
 
-def test_vision_eval_json_on_a_few_frames(tmp_path: Path) -> None:
+@pytest.mark.parametrize("renderer", ["sitl", "synth"])
+def test_vision_eval_json_on_a_few_frames(tmp_path: Path, renderer: str) -> None:
     out = helipad(
-        "vision", "eval", "--frames", "40", "--seed", "3", "--json", "--out", "ev", cwd=tmp_path
-    )
+        "vision", "eval", "--frames", "40", "--seed", "3", "--json", "--out", "ev",
+        "--renderer", renderer, cwd=tmp_path,
+    )  # fmt: skip
     assert out.returncode == 0, out.stderr
     record = json.loads(out.stdout)
-    assert record["frames"] == 40 and record["seed"] == 3
+    assert record["frames"] == 40 and record["seed"] == 3 and record["renderer"] == renderer
     overall = record["overall"]
     assert overall["frames"] == 40 and overall["no_pad_frames"] == 10
     assert set(record["met"]) == {

@@ -134,13 +134,38 @@ def test_forward_views_at_shallow_angles(eye: tuple[float, float, float], walls:
 
 
 def test_walls_alone_place_the_pad() -> None:
-    pose = CameraPose.look_at((0.3, -3.0, 1.0), (0.0, 0.0, 0.1))  # the near wall hides the pad
+    pose = CameraPose.look_at((0.3, -2.5, -0.12), (0.0, 0.0, -0.14))  # below the box top
     frame, truth = _render(SITL_FORWARD, pose, Appearance(box_walls=True), seed=5)
     assert truth.visible_ids == (327,)
     det = PadDetector(LAYOUT, SITL_FORWARD).detect(frame)
     assert det is not None and det.ids == (327,) and det.faces == ("south",)
     assert _centre_error(det, truth) <= 3.0
     assert _pose_error(det, pose) <= 0.04
+
+
+@pytest.mark.parametrize("wall", ["north", "east", "south", "west"])
+@pytest.mark.parametrize(("reach_m", "height_m"), [(2.0, -0.1), (3.5, 0.3), (5.0, 0.8)])
+def test_one_wall_code_gives_the_pose_with_the_camera_above_the_floor(
+    wall: str, reach_m: float, height_m: float
+) -> None:
+    # IPPE's two solutions for one small square reproject alike; the mirrored one puts the
+    # camera under the floor, 0.28 m below the pad, and must not be chosen
+    normal = {"north": (0, 1), "east": (1, 0), "south": (0, -1), "west": (-1, 0)}[wall]
+    side = (-normal[1] * 0.3, normal[0] * 0.3)  # a little off the wall's axis
+    eye = (normal[0] * reach_m + side[0], normal[1] * reach_m + side[1], height_m)
+    target = (normal[0] * 0.4, normal[1] * 0.4, -0.14)
+    pose = CameraPose.look_at(eye, target)
+    frame, truth = _render(SITL_FORWARD, pose, Appearance(box_walls=True, noise_std=1.0), seed=9)
+    wall_id = LAYOUT.by_id[next(f.marker_id for f in LAYOUT.fiducials if f.face == wall)]
+    assert wall_id.marker_id in truth.visible_ids
+    det = PadDetector(LAYOUT, SITL_FORWARD).detect(frame)
+    assert det is not None and wall in det.faces
+    assert det.pose is not None
+    rot, _ = cv2.Rodrigues(np.array(det.pose.rvec))
+    camera_z = float((-rot.T @ np.array(det.pose.tvec))[2])
+    assert camera_z > -LAYOUT.wall_height_m  # above the floor, as it truly is
+    assert _pose_error(det, pose) <= 0.03
+    assert _centre_error(det, truth) <= 5.0  # a 16-25 px code, 0.4 m from the pad centre
 
 
 @pytest.mark.parametrize("camera", [ARDRONE2_BOTTOM, ARDRONE2_FRONT])

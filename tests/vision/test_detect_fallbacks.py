@@ -65,3 +65,19 @@ def test_a_heavily_blurred_small_pad_is_found_sharpened() -> None:
     det = PadDetector(LAYOUT, SITL_DOWNWARD).detect(frame)
     assert det is not None and det.ids == (269,)
     assert math.dist(det.center_px, truth.centre_px) <= 1.0
+
+
+def test_a_small_code_in_heavy_blur_is_found_enlarged_and_sharpened() -> None:
+    # 1.2 m up, the big code cut by the frame's top edge: only the 8 cm code is whole, at
+    # about 20 px, under a 1.9 px blur
+    pose = downward_pose(1.2, (0.0, -0.28), yaw_deg=15.0)
+    look = Appearance(noise_std=2.0, blur_sigma_px=1.9, gain=0.8, offset=10.0)
+    frame, truth = render_pad(LAYOUT, SITL_DOWNWARD, pose, look, np.random.default_rng(3))
+    assert 269 not in truth.visible_ids and 45 in truth.visible_ids
+    search = FiducialSearch(LAYOUT)
+    for kwargs in ({}, {"sharpen": True}, {"relight": True}):
+        assert search.find(frame, FULL, 1.0, **kwargs) == []  # the earlier searches miss it
+    det = PadDetector(LAYOUT, SITL_DOWNWARD).detect(frame)
+    assert det is not None and det.ids == (45,)
+    assert truth.centre_px is not None
+    assert math.dist(det.center_px, truth.centre_px) <= 3.0

@@ -1,8 +1,9 @@
 """The evaluation set (what it covers, its renderer port) and the issue's four metrics.
 
-The metrics are asserted on the whole default set (2,000 frames, seed 0), rendered and
-scored in two worker processes: about 30 s on this 2-core machine when it is otherwise
-idle. ``helipad vision eval`` reports the same numbers.
+The metrics are asserted on the whole default set (2,000 frames, seed 0), rendered by
+the SITL's scene renderer and by ``vision.synth``'s plane homographies, and scored in two
+worker processes: about 40 s per renderer on this 2-core machine when it is otherwise
+idle. ``helipad vision eval [--renderer synth]`` reports the same numbers.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ import time
 import numpy as np
 import pytest
 
-from gcs.commands.vision_eval import evaluate_parallel
+from gcs.commands.vision_eval import RENDERERS, evaluate_parallel
 from vision.camera import SITL_DOWNWARD, SITL_FORWARD
 from vision.evalset import (
     DEFAULT_FRAMES,
@@ -164,15 +165,16 @@ def test_metrics_count_what_they_say() -> None:
     assert not any(nothing.met.values())  # no frames to measure is not a goal met
 
 
-def test_the_four_metrics_on_the_evaluation_set(full_set: list[FrameSpec]) -> None:
+@pytest.mark.parametrize("renderer", ["sitl", "synth"])
+def test_the_four_metrics_on_the_evaluation_set(full_set: list[FrameSpec], renderer: str) -> None:
     specs = full_set[:TEST_FRAMES]
     start = time.perf_counter()
-    results = evaluate_parallel(specs, workers=2)
+    results = evaluate_parallel(specs, workers=2, renderer=renderer)
     wall_s = time.perf_counter() - start
     metrics = summarise(results)
     m, goals = metrics.overall, Goals()
     print(
-        f"seed {SEED}, {len(specs)} frames, {wall_s:.1f} s: detection "
+        f"{renderer} renderer, seed {SEED}, {len(specs)} frames, {wall_s:.1f} s: detection "
         f"{m.detected}/{m.scored_frames} = {100 * m.detection_rate:.2f} %, false positives "
         f"{m.false_positives}/{m.no_pad_frames}, centre median {m.centre_median_px:.3f} px, "
         f"p95 {m.centre_p95_px:.3f} px, pose median {100 * m.pose_median_fraction:.2f} %"
@@ -184,5 +186,5 @@ def test_the_four_metrics_on_the_evaluation_set(full_set: list[FrameSpec]) -> No
     assert m.centre_median_px <= 1.0 and m.centre_p95_px <= 3.0
     assert m.pose_median_fraction <= 0.03
     # the worker processes change nothing: a slice scored here agrees exactly
-    here = Evaluator().evaluate(specs[:20])
+    here = Evaluator(RENDERERS[renderer]()).evaluate(specs[:20])
     assert here == results[:20]

@@ -83,7 +83,9 @@ def test_walls_carry_their_codes_on_outer_faces() -> None:
         fid = next(f for f in LAYOUT.fiducials if f.face == name)
         outward = np.array(fid.rotation)[:, 2]
         assert outward[:2] == pytest.approx(normal)
-        assert fid.centre_m[2] == pytest.approx(LAYOUT.wall_height_m / 2)
+        assert fid.centre_m[2] == pytest.approx(-LAYOUT.wall_height_m / 2)  # below the top
+        z = face.corners_m()[:, 2]
+        assert (z.max(), z.min()) == pytest.approx((0.0, -LAYOUT.wall_height_m))
         assert fid.side_m < face.height_m
 
 

@@ -51,12 +51,24 @@ def test_look_at_keeps_the_world_upright() -> None:
     assert north[0] == pytest.approx(SITL_FORWARD.cx_px) and south[0] == pytest.approx(319.5)
 
 
-def test_walls_hide_the_pad_from_low_views() -> None:
-    pose = CameraPose.look_at((0.2, -3.0, 0.8), (0.0, 0.0, 0.1))
-    _, flat = render_pad(LAYOUT, SITL_FORWARD, pose, Appearance())
-    _, boxed = render_pad(LAYOUT, SITL_FORWARD, pose, Appearance(box_walls=True))
-    assert 269 in flat.visible_ids
+def test_walls_hide_the_pad_from_below_the_box_top() -> None:
+    # the walls hang below the pad, down to the floor (z from -wall height to 0)
+    below = CameraPose.look_at((0.2, -3.0, -0.1), (0.0, 0.0, -0.14))
+    _, flat = render_pad(LAYOUT, SITL_FORWARD, below, Appearance())
+    _, boxed = render_pad(LAYOUT, SITL_FORWARD, below, Appearance(box_walls=True))
+    assert flat.visible_ids == ()  # the flat pad is seen from underneath
     assert boxed.visible_ids == (327,)  # only the near (south) wall's outer face
+    above = CameraPose.look_at((0.2, -3.0, 0.8), (0.0, 0.0, 0.0))
+    image, seen = render_pad(LAYOUT, SITL_FORWARD, above, Appearance(box_walls=True))
+    assert {269, 327} <= set(seen.visible_ids)  # from above the top: the pad and the near wall
+    assert not {199, 528, 571} & set(seen.visible_ids)  # the other walls face away
+    south = project_points(SITL_FORWARD, above, LAYOUT.face("south").corners_m())
+    top = project_points(SITL_FORWARD, above, LAYOUT.pad_corners_m())
+    assert south[:2] == pytest.approx(top[[3, 2]])  # the wall's top edge is the pad's near edge
+    assert south[2:, 1].min() > top[:, 1].max() + 10  # and it hangs below, in the image too
+    grey = image.mean(axis=2)
+    x, y = (south[2] + south[3]) / 2 + [0.0, -1.5]  # just above the wall's bottom edge
+    assert grey[round(y), round(x)] > 150  # the wall's white margin, not the ground
 
 
 def test_randomness_is_an_argument() -> None:

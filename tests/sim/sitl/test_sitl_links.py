@@ -100,7 +100,7 @@ def test_port_in_use_and_bad_urls_are_clear_errors() -> None:
 
 def _capture(url: str, n: int) -> list[np.ndarray]:
     cap = cv2.VideoCapture(url)
-    frames = []
+    frames: list[np.ndarray] = []
     try:
         assert cap.isOpened(), f"VideoCapture could not open {url}"
         while len(frames) < n:
