@@ -121,6 +121,20 @@ def _flags(p: argparse.ArgumentParser) -> None:
         metavar="ARG",
         help="extra flag for `helipad sitl` (repeatable), e.g. --sitl-arg=--lane=…",
     )
+    p.add_argument(
+        "--pilot",
+        choices=("none", "simulated", "joystick"),
+        default="none",
+        help="pilot input besides MANUAL_CONTROL/MQTT: the simulated pilot of the "
+        "closed-loop harness, or a local joystick (default none)",
+    )
+    p.add_argument(
+        "--joystick",
+        type=int,
+        default=0,
+        metavar="INDEX",
+        help="with --pilot joystick: which joystick (config pilot.joystick_index; default 0)",
+    )
     add_service_flags(p)
 
 
@@ -142,6 +156,12 @@ def _config(args: argparse.Namespace) -> ServiceConfig:
     if args.pilot == "joystick":
         overrides["pilot.joystick"] = True
         overrides["pilot.joystick_index"] = args.joystick
+    if args.pilot != "none" and args.mode == "assistive":
+        # Assistive from the ground would freeze the mission in its take-off phase (the
+        # phases advance only under the autonomy's authority) and nobody would search:
+        # the autonomy takes off and searches, the pilot's first deflection takes over,
+        # and the arbiter makes that assistive.
+        overrides["autonomy.mode"] = "autonomous"
     if args.log_dir is None:
         overrides["logging.root"] = "flights"
     return effective_config(config_path(args.config), overrides)

@@ -1,36 +1,58 @@
-"""The daemon's clock: wall monotonic time, optionally scaled to a SITL's simulated time.
+"""The daemon's clock: the vehicle's own time when it is known, else the wall's.
 
 Against a real drone ``speed`` is 1. Against the bundled SITL running ``--speed K`` the
-autonomy and the failsafes must count simulated seconds, so the clock runs K times faster
-than the wall (the SITL keeps pace with the same factor).
+autonomy and the failsafes must count simulated seconds, and a loaded machine may run the
+SITL slower than K: so the clock follows the autopilot's ``time_boot_ms`` (the newest
+telemetry stamp, plus the wall time since it arrived × ``speed``). Before the first stamp,
+and while no new ones arrive (a lost link), it advances with the wall × ``speed``, so
+timeouts still expire. It never runs backwards; a stamp that jumps back by more than a
+second (an autopilot reboot) re-anchors it.
 """
 
 from __future__ import annotations
 
 import asyncio
+import math
 import time
+from collections.abc import Callable
 
-__all__ = ["ScaledClock"]
+__all__ = ["ScaledClock", "StampSource"]
+
+# (vehicle time of the newest telemetry, time.monotonic() when it arrived), or None
+StampSource = Callable[[], tuple[float, float] | None]
 
 
 class ScaledClock:
-    """``now_s()``: seconds since construction, times ``speed``."""
+    """``now_s()``: seconds since construction, on the vehicle's time scale."""
 
-    def __init__(self, speed: float = 1.0) -> None:
+    def __init__(self, speed: float = 1.0, source: StampSource | None = None) -> None:
         if not speed > 0:
             raise ValueError(f"clock speed must be > 0, got {speed}")
         self.speed = speed
+        self.source = source
         self._origin = time.monotonic()
+        self._offset: float | None = None  # our clock minus the vehicle's
+        self._last_stamp = -math.inf
+        self._last = 0.0
+
+    def _wall_based(self, mono: float) -> float:
+        return (mono - self._origin) * self.speed
 
     def now_s(self) -> float:
-        return (time.monotonic() - self._origin) * self.speed
-
-    def from_monotonic(self, t_monotonic_s: float) -> float:
-        """A ``time.monotonic()`` reading (e.g. a frame's arrival) on this clock."""
-        return (t_monotonic_s - self._origin) * self.speed
+        mono = time.monotonic()
+        value = self._wall_based(mono)
+        ref = self.source() if self.source is not None else None
+        if ref is not None and math.isfinite(ref[0]):
+            stamp, received = ref
+            if self._offset is None or stamp < self._last_stamp - 1.0:
+                self._offset = self._last - stamp - (mono - received) * self.speed
+            self._last_stamp = stamp
+            value = self._offset + stamp + (mono - received) * self.speed
+        self._last = max(self._last, value)
+        return self._last
 
     def wall_s(self, clock_s: float) -> float:
-        """A span of clock seconds in wall seconds."""
+        """A span of clock seconds in wall seconds (nominal)."""
         return clock_s / self.speed
 
     async def sleep(self, clock_s: float) -> None:

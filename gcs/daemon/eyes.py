@@ -7,6 +7,7 @@ file (``helipad calibrate``) replaces them for a real camera.
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -18,6 +19,8 @@ from vision.camera import SITL_DOWNWARD, SITL_FORWARD, CameraModel
 from vision.detect import Detection, PadDetector
 
 __all__ = ["Eyes", "Sight"]
+
+log = logging.getLogger(__name__)
 
 _DEFAULT_MODELS = {CameraName.FORWARD: SITL_FORWARD, CameraName.DOWN: SITL_DOWNWARD}
 
@@ -40,7 +43,11 @@ class Eyes:
 
     def look(self, camera: CameraName, image: NDArray[np.uint8], stamp_s: float) -> Sight:
         detector = self._detector(camera, image)
-        detection = detector.update(image)
+        try:
+            detection = detector.update(image)
+        except Exception:  # a detector bug must not end the flight: this frame shows nothing
+            log.exception("detector failed on a %s frame %s", camera, image.shape)
+            detection = None
         obs = None if detection is None else observation_of(detection, camera, stamp_s)
         return Sight(camera, detection, obs)
 
@@ -48,8 +55,12 @@ class Eyes:
         h, w = image.shape[:2]
         key = (camera, w, h)
         if key not in self._detectors:
-            model = self.models[camera]
-            if (model.width_px, model.height_px) != (w, h):
-                model = model.scaled_to(w, h)
+            model: CameraModel | None = self.models[camera]
+            if model is not None and (model.width_px, model.height_px) != (w, h):
+                try:
+                    model = model.scaled_to(w, h)
+                except ValueError as err:  # another aspect ratio: no intrinsics, no pose
+                    log.warning("%s camera %dx%d: %s; detecting without pose", camera, w, h, err)
+                    model = None
             self._detectors[key] = PadDetector(camera=model)
         return self._detectors[key]

@@ -40,6 +40,7 @@ from control.signals import (
     Observation,
     Phase,
     PilotInput,
+    Setpoint,
     Telemetry,
     VehicleRequest,
 )
@@ -60,6 +61,7 @@ __all__ = ["ServiceOptions", "ServiceResult", "run_service"]
 
 log = logging.getLogger(__name__)
 
+_OURS_MODES = frozenset({"OFFBOARD", "GUIDED"})
 _VELOCITY_PHASES = frozenset(
     {Phase.SEARCH, Phase.APPROACH, Phase.SWITCH, Phase.ALIGN, Phase.DESCEND, Phase.LOST}
 )
@@ -116,12 +118,16 @@ class _Flight:
     ) -> None:
         self.cfg, self.opts, self.log = cfg, opts, flight_log
         self.vehicle, self.sources, self.pilot = vehicle, sources, pilot
-        self.clock = ScaledClock(opts.speed)
+        self.clock = ScaledClock(opts.speed, source=self._vehicle_stamp)
         self.autonomy: Autonomy = build_autonomy(cfg, seed=opts.seed)
         self.watchdog = Watchdog(cfg.failsafe, cfg.envelope)
         self.eyes = Eyes()
         self.actions: asyncio.Queue[VehicleRequest | str] = asyncio.Queue()
         self.velocity_control = False  # the autopilot is in OFFBOARD / GUIDED for us
+        # may the daemon (re-)enter velocity control by itself? After take-off, and after the
+        # link returns; not after someone else (a pilot, the autopilot) changed the mode
+        self.reenter_allowed = True
+        self.link_was_lost = False  # since velocity control was last entered
         self.busy = False  # an action is being performed
         self.took_off = False
         self.landing = False
@@ -135,6 +141,13 @@ class _Flight:
         self.failsafes: list[str] = []
         self.last_decision: Decision | None = None
         self.bridge: MqttBridge | None = None
+
+    def _vehicle_stamp(self) -> tuple[float, float] | None:
+        snap = self.vehicle.snapshot()
+        stamp, received = snap.telemetry.stamp_s, snap.received_s
+        if math.isfinite(stamp) and math.isfinite(received):
+            return stamp, received
+        return None
 
     # --- events ----------------------------------------------------------------------
 
@@ -159,7 +172,7 @@ class _Flight:
             frame = await self._next_frame(camera)
             sight = None
             if frame is not None:  # detection off the event loop: the link keeps flowing
-                stamp = self.clock.from_monotonic(frame.arrival_s)
+                stamp = self.clock.now_s()  # taken at once: the newest frame, just decoded
                 sight = await asyncio.to_thread(self.eyes.look, camera, frame.image, stamp)
             self.tick(frame, sight)
             await asyncio.sleep(0)
@@ -186,8 +199,10 @@ class _Flight:
     def tick(self, frame: Frame | None, sight: Sight | None) -> None:
         now = self.clock.now_s()
         obs = None if sight is None else sight.observation
-        if frame is not None:
-            self.last_frame_s = self.clock.from_monotonic(frame.arrival_s)
+        if obs is not None:
+            self.last_frame_s = obs.stamp_s
+        elif frame is not None:
+            self.last_frame_s = now
         tel = self.vehicle.latest
         if self.opts.on_sight is not None:
             self.opts.on_sight(self.autonomy.camera, obs, tel, now)
@@ -201,7 +216,7 @@ class _Flight:
             airborne=airborne and not self.landing,
             camera_needed=decision.mode != Mode.MANUAL,
         )
-        self._apply(decision, verdict, tel)
+        sent = self._apply(decision, verdict, tel)
         self.ticks += 1
         self.log.write_decision(
             decision_record(
@@ -211,6 +226,7 @@ class _Flight:
                 now,
                 failsafes=sorted(verdict.active),
                 streaming=self.vehicle.streaming,
+                sent_setpoint=sent,
             )
         )
         if self.bridge is not None:
@@ -223,7 +239,8 @@ class _Flight:
         self.last_decision = decision
         self._check_end(decision, tel, now)
 
-    def _apply(self, decision: Decision, verdict: Verdict, tel: Telemetry) -> None:
+    def _apply(self, decision: Decision, verdict: Verdict, tel: Telemetry) -> Setpoint | None:
+        """Acts on the tick; returns the setpoint streamed (None: nothing streamed)."""
         for text in decision.events:
             self.event("autonomy", text, phase=str(decision.phase))
         for kind in verdict.started:
@@ -235,17 +252,22 @@ class _Flight:
             if self.vehicle.streaming:
                 self.vehicle.stop_streaming()
                 self.velocity_control = False
-            return
+            return None
         request = verdict.request or decision.request
         if request is not None:
             self._queue(request)
         elif self._wants_velocity(decision, tel):
             self._queue("velocity")
         if self.velocity_control and verdict.request is None:
-            self.vehicle.set_velocity(verdict.setpoint or decision.setpoint)
+            sent = verdict.setpoint or decision.setpoint
+            self.vehicle.set_velocity(sent)
+            return sent
+        return None
 
     def _wants_velocity(self, decision: Decision, tel: Telemetry) -> bool:
         if self.velocity_control or self.busy or not self.took_off or self.landing:
+            return False
+        if not self.reenter_allowed:
             return False
         flying = decision.phase in _VELOCITY_PHASES or decision.authority == Authority.PILOT
         return flying and tel.in_air and tel.link_ok
@@ -259,7 +281,8 @@ class _Flight:
         if self.started_s is None and self.took_off:
             self.started_s = now
         on_ground = self.took_off and not tel.in_air and not self.busy
-        if on_ground and (decision.phase == Phase.LANDED or self.landing):
+        # landed by us, by the mission, or by the autopilot's own failsafe (then disarmed)
+        if on_ground and (decision.phase == Phase.LANDED or self.landing or not tel.armed):
             self.event("flight", "on the ground: flight over", phase=str(decision.phase))
             self.done.set()
         limit = self.opts.max_flight_s
@@ -293,6 +316,7 @@ class _Flight:
         elif request == "velocity":
             await v.start_velocity_control()
             self.velocity_control = True
+            self.link_was_lost = False
             self.event("vehicle", "velocity control: streaming setpoints")
         elif request == VehicleRequest.HOLD:
             self.velocity_control = False
@@ -316,10 +340,31 @@ class _Flight:
             self.event("link", e.text or kind, what=kind)
             if kind == "link_lost":
                 self.velocity_control = False
+                self.link_was_lost = True
+            elif not self.landing:
+                self.reenter_allowed = True  # resume (never re-arming or taking off)
+        elif kind == "mode":
+            self.event("vehicle", e.text or kind, what=kind)
+            self._on_mode(str(e.text or "").upper())
         elif kind == "garbage":
             self.event("link", e.text or "garbage on the link", what=kind)
         else:
             self.event("vehicle", e.text or kind, what=kind)
+
+    def _on_mode(self, mode: str) -> None:
+        """The autopilot changed mode. Ours (OFFBOARD/GUIDED) or during our own action: fine;
+        otherwise someone else has the vehicle: stop assuming velocity control, and respect a
+        landing (the autopilot's failsafe or a pilot's)."""
+        if self.busy or mode in _OURS_MODES:
+            return
+        if "LAND" in mode or "RTL" in mode:
+            self.landing = True
+        if not self.velocity_control:
+            return  # e.g. PX4's loiter after its take-off: ours to leave
+        self.velocity_control = False
+        self.reenter_allowed = self.link_was_lost  # a link-loss hold may resume
+        if not self.reenter_allowed:
+            self.event("vehicle", f"the autopilot left velocity control ({mode}): not resuming")
 
     async def stop_loop(self) -> None:
         stop = self.opts.stop
@@ -442,7 +487,7 @@ async def run_service(cfg: ServiceConfig, opts: ServiceOptions | None = None) ->
         tap = MavlinkTap(flight_log.write_mavlink) if cfg.logging.tlog and raw_access else None
         vehicle: Vehicle = await stack.enter_async_context(
             open_vehicle(
-                vehicle_config(cfg),
+                vehicle_config(cfg, speed=opts.speed),
                 on_traffic=tap,
                 on_manual_control=on_manual if cfg.pilot.manual_control and raw_access else None,
             )

@@ -23,7 +23,9 @@ from gcs.vehicle import VehicleConfig
 __all__ = ["autonomy_config", "build_autonomy", "load_policy", "vehicle_config"]
 
 
-def vehicle_config(cfg: ServiceConfig) -> VehicleConfig:
+def vehicle_config(cfg: ServiceConfig, speed: float = 1.0) -> VehicleConfig:
+    """``speed``: the daemon's clock scale (a SITL at ``--speed K``); the link's watchdog
+    timeouts are simulated seconds like the daemon's own failsafes, so they shrink by it."""
     link, fs = cfg.link, cfg.failsafe
     return VehicleConfig(
         url=link.connect,
@@ -32,8 +34,8 @@ def vehicle_config(cfg: ServiceConfig) -> VehicleConfig:
         component_id=link.compid,
         heartbeat_hz=link.heartbeat_rate_hz,
         setpoint_rate_hz=link.setpoint_rate_hz,
-        setpoint_timeout_s=fs.no_frame_zero_s,
-        link_timeout_s=fs.link_loss_s,
+        setpoint_timeout_s=fs.no_frame_zero_s / speed,
+        link_timeout_s=fs.link_loss_s / speed,
         command_retry_s=link.command_timeout_s,
         command_timeout_s=link.command_timeout_s * (link.command_retries + 1),
         safe_action=fs.on_signal,

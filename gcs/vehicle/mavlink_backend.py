@@ -401,7 +401,12 @@ class MavlinkVehicle(VehicleBase):
             self.watchdog.restart(time.monotonic())
 
     def set_velocity(self, setpoint: Setpoint) -> None:
+        """Stored for the stream; a changed value also goes out at once (the 50 Hz stream
+        is the keep-alive), so a new decision reaches the wire without waiting a slot."""
+        previous = self.watchdog.setpoint
         self.watchdog.set(setpoint, time.monotonic())
+        if self._streaming and not self._starting and self.watchdog.setpoint != previous:
+            self._send_setpoint(self.watchdog.setpoint)
 
     def stop_streaming(self) -> None:
         self._streaming = False

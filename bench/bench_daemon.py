@@ -1,0 +1,389 @@
+"""The whole daemon, timed (issue 6 "Performance"): frame arrival → setpoint on the wire,
+the 50 Hz setpoint stream's jitter, and the daemon's CPU at 30 fps 640×480.
+
+    .venv/bin/python bench/bench_daemon.py [--seconds 30] [--json]
+
+Set-up, all real parts over loopback:
+
+- the real SITL process (``helipad sitl --no-video``, PX4, speed 1) is the autopilot;
+- a child process ("the world") serves a 640×480 MJPEG stream at 30 fps of rendered frames
+  with the pad in view, and relays the MAVLink UDP between the SITL and the daemon,
+  stamping (``time.monotonic()``, system-wide on Linux) every SET_POSITION_TARGET_LOCAL_NED
+  the daemon sends;
+- the daemon (``run_service``) runs in this process, ``link.setpoint_rate_hz = 50``; it
+  takes off, enters velocity control and flies on the frames; after ``--seconds`` of
+  velocity control it is stopped (land).
+
+Latency: each tick's ``on_tick`` gives the observation's stamp (the frame's arrival on the
+daemon's clock, mapped back to monotonic time) and the setpoint the tick set; its latency
+is the first packet on the wire carrying that setpoint (ticks whose setpoint equals the
+previous one are skipped: no packet can tell them apart). Two numbers: to the
+``set_velocity`` call (the daemon's own work: decode → detect → autonomy → watchdog) and to
+the wire (plus the wait for the stream's next 50 Hz slot, 0–20 ms by design).
+
+Baselines in the same run: the detector alone on the same frames (the floor of the
+latency) and the vehicle link alone (no daemon: the same SITL, relay and 50 Hz stream,
+``set_velocity`` at 30 Hz) for the stream's jitter and the CPU.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import multiprocessing as mp
+import os
+import resource
+import socket
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+os.environ.setdefault("MAVLINK20", "1")
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+from control.signals import Decision, Observation, Telemetry  # noqa: E402
+from gcs.commands.config import effective_config  # noqa: E402
+from gcs.daemon.service import ServiceOptions, run_service  # noqa: E402
+
+FPS = 30.0
+SIZE = (640, 480)
+RATE_HZ = 50.0
+
+
+def camera_640x480() -> Any:
+    """The bench camera: 640x480, 92 degrees diagonal (what a calibration file would give;
+    the daemon's default intrinsics are the SITL's 640x360 and refuse another aspect)."""
+    from vision.camera import CameraModel
+
+    return CameraModel.from_diagonal_fov(SIZE[0], SIZE[1], 92.0, "bench_640x480")
+
+
+def _use_bench_camera() -> None:
+    """Give the daemon's eyes the 640x480 intrinsics (the daemon has no calibration option
+    yet; see the report)."""
+    from control.signals import CameraName
+    from gcs.daemon import eyes
+
+    eyes._DEFAULT_MODELS[CameraName.FORWARD] = camera_640x480()
+
+
+# --- the world (child process): MJPEG server + MAVLink relay --------------------------
+
+
+def _frames(n: int) -> list[bytes]:
+    import cv2
+
+    from sim.render import (
+        FORWARD_MOUNT,
+        Camera,
+        CameraConfig,
+        RealismConfig,
+        VehiclePose,
+        WorldConfig,
+        build_world,
+        render,
+    )  # fmt: skip
+    from sim.render.camera import CameraMount
+
+    model = camera_640x480()
+    mount = CameraMount(model, FORWARD_MOUNT.position_body_m, 20.0, "forward")
+    rng = np.random.default_rng(0)
+    camera = Camera(CameraConfig(mount, RealismConfig()), rng)
+    world = build_world(WorldConfig(), np.random.default_rng(1))
+    jpegs = []
+    for i in range(n):  # a slow drift towards the pad: the setpoint changes frame to frame
+        pose = VehiclePose(-4.0 + 0.02 * i, 0.1 * np.sin(i / 5), -1.5, 0.0, 0.0, 0.0)
+        image = render(camera, pose, world, i / FPS, rng).image
+        ok, data = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, 85])
+        assert ok
+        jpegs.append(data.tobytes())
+    return jpegs
+
+
+def _serve_mjpeg(server: socket.socket, jpegs: list[bytes], stop: threading.Event) -> None:
+    while not stop.is_set():
+        try:
+            conn, _ = server.accept()
+        except OSError:
+            return
+        threading.Thread(target=_stream, args=(conn, jpegs, stop), daemon=True).start()
+
+
+def _stream(conn: socket.socket, jpegs: list[bytes], stop: threading.Event) -> None:
+    try:
+        conn.recv(4096)
+        conn.sendall(b"HTTP/1.0 200 OK\r\nContent-Type: multipart/x-mixed-replace; "
+                     b"boundary=frame\r\n\r\n")  # fmt: skip
+        t0, k = time.monotonic(), 0
+        while not stop.is_set():
+            jpeg = jpegs[k % len(jpegs)]
+            head = f"--frame\r\nContent-Type: image/jpeg\r\nContent-Length: {len(jpeg)}\r\n\r\n"
+            conn.sendall(head.encode() + jpeg + b"\r\n")
+            k += 1
+            time.sleep(max(0.0, t0 + k / FPS - time.monotonic()))
+    except OSError:
+        pass
+    finally:
+        conn.close()
+
+
+Wire = list[tuple[float, float, float, float, float]]  # (monotonic, vx, vy, vz, yaw_rate)
+
+
+def _relay(sock: socket.socket, daemon_port: int, out: Wire, stop: threading.Event) -> None:
+    from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+    parser = mavlink.MAVLink(None)
+    parser.robust_parsing = True
+    sitl: tuple[str, int] | None = None
+    sock.settimeout(0.2)
+    while not stop.is_set():
+        try:
+            data, addr = sock.recvfrom(65536)
+        except TimeoutError:
+            continue
+        now = time.monotonic()
+        if addr[1] == daemon_port:
+            if sitl is not None:
+                sock.sendto(data, sitl)
+            for msg in parser.parse_buffer(data) or []:
+                if msg.get_type() == "SET_POSITION_TARGET_LOCAL_NED":
+                    out.append((now, msg.vx, msg.vy, msg.vz, msg.yaw_rate))
+        else:
+            sitl = addr
+            sock.sendto(data, ("127.0.0.1", daemon_port))
+
+
+def world_main(daemon_port: int, ports: Any, stop: Any, result_path: str) -> None:
+    jpegs = _frames(90)
+    server = socket.create_server(("127.0.0.1", 0))
+    udp = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    udp.bind(("127.0.0.1", 0))
+    done = threading.Event()
+    wire: Wire = []
+    threading.Thread(target=_serve_mjpeg, args=(server, jpegs, done), daemon=True).start()
+    relay = threading.Thread(target=_relay, args=(udp, daemon_port, wire, done), daemon=True)
+    relay.start()
+    ports.put((server.getsockname()[1], udp.getsockname()[1]))
+    stop.wait()
+    done.set()
+    server.close()
+    relay.join(1.0)
+    np.save(result_path, np.array(wire, dtype=np.float64).reshape(-1, 5))
+
+
+# --- the daemon (this process) --------------------------------------------------------
+
+
+@dataclass
+class Recorder:
+    ticks: list[tuple[float, float, tuple[float, ...]]] = field(default_factory=list)
+    events: list[tuple[float, str, str]] = field(default_factory=list)
+    velocity_at: float | None = None
+    flying: asyncio.Event = field(default_factory=asyncio.Event)
+
+    def on_tick(self, d: Decision, obs: Observation | None, tel: Telemetry) -> None:
+        if obs is not None and self.velocity_at is not None:
+            sp = d.setpoint
+            values = (sp.forward_m_s, sp.right_m_s, sp.down_m_s, sp.yaw_rate_rad_s)
+            self.ticks.append((time.monotonic(), obs.stamp_s, values))
+
+    def on_event(self, kind: str, message: str) -> None:
+        self.events.append((time.monotonic(), kind, message))
+        if "velocity control" in message and self.velocity_at is None:
+            self.velocity_at = time.monotonic()
+            self.flying.set()
+
+
+def _cpu_s() -> float:
+    r = resource.getrusage(resource.RUSAGE_SELF)
+    return r.ru_utime + r.ru_stime
+
+
+async def _fly(video: str | None, daemon_port: int, relay_port: int, seconds: float,
+               work: Path) -> tuple[Recorder, dict[str, float], list[dict[str, Any]]]:  # fmt: skip
+    sitl = await asyncio.create_subprocess_exec(
+        sys.executable, "-m", "gcs.cli", "sitl", "--no-video", "--no-realism",
+        "--mavlink", f"udpout:127.0.0.1:{relay_port}", "--start-north", "-5",
+        stdout=asyncio.subprocess.DEVNULL, stderr=asyncio.subprocess.DEVNULL, cwd=REPO,
+    )  # fmt: skip
+    cfg = effective_config(None, {
+        "link.connect": f"udpin:127.0.0.1:{daemon_port}", "link.setpoint_rate_hz": RATE_HZ,
+        "video.forward": video or "", "logging.root": str(work),
+    })  # fmt: skip
+    rec, stop, cpu = Recorder(), asyncio.Event(), {}
+
+    async def measure() -> None:
+        await rec.flying.wait()
+        c0, w0 = _cpu_s(), time.monotonic()
+        await asyncio.sleep(seconds)
+        cpu["cpu_s"], cpu["wall_s"] = _cpu_s() - c0, time.monotonic() - w0
+        stop.set()
+
+    opts = ServiceOptions(stop=stop, on_tick=rec.on_tick, on_event=rec.on_event,
+                          connect_timeout_s=30.0)  # fmt: skip
+    try:
+        async with asyncio.TaskGroup() as tg:
+            tg.create_task(measure())
+            result = await run_service(cfg, opts)
+    finally:
+        sitl.terminate()
+        await sitl.wait()
+    events = [json.loads(x) for x in (result.flight_dir / "events.jsonl").read_text().splitlines()]
+    return rec, cpu, events
+
+
+def _origin(rec: Recorder, events: list[dict[str, Any]]) -> float:
+    """The daemon clock's zero in monotonic time (speed 1): event i ↔ on_event call i."""
+    pairs = [(mono, float(e["t_s"])) for (mono, _, _), e in
+             zip(rec.events, [e for e in events if e["kind"] != "pad"], strict=False)]  # fmt: skip
+    return float(np.median([mono - t for mono, t in pairs]))
+
+
+def latencies(rec: Recorder, wire: np.ndarray, origin: float) -> dict[str, Any]:
+    to_call, to_wire = [], []
+    prev: tuple[float, ...] | None = None
+    values = wire[:, 1:5].astype(np.float32)
+    for call_mono, stamp, sp in rec.ticks:
+        if sp == prev:
+            continue
+        prev = sp
+        arrival = origin + stamp
+        target = np.array(sp, dtype=np.float32)
+        match = np.flatnonzero(
+            (np.abs(values - target) <= 1e-6).all(axis=1) & (wire[:, 0] >= call_mono - 1e-3)
+        )
+        to_call.append(call_mono - arrival)
+        if match.size:
+            to_wire.append(wire[match[0], 0] - arrival)
+    return {"ticks": len(rec.ticks), "matched": len(to_wire),
+            "to_set_velocity_ms": _pct(to_call), "to_wire_ms": _pct(to_wire)}  # fmt: skip
+
+
+def _pct(xs: list[float]) -> dict[str, float]:
+    if not xs:
+        return {}
+    a = np.array(xs) * 1000.0
+    p50, p99 = (round(float(np.percentile(a, q)), 2) for q in (50, 99))
+    return {"p50": p50, "p99": p99, "max": round(float(a.max()), 2), "n": len(xs)}
+
+
+def jitter(wire: np.ndarray, start: float, end: float) -> dict[str, float]:
+    t = wire[(wire[:, 0] >= start) & (wire[:, 0] <= end), 0]
+    gaps = np.diff(t)
+    dev = np.abs(gaps - 1.0 / RATE_HZ) * 1000.0
+    return {"rate_hz": round(float(len(gaps) / (t[-1] - t[0])), 2),
+            "jitter_p50_ms": round(float(np.percentile(dev, 50)), 3),
+            "jitter_p99_ms": round(float(np.percentile(dev, 99)), 3),
+            "jitter_max_ms": round(float(dev.max()), 3), "n": len(gaps)}  # fmt: skip
+
+
+def detector_floor(n: int = 90) -> dict[str, float]:
+    import cv2
+
+    from vision.detect import PadDetector
+
+    images = [
+        np.ascontiguousarray(cv2.imdecode(np.frombuffer(j, np.uint8), cv2.IMREAD_COLOR), np.uint8)
+        for j in _frames(n)
+    ]
+    det = PadDetector(camera=camera_640x480())
+    times = []
+    for img in images:
+        t0 = time.perf_counter()
+        det.update(img)
+        times.append(time.perf_counter() - t0)
+    return _pct(times)
+
+
+async def _link_only(
+    daemon_port: int, relay_port: int, seconds: float
+) -> tuple[float, dict[str, float]]:
+    """The baseline: the vehicle link alone (no daemon), streaming at 50 Hz."""
+    from control.signals import Setpoint
+    from gcs.vehicle import VehicleConfig, open_vehicle
+
+    sitl = await asyncio.create_subprocess_exec(
+        sys.executable, "-m", "gcs.cli", "sitl", "--no-video", "--no-realism",
+        "--mavlink", f"udpout:127.0.0.1:{relay_port}",
+        stdout=asyncio.subprocess.DEVNULL, stderr=asyncio.subprocess.DEVNULL, cwd=REPO,
+    )  # fmt: skip
+    try:
+        config = VehicleConfig(url=f"udpin:127.0.0.1:{daemon_port}", setpoint_rate_hz=RATE_HZ)
+        async with open_vehicle(config) as vehicle:
+            await vehicle.wait_connected(30.0)
+            await vehicle.take_off(1.5)
+            await vehicle.start_velocity_control()
+            start = time.monotonic()
+            c0 = _cpu_s()
+            while time.monotonic() - start < seconds:
+                vehicle.set_velocity(Setpoint(yaw_rate_rad_s=0.1))
+                await asyncio.sleep(1.0 / FPS)
+            cpu = {"cpu_s": _cpu_s() - c0, "wall_s": time.monotonic() - start}
+            await vehicle.land()
+    finally:
+        sitl.terminate()
+        await sitl.wait()
+    return start, cpu
+
+
+def run_one(video: bool, seconds: float, work: Path) -> dict[str, Any]:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        daemon_port = s.getsockname()[1]
+    ctx = mp.get_context("spawn")
+    ports, stop = ctx.Queue(), ctx.Event()
+    result_path = str(work / f"wire-{int(video)}.npy")
+    world = ctx.Process(target=world_main, args=(daemon_port, ports, stop, result_path))
+    world.start()
+    try:
+        http_port, relay_port = ports.get(timeout=60)
+        if video:
+            url = f"http://127.0.0.1:{http_port}/forward.mjpg"
+            rec, cpu, events = asyncio.run(_fly(url, daemon_port, relay_port, seconds, work / "v"))
+            assert rec.velocity_at is not None
+            start = rec.velocity_at
+        else:
+            start, cpu = asyncio.run(_link_only(daemon_port, relay_port, seconds))
+    finally:
+        stop.set()
+        world.join(10)
+    wire = np.load(result_path)
+    out: dict[str, Any] = {
+        "cpu_percent_of_one_core": round(100.0 * cpu["cpu_s"] / cpu["wall_s"], 1),
+        "stream": jitter(wire, start + 1.0, start + seconds),
+    }
+    if video:
+        out["latency"] = latencies(rec, wire, _origin(rec, events))
+    return out
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--seconds", type=float, default=30.0, help="velocity-control seconds measured")
+    p.add_argument("--json", action="store_true")
+    args = p.parse_args()
+    import tempfile
+
+    _use_bench_camera()
+    with tempfile.TemporaryDirectory(prefix="bench-daemon-") as tmp:
+        work = Path(tmp)
+        results = {
+            "detector_alone_ms": detector_floor(),
+            "link_alone": run_one(False, args.seconds, work),
+            "daemon_30fps_640x480": run_one(True, args.seconds, work),
+            "load_average": os.getloadavg(),
+        }
+    print(json.dumps(results, indent=None if args.json else 2))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,70 @@
+"""Shared helpers of the daemon's end-to-end tests: the policy, the CLI, the flight logs.
+
+Flights run at ``SPEED`` (simulated seconds per wall second): 2 keeps them reliable on a
+loaded 2-core machine (3 has starved the camera stream under load).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+os.environ.setdefault("MAVLINK20", "1")
+
+from pymavlink import mavutil
+
+__all__ = [
+    "REPO",
+    "SPEED",
+    "flight_dir",
+    "policy_args",
+    "read_jsonl",
+    "read_tlog",
+]
+
+REPO = Path(__file__).resolve().parents[2]
+SPEED = 2.0
+_SHIPPED = REPO / "control" / "policies" / "default.policy"
+
+
+def policy_args(tmp: Path) -> list[str]:
+    """``[]`` when the shipped default policy exists (what the user flies), else a quick
+    policy trained for the test (``--policy FILE``): the faults do not need a good one."""
+    if _SHIPPED.exists():
+        return []
+    out = tmp / "quick.policy"
+    if not out.exists():
+        subprocess.run(
+            [sys.executable, "-m", "gcs.cli", "train", "--episodes", "3", "--out", str(out)],
+            check=True, capture_output=True, timeout=120, cwd=REPO,
+        )  # fmt: skip
+    return ["--policy", str(out)]
+
+
+def flight_dir(log_root: Path) -> Path:
+    """The one flight folder under ``log_root``."""
+    flights = [p for p in log_root.iterdir() if p.is_dir()]
+    assert len(flights) == 1, flights
+    return flights[0]
+
+
+def read_jsonl(path: Path) -> list[dict[str, Any]]:
+    """Every line parses (the log was closed cleanly: no torn last line)."""
+    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+
+
+def read_tlog(path: Path) -> list[Any]:
+    """Every message of a ``.tlog``, read back with pymavlink as MAVExplorer would."""
+    conn = mavutil.mavlink_connection(str(path), dialect="ardupilotmega")
+    messages = []
+    try:
+        while (msg := conn.recv_match(blocking=False)) is not None:
+            if msg.get_type() != "BAD_DATA":
+                messages.append(msg)
+    finally:
+        conn.close()
+    return messages
