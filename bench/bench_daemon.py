@@ -276,11 +276,25 @@ def _pct(xs: list[float]) -> dict[str, float]:
     return {"p50": p50, "p99": p99, "max": round(float(a.max()), 2), "n": len(xs)}
 
 
+def keepalive(wire: np.ndarray) -> np.ndarray:
+    """The periodic stream's packets: a changed setpoint goes out at once (send-on-change),
+    so the first packet carrying a new value is an immediate send; the rest repeat it on the
+    50 Hz schedule."""
+    if len(wire) < 2:
+        return wire
+    same = (np.abs(np.diff(wire[:, 1:5], axis=0)) <= 1e-6).all(axis=1)
+    return np.concatenate([wire[:1], wire[1:][same]])
+
+
 def jitter(wire: np.ndarray, start: float, end: float) -> dict[str, float]:
-    t = wire[(wire[:, 0] >= start) & (wire[:, 0] <= end), 0]
+    """|interval - 20 ms| of the keep-alive stream (see ``keepalive``); ``rate_hz`` counts
+    every packet, immediate sends included."""
+    window = wire[(wire[:, 0] >= start) & (wire[:, 0] <= end)]
+    t_all, t = window[:, 0], keepalive(window)[:, 0]
     gaps = np.diff(t)
     dev = np.abs(gaps - 1.0 / RATE_HZ) * 1000.0
-    return {"rate_hz": round(float(len(gaps) / (t[-1] - t[0])), 2),
+    return {"rate_hz": round(float((len(t_all) - 1) / (t_all[-1] - t_all[0])), 2),
+            "keepalive_intervals": len(gaps),
             "jitter_p50_ms": round(float(np.percentile(dev, 50)), 3),
             "jitter_p99_ms": round(float(np.percentile(dev, 99)), 3),
             "jitter_max_ms": round(float(dev.max()), 3), "n": len(gaps)}  # fmt: skip
