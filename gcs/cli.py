@@ -11,7 +11,18 @@ import sys
 from collections.abc import Sequence
 from typing import NoReturn
 
-from gcs.commands import autonomy_train, config, fly, gridworld, report, run, sitl, vision
+from gcs.commands import (
+    autonomy_compare,
+    autonomy_evaluate,
+    autonomy_train,
+    config,
+    fly,
+    gridworld,
+    report,
+    run,
+    sitl,
+    vision,
+)
 from gcs.errors import UsageError
 
 __all__ = ["build_parser", "main"]
@@ -36,6 +47,8 @@ def build_parser() -> argparse.ArgumentParser:
     sitl.register(sub)
     vision.register(sub)
     autonomy_train.register(sub)
+    autonomy_evaluate.register(sub)
+    autonomy_compare.register(sub)
     config.register(sub)
     report.register(sub)
     run.register(sub)

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import shlex
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -17,11 +19,18 @@ from typing import Any
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
+from control.drone_policy import DronePolicy
 from control.policy_file import PolicyFileError
 from gcs.commands.gridworld import positive_int
 from gcs.errors import UsageError
 from gcs.plots.autonomy import plot_learning_curve
-from sim.closedloop.training import EpisodeStats, TrainingConfig, train
+from sim.closedloop.training import (
+    EpisodeStats,
+    TrainingConfig,
+    baseline_stats,
+    hand_policy,
+    train,
+)
 
 __all__ = ["register"]
 
@@ -39,9 +48,25 @@ def register(sub: Any) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--transitions", type=positive_int, default=50, help="per episode, at most")
     p.add_argument("--perception", choices=("truth", "rendered"), default="truth")
+    p.add_argument(
+        "--baseline-seeds",
+        type=_non_negative_int,
+        default=30,
+        help="episodes each for the random and hand-written baselines on the curve (0: none)",
+    )
     p.add_argument("--out", default="helipad.policy", help="policy file to write (atomically)")
     p.add_argument("--json", action="store_true", help="print the training record as JSON")
     p.set_defaults(handler=_train)
+
+
+def _non_negative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 0, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 0, got {value}")
+    return value
 
 
 def _train(args: argparse.Namespace) -> int:
@@ -51,11 +76,20 @@ def _train(args: argparse.Namespace) -> int:
     if out.is_dir():
         raise UsageError(f"--out {out} is a folder; give a policy file name")
     config = TrainingConfig(
-        episodes=args.episodes, grid=args.grid, actions=args.actions, seed=args.seed,
-        transitions=args.transitions, perception=args.perception,
-    )  # fmt: skip
-    columns = (TextColumn("episodes"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-               TextColumn("{task.fields[status]}"))  # fmt: skip
+        episodes=args.episodes,
+        grid=args.grid,
+        actions=args.actions,
+        seed=args.seed,
+        transitions=args.transitions,
+        perception=args.perception,
+    )
+    columns = (
+        TextColumn("episodes"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        TextColumn("{task.fields[status]}"),
+    )
     bar = Progress(*columns, console=Console(stderr=True), disable=args.json)
     task = bar.add_task("train", total=config.episodes, status="")
     start = time.perf_counter()
@@ -66,21 +100,40 @@ def _train(args: argparse.Namespace) -> int:
     with bar:
         result = train(config, advance)
     wall_s = time.perf_counter() - start
-    record = result.record(config) | {"wall_s": round(wall_s, 1)}
+    record = result.record(config) | {
+        "wall_s": round(wall_s, 1),
+        "command": "helipad " + " ".join(shlex.quote(a) for a in sys.argv[1:]),
+    }
+    baselines: dict[str, dict[str, float]] = {}
+    if args.baseline_seeds > 0:
+        seeds = range(900_000, 900_000 + args.baseline_seeds)
+        fresh = DronePolicy(config.policy_config())
+        baselines = {
+            "random": baseline_stats(config, fresh, seeds, explore=True),
+            "hand-written": baseline_stats(config, hand_policy(config), seeds),
+            "trained (greedy)": baseline_stats(config, result.policy, seeds),
+        }
+        record["evaluation"] = {"seeds": f"{seeds.start}..{seeds.stop - 1}", **baselines}
     try:
         result.policy.save(out, record)
     except PolicyFileError as exc:
         raise UsageError(str(exc)) from exc
     curve = result.curve
     plot = out.with_name(out.name + ".curve.png")
-    plot_learning_curve([e.scalar_return for e in curve], [e.reached for e in curve],
-                        [e.lost for e in curve], plot,
-                        f"GPFMORL {config.grid}x{config.grid}, {config.actions} actions, "
-                        f"seed {config.seed}")  # fmt: skip
+    plot_learning_curve(
+        [e.scalar_return for e in curve],
+        [e.reached for e in curve],
+        [e.lost for e in curve],
+        plot,
+        f"GPFMORL {config.grid}x{config.grid}, {config.actions} actions, seed {config.seed}",
+        baselines,
+    )
     record |= {"policy": str(out), "plot": str(plot)}
     if args.json:
         print(json.dumps(record, indent=1))
     else:
-        print(f"policy {out} ({config.episodes} episodes, {result.simulated_s:.0f} s simulated "
-              f"in {wall_s:.1f} s); learning curve {plot}")  # fmt: skip
+        print(
+            f"policy {out} ({config.episodes} episodes, {result.simulated_s:.0f} s simulated "
+            f"in {wall_s:.1f} s); learning curve {plot}"
+        )
     return 0

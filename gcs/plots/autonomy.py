@@ -6,7 +6,7 @@ touches no global state and needs no display.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -32,9 +32,15 @@ def _smooth(values: np.ndarray, window: int) -> np.ndarray:
 
 
 def plot_learning_curve(
-    returns: Sequence[float], reached: Sequence[int], lost: Sequence[int], path: Path, title: str
+    returns: Sequence[float],
+    reached: Sequence[int],
+    lost: Sequence[int],
+    path: Path,
+    title: str,
+    baselines: dict[str, dict[str, float]] | None = None,
 ) -> Path:
-    """Scalarised return per episode (raw and a moving mean) and the goal entries / losses."""
+    """Scalarised return per episode (raw and a moving mean) and the goal entries / losses;
+    ``baselines`` (name -> {"return", "reached", "lost"}) are drawn as dashed levels."""
     fig = Figure(figsize=(8.0, 5.0))
     ax1, ax2 = fig.subplots(2, 1, sharex=True)
     r = np.asarray(returns, dtype=np.float64)
@@ -43,6 +49,12 @@ def plot_learning_curve(
     ax1.plot(episodes, r, color="0.75", lw=0.8, label="per episode")
     sm = _smooth(r, window)
     ax1.plot(episodes[window - 1 :][: len(sm)], sm, color="C0", lw=1.8, label=f"mean of {window}")
+    styles = ("--", ":", "-.")
+    for k, (name, level) in enumerate((baselines or {}).items()):
+        ls = styles[k % len(styles)]
+        ax1.axhline(level["return"], color="k", ls=ls, lw=1.0, label=name)
+        ax2.axhline(level["reached"], color="C2", ls=ls, lw=0.9)
+        ax2.axhline(level["lost"], color="C3", ls=ls, lw=0.9)
     ax1.set_ylabel("scalarised return")
     ax1.legend(loc="lower right")
     ax1.set_title(title)
@@ -57,7 +69,7 @@ def plot_learning_curve(
 
 
 def plot_deviation_graph(
-    lines: dict[str, Sequence[int]], path: Path, title: str, max_transitions: int | None = None
+    lines: Mapping[str, Sequence[int]], path: Path, title: str, max_transitions: int | None = None
 ) -> Path:
     """Deviation (0 goal … 3 lost) against transition number, one step line per series."""
     fig = Figure(figsize=(9.0, 3.8))

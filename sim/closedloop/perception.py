@@ -12,6 +12,11 @@ of a marker's border in view), so they count as "no detection" without running t
 ``ScenarioConfig.detect_out_of_view`` is set (the detector's whole-frame fallbacks cost
 25-40 ms on an empty forward frame, and they would only ever find false positives); such
 a frame also resets that camera's track, so the pad's return is found by a fresh search.
+
+``ScenarioConfig.cold_search_every = k`` runs that fresh (full-frame) search on every k-th
+frame only while the pad is not tracked (the detector's own track lasts
+``max_lost_frames`` frames; within it the ROI search runs on every frame): the cost of a
+frame that finds nothing is the full search (17-40 ms), of a tracked one 1.4-2.2 ms.
 """
 
 from __future__ import annotations
@@ -119,28 +124,47 @@ class CameraRig:
             name: PadDetector(self.world.layout, cam.model) for name, cam in self.cameras.items()
         }
         self._last: CameraName | None = None
+        self._misses = 0  # consecutive frames without a detection (on the current camera)
         self.detector_runs = 0
+        self.skipped_searches = 0
+
+    def _due(self, camera: CameraName) -> bool:
+        """Whether to run the detector: always while it may still track, else every k-th."""
+        every = self.config.cold_search_every
+        if every <= 1 or self._misses <= self.detectors[camera].config.max_lost_frames:
+            return True
+        return (self._misses - self.detectors[camera].config.max_lost_frames) % every == 0
 
     def look(
         self, camera: CameraName, state: VehicleState, rng: np.random.Generator
-    ) -> tuple[Observation | None, Sight, Frame]:
-        """Render ``camera`` at the vehicle's state and detect the pad in the frame."""
+    ) -> tuple[Observation | None, Sight, Frame | None]:
+        """Render ``camera`` at the vehicle's state and detect the pad in the frame.
+
+        The frame is rendered only when the detector will run on it (the ground truth says
+        whether a fiducial is decodable first); otherwise it is None and so is the
+        observation, exactly as a rendered frame the detector skipped.
+        """
         if camera is not self._last and self._last is not None:
             self.detectors[self._last].reset()
+            self._misses = self.detectors[camera].config.max_lost_frames  # a cold camera
         self._last = camera
         cam = self.cameras[camera]
-        frame = render(cam, state, self.world, state.time_s, rng)
         w, h = cam.model.width_px, cam.model.height_px
-        truth = frame.truth
+        truth = ground_truth(cam.model, camera_view(cam, state), self.world)
         visible = _visible(truth, w, h)
         run = visible or self.config.detect_out_of_view
-        detection = self.detectors[camera].update(frame.image) if run else None
+        due = run and self._due(camera)
+        frame = render(cam, state, self.world, state.time_s, rng) if due else None
+        detection = self.detectors[camera].update(frame.image) if frame is not None else None
         if not run:
             self.detectors[camera].reset()  # nothing decodable in view: the track is gone
-        self.detector_runs += int(run)
-        obs = None if detection is None else observation_of(detection, camera, frame.time_s)
-        sight = Sight(camera, frame.time_s, truth.pad_in_view, visible,
-                      pad_offset_of(truth, w, h), detection is not None, run)  # fmt: skip
+        self._misses = 0 if detection is not None else self._misses + 1
+        self.detector_runs += int(due)
+        self.skipped_searches += int(run and not due)
+        stamp = state.time_s if frame is None else frame.time_s
+        obs = None if detection is None else observation_of(detection, camera, stamp)
+        sight = Sight(camera, stamp, truth.pad_in_view, visible,
+                      pad_offset_of(truth, w, h), detection is not None, due)  # fmt: skip
         return obs, sight, frame
 
 

@@ -69,6 +69,10 @@ class ScenarioConfig:
     max_flight_s: float = 120.0
     geofence_radius_m: float = 15.0  # a breach ends the flight (measured from the box)
     detect_out_of_view: bool = False  # run the detector even on frames the pad is not in
+    # While the pad is not tracked (no detection for longer than the detector's track
+    # keeps), the detector's full-frame search runs on every k-th frame only (1 = every
+    # frame). The tracking ROI search runs on every frame.
+    cold_search_every: int = 1
 
     def __post_init__(self) -> None:
         lo, hi = self.start_distance_m
@@ -80,6 +84,10 @@ class ScenarioConfig:
         _non_negative(self, "start_height_m", "wind_speed_m_s", "gust_sigma_m_s")
         _positive(self, "gust_correlation_s", "camera_rate_hz", "max_flight_s")
         _positive(self, "geofence_radius_m")
+        if not (isinstance(self.cold_search_every, int) and self.cold_search_every >= 1):
+            raise ScenarioError(
+                f"cold_search_every must be a whole number >= 1, got {self.cold_search_every!r}"
+            )
         if not self.physics_rate_hz >= self.camera_rate_hz:
             raise ScenarioError(
                 f"physics_rate_hz ({self.physics_rate_hz}) must be at least camera_rate_hz "

@@ -19,7 +19,9 @@ and detector.
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
@@ -41,6 +43,7 @@ from control.signals import (
     Telemetry,
 )
 from sim.closedloop.episode import EpisodeOptions, EpisodeResult, run_episode
+from sim.closedloop.modes import MarkerMemory
 from sim.closedloop.scenario import DEFAULT_SCENARIO, ScenarioConfig
 
 __all__ = [
@@ -49,6 +52,8 @@ __all__ = [
     "PolicyHover",
     "TrainingConfig",
     "TrainingResult",
+    "baseline_stats",
+    "hand_policy",
     "hover_options",
     "train",
 ]
@@ -71,7 +76,7 @@ class TrainingConfig:
     ``critic_init`` 0.
     """
 
-    episodes: int = 300
+    episodes: int = 800
     grid: int = 5
     actions: int = 4
     seed: int = 0
@@ -82,10 +87,14 @@ class TrainingConfig:
     min_hold_s: float = 0.5
     perception: str = "truth"
     exploration: str = "sample"
-    actor_rate: float = 0.05
-    critic_rate: float = 0.1
+    actor_rate: float = 0.2
+    critic_rate: float = 0.2
     critic_init: float = 0.0
     gamma: float = 0.95
+    # Reward offset of the "never get lost" objective: + this per decision that ends with
+    # the pad still in view (shaping: the value then grows with the time the pad is kept).
+    survival_reward: float = 0.3
+    n_step: int = 3  # decisions per update (n-step TD: an action's delayed effect counts)
     scenario: ScenarioConfig = field(default_factory=lambda: HOVER_SCENARIO)
 
     def __post_init__(self) -> None:
@@ -105,13 +114,20 @@ class TrainingConfig:
             raise ValueError(
                 f"min_hold_s must be in [0, max_hold_s={self.max_hold_s}], got {self.min_hold_s}"
             )
+        if not (math.isfinite(self.survival_reward) and self.survival_reward >= 0.0):
+            raise ValueError(f"survival_reward must be >= 0, got {self.survival_reward}")
+        if not (isinstance(self.n_step, int) and 1 <= self.n_step <= 20):
+            raise ValueError(f"n_step must be a whole number in 1..20, got {self.n_step!r}")
         self.learner()  # validates exploration, rates, gamma, critic_init
 
     def learner(self) -> GpfmorlConfig:
         return GpfmorlConfig(
-            gamma=self.gamma, actor_rate=self.actor_rate, critic_rate=self.critic_rate,
-            exploration=self.exploration, critic_init=self.critic_init,  # type: ignore[arg-type]
-        )  # fmt: skip
+            gamma=self.gamma,
+            actor_rate=self.actor_rate,
+            critic_rate=self.critic_rate,
+            exploration=self.exploration,  # type: ignore[arg-type]
+            critic_init=self.critic_init,
+        )
 
     def policy_config(self) -> DronePolicyConfig:
         return DronePolicyConfig(
@@ -129,16 +145,27 @@ class PolicyHover:
     potential field (autonomous mode), as the autonomy does in flight.
     """
 
-    def __init__(self, policy: DronePolicy, rng: np.random.Generator | None, *,
-                 learn: bool, speed_m_s: float = 0.3, altitude_m: float = 1.2,
-                 max_hold_s: float = 1.0, min_hold_s: float = 0.0,
-                 explore: bool | None = None,
-                 safety: FieldConfig | None = None) -> None:  # fmt: skip
+    def __init__(
+        self,
+        policy: DronePolicy,
+        rng: np.random.Generator | None,
+        *,
+        learn: bool,
+        speed_m_s: float = 0.3,
+        altitude_m: float = 1.2,
+        max_hold_s: float = 1.0,
+        min_hold_s: float = 0.0,
+        explore: bool | None = None,
+        safety: FieldConfig | None = None,
+        survival_reward: float = 0.0,
+        n_step: int = 1,
+        lost_grace_s: float = 0.0,
+    ) -> None:
         self.policy, self.rng, self.learning = policy, rng, learn
         self.explore = learn if explore is None else explore
         self.speed_m_s, self.altitude_m = speed_m_s, altitude_m
         self.max_hold_s, self.min_hold_s = max_hold_s, min_hold_s
-        self.safety = safety
+        self.safety, self.survival_reward = safety, survival_reward
         self.grid = policy.config.grid
         self._state: tuple[float, float] | None = None
         self._cell: int | None = None
@@ -146,6 +173,9 @@ class PolicyHover:
         self._action: int | None = None
         self._since_s = -math.inf
         self._pending = np.zeros(3)
+        self.n_step = n_step
+        self.memory = MarkerMemory(lost_grace_s)
+        self._window: deque[tuple[tuple[float, float] | None, int, np.ndarray]] = deque()
         self._changed = False
         self.returns = 0.0
         self.decisions = 0
@@ -156,14 +186,14 @@ class PolicyHover:
         self.rng = rng
         return self
 
-    def step(self, observation: Observation | None, telemetry: Telemetry,
-             pilot: PilotInput | None, now_s: float) -> Decision:  # fmt: skip
-        obs = (
-            observation
-            if observation is not None and observation.camera is CameraName.DOWN
-            else None
-        )
-        state = None if obs is None else (obs.u, obs.v)
+    def step(
+        self,
+        observation: Observation | None,
+        telemetry: Telemetry,
+        pilot: PilotInput | None,
+        now_s: float,
+    ) -> Decision:
+        state = self.memory.marker(observation, now_s)
         cell = None if state is None else cell_of(self.grid, *state)
         zone = zone_of(self.grid, CameraName.DOWN, cell)
         if self._action is not None and cell != self._cell:
@@ -179,11 +209,12 @@ class PolicyHover:
     def _decide(self, state: tuple[float, float] | None, zone: Zone, now_s: float) -> None:
         lost = zone == Zone.LOST
         if self._action is not None:
-            rewards = (float(self._pending[0]), float(self._pending[1]), float(self._pending[2]))
             self.returns += float(np.dot(self.policy.weights, self._pending))
+            alive = 0.0 if lost else self.survival_reward
+            r = self._pending + np.array([0.0, 0.0, alive])
+            self._window.append((self._state, self._action, r))
             if self.learning:
-                delta = self.policy.learn(self._state, self._action, rewards, state, terminal=lost)
-                self.td_errors.append(delta)
+                self._learn(state, lost)
         self._pending[:] = 0.0
         self._changed = False
         self._state, self._since_s = state, now_s
@@ -191,8 +222,22 @@ class PolicyHover:
         self._action = None if lost else self.policy.act(state, rng)
         self.decisions += 1
 
-    def _decision(self, telemetry: Telemetry, state: tuple[float, float] | None,
-                  cell: int | None, zone: Zone) -> Decision:  # fmt: skip
+    def _learn(self, state: tuple[float, float] | None, lost: bool) -> None:
+        """n-step updates: the oldest decision of the window learns from the rewards of all
+        decisions since (discounted) and the state now; a loss flushes the whole window."""
+        gamma = self.policy.config.learner.gamma
+        while self._window and (lost or len(self._window) >= self.n_step):
+            s0, a0, _ = self._window[0]
+            total = np.zeros(3)
+            for k, (_, _, rk) in enumerate(self._window):
+                total += gamma**k * rk
+            rewards = (float(total[0]), float(total[1]), float(total[2]))
+            self.td_errors.append(self.policy.learn(s0, a0, rewards, state, terminal=lost))
+            self._window.popleft()
+
+    def _decision(
+        self, telemetry: Telemetry, state: tuple[float, float] | None, cell: int | None, zone: Zone
+    ) -> Decision:
         climb = (
             telemetry.altitude_m - self.altitude_m if math.isfinite(telemetry.altitude_m) else 0.0
         )
@@ -204,21 +249,38 @@ class PolicyHover:
             fwd, right = self.policy.direction(self._action)
             move = Move(fwd * self.speed_m_s, right * self.speed_m_s, 0.0)
             if self.safety is not None:
-                verdict = shape(self.safety, CameraName.DOWN, Mode.AUTONOMOUS, move, state,
-                                self.grid.goal_uv(CameraName.DOWN))  # fmt: skip
+                verdict = shape(
+                    self.safety,
+                    CameraName.DOWN,
+                    Mode.AUTONOMOUS,
+                    move,
+                    state,
+                    self.grid.goal_uv(CameraName.DOWN),
+                )
                 move, reasons = verdict.move, verdict.reasons
             sp = Setpoint(move.forward_m_s, move.right_m_s, down)
             phase = Phase.ALIGN
-        return Decision(sp, phase, Mode.AUTONOMOUS, Authority.AUTONOMY, CameraName.DOWN,
-                        cell=cell, deviation=int(zone), reasons=reasons)  # fmt: skip
+        return Decision(
+            sp,
+            phase,
+            Mode.AUTONOMOUS,
+            Authority.AUTONOMY,
+            CameraName.DOWN,
+            cell=cell,
+            deviation=int(zone),
+            reasons=reasons,
+        )
 
 
 def hover_options(config: TrainingConfig, perception: str | None = None) -> EpisodeOptions:
     return EpisodeOptions(
-        config.scenario, max_transitions=config.transitions, start_camera=CameraName.DOWN,
-        start_armed=True, perception=perception or config.perception,
+        config.scenario,
+        max_transitions=config.transitions,
+        start_camera=CameraName.DOWN,
+        start_armed=True,
+        perception=perception or config.perception,
         stop_phases=frozenset({Phase.LOST}),
-    )  # fmt: skip
+    )
 
 
 @dataclass(frozen=True)
@@ -243,20 +305,32 @@ class TrainingResult:
         last = self.curve[-min(len(self.curve), 50) :]
         return {
             "trainer": "sim.closedloop.training.train",
-            "episodes": config.episodes, "seed": config.seed, "grid": config.grid,
-            "actions": config.actions, "transitions_per_episode": config.transitions,
-            "speed_m_s": config.speed_m_s, "altitude_m": config.altitude_m,
-            "max_hold_s": config.max_hold_s, "perception": config.perception,
+            "episodes": config.episodes,
+            "seed": config.seed,
+            "grid": config.grid,
+            "actions": config.actions,
+            "transitions_per_episode": config.transitions,
+            "speed_m_s": config.speed_m_s,
+            "altitude_m": config.altitude_m,
+            "max_hold_s": config.max_hold_s,
+            "min_hold_s": config.min_hold_s,
+            "n_step": config.n_step,
+            "survival_reward": config.survival_reward,
+            "learner": dataclasses.asdict(config.learner()),
+            "perception": config.perception,
             "scenario": "HOVER_SCENARIO (default wind 1 m/s + gusts 0.4 m/s, 2 s; start "
-                        "0-0.45 m from the pad at 1.2 m)",
+            "0-0.45 m from the pad at 1.2 m)",
             "simulated_s": round(self.simulated_s, 1),
             "last_50_mean_return": float(np.mean([e.scalar_return for e in last])),
             "last_50_mean_lost": float(np.mean([e.lost for e in last])),
-        }  # fmt: skip
+        }
 
 
-def train(config: TrainingConfig, progress: Callable[[EpisodeStats], None] | None = None,
-          policy: DronePolicy | None = None) -> TrainingResult:  # fmt: skip
+def train(
+    config: TrainingConfig,
+    progress: Callable[[EpisodeStats], None] | None = None,
+    policy: DronePolicy | None = None,
+) -> TrainingResult:
     """Train a policy over ``config.episodes`` seeded episodes (episode i flies seed
     ``config.seed * 100_000 + i``); ``progress`` is called after every episode."""
     pol = policy if policy is not None else DronePolicy(config.policy_config())
@@ -264,9 +338,17 @@ def train(config: TrainingConfig, progress: Callable[[EpisodeStats], None] | Non
     curve: list[EpisodeStats] = []
     simulated = 0.0
     for i in range(config.episodes):
-        flier = PolicyHover(pol, None, learn=True, speed_m_s=config.speed_m_s,
-                            altitude_m=config.altitude_m, max_hold_s=config.max_hold_s,
-                            min_hold_s=config.min_hold_s)  # fmt: skip
+        flier = PolicyHover(
+            pol,
+            None,
+            learn=True,
+            speed_m_s=config.speed_m_s,
+            altitude_m=config.altitude_m,
+            max_hold_s=config.max_hold_s,
+            min_hold_s=config.min_hold_s,
+            survival_reward=config.survival_reward,
+            n_step=config.n_step,
+        )
         result = run_episode(config.seed * 100_000 + i, flier.bind, options)
         stats = _stats(i, result, flier)
         simulated += result.duration_s
@@ -276,7 +358,57 @@ def train(config: TrainingConfig, progress: Callable[[EpisodeStats], None] | Non
     return TrainingResult(pol, tuple(curve), simulated)
 
 
+def hand_policy(config: TrainingConfig) -> DronePolicy:
+    """The hand-written baseline: in every cell, the action that points most at the pad."""
+    pol = DronePolicy(config.policy_config())
+    n = config.grid
+    for row in range(n):
+        for col in range(n):
+            u, v = -1.0 + (col + 0.5) * 2.0 / n, -1.0 + (row + 0.5) * 2.0 / n
+            # the pad right of centre: fly right; above it (v < 0): fly forward
+            scores = [f * -v + r * u for f, r in pol.directions]
+            pol.w[row * n + col, int(np.argmax(scores))] = 5.0
+    return pol
+
+
+def baseline_stats(
+    config: TrainingConfig, policy: DronePolicy, seeds: range, explore: bool = False
+) -> dict[str, float]:
+    """Mean task return (without the survival offset), goal entries and losses per episode
+    of ``policy`` (greedy, or with its exploration: a fresh policy explores uniformly)."""
+    options = hover_options(config)
+    rows = []
+    for seed in seeds:
+        flier = PolicyHover(
+            policy,
+            None,
+            learn=False,
+            explore=explore,
+            speed_m_s=config.speed_m_s,
+            altitude_m=config.altitude_m,
+            max_hold_s=config.max_hold_s,
+            min_hold_s=config.min_hold_s,
+        )
+        result = run_episode(seed, flier.bind, options)
+        rows.append(
+            (
+                flier.returns,
+                result.transitions.reached,
+                result.transitions.lost,
+                result.transitions.count,
+            )
+        )
+    mean = np.mean(np.array(rows, dtype=np.float64), axis=0)
+    return {
+        "return": float(mean[0]),
+        "reached": float(mean[1]),
+        "lost": float(mean[2]),
+        "transitions": float(mean[3]),
+    }
+
+
 def _stats(i: int, result: EpisodeResult, flier: PolicyHover) -> EpisodeStats:
     t = result.transitions
-    return EpisodeStats(i, flier.returns, t.count, t.reached, t.lost, t.first_reach,
-                        result.duration_s)  # fmt: skip
+    return EpisodeStats(
+        i, flier.returns, t.count, t.reached, t.lost, t.first_reach, result.duration_s
+    )

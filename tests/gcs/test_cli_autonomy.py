@@ -1,5 +1,4 @@
-"""``helipad train`` through a real subprocess (until gcs/cli.py registers it, through a
-one-line entry that builds the same one-line-error parser)."""
+"""``helipad train``, ``evaluate`` and ``compare-modes`` through the real CLI in a subprocess."""
 
 from __future__ import annotations
 
@@ -8,24 +7,18 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from control.drone_policy import DronePolicy
-
-ENTRY = (
-    "import sys; from gcs.cli import _Parser; from gcs.commands import autonomy_train;"
-    "from gcs.errors import UsageError;"
-    "p = _Parser(prog='helipad'); s = p.add_subparsers(dest='command', parser_class=_Parser);"
-    "autonomy_train.register(s); a = p.parse_args(sys.argv[1:]);"
-    "\ntry: sys.exit(a.handler(a))"
-    "\nexcept UsageError as e: print(f'helipad: error: {e}', file=sys.stderr); sys.exit(2)"
-)
+from control.policies import default_policy_path
 
 
-def _helipad(*args: str) -> subprocess.CompletedProcess[str]:
+def _helipad(*args: str, timeout: float = 300) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
-        [sys.executable, "-c", ENTRY, *args],
+        [sys.executable, "-m", "gcs.cli", *args],
         capture_output=True,
         text=True,
-        timeout=300,
+        timeout=timeout,
         check=False,
     )
 
@@ -42,6 +35,8 @@ def test_train_writes_a_policy_that_records_its_training_and_a_curve(tmp_path: P
         "8",
         "--seed",
         "3",
+        "--baseline-seeds",
+        "1",
         "--out",
         str(out),
         "--json",
@@ -50,17 +45,81 @@ def test_train_writes_a_policy_that_records_its_training_and_a_curve(tmp_path: P
     record = json.loads(run.stdout)
     assert record["episodes"] == 4 and record["grid"] == 10 and record["actions"] == 8
     policy, meta = DronePolicy.load(out, grid=10, actions=8)
-    assert meta["training"]["seed"] == 3 and meta["training"]["episodes"] == 4
+    training = meta["training"]
+    assert isinstance(training, dict)
+    assert training["seed"] == 3 and training["episodes"] == 4
+    assert "--episodes 4" in training["command"] and training["learner"]["exploration"] == "sample"
+    assert set(training["evaluation"]) >= {"random", "hand-written", "trained (greedy)"}
     assert policy.w.shape == (101, 8)
     assert Path(record["plot"]).stat().st_size > 1000
 
 
-def test_bad_input_is_one_line_and_exit_2(tmp_path: Path) -> None:
-    for args in (
-        ["train", "--out", str(tmp_path / "missing" / "p.policy")],
+def test_the_shipped_default_policy_loads_and_records_how_it_was_trained() -> None:
+    policy, meta = DronePolicy.load(default_policy_path(), grid=5, actions=4)
+    training = meta["training"]
+    assert isinstance(training, dict)
+    assert training["episodes"] >= 500 and "seed" in training and "learner" in training
+    assert str(training["command"]).startswith("helipad train")
+    evaluation = training["evaluation"]
+    # the trained policy is at least as good as the hand-written one, far above random
+    assert evaluation["trained (greedy)"]["lost"] <= evaluation["hand-written"]["lost"] + 0.05
+    assert evaluation["trained (greedy)"]["reached"] > 3 * evaluation["random"]["reached"]
+    assert policy.w.shape == (26, 4)
+
+
+def test_evaluate_two_seeds_json_and_plots(tmp_path: Path) -> None:
+    out = tmp_path / "eval"
+    run = _helipad("evaluate", "--seeds", "2", "--json", "--out", str(out))
+    assert run.returncode == 0, run.stderr
+    s = json.loads(run.stdout)
+    for key in (
+        "landed_fraction",
+        "touchdown_error_median_m",
+        "touchdown_error_p95_m",
+        "time_to_land_median_s",
+        "lost_mean",
+        "geofence_breaches",
+    ):
+        assert key in s, key
+    assert s["flights"] == 2 and s["geofence_breaches"] == 0
+    assert s["landed_fraction"] >= 0.5  # seeds 0 and 1 land on the pad (measured: both)
+    assert s["touchdown_error_median_m"] is not None and s["touchdown_error_median_m"] < 0.25
+    assert abs(sum(s["zone_share"].values()) - 1.0) < 1e-9
+    assert json.loads((out / "summary.json").read_text())["flights"] == 2
+    assert (out / "trajectories.png").stat().st_size > 1000
+    assert len(list((out / "deviation").glob("seed_*.png"))) == 2
+
+
+def test_compare_modes_small(tmp_path: Path) -> None:
+    out = tmp_path / "cmp"
+    run = _helipad(
+        "compare-modes", "--seeds", "1", "--transitions", "8", "--json", "--out", str(out)
+    )
+    assert run.returncode == 0, run.stderr
+    s = json.loads(run.stdout)
+    assert set(s["modes"]) == {"teleoperation", "assistive", "gpfmorl"}
+    for mode in s["modes"].values():
+        for key in ("first_reach_median", "reached_median", "lost_median", "flat_ridges_median"):
+            assert key in mode
+        assert mode["flights"] == 1 and mode["transitions_median"] <= 8
+    assert (out / "deviation.png").stat().st_size > 1000
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["train", "--out", "/nonexistent-folder/p.policy"],
         ["train", "--episodes", "0"],
         ["train", "--grid", "7"],
-    ):
-        run = _helipad(*args)
-        assert run.returncode == 2, (args, run.stderr)
-        assert len(run.stderr.strip().splitlines()) == 1 and "error" in run.stderr
+        ["evaluate", "--seeds", "0"],
+        ["evaluate", "--wind", "fast"],
+        ["evaluate", "--wind", "1,2,3"],
+        ["evaluate", "--policy", "/nonexistent.policy"],
+        ["compare-modes", "--transitions", "-3"],
+        ["compare-modes", "--policy", "/etc/hostname"],
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(args: list[str]) -> None:
+    run = _helipad(*args, timeout=60)
+    assert run.returncode == 2, (args, run.stderr)
+    assert len(run.stderr.strip().splitlines()) == 1 and "error" in run.stderr

@@ -180,7 +180,7 @@ def test_the_rig_translates_a_real_detection_into_an_observation() -> None:
         north_m=0.15, east_m=-0.1, yaw_rad=0.4, height_above_surface_m=1.2, rng=rng
     )
     obs, sight, frame = rig.look(CameraName.DOWN, state, rng)
-    assert obs is not None and sight.detected and sight.pad_in_view
+    assert obs is not None and sight.detected and sight.pad_in_view and frame is not None
     assert obs.camera is CameraName.DOWN and obs.stamp_s == frame.time_s
     assert sight.true_offset is not None
     assert obs.u == pytest.approx(sight.true_offset[0], abs=0.02)

@@ -1,0 +1,110 @@
+"""Closed-loop simulation speed: simulated seconds per CPU second, one process.
+
+Run: ``.venv/bin/python bench/bench_closed_loop.py [--seeds N] [--cold-every K]``
+
+Flies default-scenario landings (take-off to touchdown, the real ``Autonomy`` with the
+shipped policy, one camera at 30 Hz, 200 Hz physics) three ways in the same run:
+
+1. **physics only**: the vehicle model and the autopilot shell under the same flights'
+   recorded setpoints (no perception, no autonomy) — the baseline;
+2. **truth perception**: the pad's true image position instead of render + detect;
+3. **rendered**: the renderer and the real detector (``cold_search_every`` K: while the
+   pad is not tracked the full-frame search runs on every K-th frame only).
+
+CPU time (``time.process_time``) is used so other load on the shared machine matters
+less; the ratios between the rows are the robust numbers. Goal: rendered >= 20x.
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import shlex
+import sys
+import time
+from dataclasses import replace
+
+import numpy as np
+
+from control.autonomy import Autonomy, AutonomyConfig
+from control.drone_policy import DronePolicy
+from control.policies import default_policy_path
+from sim.closedloop.episode import EpisodeOptions, EpisodeResult, episode_rngs, run_episode
+from sim.closedloop.flights import StartedAutonomy
+from sim.closedloop.scenario import DEFAULT_SCENARIO, ScenarioConfig, draw_flight
+from sim.closedloop.shell import AutopilotShell
+from sim.vehicle import VehicleModel, VelocityBody
+
+GOAL = 20.0
+
+
+def _fly(seed: int, scenario: ScenarioConfig, perception: str) -> tuple[EpisodeResult, float]:
+    policy, _ = DronePolicy.load(default_policy_path())
+
+    def factory(rng: np.random.Generator) -> StartedAutonomy:
+        return StartedAutonomy(Autonomy(AutonomyConfig(), policy=policy))
+
+    c0 = time.process_time()
+    result = run_episode(seed, factory, EpisodeOptions(scenario, perception=perception))
+    return result, time.process_time() - c0
+
+
+def _physics(result: EpisodeResult, scenario: ScenarioConfig) -> float:
+    """CPU seconds to re-fly the flight's physics under its recorded setpoints."""
+    setup = draw_flight(scenario, result.seed)
+    model = VehicleModel(setup.vehicle)
+    rng = episode_rngs(result.seed).wind
+    state = model.initial_state(
+        north_m=setup.start_north_m, east_m=setup.start_east_m, yaw_rad=setup.start_yaw_rad, rng=rng
+    )
+    shell = AutopilotShell(model)
+    steps = scenario.physics_rate_hz / scenario.camera_rate_hz
+    c0 = time.process_time()
+    for tick, sp in enumerate(result.log.setpoint, start=1):
+        command = VelocityBody(float(sp[0]), float(sp[1]), float(sp[2]), float(sp[3]))
+        state = model.advance(state, command, round(tick * steps) - state.step_index, rng)
+        shell.after_step(state)
+    return time.process_time() - c0
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, default=4)
+    ap.add_argument("--cold-every", type=int, default=3)
+    args = ap.parse_args()
+    scenario = replace(DEFAULT_SCENARIO, cold_search_every=args.cold_every)
+    rows: dict[str, list[tuple[float, float]]] = {
+        "physics only": [],
+        "truth perception": [],
+        "rendered": [],
+    }  # (simulated s, CPU s) per flight
+    for seed in range(args.seeds):
+        rendered, cpu_rendered = _fly(seed, scenario, "rendered")
+        truth, cpu_truth = _fly(seed, scenario, "truth")
+        rows["rendered"].append((rendered.duration_s, cpu_rendered))
+        rows["truth perception"].append((truth.duration_s, cpu_truth))
+        rows["physics only"].append((rendered.duration_s, _physics(rendered, scenario)))
+        print(
+            f"seed {seed}: {rendered.outcome}, {rendered.duration_s:.1f} s simulated, "
+            f"rendered {rendered.duration_s / cpu_rendered:.1f}x",
+            flush=True,
+        )
+    print(
+        f"# {platform.python_version()} {platform.machine()}; "
+        f"{shlex.join([sys.executable, *sys.argv])}"
+    )
+
+    def rate(name: str) -> float:
+        return sum(s for s, _ in rows[name]) / sum(c for _, c in rows[name])
+
+    base = rate("physics only")
+    for name in rows:
+        print(
+            f"{name:<18} {rate(name):8.1f}x real time (CPU)   {rate(name) / base:7.3f} of physics"
+        )
+    print(f"goal rendered >= {GOAL:.0f}x: {'met' if rate('rendered') >= GOAL else 'NOT met'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,147 @@
+"""``helipad compare-modes``: teleoperation, assistive and GPFMORL on the same flights.
+
+The thesis's Figure 4.41 setting: hovering at 1.2 m over the pad on the downward camera in
+the default gusty wind (1 m/s plus 0.4 m/s gusts), keeping it centred, for ``--transitions``
+image-grid transitions (the rendered camera and the real detector). Three modes fly the
+same seeds: teleoperation (a simulated pilot: 0.5 s reaction delay, noisy perception,
+proportional corrections), assistive (that pilot plus the potential field) and GPFMORL
+(the policy, greedy, with the safety layer). Per mode, median over the seeds: transitions
+to first reach the pad (a flight that never reaches it counts as ``--transitions``), times
+reached, times lost, flat ridges. ``--out`` gets ``summary.json``, the deviation graph of
+seed 0 (``deviation.png``, one line per mode) and one per seed (``deviation/``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gcs.commands.autonomy_evaluate import parse_wind, resolve_policy
+from gcs.commands.gridworld import positive_int
+from gcs.output import check_output_dir, staged_output
+from gcs.plots.autonomy import plot_deviation_graph
+from sim.closedloop.flights import FlightRecord, fly_many, hover_flight
+from sim.closedloop.modes import MODES
+
+__all__ = ["mode_summary", "register"]
+
+
+def register(sub: Any) -> None:
+    p = sub.add_parser(
+        "compare-modes",
+        help="teleoperation vs assistive vs GPFMORL on the same simulated flights",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--policy", help="policy file (default: the shipped default policy)")
+    p.add_argument("--seeds", type=positive_int, default=20, help="flights 0..N-1 per mode")
+    p.add_argument("--transitions", type=positive_int, default=50, help="per flight")
+    p.add_argument(
+        "--wind",
+        type=parse_wind,
+        default=None,
+        metavar="SPEED[,GUSTS]",
+        help="steady wind m/s and gust sigma m/s (default 1,0.4)",
+    )
+    p.add_argument("--workers", type=positive_int, default=2, help="processes (default 2)")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.add_argument("--out", help="folder for summary.json and the deviation graphs")
+    p.set_defaults(handler=_compare)
+
+
+def _median(values: list[float]) -> float:
+    return float(np.median(values)) if values else float("nan")
+
+
+def mode_summary(records: list[FlightRecord], transitions: int) -> dict[str, Any]:
+    first = [r.transitions.first_reach for r in records]
+    zones = np.zeros(4)
+    for r in records:
+        zones += r.transitions.truncated(transitions + 1).zone_counts()
+    t = [r.transitions.truncated(transitions + 1) for r in records]
+    return {
+        "flights": len(records),
+        "first_reach_median": _median([transitions if f is None else f for f in first]),
+        "never_reached": sum(f is None for f in first),
+        "reached_median": _median([x.reached for x in t]),
+        "lost_median": _median([x.lost for x in t]),
+        "flat_ridges_median": _median([x.flat_ridges for x in t]),
+        "transitions_median": _median([x.count for x in t]),
+        "zone_share": {
+            n: float(zones[i] / zones.sum()) if zones.sum() else 0.0
+            for i, n in enumerate(("goal", "safe", "danger", "lost"))
+        },
+        "per_seed": [
+            {
+                "seed": r.seed,
+                "reached": x.reached,
+                "lost": x.lost,
+                "first_reach": r.transitions.first_reach,
+                "transitions": x.count,
+                "outcome": r.outcome,
+            }
+            for r, x in zip(records, t, strict=True)
+        ],
+    }
+
+
+def _compare(args: argparse.Namespace) -> int:
+    policy = resolve_policy(args.policy)
+    out = check_output_dir(Path(args.out)) if args.out else None
+    jobs = [
+        (m, seed, policy, args.transitions, args.wind) for m in MODES for seed in range(args.seeds)
+    ]
+    start = time.perf_counter()
+    records = fly_many(hover_flight, jobs, args.workers)
+    wall = time.perf_counter() - start
+    by_mode = {m: [r for r in records if r.label == m] for m in MODES}
+    summary: dict[str, Any] = {
+        "seeds": args.seeds,
+        "transitions": args.transitions,
+        "policy": policy,
+        "wall_s": round(wall, 1),
+        "modes": {m: mode_summary(rs, args.transitions) for m, rs in by_mode.items()},
+    }
+    if out is not None:
+        with staged_output(out) as stage:
+            _plots(by_mode, args.transitions, stage)
+            (stage / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
+        summary["out"] = str(out)
+    if args.json:
+        print(json.dumps(summary, indent=1))
+    else:
+        _table(summary)
+    return 0
+
+
+def _plots(by_mode: dict[str, list[FlightRecord]], transitions: int, folder: Path) -> None:
+    (folder / "deviation").mkdir()
+    seeds = [r.seed for r in by_mode[MODES[0]]]
+    for k, seed in enumerate(seeds):
+        lines = {m: rs[k].transitions.zones for m, rs in by_mode.items()}
+        name = "deviation.png" if k == 0 else f"deviation/seed_{seed:04d}.png"
+        plot_deviation_graph(lines, folder / name, f"helipad deviation, seed {seed}", transitions)
+        if k == 0:
+            plot_deviation_graph(
+                lines,
+                folder / "deviation" / f"seed_{seed:04d}.png",
+                f"helipad deviation, seed {seed}",
+                transitions,
+            )
+
+
+def _table(summary: dict[str, Any]) -> None:
+    print(f"{summary['seeds']} seeds x {summary['transitions']} transitions (medians)")
+    print(f"{'mode':<14}{'first reach':>12}{'reached':>9}{'lost':>6}{'flat ridges':>13}")
+    for m, s in summary["modes"].items():
+        print(
+            f"{m:<14}{s['first_reach_median']:>12.1f}{s['reached_median']:>9.1f}"
+            f"{s['lost_median']:>6.1f}{s['flat_ridges_median']:>13.1f}"
+        )
+    if "out" in summary:
+        print(f"deviation graphs and summary.json in {summary['out']}")

@@ -1,0 +1,205 @@
+"""``helipad evaluate``: seeded landing flights of the default scenario, measured.
+
+Each flight (seed 0..N-1 of the default scenario: start on the floor 3-8 m from the box,
+1 m/s wind plus 0.4 m/s gusts, camera noise, blur and light changes) flies the real
+renderer, the real ``vision`` detector and ``control.autonomy.Autonomy`` with the policy
+(the shipped default unless ``--policy``), from take-off to landing, in simulated time.
+Flights run in ``--workers`` processes. Reports the landed-on-pad fraction, the touchdown
+error (median, p95), the time to land, times lost, the share of image-grid transitions per
+zone, flat ridges and geofence breaches; ``--out`` gets ``summary.json``, a deviation graph
+per flight (``deviation/seed_NNNN.png``) and the trajectories over the pad.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from control.drone_policy import DronePolicy
+from control.policies import default_policy_path
+from control.policy_file import PolicyFileError
+from gcs.commands.gridworld import positive_int
+from gcs.errors import UsageError
+from gcs.output import check_output_dir, staged_output
+from gcs.plots.autonomy import plot_deviation_graph, plot_trajectories
+from sim.closedloop.flights import COLD_SEARCH_EVERY, FlightRecord, fly_many, landing_flight
+from sim.closedloop.metrics import evaluate_summary
+from sim.closedloop.scenario import DEFAULT_SCENARIO
+
+__all__ = ["parse_wind", "register", "resolve_policy", "summarise"]
+
+
+def register(sub: Any) -> None:
+    p = sub.add_parser(
+        "evaluate",
+        help="fly seeded landings in closed-loop simulation and measure them",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    add_common(p, seeds_default=20)
+    p.add_argument("--only", type=_seed_list, help="fly just these seeds (comma-separated)")
+    p.add_argument(
+        "--no-policy",
+        action="store_true",
+        help="fly without the GPFMORL policy (the centring law everywhere)",
+    )
+    p.set_defaults(handler=_evaluate)
+
+
+def add_common(p: argparse.ArgumentParser, seeds_default: int) -> None:
+    p.add_argument("--policy", help="policy file (default: the shipped default policy)")
+    p.add_argument("--seeds", type=positive_int, default=seeds_default, help="flights 0..N-1")
+    p.add_argument(
+        "--wind",
+        type=parse_wind,
+        default=None,
+        metavar="SPEED[,GUSTS]",
+        help="steady wind m/s and gust sigma m/s (default 1,0.4)",
+    )
+    p.add_argument("--workers", type=positive_int, default=2, help="processes (default 2)")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.add_argument("--out", help="folder for summary.json and the plots")
+
+
+def _seed_list(text: str) -> list[int]:
+    try:
+        seeds = [int(x) for x in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be seeds like 4,5,8, got {text!r}") from None
+    if any(x < 0 for x in seeds):
+        raise argparse.ArgumentTypeError(f"seeds must be >= 0, got {text!r}")
+    return seeds
+
+
+def parse_wind(text: str) -> tuple[float, float]:
+    parts = text.split(",")
+    try:
+        values = [float(x) for x in parts]
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"must be SPEED or SPEED,GUSTS in m/s (e.g. 1 or 1,0.4), got {text!r}"
+        ) from None
+    if len(values) not in (1, 2) or not all(math.isfinite(v) and 0.0 <= v <= 10.0 for v in values):
+        raise argparse.ArgumentTypeError(
+            f"must be SPEED or SPEED,GUSTS, each 0-10 m/s (e.g. 1,0.4), got {text!r}"
+        )
+    gusts = values[1] if len(values) == 2 else DEFAULT_SCENARIO.gust_sigma_m_s
+    return values[0], gusts
+
+
+def resolve_policy(text: str | None) -> str:
+    """The policy file to fly (checked now, so a bad file fails before any flight)."""
+    path = Path(text).expanduser() if text else default_policy_path()
+    if not path.is_file():
+        raise UsageError(f"policy file {path} does not exist; train one with helipad train")
+    try:
+        policy, _ = DronePolicy.load(path)
+    except PolicyFileError as exc:
+        raise UsageError(str(exc)) from exc
+    if policy.config.grid.n not in (5, 10):
+        raise UsageError(f"policy {path} has a {policy.config.grid.n}x grid; need 5 or 10")
+    return str(path)
+
+
+def summarise(records: list[FlightRecord], wall_s: float, workers: int) -> dict[str, Any]:
+    summary = evaluate_summary(records)
+    simulated = sum(r.duration_s for r in records)
+    flight_wall = sum(r.wall_s for r in records)
+    summary |= {
+        "outcomes": {
+            o: sum(r.outcome == o for r in records) for o in sorted({r.outcome for r in records})
+        },
+        "not_on_pad_seeds": [r.seed for r in records if not r.on_pad],
+        "not_on_pad": [
+            {
+                "seed": r.seed,
+                "outcome": r.outcome,
+                "final_phase": r.final_phase,
+                "phase_s": dict(r.phase_s),
+            }
+            for r in records
+            if not r.on_pad
+        ],
+        "simulated_s": round(simulated, 1),
+        "wall_s": round(wall_s, 1),
+        "workers": workers,
+        "real_time_factor_per_process": round(simulated / flight_wall, 1) if flight_wall else None,
+        "autonomy_step_ms_median": float(np.median([r.step_ms_median for r in records])),
+        "cold_search_every": COLD_SEARCH_EVERY,
+    }
+    return summary
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    if args.no_policy and args.policy:
+        raise UsageError("give --policy FILE or --no-policy, not both")
+    policy = None if args.no_policy else resolve_policy(args.policy)
+    out = check_output_dir(Path(args.out)) if args.out else None
+    seeds = args.only if args.only else list(range(args.seeds))
+    jobs = [(seed, policy, args.wind) for seed in seeds]
+    start = time.perf_counter()
+    records = fly_many(landing_flight, jobs, args.workers)
+    wall = time.perf_counter() - start
+    summary = summarise(records, wall, args.workers) | {"policy": policy}
+    if out is not None:
+        with staged_output(out) as stage:
+            write_plots(records, stage)
+            (stage / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
+        summary["out"] = str(out)
+    if args.json:
+        print(json.dumps(summary, indent=1))
+    else:
+        _print(summary)
+    return 0
+
+
+def write_plots(records: list[FlightRecord], folder: Path) -> None:
+    (folder / "deviation").mkdir()
+    for r in records:
+        t = r.transitions
+        plot_deviation_graph(
+            {f"seed {r.seed}": t.zones},
+            folder / "deviation" / f"seed_{r.seed:04d}.png",
+            f"seed {r.seed}: {r.outcome}, reached {t.reached}, lost {t.lost}",
+        )
+    tracks = [(np.array(r.track_north_m), np.array(r.track_east_m)) for r in records]
+    touchdowns = [(r.touchdown_north_m, r.touchdown_east_m) for r in records if r.landed]
+    plot_trajectories(
+        tracks,
+        touchdowns,
+        DEFAULT_SCENARIO.pad_half_size_m,
+        folder / "trajectories.png",
+        f"{len(records)} flights",
+    )
+
+
+def _fmt(x: object, unit: str = "") -> str:
+    return "-" if x is None else f"{x:.3f}{unit}" if isinstance(x, float) else f"{x}{unit}"
+
+
+def _print(s: dict[str, Any]) -> None:
+    share = ", ".join(f"{k} {v:.0%}" for k, v in s["zone_share"].items())
+    print(
+        f"{s['flights']} flights: landed on the pad {s['landed_fraction']:.1%} "
+        f"(anywhere {s['landed_anywhere_fraction']:.1%}), geofence breaches "
+        f"{s['geofence_breaches']}"
+    )
+    print(
+        f"touchdown error median {_fmt(s['touchdown_error_median_m'], ' m')}, p95 "
+        f"{_fmt(s['touchdown_error_p95_m'], ' m')}; time to land median "
+        f"{_fmt(s['time_to_land_median_s'], ' s')}"
+    )
+    print(
+        f"lost {s['lost_mean']:.2f} times per flight; flat ridges {s['flat_ridges_mean']:.1f}; "
+        f"transitions per zone: {share}"
+    )
+    print(f"outcomes {s['outcomes']}; not on the pad: seeds {s['not_on_pad_seeds']}")
+    print(f"{s['simulated_s']:.0f} s simulated in {s['wall_s']:.0f} s on {s['workers']} workers")
+    if "out" in s:
+        print(f"plots and summary.json in {s['out']}")

@@ -1,0 +1,239 @@
+"""Seeded flights for ``helipad evaluate`` and ``helipad compare-modes``, fanned out.
+
+Each flight runs in a worker process (``concurrent.futures.ProcessPoolExecutor``) and comes
+back as a small picklable :class:`FlightRecord` (metrics, the deviation series, a thinned
+ground track), so 100 flights cost little memory.
+
+- :func:`landing_flight`: the default scenario (or its wind overridden), the real renderer
+  + detector + ``control.autonomy.Autonomy`` (+ the policy), take-off to landing.
+- :func:`hover_flight`: one mode of the thesis's Figure 4.41 (:mod:`sim.closedloop.modes`)
+  over the pad in :data:`~sim.closedloop.training.HOVER_SCENARIO` with the rendered camera,
+  for ``transitions`` image-grid transitions.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, replace
+from typing import TypeVar
+
+import numpy as np
+
+from control.autonomy import Autonomy, AutonomyConfig
+from control.drone_policy import DronePolicy
+from control.signals import CameraName, Decision, Mode, Observation, PilotInput, Telemetry
+from sim.closedloop.episode import EpisodeOptions, EpisodeResult, run_episode
+from sim.closedloop.metrics import Transitions
+from sim.closedloop.modes import LOST_GRACE_S, MODES, PilotHover
+from sim.closedloop.pilot import PilotConfig, SimulatedPilot
+from sim.closedloop.scenario import DEFAULT_SCENARIO, ScenarioConfig
+from sim.closedloop.training import HOVER_SCENARIO, PolicyHover
+
+__all__ = [
+    "COLD_SEARCH_EVERY",
+    "FlightRecord",
+    "StartedAutonomy",
+    "fly_many",
+    "hover_flight",
+    "landing_flight",
+    "record_of",
+    "scenario_with_wind",
+]
+
+# The full-frame search runs on every 3rd frame while the pad is not tracked (docs).
+COLD_SEARCH_EVERY = 3
+T = TypeVar("T")
+
+
+@dataclass(frozen=True)
+class FlightRecord:
+    seed: int
+    label: str
+    outcome: str
+    landed: bool
+    on_pad: bool
+    touchdown_north_m: float
+    touchdown_east_m: float
+    touchdown_error_m: float
+    time_to_land_s: float
+    geofence_breach: bool
+    duration_s: float
+    transitions: Transitions
+    track_north_m: tuple[float, ...]  # every 10th tick, relative to the pad
+    track_east_m: tuple[float, ...]
+    ticks: int
+    detector_runs: int
+    wall_s: float
+    step_ms_median: float  # the controller's step, median per tick
+    setpoint_jerk_m_s: float  # mean |Δ horizontal setpoint| per tick on the downward camera
+    final_phase: str = ""  # the last decision's phase (why a timeout timed out)
+    phase_s: tuple[tuple[str, float], ...] = ()  # simulated seconds spent per phase
+
+
+def record_of(result: EpisodeResult, label: str, wall_s: float) -> FlightRecord:
+    log = result.log
+    down = np.array([c == "down" for c in log.camera], dtype=bool)
+    sp = log.setpoint[:, :2]
+    jerk = np.linalg.norm(np.diff(sp, axis=0), axis=1) if len(sp) > 1 else np.zeros(0)
+    jerk = jerk[down[1:]] if len(jerk) else jerk
+    return FlightRecord(
+        seed=result.seed,
+        label=label,
+        outcome=result.outcome,
+        landed=result.landed,
+        on_pad=result.on_pad,
+        touchdown_north_m=result.touchdown_north_m,
+        touchdown_east_m=result.touchdown_east_m,
+        touchdown_error_m=result.touchdown_error_m,
+        time_to_land_s=result.time_to_land_s,
+        geofence_breach=result.geofence_breach,
+        duration_s=result.duration_s,
+        transitions=result.transitions,
+        track_north_m=tuple(float(x) for x in log.north_m[::10]),
+        track_east_m=tuple(float(x) for x in log.east_m[::10]),
+        ticks=len(log.time_s),
+        detector_runs=result.detector_runs,
+        wall_s=wall_s,
+        step_ms_median=float(np.median(log.compute_s)) * 1e3 if len(log.compute_s) else 0.0,
+        setpoint_jerk_m_s=float(np.mean(jerk)) if len(jerk) else 0.0,
+        final_phase=log.phase[-1] if log.phase else "",
+        phase_s=_phase_seconds(log.phase, log.time_s),
+    )
+
+
+def _phase_seconds(phases: tuple[str, ...], times: np.ndarray) -> tuple[tuple[str, float], ...]:
+    if len(times) < 2:
+        return ()
+    dt = np.diff(times, append=times[-1] + (times[-1] - times[-2]))
+    out: dict[str, float] = {}
+    for phase, d in zip(phases, dt, strict=True):
+        out[phase] = out.get(phase, 0.0) + float(d)
+    return tuple((k, round(v, 2)) for k, v in out.items())
+
+
+class StartedAutonomy:
+    """``Autonomy`` that starts its mission (take-off) at its first tick."""
+
+    def __init__(self, autonomy: Autonomy) -> None:
+        self.autonomy = autonomy
+        self._started = False
+
+    def step(
+        self,
+        observation: Observation | None,
+        telemetry: Telemetry,
+        pilot: PilotInput | None,
+        now_s: float,
+    ) -> Decision:
+        if not self._started:
+            self._started = True
+            self.autonomy.start(now_s)
+        return self.autonomy.step(observation, telemetry, pilot, now_s)
+
+
+def scenario_with_wind(
+    base: ScenarioConfig, wind: tuple[float, float] | None, cold_every: int = COLD_SEARCH_EVERY
+) -> ScenarioConfig:
+    scenario = base if wind is None else base.with_wind(*wind)
+    return replace(scenario, cold_search_every=cold_every)
+
+
+def _load(policy_path: str | None) -> DronePolicy | None:
+    return None if policy_path is None else DronePolicy.load(policy_path)[0]
+
+
+def landing_flight(
+    seed: int, policy_path: str | None, wind: tuple[float, float] | None, grid: int = 5
+) -> FlightRecord:
+    """One default-scenario flight, take-off to landing, with the real autonomy."""
+    policy = _load(policy_path)
+    scenario = scenario_with_wind(DEFAULT_SCENARIO, wind)
+    config = AutonomyConfig() if policy is None else AutonomyConfig(grid=policy.config.grid)
+
+    def factory(rng: np.random.Generator) -> StartedAutonomy:
+        return StartedAutonomy(Autonomy(config, policy=policy))
+
+    start = time.perf_counter()
+    result = run_episode(seed, factory, EpisodeOptions(scenario), timer=time.perf_counter)
+    return record_of(result, "autonomy", time.perf_counter() - start)
+
+
+def hover_flight(
+    mode: str,
+    seed: int,
+    policy_path: str | None,
+    transitions: int,
+    wind: tuple[float, float] | None,
+) -> FlightRecord:
+    """One hover-and-hold flight of ``mode`` (teleoperation, assistive, gpfmorl)."""
+    if mode not in MODES:
+        raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+    scenario = scenario_with_wind(HOVER_SCENARIO, wind, cold_every=1)  # the pad stays near
+    options = EpisodeOptions(
+        scenario, max_transitions=transitions, start_camera=CameraName.DOWN, start_armed=True
+    )
+    pilot_factory: Callable[[np.random.Generator], SimulatedPilot] | None = None
+    factory: Callable[[np.random.Generator], object]
+    if mode == "gpfmorl":
+        policy = _load(policy_path)
+        if policy is None:
+            raise ValueError("the gpfmorl mode needs a policy file")
+        cfg = AutonomyConfig().safety
+
+        def factory(rng: np.random.Generator) -> object:
+            return PolicyHover(
+                policy,
+                rng,
+                learn=False,
+                explore=False,
+                min_hold_s=0.5,
+                safety=cfg,
+                lost_grace_s=LOST_GRACE_S,
+            )
+    else:
+        chosen = Mode.MANUAL if mode == "teleoperation" else Mode.ASSISTIVE
+
+        def factory(rng: np.random.Generator) -> object:
+            return PilotHover(chosen)
+
+        def pilot_factory(rng: np.random.Generator) -> SimulatedPilot:
+            return SimulatedPilot(PilotConfig(), rng)
+
+    start = time.perf_counter()
+    result = run_episode(seed, factory, options, pilot_factory)  # type: ignore[arg-type]
+    return record_of(result, mode, time.perf_counter() - start)
+
+
+def _call(job: tuple[Callable[..., T], tuple[object, ...]]) -> T:
+    fn, args = job
+    return fn(*args)
+
+
+def fly_many(
+    fn: Callable[..., T],
+    jobs: Sequence[tuple[object, ...]],
+    workers: int,
+    progress: Callable[[T], None] | None = None,
+) -> list[T]:
+    """``fn(*args)`` for every job, over ``workers`` processes (1 = in this process), in
+    the jobs' order; ``progress`` is called as each finishes."""
+    out: list[T] = []
+    if workers <= 1:
+        for args in jobs:
+            out.append(fn(*args))
+            if progress is not None:
+                progress(out[-1])
+        return out
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        for item in pool.map(_call, [(fn, args) for args in jobs]):
+            out.append(item)
+            if progress is not None:
+                progress(item)
+    return out
+
+
+def finite(values: Sequence[float]) -> list[float]:
+    return [v for v in values if math.isfinite(v)]

@@ -1,0 +1,120 @@
+"""The three control modes of the thesis's Figure 4.41 as hover-and-hold controllers.
+
+Over the pad on the downward camera (the :data:`~sim.closedloop.training.HOVER_SCENARIO`
+flights), keeping it centred in the gusty wind:
+
+- **teleoperation**: the :class:`~sim.closedloop.pilot.SimulatedPilot`'s sticks, scaled as
+  the autonomy's arbiter scales them (:func:`control.arbiter.pilot_setpoint`), manual mode:
+  the field is off;
+- **assistive**: the same pilot plus the potential field (:func:`control.safety.shape` in
+  assistive mode: attraction and border repulsion added, pushes towards a near border
+  damped);
+- **gpfmorl**: the trained policy flying the grid MDP
+  (:class:`~sim.closedloop.training.PolicyHover`, greedy) with the safety layer shaping
+  every move (autonomous mode: moves that would push the pad out are bent or vetoed).
+
+Every mode holds the altitude the same way and goes through the autonomy's safety envelope
+(:func:`control.arbiter.clamp_setpoint`).
+"""
+
+from __future__ import annotations
+
+import math
+
+from control.arbiter import ArbiterConfig, clamp_setpoint, pilot_setpoint
+from control.grid import GridConfig, cell_of, zone_of
+from control.safety import FieldConfig, Move, shape
+from control.signals import (
+    Authority,
+    CameraName,
+    Decision,
+    Mode,
+    Observation,
+    Phase,
+    PilotInput,
+    Setpoint,
+    Telemetry,
+)
+
+__all__ = ["LOST_GRACE_S", "MODES", "MarkerMemory", "PilotHover", "hold_altitude_down_m_s"]
+
+# As the autonomy: the pad counts as lost only after a detection gap this long.
+LOST_GRACE_S = 0.25
+
+MODES = ("teleoperation", "assistive", "gpfmorl")
+
+
+def hold_altitude_down_m_s(telemetry: Telemetry, altitude_m: float) -> float:
+    """The down speed that holds ``altitude_m`` (proportional, ±0.5 m/s)."""
+    if not math.isfinite(telemetry.altitude_m):
+        return 0.0
+    return max(-0.5, min(0.5, 0.8 * (telemetry.altitude_m - altitude_m)))
+
+
+class MarkerMemory:
+    """The pad's last downward image position, kept through detection gaps of up to
+    ``grace_s`` (a frame the detector missed is not a loss, as in the autonomy)."""
+
+    def __init__(self, grace_s: float = LOST_GRACE_S) -> None:
+        self.grace_s = grace_s
+        self._uv: tuple[float, float] | None = None
+        self._seen_s = -math.inf
+
+    def marker(self, observation: Observation | None, now_s: float) -> tuple[float, float] | None:
+        down = observation is not None and observation.camera is CameraName.DOWN
+        if down and observation is not None and math.isfinite(observation.u + observation.v):
+            self._uv, self._seen_s = (observation.u, observation.v), now_s
+            return self._uv
+        return self._uv if now_s - self._seen_s <= self.grace_s + 1e-9 else None
+
+
+class PilotHover:
+    """The simulated pilot flying on the downward camera, manual or assisted by the field."""
+
+    def __init__(
+        self,
+        mode: Mode,
+        *,
+        altitude_m: float = 1.2,
+        grid: GridConfig | None = None,
+        field: FieldConfig | None = None,
+        arbiter: ArbiterConfig | None = None,
+    ) -> None:
+        if mode not in (Mode.MANUAL, Mode.ASSISTIVE):
+            raise ValueError(f"PilotHover flies manual or assistive, not {mode}")
+        self.mode, self.altitude_m = mode, altitude_m
+        self.grid = grid if grid is not None else GridConfig()
+        self.field = field if field is not None else FieldConfig()
+        self.arbiter = arbiter if arbiter is not None else ArbiterConfig()
+        self.memory = MarkerMemory()
+
+    def step(
+        self,
+        observation: Observation | None,
+        telemetry: Telemetry,
+        pilot: PilotInput | None,
+        now_s: float,
+    ) -> Decision:
+        marker = self.memory.marker(observation, now_s)
+        cell = None if marker is None else cell_of(self.grid, *marker)
+        zone = zone_of(self.grid, CameraName.DOWN, cell)
+        sticks = pilot_setpoint(self.arbiter, pilot) if pilot is not None else Setpoint()
+        move = Move(sticks.forward_m_s, sticks.right_m_s, 0.0)
+        verdict = shape(
+            self.field, CameraName.DOWN, self.mode, move, marker, self.grid.goal_uv(CameraName.DOWN)
+        )
+        mv = verdict.move
+        sp = Setpoint(
+            mv.forward_m_s, mv.right_m_s, hold_altitude_down_m_s(telemetry, self.altitude_m)
+        )
+        sp, env = clamp_setpoint(self.arbiter.envelope, sp, telemetry)
+        return Decision(
+            sp,
+            Phase.ALIGN,
+            self.mode,
+            Authority.PILOT,
+            CameraName.DOWN,
+            cell=cell,
+            deviation=int(zone),
+            reasons=(*verdict.reasons, *env),
+        )

@@ -1,0 +1,129 @@
+"""Training, the control modes and the rig's search skipping of the closed loop."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from control.drone_policy import DronePolicy
+from control.grid import GridConfig
+from control.policies import default_policy_path
+from control.signals import CameraName, Mode, Observation, PilotInput, Telemetry
+from sim.closedloop.modes import MarkerMemory, PilotHover
+from sim.closedloop.perception import CameraRig
+from sim.closedloop.scenario import DEFAULT_SCENARIO, ScenarioError, draw_flight
+from sim.closedloop.training import (
+    PolicyHover,
+    TrainingConfig,
+    baseline_stats,
+    hand_policy,
+)
+from sim.vehicle import VehicleModel
+
+TEL = Telemetry(0.0, 1.2, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, True, True)
+
+
+def _obs(u: float, v: float, t: float) -> Observation:
+    return Observation(CameraName.DOWN, u, v, 0.05, 1.0, t)
+
+
+class _Recording(DronePolicy):
+    def __init__(self) -> None:
+        super().__init__(TrainingConfig().policy_config())
+        self.updates: list[tuple[object, int, tuple[float, float, float], object, bool]] = []
+
+    def learn(self, state, action, rewards, next_state, terminal=False):  # type: ignore[no-untyped-def]
+        self.updates.append((state, action, rewards, next_state, terminal))
+        return 0.0
+
+
+def test_a_decision_is_held_for_min_hold_and_n_step_updates_sum_discounted_rewards() -> None:
+    policy = _Recording()
+    flier = PolicyHover(
+        policy,
+        np.random.default_rng(0),
+        learn=True,
+        min_hold_s=0.5,
+        max_hold_s=1.0,
+        survival_reward=0.3,
+        n_step=2,
+    )
+    # centre (goal, cell 13) -> right interior cell at 0.1 s -> centre again at 0.7 s
+    path = [(0.0, 0.0, 0.0), (0.1, 0.3, 0.0), (0.7, 0.0, 0.0), (1.8, 0.0, 0.0)]
+    for t, u, v in path:
+        flier.step(_obs(u, v, t), TEL, None, t)
+    assert flier.decisions == 3  # 0.0; not at 0.1 (held); 0.7 (changed, held long enough)...
+    assert policy.updates == [] or len(policy.updates) == 1
+    flier.step(None, TEL, None, 2.0)  # lost: a terminal flush of the whole window
+    last = policy.updates[-1]
+    assert last[4] is True and last[3] is None
+    first = policy.updates[0]
+    gamma = policy.config.learner.gamma
+    # first decision: safe entry (0) then goal (+1) in its hold, + survival; then gamma * next
+    assert first[2][0] == pytest.approx(1.0 + gamma * 0.0)
+    assert first[2][2] == pytest.approx(0.3 + gamma * 0.3)
+
+
+def test_the_shipped_policy_flies_the_hover_task_far_better_than_random() -> None:
+    config = TrainingConfig()
+    seeds = range(700_000, 700_006)
+    trained, _ = DronePolicy.load(default_policy_path())
+    good = baseline_stats(config, trained, seeds)
+    rand = baseline_stats(config, DronePolicy(config.policy_config()), seeds, explore=True)
+    hand = baseline_stats(config, hand_policy(config), seeds)
+    assert rand["lost"] >= 0.8 and rand["reached"] < 1.5
+    assert good["lost"] <= 0.5 and good["reached"] >= 3.0
+    assert good["transitions"] > 3 * rand["transitions"]
+    assert hand["reached"] >= 3.0  # the baseline works, so the comparison means something
+
+
+def test_assistive_mode_damps_a_pilot_pushing_the_pad_out_manual_does_not() -> None:
+    sticks = PilotInput(forward=0.0, right=-1.0, up=0.0, yaw=0.0, stamp_s=0.0)
+    obs = _obs(0.95, 0.0, 0.0)  # pad at the right border; flying left pushes it out
+    manual = PilotHover(Mode.MANUAL).step(obs, TEL, sticks, 0.0).setpoint
+    assisted = PilotHover(Mode.ASSISTIVE).step(obs, TEL, sticks, 0.0).setpoint
+    assert manual.right_m_s == pytest.approx(-1.2)
+    assert assisted.right_m_s > -0.05  # damped to nothing (and the field pulls right)
+    with pytest.raises(ValueError, match="manual or assistive"):
+        PilotHover(Mode.AUTONOMOUS)
+
+
+def test_a_detection_gap_shorter_than_the_grace_is_not_a_loss() -> None:
+    memory = MarkerMemory(0.25)
+    assert memory.marker(_obs(0.2, -0.1, 0.0), 0.0) == (0.2, -0.1)
+    assert memory.marker(None, 0.2) == (0.2, -0.1)
+    assert memory.marker(None, 0.3) is None
+    assert memory.marker(_obs(math.nan, 0.0, 0.4), 0.4) is None
+
+
+def test_the_full_search_runs_on_every_kth_frame_only_while_the_pad_is_not_tracked() -> None:
+    scenario = replace(DEFAULT_SCENARIO, cold_search_every=4)
+    rng = np.random.default_rng(1)
+    rig = CameraRig(scenario, rng)
+    model = VehicleModel(draw_flight(scenario, 0).vehicle)
+    # 30 m over the pad: its fiducials are wholly in view but far too small to decode
+    state = model.initial_state(height_above_surface_m=30.0, rng=rng)
+    sights = [rig.look(CameraName.DOWN, state, rng)[1] for _ in range(26)]
+    assert all(s.pad_visible and not s.detected for s in sights)
+    lost = rig.detectors[CameraName.DOWN].config.max_lost_frames
+    ran = [s.detector_ran for s in sights]
+    assert all(ran[: lost + 1])  # the track may still hold: every frame
+    assert sum(ran[lost + 1 :]) == pytest.approx((26 - lost - 1) / 4, abs=1)
+    assert rig.skipped_searches == 26 - sum(ran)
+    with pytest.raises(ScenarioError, match="cold_search_every"):
+        replace(DEFAULT_SCENARIO, cold_search_every=0)
+
+
+def test_bad_training_settings_say_what_to_fix() -> None:
+    for kwargs, match in (
+        ({"min_hold_s": 2.0}, "min_hold_s"),
+        ({"n_step": 0}, "n_step"),
+        ({"exploration": "greedy"}, "exploration"),
+        ({"survival_reward": -1.0}, "survival_reward"),
+    ):
+        with pytest.raises(ValueError, match=match):
+            TrainingConfig(**kwargs)  # type: ignore[arg-type]
+    assert GridConfig(n=5).n_cells == 25
