@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from gcs.commands.autonomy_evaluate import parse_wind, resolve_policy
+from gcs.commands.autonomy_evaluate import add_common, resolve_policy
 from gcs.commands.gridworld import positive_int
 from gcs.output import check_output_dir, staged_output
 from gcs.plots.autonomy import plot_deviation_graph
@@ -38,19 +38,8 @@ def register(sub: Any) -> None:
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("--policy", help="policy file (default: the shipped default policy)")
-    p.add_argument("--seeds", type=positive_int, default=20, help="flights 0..N-1 per mode")
+    add_common(p, seeds_default=20)
     p.add_argument("--transitions", type=positive_int, default=50, help="per flight")
-    p.add_argument(
-        "--wind",
-        type=parse_wind,
-        default=None,
-        metavar="SPEED[,GUSTS]",
-        help="steady wind m/s and gust sigma m/s (default 1,0.4)",
-    )
-    p.add_argument("--workers", type=positive_int, default=2, help="processes (default 2)")
-    p.add_argument("--json", action="store_true", help="print the summary as JSON")
-    p.add_argument("--out", help="folder for summary.json and the deviation graphs")
     p.set_defaults(handler=_compare)
 
 
