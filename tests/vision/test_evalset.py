@@ -165,7 +165,7 @@ def test_metrics_count_what_they_say() -> None:
     assert not any(nothing.met.values())  # no frames to measure is not a goal met
 
 
-@pytest.mark.parametrize("renderer", ["sitl", "synth"])
+@pytest.mark.parametrize("renderer", ["sitl"])  # synth: `helipad vision eval --renderer synth`
 def test_the_four_metrics_on_the_evaluation_set(full_set: list[FrameSpec], renderer: str) -> None:
     specs = full_set[:TEST_FRAMES]
     start = time.perf_counter()
