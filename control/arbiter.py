@@ -115,7 +115,7 @@ def _fence(
         speed = math.hypot(f, r)
         if speed > cap:
             reasons.append(f"envelope: position unknown, speed capped at {cap:.2f} m/s")
-            f, r = f * cap / speed, r * cap / speed
+            f, r = f / speed * cap, r / speed * cap
         return f, r
     dist = math.hypot(n, e)
     if dist < env.geofence_radius_m:
@@ -145,12 +145,12 @@ def clamp_setpoint(
     cap = env.max_horizontal_m_s
     speed = math.hypot(f, r)
     if speed > cap:  # first, so the fence arithmetic works on bounded numbers
-        f, r = f * cap / speed, r * cap / speed
+        f, r = f / speed * cap, r / speed * cap
         reasons.append(f"envelope: horizontal {speed:.2f} -> {cap:.2f} m/s")
     f, r = _fence(env, f, r, tel, reasons)
     speed = math.hypot(f, r)
     if speed > cap:
-        f, r = f * cap / speed, r * cap / speed
+        f, r = f / speed * cap, r / speed * cap
     y2 = _clamp(y, -env.max_yaw_rate_rad_s, env.max_yaw_rate_rad_s)
     if y2 != y:
         reasons.append(f"envelope: yaw rate {y:+.2f} -> {y2:+.2f} rad/s")

@@ -47,6 +47,7 @@ from control.grid import DeviationLog, GridConfig, Zone, cell_of, zone_of
 from control.guidance import (
     CentringConfig,
     GuidanceConfig,
+    approach_integral,
     approach_move,
     centring_move,
     final_weight,
@@ -101,10 +102,14 @@ class AutonomyConfig:
     learn_online: bool = False  # update the policy from its transitions in flight
     explore: bool = False  # act with GPFMORL's exploration (needs rng) instead of greedily
     policy_step_s: float = 1.0  # a policy step also ends after this long in one cell
+    # where the policy flies over the pad (elsewhere the centring law does): the danger ring
+    policy_zones: tuple[Zone, ...] = (Zone.DANGER,)
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.policy_step_s) and self.policy_step_s > 0.0):
             raise ValueError(f"AutonomyConfig.policy_step_s must be > 0, got {self.policy_step_s}")
+        if not set(self.policy_zones) <= {Zone.SAFE, Zone.DANGER}:
+            raise ValueError("AutonomyConfig.policy_zones may hold only Zone.SAFE and Zone.DANGER")
 
     def geometry(self, camera: CameraName) -> CameraGeometry:
         return self.down_camera if camera == CameraName.DOWN else self.forward_camera
@@ -182,6 +187,8 @@ class Autonomy:
         self._request_due = False
         self._integral = (0.0, 0.0)
         self._centred_since: float | None = None
+        self._low_since: float | None = None
+        self._approach_integral = 0.0
         self._down_offset: tuple[float, float, float] | None = None  # (f, r, at_s)
         self._last_now = 0.0
         self._last_zone: Zone | None = None
@@ -275,7 +282,9 @@ class Autonomy:
             self._integral = (0.0, 0.0)
         if to == Phase.APPROACH or to == Phase.SEARCH:
             self.near_far.reset()
+            self._approach_integral = 0.0
         self._centred_since = None
+        self._low_since = None
         request = {
             Phase.TAKEOFF: VehicleRequest.TAKEOFF,
             Phase.LAND: VehicleRequest.LAND,
@@ -445,13 +454,26 @@ class Autonomy:
         track = self._tracks[wanted]
         offset = self._offset_now(tel, now) if wanted == CameraName.DOWN else None
         off = math.hypot(*offset) if offset is not None else math.nan
+        m = self.config.mission
         speed = math.hypot(tel.v_forward_m_s, tel.v_right_m_s)
-        radius = self.config.mission.centred_radius_m(tel.altitude_m)
-        centred = off <= radius and speed <= self.config.mission.slow_m_s
+        radius = m.centred_radius_m(tel.altitude_m)
+        centred = off <= radius and speed <= m.slow_m_s
         if not centred:
             self._centred_since = None
         elif self._centred_since is None:
             self._centred_since = now
+        stop = math.nan
+        if offset is not None:
+            la = m.land_lookahead_s
+            stop = math.hypot(
+                offset[0] - _finite_or(tel.v_forward_m_s, 0.0) * la,
+                offset[1] - _finite_or(tel.v_right_m_s, 0.0) * la,
+            )
+        low = phase == Phase.DESCEND and tel.altitude_m <= m.touchdown_height_m
+        if not low:
+            self._low_since = None
+        elif self._low_since is None:
+            self._low_since = now
         return MissionFacts(
             in_air=tel.in_air,
             altitude_m=_finite_or(tel.altitude_m, math.nan),
@@ -462,7 +484,16 @@ class Autonomy:
             speed_m_s=speed,
             centred_for_s=0.0 if self._centred_since is None else now - self._centred_since,
             lost_camera=self._lost_camera,
+            stop_offset_m=stop,
+            low_for_s=0.0 if self._low_since is None else now - self._low_since,
+            estimate_distance_m=self._estimate_distance(tel),
         )
+
+    def _estimate_distance(self, tel: Telemetry) -> float:
+        est = self.estimate
+        if est is None or not (math.isfinite(tel.north_m) and math.isfinite(tel.east_m)):
+            return math.nan
+        return math.hypot(est.north_m - tel.north_m, est.east_m - tel.east_m)
 
     def _advance_phase(self, tel: Telemetry, now: float, camera: CameraName) -> None:
         phase = self.phase
@@ -521,7 +552,7 @@ class Autonomy:
                 )
             return Setpoint(0.0, 0.0, -climb, yaw)
         if phase == Phase.APPROACH:
-            return self._approach(marker, tel, reasons)
+            return self._approach(marker, tel, now, reasons)
         if phase == Phase.SWITCH:
             move = self._toward_estimate(tel, g.switch_max_m_s, reasons, blind=True)
             return Setpoint(
@@ -544,7 +575,7 @@ class Autonomy:
         return math.atan2(de, dn) - tel.yaw_rad
 
     def _approach(
-        self, marker: tuple[float, float] | None, tel: Telemetry, reasons: list[str]
+        self, marker: tuple[float, float] | None, tel: Telemetry, now: float, reasons: list[str]
     ) -> Setpoint:
         cfg = self.config
         p = self.near_far.p_near
@@ -554,7 +585,11 @@ class Autonomy:
         if marker is None:
             reasons.append("approach: marker not in view, hovering")
             return Setpoint(0.0, 0.0, -climb, 0.0)
-        move = approach_move(cfg.guidance, cfg.safety, cfg.speed, marker, goal, p)
+        g = cfg.guidance
+        move = approach_move(g, cfg.safety, cfg.speed, marker, goal, p, self._approach_integral)
+        self._approach_integral = approach_integral(
+            g, self._approach_integral, marker[1], goal[1], now - self._last_now
+        )
         verdict = shape(cfg.safety, CameraName.FORWARD, Mode.AUTONOMOUS, move, marker, goal)
         reasons.append(f"approach: P(near) {p:.2f}")
         reasons.extend(verdict.reasons)
@@ -607,9 +642,11 @@ class Autonomy:
             cap,
         )
         action = self._policy_step.action
-        if self.policy is not None and action is not None and zone in (Zone.SAFE, Zone.DANGER):
+        if self.policy is not None and action is not None and zone in cfg.policy_zones:
+            # the policy picks the direction; the speed is the centring law's (>= 0.1 m/s)
             df, dr = self.policy.direction(action)
-            move = Move(df * cap, dr * cap, 0.0)
+            speed = max(move.speed_m_s, 0.1)
+            move = Move(df * speed, dr * speed, 0.0)
             reasons.append(f"policy: action {action}")
         else:
             reasons.append(f"{phase}: centring on the pad ({math.hypot(*offset):.3f} m off)")
@@ -628,10 +665,22 @@ class Autonomy:
             return -self._climb(tel, ((cfg.altitude.align, 1.0),))
         if phase == Phase.LAND:
             return -cfg.altitude.descent.levels_m_s[1]  # a gentle descent; the autopilot lands
-        radius = cfg.mission.centred_radius_m(tel.altitude_m)
+        m = cfg.mission
+        alt = tel.altitude_m
+        if math.isfinite(alt) and alt <= m.touchdown_height_m:
+            # hold just below the touchdown height until LAND (centred and slow)
+            target = 0.9 * m.touchdown_height_m
+            reasons.append("descend: at touchdown height, waiting until centred and slow")
+            return -min(max(1.0 * (target - alt), -0.1), 0.1)
+        radius = m.centred_radius_m(alt)
         speed = math.hypot(tel.v_forward_m_s, tel.v_right_m_s)
-        if math.hypot(*offset) <= radius and speed <= cfg.mission.slow_m_s:
-            return -self._climb(tel, ((cfg.altitude.descent, 1.0),))
+        off = math.hypot(*offset)
+        descent = -self._climb(tel, ((cfg.altitude.descent, 1.0),))
+        if off <= radius and speed <= m.slow_m_s:
+            return descent
+        if off <= m.descend_slow_factor * radius and speed <= 2.0 * m.slow_m_s:
+            reasons.append("descend: slowly, not yet centred and slow")
+            return m.descend_slow_fraction * descent
         reasons.append("descend: paused until centred and slow")
         return 0.0
 

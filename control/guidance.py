@@ -27,6 +27,7 @@ from control.signals import CameraName
 __all__ = [
     "CentringConfig",
     "GuidanceConfig",
+    "approach_integral",
     "approach_move",
     "body_from_local",
     "centring_move",
@@ -49,13 +50,13 @@ def _check(cls: str, obj: object, names: tuple[str, ...], allow_zero: bool = Fal
 
 @dataclass(frozen=True)
 class CentringConfig:
-    kp_per_s: float = 0.9
-    ki_per_s2: float = 0.15
+    kp_per_s: float = 1.2
+    ki_per_s2: float = 0.4  # integral against the steady wind and slow gusts
     kd: float = 0.2  # fraction of the measured velocity subtracted (damping)
-    integral_limit_m_s: float = 0.3
+    integral_limit_m_s: float = 0.4
     max_speed_m_s: float = 0.8
     near_pad_height_m: float = 0.7
-    min_speed_scale: float = 0.35
+    min_speed_scale: float = 0.6
 
     def __post_init__(self) -> None:
         _check("CentringConfig", self, ("kp_per_s", "max_speed_m_s", "near_pad_height_m"))
@@ -72,6 +73,11 @@ class GuidanceConfig:
     # The approach flies low: the altitude blends from cruise to final as the marker moves
     # from this image row to the goal row (or as P(near) rises, whichever is further).
     approach_low_from_v: float = 0.3
+    # integral on the vertical image error (goal row - marker row): a steady drift that the
+    # P law only balances short of the goal row still closes in (forward speed, m/s)
+    approach_ki_per_s: float = 0.0  # off: 0.3 overshot the goal row (seeds 2, 19 lost the pad)
+    approach_integral_limit_m_s: float = 0.3
+    approach_integral_band: float = 0.3  # integrate only while |error| is below this
     switch_gain_per_s: float = 0.8
     switch_max_m_s: float = 0.6
     switch_blind_m_s: float = 0.3  # no position: fly forward this fast
@@ -99,7 +105,18 @@ class GuidanceConfig:
                 "max_observation_age_s",
             ),
         )
-        _check("GuidanceConfig", self, ("pad_height_m", "lost_grace_s"), True)
+        _check(
+            "GuidanceConfig",
+            self,
+            (
+                "pad_height_m",
+                "lost_grace_s",
+                "approach_ki_per_s",
+                "approach_integral_limit_m_s",
+                "approach_integral_band",
+            ),
+            True,
+        )
         for name in ("approach_lateral_weight", "estimate_blend"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"GuidanceConfig.{name} must be in [0, 1]")
@@ -155,8 +172,12 @@ def approach_move(
     marker: tuple[float, float],
     goal: tuple[float, float],
     p_near: float,
+    forward_bias_m_s: float = 0.0,
 ) -> Move:
-    """The approach on the forward camera: field direction, fuzzy speed, turn to the pad."""
+    """The approach on the forward camera: field direction, fuzzy speed, turn to the pad.
+
+    ``forward_bias_m_s`` (the integral of :func:`approach_integral`) is added forward.
+    """
     u, v = marker
     force = field_force(field, u, v, goal)
     f, r = body_from_image(CameraName.FORWARD, force.att_u + force.rep_u, force.att_v + force.rep_v)
@@ -168,9 +189,33 @@ def approach_move(
         f, r = f * mag / norm, r * mag / norm
     else:
         f = r = 0.0
+    if math.isfinite(forward_bias_m_s):
+        f += forward_bias_m_s
     cap = guidance.approach_max_yaw_rad_s
     yaw = min(max(guidance.approach_yaw_gain_rad_s * u, -cap), cap)
     return Move(f, r, yaw)
+
+
+def approach_integral(
+    guidance: GuidanceConfig, integral_m_s: float, marker_v: float, goal_v: float, dt_s: float
+) -> float:
+    """The approach's forward integral after ``dt_s`` more of vertical image error.
+
+    Positive error (the marker above the goal row: the pad still ahead) adds forward speed;
+    frozen while the error is beyond ``approach_integral_band`` (the P law flies there);
+    a forward integral is dropped as soon as the marker is past the goal row;
+    clamped to ``approach_integral_limit_m_s``; non-finite input leaves it unchanged.
+    """
+    if not all(math.isfinite(x) for x in (integral_m_s, marker_v, goal_v, dt_s)):
+        return integral_m_s if math.isfinite(integral_m_s) else 0.0
+    if marker_v > goal_v:  # past the goal row (the pad closer than wanted): no forward push
+        integral_m_s = min(integral_m_s, 0.0)
+    if abs(goal_v - marker_v) > guidance.approach_integral_band:
+        return integral_m_s
+    dt = min(max(dt_s, 0.0), 0.2)
+    lim = guidance.approach_integral_limit_m_s
+    i = integral_m_s + guidance.approach_ki_per_s * (goal_v - marker_v) * dt
+    return min(max(i, -lim), lim)
 
 
 def toward_move(dn: float, de: float, yaw_rad: float, gain_per_s: float, max_m_s: float) -> Move:

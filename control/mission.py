@@ -4,10 +4,11 @@
 
     IDLE --start/takeoff--> TAKEOFF --altitude reached--> SEARCH --pad seen N frames--> APPROACH
     APPROACH --near for N frames--> SWITCH --pad in the downward camera--> ALIGN
-    ALIGN --centred and slow for hold_s--> DESCEND --at touchdown height, centred--> LAND
+    ALIGN --centred and slow for hold_s--> DESCEND --at touchdown height, centred, slow--> LAND
     LAND --on the ground--> LANDED
     APPROACH/SWITCH/ALIGN/DESCEND --pad lost > lost_after_s (or a timeout)--> LOST
     LOST --seen again--> APPROACH (forward camera) / ALIGN (downward); --search_after_s--> SEARCH
+    LOST (forward camera) --pad estimate within switch_within_m--> SWITCH
     DESCEND --drifted off centre, or timeout--> ALIGN
     TAKEOFF/SEARCH/LAND timeout --> ABORT;  commands: hold -> HOLD, abort -> ABORT, ...
 
@@ -80,12 +81,22 @@ class MissionConfig:
     lost_after_s: float = 1.0
     search_after_s: float = 4.0  # in LOST: back to the yaw-scan search after this
     centred_m: float = 0.05  # ALIGN -> DESCEND: offset below centred_m + centred_per_m * height
-    centred_per_m: float = 0.03
-    slow_m_s: float = 0.2
-    centred_hold_s: float = 0.5
-    touchdown_height_m: float = 0.3  # DESCEND -> LAND at or below this height over the pad
-    land_offset_m: float = 0.06
-    off_centre_m: float = 0.25  # DESCEND -> ALIGN beyond this offset
+    centred_per_m: float = 0.06  # looser high up, tighter near the pad
+    slow_m_s: float = 0.25
+    centred_hold_s: float = 0.3
+    # DESCEND keeps descending (at descend_slow_fraction of the rate) while the offset is
+    # within descend_slow_factor x the centred radius and the speed within 2 x slow_m_s
+    descend_slow_factor: float = 2.0
+    descend_slow_fraction: float = 0.4
+    touchdown_height_m: float = 0.45  # DESCEND -> LAND at or below this height over the pad
+    land_offset_m: float = 0.05  # ... when the stopping point is this close to the pad centre
+    land_speed_m_s: float = 0.15  # ... and the vehicle this slow
+    land_lookahead_s: float = 0.7  # the autopilot's stopping point: position + v * this
+    land_relax_s: float = 8.0  # the land tolerance doubles over this long at touchdown height
+    off_centre_m: float = 0.3  # DESCEND -> ALIGN beyond this offset
+    # LOST on the forward camera with the pad estimate closer than this: the pad is below the
+    # forward view, so look for it with the downward camera (SWITCH) instead
+    switch_within_m: float = 1.2
     search_yaw_rate_rad_s: float = 0.4
     request_retry_s: float = 2.0
     timeouts: PhaseTimeouts = field(default_factory=PhaseTimeouts)
@@ -99,20 +110,27 @@ class MissionConfig:
             "slow_m_s",
             "touchdown_height_m",
             "land_offset_m",
+            "land_speed_m_s",
+            "land_relax_s",
+            "descend_slow_factor",
             "off_centre_m",
+            "switch_within_m",
             "request_retry_s",
         )
         for name in positive:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"MissionConfig.{name} must be > 0, got {value!r}")
-        for name in ("centred_per_m", "centred_hold_s", "search_yaw_rate_rad_s"):
+        names = ("centred_per_m", "centred_hold_s", "search_yaw_rate_rad_s", "land_lookahead_s")
+        for name in names:
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 raise ValueError(f"MissionConfig.{name} must be >= 0, got {value!r}")
         for name in ("seen_frames_to_approach", "near_frames_to_switch", "seen_frames_to_align"):
             if getattr(self, name) < 1:
                 raise ValueError(f"MissionConfig.{name} must be >= 1 frame")
+        if not 0.0 <= self.descend_slow_fraction <= 1.0:
+            raise ValueError("MissionConfig.descend_slow_fraction must be in [0, 1]")
         if not 0.0 < self.takeoff_done_fraction <= 1.0:
             raise ValueError("MissionConfig.takeoff_done_fraction must be in (0, 1]")
         if self.touchdown_height_m >= self.search_altitude_m:
@@ -121,6 +139,11 @@ class MissionConfig:
     def centred_radius_m(self, height_m: float) -> float:
         h = height_m if math.isfinite(height_m) else 0.0
         return self.centred_m + self.centred_per_m * max(h, 0.0)
+
+    def land_tolerance_m(self, low_for_s: float) -> float:
+        """The stopping point's largest offset for LAND after ``low_for_s`` at the height."""
+        t = low_for_s if math.isfinite(low_for_s) else 0.0
+        return self.land_offset_m * (1.0 + min(max(t, 0.0) / self.land_relax_s, 1.0))
 
 
 @dataclass(frozen=True)
@@ -136,6 +159,9 @@ class MissionFacts:
     speed_m_s: float  # horizontal ground speed
     centred_for_s: float  # how long the vehicle has been centred and slow
     lost_camera: CameraName = CameraName.FORWARD  # in LOST: the camera it was lost on
+    stop_offset_m: float = math.nan  # offset of the stopping point (NaN: use offset_m)
+    low_for_s: float = 0.0  # how long DESCEND has been at or below the touchdown height
+    estimate_distance_m: float = math.nan  # ground distance to the pad estimate (NaN: none)
 
 
 @dataclass(frozen=True)
@@ -210,6 +236,10 @@ def next_phase(
         if facts.seen_run >= config.seen_frames_to_align:
             back = Phase.ALIGN if facts.lost_camera == CameraName.DOWN else Phase.APPROACH
             return back, f"pad found again on the {facts.lost_camera} camera"
+        near = facts.estimate_distance_m <= config.switch_within_m  # False for NaN
+        if facts.lost_camera == CameraName.FORWARD and near:
+            d = facts.estimate_distance_m
+            return Phase.SWITCH, f"pad estimate {d:.1f} m away, below the forward view"
         if elapsed_s > config.search_after_s:
             return Phase.SEARCH, f"not found again in {config.search_after_s:.0f} s"
     return None
@@ -225,8 +255,15 @@ def _descend_rule(
     if math.isfinite(off) and off > config.off_centre_m:
         return Phase.ALIGN, f"drifted off centre ({off:.2f} m)"
     at_height = facts.altitude_m <= config.touchdown_height_m
-    if at_height and math.isfinite(off) and off <= config.land_offset_m:
-        return Phase.LAND, f"at touchdown height ({facts.altitude_m:.2f} m), {off:.3f} m off centre"
+    # both where it is and where it would stop (an autopilot's LAND holds the stopping point)
+    stop = max(facts.stop_offset_m, off) if math.isfinite(facts.stop_offset_m) else off
+    slow = not facts.speed_m_s > config.land_speed_m_s  # NaN speed: not known to be fast
+    tolerance = config.land_tolerance_m(facts.low_for_s)
+    if at_height and slow and math.isfinite(stop) and stop <= tolerance:
+        return Phase.LAND, (
+            f"at touchdown height ({facts.altitude_m:.2f} m), {stop:.3f} m off centre "
+            f"(stopping point included; tolerance {tolerance:.3f} m)"
+        )
     return _timeout(Phase.DESCEND, elapsed_s, config.timeouts.descend_s, Phase.ALIGN)
 
 

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from control.autonomy import Autonomy, AutonomyConfig
 from control.drone_policy import DronePolicy, DronePolicyConfig
 from control.geometry import image_from_body
-from control.grid import GridConfig
+from control.grid import GridConfig, Zone
 from control.safety import BORDERS, near_borders
 from control.signals import (
     Authority,
@@ -130,6 +130,8 @@ def test_policy_grid_must_match() -> None:
         Autonomy(AutonomyConfig(), DronePolicy(DronePolicyConfig(GridConfig(10))))
     with pytest.raises(ValueError, match="rng"):
         Autonomy(AutonomyConfig(explore=True))
+    with pytest.raises(ValueError, match="policy_zones"):
+        AutonomyConfig(policy_zones=(Zone.GOAL,))
 
 
 obs_st = st.one_of(

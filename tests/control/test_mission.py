@@ -92,3 +92,51 @@ def test_config_validation() -> None:
         MissionConfig(lost_after_s=0.0)
     with pytest.raises(ValueError, match="touchdown_height_m must be below"):
         MissionConfig(touchdown_height_m=2.0)
+
+
+def test_land_waits_for_the_stopping_point_and_a_slow_vehicle() -> None:
+    low = {"altitude_m": CFG.touchdown_height_m - 0.05, "offset_m": 0.03}
+    assert next_phase(CFG, Phase.DESCEND, 1.0, facts(**low)) is not None
+    # still moving: the autopilot's LAND would stop beyond the tolerance
+    moving = facts(**low, stop_offset_m=0.12, speed_m_s=0.1)
+    assert next_phase(CFG, Phase.DESCEND, 1.0, moving) is None
+    fast = facts(**low, stop_offset_m=0.03, speed_m_s=CFG.land_speed_m_s + 0.05)
+    assert next_phase(CFG, Phase.DESCEND, 1.0, fast) is None
+    # above the touchdown height: no LAND even when centred
+    high = facts(altitude_m=CFG.touchdown_height_m + 0.1, offset_m=0.0)
+    assert next_phase(CFG, Phase.DESCEND, 1.0, high) is None
+
+
+def test_land_tolerance_relaxes_with_time_at_touchdown_height() -> None:
+    off = 1.5 * CFG.land_offset_m
+    low = {"altitude_m": CFG.touchdown_height_m - 0.05, "offset_m": off}
+    assert next_phase(CFG, Phase.DESCEND, 1.0, facts(**low, low_for_s=0.0)) is None
+    step = next_phase(CFG, Phase.DESCEND, 1.0, facts(**low, low_for_s=CFG.land_relax_s))
+    assert step is not None and step[0] == Phase.LAND
+    assert CFG.land_tolerance_m(1e9) == pytest.approx(2.0 * CFG.land_offset_m)
+    assert CFG.land_tolerance_m(math.nan) == CFG.land_offset_m
+
+
+def test_centred_radius_is_looser_high_up() -> None:
+    assert CFG.centred_radius_m(1.2) > CFG.centred_radius_m(0.3) > CFG.centred_m
+
+
+def test_lost_near_the_pad_estimate_switches_to_the_downward_camera() -> None:
+    near = facts(lost_for_s=2.0, estimate_distance_m=CFG.switch_within_m - 0.1)
+    step = next_phase(CFG, Phase.LOST, 0.5, near)
+    assert step is not None and step[0] == Phase.SWITCH and "estimate" in step[1]
+    far = facts(lost_for_s=2.0, estimate_distance_m=CFG.switch_within_m + 1.0)
+    assert next_phase(CFG, Phase.LOST, 0.5, far) is None
+    unknown = facts(lost_for_s=2.0)  # no estimate (NaN)
+    assert next_phase(CFG, Phase.LOST, 0.5, unknown) is None
+    lost_down = facts(lost_for_s=2.0, estimate_distance_m=0.1, lost_camera=CameraName.DOWN)
+    assert next_phase(CFG, Phase.LOST, 0.5, lost_down) is None
+
+
+def test_new_config_fields_are_validated() -> None:
+    with pytest.raises(ValueError, match="descend_slow_fraction"):
+        MissionConfig(descend_slow_fraction=1.5)
+    with pytest.raises(ValueError, match="land_speed_m_s"):
+        MissionConfig(land_speed_m_s=0.0)
+    with pytest.raises(ValueError, match="switch_within_m"):
+        MissionConfig(switch_within_m=math.nan)

@@ -1,0 +1,64 @@
+"""Tests for control.guidance: the centring law and the approach's integral."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from control.fuzzy_control import SpeedConfig
+from control.guidance import (
+    CentringConfig,
+    GuidanceConfig,
+    approach_integral,
+    approach_move,
+    centring_move,
+)
+from control.safety import FieldConfig
+
+G = GuidanceConfig(approach_ki_per_s=0.5)
+GOAL_V = 0.5
+
+
+def test_centring_integral_builds_against_a_steady_offset_and_is_clamped() -> None:
+    cfg = CentringConfig()
+    integral = (0.0, 0.0)
+    for _ in range(2000):
+        _, integral = centring_move(cfg, (0.1, -0.1), (0.0, 0.0), integral, 0.1, 1.0, 0.8)
+    assert integral[0] == pytest.approx(cfg.integral_limit_m_s)
+    assert integral[1] == pytest.approx(-cfg.integral_limit_m_s)
+
+
+def test_centring_moves_towards_the_pad_and_respects_the_cap() -> None:
+    move, _ = centring_move(CentringConfig(), (0.2, 0.0), (0.0, 0.0), (0.0, 0.0), 0.03, 1.0, 0.1)
+    assert move.forward_m_s > 0.0 and move.right_m_s == 0.0
+    assert move.speed_m_s <= 0.1 + 1e-12
+
+
+def test_approach_integral_pushes_forward_while_the_marker_is_above_the_goal_row() -> None:
+    i = 0.0
+    for _ in range(100):
+        i = approach_integral(G, i, GOAL_V - 0.1, GOAL_V, 0.1)
+    assert 0.0 < i <= G.approach_integral_limit_m_s
+    # past the goal row: the forward push is dropped at once
+    assert approach_integral(G, i, GOAL_V + 0.05, GOAL_V, 0.1) <= 0.0
+
+
+def test_approach_integral_is_frozen_far_from_the_goal_and_ignores_bad_input() -> None:
+    far = GOAL_V - G.approach_integral_band - 0.2
+    assert approach_integral(G, 0.1, far, GOAL_V, 0.1) == 0.1
+    assert approach_integral(G, 0.1, math.nan, GOAL_V, 0.1) == 0.1
+    assert approach_integral(G, math.inf, GOAL_V, GOAL_V, 0.1) == 0.0
+
+
+def test_approach_move_adds_the_forward_bias() -> None:
+    args = (G, FieldConfig(), SpeedConfig(), (0.0, 0.3), (0.0, GOAL_V), 0.0)
+    plain, biased = approach_move(*args), approach_move(*args, 0.2)
+    assert biased.forward_m_s == pytest.approx(plain.forward_m_s + 0.2)
+    assert biased.right_m_s == plain.right_m_s
+    assert approach_move(*args, math.nan) == plain
+
+
+def test_guidance_config_validation() -> None:
+    with pytest.raises(ValueError, match="approach_ki_per_s"):
+        GuidanceConfig(approach_ki_per_s=-1.0)
