@@ -701,6 +701,11 @@ class Autonomy:
         cfg = self.config
         goal = cfg.grid.goal_uv(camera)
         move = Move(sp.forward_m_s, sp.right_m_s, sp.yaw_rate_rad_s)
+        if marker is None:  # a gap: keep shaping with where the pad was last seen
+            track = self._tracks[camera]
+            if now - track.last_seen_s <= cfg.guidance.assist_memory_s and track.uv is not None:
+                marker = track.uv
+                reasons.append("assist: pad not seen, field on its last position")
         verdict = shape(cfg.safety, camera, Mode.ASSISTIVE, move, marker, goal)
         reasons.extend(verdict.reasons)
         mv = verdict.move

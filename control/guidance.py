@@ -88,6 +88,9 @@ class GuidanceConfig:
     pad_height_m: float = 0.3  # the pad's plane above the floor (landing box top)
     estimate_blend: float = 0.3  # weight of a new forward-camera pad estimate
     lost_grace_s: float = 0.25  # a detection gap shorter than this is not "lost"
+    # assistive mode: the field keeps acting on the last marker position this long after a
+    # detection gap (the pad is most likely just beyond the border it was last seen near)
+    assist_memory_s: float = 2.0
 
     def __post_init__(self) -> None:
         _check(
@@ -111,6 +114,7 @@ class GuidanceConfig:
             (
                 "pad_height_m",
                 "lost_grace_s",
+                "assist_memory_s",
                 "approach_ki_per_s",
                 "approach_integral_limit_m_s",
                 "approach_integral_band",
