@@ -85,6 +85,13 @@ def add_service_flags(p: argparse.ArgumentParser) -> None:
         default=None,
         help="accept commands over MQTT (config mqtt.accept_commands; default: telemetry only)",
     )
+    p.add_argument(
+        "--precision-landing",
+        action="store_true",
+        default=None,
+        help="also send LANDING_TARGET from the downward camera, for the "
+        "autopilot's own precision landing (config link.precision_landing)",
+    )
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")  # fmt: skip
 
@@ -98,6 +105,7 @@ def service_overrides(args: argparse.Namespace) -> dict[str, object]:
         "mqtt.url": args.mqtt,
         "mqtt.vehicle_id": args.vehicle_id,
         "mqtt.accept_commands": args.mqtt_commands,
+        "link.precision_landing": args.precision_landing,
     }
 
 

@@ -46,7 +46,7 @@ from control.signals import (
 )
 from gcs.config import ServiceConfig, to_toml
 from gcs.daemon.clock import ScaledClock
-from gcs.daemon.eyes import Eyes, Sight
+from gcs.daemon.eyes import Eyes, Sight, landing_target
 from gcs.daemon.tap import MavlinkTap
 from gcs.daemon.watchdog import Verdict, Watchdog
 from gcs.daemon.wiring import build_autonomy, vehicle_config
@@ -175,7 +175,19 @@ class _Flight:
                 stamp = self.clock.now_s()  # taken at once: the newest frame, just decoded
                 sight = await asyncio.to_thread(self.eyes.look, camera, frame.image, stamp)
             self.tick(frame, sight)
+            if sight is not None and self.cfg.link.precision_landing:
+                await self._precision_landing(sight)
             await asyncio.sleep(0)
+
+    async def _precision_landing(self, sight: Sight) -> None:
+        """LANDING_TARGET for the autopilot's own precision landing (``link.precision_landing``)."""
+        target = landing_target(sight)
+        if target is None or not self.took_off:
+            return
+        try:
+            await self.vehicle.send_landing_target(target)
+        except VehicleError as err:
+            self.event("vehicle", f"LANDING_TARGET not sent: {err}")
 
     def _camera(self, wanted: CameraName) -> CameraName:
         if wanted in self.sources:

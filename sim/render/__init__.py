@@ -31,7 +31,7 @@ from sim.render.realism import (
 from sim.render.render import Frame, PoseLike, VehiclePose, camera_view, render
 from sim.render.timing import Delivery, FrameQueue, plan_delivery
 from sim.render.truth import GroundTruth
-from sim.render.world import TexturedQuad, World, build_world
+from sim.render.world import TexturedQuad, World, build_world, world_layout
 from sim.render.world_config import DistractorConfig, FloorConfig, WorldConfig, random_distractors
 
 __all__ = [
@@ -66,4 +66,5 @@ __all__ = [
     "plan_delivery",
     "random_distractors",
     "render",
+    "world_layout",
 ]

@@ -32,7 +32,12 @@ from sim.render.textures import (
 from sim.render.world_config import DistractorConfig, WorldConfig
 from vision.marker import PadLayout
 
-__all__ = ["TexturedQuad", "World", "build_world"]
+__all__ = [
+    "TexturedQuad",
+    "World",
+    "build_world",
+    "world_layout",
+]
 
 Vector = NDArray[np.float64]
 
@@ -122,6 +127,13 @@ class World:
         return bool(np.all(p >= self.box_min_pad) and np.all(p <= self.box_max_pad))
 
 
+def world_layout(config: WorldConfig) -> PadLayout:
+    """The marker layout of ``config``'s landing box (what a detector should look for)."""
+    box = config.box
+    size = (box.size_east_m, box.size_north_m) if box else (0.5, 0.5)
+    return box_layout(config.pad_side_m, size, box.height_m if box else 0.3)
+
+
 def build_world(config: WorldConfig, rng: np.random.Generator) -> World:
     """Pre-render every texture of ``config``; the floor's pattern is drawn from ``rng``."""
     f = config.floor
@@ -130,8 +142,7 @@ def build_world(config: WorldConfig, rng: np.random.Generator) -> World:
     period = floor_texture(f.period_px, f.tiles_per_period, grout_px, luma, f.variation, rng)
     floor = tiled_floor(period, f.texel_m, f.base_bgr)
     box = config.box
-    size = (box.size_east_m, box.size_north_m) if box else (0.5, 0.5)
-    layout = box_layout(config.pad_side_m, size, box.height_m if box else 0.3)
+    layout = world_layout(config)
     r_pad = ned_from_pad(config.box_yaw_rad)
     origin = (
         np.array([box.center_north_m, box.center_east_m, -box.height_m]) if box else np.zeros(3)
