@@ -23,6 +23,7 @@ import math
 
 from control.arbiter import ArbiterConfig, clamp_setpoint, pilot_setpoint
 from control.grid import GridConfig, cell_of, zone_of
+from control.guidance import GuidanceConfig
 from control.safety import FieldConfig, Move, shape
 from control.signals import (
     Authority,
@@ -87,6 +88,9 @@ class PilotHover:
         self.field = field if field is not None else FieldConfig()
         self.arbiter = arbiter if arbiter is not None else ArbiterConfig()
         self.memory = MarkerMemory()
+        # the field keeps acting on the pad's last position through longer gaps, as the
+        # autonomy's assistive mode does (GuidanceConfig.assist_memory_s)
+        self.field_memory = MarkerMemory(GuidanceConfig().assist_memory_s)
 
     def step(
         self,
@@ -100,9 +104,9 @@ class PilotHover:
         zone = zone_of(self.grid, CameraName.DOWN, cell)
         sticks = pilot_setpoint(self.arbiter, pilot) if pilot is not None else Setpoint()
         move = Move(sticks.forward_m_s, sticks.right_m_s, 0.0)
-        verdict = shape(
-            self.field, CameraName.DOWN, self.mode, move, marker, self.grid.goal_uv(CameraName.DOWN)
-        )
+        shaped_on = self.field_memory.marker(observation, now_s)
+        goal = self.grid.goal_uv(CameraName.DOWN)
+        verdict = shape(self.field, CameraName.DOWN, self.mode, move, shaped_on, goal)
         mv = verdict.move
         sp = Setpoint(
             mv.forward_m_s, mv.right_m_s, hold_altitude_down_m_s(telemetry, self.altitude_m)

@@ -63,7 +63,9 @@ def test_check_verifies_link_video_and_policy(sitl: tuple[int, dict[str, str]]) 
     assert report["video.down"] == "ok: 320x240"
 
 
-def test_check_fails_on_a_missing_video_file(sitl: tuple[int, dict[str, str]], tmp_path: Path) -> None:
+def test_check_fails_on_a_missing_video_file(
+    sitl: tuple[int, dict[str, str]], tmp_path: Path
+) -> None:
     port, _urls = sitl
     missing = tmp_path / "nothing.mp4"
     out = _helipad("run", "--check", "--json", "--connect", f"udpin:127.0.0.1:{port}",

@@ -10,8 +10,15 @@ import pytest
 
 from control.signals import CameraName
 from gcs.daemon.eyes import Eyes, landing_target
-from sim.render import DOWNWARD_MOUNT, Camera, CameraConfig, RealismConfig, VehiclePose
-from sim.render import WorldConfig, build_world
+from sim.render import (
+    DOWNWARD_MOUNT,
+    Camera,
+    CameraConfig,
+    RealismConfig,
+    VehiclePose,
+    WorldConfig,
+    build_world,
+)
 
 
 @pytest.mark.parametrize(("north", "east", "yaw_deg"), [(-0.15, 0.1, 0.0), (0.1, -0.12, 90.0)])
