@@ -285,8 +285,15 @@ class _Flight:
         return flying and tel.in_air and tel.link_ok
 
     def _queue(self, request: VehicleRequest | str) -> None:
-        if self.busy or not self.actions.empty():
-            return
+        """Entering velocity control waits its turn; a vehicle request (take-off, hold,
+        land: the autonomy's or a failsafe's, possibly asked for once) is never dropped and
+        replaces whatever waits, to run after the action in progress."""
+        if request == "velocity":
+            if self.busy or not self.actions.empty():
+                return
+        else:
+            while not self.actions.empty():
+                self.actions.get_nowait()
         self.actions.put_nowait(request)
 
     def _check_end(self, decision: Decision, tel: Telemetry, now: float) -> None:
