@@ -117,6 +117,15 @@ def _serve_mjpeg(server: socket.socket, jpegs: list[bytes], stop: threading.Even
         threading.Thread(target=_stream, args=(conn, jpegs, stop), daemon=True).start()
 
 
+def _ping_pong(k: int, n: int) -> int:
+    """0, 1, …, n-1, n-2, …, 1, 0, 1, …: the recorded drift played back and forth, so the
+    pad never jumps across the image as it would if the sequence restarted (a real camera
+    does not teleport; a restart made the tracker lose the pad once every n frames)."""
+    period = 2 * n - 2
+    i = k % period
+    return i if i < n else period - i
+
+
 def _stream(conn: socket.socket, jpegs: list[bytes], stop: threading.Event) -> None:
     try:
         conn.recv(4096)
@@ -124,7 +133,7 @@ def _stream(conn: socket.socket, jpegs: list[bytes], stop: threading.Event) -> N
                      b"boundary=frame\r\n\r\n")  # fmt: skip
         t0, k = time.monotonic(), 0
         while not stop.is_set():
-            jpeg = jpegs[k % len(jpegs)]
+            jpeg = jpegs[_ping_pong(k, len(jpegs))]
             head = f"--frame\r\nContent-Type: image/jpeg\r\nContent-Length: {len(jpeg)}\r\n\r\n"
             conn.sendall(head.encode() + jpeg + b"\r\n")
             k += 1
