@@ -25,7 +25,7 @@ from typing import Any
 from control.signals import CameraName, Mode
 from gcs.commands.config import add_config_argument, config_path, effective_config
 from gcs.config import ServiceConfig
-from gcs.daemon.service import ServiceOptions, ServiceResult, run_service
+from gcs.daemon.service import ServiceOptions, run_service
 from gcs.daemon.wiring import build_autonomy, vehicle_config
 from gcs.errors import UsageError
 from gcs.vehicle import VehicleError
@@ -36,7 +36,6 @@ __all__ = [
     "progress",
     "register",
     "service_overrides",
-    "service_with_signals",
 ]
 
 
@@ -180,12 +179,6 @@ async def _flights(cfg: ServiceConfig, opts: ServiceOptions, *, once: bool, as_j
         if once or stop.is_set():
             return 0
         opts.autostart = False  # the next flight starts on a command, never by itself
-
-
-async def service_with_signals(cfg: ServiceConfig, opts: ServiceOptions) -> ServiceResult:
-    """``run_service`` with SIGINT/SIGTERM setting its stop event (the safe action)."""
-    opts.stop = install_stop_handlers()
-    return await run_service(cfg, opts)
 
 
 def install_stop_handlers() -> asyncio.Event:

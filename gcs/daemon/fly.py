@@ -154,12 +154,6 @@ class SitlProcess:
             proc.kill()
             await proc.wait()
 
-    async def kill(self) -> None:
-        """Stop the SITL at once (tests: the link dies)."""
-        if self.proc is not None and self.proc.returncode is None:
-            self.proc.kill()
-            await self.proc.wait()
-
 
 def read_truth(path: Path) -> dict[str, Any]:
     """The world record and the last touchdown from the SITL's ground-truth log."""

@@ -39,7 +39,6 @@ from control.signals import (
     Mode,
     Observation,
     Phase,
-    PilotInput,
     Setpoint,
     Telemetry,
     VehicleRequest,
@@ -533,10 +532,6 @@ async def run_service(cfg: ServiceConfig, opts: ServiceOptions | None = None) ->
             extra = await opts.finish()
             flight_log.update_summary(**extra)
         return result
-
-
-def _restamp(p: PilotInput, now_s: float) -> PilotInput:
-    return PilotInput(p.forward, p.right, p.up, p.yaw, now_s, p.source, p.resume_autonomy)
 
 
 async def _fly(flight: _Flight) -> None:
