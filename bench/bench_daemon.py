@@ -224,9 +224,13 @@ async def _fly(video: str | None, daemon_port: int, relay_port: int, seconds: fl
         "--mavlink", f"udpout:127.0.0.1:{relay_port}", "--start-north", "-5",
         stdout=asyncio.subprocess.DEVNULL, stderr=asyncio.subprocess.DEVNULL, cwd=REPO,
     )  # fmt: skip
+    # The canned video keeps the pad ahead, so the vehicle flies on at ~1 m/s: a geofence
+    # wider than the default 20 m keeps it in velocity control for the whole measurement
+    # (a geofence hold stops the stream on purpose, for ~0.5 s, before it resumes).
     cfg = effective_config(None, {
         "link.connect": f"udpin:127.0.0.1:{daemon_port}", "link.setpoint_rate_hz": RATE_HZ,
         "video.forward": video or "", "logging.root": str(work),
+        "envelope.geofence_radius_m": 200.0,
     })  # fmt: skip
     rec, stop, cpu = Recorder(), asyncio.Event(), {}
 
@@ -306,7 +310,9 @@ def jitter(wire: np.ndarray, start: float, end: float) -> dict[str, float]:
             "keepalive_intervals": len(gaps),
             "jitter_p50_ms": round(float(np.percentile(dev, 50)), 3),
             "jitter_p99_ms": round(float(np.percentile(dev, 99)), 3),
-            "jitter_max_ms": round(float(dev.max()), 3), "n": len(gaps)}  # fmt: skip
+            "jitter_max_ms": round(float(dev.max()), 3), "n": len(gaps),
+            "max_at_s": round(float(t[int(np.argmax(dev))] - start), 3),
+            "longest_silence_ms": round(float(np.diff(t_all).max()) * 1000.0, 3)}  # fmt: skip
 
 
 def detector_floor(n: int = 90) -> dict[str, float]:
@@ -386,6 +392,10 @@ def run_one(video: bool, seconds: float, work: Path) -> dict[str, Any]:
     }
     if video:
         out["latency"] = latencies(rec, wire, _origin(rec, events))
+        at = start + out["stream"]["max_at_s"]  # what the daemon said around the longest gap
+        out["events_near_max_gap"] = [f"{mono - at:+.2f} s {kind}: {msg}" for mono, kind, msg
+                                      in rec.events if abs(mono - at) < 2.0]  # fmt: skip
+        out["failsafes"] = [msg for _, kind, msg in rec.events if kind == "failsafe"]
     return out
 
 

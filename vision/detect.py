@@ -10,6 +10,12 @@ a margin, scaled so the fiducials are a few dozen pixels wide), and falls back t
 whole frame when the track is lost. A detection that jumps further or grows faster than
 the gate allows is rejected, unless the same new position is confirmed over a few frames.
 
+``PadDetector.update_quick`` bounds the time a frame costs, for a live loop: when the track
+is lost, only the whole-frame passes of at most ``DetectorConfig.quick_max_px`` pixels run
+(640x480 at half resolution; 320x240 at full), and it says whether it left slower passes
+out. ``search_deep`` runs those on the same frame (on another thread if wanted: it shares
+no state with the tracker) and ``adopt`` hands its result to the track a few frames later.
+
 Conventions: pixels as in OpenCV (x right, y down, the top-left pixel's centre at (0, 0));
 ``offset`` is the pad centre relative to the image centre, scaled so the image edges are
 at -1 and +1 (x right, y down) and clipped to [-1, 1].
@@ -68,6 +74,7 @@ class DetectorConfig:
     # ones decode by chance in busy textures, and a plain wall round one says little
     tolerance_px: float = 3.0  # layout consistency: allowed corner error ...
     tolerance_fraction: float = 0.15  # ... plus this fraction of the fiducial's side
+    quick_max_px: int = 80_000  # update_quick: whole-frame passes of at most this many px
 
     def __post_init__(self) -> None:
         if not 0.1 <= self.cold_scale <= 1.0:
@@ -82,6 +89,8 @@ class DetectorConfig:
             raise ValueError("min_fiducial_confidence must be in [0, 1]")
         if self.min_lone_wall_px < 0.0:
             raise ValueError(f"min_lone_wall_px must be >= 0, got {self.min_lone_wall_px}")
+        if self.quick_max_px < 0:
+            raise ValueError(f"quick_max_px must be >= 0, got {self.quick_max_px}")
 
 
 @dataclass(frozen=True)
@@ -137,6 +146,7 @@ class PadDetector:
         self.camera = camera
         self.config = config
         self._search = FiducialSearch(self.layout)
+        self._deep_search = FiducialSearch(self.layout)  # search_deep's own, for its thread
         self._track = _Track()
 
     def reset(self) -> None:
@@ -146,59 +156,104 @@ class PadDetector:
     def detect(self, frame: NDArray[np.uint8]) -> Detection | None:
         """The pad in this frame alone, or None; does not touch the track."""
         frame = as_frame(frame)
-        return self._cold(frame)
+        return self._cold(frame, self._search)[0]
 
     def update(self, frame: NDArray[np.uint8]) -> Detection | None:
         """Track the pad into this frame; None when it is not found or gated out."""
+        return self._update(as_frame(frame), quick=False)[0]
+
+    def update_quick(self, frame: NDArray[np.uint8]) -> tuple[Detection | None, bool]:
+        """As ``update``, with the whole-frame search cut to its cheap passes; also returns
+        whether slower passes were left out with nothing found (then ``search_deep`` on this
+        frame may still find the pad)."""
+        return self._update(as_frame(frame), quick=True)
+
+    def search_deep(self, frame: NDArray[np.uint8]) -> Detection | None:
+        """The whole-frame passes ``update_quick`` leaves out, on this frame alone. Touches
+        no state the tracker uses, so it may run on another thread meanwhile."""
         frame = as_frame(frame)
+        return self._cold(frame, self._deep_search, skip_cheap=True)[0]
+
+    def adopt(self, det: Detection, frames_ago: int) -> bool:
+        """Take ``det``, found by ``search_deep`` in a frame ``frames_ago`` frames back, as
+        the track, unless the track has since found the pad again, ``det`` contradicts a
+        live track's gate, or it is older than ``max_lost_frames``. Returns whether it was
+        taken."""
+        track, cfg = self._track, self.config
+        if (track.last is not None and track.lost == 0) or frames_ago > cfg.max_lost_frames:
+            return False
+        alive = track.last is not None and track.lost <= cfg.max_lost_frames
+        if alive and not self._gate_ok(det):
+            return False
+        track.last, track.pending, track.pending_count = det, None, 0
+        track.lost = max(0, frames_ago)
+        if not alive:
+            track.velocity = (0.0, 0.0)
+        return True
+
+    def _update(self, frame: NDArray[np.uint8], quick: bool) -> tuple[Detection | None, bool]:
         track, cfg = self._track, self.config
         tracking = track.last is not None and track.lost <= cfg.max_lost_frames
         found = self._in_roi(frame) if tracking else None
         passed = found is not None and self._gate_ok(found)
+        skipped = False
         if not passed:
-            found = self._cold(frame)
+            found, skipped = self._cold(frame, self._search, quick=quick)
             passed = found is not None and self._gate_ok(found)
         if found is None:
             track.lost += 1
-            return None
+            return None, skipped
         if not passed:
-            return self._contradiction(found)
+            return self._contradiction(found), False
         self._accept(found)
-        return found
+        return found, False
 
     # -- searches ------------------------------------------------------------------------
 
-    def _cold(self, frame: NDArray[np.uint8]) -> Detection | None:
+    def _cold(
+        self,
+        frame: NDArray[np.uint8],
+        search: FiducialSearch,
+        quick: bool = False,
+        skip_cheap: bool = False,
+    ) -> tuple[Detection | None, bool]:
         """Whole-frame searches, cheapest first, until one sees the pad's top; a pad placed
-        from wall codes alone is kept in case none does."""
+        from wall codes alone is kept in case none does. ``quick``: stop before the first
+        pass over ``quick_max_px`` (the second value says it stopped with nothing found);
+        ``skip_cheap``: only the passes ``quick`` leaves out."""
         walls_only = None
-        for search in self._cold_searches(frame):
-            det = self._estimate(frame, search())
+        for run, cheap in self._cold_searches(frame, search):
+            if quick and not cheap:
+                return walls_only, walls_only is None
+            if skip_cheap and cheap:
+                continue
+            det = self._estimate(frame, run())
             if det is not None and "top" in det.faces:
-                return det
+                return det, False
             walls_only = walls_only or det
-        return walls_only
+        return walls_only, False
 
     def _cold_searches(
-        self, frame: NDArray[np.uint8]
-    ) -> Iterator[Callable[[], list[FiducialObservation]]]:
+        self, frame: NDArray[np.uint8], search: FiducialSearch
+    ) -> Iterator[tuple[Callable[[], list[FiducialObservation]], bool]]:
         """Coarse to fine (e.g. 1/2, then 1); then, for blurred frames and reflections, a
         sharpened and a relit full search; last, for small codes in heavy blur, enlarged and
-        strongly sharpened ones."""
+        strongly sharpened ones. Each with whether it is cheap (plain, ``quick_max_px``)."""
         h, w = frame.shape[:2]
-        full, find = (0, 0, w, h), self._search.find
+        full, find = (0, 0, w, h), search.find
         scales, scale = [1.0], 1.0
         while scale / 2.0 >= self.config.cold_scale - 1e-9:
             scale /= 2.0
             scales.insert(0, scale)
         for s in scales:
             if s == 1.0 or min(w, h) * s >= 64:  # small frames: full resolution only
-                yield functools.partial(find, frame, full, s)
-        yield functools.partial(find, frame, full, 1.0, sharpen=True)
-        yield functools.partial(find, frame, full, 1.0, relight=True)
+                cheap = w * h * s * s <= self.config.quick_max_px
+                yield functools.partial(find, frame, full, s), cheap
+        yield functools.partial(find, frame, full, 1.0, sharpen=True), False
+        yield functools.partial(find, frame, full, 1.0, relight=True), False
         for s, deblur in _DEBLUR:
             if max(w, h) * s <= _DEBLUR_MAX_PX:
-                yield functools.partial(find, frame, full, s, deblur=deblur)
+                yield functools.partial(find, frame, full, s, deblur=deblur), False
 
     def _in_roi(self, frame: NDArray[np.uint8]) -> Detection | None:
         last = self._track.last

@@ -6,7 +6,7 @@ camera realism on), runs the daemon against it over real MAVLink/UDP and the rea
 video streams, takes off, finds the pad, lands on it, writes the flight log and its report,
 and prints a summary. Exit status 0 only for a landing on the pad (1 otherwise, 2 for bad
 input). ``--json`` prints the summary as JSON (``landed_on_pad``, ``touchdown_error_m``,
-``flight_s``, ``lost``, ``reached``, ``report_dir``, …).
+``flight_s``, ``lost``, ``reached``, ``report_dir``, ``backend``, …).
 """
 
 from __future__ import annotations
@@ -179,10 +179,10 @@ def _run(args: argparse.Namespace) -> int:
     )
     report = write_report(Path(summary.flight_dir))
     summary.report_dir = str(report.out_dir)
-    if args.json:
-        print(json.dumps(summary.as_dict()))
+    if args.json:  # the link backend too: the summary says what flew
+        print(json.dumps({**summary.as_dict(), "backend": cfg.link.backend}))
     else:
-        print(_text(summary))
+        print(_text(summary, cfg.link.backend))
     return 0 if summary.landed_on_pad else 1
 
 
@@ -201,7 +201,7 @@ async def _fly(
     return summary
 
 
-def _text(s: FlySummary) -> str:
+def _text(s: FlySummary, backend: str) -> str:
     verdict = (
         "landed on the pad"
         if s.landed_on_pad
@@ -209,7 +209,7 @@ def _text(s: FlySummary) -> str:
     )
     error = "n/a" if s.touchdown_error_m is None else f"{s.touchdown_error_m:.3f} m"
     return "\n".join([
-        f"helipad fly: {verdict} ({s.personality}, seed {s.seed})",
+        f"helipad fly: {verdict} ({s.personality}, {backend} link, seed {s.seed})",
         f"  touchdown error: {error} from the pad centre ({s.touchdown_surface or 'no touchdown'})",
         f"  flight time:     {s.flight_s:.1f} s (simulated)",
         f"  deviation:       reached the goal cell {s.reached} times, lost {s.lost} times, "

@@ -7,9 +7,13 @@
 Without ``--start`` the daemon connects, watches and logs, and waits for a command (MQTT
 ``cmd/takeoff``) before it flies; ``--start`` takes off and flies the mission at once.
 ``--check`` verifies the config, the policy, the link (an autopilot HEARTBEAT) and each
-video source (one frame), prints what it found and exits (0: all good, 1: something is
-not). SIGINT/SIGTERM in flight perform ``failsafe.on_signal`` (land by default) within
-``failsafe.signal_deadline_s`` and close the logs. Settings: the TOML config
+video source (one frame, its size against the camera's calibration), prints what it found
+and exits (0: all good, 1: something is not). A missing or corrupt calibration file
+(``--calibration``, config ``video.forward_calibration``) stops ``run`` and ``run --check``
+at once with one line and exit status 2. The marker's size (``--pad-size``) is what
+``helipad marker --size-m`` printed. SIGINT/SIGTERM in flight perform
+``failsafe.on_signal`` (land by default) within ``failsafe.signal_deadline_s`` and close
+the logs. Settings: the TOML config
 (``helipad config init``), ``HELIPAD_<SECTION>_<KEY>`` environment variables, then flags.
 """
 
@@ -24,11 +28,13 @@ from typing import Any
 
 from control.signals import CameraName, Mode
 from gcs.commands.config import add_config_argument, config_path, effective_config
-from gcs.config import ServiceConfig
+from gcs.config import ConfigError, ServiceConfig
+from gcs.daemon.eyes_config import camera_models, describe_eyes
 from gcs.daemon.service import ServiceOptions, run_service
 from gcs.daemon.wiring import build_autonomy, vehicle_config
 from gcs.errors import UsageError
 from gcs.vehicle import VehicleError
+from vision.camera import CameraModel
 
 __all__ = [
     "add_service_flags",
@@ -131,6 +137,30 @@ def register(sub: Any) -> None:
     p.add_argument(
         "--video-down", metavar="URL", default=None, help="downward camera (config video.down)"
     )
+    p.add_argument(
+        "--calibration",
+        metavar="FILE",
+        default=None,
+        help="forward camera calibration from helipad calibrate (config video.forward_calibration)",
+    )
+    p.add_argument(
+        "--calibration-down",
+        metavar="FILE",
+        default=None,
+        help="downward camera calibration (config video.down_calibration)",
+    )
+    p.add_argument(
+        "--pad-size",
+        metavar="M",
+        default=None,
+        help="side of the printed pad, m: helipad marker --size-m (config marker.pad_size_m)",
+    )
+    p.add_argument(
+        "--wall-height",
+        metavar="M",
+        default=None,
+        help="height of the landing box walls, m (config marker.wall_height_m)",
+    )
     p.add_argument("--start", action="store_true", help="take off and fly the mission at once")
     p.add_argument(
         "--once", action="store_true", help="exit after one flight (default: wait for the next one)"
@@ -144,8 +174,17 @@ def register(sub: Any) -> None:
 def _config(args: argparse.Namespace) -> ServiceConfig:
     overrides = service_overrides(args)
     overrides.update({"link.connect": args.connect, "video.forward": args.video,
-                      "video.down": args.video_down})  # fmt: skip
-    return effective_config(config_path(args.config), overrides)
+                      "video.down": args.video_down,
+                      "video.forward_calibration": args.calibration,
+                      "video.down_calibration": args.calibration_down,
+                      "marker.pad_size_m": args.pad_size,
+                      "marker.wall_height_m": args.wall_height})  # fmt: skip
+    cfg = effective_config(config_path(args.config), overrides)
+    try:  # the calibration files are read now: a bad one stops us before anything opens
+        camera_models(cfg.video)
+    except ConfigError as err:
+        raise UsageError(str(err)) from None
+    return cfg
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -202,7 +241,8 @@ async def _check(cfg: ServiceConfig, as_json: bool) -> int:
     from gcs.vehicle import open_vehicle
     from gcs.video import open_frame_source
 
-    results: dict[str, str] = {"config": "ok"}
+    results: dict[str, str] = {"config": "ok", **describe_eyes(cfg)}
+    models = camera_models(cfg.video)
     try:
         build_autonomy(cfg)
         results["policy"] = "ok"
@@ -225,9 +265,18 @@ async def _check(cfg: ServiceConfig, as_json: bool) -> int:
                 async with asyncio.timeout(cfg.video.open_timeout_s + 2.0):
                     frame = await source.next_frame()
             h, w = frame.image.shape[:2]
-            results[f"video.{camera}"] = f"ok: {w}x{h}"
+            results[f"video.{camera}"] = _frame_size_verdict(models[camera], w, h)
         except Exception as err:
             results[f"video.{camera}"] = f"FAIL: {err or type(err).__name__}"
     good = all(not v.startswith("FAIL") for v in results.values())
     print(json.dumps({"ok": good, **results}) if as_json else _text(results))
     return 0 if good else 1
+
+
+def _frame_size_verdict(model: CameraModel, width_px: int, height_px: int) -> str:
+    """A stream whose frames the camera model cannot be rescaled to gives no pose."""
+    try:
+        model.scaled_to(width_px, height_px)
+    except ValueError as err:
+        return f"FAIL: {width_px}x{height_px}: {err}"
+    return f"ok: {width_px}x{height_px}"

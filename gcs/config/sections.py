@@ -24,6 +24,7 @@ __all__ = [
     "FailsafeConfig",
     "LinkConfig",
     "LoggingConfig",
+    "MarkerConfig",
     "MqttConfig",
     "PilotConfig",
     "ServiceConfig",
@@ -31,6 +32,8 @@ __all__ = [
 ]
 
 Backend = Literal["pymavlink", "mavsdk"]
+# what vision.camera.read_calibration reads (OpenCV FileStorage: YAML, JSON or XML)
+CALIBRATION_SUFFIXES = (".yaml", ".yml", ".json", ".xml")
 SafeAction = Literal["hold", "land"]
 
 
@@ -121,14 +124,72 @@ class VideoConfig:
     read_timeout_s: float = field(
         default=2.0, metadata=_help("a silent stream is dropped after, s")
     )
+    forward_calibration: Path | None = field(
+        default=None,
+        metadata=_help(
+            'forward camera calibration file from helipad calibrate ("" = the SITL camera)'
+        ),
+    )
+    down_calibration: Path | None = field(
+        default=None,
+        metadata=_help(
+            'downward camera calibration file from helipad calibrate ("" = the SITL camera)'
+        ),
+    )
 
     def __post_init__(self) -> None:
         if self.forward is None and self.down is None:
             raise ConfigError("[video] give at least one camera: forward or down", "video.forward")
+        for name in ("forward_calibration", "down_calibration"):
+            _calibration_path(self, name)
         _range("video", self, "reconnect_initial_s", 0.01, 60, " s")
         _range("video", self, "reconnect_max_s", self.reconnect_initial_s, 600, " s")
         _range("video", self, "open_timeout_s", 0.1, 120, " s")
         _range("video", self, "read_timeout_s", 0.1, 120, " s")
+
+
+def _calibration_path(video: VideoConfig, name: str) -> None:
+    """Expand ``~``; the file itself is read when the daemon starts (``eyes_from_config``)."""
+    value = getattr(video, name)
+    if value is None:
+        return
+    path = Path(value).expanduser()
+    if not str(value).strip() or path.suffix.lower() not in CALIBRATION_SUFFIXES:
+        raise ConfigError(
+            f"[video] {name} = {str(value)!r}: give a calibration file ending in "
+            f"{', '.join(CALIBRATION_SUFFIXES)} (write one: helipad calibrate --board chessboard "
+            'IMAGES --out camera.yaml), or "" for the SITL camera',
+            f"video.{name}",
+        )
+    object.__setattr__(video, name, path)
+
+
+@dataclass(frozen=True)
+class MarkerConfig:
+    """The helipad marker the cameras look for (print it: helipad marker --size-m S)."""
+
+    pad_size_m: float = field(
+        default=0.5, metadata=_help("side of the printed pad art, m (helipad marker --size-m)")
+    )
+    wall_height_m: float = field(
+        default=0.3,
+        metadata=_help(
+            "height of the box walls under the pad, m (a flat pad ignores it; the walls "
+            "helipad marker prints are 0.35 x the pad size)"
+        ),
+    )
+
+    def __post_init__(self) -> None:
+        _range("marker", self, "pad_size_m", 0.05, 10, " m")
+        _range("marker", self, "wall_height_m", 0.005, 10, " m")
+        pad, wall = self.pad_size_m, self.wall_height_m
+        if not 0.1 * pad - 1e-9 <= wall <= pad + 1e-9:
+            raise ConfigError(
+                f"[marker] wall_height_m = {wall!r} does not fit a {pad:g} m pad: use "
+                f"{0.1 * pad:g}..{pad:g} m (walls printed by helipad marker --size-m {pad:g} "
+                f"are {0.35 * pad:g} m high)",
+                "marker.wall_height_m",
+            )
 
 
 @dataclass(frozen=True)
@@ -323,6 +384,7 @@ class ServiceConfig:
 
     link: LinkConfig = field(default_factory=LinkConfig)
     video: VideoConfig = field(default_factory=VideoConfig)
+    marker: MarkerConfig = field(default_factory=MarkerConfig)
     autonomy: AutonomyConfig = field(default_factory=AutonomyConfig)
     envelope: EnvelopeConfig = field(default_factory=EnvelopeConfig)
     failsafe: FailsafeConfig = field(default_factory=FailsafeConfig)
@@ -343,6 +405,7 @@ class ServiceConfig:
 SECTIONS: dict[str, type[Any]] = {
     "link": LinkConfig,
     "video": VideoConfig,
+    "marker": MarkerConfig,
     "autonomy": AutonomyConfig,
     "envelope": EnvelopeConfig,
     "failsafe": FailsafeConfig,

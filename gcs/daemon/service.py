@@ -45,7 +45,8 @@ from control.signals import (
 )
 from gcs.config import ServiceConfig, to_toml
 from gcs.daemon.clock import ScaledClock
-from gcs.daemon.eyes import Eyes, Sight, landing_target
+from gcs.daemon.eyes import Sight, landing_target
+from gcs.daemon.eyes_config import eyes_from_config
 from gcs.daemon.tap import MavlinkTap
 from gcs.daemon.watchdog import Verdict, Watchdog
 from gcs.daemon.wiring import build_autonomy, vehicle_config
@@ -120,7 +121,7 @@ class _Flight:
         self.clock = ScaledClock(opts.speed, source=self._vehicle_stamp)
         self.autonomy: Autonomy = build_autonomy(cfg, seed=opts.seed)
         self.watchdog = Watchdog(cfg.failsafe, cfg.envelope)
-        self.eyes = Eyes()
+        self.eyes = eyes_from_config(cfg)
         self.actions: asyncio.Queue[VehicleRequest | str] = asyncio.Queue()
         self.velocity_control = False  # the autopilot is in OFFBOARD / GUIDED for us
         # may the daemon (re-)enter velocity control by itself? After take-off, and after the
@@ -501,8 +502,8 @@ async def run_service(cfg: ServiceConfig, opts: ServiceOptions | None = None) ->
             tlog=cfg.logging.tlog,
         )
         stack.enter_context(flight_log)
-        raw_access = cfg.link.backend == "pymavlink"  # MAVSDK owns its sockets
-        tap = MavlinkTap(flight_log.write_mavlink) if cfg.logging.tlog and raw_access else None
+        raw_access = cfg.link.backend == "pymavlink"  # MAVSDK handles MANUAL_CONTROL itself
+        tap = MavlinkTap(flight_log.write_mavlink) if cfg.logging.tlog else None
         vehicle: Vehicle = await stack.enter_async_context(
             open_vehicle(
                 vehicle_config(cfg, speed=opts.speed),
@@ -544,6 +545,8 @@ async def _fly(flight: _Flight) -> None:
             tg.create_task(flight.until_done(), name="until-done")
     except* _FlightOver:
         pass
+    finally:
+        flight.eyes.close()
 
 
 def _result(flight: _Flight, vehicle: Vehicle) -> ServiceResult:
@@ -575,6 +578,7 @@ def _result(flight: _Flight, vehicle: Vehicle) -> ServiceResult:
         first_reach=result.first_reach,
         failsafes=result.failsafes,
         stopped_by_signal=result.stopped_by_signal,
+        slow_searches={"run": flight.eyes.deep_runs, "adopted": flight.eyes.deep_adopted},
         wall_time_unix_s=time.time(),
     )
     return result

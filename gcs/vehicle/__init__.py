@@ -64,16 +64,17 @@ def open_vehicle(
     """The configured backend, not yet open: use it as ``async with open_vehicle(cfg) as v``.
 
     ``on_traffic(raw, outgoing, unix_time_s)`` sees every chunk in and out (for a .tlog) and
-    ``on_manual_control(ManualControl)`` every MANUAL_CONTROL; both pymavlink only (MAVSDK
-    owns its sockets and its MANUAL_CONTROL handling), the MAVSDK backend refuses them.
+    ``on_manual_control(ManualControl)`` every MANUAL_CONTROL. The MAVSDK backend taps
+    traffic over UDP only (its bytes pass through our socket; over TCP or serial MAVSDK
+    opens the link itself) and refuses ``on_manual_control`` (MAVSDK handles MANUAL_CONTROL).
     """
     if config.backend == "mavsdk":
         from gcs.vehicle.mavsdk_backend import MavsdkVehicle
 
-        if on_traffic is not None or on_manual_control is not None:
+        if on_manual_control is not None:
             raise VehicleConfigError(
-                "the mavsdk backend cannot tap raw traffic or MANUAL_CONTROL: "
-                "use backend pymavlink for a .tlog and MAVLink pilot input"
+                "the mavsdk backend cannot pass MANUAL_CONTROL on: "
+                "use backend pymavlink for MAVLink pilot input"
             )
-        return MavsdkVehicle(config)
+        return MavsdkVehicle(config, on_traffic)
     return MavlinkVehicle(config, on_traffic, on_manual_control)

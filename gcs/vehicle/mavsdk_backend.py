@@ -15,11 +15,18 @@ does. The service's watchdog is therefore a thread of its own (not an asyncio ta
 a stalled event loop would stall too): when ``set_velocity`` has not been called for
 ``setpoint_timeout_s`` it sets zero velocity, after ``stale_hold_after_s`` it commands hold.
 
+Over UDP (``udpin``/``udpout``) MAVSDK's connection is ``raw://``: the bytes travel through
+our own socket, read by a thread of its own (a stalled event loop must not stop the
+watchdog's zero setpoint reaching the wire, nor MAVSDK's heartbeat), and ``on_traffic``
+sees every chunk in and out, as with the pymavlink backend (the daemon's ``.tlog``). A
+``udpin`` link answers the address the autopilot's HEARTBEAT came from. Over TCP and
+serial MAVSDK opens the link itself and ``on_traffic`` sees nothing (a warning says so).
+
 Refusals map MAVSDK's result to a MAV_RESULT for :class:`CommandRejected`: COMMAND_DENIED*
 → DENIED, UNSUPPORTED → UNSUPPORTED, BUSY → TEMPORARILY_REJECTED, other failures → FAILED;
 TIMEOUT, NO_SYSTEM and CONNECTION_ERROR raise :class:`CommandTimeout`. The setpoint rate
-is MAVSDK's (20 Hz), not ``setpoint_rate_hz``; raw traffic and MANUAL_CONTROL taps are not
-available (``open_vehicle`` refuses them).
+is MAVSDK's (20 Hz), not ``setpoint_rate_hz``; MANUAL_CONTROL is not tapped (MAVSDK
+handles it).
 """
 
 from __future__ import annotations
@@ -27,6 +34,7 @@ from __future__ import annotations
 import asyncio
 import json
 import math
+import socket
 import threading
 import time
 from collections.abc import Callable
@@ -40,8 +48,9 @@ from mavsdk.system import System
 
 from control.signals import Setpoint
 from gcs.vehicle.base import ZERO, VehicleBase, log
-from gcs.vehicle.config import VehicleConfig, parse_url
+from gcs.vehicle.config import Endpoint, VehicleConfig, parse_url
 from gcs.vehicle.landing import landing_target_message
+from gcs.vehicle.mavlink_backend import OnTraffic
 from gcs.vehicle.port import (
     AutopilotKind,
     CommandRejected,
@@ -78,6 +87,91 @@ def mavsdk_url(url: str) -> str:
     return f"{scheme}://{e.host}:{e.port}"
 
 
+class _RawUdp:
+    """MAVSDK's ``raw://`` bytes over our own UDP socket, on a reader thread of its own.
+
+    ``deliver`` (MAVSDK's ``pass_received_raw_bytes``) gets every datagram; ``send`` is
+    called by MAVSDK from its threads. ``tap`` sees both directions, one call at a time.
+    """
+
+    def __init__(self, endpoint: Endpoint, deliver: Callable[[bytes], None],
+                 tap: OnTraffic | None) -> None:  # fmt: skip
+        self.endpoint, self._deliver, self._tap = endpoint, deliver, tap
+        self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.peer: tuple[str, int] | None = None
+        if endpoint.kind == "udpin":
+            self._sock.bind((endpoint.host, endpoint.port))
+        else:
+            self._sock.bind(("0.0.0.0", 0))
+            self.peer = (endpoint.host, endpoint.port)
+        self._sock.settimeout(0.1)
+        self._tap_lock = threading.Lock()
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._read, name="vehicle mavsdk input",
+                                        daemon=True)  # fmt: skip
+        self.bytes_in = self.frames_out = 0
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def close(self) -> None:
+        self._stop.set()
+        if self._thread.is_alive():
+            self._thread.join(2.0)
+        self._sock.close()
+
+    def _read(self) -> None:
+        while not self._stop.is_set():
+            try:
+                data, addr = self._sock.recvfrom(65536)
+            except TimeoutError:
+                continue
+            except OSError as exc:  # e.g. ICMP port unreachable while the peer starts
+                log.debug("vehicle: MAVSDK UDP receive: %s", exc)
+                continue
+            self.bytes_in += len(data)
+            self._to_tap(data, False)
+            if self.endpoint.kind == "udpin" and addr != self.peer and _from_autopilot(data):
+                self.peer = (str(addr[0]), int(addr[1]))  # answers go where it talks from
+            try:
+                self._deliver(data)
+            except Exception:  # MAVSDK gone (closing): nothing more to hand over
+                log.debug("vehicle: MAVSDK did not take %d bytes", len(data), exc_info=True)
+
+    def send(self, data: bytes) -> None:
+        self._to_tap(data, True)
+        peer = self.peer
+        if peer is None:
+            return  # nobody to talk to yet: lost, as over a radio
+        try:
+            self._sock.sendto(data, peer)
+            self.frames_out += 1
+        except OSError as exc:
+            log.debug("vehicle: MAVSDK UDP send: %s", exc)
+
+    def _to_tap(self, data: bytes, outgoing: bool) -> None:
+        if self._tap is None:
+            return
+        with self._tap_lock:
+            try:
+                self._tap(data, outgoing, time.time())
+            except Exception:
+                log.exception("vehicle: on_traffic failed")
+
+
+def _from_autopilot(datagram: bytes) -> bool:
+    """Whether a datagram holds an autopilot's HEARTBEAT (not a ground station's, nor garbage)."""
+    parser = mav.MAVLink(None)
+    parser.robust_parsing = True
+    try:
+        messages = parser.parse_buffer(datagram) or []
+    except Exception:
+        return False
+    return any(
+        m.get_type() == "HEARTBEAT" and m.autopilot != mav.MAV_AUTOPILOT_INVALID for m in messages
+    )
+
+
 class _DirectMessage:
     """A MavlinkDirect message with the few pymavlink methods :class:`VehicleState` uses."""
 
@@ -112,8 +206,10 @@ def _mav_result(exc: Exception) -> int | None:
 class MavsdkVehicle(VehicleBase):
     """A :class:`gcs.vehicle.port.Vehicle` over MAVSDK; open with ``async with``."""
 
-    def __init__(self, config: VehicleConfig) -> None:
+    def __init__(self, config: VehicleConfig, on_traffic: OnTraffic | None = None) -> None:
         super().__init__(config)
+        self.on_traffic = on_traffic
+        self._raw: _RawUdp | None = None
         self._mavsdk: Mavsdk | None = None
         self._system: System | None = None
         self._action: Action | None = None
@@ -132,10 +228,13 @@ class MavsdkVehicle(VehicleBase):
         cfg = self.config
         drone = Mavsdk(Configuration.create_manual(cfg.system_id, cfg.component_id, True))
         self._mavsdk = drone
-        result = await asyncio.to_thread(drone.add_any_connection, mavsdk_url(cfg.url))
-        if int(result) != 0:
+        try:
+            await self._connect(drone)
+        except BaseException:
+            if self._raw is not None:
+                self._raw.close()
             await asyncio.to_thread(drone.destroy)
-            raise VehicleError(f"MAVSDK cannot open {cfg.url}: {result!r}")
+            raise
         await self._start_tasks()
         self._spawn(self._housekeeping(), "link check")
         self._thread = threading.Thread(target=self._watchdog_thread, name="vehicle watchdog",
@@ -150,8 +249,31 @@ class MavsdkVehicle(VehicleBase):
         try:
             await self._stack.aclose()
         finally:
+            if self._raw is not None:
+                await asyncio.to_thread(self._raw.close)
             if self._mavsdk is not None:
                 await asyncio.to_thread(self._mavsdk.destroy)
+
+    async def _connect(self, drone: Mavsdk) -> None:
+        """UDP through our own socket (``raw://``, tapped); TCP and serial by MAVSDK."""
+        endpoint = parse_url(self.config.url)
+        if endpoint.kind not in ("udpin", "udpout"):
+            if self.on_traffic is not None:
+                log.warning("vehicle: the mavsdk backend taps traffic only over UDP: "
+                            "no .tlog for %s", self.config.url)  # fmt: skip
+            url = mavsdk_url(self.config.url)
+        else:
+            try:
+                self._raw = _RawUdp(endpoint, drone.pass_received_raw_bytes, self.on_traffic)
+            except OSError as exc:
+                raise VehicleError(f"cannot open {self.config.url}: {exc}") from exc
+            drone.subscribe_raw_bytes_to_be_sent(self._raw.send)
+            url = "raw://"
+        result = await asyncio.to_thread(drone.add_any_connection, url)
+        if int(result) != 0:
+            raise VehicleError(f"MAVSDK cannot open {self.config.url}: {result!r}")
+        if self._raw is not None:
+            self._raw.start()
 
     async def _housekeeping(self) -> None:
         while True:
@@ -215,8 +337,11 @@ class MavsdkVehicle(VehicleBase):
     # -- the port ---------------------------------------------------------------------
     @property
     def counters(self) -> LinkCounters:
+        raw = self._raw
         return LinkCounters(messages_in=self._messages_in, setpoints_out=self._setpoints_out,
-                            heartbeats_in=self.state.heartbeats)  # fmt: skip
+                            heartbeats_in=self.state.heartbeats,
+                            bytes_in=0 if raw is None else raw.bytes_in,
+                            frames_out=0 if raw is None else raw.frames_out)  # fmt: skip
 
     async def wait_connected(self, timeout_s: float) -> VehicleInfo:
         assert self._mavsdk is not None, "open the vehicle with async with first"

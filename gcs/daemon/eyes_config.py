@@ -1,0 +1,87 @@
+"""The daemon's eyes from the configuration: each camera's intrinsics and the marker.
+
+- ``[video] forward_calibration`` / ``down_calibration``: a calibration file written by
+  ``helipad calibrate`` (OpenCV FileStorage, or a ROS ``camera_info``) replaces the SITL
+  camera's intrinsics; ``""`` keeps the SITL's. Frames of another size than the
+  calibration's are handled by :class:`gcs.daemon.eyes.Eyes` (same aspect ratio: the
+  intrinsics are rescaled; another one: detection without pose, with a warning).
+- ``[marker] pad_size_m`` / ``wall_height_m``: the printed pad's side and the landing
+  box's wall height, which give every fiducial's size and place (the scale of the pose).
+  The defaults are the bundled SITL's landing box (0.5 m pad on a 0.5 m box 0.3 m high).
+
+A missing or unreadable calibration file is a :class:`gcs.config.ConfigError` naming the
+key, the file and how to make one; ``helipad run`` builds the eyes before it opens
+anything, so the error costs nothing but a one-line message.
+"""
+
+from __future__ import annotations
+
+from control.signals import CameraName
+from gcs.config import ConfigError, MarkerConfig, ServiceConfig, VideoConfig
+from gcs.daemon.eyes import Eyes
+from sim.render import WorldConfig, world_layout
+from sim.vehicle.ground import LandingBoxConfig
+from vision.camera import (
+    SITL_DOWNWARD,
+    SITL_FORWARD,
+    CalibrationError,
+    CameraModel,
+    read_calibration,
+)
+from vision.marker import PadLayout
+
+__all__ = ["camera_models", "describe_eyes", "eyes_from_config", "marker_layout"]
+
+_SITL = {CameraName.FORWARD: SITL_FORWARD, CameraName.DOWN: SITL_DOWNWARD}
+_KEYS = {CameraName.FORWARD: "forward_calibration", CameraName.DOWN: "down_calibration"}
+
+
+def marker_layout(marker: MarkerConfig) -> PadLayout:
+    """The fiducial layout of a pad ``pad_size_m`` wide on a box as wide, its walls
+    ``wall_height_m`` high (the layout ``helipad marker`` prints, and the SITL's box)."""
+    side = marker.pad_size_m
+    box = LandingBoxConfig(size_north_m=side, size_east_m=side, height_m=marker.wall_height_m)
+    return world_layout(WorldConfig(box=box))
+
+
+def camera_models(video: VideoConfig) -> dict[CameraName, CameraModel]:
+    """Each camera's intrinsics: its calibration file, else the SITL camera's."""
+    models = dict(_SITL)
+    for camera, key in _KEYS.items():
+        path = getattr(video, key)
+        if path is None:
+            continue
+        try:
+            models[camera] = read_calibration(path)
+        except CalibrationError as err:
+            raise ConfigError(
+                f"[video] {key}: {err} (write one: helipad calibrate --board chessboard "
+                'IMAGES --out camera.yaml, or set it to "" for the SITL camera)',
+                f"video.{key}",
+            ) from None
+    return models
+
+
+def eyes_from_config(config: ServiceConfig, *, background: bool = True) -> Eyes:
+    """Fresh eyes (one detector per camera and frame size) for one flight; ``background``
+    as for :class:`Eyes` (``False``: every search inline)."""
+    return Eyes(
+        models=camera_models(config.video),
+        layout=marker_layout(config.marker),
+        background=background,
+    )
+
+
+def describe_eyes(config: ServiceConfig) -> dict[str, str]:
+    """One line per camera and one for the marker, for ``helipad run --check``."""
+    models = camera_models(config.video)
+    out: dict[str, str] = {}
+    for camera, key in _KEYS.items():
+        model, path = models[camera], getattr(config.video, key)
+        source = f"{path}" if path is not None else "the SITL camera"
+        out[f"camera.{camera}"] = (
+            f"ok: {source}, {model.width_px}x{model.height_px}, fx {model.fx_px:.1f} px"
+        )
+    m = config.marker
+    out["marker"] = f"ok: pad {m.pad_size_m:g} m, walls {m.wall_height_m:g} m"
+    return out
