@@ -66,15 +66,6 @@ def camera_640x480() -> Any:
     return CameraModel.from_diagonal_fov(SIZE[0], SIZE[1], 92.0, "bench_640x480")
 
 
-def _use_bench_camera() -> None:
-    """Give the daemon's eyes the 640x480 intrinsics (the daemon has no calibration option
-    yet; see the report)."""
-    from control.signals import CameraName
-    from gcs.daemon import eyes
-
-    eyes._DEFAULT_MODELS[CameraName.FORWARD] = camera_640x480()
-
-
 # --- the world (child process): MJPEG server + MAVLink relay --------------------------
 
 
@@ -212,6 +203,14 @@ class Recorder:
             self.flying.set()
 
 
+def _calibration_file(work: Path) -> Path:
+    """The bench camera's intrinsics as a calibration file (as `helipad calibrate` writes)."""
+    from vision.camera import write_calibration
+
+    work.mkdir(parents=True, exist_ok=True)
+    return write_calibration(work / "bench_640x480.yaml", camera_640x480())
+
+
 def _cpu_s() -> float:
     r = resource.getrusage(resource.RUSAGE_SELF)
     return r.ru_utime + r.ru_stime
@@ -231,6 +230,7 @@ async def _fly(video: str | None, daemon_port: int, relay_port: int, seconds: fl
         "link.connect": f"udpin:127.0.0.1:{daemon_port}", "link.setpoint_rate_hz": RATE_HZ,
         "video.forward": video or "", "logging.root": str(work),
         "envelope.geofence_radius_m": 200.0,
+        "video.forward_calibration": str(_calibration_file(work)),
     })  # fmt: skip
     rec, stop, cpu = Recorder(), asyncio.Event(), {}
 
@@ -406,7 +406,6 @@ def main() -> None:
     args = p.parse_args()
     import tempfile
 
-    _use_bench_camera()
     with tempfile.TemporaryDirectory(prefix="bench-daemon-") as tmp:
         work = Path(tmp)
         results = {

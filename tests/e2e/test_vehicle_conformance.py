@@ -1,7 +1,9 @@
 """Every Vehicle backend × SITL personality passes ``check_vehicle`` over real loopback
 sockets, the SITL (``helipad sitl``) running as a subprocess at 4× real time: pymavlink over
-UDP and TCP, MAVSDK over UDP. The pymavlink UDP run is also fuzzed: random and mutated
-datagrams hit the vehicle's socket throughout the flight, which must carry on regardless.
+UDP, TCP and serial (a pseudo-terminal whose other end a relay thread bridges to the SITL's
+UDP, as a telemetry radio would), MAVSDK over UDP. The pymavlink UDP run is also fuzzed:
+random and mutated datagrams hit the vehicle's socket throughout the flight, which must
+carry on regardless.
 The link is cut by stopping the SITL process (SIGSTOP) and restored with SIGCONT.
 """
 
@@ -9,13 +11,16 @@ from __future__ import annotations
 
 import asyncio
 import os
+import select
 import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
-from collections.abc import Iterator
-from dataclasses import dataclass
+import tty
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
@@ -46,6 +51,7 @@ class Sitl:
     personality: str
     truth: Path
     url: str  # how the vehicle connects
+    close_link: Callable[[], None] = field(default=lambda: None)
 
     def harness(self) -> SitlHarness:
         return SitlHarness(
@@ -56,11 +62,56 @@ class Sitl:
         )  # fmt: skip
 
 
+def _serial_radio(port: int) -> tuple[str, Callable[[], None]]:
+    """A pseudo-terminal for the vehicle (its device name) whose other end is bridged to
+    UDP ``port``, where the SITL sends: bytes from the tty are cut into MAVLink frames (one
+    datagram each), datagrams are written to the tty. Returns the name and a closer."""
+    from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+    master, slave = os.openpty()
+    tty.setraw(slave)  # no echo before the vehicle opens it
+    udp = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    udp.bind(("127.0.0.1", port))
+    stop = threading.Event()
+    parser = mavlink.MAVLink(None)
+    parser.robust_parsing = True
+    sitl: list[tuple[str, int]] = []
+
+    def run() -> None:
+        while not stop.is_set():
+            ready, _, _ = select.select([master, udp], [], [], 0.1)
+            if udp in ready:
+                data, addr = udp.recvfrom(65536)
+                sitl[:] = [addr]
+                os.write(master, data)
+            if master in ready:
+                for msg in parser.parse_buffer(os.read(master, 4096)) or []:
+                    if sitl and not isinstance(msg, mavlink.MAVLink_bad_data):
+                        udp.sendto(msg.get_msgbuf(), sitl[0])
+
+    thread = threading.Thread(target=run, name="serial-radio", daemon=True)
+    thread.start()
+
+    def close() -> None:
+        stop.set()
+        thread.join(2.0)
+        for fd in (master, slave):
+            os.close(fd)
+        udp.close()
+
+    return os.ttyname(slave), close
+
+
 def _start(personality: str, transport: str, tmp_path: Path) -> Sitl:
     truth = tmp_path / "truth.jsonl"
+    close_link: Callable[[], None] = lambda: None  # noqa: E731
     if transport == "udp":
         port = _free_port(socket.SOCK_DGRAM)
         link, url = f"udpout:127.0.0.1:{port}", f"udpin:127.0.0.1:{port}"
+    elif transport == "serial":
+        port = _free_port(socket.SOCK_DGRAM)
+        device, close_link = _serial_radio(port)
+        link, url = f"udpout:127.0.0.1:{port}", f"serial:{device}:115200"
     else:
         port = _free_port(socket.SOCK_STREAM)
         link, url = f"tcpin:127.0.0.1:{port}", f"tcp:127.0.0.1:{port}"
@@ -73,13 +124,14 @@ def _start(personality: str, transport: str, tmp_path: Path) -> Sitl:
         deadline = time.monotonic() + 15.0
         while proc.stdout is not None and "SITL up" not in proc.stdout.readline():
             assert time.monotonic() < deadline and proc.poll() is None, "SITL did not start"
-    return Sitl(proc, personality, truth, url)
+    return Sitl(proc, personality, truth, url, close_link)
 
 
 def _stop(sitl: Sitl) -> None:
     os.kill(sitl.proc.pid, signal.SIGCONT)  # never leave it stopped
     sitl.proc.terminate()
     _, err = sitl.proc.communicate(timeout=20)
+    sitl.close_link()
     assert sitl.proc.returncode == 0, err
 
 
@@ -88,6 +140,7 @@ Case = tuple[Backend, str, "Sitl"]
 CASES: list[tuple[Backend, str, str]] = [
     ("pymavlink", "udp", "px4"), ("pymavlink", "udp", "ardupilot"),
     ("pymavlink", "tcp", "px4"), ("pymavlink", "tcp", "ardupilot"),
+    ("pymavlink", "serial", "px4"),
     ("mavsdk", "udp", "px4"), ("mavsdk", "udp", "ardupilot"),
 ]  # fmt: skip
 
