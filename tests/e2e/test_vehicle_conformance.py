@@ -79,8 +79,8 @@ def _serial_radio(port: int) -> tuple[str, Callable[[], None]]:
 
     def run() -> None:
         while not stop.is_set():
-            ready, _, _ = select.select([master, udp], [], [], 0.1)
-            if udp in ready:
+            ready, _, _ = select.select([master, udp.fileno()], [], [], 0.1)
+            if udp.fileno() in ready:
                 data, addr = udp.recvfrom(65536)
                 sitl[:] = [addr]
                 os.write(master, data)
