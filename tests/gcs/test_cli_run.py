@@ -7,11 +7,7 @@ import os
 import socket
 import subprocess
 import sys
-import time
-from collections.abc import Iterator
 from pathlib import Path
-
-import pytest
 
 
 def _free_udp_port() -> int:
@@ -25,30 +21,6 @@ def _helipad(*args: str, env: dict[str, str] | None = None) -> subprocess.Comple
         [sys.executable, "-m", "gcs.cli", *args],
         capture_output=True, text=True, timeout=120, env=env,
     )  # fmt: skip
-
-
-@pytest.fixture()
-def sitl() -> Iterator[tuple[int, dict[str, str]]]:
-    port = _free_udp_port()
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "gcs.cli", "sitl", "--mavlink", f"udpout:127.0.0.1:{port}",
-         "--video-port", "0", "--speed", "1"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-    )  # fmt: skip
-    urls: dict[str, str] = {}
-    assert proc.stdout is not None
-    deadline = time.monotonic() + 30.0
-    while len(urls) < 2 and time.monotonic() < deadline:
-        line = proc.stdout.readline().strip()
-        for camera in ("forward", "downward"):
-            if line.startswith(f"{camera} camera:"):
-                urls[camera] = line.split(": ", 1)[1]
-    try:
-        assert len(urls) == 2, "the SITL did not announce its cameras"
-        yield port, urls
-    finally:
-        proc.terminate()
-        proc.communicate(timeout=20)
 
 
 def test_check_verifies_link_video_and_policy(sitl: tuple[int, dict[str, str]]) -> None:

@@ -10,10 +10,7 @@ import subprocess
 import sys
 import time
 import tomllib
-from collections.abc import Iterator
 from pathlib import Path
-
-import pytest
 
 from vision.camera import CameraModel, write_calibration
 
@@ -96,30 +93,6 @@ def _free_udp_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))
         return int(s.getsockname()[1])
-
-
-@pytest.fixture()
-def sitl() -> Iterator[tuple[int, dict[str, str]]]:
-    port = _free_udp_port()
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "gcs.cli", "sitl", "--mavlink", f"udpout:127.0.0.1:{port}",
-         "--video-port", "0", "--speed", "1"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-    )  # fmt: skip
-    urls: dict[str, str] = {}
-    assert proc.stdout is not None
-    deadline = time.monotonic() + 30.0
-    while len(urls) < 2 and time.monotonic() < deadline:
-        line = proc.stdout.readline().strip()
-        for camera in ("forward", "downward"):
-            if line.startswith(f"{camera} camera:"):
-                urls[camera] = line.split(": ", 1)[1]
-    try:
-        assert len(urls) == 2, "the SITL did not announce its cameras"
-        yield port, urls
-    finally:
-        proc.terminate()
-        proc.communicate(timeout=20)
 
 
 def test_run_check_compares_each_stream_with_its_calibration(
