@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 import os
-import socket
 import subprocess
 import sys
 import time
@@ -87,12 +86,6 @@ def test_config_init_and_show_carry_the_keys(tmp_path: Path) -> None:
     assert "pad_size_m = 0.8  # from env HELIPAD_MARKER_PAD_SIZE_M" in lines
     assert f'forward_calibration = ""  # from file {out}' in lines
     assert tomllib.loads(shown.stdout)["marker"] == {"pad_size_m": 0.8, "wall_height_m": 0.28}
-
-
-def _free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 def test_run_check_compares_each_stream_with_its_calibration(
