@@ -12,6 +12,11 @@ All functions are pure (state such as the centring integrator is passed in and r
   metric offset from the foot point (PI plus velocity damping), its speed capped by the fuzzy
   speed controller and gentler near the pad (the cap shrinks with height below
   ``near_pad_height_m``).
+- **hover helpers** (downward camera): :func:`level_image_offset` removes the vehicle's
+  roll and pitch from the marker's image position (the strapdown camera's picture swings
+  with the attitude: at the 0.21 rad tilt limit by about half the image height), and
+  :func:`marker_rate` is the marker's image velocity from the vehicle's (both for the
+  safety layer, :func:`control.safety.shape`).
 """
 
 from __future__ import annotations
@@ -20,7 +25,7 @@ import math
 from dataclasses import dataclass
 
 from control.fuzzy_control import SpeedConfig, speed_m_s
-from control.geometry import body_from_image
+from control.geometry import DOWN_GEOMETRY, CameraGeometry, body_from_image, pad_offset_level
 from control.safety import FieldConfig, Move, field_force
 from control.signals import CameraName
 
@@ -32,7 +37,9 @@ __all__ = [
     "body_from_local",
     "centring_move",
     "final_weight",
+    "level_image_offset",
     "local_from_body",
+    "marker_rate",
     "search_yaw_rate",
     "toward_move",
     "wrap_pi",
@@ -146,6 +153,46 @@ def _cap(f: float, r: float, cap: float) -> tuple[float, float]:
     if n > cap:
         return f * cap / n, r * cap / n
     return f, r
+
+
+def level_image_offset(
+    u: float,
+    v: float,
+    roll_rad: float,
+    pitch_rad: float,
+    geometry: CameraGeometry = DOWN_GEOMETRY,
+) -> tuple[float, float] | None:
+    """Where a downward camera held level would see the image point (u, v).
+
+    The ray through (u, v) is rotated by the roll and pitch (NaN: taken as level) and cut
+    with a plane; its level-frame (forward, right) slope is expressed in the image's
+    normalised units again (right → +u, forward → -v). None for non-finite input or a ray
+    that does not point down.
+    """
+    depth = 1.0  # any plane below: the slope does not depend on it
+    off = pad_offset_level(geometry, u, v, depth + geometry.position_body_m[2], roll_rad, pitch_rad)
+    if off is None:
+        return None
+    fwd = (off[0] - geometry.position_body_m[0]) / depth
+    right = (off[1] - geometry.position_body_m[1]) / depth
+    return right / geometry.tan_half_u, -fwd / geometry.tan_half_v
+
+
+def marker_rate(
+    v_forward_m_s: float,
+    v_right_m_s: float,
+    altitude_m: float,
+    geometry: CameraGeometry = DOWN_GEOMETRY,
+) -> tuple[float, float] | None:
+    """The image velocity (du/dt, dv/dt, normalised units per second) of a ground point
+    below a downward camera while the vehicle flies level at this body velocity (flying
+    right moves it left, forward moves it down); None for unusable input."""
+    depth = altitude_m - geometry.position_body_m[2]
+    values = (v_forward_m_s, v_right_m_s, altitude_m)
+    if not all(math.isfinite(x) for x in values) or depth < 0.05:
+        return None
+    du = -v_right_m_s / (depth * geometry.tan_half_u)
+    return du, v_forward_m_s / (depth * geometry.tan_half_v)
 
 
 def final_weight(

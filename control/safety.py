@@ -14,12 +14,28 @@ body_from_image` (image right → body right, image up → forward), scaled by
 [0, 10]), capped at
 ``max_field_m_s``.
 
+**Attitude.** A strapdown camera's picture swings with the vehicle's roll and pitch (the
+downward camera's by about 0.045 image units per degree along ``v``), and the move that
+carries the marker away from a border first tilts the camera so that the marker moves
+further out. ``shape``'s optional ``level_marker`` is where the marker would be with the
+camera held level (:func:`control.guidance.level_image_offset`): given, the forces are
+computed from it (the field then does not chase the swing it causes itself), while the
+border constraints hold for the borders near either position.
+
+**Motion.** The velocity loop needs most of a second to stop the vehicle, so a border is
+near when the marker *will* be near it: with ``marker_rate`` (the marker's image velocity
+from the vehicle's, :func:`control.guidance.marker_rate`) and ``lookahead_s`` > 0, the
+position used for the forces is the level one moved on by ``marker_rate * lookahead_s``
+(the field brakes before the border, not at it), and the borders near it count too.
+
 :func:`shape` applies it to a proposed move:
 
 - **autonomous**: a policy/controller move's component that would push the marker out
   through a border closer than ``d0`` is removed (*bent*); if less than ``veto_fraction``
   of its speed is left it is *vetoed* and the whole field flies instead; the border
-  repulsion is added.
+  repulsion is added (``repulsion="add"``) or made the least speed the move keeps away
+  from the borders (``repulsion="floor"``: a move already going inward that fast is left
+  as it is, so policy and field do not stack into a lurch).
 - **assistive**: the field (attraction + repulsion, times ``assist_gain``) is added to the
   pilot's command, and the pilot's components towards a border closer than ``d0`` are damped
   linearly to nothing at ``d_hard``.
@@ -35,12 +51,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Literal
 
 from control.geometry import body_from_image
 from control.signals import CameraName, Mode
 
 __all__ = [
     "BORDERS",
+    "HOVER_FIELD",
     "FieldConfig",
     "FieldForce",
     "Move",
@@ -81,9 +99,12 @@ class FieldConfig:
     max_field_m_s: float = 1.0
     veto_fraction: float = 0.3
     assist_gain: float = 1.0
+    repulsion: Literal["add", "floor"] = "add"  # autonomous mode (module docstring)
+    lookahead_s: float = 0.0  # with a marker_rate: forces on the position this far ahead
 
     def __post_init__(self) -> None:
-        for name in ("k_att", "k_rep", "speed_per_unit_m_s", "max_field_m_s", "assist_gain"):
+        names = ("k_att", "k_rep", "speed_per_unit_m_s", "max_field_m_s", "assist_gain")
+        for name in (*names, "lookahead_s"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 raise ValueError(f"FieldConfig.{name} must be finite and >= 0, got {value}")
@@ -92,10 +113,21 @@ class FieldConfig:
                 "FieldConfig needs 0 < d_min <= d_hard < d0 < 1 (image units), got "
                 f"d_min={self.d_min}, d_hard={self.d_hard}, d0={self.d0}"
             )
+        if self.repulsion not in ("add", "floor"):
+            raise ValueError(
+                f"FieldConfig.repulsion must be 'add' or 'floor', got {self.repulsion!r}"
+            )
         if not 0.0 <= self.veto_fraction <= 1.0:
             raise ValueError(
                 f"FieldConfig.veto_fraction must be in [0, 1], got {self.veto_fraction}"
             )
+
+
+# The field for holding over the pad on the downward camera in gusts (helipad compare-modes,
+# docs/autonomy.md): acting from half-way to the border, on the attitude-free position 0.7 s
+# ahead (about the velocity loop's lag), the repulsion a least speed of at most 0.6 m/s
+# (not stacked on a move that already goes inward; more tilts the camera out past the pad).
+HOVER_FIELD = FieldConfig(d0=0.5, max_field_m_s=0.6, repulsion="floor", lookahead_s=0.7)
 
 
 @dataclass(frozen=True)
@@ -227,8 +259,16 @@ def shape(
     marker: tuple[float, float] | None,
     goal: tuple[float, float],
     speed_scale: float = 1.0,
+    level_marker: tuple[float, float] | None = None,
+    marker_rate: tuple[float, float] | None = None,
 ) -> SafetyVerdict:
-    """Shape a proposed move (autonomous: policy/controller; assistive: pilot). Never raises."""
+    """Shape a proposed move (autonomous: policy/controller; assistive: pilot). Never raises.
+
+    ``level_marker`` (optional): the marker's position with the attitude removed;
+    ``marker_rate``: its image velocity (units/s). The forces use the level position moved
+    on by ``marker_rate * lookahead_s``; the border constraints hold for every position
+    (module docstring).
+    """
     try:
         values = (move.forward_m_s, move.right_m_s, move.yaw_rate_rad_s, speed_scale, *goal)
         if not all(math.isfinite(x) for x in values):
@@ -243,9 +283,18 @@ def shape(
         if not (math.isfinite(marker[0]) and math.isfinite(marker[1])):
             return _hover("non-finite marker position: hover")
         u, v = _clip(marker[0], 1.0), _clip(marker[1], 1.0)  # the marker is in the image
+        level = (u, v)
+        if level_marker is not None and all(math.isfinite(x) for x in level_marker):
+            level = (_clip(level_marker[0], 1.0), _clip(level_marker[1], 1.0))
+        if marker_rate is not None and all(math.isfinite(x) for x in marker_rate):
+            ahead = config.lookahead_s
+            level = (
+                _clip(level[0] + ahead * _clip(marker_rate[0], 100.0), 1.0),
+                _clip(level[1] + ahead * _clip(marker_rate[1], 100.0), 1.0),
+            )
         if mode == Mode.AUTONOMOUS:
-            return _shape_autonomous(config, camera, move, (u, v), goal, speed_scale)
-        return _shape_assistive(config, camera, move, (u, v), goal, speed_scale)
+            return _shape_autonomous(config, camera, move, (u, v), level, goal, speed_scale)
+        return _shape_assistive(config, camera, move, (u, v), level, goal, speed_scale)
     except Exception as err:  # the safety layer must never raise mid-flight
         return _hover(f"safety layer error ({type(err).__name__}: {err}): hover")
 
@@ -254,16 +303,40 @@ def _repelled_reasons(borders: tuple[tuple[str, float], ...]) -> tuple[str, ...]
     return tuple(f"repelled from the {b} border (d={d:.2f})" for b, d in borders)
 
 
+def _near_either(
+    marker: tuple[float, float], level: tuple[float, float], within: float
+) -> tuple[tuple[str, float], ...]:
+    """The borders closer than ``within`` to the marker or its level position (the
+    smaller distance of the two)."""
+    dist: dict[str, float] = {}
+    for name, d in (*near_borders(*marker, within), *near_borders(*level, within)):
+        dist[name] = min(d, dist.get(name, math.inf))
+    return tuple(dist.items())
+
+
+def _floored(f: float, r: float, rf: float, rr: float) -> tuple[float, float]:
+    """(f, r) with at least the speed of (rf, rr) along (rf, rr)'s direction."""
+    norm = math.hypot(rf, rr)
+    if norm <= 0.0:
+        return f, r
+    nf, nr = rf / norm, rr / norm
+    short = norm - (f * nf + r * nr)
+    if short > 0.0:
+        f, r = f + short * nf, r + short * nr
+    return f, r
+
+
 def _shape_autonomous(
     config: FieldConfig,
     camera: CameraName,
     move: Move,
     marker: tuple[float, float],
+    level: tuple[float, float],
     goal: tuple[float, float],
     scale: float,
 ) -> SafetyVerdict:
-    u, v = marker
-    borders = near_borders(u, v, config.d0)
+    u, v = level
+    borders = _near_either(marker, level, config.d0)
     reasons = list(_repelled_reasons(borders))
     f, r, removed = _remove_outward(camera, move.forward_m_s, move.right_m_s, borders)
     bent = removed > 1e-12
@@ -275,10 +348,9 @@ def _shape_autonomous(
         reasons.append(f"vetoed: the move ({before:.2f} m/s) pushed the marker out; field flies")
     elif bent:
         reasons.append(f"bent: removed {removed:.2f} m/s towards the border")
-    if borders:
+    if borders and not vetoed:
         rf, rr = field_velocity(config, camera, u, v, goal, scale, attractive=False)
-        if not vetoed:
-            f, r = f + rf, r + rr
+        f, r = _floored(f, r, rf, rr) if config.repulsion == "floor" else (f + rf, r + rr)
     f, r, _ = _remove_outward(camera, f, r, borders)
     yaw, yaw_reason = _safe_yaw(camera, move.yaw_rate_rad_s, borders)
     if yaw_reason:
@@ -293,11 +365,12 @@ def _shape_assistive(
     camera: CameraName,
     move: Move,
     marker: tuple[float, float],
+    level: tuple[float, float],
     goal: tuple[float, float],
     scale: float,
 ) -> SafetyVerdict:
-    u, v = marker
-    borders = near_borders(u, v, config.d0)
+    u, v = level
+    borders = _near_either(marker, level, config.d0)
     reasons = list(_repelled_reasons(borders))
     f, r = move.forward_m_s, move.right_m_s
     damped = False

@@ -199,6 +199,10 @@ class FiducialSearch:
     ) -> NDArray[np.float64]:
         if scale == (1.0, 1.0):
             return refine_corners(grey, raw)
+        if scale[0] > 1.0 and scale[1] > 1.0:
+            # enlarged: refine where the cells are wider (a marker seen at a slant may be
+            # too thin in the frame for its edges to be fitted)
+            return np.asarray((refine_corners(small, raw) + 0.5) / scale - 0.5, np.float64)
         if _side(raw) >= _RECHECK_BELOW_PX:  # close enough to refine at full size
             return refine_corners(grey, (raw + 0.5) / scale - 0.5)
         # too small to refine when scaled down: decode again at full resolution

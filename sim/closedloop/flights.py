@@ -24,10 +24,11 @@ import numpy as np
 
 from control.autonomy import Autonomy, AutonomyConfig
 from control.drone_policy import DronePolicy
+from control.safety import HOVER_FIELD
 from control.signals import CameraName, Decision, Mode, Observation, PilotInput, Telemetry
 from sim.closedloop.episode import EpisodeOptions, EpisodeResult, run_episode
 from sim.closedloop.metrics import Transitions
-from sim.closedloop.modes import LOST_GRACE_S, MODES, PilotHover
+from sim.closedloop.modes import FIELD_MEMORY_S, LOST_GRACE_S, MODES, PilotHover
 from sim.closedloop.pilot import PilotConfig, SimulatedPilot
 from sim.closedloop.scenario import DEFAULT_SCENARIO, ScenarioConfig
 from sim.closedloop.training import HOVER_SCENARIO, PolicyHover
@@ -181,7 +182,6 @@ def hover_flight(
         policy = _load(policy_path)
         if policy is None:
             raise ValueError("the gpfmorl mode needs a policy file")
-        cfg = AutonomyConfig().safety
 
         def factory(rng: np.random.Generator) -> object:
             return PolicyHover(
@@ -190,14 +190,16 @@ def hover_flight(
                 learn=False,
                 explore=False,
                 min_hold_s=0.5,
-                safety=cfg,
+                safety=HOVER_FIELD,
                 lost_grace_s=LOST_GRACE_S,
+                field_motion=True,
+                recover_s=FIELD_MEMORY_S,
             )
     else:
         chosen = Mode.MANUAL if mode == "teleoperation" else Mode.ASSISTIVE
 
         def factory(rng: np.random.Generator) -> object:
-            return PilotHover(chosen)
+            return PilotHover(chosen, field=HOVER_FIELD, field_motion=True)
 
         def pilot_factory(rng: np.random.Generator) -> SimulatedPilot:
             return SimulatedPilot(PilotConfig(), rng)

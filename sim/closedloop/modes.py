@@ -13,6 +13,12 @@ flights), keeping it centred in the gusty wind:
   (:class:`~sim.closedloop.training.PolicyHover`, greedy) with the safety layer shaping
   every move (autonomous mode: moves that would push the pad out are bent or vetoed).
 
+``helipad compare-modes`` gives both shaped modes the same field,
+:data:`control.safety.HOVER_FIELD`, fed with the pad's attitude-free position and image
+velocity (``field_motion``: the strapdown camera's picture swings with the tilt the moves
+themselves cause), and the same memory: for :data:`FIELD_MEMORY_S` after the pad was last
+seen the field keeps acting on that position (docs/autonomy.md).
+
 Every mode holds the altitude the same way and goes through the autonomy's safety envelope
 (:func:`control.arbiter.clamp_setpoint`).
 """
@@ -23,7 +29,7 @@ import math
 
 from control.arbiter import ArbiterConfig, clamp_setpoint, pilot_setpoint
 from control.grid import GridConfig, cell_of, zone_of
-from control.guidance import GuidanceConfig
+from control.guidance import GuidanceConfig, level_image_offset, marker_rate
 from control.safety import FieldConfig, Move, shape
 from control.signals import (
     Authority,
@@ -37,12 +43,21 @@ from control.signals import (
     Telemetry,
 )
 
-__all__ = ["LOST_GRACE_S", "MODES", "MarkerMemory", "PilotHover", "hold_altitude_down_m_s"]
+__all__ = [
+    "FIELD_MEMORY_S",
+    "LOST_GRACE_S",
+    "MODES",
+    "MarkerMemory",
+    "PilotHover",
+    "hold_altitude_down_m_s",
+]
 
 # As the autonomy: the pad counts as lost only after a detection gap this long.
 LOST_GRACE_S = 0.25
 
 MODES = ("teleoperation", "assistive", "gpfmorl")
+# As the autonomy's assistive mode: the field acts on the pad's last position this long.
+FIELD_MEMORY_S = GuidanceConfig().assist_memory_s
 
 
 def hold_altitude_down_m_s(telemetry: Telemetry, altitude_m: float) -> float:
@@ -80,6 +95,7 @@ class PilotHover:
         grid: GridConfig | None = None,
         field: FieldConfig | None = None,
         arbiter: ArbiterConfig | None = None,
+        field_motion: bool = False,
     ) -> None:
         if mode not in (Mode.MANUAL, Mode.ASSISTIVE):
             raise ValueError(f"PilotHover flies manual or assistive, not {mode}")
@@ -90,7 +106,10 @@ class PilotHover:
         self.memory = MarkerMemory()
         # the field keeps acting on the pad's last position through longer gaps, as the
         # autonomy's assistive mode does (GuidanceConfig.assist_memory_s)
-        self.field_memory = MarkerMemory(GuidanceConfig().assist_memory_s)
+        self.field_memory = MarkerMemory(FIELD_MEMORY_S)
+        # the field sees the attitude-free position and the marker's motion (control.safety)
+        self.field_motion = field_motion
+        self._level: tuple[float, float] | None = None
 
     def step(
         self,
@@ -106,7 +125,10 @@ class PilotHover:
         move = Move(sticks.forward_m_s, sticks.right_m_s, 0.0)
         shaped_on = self.field_memory.marker(observation, now_s)
         goal = self.grid.goal_uv(CameraName.DOWN)
-        verdict = shape(self.field, CameraName.DOWN, self.mode, move, shaped_on, goal)
+        level, rate = self._motion(observation, telemetry, shaped_on)
+        verdict = shape(
+            self.field, CameraName.DOWN, self.mode, move, shaped_on, goal, 1.0, level, rate
+        )
         mv = verdict.move
         sp = Setpoint(
             mv.forward_m_s, mv.right_m_s, hold_altitude_down_m_s(telemetry, self.altitude_m)
@@ -122,3 +144,20 @@ class PilotHover:
             deviation=int(zone),
             reasons=(*verdict.reasons, *env),
         )
+
+    def _motion(
+        self,
+        observation: Observation | None,
+        telemetry: Telemetry,
+        marker: tuple[float, float] | None,
+    ) -> tuple[tuple[float, float] | None, tuple[float, float] | None]:
+        """The marker's attitude-free position (from its last frame) and image velocity."""
+        if not self.field_motion or marker is None:
+            self._level = None
+            return None, None
+        if observation is not None and observation.camera is CameraName.DOWN:
+            self._level = level_image_offset(
+                observation.u, observation.v, telemetry.roll_rad, telemetry.pitch_rad
+            )
+        rate = marker_rate(telemetry.v_forward_m_s, telemetry.v_right_m_s, telemetry.altitude_m)
+        return self._level, rate

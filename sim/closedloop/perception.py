@@ -7,8 +7,9 @@ renders one frame and returns what the autonomy sees (an
 :class:`~control.signals.Observation`, or None) and what is true (:class:`Sight`).
 
 The detector runs on every frame in which some fiducial of the pad (facing the camera)
-lies wholly inside the image. On other frames no fiducial can be decoded (ArUco needs all
-of a marker's border in view), so they count as "no detection" without running the detector unless
+lies wholly inside the image, its shortest side at least :data:`MIN_DECODABLE_PX` long. On
+other frames no fiducial can be decoded (ArUco needs all of a marker's border in view, and
+a pixel or so per cell), so they count as "no detection" without running the detector unless
 ``ScenarioConfig.detect_out_of_view`` is set (the detector's whole-frame fallbacks cost
 25-40 ms on an empty forward frame, and they would only ever find false positives); such
 a frame also resets that camera's track, so the pad's return is found by a fresh search.
@@ -25,6 +26,7 @@ import math
 from typing import NamedTuple
 
 import numpy as np
+from numpy.typing import NDArray
 
 from control.signals import CameraName, Observation
 from sim.closedloop.scenario import ScenarioConfig
@@ -43,9 +45,21 @@ from sim.render.truth import GroundTruth, ground_truth
 from sim.vehicle import VehicleState
 from vision.detect import Detection, PadDetector
 
-__all__ = ["CameraRig", "Sight", "TruthRig", "observation_of", "pad_offset_of", "shared_world"]
+__all__ = [
+    "MIN_DECODABLE_PX",
+    "CameraRig",
+    "Sight",
+    "TruthRig",
+    "observation_of",
+    "pad_offset_of",
+    "shared_world",
+]
 
 _WORLDS: dict[tuple[int, int], World] = {}
+# A fiducial whose shortest side is shorter than this (2/3 px per cell of its 6x6 grid,
+# border included) cannot be decoded: a hover straight above the pad decodes its big code
+# down to 5 px and never below; in the default flights no code under 6 px was decoded
+MIN_DECODABLE_PX = 4.0
 
 
 def shared_world(config: ScenarioConfig) -> World:
@@ -97,28 +111,37 @@ def observation_of(detection: Detection, camera: CameraName, stamp_s: float) -> 
     )
 
 
-def _visible(truth: GroundTruth, width_px: int, height_px: int) -> bool:
-    """Whether some fiducial (facing the camera, in front of it) lies wholly in the image."""
+def _visible(truth: GroundTruth, width_px: int, height_px: int, min_side_px: float = 0.0) -> bool:
+    """Whether some fiducial (facing the camera, in front of it) lies wholly in the image,
+    with its shortest side at least ``min_side_px`` long."""
     for corners in truth.fiducials_px.values():
         if (
             np.all(corners[:, 0] >= -0.5)
             and np.all(corners[:, 0] <= width_px - 0.5)
             and np.all(corners[:, 1] >= -0.5)
             and np.all(corners[:, 1] <= height_px - 0.5)
+            and (min_side_px <= 0.0 or _shortest_side(corners) >= min_side_px)
         ):
             return True
     return False
 
 
+def _shortest_side(corners: NDArray[np.float64]) -> float:
+    d = corners[[1, 2, 3, 0]] - corners
+    return float(np.sqrt(d[:, 0] ** 2 + d[:, 1] ** 2).min())
+
+
 class CameraRig:
-    """Both cameras, one detector each; the detector of a camera not looked at is reset."""
+    """Both cameras (delivering grey frames), one detector each; the detector of a camera
+    not looked at is reset."""
 
     def __init__(self, config: ScenarioConfig, rng: np.random.Generator) -> None:
         self.config = config
         self.world = shared_world(config)
+        # grey frames: the detector reads only grey, and they cost less to render
         self.cameras = {
-            CameraName.FORWARD: Camera(CameraConfig(FORWARD_MOUNT, config.realism), rng),
-            CameraName.DOWN: Camera(CameraConfig(DOWNWARD_MOUNT, config.realism), rng),
+            CameraName.FORWARD: Camera(CameraConfig(FORWARD_MOUNT, config.realism, True), rng),
+            CameraName.DOWN: Camera(CameraConfig(DOWNWARD_MOUNT, config.realism, True), rng),
         }
         self.detectors = {
             name: PadDetector(self.world.layout, cam.model) for name, cam in self.cameras.items()
@@ -152,7 +175,8 @@ class CameraRig:
         w, h = cam.model.width_px, cam.model.height_px
         truth = ground_truth(cam.model, camera_view(cam, state), self.world)
         visible = _visible(truth, w, h)
-        run = visible or self.config.detect_out_of_view
+        decodable = visible and _visible(truth, w, h, MIN_DECODABLE_PX)
+        run = decodable or self.config.detect_out_of_view
         due = run and self._due(camera)
         frame = render(cam, state, self.world, state.time_s, rng) if due else None
         detection = self.detectors[camera].update(frame.image) if frame is not None else None

@@ -30,7 +30,8 @@ import numpy as np
 from control.drone_policy import DronePolicy, DronePolicyConfig, transition_rewards
 from control.gpfmorl import GpfmorlConfig
 from control.grid import GridConfig, Zone, cell_of, zone_of
-from control.safety import FieldConfig, Move, shape
+from control.guidance import level_image_offset, marker_rate
+from control.safety import FieldConfig, Move, field_velocity, shape
 from control.signals import (
     Authority,
     CameraName,
@@ -142,7 +143,10 @@ class PolicyHover:
     ``min_hold_s``, or for ``max_hold_s``, or until the pad is lost (terminal); the rewards
     of all grid transitions during the hold are summed into the decision's reward.
     ``safety`` (a :class:`control.safety.FieldConfig`) shapes every move with the
-    potential field (autonomous mode), as the autonomy does in flight.
+    potential field (autonomous mode), as the autonomy does in flight; with
+    ``field_motion`` the field is given the pad's attitude-free position and image velocity
+    (from the telemetry), and for ``recover_s`` after the pad was last seen a lost pad's
+    last position keeps the field acting (the policy has no action while lost).
     """
 
     def __init__(
@@ -160,6 +164,8 @@ class PolicyHover:
         survival_reward: float = 0.0,
         n_step: int = 1,
         lost_grace_s: float = 0.0,
+        field_motion: bool = False,
+        recover_s: float = 0.0,
     ) -> None:
         self.policy, self.rng, self.learning = policy, rng, learn
         self.explore = learn if explore is None else explore
@@ -175,6 +181,10 @@ class PolicyHover:
         self._pending = np.zeros(3)
         self.n_step = n_step
         self.memory = MarkerMemory(lost_grace_s)
+        self.field_motion, self.recover_s = field_motion, recover_s
+        self._level_uv: tuple[float, float] | None = None
+        # the pad's last sighting: (seen, level, time)
+        self._last: tuple[tuple[float, float], tuple[float, float] | None, float] | None = None
         self._window: deque[tuple[tuple[float, float] | None, int, np.ndarray]] = deque()
         self._changed = False
         self.returns = 0.0
@@ -193,18 +203,38 @@ class PolicyHover:
         pilot: PilotInput | None,
         now_s: float,
     ) -> Decision:
-        state = self.memory.marker(observation, now_s)
-        cell = None if state is None else cell_of(self.grid, *state)
+        seen = self.memory.marker(observation, now_s)
+        cell = None if seen is None else cell_of(self.grid, *seen)
         zone = zone_of(self.grid, CameraName.DOWN, cell)
+        self._track(observation, telemetry, seen)
         if self._action is not None and cell != self._cell:
             self._pending += transition_rewards(self._zone, zone)
             self._changed = True
         held = now_s - self._since_s
         due = (self._changed and held >= self.min_hold_s - 1e-9) or held >= self.max_hold_s - 1e-9
         if self._action is None or zone == Zone.LOST or due:
-            self._decide(state, zone, now_s)
+            self._decide(seen, zone, now_s)
         self._cell, self._zone = cell, zone
-        return self._decision(telemetry, state, cell, zone)
+        return self._decision(telemetry, seen, cell, zone, now_s)
+
+    def _track(
+        self,
+        observation: Observation | None,
+        telemetry: Telemetry,
+        seen: tuple[float, float] | None,
+    ) -> None:
+        """The pad's position with the vehicle's roll and pitch removed (taken when a frame
+        arrives, held through short gaps) and its last sighting."""
+        if seen is None:
+            self._level_uv = None
+            return
+        if observation is not None and observation.camera is CameraName.DOWN:
+            uv = level_image_offset(
+                observation.u, observation.v, telemetry.roll_rad, telemetry.pitch_rad
+            )
+            if uv is not None:
+                self._level_uv = (min(max(uv[0], -1.0), 1.0), min(max(uv[1], -1.0), 1.0))
+            self._last = (seen, self._level_uv, observation.stamp_s)
 
     def _decide(self, state: tuple[float, float] | None, zone: Zone, now_s: float) -> None:
         lost = zone == Zone.LOST
@@ -236,7 +266,12 @@ class PolicyHover:
             self._window.popleft()
 
     def _decision(
-        self, telemetry: Telemetry, state: tuple[float, float] | None, cell: int | None, zone: Zone
+        self,
+        telemetry: Telemetry,
+        seen: tuple[float, float] | None,
+        cell: int | None,
+        zone: Zone,
+        now_s: float,
     ) -> Decision:
         climb = (
             telemetry.altitude_m - self.altitude_m if math.isfinite(telemetry.altitude_m) else 0.0
@@ -244,7 +279,9 @@ class PolicyHover:
         down = max(-0.5, min(0.5, 0.8 * climb))
         reasons: tuple[str, ...] = ()
         if self._action is None:
-            sp, phase = Setpoint(down_m_s=down), Phase.LOST
+            move, reasons = self._recovery(now_s)
+            sp = Setpoint(move.forward_m_s, move.right_m_s, down)
+            phase = Phase.LOST
         else:
             fwd, right = self.policy.direction(self._action)
             move = Move(fwd * self.speed_m_s, right * self.speed_m_s, 0.0)
@@ -254,8 +291,10 @@ class PolicyHover:
                     CameraName.DOWN,
                     Mode.AUTONOMOUS,
                     move,
-                    state,
+                    seen,
                     self.grid.goal_uv(CameraName.DOWN),
+                    level_marker=self._level_uv if self.field_motion else None,
+                    marker_rate=self._rate(telemetry) if self.field_motion else None,
                 )
                 move, reasons = verdict.move, verdict.reasons
             sp = Setpoint(move.forward_m_s, move.right_m_s, down)
@@ -270,6 +309,21 @@ class PolicyHover:
             deviation=int(zone),
             reasons=reasons,
         )
+
+    @staticmethod
+    def _rate(telemetry: Telemetry) -> tuple[float, float] | None:
+        return marker_rate(telemetry.v_forward_m_s, telemetry.v_right_m_s, telemetry.altitude_m)
+
+    def _recovery(self, now_s: float) -> tuple[Move, tuple[str, ...]]:
+        """Lost: for ``recover_s`` after the last sighting the safety layer's field (attraction
+        and repulsion) keeps acting on the pad's last position (it is most likely just
+        beyond the border it was last seen near; as the assistive field does); then hover."""
+        last = self._last
+        if self.safety is None or last is None or now_s - last[2] > self.recover_s + 1e-9:
+            return Move(), ()
+        uv = last[1] if self.field_motion and last[1] is not None else last[0]
+        f, r = field_velocity(self.safety, CameraName.DOWN, *uv, self.grid.goal_uv(CameraName.DOWN))
+        return Move(f, r, 0.0), ("lost: the field acts on the pad's last position",)
 
 
 def hover_options(config: TrainingConfig, perception: str | None = None) -> EpisodeOptions:

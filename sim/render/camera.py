@@ -67,16 +67,28 @@ DOWNWARD_MOUNT = CameraMount(SITL_DOWNWARD, (0.0, 0.0, -0.03), 90.0, "downward")
 
 @dataclass(frozen=True)
 class CameraConfig:
-    """One camera: its mount and which realism effects it shows."""
+    """One camera: its mount, which realism effects it shows, and its pixel format.
+
+    ``grey``: deliver single-channel (HxW) frames, rendered grey throughout (textures,
+    sky, highlights and sensor noise converted as ``COLOR_BGR2GRAY`` converts): what
+    ``cv2.cvtColor(colour_frame, COLOR_BGR2GRAY)`` gives, bit for bit without realism
+    effects; with them up to rounding, and up to a few grey levels where exposure gain
+    saturates one channel of a coloured surface (the sky) before the others. The same draws
+    from the generators as a colour camera; about 1.5 times cheaper. For consumers that
+    read only grey (the detector).
+    """
 
     mount: CameraMount = DOWNWARD_MOUNT
     realism: RealismConfig = field(default_factory=RealismConfig)
+    grey: bool = False
 
     def __post_init__(self) -> None:
         if not isinstance(self.mount, CameraMount):
             raise RenderConfigError("CameraConfig.mount must be a CameraMount")
         if not isinstance(self.realism, RealismConfig):
             raise RenderConfigError("CameraConfig.realism must be a RealismConfig")
+        if not isinstance(self.grey, bool):
+            raise RenderConfigError(f"CameraConfig.grey must be True or False, got {self.grey!r}")
 
 
 class Camera:
@@ -110,23 +122,32 @@ class Camera:
         self.planes: tuple[Plane, ...] = view_planes(k, size[0], size[1])
         self.focal_px = math.sqrt(k[0, 0] * k[1, 1])
         w, h = size
-        self.canvas = np.zeros((h, w, 3), dtype=np.uint8)
-        self.scratch = np.zeros((h, w, 3), dtype=np.uint8)
+        self.grey = config.grey
+        channels = () if config.grey else (3,)
+        self.canvas = np.zeros((h, w, *channels), dtype=np.uint8)
+        self.scratch = np.zeros((h, w, *channels), dtype=np.uint8)
         self.floor_canvas = np.zeros((h, w), dtype=np.uint8)
         self.floor_scratch = np.zeros((h, w), dtype=np.uint8)
         self.mask = np.zeros((h, w), dtype=np.uint8)
-        self.accumulator = np.zeros((h, w, 3), dtype=np.uint16)
+        self.accumulator = np.zeros((h, w, *channels), dtype=np.uint16)
         self.noise: NoiseBank | None = None
         if realism.noise is not None and rng is not None:
-            self.noise = noise_bank(self.model.height_px, self.model.width_px, realism.noise, rng)
-        self.sprite = blob_sprite(realism.reflections) if realism.reflections is not None else None
+            self.noise = noise_bank(
+                self.model.height_px, self.model.width_px, realism.noise, rng, config.grey
+            )
+        self.sprite = (
+            blob_sprite(realism.reflections, config.grey)
+            if realism.reflections is not None
+            else None
+        )
         self.exposure_phase_rad = (0.0, 0.0)
         if realism.exposure is not None and rng is not None:
             phase = rng.uniform(0.0, 2.0 * math.pi, 2)
             self.exposure_phase_rad = (float(phase[0]), float(phase[1]))
 
     def __repr__(self) -> str:
-        return f"Camera({self.name!r}, {self.model.width_px}x{self.model.height_px})"
+        grey = ", grey" if self.grey else ""
+        return f"Camera({self.name!r}, {self.model.width_px}x{self.model.height_px}{grey})"
 
 
 def _delivered_model(config: CameraConfig) -> CameraModel:

@@ -6,6 +6,7 @@ distortion, then exposure and gamma, then sensor noise, as light meets lens then
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -24,12 +25,21 @@ __all__ = [
     "blob_sprite",
     "distortion_remap",
     "exposure_lut",
+    "grey_of",
     "motion_blur",
     "noise_bank",
 ]
 
 Image = NDArray[np.uint8]
 _UNDISTORT_CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 60, 1e-9)
+GREY_WEIGHTS_BGR = (0.114, 0.587, 0.299)  # OpenCV's COLOR_BGR2GRAY
+
+
+@functools.lru_cache(maxsize=64)
+def grey_of(bgr: tuple[float, float, float]) -> int:
+    """The grey level OpenCV's ``COLOR_BGR2GRAY`` gives a colour (0-255 each)."""
+    pixel = np.array([[bgr]], dtype=np.float64).clip(0, 255).round().astype(np.uint8)
+    return int(cv2.cvtColor(pixel, cv2.COLOR_BGR2GRAY)[0, 0])
 
 
 @dataclass(frozen=True)
@@ -41,11 +51,19 @@ class NoiseBank:
 
 
 def noise_bank(
-    height_px: int, width_px: int, config: NoiseConfig, rng: np.random.Generator
+    height_px: int,
+    width_px: int,
+    config: NoiseConfig,
+    rng: np.random.Generator,
+    grey: bool = False,
 ) -> NoiseBank:
-    """A bank ``bank_scale`` frames wide and tall of rounded Gaussian noise."""
+    """A bank ``bank_scale`` frames wide and tall of rounded Gaussian noise. ``grey``: one
+    channel, each pixel the colour bank's three channels mixed as ``COLOR_BGR2GRAY`` mixes
+    them (the same draws from ``rng``)."""
     shape = (height_px * config.bank_scale, width_px * config.bank_scale, 3)
     noise = np.rint(rng.normal(0.0, config.std_grey, shape))
+    if grey:
+        noise = np.rint(noise @ np.array(GREY_WEIGHTS_BGR))
     pos = np.clip(noise, 0, 255).astype(np.uint8)
     neg = np.clip(-noise, 0, 255).astype(np.uint8)
     return NoiseBank(pos, neg)
@@ -60,13 +78,16 @@ def add_noise(image: Image, bank: NoiseBank, rng: np.random.Generator) -> None:
     cv2.subtract(image, bank.negative[y : y + h, x : x + w], dst=image)
 
 
-def blob_sprite(config: ReflectionConfig) -> NDArray[np.float32]:
-    """A unit-peak Gaussian highlight, slightly warm (B, G, R), as float32."""
+def blob_sprite(config: ReflectionConfig, grey: bool = False) -> NDArray[np.float32]:
+    """A unit-peak Gaussian highlight, slightly warm (B, G, R), as float32 (``grey``: the
+    warm tint's grey level, one channel)."""
     r = config.radius_px
     half = math.ceil(2.5 * r)
     ax = np.arange(-half, half + 1, dtype=np.float32)
     g = np.exp(-(ax[None, :] ** 2 + ax[:, None] ** 2) / (2.0 * (r / 2.0) ** 2))
     warm = np.array([0.85, 0.95, 1.0], dtype=np.float32)
+    if grey:
+        return np.ascontiguousarray(g * np.float32(warm @ np.array(GREY_WEIGHTS_BGR)))
     return np.ascontiguousarray(g[..., None] * warm[None, None, :])
 
 

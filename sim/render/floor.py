@@ -15,8 +15,10 @@ import math
 
 import cv2
 import numpy as np
+from numpy.typing import NDArray
 
 from sim.render.clip import Plane, Polygon, clip_polygon, depth_plane
+from sim.render.effects import grey_of
 from sim.render.warp import View, polygon_covers, project, warp_masked
 from sim.render.world import World
 
@@ -31,27 +33,40 @@ def draw_floor(world: World, view: View) -> None:
     camera = view.camera
     floor = _floor_polygon(view)
     if not floor:
-        camera.canvas[:] = world.config.sky_bgr
+        camera.canvas[:] = _sky(world, camera.grey)
         return
     near = clip_polygon(floor, [depth_plane(world.config.floor.haze_distance_m, False)])
     size = camera.canvas_size_px
     covered = bool(near) and polygon_covers(project(camera.canvas_k, np.array(near)), size)
-    grey = camera.floor_canvas
+    direct = camera.grey and world.floor.tint_luts is None  # the grey floor is the image
+    grey = camera.canvas if direct else camera.floor_canvas
     if not covered:
         grey[:] = world.floor.mean_grey
     if near:
         for polygon, level in reversed(_bands(world, view, near)):
-            _draw_band(world, view, polygon, level)
-    tint = world.floor.tint_luts
-    if tint is None:
-        cv2.cvtColor(grey, cv2.COLOR_GRAY2BGR, dst=camera.canvas)
-    else:  # three one-channel lookups beat one three-channel one
-        cv2.merge(
-            [cv2.LUT(grey, tint[0]), cv2.LUT(grey, tint[1]), cv2.LUT(grey, tint[2])],
-            dst=camera.canvas,
-        )
+            _draw_band(world, view, polygon, level, grey)
+    if not direct:
+        _tint(world, grey, camera.canvas)
     if not polygon_covers(project(camera.canvas_k, np.array(floor)), size):
         _fill_sky(world, view)
+
+
+def _tint(world: World, grey: NDArray[np.uint8], canvas: NDArray[np.uint8]) -> None:
+    """The grey floor in its colour (or, into a grey canvas, its colour's grey level)."""
+    tint, grey_tint = world.floor.tint_luts, world.floor.grey_tint_lut
+    if canvas.ndim == 2:
+        assert grey_tint is not None  # a neutral floor is drawn straight into a grey canvas
+        cv2.LUT(grey, grey_tint, dst=canvas)
+    elif tint is None:
+        cv2.cvtColor(grey, cv2.COLOR_GRAY2BGR, dst=canvas)
+    else:  # three one-channel lookups beat one three-channel one
+        cv2.merge(
+            [cv2.LUT(grey, tint[0]), cv2.LUT(grey, tint[1]), cv2.LUT(grey, tint[2])], dst=canvas
+        )
+
+
+def _sky(world: World, grey: bool) -> int | tuple[int, int, int]:
+    return grey_of(world.config.sky_bgr) if grey else world.config.sky_bgr
 
 
 def _floor_polygon(view: View) -> Polygon:
@@ -77,9 +92,8 @@ def _fill_sky(world: World, view: View) -> None:
     sky = clip_polygon(corners, [(float(up[0]), float(up[1]), float(up[2]), 0.0)])
     if sky:
         px = project(k, np.array(sky))
-        cv2.fillConvexPoly(
-            camera.canvas, np.rint(px * 16.0).astype(np.int32), world.config.sky_bgr, cv2.LINE_8, 4
-        )
+        fixed = np.rint(px * 16.0).astype(np.int32)
+        cv2.fillConvexPoly(camera.canvas, fixed, _sky(world, camera.grey), cv2.LINE_8, 4)
 
 
 def footprint_m(depth_m: float, focal_px: float, height_m: float) -> float:
@@ -119,8 +133,11 @@ def _bands(world: World, view: View, near: Polygon) -> list[tuple[Polygon, int]]
     return out
 
 
-def _draw_band(world: World, view: View, polygon: Polygon, level: int) -> None:
-    """One depth band of the floor, from a tile origin that keeps it inside the buffer."""
+def _draw_band(
+    world: World, view: View, polygon: Polygon, level: int, grey: NDArray[np.uint8]
+) -> None:
+    """One depth band of the floor into ``grey``, from a tile origin that keeps it inside
+    the buffer."""
     floor, camera = world.floor, view.camera
     texture, s = floor.levels[level], floor.texel_m[level]
     period_m = floor.period_px[level] * s
@@ -133,6 +150,4 @@ def _draw_band(world: World, view: View, polygon: Polygon, level: int) -> None:
         [[0.0, -s, north0 - 0.5 * s], [s, 0.0, east0 + 0.5 * s], [0.0, 0.0, 0.0]]
     )
     border = cv2.BORDER_CONSTANT if fits else cv2.BORDER_WRAP
-    warp_masked(
-        texture, texel_to_ned, polygon, view, border, camera.floor_canvas, camera.floor_scratch
-    )
+    warp_masked(texture, texel_to_ned, polygon, view, border, grey, camera.floor_scratch)

@@ -26,6 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sim.render.clip import NEAR_M, clip_polygon
+from sim.render.effects import grey_of
 from sim.render.floor import draw_floor
 from sim.render.warp import View, bbox, homography, polygon_covers, project, warp_masked
 from sim.render.world import TexturedQuad, World
@@ -33,13 +34,15 @@ from sim.render.world import TexturedQuad, World
 __all__ = ["INSIDE_BGR", "draw_scene"]
 
 INSIDE_BGR = (38, 38, 42)  # what a camera inside the box (or under the floor) sees
+_INSIDE_GREY = grey_of(INSIDE_BGR)
 
 
 def draw_scene(world: World, view: View) -> None:
-    """Render ``world`` into ``view.camera.canvas`` (the ideal pinhole image)."""
+    """Render ``world`` into ``view.camera.canvas`` (the ideal pinhole image; grey for a
+    grey camera, whose textures are the grey versions of the colour ones)."""
     canvas = view.camera.canvas
     if view.eye[2] >= -1e-4 or world.inside_box(view.eye):
-        canvas[:] = INSIDE_BGR
+        canvas[:] = _INSIDE_GREY if view.camera.grey else INSIDE_BGR
         return
     faces = [q for q in world.box_faces if _facing(q, view)]
     for face in faces:
@@ -90,6 +93,7 @@ def _draw_quad(quad: TexturedQuad, view: View) -> None:
     """A quad in front: a transparent-border warp; one reaching behind: clipped, masked."""
     cam = view.to_camera(quad.corners_ned)
     camera = view.camera
+    levels = quad.grey_levels if camera.grey else quad.levels
     if cam[:, 2].min() > NEAR_M:
         px = project(camera.canvas_k, cam)
         roi = bbox(px, camera.canvas_size_px)
@@ -99,13 +103,13 @@ def _draw_quad(quad: TexturedQuad, view: View) -> None:
         x0, y0, x1, y1 = roi
         h = homography(view, quad.texel_to_ned(level), roi)
         cv2.warpPerspective(
-            quad.levels[level], h, (x1 - x0, y1 - y0), dst=camera.canvas[y0:y1, x0:x1],
+            levels[level], h, (x1 - x0, y1 - y0), dst=camera.canvas[y0:y1, x0:x1],
             flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_TRANSPARENT,
         )  # fmt: skip
         return
     polygon = clip_polygon([(float(p[0]), float(p[1]), float(p[2])) for p in cam], camera.planes)
     if polygon:
         warp_masked(
-            quad.levels[0], quad.texel_to_ned(0), polygon, view, cv2.BORDER_CONSTANT,
+            levels[0], quad.texel_to_ned(0), polygon, view, cv2.BORDER_CONSTANT,
             camera.canvas, camera.scratch,
         )  # fmt: skip

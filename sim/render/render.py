@@ -92,7 +92,8 @@ class VehiclePose(NamedTuple):
 
 @dataclass(frozen=True, eq=False)
 class Frame:
-    """One rendered frame: the BGR image, when it was taken, and the truth behind it.
+    """One rendered frame: the image (BGR, HxWx3; HxW grey from a grey camera), when it was
+    taken, and the truth behind it.
 
     ``time_s`` is the simulated capture time; ``delivery_time_s`` when a reader gets it
     (later for a late frame); a ``dropped`` frame should never reach a reader.

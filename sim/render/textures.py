@@ -15,6 +15,7 @@ wrap-around border.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import cv2
@@ -109,6 +110,14 @@ class TiledFloor:
     texel_m: tuple[float, ...]  # texel size of each level
     mean_grey: int
     tint_luts: tuple[NDArray[np.uint8], ...] | None  # grey -> B, G, R; None when neutral
+
+    @functools.cached_property
+    def grey_tint_lut(self) -> NDArray[np.uint8] | None:
+        """grey -> the tinted colour's grey level (``COLOR_BGR2GRAY``); None when neutral."""
+        if self.tint_luts is None:
+            return None
+        bgr = np.ascontiguousarray(np.stack(self.tint_luts, axis=-1)[None])  # 1 x 256 x 3
+        return np.ascontiguousarray(cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY)[0])
 
     def level_for(self, metres_per_px: float) -> int:
         """The coarsest level whose texels are no larger than ``metres_per_px``."""

@@ -15,6 +15,7 @@ import functools
 import math
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 from numpy.typing import NDArray
 
@@ -70,6 +71,14 @@ class TexturedQuad:
     @functools.cached_property
     def centre_ned(self) -> NDArray[np.float64]:
         return np.asarray(self.corners_ned.mean(axis=0))
+
+    @functools.cached_property
+    def grey_levels(self) -> MipChain:
+        """The mip levels in grey (``COLOR_BGR2GRAY``), for grey cameras."""
+        grey = [np.asarray(cv2.cvtColor(lv, cv2.COLOR_BGR2GRAY), np.uint8) for lv in self.levels]
+        for level in grey:
+            level.flags.writeable = False
+        return tuple(grey)
 
     @functools.cached_property
     def radius_m(self) -> float:

@@ -62,3 +62,38 @@ def test_approach_move_adds_the_forward_bias() -> None:
 def test_guidance_config_validation() -> None:
     with pytest.raises(ValueError, match="approach_ki_per_s"):
         GuidanceConfig(approach_ki_per_s=-1.0)
+
+
+def test_level_image_offset_removes_the_tilt() -> None:
+    from control.geometry import DOWN_GEOMETRY, pad_offset_level
+    from control.guidance import level_image_offset
+
+    assert level_image_offset(0.3, -0.5, 0.0, 0.0) == pytest.approx((0.3, -0.5))
+    assert level_image_offset(0.3, -0.5, math.nan, math.nan) == pytest.approx((0.3, -0.5))
+    # nose down: the camera looks back, so the point at the image centre lies behind (v > 0)
+    u, v = level_image_offset(0.0, 0.0, 0.0, math.radians(-5.0)) or (0.0, 0.0)
+    assert u == pytest.approx(0.0) and v == pytest.approx(math.tan(math.radians(5)) / 0.375, 1e-2)
+    # right side down: the camera looks left, the centre point lies left (u < 0)
+    u, v = level_image_offset(0.0, 0.0, math.radians(5.0), 0.0) or (0.0, 0.0)
+    assert u < -0.15 and v == pytest.approx(0.0, abs=1e-9)
+    # agrees with the metric ground offset at any height
+    off = pad_offset_level(DOWN_GEOMETRY, 0.4, 0.2, 1.5, 0.05, -0.08)
+    lu, lv = level_image_offset(0.4, 0.2, 0.05, -0.08) or (0.0, 0.0)
+    assert off is not None
+    depth = 1.5 + 0.03
+    assert lu == pytest.approx(off[1] / depth / DOWN_GEOMETRY.tan_half_u)
+    assert lv == pytest.approx(-off[0] / depth / DOWN_GEOMETRY.tan_half_v)
+    assert level_image_offset(math.nan, 0.0, 0.0, 0.0) is None
+
+
+def test_marker_rate_follows_the_body_velocity() -> None:
+    from control.guidance import marker_rate
+
+    du, dv = marker_rate(0.3, 0.0, 1.2) or (0.0, 0.0)
+    assert du == pytest.approx(0.0) and dv > 0.0  # forward moves the marker down
+    du, dv = marker_rate(0.0, 0.3, 1.2) or (0.0, 0.0)
+    assert du < 0.0 and dv == pytest.approx(0.0)  # right moves it left
+    slow = marker_rate(0.3, 0.0, 2.4) or (0.0, 0.0)
+    assert (marker_rate(0.3, 0.0, 1.2) or (0, 0))[1] > slow[1] > 0.0  # higher: slower
+    assert marker_rate(math.nan, 0.0, 1.2) is None
+    assert marker_rate(0.3, 0.0, -1.0) is None

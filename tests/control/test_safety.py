@@ -151,3 +151,72 @@ def test_config_validation() -> None:
         FieldConfig(d_hard=0.3)
     with pytest.raises(ValueError, match="k_rep"):
         FieldConfig(k_rep=-1.0)
+
+
+def test_hover_field_acts_on_the_level_position_and_constrains_both() -> None:
+    from control.safety import HOVER_FIELD
+
+    # the picture swung the marker to the top border; level it is 0.4 from it
+    raw, level = (0.0, -0.95), (0.0, -0.6)
+    back = Move(-0.3, 0.0, 0.0)  # flying back moves the marker up: out through the top
+    v = shape(HOVER_FIELD, CameraName.DOWN, Mode.AUTONOMOUS, back, raw, DOWN_GOAL, 1.0, level)
+    assert outward_image_speed(CameraName.DOWN, v.move, "top") <= 1e-9
+    assert "top" in v.repelled
+    # the force is the level position's: weak there, the cap at the raw position
+    swung = shape(HOVER_FIELD, CameraName.DOWN, Mode.AUTONOMOUS, Move(), raw, DOWN_GOAL)
+    calm = shape(HOVER_FIELD, CameraName.DOWN, Mode.AUTONOMOUS, Move(), raw, DOWN_GOAL, 1.0, level)
+    assert swung.move.forward_m_s == pytest.approx(HOVER_FIELD.max_field_m_s)
+    assert 0.0 < calm.move.forward_m_s < 0.15
+
+
+def test_floor_repulsion_does_not_stack_on_an_inward_move() -> None:
+    cfg = FieldConfig(d0=0.5, repulsion="floor")
+    add = FieldConfig(d0=0.5)
+    marker = (0.0, -0.8)  # near the top: the field flies forward (towards the pad)
+    rep = field_velocity(cfg, CameraName.DOWN, *marker, DOWN_GOAL, attractive=False)[0]
+    assert rep > 0.2
+    fast = Move(rep + 0.3, 0.1, 0.0)
+    floored = shape(cfg, CameraName.DOWN, Mode.AUTONOMOUS, fast, marker, DOWN_GOAL).move
+    assert floored.forward_m_s == pytest.approx(fast.forward_m_s)  # already faster inward
+    stacked = shape(add, CameraName.DOWN, Mode.AUTONOMOUS, fast, marker, DOWN_GOAL).move
+    assert stacked.forward_m_s == pytest.approx(fast.forward_m_s + rep)
+    slow = shape(cfg, CameraName.DOWN, Mode.AUTONOMOUS, Move(0.05, 0.1), marker, DOWN_GOAL).move
+    assert slow.forward_m_s == pytest.approx(rep) and slow.right_m_s == pytest.approx(0.1)
+
+
+def test_lookahead_brakes_a_marker_heading_for_a_border() -> None:
+    cfg = FieldConfig(d0=0.5, repulsion="floor", lookahead_s=0.7)
+    marker = (0.4, 0.0)  # inside d0 of no border
+    heading_out = (1.0, 0.0)  # moving right in the image at 1 unit/s
+    still = shape(cfg, CameraName.DOWN, Mode.AUTONOMOUS, Move(), marker, DOWN_GOAL)
+    moving = shape(
+        cfg, CameraName.DOWN, Mode.AUTONOMOUS, Move(), marker, DOWN_GOAL, 1.0, None, heading_out
+    )
+    assert still.move == Move() and not still.repelled
+    assert moving.repelled == ("right",)
+    assert outward_image_speed(CameraName.DOWN, moving.move, "right") < 0.0  # braking
+    with pytest.raises(ValueError, match="lookahead_s"):
+        FieldConfig(lookahead_s=-1.0)
+    with pytest.raises(ValueError, match="repulsion"):
+        FieldConfig(repulsion="sum")  # type: ignore[arg-type]
+
+
+pairs = st.one_of(st.none(), st.tuples(any_float, any_float))
+
+
+@given(speed, speed, st.floats(-1.0, 1.0), st.floats(-1.0, 1.0), pairs, pairs,
+       st.sampled_from(SHAPED_MODES), st.sampled_from(list(CameraName)))  # fmt: skip
+def test_hover_field_never_pushes_a_marker_near_a_border_further_out(
+    f: float, r: float, u: float, v: float, level: tuple[float, float] | None,
+    rate: tuple[float, float] | None, mode: Mode, camera: CameraName,
+) -> None:  # fmt: skip
+    from control.safety import HOVER_FIELD
+
+    goal = DOWN_GOAL if camera == CameraName.DOWN else FWD_GOAL
+    verdict = shape(HOVER_FIELD, camera, mode, Move(f, r, 0.0), (u, v), goal, 1.0, level, rate)
+    assert verdict.safe
+    values = (verdict.move.forward_m_s, verdict.move.right_m_s, verdict.move.yaw_rate_rad_s)
+    assert all(math.isfinite(x) for x in values)
+    limit = HOVER_FIELD.d0 if mode == Mode.AUTONOMOUS else HOVER_FIELD.d_hard
+    for border, _ in near_borders(u, v, limit):
+        assert outward_image_speed(camera, verdict.move, border) <= 1e-9

@@ -91,6 +91,46 @@ def test_assistive_mode_damps_a_pilot_pushing_the_pad_out_manual_does_not() -> N
         PilotHover(Mode.AUTONOMOUS)
 
 
+def test_the_gpfmorl_hover_recovers_towards_the_last_sighting_then_hovers() -> None:
+    from control.safety import HOVER_FIELD
+
+    trained, _ = DronePolicy.load(default_policy_path())
+    flier = PolicyHover(
+        trained, None, learn=False, safety=HOVER_FIELD, lost_grace_s=0.25,
+        field_motion=True, recover_s=2.0,
+    )  # fmt: skip
+    flier.step(_obs(0.0, -0.9, 0.0), TEL, None, 0.0)  # near the top: the pad is ahead
+    lost = flier.step(None, TEL, None, 0.5)
+    assert lost.deviation == 3 and lost.setpoint.forward_m_s > 0.2  # flies towards it
+    assert any("last position" in r for r in lost.reasons)
+    later = flier.step(None, TEL, None, 2.5)
+    assert later.setpoint.forward_m_s == 0.0 and later.setpoint.right_m_s == 0.0
+    plain = PolicyHover(trained, None, learn=False, safety=HOVER_FIELD, lost_grace_s=0.25)
+    plain.step(_obs(0.0, -0.9, 0.0), TEL, None, 0.0)
+    assert plain.step(None, TEL, None, 0.5).setpoint.forward_m_s == 0.0  # recover_s 0: hover
+
+
+def test_the_motion_aware_field_sees_past_the_tilt_and_ahead_of_the_motion() -> None:
+    from control.safety import HOVER_FIELD
+
+    # pitched 6 degrees nose up: the picture puts a pad that is 0.35 behind at 0.65
+    tilted = replace(TEL, pitch_rad=math.radians(6.0))
+    obs = _obs(0.0, 0.65, 0.0)
+    still = PilotInput(forward=0.0, right=0.0, up=0.0, yaw=0.0, stamp_s=0.0)
+    naive = PilotHover(Mode.ASSISTIVE, field=HOVER_FIELD).step(obs, tilted, still, 0.0)
+    aware = PilotHover(Mode.ASSISTIVE, field=HOVER_FIELD, field_motion=True)
+    calm = aware.step(obs, tilted, still, 0.0)
+    assert naive.setpoint.forward_m_s < calm.setpoint.forward_m_s < 0.0  # gentler pull back
+    # the vehicle flying forward fast carries the pad out of the bottom: the field brakes
+    flying = replace(TEL, v_forward_m_s=0.8)
+    braking = PilotHover(Mode.ASSISTIVE, field=HOVER_FIELD, field_motion=True)
+    b = braking.step(_obs(0.0, 0.3, 0.0), flying, still, 0.0).setpoint
+    unaware = PilotHover(Mode.ASSISTIVE, field=HOVER_FIELD).step(
+        _obs(0.0, 0.3, 0.0), flying, still, 0.0
+    )
+    assert b.forward_m_s < unaware.setpoint.forward_m_s < 0.0
+
+
 def test_a_detection_gap_shorter_than_the_grace_is_not_a_loss() -> None:
     memory = MarkerMemory(0.25)
     assert memory.marker(_obs(0.2, -0.1, 0.0), 0.0) == (0.2, -0.1)
@@ -104,8 +144,9 @@ def test_the_full_search_runs_on_every_kth_frame_only_while_the_pad_is_not_track
     rng = np.random.default_rng(1)
     rig = CameraRig(scenario, rng)
     model = VehicleModel(draw_flight(scenario, 0).vehicle)
-    # 30 m over the pad: its fiducials are wholly in view but far too small to decode
-    state = model.initial_state(height_above_surface_m=30.0, rng=rng)
+    # 27 m over the pad: its fiducials are wholly in view but too small to decode (4-5 px:
+    # above perception.MIN_DECODABLE_PX, so the detector still runs on them)
+    state = model.initial_state(height_above_surface_m=27.0, rng=rng)
     sights = [rig.look(CameraName.DOWN, state, rng)[1] for _ in range(26)]
     assert all(s.pad_visible and not s.detected for s in sights)
     lost = rig.detectors[CameraName.DOWN].config.max_lost_frames
