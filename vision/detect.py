@@ -198,7 +198,8 @@ class PadDetector:
         passed = found is not None and self._gate_ok(found)
         skipped = False
         if not passed:
-            found, skipped = self._cold(frame, self._search, quick=quick)
+            near = self._gate_rect(frame.shape[1], frame.shape[0]) if tracking else None
+            found, skipped = self._cold(frame, self._search, quick=quick, near=near)
             passed = found is not None and self._gate_ok(found)
         if found is None:
             track.lost += 1
@@ -216,13 +217,15 @@ class PadDetector:
         search: FiducialSearch,
         quick: bool = False,
         skip_cheap: bool = False,
+        near: Rect | None = None,
     ) -> tuple[Detection | None, bool]:
         """Whole-frame searches, cheapest first, until one sees the pad's top; a pad placed
         from wall codes alone is kept in case none does. ``quick``: stop before the first
         pass over ``quick_max_px`` (the second value says it stopped with nothing found);
-        ``skip_cheap``: only the passes ``quick`` leaves out."""
+        ``skip_cheap``: only the passes ``quick`` leaves out; ``near``: the slow passes
+        search only this region (the cheap ones still the whole frame)."""
         walls_only = None
-        for run, cheap in self._cold_searches(frame, search):
+        for run, cheap in self._cold_searches(frame, search, near):
             if quick and not cheap:
                 return walls_only, walls_only is None
             if skip_cheap and cheap:
@@ -234,13 +237,15 @@ class PadDetector:
         return walls_only, False
 
     def _cold_searches(
-        self, frame: NDArray[np.uint8], search: FiducialSearch
+        self, frame: NDArray[np.uint8], search: FiducialSearch, near: Rect | None = None
     ) -> Iterator[tuple[Callable[[], list[FiducialObservation]], bool]]:
         """Coarse to fine (e.g. 1/2, then 1); then, for blurred frames and reflections, a
         sharpened and a relit full search; last, for small codes in heavy blur, enlarged and
-        strongly sharpened ones. Each with whether it is cheap (plain, ``quick_max_px``)."""
+        strongly sharpened ones. Each with whether it is cheap (plain, ``quick_max_px``);
+        the slow ones search ``near`` when given, else the whole frame."""
         h, w = frame.shape[:2]
         full, find = (0, 0, w, h), search.find
+        slow = near if near is not None else full
         scales, scale = [1.0], 1.0
         while scale / 2.0 >= self.config.cold_scale - 1e-9:
             scale /= 2.0
@@ -248,12 +253,29 @@ class PadDetector:
         for s in scales:
             if s == 1.0 or min(w, h) * s >= 64:  # small frames: full resolution only
                 cheap = w * h * s * s <= self.config.quick_max_px
-                yield functools.partial(find, frame, full, s), cheap
-        yield functools.partial(find, frame, full, 1.0, sharpen=True), False
-        yield functools.partial(find, frame, full, 1.0, relight=True), False
+                yield functools.partial(find, frame, full if cheap else slow, s), cheap
+        yield functools.partial(find, frame, slow, 1.0, sharpen=True), False
+        yield functools.partial(find, frame, slow, 1.0, relight=True), False
         for s, deblur in _DEBLUR:
             if max(w, h) * s <= _DEBLUR_MAX_PX:
-                yield functools.partial(find, frame, full, s, deblur=deblur), False
+                yield functools.partial(find, frame, slow, s, deblur=deblur), False
+
+    def _gate_rect(self, w: int, h: int) -> Rect | None:
+        """Where a pad the gate would accept can lie in this frame (the predicted pad's
+        box, grown as the gate allows), or None when that is most of the frame anyway."""
+        track, cfg = self._track, self.config
+        last = track.last
+        assert last is not None
+        steps = track.lost + 1
+        centre = np.array(last.center_px) + np.array(track.velocity) * steps
+        corners = np.array(last.corners_px) - np.array(last.center_px)
+        half = np.abs(corners).max(axis=0) * cfg.max_scale_change**steps
+        reach = half + cfg.gate_px * steps + cfg.gate_fraction * last.size_px * steps
+        x0, y0 = np.floor(np.maximum(centre - reach, 0)).astype(int)
+        x1, y1 = np.ceil(np.minimum(centre + reach + 1, [w, h])).astype(int)
+        if x1 - x0 < 16 or y1 - y0 < 16 or (x1 - x0) * (y1 - y0) > 0.6 * w * h:
+            return None
+        return int(x0), int(y0), int(x1), int(y1)
 
     def _in_roi(self, frame: NDArray[np.uint8]) -> Detection | None:
         last = self._track.last

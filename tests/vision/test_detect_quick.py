@@ -110,3 +110,30 @@ def test_the_deep_search_runs_beside_the_tracker() -> None:
 def test_quick_budget_is_validated() -> None:
     with pytest.raises(ValueError, match="quick_max_px"):
         DetectorConfig(quick_max_px=-1)
+
+
+def test_while_the_track_lives_the_slow_passes_search_only_where_the_gate_accepts() -> None:
+    detector = PadDetector(LAYOUT, VGA)
+    tracked = detector.update(_frame(6.0, (0.0, 0.0)))
+    assert tracked is not None
+    calls: list[tuple[tuple[int, int, int, int], float, bool]] = []
+    find = detector._search.find
+
+    def spy(frame: np.ndarray, rect: tuple[int, int, int, int], scale: float, **kw: object):  # type: ignore[no-untyped-def]
+        calls.append((rect, scale, bool(kw.get("sized"))))
+        return find(frame, rect, scale, **kw)  # type: ignore[arg-type]
+
+    detector._search.find = spy  # type: ignore[method-assign,assignment]
+    assert detector.update(np.full((480, 640, 3), 128, np.uint8)) is None  # the pad vanished
+    whole = [rect for rect, scale, sized in calls if not sized and rect == (0, 0, 640, 480)]
+    near = [rect for rect, scale, sized in calls if not sized and rect != (0, 0, 640, 480)]
+    assert len(whole) == 1  # the cheap half-resolution pass
+    assert len(near) >= 3  # full resolution, sharpened, relit, ... around the prediction
+    cx, cy = tracked.center_px
+    for x0, y0, x1, y1 in near:
+        assert x0 < cx < x1 and y0 < cy < y1
+        assert (x1 - x0) * (y1 - y0) <= 0.6 * 640 * 480
+    calls.clear()
+    detector.reset()  # no track: every pass searches the whole frame
+    detector.update(np.full((480, 640, 3), 128, np.uint8))
+    assert calls and all(rect == (0, 0, 640, 480) for rect, _, _ in calls)
