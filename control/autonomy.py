@@ -642,7 +642,10 @@ class Autonomy:
             cap,
         )
         action = self._policy_step.action
-        if self.policy is not None and action is not None and zone in cfg.policy_zones:
+        # at the touchdown height the image cells are a few cm wide: the policy's discrete
+        # moves (>= 0.1 m/s) would circle the centre, so the centring law holds the position
+        low = _finite_or(tel.altitude_m, math.inf) <= cfg.mission.touchdown_height_m
+        if self.policy is not None and action is not None and zone in cfg.policy_zones and not low:
             # the policy picks the direction; the speed is the centring law's (>= 0.1 m/s)
             df, dr = self.policy.direction(action)
             speed = max(move.speed_m_s, 0.1)

@@ -8,7 +8,7 @@
     LAND --on the ground--> LANDED
     APPROACH/SWITCH/ALIGN/DESCEND --pad lost > lost_after_s (or a timeout)--> LOST
     LOST --seen again--> APPROACH (forward camera) / ALIGN (downward); --search_after_s--> SEARCH
-    LOST (forward camera) --pad estimate within switch_within_m--> SWITCH
+    LOST (forward camera) / SEARCH --pad estimate within switch_within_m--> SWITCH
     DESCEND --drifted off centre, or timeout--> ALIGN
     TAKEOFF/SEARCH/LAND timeout --> ABORT;  commands: hold -> HOLD, abort -> ABORT, ...
 
@@ -88,15 +88,17 @@ class MissionConfig:
     # within descend_slow_factor x the centred radius and the speed within 2 x slow_m_s
     descend_slow_factor: float = 2.0
     descend_slow_fraction: float = 0.4
-    touchdown_height_m: float = 0.45  # DESCEND -> LAND at or below this height over the pad
+    touchdown_height_m: float = 0.5  # DESCEND -> LAND at or below this height over the pad
     land_offset_m: float = 0.05  # ... when the stopping point is this close to the pad centre
     land_speed_m_s: float = 0.15  # ... and the vehicle this slow
     land_lookahead_s: float = 0.7  # the autopilot's stopping point: position + v * this
     land_relax_s: float = 8.0  # the land tolerance doubles over this long at touchdown height
     off_centre_m: float = 0.3  # DESCEND -> ALIGN beyond this offset
-    # LOST on the forward camera with the pad estimate closer than this: the pad is below the
-    # forward view, so look for it with the downward camera (SWITCH) instead
-    switch_within_m: float = 1.2
+    # LOST on the forward camera, or SEARCH, with the pad estimate closer than this: the pad
+    # is below the forward view, so look for it with the downward camera (SWITCH) instead.
+    # The SITL's forward camera (5 deg down, 27 deg half vertical view) at the search
+    # altitude (1.5 m, the box top 0.3 m below it) sees the box top from 1.9 m on.
+    switch_within_m: float = 2.0
     search_yaw_rate_rad_s: float = 0.4
     request_retry_s: float = 2.0
     timeouts: PhaseTimeouts = field(default_factory=PhaseTimeouts)
@@ -192,6 +194,13 @@ def _lost(config: MissionConfig, facts: MissionFacts) -> tuple[Phase, str] | Non
     return None
 
 
+def _below_forward_view(config: MissionConfig, facts: MissionFacts) -> tuple[Phase, str] | None:
+    d = facts.estimate_distance_m
+    if d <= config.switch_within_m:  # False for NaN: no estimate
+        return Phase.SWITCH, f"pad estimate {d:.1f} m away, below the forward view"
+    return None
+
+
 def _timeout(phase: Phase, elapsed_s: float, limit_s: float, to: Phase) -> tuple[Phase, str] | None:
     if elapsed_s > limit_s:
         return to, f"{phase} timeout ({limit_s:.0f} s)"
@@ -211,7 +220,9 @@ def next_phase(
     if phase == Phase.SEARCH:
         if facts.seen_run >= config.seen_frames_to_approach:
             return Phase.APPROACH, f"pad seen for {facts.seen_run} frames"
-        return _timeout(phase, elapsed_s, t.search_s, Phase.ABORT)
+        return _below_forward_view(config, facts) or _timeout(
+            phase, elapsed_s, t.search_s, Phase.ABORT
+        )
     if phase == Phase.APPROACH:
         if facts.near_run >= config.near_frames_to_switch:
             return Phase.SWITCH, f"near for {facts.near_run} frames"
@@ -236,10 +247,9 @@ def next_phase(
         if facts.seen_run >= config.seen_frames_to_align:
             back = Phase.ALIGN if facts.lost_camera == CameraName.DOWN else Phase.APPROACH
             return back, f"pad found again on the {facts.lost_camera} camera"
-        near = facts.estimate_distance_m <= config.switch_within_m  # False for NaN
-        if facts.lost_camera == CameraName.FORWARD and near:
-            d = facts.estimate_distance_m
-            return Phase.SWITCH, f"pad estimate {d:.1f} m away, below the forward view"
+        below = _below_forward_view(config, facts)
+        if facts.lost_camera == CameraName.FORWARD and below:
+            return below
         if elapsed_s > config.search_after_s:
             return Phase.SEARCH, f"not found again in {config.search_after_s:.0f} s"
     return None

@@ -115,8 +115,10 @@ class World:
             self.vd += (sp.down_m_s - self.vd) * k
         self.yaw_rad += sp.yaw_rate_rad_s * dt
         c, s = math.cos(self.yaw_rad), math.sin(self.yaw_rad)
-        self.north_m += (c * self.vf - s * self.vr + self.wind_n_m_s) * dt
-        self.east_m += (s * self.vf + c * self.vr + self.wind_e_m_s) * dt
+        # an autopilot's LAND holds its stopping point against the wind (as the SITL's do)
+        wind_n, wind_e = (0.0, 0.0) if self.landing else (self.wind_n_m_s, self.wind_e_m_s)
+        self.north_m += (c * self.vf - s * self.vr + wind_n) * dt
+        self.east_m += (s * self.vf + c * self.vr + wind_e) * dt
         self.alt_floor_m -= self.vd * dt
         ground = BOX_HEIGHT_M if self.over_box() else 0.0
         if self.alt_floor_m <= ground:

@@ -234,3 +234,23 @@ def test_deadman_hovers_in_assistive_mode() -> None:
     assert d.setpoint.forward_m_s == 0.0 and any("deadman" in e for e in d.events)
     d = a.step(None, tel(0.8), PilotInput(0.0, 0.0, 0.0, 0.0, 0.8, resume_autonomy=True), 0.8)
     assert d.authority == Authority.AUTONOMY and d.mode == Mode.AUTONOMOUS
+
+
+@pytest.mark.parametrize(("altitude_m", "policy_moves"), [(1.0, True), (0.3, False)])
+def test_the_centring_law_not_the_policy_holds_the_pad_at_touchdown_height(
+    altitude_m: float, policy_moves: bool
+) -> None:
+    """Near the pad the image cells are a few cm wide: the policy's discrete moves would
+    circle the centre, so below the touchdown height the centring law acts."""
+    from control.policies import default_policy_path
+
+    policy, _ = DronePolicy.load(default_policy_path())
+    a = in_phase(Phase.DESCEND, policy=policy)
+    t = 0.1
+    for _ in range(3):  # the pad in the danger zone near the right border
+        obs = Observation(CameraName.DOWN, 0.8, 0.05, 0.2, 0.9, t)
+        d = a.step(obs, tel(t, altitude_m), None, t)
+        t += 0.1
+    used = any(r.startswith("policy: action") for r in d.reasons)
+    assert used == policy_moves, d.reasons
+    assert any(r.startswith("descend: centring") for r in d.reasons) != policy_moves

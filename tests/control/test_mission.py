@@ -133,6 +133,33 @@ def test_lost_near_the_pad_estimate_switches_to_the_downward_camera() -> None:
     assert next_phase(CFG, Phase.LOST, 0.5, lost_down) is None
 
 
+def test_a_search_with_the_pad_estimate_below_the_forward_view_switches_cameras() -> None:
+    """Facing a pad estimate too close for the forward camera, a search would turn to it
+    and wait forever: it looks with the downward camera instead."""
+    near = facts(lost_for_s=30.0, estimate_distance_m=CFG.switch_within_m - 0.2)
+    step = next_phase(CFG, Phase.SEARCH, 10.0, near)
+    assert step is not None and step[0] == Phase.SWITCH and "below the forward view" in step[1]
+    far = facts(lost_for_s=30.0, estimate_distance_m=CFG.switch_within_m + 0.5)
+    assert next_phase(CFG, Phase.SEARCH, 10.0, far) is None
+    assert next_phase(CFG, Phase.SEARCH, 10.0, facts(lost_for_s=30.0)) is None  # no estimate
+
+
+def test_the_forward_blind_zone_at_search_altitude_is_within_switch_distance() -> None:
+    """switch_within_m covers the ground the SITL's forward camera cannot see from the
+    search altitude (mount pitch and half the vertical field of view), to the box top."""
+    from sim.render import WorldConfig
+    from sim.render.camera import FORWARD_MOUNT
+
+    model = FORWARD_MOUNT.model
+    half_v = math.atan(model.height_px / 2.0 / model.fy_px)
+    depression = math.radians(FORWARD_MOUNT.tilt_down_deg) + half_v
+    box = WorldConfig().box
+    assert box is not None
+    box_m = box.height_m
+    blind_m = (CFG.search_altitude_m - box_m) / math.tan(depression)
+    assert blind_m <= CFG.switch_within_m <= blind_m + 0.5
+
+
 def test_new_config_fields_are_validated() -> None:
     with pytest.raises(ValueError, match="descend_slow_fraction"):
         MissionConfig(descend_slow_fraction=1.5)
