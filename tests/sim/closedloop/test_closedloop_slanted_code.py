@@ -12,31 +12,22 @@ import itertools
 
 import numpy as np
 
-from sim.render import (
-    FORWARD_MOUNT,
-    Camera,
-    CameraConfig,
-    RealismConfig,
-    VehiclePose,
-    WorldConfig,
-    build_world,
-    render,
-)
+import sim.render as scene
 from vision.fiducials import FiducialSearch
 
 TOP_CODE = 269
 
 
 def test_a_slanted_top_code_is_found_by_the_enlarged_tracked_search() -> None:
-    world = build_world(WorldConfig(), np.random.default_rng(0))
+    world = scene.build_world(scene.WorldConfig(), np.random.default_rng(0))
     assert world.config.box is not None
     pad_n, pad_e = world.config.box.center_north_m, world.config.box.center_east_m
-    camera = Camera(CameraConfig(FORWARD_MOUNT, RealismConfig(), grey=True))
+    camera = scene.Camera(scene.CameraConfig(scene.FORWARD_MOUNT, scene.RealismConfig(), grey=True))
     search = FiducialSearch(world.layout)
     views = found = 0
     for dist, alt, dy in itertools.product((4.5, 5.0, 5.5, 6.0), (1.3, 1.5), (-0.3, 0.0, 0.3)):
-        frame = render(camera, VehiclePose(pad_n - dist, pad_e + dy, -alt), world, 0.0,
-                       np.random.default_rng(0))  # fmt: skip
+        pose = scene.VehiclePose(pad_n - dist, pad_e + dy, -alt)
+        frame = scene.render(camera, pose, world, 0.0, np.random.default_rng(0))
         quad = frame.truth.fiducials_px[TOP_CODE]
         lo, hi = quad.min(axis=0), quad.max(axis=0)
         side = float(np.mean(np.hypot(*(quad[[1, 2, 3, 0]] - quad).T)))
