@@ -12,7 +12,8 @@ shipped policy, one camera at 30 Hz, 200 Hz physics) three ways in the same run:
    pad is not tracked the full-frame search runs on every K-th frame only).
 
 CPU time (``time.process_time``) is used so other load on the shared machine matters
-less; the ratios between the rows are the robust numbers. Goal: rendered >= 20x.
+less; the ratios between the rows are the robust numbers. OpenCV runs single-threaded, as
+in ``helipad evaluate`` (one process per flight). Goal: rendered >= 20x.
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ from control.autonomy import Autonomy, AutonomyConfig
 from control.drone_policy import DronePolicy
 from control.policies import default_policy_path
 from sim.closedloop.episode import EpisodeOptions, EpisodeResult, episode_rngs, run_episode
-from sim.closedloop.flights import StartedAutonomy
+from sim.closedloop.flights import StartedAutonomy, single_threaded_opencv
 from sim.closedloop.scenario import DEFAULT_SCENARIO, ScenarioConfig, draw_flight
 from sim.closedloop.shell import AutopilotShell
 from sim.vehicle import VehicleModel, VelocityBody
@@ -73,6 +74,7 @@ def main() -> int:
     ap.add_argument("--cold-every", type=int, default=3)
     args = ap.parse_args()
     scenario = replace(DEFAULT_SCENARIO, cold_search_every=args.cold_every)
+    single_threaded_opencv()  # as helipad evaluate / compare-modes / train fly
     rows: dict[str, list[tuple[float, float]]] = {
         "physics only": [],
         "truth perception": [],

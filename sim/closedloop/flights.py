@@ -20,6 +20,7 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, replace
 from typing import TypeVar
 
+import cv2
 import numpy as np
 
 from control.autonomy import Autonomy, AutonomyConfig
@@ -42,6 +43,7 @@ __all__ = [
     "landing_flight",
     "record_of",
     "scenario_with_wind",
+    "single_threaded_opencv",
 ]
 
 # The full-frame search runs on every 3rd frame while the pad is not tracked (docs).
@@ -214,6 +216,12 @@ def _call(job: tuple[Callable[..., T], tuple[object, ...]]) -> T:
     return fn(*args)
 
 
+def single_threaded_opencv() -> None:
+    """One OpenCV thread: a flight is one sequential loop and the parallelism is one
+    process per flight; OpenCV's own threads on small frames cost ~25 % more CPU."""
+    cv2.setNumThreads(1)
+
+
 def fly_many(
     fn: Callable[..., T],
     jobs: Sequence[tuple[object, ...]],
@@ -221,15 +229,20 @@ def fly_many(
     progress: Callable[[T], None] | None = None,
 ) -> list[T]:
     """``fn(*args)`` for every job, over ``workers`` processes (1 = in this process), in
-    the jobs' order; ``progress`` is called as each finishes."""
+    the jobs' order, OpenCV single-threaded; ``progress`` is called as each finishes."""
     out: list[T] = []
     if workers <= 1:
-        for args in jobs:
-            out.append(fn(*args))
-            if progress is not None:
-                progress(out[-1])
+        threads = cv2.getNumThreads()
+        single_threaded_opencv()
+        try:
+            for args in jobs:
+                out.append(fn(*args))
+                if progress is not None:
+                    progress(out[-1])
+        finally:
+            cv2.setNumThreads(threads)
         return out
-    with ProcessPoolExecutor(max_workers=workers) as pool:
+    with ProcessPoolExecutor(max_workers=workers, initializer=single_threaded_opencv) as pool:
         for item in pool.map(_call, [(fn, args) for args in jobs]):
             out.append(item)
             if progress is not None:
