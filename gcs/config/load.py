@@ -119,7 +119,10 @@ def _apply_file(path: Path, values: dict[str, dict[str, Any]], origins: dict[str
         for key, raw in table.items():
             _check_key(section, key, str(path))
             where = f"{path}: [{section}] {key}"
-            values[section][key] = _convert(raw, _field_hint(section, key), where, text=False)
+            value = _convert(raw, _field_hint(section, key), where, text=False)
+            if isinstance(value, Path) and not value.expanduser().is_absolute():
+                value = path.parent / value  # a file's paths are relative to its folder
+            values[section][key] = value
             origins[f"{section}.{key}"] = f"file {path}"
 
 

@@ -72,7 +72,7 @@ def test_the_keys_round_trip_through_toml(tmp_path: Path) -> None:
     [
         (
             "[video]\nforward_calibration = 'camera.txt'\n",
-            r"\[video\] forward_calibration = 'camera.txt': give a calibration file ending in "
+            r"\[video\] forward_calibration = '\S*/camera.txt': give a calibration file ending in "
             r"\.yaml, \.yml, \.json, \.xml \(write one: helipad calibrate",
         ),
         ("[video]\ndown_calibration = 3\n", r"down_calibration: must be a path \(text\), got 3"),
@@ -116,3 +116,30 @@ def test_a_small_pad_with_the_default_walls_says_what_to_set() -> None:
         ConfigError, match=r"wall_height_m = 0.3 does not fit a 0.25 m pad.*0.0875 m"
     ):
         load_config(None, {"HELIPAD_MARKER_PAD_SIZE_M": "0.25"}, {})
+
+
+def test_a_files_relative_paths_are_relative_to_its_folder(tmp_path: Path) -> None:
+    """/etc/helipad/helipad.toml saying `front.yaml` means /etc/helipad/front.yaml, wherever
+    the daemon was started; a path from the environment or a flag stays as given."""
+    folder = tmp_path / "etc" / "helipad"
+    folder.mkdir(parents=True)
+    conf = folder / "helipad.toml"
+    conf.write_text(
+        "[video]\nforward_calibration = 'front.yaml'\ndown_calibration = '/abs/bottom.yaml'\n"
+        "[logging]\nroot = 'flights'\n"
+    )
+    cfg = load_config(conf, {}, {})
+    assert cfg.video.forward_calibration == folder / "front.yaml"
+    assert cfg.video.down_calibration == Path("/abs/bottom.yaml")
+    assert cfg.logging.root == folder / "flights"
+    env = {"HELIPAD_VIDEO_FORWARD_CALIBRATION": "here.yaml"}
+    assert load_config(conf, env, {}).video.forward_calibration == Path("here.yaml")
+    flag = {"video.forward_calibration": "there.yaml"}
+    assert load_config(conf, {}, flag).video.forward_calibration == Path("there.yaml")
+    home = load_config(None, {}, {}).logging.root
+    conf.write_text("[logging]\nroot = '~/flights'\n")  # ~ is not relative
+    assert load_config(conf, {}, {}).logging.root in (
+        Path("~/flights"),
+        Path("~/flights").expanduser(),
+    )
+    assert home == ServiceConfig().logging.root
