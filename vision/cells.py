@@ -21,11 +21,24 @@ from numpy.typing import NDArray
 
 from vision.marker import PadLayout, render_window
 
-__all__ = ["MIN_CELL_CONTRAST", "MIN_NESTED_DARKNESS", "cell_contrast", "nested_darkness"]
+__all__ = [
+    "MIN_CELL_CONTRAST",
+    "MIN_NESTED_DARKNESS",
+    "cell_contrast",
+    "nested_darkness",
+    "prepare_cells",
+]
 
 MIN_NESTED_DARKNESS = 0.08
 MIN_CELL_CONTRAST = 0.9
 _NESTED_FROM_PX = 2.0  # nested fiducials narrower than this are not checked
+
+
+def prepare_cells(layout: PadLayout) -> None:
+    """Work out every fiducial's cell art and nested-code probe now, not at first use."""
+    for fid in layout.fiducials:
+        _probe(layout, fid.marker_id)
+        _cell_art(layout, fid.marker_id)
 
 
 def nested_darkness(

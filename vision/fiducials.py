@@ -25,10 +25,16 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from vision.cells import MIN_CELL_CONTRAST, MIN_NESTED_DARKNESS, cell_contrast, nested_darkness
+from vision.cells import (
+    MIN_CELL_CONTRAST,
+    MIN_NESTED_DARKNESS,
+    cell_contrast,
+    nested_darkness,
+    prepare_cells,
+)
 from vision.corners import quad_side, refine_corners
 from vision.marker import PadLayout, marker_dictionary
-from vision.verify import MAX_CONTEXT_SCORE, context_score
+from vision.verify import MAX_CONTEXT_SCORE, context_score, prepare_context
 
 __all__ = ["FiducialObservation", "FiducialSearch", "Rect", "as_frame"]
 
@@ -101,6 +107,10 @@ class FiducialSearch:
             self._dictionary, _parameters(_ANY_SIZE, 0.03, _BLURRED_PX_PER_CELL)
         )
         self._hosts = _hosts(layout)
+        # the art-derived checks are cached per layout: build them now (tens of ms, once
+        # per process), not at the first frame that needs one, in the middle of a flight
+        prepare_cells(layout)
+        prepare_context(layout)
 
     def find(
         self,

@@ -332,17 +332,28 @@ def _paint_square(
     y0, y1 = round((v_m - side_m / 2) * px_per_m), round((v_m + side_m / 2) * px_per_m)
     if x1 <= x0 or y1 <= y0:
         return
-    patch: NDArray[np.uint8]
-    if image is None:
-        patch = np.full((y1 - y0, x1 - x0), 255, dtype=np.uint8)
-    else:
-        patch = cv2.resize(
-            np.ascontiguousarray(image), (x1 - x0, y1 - y0), interpolation=cv2.INTER_NEAREST_EXACT
-        ).astype(np.uint8)
     h, w = art.shape
     cx0, cy0, cx1, cy1 = max(x0, 0), max(y0, 0), min(x1, w), min(y1, h)
-    if cx1 > cx0 and cy1 > cy0:
-        art[cy0:cy1, cx0:cx1] = patch[cy0 - y0 : cy1 - y0, cx0 - x0 : cx1 - x0]
+    if cx1 <= cx0 or cy1 <= cy0:
+        return
+    if image is None:
+        art[cy0:cy1, cx0:cx1] = 255
+        return
+    # only the part inside the window: the square may be far larger than the window (a
+    # thin window rendered at a high resolution); nearest-exact resampling is separable,
+    # so OpenCV's own index maps for the whole square, cut to the window, give its pixels
+    cols = _nearest_exact_index(image.shape[1], x1 - x0, across=True)[cx0 - x0 : cx1 - x0]
+    rows = _nearest_exact_index(image.shape[0], y1 - y0, across=False)[cy0 - y0 : cy1 - y0]
+    art[cy0:cy1, cx0:cx1] = image[np.ix_(rows, cols)]
+
+
+def _nearest_exact_index(n: int, size: int, across: bool) -> NDArray[np.intp]:
+    """The source index of each of ``size`` columns (``across``) or rows when ``n`` are
+    resized to ``size`` with ``cv2.INTER_NEAREST_EXACT``."""
+    ramp = np.arange(n, dtype=np.uint16).reshape((1, n) if across else (n, 1))
+    dsize = (size, 1) if across else (1, size)
+    mapped = cv2.resize(ramp, dsize, interpolation=cv2.INTER_NEAREST_EXACT)
+    return np.asarray(mapped, dtype=np.intp).reshape(-1)
 
 
 def _png_bytes(art: NDArray[np.uint8], dpi: float, note: str) -> bytes:

@@ -27,12 +27,20 @@ from numpy.typing import NDArray
 
 from vision.marker import PadLayout, render_window
 
-__all__ = ["MAX_CONTEXT_SCORE", "context_score"]
+__all__ = ["MAX_CONTEXT_SCORE", "context_score", "prepare_context"]
 
 MAX_CONTEXT_SCORE = 0.3
 _WINDOW = 1.5  # the window's side, in fiducial sides
 _MIN_PIXELS = 12
 _KERNEL = np.ones((3, 3), np.uint8)
+_CANVAS_PX = tuple(range(12, 41, 4))  # the fiducial's side on the canvas, by its size
+
+
+def prepare_context(layout: PadLayout) -> None:
+    """Build every canvas ``context_score`` can ask for, so none is built mid-flight."""
+    for fid in layout.fiducials:
+        for n in _CANVAS_PX:
+            _canvas(layout, fid.marker_id, n)
 
 
 def context_score(
@@ -41,7 +49,7 @@ def context_score(
     """Disagreement of the fiducial's surroundings with the art, or None if unverifiable."""
     d = corners_px[[1, 2, 3, 0]] - corners_px
     side_px = float(np.sqrt(d[:, 0] ** 2 + d[:, 1] ** 2).mean())
-    n = int(min(40, max(12, 4 * round(side_px / 4))))
+    n = int(min(_CANVAS_PX[-1], max(_CANVAS_PX[0], 4 * round(side_px / 4))))
     canvas = _canvas(layout, marker_id, n)
     homography = cv2.getPerspectiveTransform(
         layout.corners_2d[marker_id].astype(np.float32), corners_px.astype(np.float32)

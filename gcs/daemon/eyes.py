@@ -26,8 +26,10 @@ from gcs.vehicle import LandingTargetBody
 from sim.closedloop.perception import observation_of
 from sim.render import WorldConfig, world_layout
 from vision.camera import SITL_DOWNWARD, SITL_FORWARD, CameraModel
+from vision.cells import prepare_cells
 from vision.detect import Detection, PadDetector
 from vision.marker import PadLayout
+from vision.verify import prepare_context
 
 __all__ = ["Eyes", "Sight", "landing_target"]
 
@@ -77,6 +79,10 @@ class Eyes:
     deep_adopted: int = 0
     _cameras: dict[tuple[CameraName, int, int], _Camera] = field(default_factory=dict)
     _worker: ThreadPoolExecutor | None = None
+
+    def __post_init__(self) -> None:
+        prepare_cells(self.layout)  # the detector's art checks, before the first frame
+        prepare_context(self.layout)
 
     def look(self, camera: CameraName, image: NDArray[np.uint8], stamp_s: float) -> Sight:
         slot = self._camera(camera, image)
