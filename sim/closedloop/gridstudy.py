@@ -30,12 +30,12 @@ import numpy as np
 from control.drone_policy import DronePolicy
 from sim.closedloop.episode import run_episode
 from sim.closedloop.training import (
-    PolicyHover,
     TrainingConfig,
     baseline_stats,
     hand_policy,
     hover_options,
     train,
+    training_hover,
 )
 
 __all__ = ["grid_study", "held_out"]
@@ -45,16 +45,7 @@ def held_out(config: TrainingConfig, policy: DronePolicy, seeds: range) -> dict[
     options = hover_options(config)
     jerk, turn, steps, err, rows = [], [], [], [], []
     for seed in seeds:
-        flier = PolicyHover(
-            policy,
-            None,
-            learn=False,
-            explore=False,
-            speed_m_s=config.speed_m_s,
-            altitude_m=config.altitude_m,
-            max_hold_s=config.max_hold_s,
-            min_hold_s=config.min_hold_s,
-        )
+        flier = training_hover(policy, config, learn=False, explore=False)
         result = run_episode(seed, flier.bind, options, timer=time.perf_counter)
         sp = result.log.setpoint[:, :2]
         jerk.extend(np.linalg.norm(np.diff(sp, axis=0), axis=1).tolist())

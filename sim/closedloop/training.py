@@ -57,6 +57,7 @@ __all__ = [
     "hand_policy",
     "hover_options",
     "train",
+    "training_hover",
 ]
 
 # The hover task's flights: airborne over the pad's neighbourhood, the default wind.
@@ -326,6 +327,25 @@ class PolicyHover:
         return Move(f, r, 0.0), ("lost: the field acts on the pad's last position",)
 
 
+def training_hover(
+    policy: DronePolicy, config: TrainingConfig, *, learn: bool, explore: bool | None = None
+) -> PolicyHover:
+    """The flier of a training episode (``learn``) or of a held-out check of one, with the
+    training's hover settings (the survival reward and n-step window only shape learning)."""
+    return PolicyHover(
+        policy,
+        None,
+        learn=learn,
+        explore=explore,
+        speed_m_s=config.speed_m_s,
+        altitude_m=config.altitude_m,
+        max_hold_s=config.max_hold_s,
+        min_hold_s=config.min_hold_s,
+        survival_reward=config.survival_reward,
+        n_step=config.n_step,
+    )
+
+
 def hover_options(config: TrainingConfig, perception: str | None = None) -> EpisodeOptions:
     return EpisodeOptions(
         config.scenario,
@@ -392,17 +412,7 @@ def train(
     curve: list[EpisodeStats] = []
     simulated = 0.0
     for i in range(config.episodes):
-        flier = PolicyHover(
-            pol,
-            None,
-            learn=True,
-            speed_m_s=config.speed_m_s,
-            altitude_m=config.altitude_m,
-            max_hold_s=config.max_hold_s,
-            min_hold_s=config.min_hold_s,
-            survival_reward=config.survival_reward,
-            n_step=config.n_step,
-        )
+        flier = training_hover(pol, config, learn=True)
         result = run_episode(config.seed * 100_000 + i, flier.bind, options)
         stats = _stats(i, result, flier)
         simulated += result.duration_s
@@ -433,16 +443,7 @@ def baseline_stats(
     options = hover_options(config)
     rows = []
     for seed in seeds:
-        flier = PolicyHover(
-            policy,
-            None,
-            learn=False,
-            explore=explore,
-            speed_m_s=config.speed_m_s,
-            altitude_m=config.altitude_m,
-            max_hold_s=config.max_hold_s,
-            min_hold_s=config.min_hold_s,
-        )
+        flier = training_hover(policy, config, learn=False, explore=explore)
         result = run_episode(seed, flier.bind, options)
         rows.append(
             (
