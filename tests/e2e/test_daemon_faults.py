@@ -112,31 +112,31 @@ async def _sleep_sim(seconds: float) -> None:
     await asyncio.sleep(seconds / SPEED)
 
 
+async def _cameras_for(cams: list[MjpegRelay], mode: str, sim_s: float) -> tuple[float, float]:
+    """Every camera relay in ``mode`` for ``sim_s`` simulated seconds, then passing frames
+    again; returns when (monotonic) the fault began and ended."""
+    t0 = time.monotonic()
+    for cam in cams:
+        cam.set_mode(mode)
+    await _sleep_sim(sim_s)
+    for cam in cams:
+        cam.set_mode("pass")
+    return t0, time.monotonic()
+
+
 async def _play(
     script: _Script, relay: UdpRelay, cams: list[MjpegRelay], marks: dict[str, tuple[float, float]]
 ) -> None:
     """Video death, then the hidden pad, then the link cut (last: PX4 may land on it)."""
     await script.until(lambda: script.flying and script.streaming, 60.0)
     await _sleep_sim(2.0)
-    t0 = time.monotonic()
-    for cam in cams:
-        cam.set_mode("dead")
-    await _sleep_sim(VIDEO_DEAD_S)
-    for cam in cams:
-        cam.set_mode("pass")
-    marks["video_dead"] = (t0, time.monotonic())
+    marks["video_dead"] = await _cameras_for(cams, "dead", VIDEO_DEAD_S)
     await _sleep_sim(2.0)
     tracked = await script.until(  # the mission follows the pad: now it can lose it
         lambda: script.flying and script.tracking and script.pad_seen, 30.0
     )
     script.seen_before_hiding = tracked
-    t0 = time.monotonic()
-    for cam in cams:
-        cam.set_mode("blank")
-    await _sleep_sim(PAD_HIDDEN_S)
-    for cam in cams:
-        cam.set_mode("pass")
-    marks["pad_hidden"] = (t0, time.monotonic())
+    marks["pad_hidden"] = await _cameras_for(cams, "blank", PAD_HIDDEN_S)
     await _sleep_sim(2.0)
     await script.until(lambda: script.flying, 15.0)
     t0 = time.monotonic()
@@ -230,7 +230,7 @@ def _setpoints(f: Faulted, start_s: float, end_s: float) -> list[tuple[float, ..
     """(forward, right, down, yaw_rate) the daemon streamed in the window (clock seconds):
     the decision log's ``sent_setpoint`` (the watchdog's override, if any, not the autonomy's
     proposal); a changed value goes on the wire at once, the stream repeats it."""
-    out = []
+    out: list[tuple[float, ...]] = []
     for d in _decisions(f, start_s, end_s):
         sp = d.get("sent_setpoint")
         if sp:
