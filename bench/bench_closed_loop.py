@@ -11,9 +11,13 @@ shipped policy, one camera at 30 Hz, 200 Hz physics) three ways in the same run:
 3. **rendered**: the renderer and the real detector (``cold_search_every`` K: while the
    pad is not tracked the full-frame search runs on every K-th frame only).
 
-CPU time (``time.process_time``) is used so other load on the shared machine matters
-less; the ratios between the rows are the robust numbers. OpenCV runs single-threaded, as
-in ``helipad evaluate`` (one process per flight). Goal: rendered >= 20x.
+The per-process setup (the world's floor texture, the detector's art checks: about 1 s,
+paid once by each of ``helipad evaluate``'s workers) is done before the clock starts and
+reported on its own (so are the noise banks, shared by a process's flights); each
+flight's own setup (its cameras, detectors, autonomy) is timed. CPU time
+(``time.process_time``) is used so other load on the shared machine matters less; the
+ratios between the rows are the robust numbers. OpenCV runs single-threaded, as in
+``helipad evaluate`` (one process per flight). Goal: rendered >= 20x.
 """
 
 from __future__ import annotations
@@ -32,6 +36,7 @@ from control.drone_policy import DronePolicy
 from control.policies import default_policy_path
 from sim.closedloop.episode import EpisodeOptions, EpisodeResult, episode_rngs, run_episode
 from sim.closedloop.flights import StartedAutonomy, single_threaded_opencv
+from sim.closedloop.perception import CameraRig
 from sim.closedloop.scenario import DEFAULT_SCENARIO, ScenarioConfig, draw_flight
 from sim.closedloop.shell import AutopilotShell
 from sim.vehicle import VehicleModel, VelocityBody
@@ -75,6 +80,11 @@ def main() -> int:
     args = ap.parse_args()
     scenario = replace(DEFAULT_SCENARIO, cold_search_every=args.cold_every)
     single_threaded_opencv()  # as helipad evaluate / compare-modes / train fly
+    # Once per process, not per flight (helipad evaluate's workers pay it once for all
+    # their flights): the world's floor texture and the detector's art checks.
+    c0 = time.process_time()
+    CameraRig(scenario, np.random.default_rng(0))
+    setup_s = time.process_time() - c0
     rows: dict[str, list[tuple[float, float]]] = {
         "physics only": [],
         "truth perception": [],
@@ -99,6 +109,7 @@ def main() -> int:
     def rate(name: str) -> float:
         return sum(s for s, _ in rows[name]) / sum(c for _, c in rows[name])
 
+    print(f"per-process setup (not in the rates): {setup_s:.2f} s CPU")
     base = rate("physics only")
     for name in rows:
         print(

@@ -13,6 +13,7 @@ file's extension) with the keys the OpenCV calibration sample writes: ``image_wi
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -84,18 +85,18 @@ class CameraModel:
         f = half_diag / math.tan(math.radians(diagonal_fov_deg) / 2.0)
         return cls(width_px, height_px, f, f, (width_px - 1) / 2.0, (height_px - 1) / 2.0, (), name)
 
-    @property
+    @functools.cached_property
     def matrix(self) -> NDArray[np.float64]:
-        """The 3x3 camera matrix K."""
-        return np.array(
+        """The 3x3 camera matrix K (read-only: copy it to change it)."""
+        return _frozen(
             [[self.fx_px, 0.0, self.cx_px], [0.0, self.fy_px, self.cy_px], [0.0, 0.0, 1.0]]
         )
 
-    @property
+    @functools.cached_property
     def distortion(self) -> NDArray[np.float64]:
-        """Distortion coefficients as the (1, N) array OpenCV expects (five zeros if none)."""
-        coeffs = self.dist_coeffs or (0.0,) * 5
-        return np.array(coeffs, dtype=np.float64).reshape(1, -1)
+        """Distortion coefficients as the (1, N) array OpenCV expects (five zeros if none;
+        read-only)."""
+        return _frozen([self.dist_coeffs or (0.0,) * 5])
 
     @property
     def has_distortion(self) -> bool:
@@ -287,4 +288,11 @@ def _read_sequence(node: cv2.FileNode, key: str, src: Path) -> list[float]:
             out.append(float(item.real()))
         else:
             raise CalibrationError(f"{src}: '{key}' holds a non-numeric entry")
+    return out
+
+
+def _frozen(values: object) -> NDArray[np.float64]:
+    """A read-only float64 array (shared by every caller of a cached property)."""
+    out = np.array(values, dtype=np.float64)
+    out.flags.writeable = False
     return out

@@ -13,6 +13,8 @@ and the white quiet zone on the other. Small markers fall back to ``cornerSubPix
 
 from __future__ import annotations
 
+import math
+
 import cv2
 import numpy as np
 from numpy.typing import NDArray
@@ -27,8 +29,13 @@ _NEXT = [1, 2, 3, 0]
 
 def quad_side(quad: NDArray[np.float64]) -> float:
     """Mean side length of a 4x2 quadrilateral."""
-    d = quad[_NEXT] - quad
-    return float(np.sqrt(d[:, 0] ** 2 + d[:, 1] ** 2).mean())
+    (x0, y0), (x1, y1), (x2, y2), (x3, y3) = quad.tolist()  # scalars: no array overhead
+    return 0.25 * (
+        math.hypot(x1 - x0, y1 - y0)
+        + math.hypot(x2 - x1, y2 - y1)
+        + math.hypot(x3 - x2, y3 - y2)
+        + math.hypot(x0 - x3, y0 - y3)
+    )
 
 
 def quad_area(quad: NDArray[np.float64]) -> float:
@@ -86,39 +93,44 @@ def _from_edges(
     frac = np.clip((level - below) / np.maximum(over - below, 1e-9), 0.0, 1.0)
     where = offsets[j - 1] + frac * _STEP_PX
     edge = stations.reshape(-1, 2) + where[:, None] * np.repeat(normal, count, axis=0)
-    lines = []
-    for k in range(4):
-        sel = ok[k * count : (k + 1) * count]
-        if int(sel.sum()) < 4:
-            return None
-        lines.append(_fit_line(edge[k * count : (k + 1) * count][sel]))
-    corners = np.array([_intersect(lines[(k + 3) % 4], lines[k]) for k in range(4)])
+    fitted = _fit_lines(edge.reshape(4, count, 2), ok.reshape(4, count))
+    if fitted is None:
+        return None
+    corners = _meet(*fitted)
     limit = max(1.5, 0.5 * float(cells.min()))
     if not np.all(np.isfinite(corners)) or np.any(np.hypot(*(corners - quad).T) > 3 * limit):
         return None
     return corners
 
 
-def _fit_line(pts: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Total least squares: the centroid and the principal direction of 2-D points."""
-    centre = pts.mean(axis=0)
-    d = pts - centre
-    sxx, syy, sxy = float(d[:, 0] @ d[:, 0]), float(d[:, 1] @ d[:, 1]), float(d[:, 0] @ d[:, 1])
+def _fit_lines(
+    pts: NDArray[np.float64], ok: NDArray[np.bool_]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
+    """Total least squares through each edge's valid points (``pts`` 4 x n x 2, ``ok``
+    4 x n): the centroids and the principal directions (4 x 2 each); None when an edge
+    has fewer than 4 points."""
+    n = ok.sum(axis=1)
+    if int(n.min()) < 4:
+        return None
+    weight = ok[..., None].astype(np.float64)
+    centre = (pts * weight).sum(axis=1) / n[:, None]
+    d = (pts - centre[:, None, :]) * weight
+    sxx = (d[..., 0] ** 2).sum(axis=1)
+    syy = (d[..., 1] ** 2).sum(axis=1)
+    sxy = (d[..., 0] * d[..., 1]).sum(axis=1)
     angle = 0.5 * np.arctan2(2.0 * sxy, sxx - syy)
-    return centre, np.array([np.cos(angle), np.sin(angle)])
+    return centre, np.column_stack([np.cos(angle), np.sin(angle)])
 
 
-def _intersect(
-    p: tuple[NDArray[np.float64], NDArray[np.float64]],
-    q: tuple[NDArray[np.float64], NDArray[np.float64]],
-) -> NDArray[np.float64]:
-    (p0, pd), (q0, qd) = p, q
-    det = float(qd[0] * pd[1] - pd[0] * qd[1])
-    if abs(det) < 1e-9:
-        return np.full(2, np.nan)
+def _meet(centre: NDArray[np.float64], direction: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Corner k where line k-1 meets line k (NaN where they are parallel)."""
+    p0, pd = centre[[3, 0, 1, 2]], direction[[3, 0, 1, 2]]
+    q0, qd = centre, direction
+    det = qd[:, 0] * pd[:, 1] - pd[:, 0] * qd[:, 1]
     r = q0 - p0
-    s = float(qd[0] * r[1] - qd[1] * r[0]) / det
-    return np.asarray(p0 + s * pd, dtype=np.float64)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = np.where(np.abs(det) < 1e-9, np.nan, (qd[:, 0] * r[:, 1] - qd[:, 1] * r[:, 0]) / det)
+    return np.asarray(p0 + s[:, None] * pd, dtype=np.float64)
 
 
 def _subpix(grey: NDArray[np.uint8], pts: NDArray[np.float64], cell: float) -> NDArray[np.float64]:

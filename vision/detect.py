@@ -6,8 +6,9 @@ reflections) of a sharpened and of a relit copy of the frame, and last, for a sm
 in a heavily blurred frame (the big code cut by the frame's edge), of a copy enlarged two
 and three times and strongly sharpened. ``PadDetector.update`` tracks:
 it searches first where the pad should be (the last detection moved by its velocity, with
-a margin, scaled so the fiducials are a few dozen pixels wide), and falls back to the
-whole frame when the track is lost. A detection that jumps further or grows faster than
+a margin, scaled so the fiducials are a few dozen pixels wide; again sharpened, and at
+full resolution for any size, if that finds nothing the gate accepts), and falls back to
+the whole frame when the track is lost. A detection that jumps further or grows faster than
 the gate allows is rejected, unless the same new position is confirmed over a few frames.
 
 ``PadDetector.update_quick`` bounds the time a frame costs, for a live loop: when the track
@@ -35,7 +36,7 @@ from numpy.typing import NDArray
 
 from vision.camera import CameraModel
 from vision.corners import quad_area, quad_side
-from vision.fiducials import FiducialObservation, FiducialSearch, Rect, as_frame
+from vision.fiducials import FiducialObservation, FiducialSearch, OutsideWindow, Rect, as_frame
 from vision.marker import PadLayout, helipad_layout
 from vision.pose import PadEstimate, PadPose, estimate_pad, top_fiducials_px
 
@@ -43,6 +44,7 @@ __all__ = [
     "Detection",
     "DetectorConfig",
     "FiducialObservation",
+    "NeedsWholeFrame",
     "PadDetector",
     "PadPose",
     "detect_frames",
@@ -52,7 +54,7 @@ __all__ = [
 ]
 
 # The last resorts of a cold search: (scale, (unsharp sigma in frame px, amount)).
-_DEBLUR: tuple[tuple[float, tuple[float, float]], ...] = ((2.0, (1.5, 3.0)), (3.0, (2.0, 4.0)))
+_DEBLUR: tuple[tuple[float, tuple[float, float]], ...] = ((2.0, (1.5, 3.0)),)
 _DEBLUR_MAX_PX = 1000  # frames whose enlarged copy would be wider than this skip the step
 
 
@@ -124,6 +126,10 @@ class Detection:
         return math.sqrt(self.area_px)
 
 
+class NeedsWholeFrame(Exception):
+    """``PadDetector.update_within`` cannot answer from the window alone."""
+
+
 @dataclass
 class _Track:
     last: Detection | None = None
@@ -161,6 +167,34 @@ class PadDetector:
     def update(self, frame: NDArray[np.uint8]) -> Detection | None:
         """Track the pad into this frame; None when it is not found or gated out."""
         return self._update(as_frame(frame), quick=False)[0]
+
+    def tracked_window(self, width_px: int, height_px: int) -> Rect | None:
+        """The part of the next frame (of this size) the tracked search reads first, or
+        None without a live track. See ``update_within``."""
+        track = self._track
+        if track.last is None or track.lost > self.config.max_lost_frames:
+            return None
+        return self._predict_roi(track.last, width_px, height_px)[0]
+
+    def update_within(self, frame: NDArray[np.uint8], window: Rect) -> Detection:
+        """As ``update`` (and ``update_quick``) for a frame that is right only inside
+        ``window`` (``tracked_window``; the rest may be anything), when the tracked search
+        finds the pad there. Otherwise raises :class:`NeedsWholeFrame` with the track
+        untouched: no live track, nothing the gate accepts in the tracked region, or a
+        search round a nested code reaching outside the window; ``update`` on the whole
+        frame then answers. For a renderer that can draw just the window."""
+        frame = as_frame(frame)
+        track = self._track
+        if track.last is None or track.lost > self.config.max_lost_frames:
+            raise NeedsWholeFrame("no live track")
+        try:
+            found = self._in_roi(frame, within=window)
+        except OutsideWindow as exc:
+            raise NeedsWholeFrame(str(exc)) from None
+        if found is None or not self._gate_ok(found):
+            raise NeedsWholeFrame("the tracked region shows no pad the gate accepts")
+        self._accept(found)
+        return found
 
     def update_quick(self, frame: NDArray[np.uint8]) -> tuple[Detection | None, bool]:
         """As ``update``, with the whole-frame search cut to its cheap passes; also returns
@@ -277,11 +311,24 @@ class PadDetector:
             return None
         return int(x0), int(y0), int(x1), int(y1)
 
-    def _in_roi(self, frame: NDArray[np.uint8]) -> Detection | None:
+    def _in_roi(self, frame: NDArray[np.uint8], within: Rect | None = None) -> Detection | None:
+        """The tracked region: a sized search, then (blur, a code at an angle) a sharpened
+        one and one at full resolution for any size, until one passes the gate; else the
+        first find (for the gate's confirmation), or None."""
         last = self._track.last
         assert last is not None
         rect, scale = self._predict_roi(last, frame.shape[1], frame.shape[0])
-        return self._estimate(frame, self._search.find(frame, rect, scale, sized=True))
+        find, first = self._search.find, None
+        for run in (
+            functools.partial(find, frame, rect, scale, sized=True, within=within),
+            functools.partial(find, frame, rect, scale, sized=True, sharpen=True, within=within),
+            functools.partial(find, frame, rect, min(scale, 1.0), within=within),
+        ):
+            det = self._estimate(frame, run())
+            if det is not None and self._gate_ok(det):
+                return det
+            first = first or det
+        return first
 
     def _predict_roi(self, last: Detection, w: int, h: int) -> tuple[Rect, float]:
         """Search around one fiducial: the largest seen last time that should still be
@@ -478,9 +525,9 @@ def _largest_in_view(
     for quad in quads.values():
         side = quad_side(quad)
         margin = 2.0 + 0.1 * side
-        lo, hi = quad.min(axis=0), quad.max(axis=0)
-        inside = lo[0] >= margin and lo[1] >= margin and hi[0] <= w - 1 - margin
-        inside = inside and hi[1] <= h - 1 - margin
+        xs, ys = quad[:, 0].tolist(), quad[:, 1].tolist()
+        inside = min(xs) >= margin and min(ys) >= margin and max(xs) <= w - 1 - margin
+        inside = inside and max(ys) <= h - 1 - margin
         if inside and side >= min_side_px and (best is None or side > best[0]):
             best = (side, quad)
     return None if best is None else best[1]

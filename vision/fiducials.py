@@ -36,7 +36,7 @@ from vision.corners import quad_side, refine_corners
 from vision.marker import PadLayout, marker_dictionary
 from vision.verify import MAX_CONTEXT_SCORE, context_score, prepare_context
 
-__all__ = ["FiducialObservation", "FiducialSearch", "Rect", "as_frame"]
+__all__ = ["FiducialObservation", "FiducialSearch", "OutsideWindow", "Rect", "as_frame"]
 
 Rect = tuple[int, int, int, int]  # x0, y0, x1, y1 (exclusive), pixels of the frame
 _MIN_SIDE_PX = 8  # images smaller than this cannot hold a decodable marker
@@ -50,6 +50,10 @@ _KNOWN_SIZE = (9, 9, 1)  # ... and for fiducials scaled to a few dozen pixels
 _SHARPEN_SIGMA_PX, _SHARPEN_AMOUNT = 1.0, 2.0  # unsharp mask of the sharpened search
 _BLURRED_PX_PER_CELL = 8
 _RELIGHT_PX, _RELIGHT_WHITE = 25, 220.0  # window of the local white level; white after
+
+
+class OutsideWindow(Exception):
+    """A search asked for pixels outside the part of the frame known to be right."""
 
 
 @dataclass(frozen=True)
@@ -100,8 +104,13 @@ class FiducialSearch:
         self._dictionary = cv2.aruco.Dictionary(codes, full.markerSize, 0)
         self._any_size = cv2.aruco.ArucoDetector(self._dictionary, _parameters(_ANY_SIZE, 0.03))
         # A sized search sees its target at 40-64 px in an image at most ~4 times as wide;
-        # smaller candidates (nested fiducials, noise) are not even looked at.
-        self._known_size = cv2.aruco.ArucoDetector(self._dictionary, _parameters(_KNOWN_SIZE, 0.4))
+        # smaller candidates (nested fiducials, noise) are not even looked at. Its cells are
+        # sampled finer: tracked codes are often enlarged from a blurred 15-20 px, and in
+        # the default closed-loop flights 8 px per cell kept the track in a third of the
+        # frames where 4 px per cell lost it, at no measurable cost.
+        self._known_size = cv2.aruco.ArucoDetector(
+            self._dictionary, _parameters(_KNOWN_SIZE, 0.4, _BLURRED_PX_PER_CELL)
+        )
         # For sharpened (blurred) images: each cell sampled finer before its bit is read.
         self._blurred = cv2.aruco.ArucoDetector(
             self._dictionary, _parameters(_ANY_SIZE, 0.03, _BLURRED_PX_PER_CELL)
@@ -123,6 +132,7 @@ class FiducialSearch:
         sharpen: bool = False,
         relight: bool = False,
         deblur: tuple[float, float] | None = None,
+        within: Rect | None = None,
     ) -> list[FiducialObservation]:
         """Fiducials fully inside ``rect``, searched at ``scale`` (1 = full resolution).
 
@@ -135,12 +145,18 @@ class FiducialSearch:
         ``deblur``: ``(sigma, amount)``, a stronger unsharp mask than ``sharpen``'s, with a
         blur of ``sigma`` frame pixels, for small codes in heavily blurred frames; use it
         with ``scale`` 2 or 3, so the cells are resampled finer before they are sharpened.
+        ``within``: only this part of the frame is right; a search that would read outside
+        it (here or around a nested code) raises :class:`OutsideWindow`.
         """
         x0, y0, x1, y1 = rect
         factor = max(1, int(1.0 / scale + 1e-9)) if scale < 1.0 else 1
         x1, y1 = x0 + (x1 - x0) // factor * factor, y0 + (y1 - y0) // factor * factor
         if min(x1 - x0, y1 - y0) < _MIN_SIDE_PX * factor:
             return []
+        if within is not None and not (
+            within[0] <= x0 and within[1] <= y0 and x1 <= within[2] and y1 <= within[3]
+        ):
+            raise OutsideWindow(f"the search of {rect} reads outside {within}")
         grey = original = _grey(frame[y0:y1, x0:x1])
         if relight:
             grey = _relight(original)
@@ -161,7 +177,7 @@ class FiducialSearch:
         if relight:  # the relit crop may show patterns the frame does not have
             found = [o for o in found if _locally_ordered(original, o, (x0, y0), self.layout)]
         if peel:
-            found += self._peel(frame, found, sharpen)
+            found += self._peel(frame, found, sharpen, within)
         return found
 
     def _decode(
@@ -264,7 +280,11 @@ class FiducialSearch:
         return refine_corners(grey, approx)
 
     def _peel(
-        self, frame: NDArray[np.uint8], found: list[FiducialObservation], sharpen: bool = False
+        self,
+        frame: NDArray[np.uint8],
+        found: list[FiducialObservation],
+        sharpen: bool = False,
+        within: Rect | None = None,
     ) -> list[FiducialObservation]:
         """Search again for hosts hidden by the nested fiducials found in them."""
         extra: list[FiducialObservation] = []
@@ -287,8 +307,9 @@ class FiducialSearch:
                 paint = tuple(o.corners for o in found + extra if self._inside_host(o, host))
                 scale = min(1.0, _PEEL_TARGET_PX / max(side, 1.0))
                 hits = self.find(
-                    frame, rect, scale, _grow(paint), peel=False, sized=True, sharpen=sharpen
-                )
+                    frame, rect, scale, _grow(paint), peel=False, sized=True, sharpen=sharpen,
+                    within=within,
+                )  # fmt: skip
                 extra += [
                     o for o in hits if o.marker_id not in {e.marker_id for e in found + extra}
                 ]
@@ -434,7 +455,14 @@ _side = quad_side
 
 
 def _inside(quad: NDArray[np.float64], w: int, h: int, margin: float) -> bool:
-    return bool(np.all(quad >= margin) and np.all(quad <= [w - 1 - margin, h - 1 - margin]))
+    xs: list[float] = quad[:, 0].tolist()  # a few scalars: no array overhead
+    ys: list[float] = quad[:, 1].tolist()
+    return (
+        min(xs) >= margin
+        and min(ys) >= margin
+        and max(xs) <= w - 1 - margin
+        and max(ys) <= h - 1 - margin
+    )
 
 
 def _rect_around(quad: NDArray[np.float64], margin: float, w: int, h: int) -> Rect:

@@ -17,7 +17,18 @@ a frame also resets that camera's track, so the pad's return is found by a fresh
 ``ScenarioConfig.cold_search_every = k`` runs that fresh (full-frame) search on every k-th
 frame only while the pad is not tracked (the detector's own track lasts
 ``max_lost_frames`` frames; within it the ROI search runs on every frame): the cost of a
-frame that finds nothing is the full search (17-40 ms), of a tracked one 1.4-2.2 ms.
+frame that finds nothing is the full search (17-40 ms), of a tracked one about 1 ms.
+
+Two more savings leave the detector's answers as they are (or nearly):
+
+- a frame whose largest fiducial in view is under :data:`MIN_DEEP_SEARCH_PX` gets only the
+  detector's quick passes (``update_quick``: the tracked region and the cheap whole-frame
+  searches), as the daemon's tick does; its slow passes (~20 ms) almost never find such
+  codes;
+- while the pad is tracked, only the tracked region is rendered (``render(window=...)``,
+  the same pixels there) and the detector reads only it (``update_within``); when that
+  does not settle the frame, the whole frame is rendered from the same generator state
+  and detected as usual (``whole_frame_retries`` counts these, ~7 % of tracked frames).
 """
 
 from __future__ import annotations
@@ -26,7 +37,6 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numpy.typing import NDArray
 
 from control.signals import CameraName, Observation
 from sim.closedloop.scenario import ScenarioConfig
@@ -35,18 +45,21 @@ from sim.render import (
     FORWARD_MOUNT,
     Camera,
     CameraConfig,
+    CameraMount,
     Frame,
     World,
     build_world,
     camera_view,
     render,
 )
+from sim.render.effects import NoiseBank, noise_bank
 from sim.render.truth import GroundTruth, ground_truth
 from sim.vehicle import VehicleState
-from vision.detect import Detection, PadDetector
+from vision.detect import Detection, NeedsWholeFrame, PadDetector
 
 __all__ = [
     "MIN_DECODABLE_PX",
+    "MIN_DEEP_SEARCH_PX",
     "CameraRig",
     "Sight",
     "TruthRig",
@@ -60,6 +73,11 @@ _WORLDS: dict[tuple[int, int], World] = {}
 # border included) cannot be decoded: a hover straight above the pad decodes its big code
 # down to 5 px and never below; in the default flights no code under 6 px was decoded
 MIN_DECODABLE_PX = 4.0
+# A frame whose largest fiducial wholly in view is shorter than this gets only the
+# detector's quick passes (the tracked region, the cheap whole-frame searches), as the
+# daemon's tick does: in 8 default flights the slow passes (sharpened, relit, enlarged;
+# ~20 ms on a 320x240 frame) ran on 170 such frames and found the pad in 5
+MIN_DEEP_SEARCH_PX = 12.0
 
 
 def shared_world(config: ScenarioConfig) -> World:
@@ -71,6 +89,33 @@ def shared_world(config: ScenarioConfig) -> World:
         _WORLDS.clear()  # one scenario at a time: keep memory flat
         _WORLDS[key] = world
     return world
+
+
+_BANKS: dict[tuple[object, ...], NoiseBank] = {}
+
+
+def _shared_noise(config: ScenarioConfig, camera: CameraConfig) -> NoiseBank | None:
+    """The sensor-noise bank of this camera, drawn once per process (from the world seed)
+    and shared by its flights: each frame still takes its window at an offset drawn from
+    the flight's camera generator, and drawing a bank costs ~30 ms a camera per flight."""
+    noise = config.realism.noise
+    if noise is None:
+        return None
+    model = camera.mount.model
+    key = (noise, model.width_px, model.height_px, camera.grey, config.world_seed)
+    bank = _BANKS.get(key)
+    if bank is None:
+        rng = np.random.default_rng([config.world_seed, 0x4015E, model.width_px])
+        bank = noise_bank(model.height_px, model.width_px, noise, rng, camera.grey)
+        if len(_BANKS) >= 4:
+            _BANKS.clear()  # one scenario at a time: keep memory flat
+        _BANKS[key] = bank
+    return bank
+
+
+def _grey_camera(config: ScenarioConfig, mount: CameraMount, rng: np.random.Generator) -> Camera:
+    camera = CameraConfig(mount, config.realism, True)
+    return Camera(camera, rng, _shared_noise(config, camera))
 
 
 class Sight(NamedTuple):
@@ -111,24 +156,27 @@ def observation_of(detection: Detection, camera: CameraName, stamp_s: float) -> 
     )
 
 
-def _visible(truth: GroundTruth, width_px: int, height_px: int, min_side_px: float = 0.0) -> bool:
-    """Whether some fiducial (facing the camera, in front of it) lies wholly in the image,
-    with its shortest side at least ``min_side_px`` long."""
+def _largest_visible_side(truth: GroundTruth, width_px: int, height_px: int) -> float:
+    """The longest shortest side (px) of the fiducials facing the camera, in front of it,
+    that lie wholly in the image; -1 when there is none."""
+    best = -1.0
+    hi_x, hi_y = width_px - 0.5, height_px - 0.5
     for corners in truth.fiducials_px.values():
+        (x0, y0), (x1, y1), (x2, y2), (x3, y3) = corners.tolist()
         if (
-            np.all(corners[:, 0] >= -0.5)
-            and np.all(corners[:, 0] <= width_px - 0.5)
-            and np.all(corners[:, 1] >= -0.5)
-            and np.all(corners[:, 1] <= height_px - 0.5)
-            and (min_side_px <= 0.0 or _shortest_side(corners) >= min_side_px)
+            min(x0, x1, x2, x3) >= -0.5
+            and max(x0, x1, x2, x3) <= hi_x
+            and min(y0, y1, y2, y3) >= -0.5
+            and max(y0, y1, y2, y3) <= hi_y
         ):
-            return True
-    return False
-
-
-def _shortest_side(corners: NDArray[np.float64]) -> float:
-    d = corners[[1, 2, 3, 0]] - corners
-    return float(np.sqrt(d[:, 0] ** 2 + d[:, 1] ** 2).min())
+            side = min(
+                math.hypot(x1 - x0, y1 - y0),
+                math.hypot(x2 - x1, y2 - y1),
+                math.hypot(x3 - x2, y3 - y2),
+                math.hypot(x0 - x3, y0 - y3),
+            )
+            best = max(best, side)
+    return best
 
 
 class CameraRig:
@@ -140,8 +188,8 @@ class CameraRig:
         self.world = shared_world(config)
         # grey frames: the detector reads only grey, and they cost less to render
         self.cameras = {
-            CameraName.FORWARD: Camera(CameraConfig(FORWARD_MOUNT, config.realism, True), rng),
-            CameraName.DOWN: Camera(CameraConfig(DOWNWARD_MOUNT, config.realism, True), rng),
+            CameraName.FORWARD: _grey_camera(config, FORWARD_MOUNT, rng),
+            CameraName.DOWN: _grey_camera(config, DOWNWARD_MOUNT, rng),
         }
         self.detectors = {
             name: PadDetector(self.world.layout, cam.model) for name, cam in self.cameras.items()
@@ -150,6 +198,7 @@ class CameraRig:
         self._misses = 0  # consecutive frames without a detection (on the current camera)
         self.detector_runs = 0
         self.skipped_searches = 0
+        self.whole_frame_retries = 0  # tracked frames rendered again whole (see _detect)
 
     def _due(self, camera: CameraName) -> bool:
         """Whether to run the detector: always while it may still track, else every k-th."""
@@ -157,6 +206,36 @@ class CameraRig:
         if every <= 1 or self._misses <= self.detectors[camera].config.max_lost_frames:
             return True
         return (self._misses - self.detectors[camera].config.max_lost_frames) % every == 0
+
+    def _detect(
+        self, camera: CameraName, state: VehicleState, rng: np.random.Generator, largest: float
+    ) -> tuple[Frame, Detection | None]:
+        """Render and detect. While the pad is tracked, first only the tracked region is
+        rendered; when the detector needs more of the frame than that (it lost the pad
+        there), the whole frame is rendered from the same generator state (same draws,
+        same pixels) and detected as usual."""
+        cam, detector = self.cameras[camera], self.detectors[camera]
+        w, h = cam.model.width_px, cam.model.height_px
+        window = detector.tracked_window(w, h)
+        if window is not None:
+            before = rng.bit_generator.state
+            frame = render(cam, state, self.world, state.time_s, rng, window=window)
+            if frame.window is None:  # the camera renders whole frames only
+                return frame, self._update(detector, frame, largest)
+            try:
+                return frame, detector.update_within(frame.image, frame.window)
+            except NeedsWholeFrame:
+                rng.bit_generator.state = before
+                self.whole_frame_retries += 1
+        frame = render(cam, state, self.world, state.time_s, rng)
+        return frame, self._update(detector, frame, largest)
+
+    @staticmethod
+    def _update(detector: PadDetector, frame: Frame, largest: float) -> Detection | None:
+        if largest >= MIN_DEEP_SEARCH_PX:
+            return detector.update(frame.image)
+        # only tiny codes in view: the slow whole-frame passes are left out
+        return detector.update_quick(frame.image)[0]
 
     def look(
         self, camera: CameraName, state: VehicleState, rng: np.random.Generator
@@ -174,12 +253,12 @@ class CameraRig:
         cam = self.cameras[camera]
         w, h = cam.model.width_px, cam.model.height_px
         truth = ground_truth(cam.model, camera_view(cam, state), self.world)
-        visible = _visible(truth, w, h)
-        decodable = visible and _visible(truth, w, h, MIN_DECODABLE_PX)
+        largest = _largest_visible_side(truth, w, h)
+        visible = largest >= 0.0
+        decodable = largest >= MIN_DECODABLE_PX
         run = decodable or self.config.detect_out_of_view
         due = run and self._due(camera)
-        frame = render(cam, state, self.world, state.time_s, rng) if due else None
-        detection = self.detectors[camera].update(frame.image) if frame is not None else None
+        frame, detection = self._detect(camera, state, rng, largest) if due else (None, None)
         if not run:
             self.detectors[camera].reset()  # nothing decodable in view: the track is gone
         self._misses = 0 if detection is not None else self._misses + 1
@@ -218,7 +297,7 @@ class TruthRig:
         cam = self.cameras[camera]
         w, h = cam.model.width_px, cam.model.height_px
         truth = ground_truth(cam.model, camera_view(cam, state), self.world)
-        visible = _visible(truth, w, h)
+        visible = _largest_visible_side(truth, w, h) >= 0.0
         offset = pad_offset_of(truth, w, h)
         obs = None
         if visible and offset is not None and truth.pad_corners_px is not None:

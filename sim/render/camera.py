@@ -94,8 +94,16 @@ class CameraConfig:
 class Camera:
     """A :class:`CameraConfig` compiled for rendering (buffers, remap, noise bank)."""
 
-    def __init__(self, config: CameraConfig, rng: np.random.Generator | None = None) -> None:
-        """``rng`` draws the noise bank and the exposure's phases (needed only for those)."""
+    def __init__(
+        self,
+        config: CameraConfig,
+        rng: np.random.Generator | None = None,
+        noise: NoiseBank | None = None,
+    ) -> None:
+        """``rng`` draws the noise bank and the exposure's phases (needed only for those).
+        ``noise``: a bank drawn before (:func:`~sim.render.effects.noise_bank` for this
+        camera's frame size and noise settings) to use instead of drawing one; each frame
+        still takes its window of it at an offset drawn from the frame's generator."""
         self.config = config
         realism = config.realism
         if rng is None and (realism.noise is not None or realism.exposure is not None):
@@ -131,7 +139,16 @@ class Camera:
         self.mask = np.zeros((h, w), dtype=np.uint8)
         self.accumulator = np.zeros((h, w, *channels), dtype=np.uint16)
         self.noise: NoiseBank | None = None
-        if realism.noise is not None and rng is not None:
+        if realism.noise is not None and noise is not None:
+            want = (self.model.height_px * realism.noise.bank_scale,
+                    self.model.width_px * realism.noise.bank_scale)  # fmt: skip
+            if noise.positive.shape[:2] != want or (noise.positive.ndim == 2) != config.grey:
+                raise RenderConfigError(
+                    f"the noise bank given is {noise.positive.shape}, this camera needs "
+                    f"{want} {'grey' if config.grey else 'colour'}"
+                )
+            self.noise = noise
+        elif realism.noise is not None and rng is not None:
             self.noise = noise_bank(
                 self.model.height_px, self.model.width_px, realism.noise, rng, config.grey
             )

@@ -69,13 +69,22 @@ def noise_bank(
     return NoiseBank(pos, neg)
 
 
-def add_noise(image: Image, bank: NoiseBank, rng: np.random.Generator) -> None:
-    """Add a window of the bank at a random offset to ``image`` (in place, saturating)."""
+def add_noise(
+    image: Image,
+    bank: NoiseBank,
+    rng: np.random.Generator,
+    rect: tuple[int, int, int, int] | None = None,
+) -> None:
+    """Add a window of the bank at a random offset to ``image`` (in place, saturating);
+    ``rect`` (x0, y0, x1, y1): only to that part of it, with the same noise there (the
+    same draws from ``rng``)."""
     h, w = image.shape[:2]
     bh, bw = bank.positive.shape[:2]
     y, x = int(rng.integers(0, bh - h + 1)), int(rng.integers(0, bw - w + 1))
-    cv2.add(image, bank.positive[y : y + h, x : x + w], dst=image)
-    cv2.subtract(image, bank.negative[y : y + h, x : x + w], dst=image)
+    x0, y0, x1, y1 = (0, 0, w, h) if rect is None else rect
+    part = image[y0:y1, x0:x1]
+    cv2.add(part, bank.positive[y + y0 : y + y1, x + x0 : x + x1], dst=part)
+    cv2.subtract(part, bank.negative[y + y0 : y + y1, x + x0 : x + x1], dst=part)
 
 
 def blob_sprite(config: ReflectionConfig, grey: bool = False) -> NDArray[np.float32]:

@@ -31,23 +31,23 @@ _BAND_OVERLAP = 1.02  # depth bands overlap a little so their masks leave no sea
 def draw_floor(world: World, view: View) -> None:
     """Floor, haze and sky into ``view.camera.canvas``."""
     camera = view.camera
+    x0, y0, x1, y1 = rect = view.rect
     floor = _floor_polygon(view)
     if not floor:
-        camera.canvas[:] = _sky(world, camera.grey)
+        camera.canvas[y0:y1, x0:x1] = _sky(world, camera.grey)
         return
     near = clip_polygon(floor, [depth_plane(world.config.floor.haze_distance_m, False)])
-    size = camera.canvas_size_px
-    covered = bool(near) and polygon_covers(project(camera.canvas_k, np.array(near)), size)
+    covered = bool(near) and polygon_covers(project(camera.canvas_k, np.array(near)), rect)
     direct = camera.grey and world.floor.tint_luts is None  # the grey floor is the image
     grey = camera.canvas if direct else camera.floor_canvas
     if not covered:
-        grey[:] = world.floor.mean_grey
+        grey[y0:y1, x0:x1] = world.floor.mean_grey
     if near:
         for polygon, level in reversed(_bands(world, view, near)):
             _draw_band(world, view, polygon, level, grey)
     if not direct:
-        _tint(world, grey, camera.canvas)
-    if not polygon_covers(project(camera.canvas_k, np.array(floor)), size):
+        _tint(world, grey[y0:y1, x0:x1], camera.canvas[y0:y1, x0:x1])
+    if not polygon_covers(project(camera.canvas_k, np.array(floor)), rect):
         _fill_sky(world, view)
 
 

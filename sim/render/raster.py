@@ -14,7 +14,8 @@ Every surface is a plane, so its texture reaches the image through one homograph
 
 The box is convex, so its visible faces never overlap: back faces are skipped and no
 sorting is needed. A face filling the whole canvas hides everything else, which is then
-not drawn.
+not drawn. A view with an ``area`` draws only that rectangle of the canvas (each warp's
+box clipped to it), with the same pixels there as a whole canvas up to rounding.
 """
 
 from __future__ import annotations
@@ -39,8 +40,10 @@ _INSIDE_GREY = grey_of(INSIDE_BGR)
 
 def draw_scene(world: World, view: View) -> None:
     """Render ``world`` into ``view.camera.canvas`` (the ideal pinhole image; grey for a
-    grey camera, whose textures are the grey versions of the colour ones)."""
-    canvas = view.camera.canvas
+    grey camera, whose textures are the grey versions of the colour ones), only inside
+    ``view.area`` when it is set."""
+    x0, y0, x1, y1 = view.rect
+    canvas = view.camera.canvas[y0:y1, x0:x1]
     if view.eye[2] >= -1e-4 or world.inside_box(view.eye):
         canvas[:] = _INSIDE_GREY if view.camera.grey else INSIDE_BGR
         return
@@ -73,7 +76,7 @@ def _covers_canvas(quad: TexturedQuad, view: View) -> bool:
     cam = view.to_camera(quad.corners_ned)
     if cam[:, 2].min() <= NEAR_M:
         return False
-    return polygon_covers(project(view.camera.canvas_k, cam), view.camera.canvas_size_px)
+    return polygon_covers(project(view.camera.canvas_k, cam), view.rect)
 
 
 def _level(quad: TexturedQuad, px: NDArray[np.float64]) -> int:
@@ -96,7 +99,7 @@ def _draw_quad(quad: TexturedQuad, view: View) -> None:
     levels = quad.grey_levels if camera.grey else quad.levels
     if cam[:, 2].min() > NEAR_M:
         px = project(camera.canvas_k, cam)
-        roi = bbox(px, camera.canvas_size_px)
+        roi = bbox(px, view.rect)
         if roi is None:
             return
         level = _level(quad, px)

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import NamedTuple, Protocol
 
 import cv2
@@ -30,7 +30,7 @@ from sim.render.raster import draw_scene
 from sim.render.realism import ExposureConfig
 from sim.render.timing import plan_delivery
 from sim.render.truth import GroundTruth, ground_truth
-from sim.render.warp import View
+from sim.render.warp import Roi, View
 from sim.render.world import World
 from vision.camera import CameraModel
 
@@ -111,6 +111,7 @@ class Frame:
     pose: VehiclePose
     view: View = field(repr=False)
     world: World = field(repr=False)
+    window: Roi | None = None  # rendered only here (x0, y0, x1, y1); black elsewhere
 
     @functools.cached_property
     def truth(self) -> GroundTruth:
@@ -141,54 +142,96 @@ def render(
     world: World,
     time_s: float,
     rng: np.random.Generator,
+    window: Roi | None = None,
 ) -> Frame:
-    """The frame ``camera`` takes at simulated ``time_s`` from ``vehicle_pose`` in ``world``."""
+    """The frame ``camera`` takes at simulated ``time_s`` from ``vehicle_pose`` in ``world``.
+
+    ``window`` (x0, y0, x1, y1 in image pixels, exclusive): render only that part of the
+    image (the rest is black), for a reader that looks only there. Its pixels are those of
+    the whole frame up to rounding (the same draws from ``rng``: the whole frame may be
+    rendered again from the generator's earlier state). Not with lens distortion, whose
+    remap mixes the whole canvas: then the whole frame is rendered.
+    """
     pose = VehiclePose.of(vehicle_pose)
     delivery = plan_delivery(camera.config.realism.timing, time_s, rng)
     view = camera_view(camera, pose)
+    if window is not None and camera.remap is not None:
+        window = None
+    if window is not None:
+        window = _clamp(window, camera.canvas_size_px)
+    shift = _blur_shift(camera, view, pose)
+    if window is not None:  # the streak reaches this far in from outside the window
+        reach = 0 if shift is None else math.ceil(max(abs(shift[0]), abs(shift[1])) / 2.0) + 1
+        x0, y0, x1, y1 = window
+        area = (x0 - reach, y0 - reach, x1 + reach, y1 + reach)
+        view = replace(view, area=_clamp(area, camera.canvas_size_px))
     draw_scene(world, view)
-    image = _finish(camera, view, pose, world, time_s, rng)
+    image = _finish(camera, view, shift, world, time_s, rng, window)
     return Frame(
         image, time_s, delivery.delivery_time_s, delivery.dropped, delivery.late,
-        camera.name, camera.model, pose, view, world,
+        camera.name, camera.model, pose, view, world, window,
     )  # fmt: skip
+
+
+def _clamp(rect: Roi, size: tuple[int, int]) -> Roi:
+    x0, y0 = min(max(0, rect[0]), size[0]), min(max(0, rect[1]), size[1])
+    return (x0, y0, min(max(x0, rect[2]), size[0]), min(max(y0, rect[3]), size[1]))
+
+
+def _blur_shift(camera: Camera, view: View, pose: VehiclePose) -> tuple[float, float] | None:
+    """The motion-blur streak of this frame (px), None when it is off or too short."""
+    blur = camera.config.realism.motion_blur
+    if blur is None:
+        return None
+    vx, vy = image_motion_px_s(
+        view,
+        (pose.v_north_m_s, pose.v_east_m_s, pose.v_down_m_s),
+        (pose.roll_rate_rad_s, pose.pitch_rate_rad_s, pose.yaw_rate_rad_s),
+    )
+    shift = (vx * blur.exposure_s, vy * blur.exposure_s)
+    return shift if math.hypot(*shift) >= blur.min_length_px else None
 
 
 def _finish(
     camera: Camera,
     view: View,
-    pose: VehiclePose,
+    shift: tuple[float, float] | None,
     world: World,
     time_s: float,
     rng: np.random.Generator,
+    window: Roi | None,
 ) -> NDArray[np.uint8]:
-    """Reflections, blur, distortion, exposure and noise; returns a fresh image."""
+    """Reflections, blur, distortion, exposure and noise; returns a fresh image (black
+    outside ``window``, when given)."""
     realism, canvas = camera.config.realism, camera.canvas
     if realism.reflections is not None and camera.sprite is not None:
         for centre, on_pad in highlights_px(view, world):
             gloss = realism.reflections.pad_gloss if on_pad else 1.0
             add_blob(canvas, camera.sprite, centre, realism.reflections.peak_grey * gloss)
-    if realism.motion_blur is not None:
-        blur = realism.motion_blur
-        vx, vy = image_motion_px_s(
-            view,
-            (pose.v_north_m_s, pose.v_east_m_s, pose.v_down_m_s),
-            (pose.roll_rate_rad_s, pose.pitch_rate_rad_s, pose.yaw_rate_rad_s),
+    if shift is not None and realism.motion_blur is not None:
+        ax0, ay0, ax1, ay1 = view.rect
+        motion_blur(
+            canvas[ay0:ay1, ax0:ax1],
+            camera.accumulator[: ay1 - ay0, : ax1 - ax0],
+            shift,
+            realism.motion_blur.max_taps,
         )
-        shift = (vx * blur.exposure_s, vy * blur.exposure_s)
-        if math.hypot(*shift) >= blur.min_length_px:
-            motion_blur(canvas, camera.accumulator, shift, blur.max_taps)
     if camera.remap is not None:
         image = np.asarray(
             cv2.remap(canvas, camera.remap.map1, camera.remap.map2, cv2.INTER_LINEAR), np.uint8
         )
-    else:
+    elif window is None:
         image = canvas.copy()
+    else:
+        x0, y0, x1, y1 = window
+        image = np.zeros_like(canvas)
+        image[y0:y1, x0:x1] = canvas[y0:y1, x0:x1]
+    part = image if window is None else image[window[1] : window[3], window[0] : window[2]]
     if realism.exposure is not None:
         gain, gamma = _exposure(realism.exposure, camera.exposure_phase_rad, time_s, rng)
-        cv2.LUT(image, exposure_lut(gain, gamma), dst=image)
+        cv2.LUT(part, exposure_lut(gain, gamma), dst=part)
     if camera.noise is not None:
-        add_noise(image, camera.noise, rng)
+        add_noise(image, camera.noise, rng, window)
     return image
 
 

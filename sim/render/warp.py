@@ -24,15 +24,25 @@ Roi = tuple[int, int, int, int]  # x0, y0, x1, y1 (exclusive)
 
 @dataclass(frozen=True, eq=False)
 class View:
-    """One camera at one instant: ``p_cam = r @ p_ned + t``, the eye in NED, the camera."""
+    """One camera at one instant: ``p_cam = r @ p_ned + t``, the eye in NED, the camera;
+    ``area``, when set, the part of the canvas to draw (the rest is left as it was)."""
 
     r: NDArray[np.float64]
     t: NDArray[np.float64]
     eye: NDArray[np.float64]
     camera: Camera
+    area: Roi | None = None
 
     def to_camera(self, points_ned: NDArray[np.float64]) -> NDArray[np.float64]:
         return np.asarray(points_ned @ self.r.T + self.t)
+
+    @property
+    def rect(self) -> Roi:
+        """The pixels drawn: ``area``, or the whole canvas."""
+        if self.area is not None:
+            return self.area
+        w, h = self.camera.canvas_size_px
+        return (0, 0, w, h)
 
 
 def project(k: NDArray[np.float64], points_cam: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -41,15 +51,16 @@ def project(k: NDArray[np.float64], points_cam: NDArray[np.float64]) -> NDArray[
     return np.asarray((points_cam[:, :2] / z) * [k[0, 0], k[1, 1]] + [k[0, 2], k[1, 2]])
 
 
-def polygon_covers(px: NDArray[np.float64], size: tuple[int, int]) -> bool:
-    """Whether a convex polygon (Nx2 pixels, either winding) contains the whole canvas."""
-    w, h = size[0] - 0.5, size[1] - 0.5
+def polygon_covers(px: NDArray[np.float64], rect: Roi) -> bool:
+    """Whether a convex polygon (Nx2 pixels, either winding) contains the whole of a
+    rectangle of pixels (``x0, y0, x1, y1``, exclusive; e.g. the canvas)."""
+    x0, y0, x1, y1 = rect[0] - 0.5, rect[1] - 0.5, rect[2] - 0.5, rect[3] - 0.5
     pts = px.tolist()
     sign = 0.0
     for i, (ax, ay) in enumerate(pts):
         bx, by = pts[(i + 1) % len(pts)]
         ex, ey = bx - ax, by - ay
-        for cx, cy in ((-0.5, -0.5), (w, -0.5), (w, h), (-0.5, h)):
+        for cx, cy in ((x0, y0), (x1, y0), (x1, y1), (x0, y1)):
             cross = ex * (cy - ay) - ey * (cx - ax)
             if cross * sign < 0.0:
                 return False
@@ -58,11 +69,12 @@ def polygon_covers(px: NDArray[np.float64], size: tuple[int, int]) -> bool:
     return True
 
 
-def bbox(px: NDArray[np.float64], size: tuple[int, int]) -> Roi | None:
-    """The pixels a polygon may touch, clamped to the canvas; None if it misses it."""
+def bbox(px: NDArray[np.float64], rect: Roi) -> Roi | None:
+    """The pixels a polygon may touch, clamped to a rectangle (e.g. the canvas); None if
+    it misses it."""
     lo, hi = px.min(axis=0), px.max(axis=0)
-    x0, y0 = max(0, math.floor(lo[0])), max(0, math.floor(lo[1]))
-    x1, y1 = min(size[0], math.ceil(hi[0]) + 1), min(size[1], math.ceil(hi[1]) + 1)
+    x0, y0 = max(rect[0], math.floor(lo[0])), max(rect[1], math.floor(lo[1]))
+    x1, y1 = min(rect[2], math.ceil(hi[0]) + 1), min(rect[3], math.ceil(hi[1]) + 1)
     return None if x1 <= x0 or y1 <= y0 else (x0, y0, x1, y1)
 
 
@@ -88,15 +100,18 @@ def warp_masked(
     """Warp a texture onto ``canvas`` inside a clipped polygon (camera frame) only."""
     camera = view.camera
     px = project(camera.canvas_k, np.array(polygon))
-    roi = bbox(px, camera.canvas_size_px)
+    rect = view.rect
+    roi = bbox(px, rect)
     if roi is None:
         return
     x0, y0, x1, y1 = roi
     h = homography(view, texel_to_ned, roi)
     size = (x1 - x0, y1 - y0)
     flags = cv2.INTER_LINEAR
-    if polygon_covers(px, camera.canvas_size_px):
-        cv2.warpPerspective(texture, h, size, dst=canvas, flags=flags, borderMode=border)
+    if polygon_covers(px, rect):  # then roi is rect
+        cv2.warpPerspective(
+            texture, h, size, dst=canvas[y0:y1, x0:x1], flags=flags, borderMode=border
+        )
         return
     mask = camera.mask[y0:y1, x0:x1]
     mask[:] = 0

@@ -135,3 +135,15 @@ def test_undistort_and_distort_are_inverse() -> None:
     ideal = ARDRONE2_FRONT.undistort_px(pts)
     assert np.abs(ARDRONE2_FRONT.distort_px(ideal) - pts).max() < 1e-6
     assert np.array_equal(SITL_FORWARD.undistort_px(pts), pts)
+
+
+def test_the_matrix_and_distortion_are_built_once_and_read_only() -> None:
+    model = CameraModel.from_diagonal_fov(320, 240, 64.0, "cached")
+    assert model.matrix is model.matrix and model.distortion is model.distortion
+    with pytest.raises(ValueError, match="read-only"):
+        model.matrix[0, 0] = 1.0
+    with pytest.raises(ValueError, match="read-only"):
+        model.distortion[0, 0] = 1.0
+    scaled = model.scaled_to(640, 480)
+    assert scaled.matrix[0, 0] == pytest.approx(2.0 * model.matrix[0, 0])
+    assert model == CameraModel.from_diagonal_fov(320, 240, 64.0, "cached")  # fields only

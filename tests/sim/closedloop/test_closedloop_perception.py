@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
-from control.signals import CameraName
+from control.signals import CameraName, Observation
 from sim.closedloop import DEFAULT_SCENARIO, CameraRig, draw_flight
-from sim.closedloop.perception import MIN_DECODABLE_PX
-from sim.render import camera_view
+from sim.closedloop.perception import MIN_DECODABLE_PX, MIN_DEEP_SEARCH_PX, Sight
+from sim.render import Frame, camera_view
 from sim.render.truth import ground_truth
 from sim.vehicle import VehicleModel, VehicleState
 
@@ -55,3 +56,75 @@ def test_fiducials_too_small_to_decode_are_not_searched_for_but_count_as_visible
     assert max(_shortest_sides(rig, CameraName.FORWARD, near)) >= MIN_DECODABLE_PX
     _, sight, frame = rig.look(CameraName.FORWARD, near, np.random.default_rng(1))
     assert frame is not None and sight.detector_ran
+
+
+def _two_rigs() -> tuple[CameraRig, CameraRig]:
+    """A rig as flown and one that always renders whole frames."""
+    windowed = CameraRig(DEFAULT_SCENARIO, np.random.default_rng(SEED))
+    whole = CameraRig(DEFAULT_SCENARIO, np.random.default_rng(SEED))
+    for detector in whole.detectors.values():
+        detector.tracked_window = lambda width_px, height_px: None  # type: ignore[method-assign]
+    return windowed, whole
+
+
+def _look_both(
+    rigs: tuple[CameraRig, CameraRig], state: VehicleState, seed: int
+) -> list[tuple[Observation | None, Sight, Frame | None]]:
+    return [rig.look(CameraName.DOWN, state, np.random.default_rng(seed)) for rig in rigs]
+
+
+def test_a_tracked_frame_renders_only_the_tracked_region_and_sees_the_same() -> None:
+    rigs = _two_rigs()
+    _look_both(rigs, _state(0.0, 1.2), 1)
+    (obs, sight, frame), (obs_whole, _, frame_whole) = _look_both(rigs, _state(0.02, 1.2), 2)
+    assert frame is not None and frame.window is not None
+    x0, y0, x1, y1 = frame.window
+    assert (x1 - x0) * (y1 - y0) < 0.8 * frame.image.size
+    assert frame_whole is not None and frame_whole.window is None
+    assert obs is not None and obs_whole is not None and sight.detected
+    assert abs(obs.u - obs_whole.u) < 1e-3 and abs(obs.v - obs_whole.v) < 1e-3
+    assert abs(obs.area - obs_whole.area) < 1e-3 * obs_whole.area
+    assert rigs[0].whole_frame_retries == 0
+
+
+def test_a_pad_that_left_the_tracked_region_is_found_in_the_whole_frame_rendered_again() -> None:
+    rigs = _two_rigs()
+    _look_both(rigs, _state(0.0, 1.2), 1)
+    # the vehicle jumped: the pad is far from where the track expects it
+    (obs, _, frame), (obs_whole, _, _) = _look_both(rigs, _state(0.22, 1.2), 2)
+    assert rigs[0].whole_frame_retries == 1
+    assert frame is not None and frame.window is None
+    assert obs is not None and obs_whole is not None
+    assert (obs.u, obs.v, obs.area) == (obs_whole.u, obs_whole.v, obs_whole.area)
+
+
+def test_frames_showing_only_small_codes_get_only_the_quick_passes(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    rig = CameraRig(DEFAULT_SCENARIO, np.random.default_rng(SEED))
+    small = next(
+        (s for d in np.arange(6.0, 30.0, 0.5) if MIN_DECODABLE_PX
+         <= max(_shortest_sides(rig, CameraName.FORWARD, s := _state(-float(d), 1.0)))
+         < MIN_DEEP_SEARCH_PX),
+        None,
+    )  # fmt: skip
+    assert small is not None
+    detector = rig.detectors[CameraName.FORWARD]
+
+    def slow(frame: np.ndarray) -> None:
+        raise AssertionError("the whole cascade ran")
+
+    monkeypatch.setattr(detector, "update", slow)
+    _, sight, frame = rig.look(CameraName.FORWARD, small, np.random.default_rng(1))
+    assert frame is not None and sight.detector_ran
+    near = _state(-3.0, 1.0)
+    assert max(_shortest_sides(rig, CameraName.FORWARD, near)) >= MIN_DEEP_SEARCH_PX
+    with pytest.raises(AssertionError, match="whole cascade"):
+        rig.look(CameraName.FORWARD, near, np.random.default_rng(1))
+
+
+def test_the_flights_of_a_process_share_their_noise_banks() -> None:
+    a = CameraRig(DEFAULT_SCENARIO, np.random.default_rng(1))
+    b = CameraRig(DEFAULT_SCENARIO, np.random.default_rng(2))
+    for name in (CameraName.DOWN, CameraName.FORWARD):
+        assert a.cameras[name].noise is not None and a.cameras[name].noise is b.cameras[name].noise
