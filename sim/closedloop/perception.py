@@ -28,7 +28,8 @@ Two more savings leave the detector's answers as they are (or nearly):
 - while the pad is tracked, only the tracked region is rendered (``render(window=...)``,
   the same pixels there) and the detector reads only it (``update_within``); when that
   does not settle the frame, the whole frame is rendered from the same generator state
-  and detected as usual (``whole_frame_retries`` counts these, ~7 % of tracked frames).
+  and detected as usual (``whole_frame_retries`` counts these, ~7 % of the frames
+  searched).
 """
 
 from __future__ import annotations
