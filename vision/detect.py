@@ -54,7 +54,7 @@ __all__ = [
 ]
 
 # The last resorts of a cold search: (scale, (unsharp sigma in frame px, amount)).
-_DEBLUR: tuple[tuple[float, tuple[float, float]], ...] = ((2.0, (1.5, 3.0)),)
+_DEBLUR: tuple[tuple[float, tuple[float, float]], ...] = ((2.0, (1.5, 3.0)), (3.0, (2.0, 4.0)))
 _DEBLUR_MAX_PX = 1000  # frames whose enlarged copy would be wider than this skip the step
 
 
