@@ -171,10 +171,8 @@ class PadDetector:
     def tracked_window(self, width_px: int, height_px: int) -> Rect | None:
         """The part of the next frame (of this size) the tracked search reads first, or
         None without a live track. See ``update_within``."""
-        track = self._track
-        if track.last is None or track.lost > self.config.max_lost_frames:
-            return None
-        return self._predict_roi(track.last, width_px, height_px)[0]
+        last = self._live_track()
+        return None if last is None else self._predict_roi(last, width_px, height_px)[0]
 
     def update_within(self, frame: NDArray[np.uint8], window: Rect) -> Detection:
         """As ``update`` (and ``update_quick``) for a frame that is right only inside
@@ -184,8 +182,7 @@ class PadDetector:
         search round a nested code reaching outside the window; ``update`` on the whole
         frame then answers. For a renderer that can draw just the window."""
         frame = as_frame(frame)
-        track = self._track
-        if track.last is None or track.lost > self.config.max_lost_frames:
+        if self._live_track() is None:
             raise NeedsWholeFrame("no live track")
         try:
             found = self._in_roi(frame, within=window)
@@ -216,7 +213,7 @@ class PadDetector:
         track, cfg = self._track, self.config
         if (track.last is not None and track.lost == 0) or frames_ago > cfg.max_lost_frames:
             return False
-        alive = track.last is not None and track.lost <= cfg.max_lost_frames
+        alive = self._live_track() is not None
         if alive and not self._gate_ok(det):
             return False
         track.last, track.pending, track.pending_count = det, None, 0
@@ -225,9 +222,17 @@ class PadDetector:
             track.velocity = (0.0, 0.0)
         return True
 
+    def _live_track(self) -> Detection | None:
+        """The track's last detection while the track lives (not lost for longer than
+        ``max_lost_frames``), else None."""
+        track = self._track
+        if track.last is None or track.lost > self.config.max_lost_frames:
+            return None
+        return track.last
+
     def _update(self, frame: NDArray[np.uint8], quick: bool) -> tuple[Detection | None, bool]:
-        track, cfg = self._track, self.config
-        tracking = track.last is not None and track.lost <= cfg.max_lost_frames
+        track = self._track
+        tracking = self._live_track() is not None
         found = self._in_roi(frame) if tracking else None
         passed = found is not None and self._gate_ok(found)
         skipped = False
