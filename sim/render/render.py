@@ -155,14 +155,13 @@ def render(
     pose = VehiclePose.of(vehicle_pose)
     delivery = plan_delivery(camera.config.realism.timing, time_s, rng)
     view = camera_view(camera, pose)
-    if window is not None and camera.remap is not None:
-        window = None
-    if window is not None:
-        window = _clamp(window, camera.canvas_size_px)
     shift = _blur_shift(camera, view, pose)
-    if window is not None:  # the streak reaches this far in from outside the window
+    if window is None or camera.remap is not None:
+        window = None
+    else:
+        x0, y0, x1, y1 = window = _clamp(window, camera.canvas_size_px)
+        # draw as far round the window as the blur streak reaches into it
         reach = 0 if shift is None else math.ceil(max(abs(shift[0]), abs(shift[1])) / 2.0) + 1
-        x0, y0, x1, y1 = window
         area = (x0 - reach, y0 - reach, x1 + reach, y1 + reach)
         view = replace(view, area=_clamp(area, camera.canvas_size_px))
     draw_scene(world, view)
