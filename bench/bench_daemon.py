@@ -1,4 +1,4 @@
-"""The whole daemon, timed (issue 6 "Performance"): frame arrival → setpoint on the wire,
+"""The whole daemon, timed: frame arrival → setpoint on the wire,
 the 50 Hz setpoint stream's jitter, and the daemon's CPU at 30 fps 640×480.
 
     .venv/bin/python bench/bench_daemon.py [--seconds 30] [--json]

@@ -1,4 +1,4 @@
-"""The MQTT bridge against a real mosquitto on loopback (issue 7).
+"""The MQTT bridge against a real mosquitto on loopback.
 
     .venv/bin/python bench/bench_mqtt.py [--commands 500] [--seconds 10]
 

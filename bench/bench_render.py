@@ -9,7 +9,7 @@ own and all together. Reports, per case, the best of ``--repeats`` runs (the
 least disturbed by other load): wall and CPU milliseconds per frame, frames per second,
 and the real-time factor at 30 Hz, for rendering alone and for the closed loop's sensing
 side in process: physics at 200 Hz plus one camera at 30 Hz (plus the tracking detector,
-``vision.detect.PadDetector.update``, in the last column). Goal (issue 3): the closed loop
+``vision.detect.PadDetector.update``, in the last column). Goal: the closed loop
 with one camera at 30 Hz >= 20x real time, so a frame must cost well under 1.6 ms.
 Anchor: PyBullet-based drone simulators render a 320x240 frame in about 16 ms.
 """

@@ -18,7 +18,7 @@ The pad's position comes from the frame's ground truth (the goal row: model + au
 camera), or from ``vision.detect.PadDetector`` on the image (the loop closed through
 vision). The baseline in the same run is the physics alone: the vehicle model flying the
 same 30 Hz velocity commands with ``advance`` and no autopilot and no camera. Each case
-reports the best of ``--repeats`` runs in CPU time. Goal (issue 3): closed loop with one
+reports the best of ``--repeats`` runs in CPU time. Goal: closed loop with one
 camera at 30 Hz >= 20x real time in process.
 """
 

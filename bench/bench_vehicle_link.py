@@ -28,8 +28,8 @@ from gcs.vehicle import VehicleConfig, open_vehicle
 
 RECEIVER = r"""
 import json, socket, sys, time
-from sim.autopilot.codec import Codec
-from sim.autopilot.dialect import mav
+from gcs.mavlink.codec import Codec
+from gcs.mavlink.dialect import mav
 from sim.autopilot.px4 import px4_custom_mode
 seconds = float(sys.argv[1])
 s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM); s.bind(("127.0.0.1", 0)); s.settimeout(0.002)

@@ -27,6 +27,7 @@ Conventions the shells follow (see also ``/work/plan/AUTONOMY_API.md``):
 
 from __future__ import annotations
 
+import logging
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -77,6 +78,8 @@ from control.signals import (
     Telemetry,
     VehicleRequest,
 )
+
+log = logging.getLogger(__name__)
 
 __all__ = ["Autonomy", "AutonomyConfig", "CommandResult", "PadEstimate"]
 
@@ -161,8 +164,14 @@ class Autonomy:
         config: AutonomyConfig | None = None,
         policy: DronePolicy | None = None,
         rng: np.random.Generator | None = None,
+        *,
+        strict: bool = False,
     ) -> None:
         self.config = config or AutonomyConfig()
+        # strict: an error inside a tick is raised (tests, simulations); otherwise the tick
+        # hovers, logs the error with its traceback and counts it in ``errors``
+        self.strict = strict
+        self.errors = 0
         if policy is not None and policy.config.grid != self.config.grid:
             raise ValueError(
                 f"the policy was trained on a {policy.config.grid.n}x{policy.config.grid.n} "
@@ -303,11 +312,15 @@ class Autonomy:
         pilot: PilotInput | None,
         now_s: float,
     ) -> Decision:
-        """One tick (see the module docstring). Never raises."""
+        """One tick (see the module docstring). Never raises unless ``strict``."""
         now = now_s if math.isfinite(now_s) else self._last_now
         try:
             decision = self._step(observation, telemetry, pilot, now)
         except Exception as err:  # a tick must always produce a safe decision
+            if self.strict:
+                raise
+            self.errors += 1
+            log.exception("autonomy tick failed at t=%.3f s (phase %s): hover", now, self.phase)
             reason = f"autonomy error ({type(err).__name__}: {err}): hover"
             try:
                 hover, _ = clamp_setpoint(self.config.arbiter.envelope, Setpoint(), telemetry)

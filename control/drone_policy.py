@@ -1,4 +1,4 @@
-"""The GPFMORL policy on the drone (ALGORITHMS.md §5.2): image-grid state, translations.
+"""The GPFMORL policy on the drone: image-grid state, translations.
 
 **State.** The marker's image position (u, v) on an N×N grid. Fuzzy (default): one
 triangular set per grid column over ``u`` and per grid row over ``v``, peaking at the cell

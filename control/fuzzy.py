@@ -1,4 +1,4 @@
-"""Probabilistic fuzzy inference (ALGORITHMS.md §2): sets, rule bases, rule probabilities.
+"""Probabilistic fuzzy inference: sets, rule bases, rule probabilities.
 
 Membership functions are frozen dataclasses; calling one on a float or an array of any
 shape returns degrees in [0, 1] of the same shape (a 0-d array for a scalar). NaN maps to

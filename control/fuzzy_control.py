@@ -1,4 +1,4 @@
-"""Fuzzy controllers of the drone task (ALGORITHMS.md §5.4): translational speed, altitude.
+"""Fuzzy controllers of the drone task: translational speed, altitude.
 
 Both are zero-order Sugeno systems over Ruspini partitions (triangular sets, shoulders at
 the ends), built with :mod:`control.fuzzy`. Inside the tick they run on a scalar fast path,
@@ -162,7 +162,7 @@ class AltitudeModeConfig:
 
 @dataclass(frozen=True)
 class AltitudeConfig:
-    """The altitude modes (ALGORITHMS.md §5.4)."""
+    """The altitude modes."""
 
     cruise: AltitudeModeConfig = AltitudeModeConfig(1.5)
     final: AltitudeModeConfig = AltitudeModeConfig(1.0)

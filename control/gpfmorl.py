@@ -1,6 +1,6 @@
 """GPFMORL: generalised probabilistic fuzzy multi-objective reinforcement learning.
 
-An actor-critic over normalised fuzzy firing strengths β(x) (ALGORITHMS.md §3):
+An actor-critic over normalised fuzzy firing strengths β(x):
 
 - actor: weights ``W[i, j]`` per rule i and action j; rule action probabilities
   ``p_ij = softmax_j(W[i, ·])``; policy ``π(j | x) = Σ_i β_i(x) p_ij``;
@@ -67,7 +67,7 @@ _POWER_LINEAR_BELOW = 0.01
 
 @dataclass(frozen=True)
 class GpfmorlConfig:
-    """GPFMORL hyperparameters; defaults from ALGORITHMS.md §3."""
+    """GPFMORL hyperparameters; defaults are the thesis's (docs/autonomy.md)."""
 
     gamma: float = 0.95
     actor_rate: float = 0.05

@@ -1,4 +1,4 @@
-"""The image-grid state and the helipad deviation measure (ALGORITHMS.md §5.1).
+"""The image-grid state and the helipad deviation measure.
 
 The camera image (normalised coordinates, ``u`` right and ``v`` down, edges at -1 and +1,
 see :mod:`control.signals`) is cut into an N×N grid; cells are numbered 1..N² row-major

@@ -1,4 +1,4 @@
-"""The potential-field safety layer (ALGORITHMS.md §5.3): keep the marker in view.
+"""The potential-field safety layer: keep the marker in view.
 
 Forces act on the marker's image position (normalised coordinates, see
 :mod:`control.signals`), with ``e`` its offset from the camera's goal point:
@@ -88,7 +88,7 @@ BORDERS: dict[str, tuple[float, float]] = {
 
 @dataclass(frozen=True)
 class FieldConfig:
-    """Gains of the potential field (defaults of ALGORITHMS.md §5.3)."""
+    """Gains of the potential field."""
 
     k_att: float = 1.0
     k_rep: float = 0.05

@@ -57,7 +57,7 @@ class Authority(StrEnum):
 
 
 class Phase(StrEnum):
-    """Mission phases (ALGORITHMS.md §5.4, issue 5)."""
+    """Mission phases."""
 
     IDLE = "idle"  # on the ground, not started
     TAKEOFF = "takeoff"

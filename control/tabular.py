@@ -44,7 +44,7 @@ FloatArray = npt.NDArray[np.float64]
 
 @dataclass(frozen=True)
 class TabularConfig:
-    """Hyperparameters shared by the four tabular learners (ALGORITHMS.md §4)."""
+    """Hyperparameters shared by the four tabular learners."""
 
     alpha: float = 0.1
     gamma: float = 0.95

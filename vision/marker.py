@@ -36,7 +36,7 @@ from __future__ import annotations
 import functools
 import struct
 import zlib
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import cv2
@@ -44,6 +44,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 __all__ = [
+    "BOX_HEIGHT_M",
+    "BOX_PAD_SIZE_M",
     "DEFAULT_DPI",
     "DEFAULT_PAD_SIZE_M",
     "DICTIONARY_ID",
@@ -51,17 +53,24 @@ __all__ = [
     "Face",
     "Fiducial",
     "PadLayout",
+    "box_layout",
+    "default_box_layout",
     "helipad_layout",
     "marker_dictionary",
     "read_png_dpi",
     "render_face",
     "render_window",
+    "wall_centre_pad_m",
     "write_marker",
 ]
 
 DICTIONARY_ID = cv2.aruco.DICT_4X4_1000
 DEFAULT_PAD_SIZE_M = 0.8
 DEFAULT_DPI = 150.0
+# The landing box the service expects unless configured otherwise (``[marker]``), and the
+# bundled SITL's: the pad as wide as the box top, the box this tall
+BOX_PAD_SIZE_M = 0.5
+BOX_HEIGHT_M = 0.3
 FACES = ("top", "north", "east", "south", "west")
 LARGE_ID, SMALL_ID, TINY_ID = 269, 45, 228
 WALL_IDS = {"north": 199, "east": 528, "south": 327, "west": 571}
@@ -119,7 +128,7 @@ class Fiducial:
 
     def object_points_m(self) -> NDArray[np.float64]:
         """Marker corners in its own frame, as SOLVEPNP_IPPE_SQUARE wants them."""
-        return self.side_m * _UNIT_CORNERS
+        return np.asarray(self.side_m * _UNIT_CORNERS, dtype=np.float64)
 
 
 @dataclass(frozen=True)
@@ -201,6 +210,41 @@ def helipad_layout(
             Fiducial(WALL_IDS[name], name, wall_h * 6.0 / 7.5, _vec(centre), _mat(rotation))
         )
     return PadLayout(size_m, wall_h, tuple(faces), tuple(fiducials))
+
+
+def wall_centre_pad_m(
+    normal: NDArray[np.float64], box_size_m: tuple[float, float], height_m: float
+) -> NDArray[np.float64]:
+    """Centre (pad frame) of the box side with this outward normal; the box's (x, y) size."""
+    half_depth = box_size_m[0] / 2 if abs(normal[0]) > 0.5 else box_size_m[1] / 2
+    return np.asarray(normal * half_depth - np.array([0.0, 0.0, height_m / 2]))
+
+
+def box_layout(pad_size_m: float, box_size_m: tuple[float, float], height_m: float) -> PadLayout:
+    """The marker layout of a pad ``pad_size_m`` wide on a box of pad-frame (x, y) size
+    ``box_size_m`` and ``height_m`` tall, its wall markers centred on the box's sides."""
+    fraction = min(1.0, max(0.1, height_m / pad_size_m))
+    layout = helipad_layout(pad_size_m, fraction)
+    faces, moved = [], {}
+    for face in layout.faces:
+        if face.name in _WALL_NORMALS:
+            normal = np.cross(np.array(face.right), np.array(face.up))
+            centre = wall_centre_pad_m(normal, box_size_m, height_m)
+            moved[face.name] = centre - np.array(face.centre_m)
+            face = replace(face, centre_m=_vec(centre))
+        faces.append(face)
+    fiducials = [
+        replace(f, centre_m=_vec(np.array(f.centre_m) + moved[f.face])) if f.face in moved else f
+        for f in layout.fiducials
+    ]
+    return replace(layout, faces=tuple(faces), fiducials=tuple(fiducials))
+
+
+def default_box_layout(
+    pad_size_m: float = BOX_PAD_SIZE_M, height_m: float = BOX_HEIGHT_M
+) -> PadLayout:
+    """The layout of a pad ``pad_size_m`` wide on a box as wide and ``height_m`` tall."""
+    return box_layout(pad_size_m, (pad_size_m, pad_size_m), height_m)
 
 
 def marker_dictionary(layout: PadLayout | None = None) -> cv2.aruco.Dictionary:

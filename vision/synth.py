@@ -353,7 +353,7 @@ def _finish(
         if rng is None:
             raise ValueError("noise needs an rng: pass rng=np.random.default_rng(seed)")
         bgr = bgr + appearance.noise_std * rng.standard_normal(bgr.shape, dtype=np.float32)
-    return np.clip(np.rint(bgr), 0, 255).astype(np.uint8)
+    return np.asarray(np.clip(np.rint(bgr), 0, 255), dtype=np.uint8)
 
 
 def _distort(

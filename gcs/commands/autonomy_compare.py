@@ -2,13 +2,15 @@
 
 The thesis's Figure 4.41 setting: hovering at 1.2 m over the pad on the downward camera in
 the default gusty wind (1 m/s plus 0.4 m/s gusts), keeping it centred, for ``--transitions``
-image-grid transitions (the rendered camera and the real detector). Three modes fly the
-same seeds: teleoperation (a simulated pilot: 0.5 s reaction delay, noisy perception,
-proportional corrections), assistive (that pilot plus the potential field) and GPFMORL
-(the policy, greedy, with the safety layer). Per mode, median over the seeds: transitions
-to first reach the pad (a flight that never reaches it counts as ``--transitions``), times
-reached, times lost, flat ridges. ``--out`` gets ``summary.json``, the deviation graph of
-seed 0 (``deviation.png``, one line per mode) and one per seed (``deviation/``).
+image-grid transitions (the rendered camera and the one perception path the daemon flies
+with, with the default scenario's latencies). Three modes fly the same seeds:
+teleoperation (a simulated pilot: ``--reaction-s`` reaction delay, 0.5 s by default,
+noisy perception, proportional corrections), assistive (that pilot plus the potential
+field) and GPFMORL (the policy, greedy, with the safety layer). Per mode, median over the
+seeds: transitions to first reach the pad (a flight that never reaches it counts as
+``--transitions``), times reached, times lost, flat ridges. ``--out`` gets
+``summary.json``, the deviation graph of seed 0 (``deviation.png``, one line per mode) and
+one per seed (``deviation/``).
 """
 
 from __future__ import annotations
@@ -21,12 +23,13 @@ from typing import Any
 
 import numpy as np
 
-from gcs.commands.autonomy_evaluate import add_common, resolve_policy
+from gcs.commands.autonomy_evaluate import add_common, perception_summary, resolve_policy
 from gcs.commands.gridworld import positive_int
 from gcs.output import check_output_dir, staged_output
 from gcs.plots.autonomy import plot_deviation_graph
 from sim.closedloop.flights import FlightRecord, fly_many, hover_flight
 from sim.closedloop.modes import MODES
+from sim.closedloop.pilot import PilotConfig
 
 __all__ = ["mode_summary", "register"]
 
@@ -40,7 +43,23 @@ def register(sub: Any) -> None:
     )
     add_common(p, seeds_default=20)
     p.add_argument("--transitions", type=positive_int, default=50, help="per flight")
+    p.add_argument(
+        "--reaction-s",
+        type=_reaction,
+        default=PilotConfig().reaction_delay_s,
+        help="the simulated pilot's reaction delay, s (default %(default)s)",
+    )
     p.set_defaults(handler=_compare)
+
+
+def _reaction(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected seconds, got {text!r}") from None
+    if not 0.0 <= value <= 5.0:
+        raise argparse.ArgumentTypeError(f"reaction delay must be in [0, 5] s, got {value}")
+    return value
 
 
 def _median(values: list[float]) -> float:
@@ -83,7 +102,9 @@ def _compare(args: argparse.Namespace) -> int:
     policy = resolve_policy(args.policy)
     out = check_output_dir(Path(args.out)) if args.out else None
     jobs = [
-        (m, seed, policy, args.transitions, args.wind) for m in MODES for seed in range(args.seeds)
+        (m, seed, policy, args.transitions, args.wind, args.reaction_s)
+        for m in MODES
+        for seed in range(args.seeds)
     ]
     start = time.perf_counter()
     records = fly_many(hover_flight, jobs, args.workers)
@@ -92,9 +113,11 @@ def _compare(args: argparse.Namespace) -> int:
     summary: dict[str, Any] = {
         "seeds": args.seeds,
         "transitions": args.transitions,
+        "pilot_reaction_s": args.reaction_s,
         "policy": policy,
         "wall_s": round(wall, 1),
         "modes": {m: mode_summary(rs, args.transitions) for m, rs in by_mode.items()},
+        **perception_summary(records),
     }
     if out is not None:
         with staged_output(out) as stage:
@@ -125,7 +148,11 @@ def _plots(by_mode: dict[str, list[FlightRecord]], transitions: int, folder: Pat
 
 
 def _table(summary: dict[str, Any]) -> None:
-    print(f"{summary['seeds']} seeds x {summary['transitions']} transitions (medians)")
+    print(
+        f"{summary['seeds']} seeds x {summary['transitions']} transitions (medians); "
+        f"pilot reaction {summary['pilot_reaction_s']:g} s; false detections "
+        f"{summary['false_detections']}"
+    )
     print(f"{'mode':<14}{'first reach':>12}{'reached':>9}{'lost':>6}{'flat ridges':>13}")
     for m, s in summary["modes"].items():
         print(

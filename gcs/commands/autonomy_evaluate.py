@@ -2,12 +2,15 @@
 
 Each flight (seed 0..N-1 of the default scenario: start on the floor 3-8 m from the box,
 1 m/s wind plus 0.4 m/s gusts, camera noise, blur and light changes) flies the real
-renderer, the real ``vision`` detector and ``control.autonomy.Autonomy`` with the policy
-(the shipped default unless ``--policy``), from take-off to landing, in simulated time.
+renderer, the one perception path the daemon flies with (``gcs.perception``: the detector
+on every frame) and ``control.autonomy.Autonomy`` with the policy (the shipped default
+unless ``--policy``), from take-off to landing, in simulated time, each frame reaching the
+autonomy 60-120 ms after its exposure and each setpoint the autopilot 20 ms later.
 Flights run in ``--workers`` processes. Reports the landed-on-pad fraction, the touchdown
 error (median, p95), the time to land, times lost, the share of image-grid transitions per
-zone, flat ridges and geofence breaches; ``--out`` gets ``summary.json``, a deviation graph
-per flight (``deviation/seed_NNNN.png``) and the trajectories over the pad.
+zone, flat ridges, geofence breaches and false detections (a find while no fiducial is in
+view, or more than a pad width from the true centre); ``--out`` gets ``summary.json``, a
+deviation graph per flight (``deviation/seed_NNNN.png``) and the trajectories over the pad.
 """
 
 from __future__ import annotations
@@ -28,7 +31,7 @@ from gcs.commands.gridworld import positive_int
 from gcs.errors import UsageError
 from gcs.output import check_output_dir, staged_output
 from gcs.plots.autonomy import plot_deviation_graph, plot_trajectories
-from sim.closedloop.flights import COLD_SEARCH_EVERY, FlightRecord, fly_many, landing_flight
+from sim.closedloop.flights import FlightRecord, fly_many, landing_flight
 from sim.closedloop.metrics import evaluate_summary
 from sim.closedloop.scenario import DEFAULT_SCENARIO
 
@@ -107,6 +110,22 @@ def resolve_policy(text: str | None) -> str:
     return str(path)
 
 
+def perception_summary(records: list[FlightRecord]) -> dict[str, Any]:
+    """How the flights saw: the one perception path, its latencies and its false finds."""
+    frames = sum(r.detector_runs for r in records)
+    false = sum(r.false_detections for r in records)
+    lo, hi = DEFAULT_SCENARIO.frame_latency_s
+    return {
+        "perception": "rendered",
+        "frame_latency_s": [lo, hi],
+        "link_latency_s": DEFAULT_SCENARIO.link_latency_s,
+        "frames_searched": frames,
+        "false_detections": false,
+        "false_detection_rate": round(false / frames, 6) if frames else 0.0,
+        "autonomy_errors": 0,  # the closed loop runs strict: an error ends the command
+    }
+
+
 def summarise(records: list[FlightRecord], wall_s: float, workers: int) -> dict[str, Any]:
     summary = evaluate_summary(records)
     simulated = sum(r.duration_s for r in records)
@@ -131,7 +150,7 @@ def summarise(records: list[FlightRecord], wall_s: float, workers: int) -> dict[
         "workers": workers,
         "real_time_factor_per_process": round(simulated / flight_wall, 1) if flight_wall else None,
         "autonomy_step_ms_median": float(np.median([r.step_ms_median for r in records])),
-        "cold_search_every": COLD_SEARCH_EVERY,
+        **perception_summary(records),
     }
     return summary
 
@@ -200,6 +219,12 @@ def _print(s: dict[str, Any]) -> None:
         f"transitions per zone: {share}"
     )
     print(f"outcomes {s['outcomes']}; not on the pad: seeds {s['not_on_pad_seeds']}")
+    lo, hi = s["frame_latency_s"]
+    print(
+        f"perception {s['perception']}: {s['frames_searched']} frames searched, false "
+        f"detections {s['false_detections']} ({s['false_detection_rate']:.2%}); latency "
+        f"frame {lo * 1e3:.0f}-{hi * 1e3:.0f} ms, link {s['link_latency_s'] * 1e3:.0f} ms"
+    )
     print(f"{s['simulated_s']:.0f} s simulated in {s['wall_s']:.0f} s on {s['workers']} workers")
     if "out" in s:
         print(f"plots and summary.json in {s['out']}")

@@ -47,7 +47,13 @@ def register(sub: Any) -> None:
     p.add_argument("--actions", type=int, choices=(4, 8), default=4)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--transitions", type=positive_int, default=50, help="per episode, at most")
-    p.add_argument("--perception", choices=("truth", "rendered"), default="truth")
+    p.add_argument(
+        "--perception",
+        choices=("truth", "rendered"),
+        default="truth",
+        help="truth (default, fast): the pad's true image position plus noise, training "
+        "only; rendered: the renderer and the one perception path that flies",
+    )
     p.add_argument(
         "--baseline-seeds",
         type=_non_negative_int,
@@ -134,6 +140,6 @@ def _train(args: argparse.Namespace) -> int:
     else:
         print(
             f"policy {out} ({config.episodes} episodes, {result.simulated_s:.0f} s simulated "
-            f"in {wall_s:.1f} s); learning curve {plot}"
+            f"in {wall_s:.1f} s, perception {config.perception}); learning curve {plot}"
         )
     return 0

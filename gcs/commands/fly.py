@@ -24,10 +24,10 @@ from gcs.commands.config import config_path, effective_config
 from gcs.commands.report import write_report
 from gcs.commands.run import add_service_flags, install_stop_handlers, progress, service_overrides
 from gcs.config import ServiceConfig
-from gcs.daemon.fly import FlyOptions, FlySummary, fly
 from gcs.daemon.service import ServiceOptions
-from gcs.daemon.sim_pilot import SimulatedPilotSource
 from gcs.errors import UsageError
+from gcs.simflight.fly import FlyOptions, FlySummary, fly
+from gcs.simflight.pilot import SimulatedPilotSource
 
 __all__ = ["register", "register_teleop"]
 

@@ -29,7 +29,7 @@ from typing import Any
 from control.signals import CameraName, Mode
 from gcs.commands.config import add_config_argument, config_path, effective_config
 from gcs.config import ConfigError, ServiceConfig
-from gcs.daemon.eyes_config import camera_models, describe_eyes
+from gcs.daemon.perception_config import camera_models, describe_perception
 from gcs.daemon.service import ServiceOptions, run_service
 from gcs.daemon.wiring import build_autonomy, vehicle_config
 from gcs.errors import UsageError
@@ -241,7 +241,7 @@ async def _check(cfg: ServiceConfig, as_json: bool) -> int:
     from gcs.vehicle import open_vehicle
     from gcs.video import open_frame_source
 
-    results: dict[str, str] = {"config": "ok", **describe_eyes(cfg)}
+    results: dict[str, str] = {"config": "ok", **describe_perception(cfg)}
     models = camera_models(cfg.video)
     try:
         build_autonomy(cfg)

@@ -149,7 +149,7 @@ class VideoConfig:
 
 
 def _calibration_path(video: VideoConfig, name: str) -> None:
-    """Expand ``~``; the file itself is read when the daemon starts (``eyes_from_config``)."""
+    """Expand ``~``; the file itself is read when the daemon starts (``perception_from_config``)."""
     value = getattr(video, name)
     if value is None:
         return
@@ -194,7 +194,7 @@ class MarkerConfig:
 
 @dataclass(frozen=True)
 class AutonomyConfig:
-    """What flies and how (ALGORITHMS.md §5)."""
+    """What flies and how."""
 
     mode: Mode = field(default=Mode.AUTONOMOUS, metadata=_help("autonomous, assistive or manual"))
     grid: int = field(default=5, metadata=_help("image grid N x N: 5 or 10"))
@@ -255,7 +255,7 @@ class EnvelopeConfig:
 
 @dataclass(frozen=True)
 class FailsafeConfig:
-    """What the daemon's watchdog does when its inputs go stale (issue 6)."""
+    """What the daemon's watchdog does when its inputs go stale."""
 
     no_frame_zero_s: float = field(
         default=0.5, metadata=_help("no new frame: zero velocity after, s")

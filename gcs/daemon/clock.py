@@ -51,6 +51,16 @@ class ScaledClock:
         self._last = max(self._last, value)
         return self._last
 
+    def at_monotonic(self, mono_s: float) -> float:
+        """The clock's reading at ``time.monotonic()`` instant ``mono_s`` (a past one)."""
+        return self.now_s() - (time.monotonic() - mono_s) * self.speed
+
+    def from_vehicle(self, stamp_s: float) -> float | None:
+        """A time stamped by the vehicle (its boot clock) in this clock; None before the
+        first telemetry stamp."""
+        self.now_s()  # anchors the offset to the newest stamp
+        return None if self._offset is None else self._offset + stamp_s
+
     def wall_s(self, clock_s: float) -> float:
         """A span of clock seconds in wall seconds (nominal)."""
         return clock_s / self.speed

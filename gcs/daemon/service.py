@@ -45,14 +45,14 @@ from control.signals import (
 )
 from gcs.config import ServiceConfig, to_toml
 from gcs.daemon.clock import ScaledClock
-from gcs.daemon.eyes import Sight, landing_target
-from gcs.daemon.eyes_config import eyes_from_config
+from gcs.daemon.perception_config import landing_target, perception_from_config
 from gcs.daemon.tap import MavlinkTap
 from gcs.daemon.watchdog import Verdict, Watchdog
 from gcs.daemon.wiring import build_autonomy, vehicle_config
 from gcs.errors import UsageError
 from gcs.flightlog import FlightLog, decision_record
 from gcs.mqtt import ALL_COMMANDS, MqttBridge, MqttConfig, MqttConfigError, TelemetryRates
+from gcs.perception import Sighting
 from gcs.pilot import ManualControlSource, MqttPilotSource, PilotMerger, PilotSource
 from gcs.vehicle import ManualControl, Vehicle, VehicleError, VehicleEvent, open_vehicle
 from gcs.video import Backoff, Frame, FrameSource, open_frame_source
@@ -102,6 +102,7 @@ class ServiceResult:
     first_reach: int | None = None
     stopped_by_signal: bool = False
     link_garbage_bytes: int = 0
+    error: str | None = None  # the run ended without flying: why
 
 
 class _Flight:
@@ -121,7 +122,7 @@ class _Flight:
         self.clock = ScaledClock(opts.speed, source=self._vehicle_stamp)
         self.autonomy: Autonomy = build_autonomy(cfg, seed=opts.seed)
         self.watchdog = Watchdog(cfg.failsafe, cfg.envelope)
-        self.eyes = eyes_from_config(cfg)
+        self.perception = perception_from_config(cfg)
         self.actions: asyncio.Queue[VehicleRequest | str] = asyncio.Queue()
         self.velocity_control = False  # the autopilot is in OFFBOARD / GUIDED for us
         # may the daemon (re-)enter velocity control by itself? After take-off, and after the
@@ -133,7 +134,8 @@ class _Flight:
         self.landing = False
         self.done = asyncio.Event()
         self.stopped_by_signal = False
-        self.last_frame_s: float | None = None
+        self.last_frame_s: float | None = None  # capture time of the newest frame (clock)
+        self.took_off_s: float | None = None  # the frame clock starts at take-off
         self.after_seq: dict[CameraName, int] = dict.fromkeys(CameraName, 0)
         self.ticks = 0
         self.started_s: float | None = None
@@ -141,6 +143,7 @@ class _Flight:
         self.failsafes: list[str] = []
         self.last_decision: Decision | None = None
         self.bridge: MqttBridge | None = None
+        self.error: str | None = None  # why the run ended without flying, if it did
 
     def _vehicle_stamp(self) -> tuple[float, float] | None:
         snap = self.vehicle.snapshot()
@@ -172,14 +175,24 @@ class _Flight:
             frame = await self._next_frame(camera)
             sight = None
             if frame is not None:  # detection off the event loop: the link keeps flowing
-                stamp = self.clock.now_s()  # taken at once: the newest frame, just decoded
-                sight = await asyncio.to_thread(self.eyes.look, camera, frame.image, stamp)
-            self.tick(frame, sight)
+                stamp = self._captured_s(frame)
+                sight = await asyncio.to_thread(self.perception.look, camera, frame.image, stamp)
+            self.tick(sight)
             if sight is not None and self.cfg.link.precision_landing:
                 await self._precision_landing(sight)
             await asyncio.sleep(0)
 
-    async def _precision_landing(self, sight: Sight) -> None:
+    def _captured_s(self, frame: Frame) -> float:
+        """When ``frame`` was captured, in the daemon's clock: the source's own stamp when it
+        is the vehicle's time (the SITL's ``X-Timestamp``), else its arrival (decoded)."""
+        arrival = self.clock.at_monotonic(frame.arrival_s)
+        if frame.source_stamp_s is not None:
+            mapped = self.clock.from_vehicle(frame.source_stamp_s)
+            if mapped is not None and arrival - 2.0 <= mapped <= arrival + 1e-3:
+                return mapped
+        return arrival
+
+    async def _precision_landing(self, sight: Sighting) -> None:
         """LANDING_TARGET for the autopilot's own precision landing (``link.precision_landing``)."""
         target = landing_target(sight)
         if target is None or not self.took_off:
@@ -208,22 +221,23 @@ class _Flight:
         self.after_seq[camera] = frame.seq
         return frame
 
-    def tick(self, frame: Frame | None, sight: Sight | None) -> None:
+    def tick(self, sight: Sighting | None) -> None:
         now = self.clock.now_s()
         obs = None if sight is None else sight.observation
-        if obs is not None:
-            self.last_frame_s = obs.stamp_s
-        elif frame is not None:
-            self.last_frame_s = now
+        if sight is not None:
+            self.last_frame_s = max(sight.stamp_s, self.last_frame_s or -math.inf)
         tel = self.vehicle.latest
         if self.opts.on_sight is not None:
             self.opts.on_sight(self.autonomy.camera, obs, tel, now)
         pilot = self.pilot.sample(now)
         decision = self.autonomy.step(obs, tel, pilot, now)
         airborne = self.took_off and (tel.in_air or not math.isfinite(tel.altitude_m))
+        frame_clock = self.last_frame_s
+        if self.took_off_s is not None:  # the frame clock starts at take-off
+            frame_clock = max(frame_clock or -math.inf, self.took_off_s)
         verdict = self.watchdog.assess(
             now,
-            self.last_frame_s,
+            frame_clock,
             tel,
             airborne=airborne and not self.landing,
             camera_needed=decision.mode != Mode.MANUAL,
@@ -239,6 +253,7 @@ class _Flight:
                 failsafes=sorted(verdict.active),
                 streaming=self.vehicle.streaming,
                 sent_setpoint=sent,
+                frame_s=None if sight is None else sight.stamp_s,
             )
         )
         if self.bridge is not None:
@@ -328,10 +343,13 @@ class _Flight:
         if request == VehicleRequest.TAKEOFF:
             if self.took_off:
                 return
+            if not await self._cameras_ready():
+                return
             altitude = self.autonomy.config.mission.search_altitude_m
             self.event("vehicle", f"arming and taking off to {altitude:g} m")
             await v.take_off(altitude)
             self.took_off = True
+            self.took_off_s = self.clock.now_s()
         elif request == "velocity":
             await v.start_velocity_control()
             self.velocity_control = True
@@ -346,6 +364,26 @@ class _Flight:
             self.landing = True
             await v.land()
             self.event("vehicle", "landing")
+
+    async def _cameras_ready(self) -> bool:
+        """Wait until every configured camera has delivered a frame (``video.open_timeout_s``
+        plus ``read_timeout_s``); a camera that has not is an error that ends the run before
+        any arming: a vehicle must not take off blind."""
+        video = self.cfg.video
+        bound_s = video.open_timeout_s + video.read_timeout_s
+        deadline = time.monotonic() + bound_s
+        while True:
+            silent = [str(c) for c, s in self.sources.items() if s.stats().frames == 0]
+            if not silent:
+                return True
+            if time.monotonic() >= deadline:
+                break
+            await asyncio.sleep(0.05)
+        names = " and ".join(silent)
+        self.error = f"no frame from the {names} camera in {bound_s:g} s: not taking off"
+        self.event("video", self.error)
+        self.done.set()
+        return False
 
     # --- vehicle events and stopping ---------------------------------------------------
 
@@ -546,7 +584,7 @@ async def _fly(flight: _Flight) -> None:
     except* _FlightOver:
         pass
     finally:
-        flight.eyes.close()
+        flight.perception.close()
 
 
 def _result(flight: _Flight, vehicle: Vehicle) -> ServiceResult:
@@ -567,6 +605,7 @@ def _result(flight: _Flight, vehicle: Vehicle) -> ServiceResult:
         first_reach=dev.first_reach,
         stopped_by_signal=flight.stopped_by_signal,
         link_garbage_bytes=int(vehicle.counters.bad_bytes),
+        error=flight.error,
     )
     flight.log.update_summary(
         landed=result.landed,
@@ -578,7 +617,12 @@ def _result(flight: _Flight, vehicle: Vehicle) -> ServiceResult:
         first_reach=result.first_reach,
         failsafes=result.failsafes,
         stopped_by_signal=result.stopped_by_signal,
-        slow_searches={"run": flight.eyes.deep_runs, "adopted": flight.eyes.deep_adopted},
+        slow_searches={
+            "run": flight.perception.deep_runs,
+            "adopted": flight.perception.deep_adopted,
+        },
+        detector_errors=flight.perception.errors,
+        error=flight.error,
         wall_time_unix_s=time.time(),
     )
     return result

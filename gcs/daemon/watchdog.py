@@ -1,9 +1,10 @@
-"""The daemon's own failsafes (safety layer 3 of ARCHITECTURE.md), as a pure state machine.
+"""The daemon's own failsafes, as a pure state machine (the third safety layer; the
+autopilot's own failsafes are the fourth).
 
 The daemon calls :meth:`Watchdog.assess` once per tick with the time, when the last frame
 arrived and the vehicle's latest telemetry; the verdict says whether the autonomy's setpoint
 stands or is overridden, and which failsafes began or ended (each one an event and a log
-line). Rules (issue 6), only while airborne:
+line). Rules, only while airborne:
 
 - no new frame for ``no_frame_zero_s`` (0.5 s) → zero velocity; after ``no_frame_climb_s``
   (2 s) → climb to ``safe_altitude_m`` and hold there. Not in manual mode (the pilot flies
@@ -76,7 +77,9 @@ class Watchdog:
         airborne: bool,
         camera_needed: bool,
     ) -> Verdict:
-        """``last_frame_s``: arrival of the newest frame (None: none yet since take-off)."""
+        """``last_frame_s``: capture time of the newest frame, or the take-off if later (the
+        frame clock starts there); None: no frame yet, which while airborne is as old as a
+        frame can be."""
         active = self._conditions(now_s, last_frame_s, telemetry, airborne, camera_needed)
         started = tuple(sorted(active - self._active))
         ended = tuple(sorted(self._active - active))
@@ -108,8 +111,8 @@ class Watchdog:
         if not airborne:
             return frozenset(found)
         fs = self.failsafe
-        if camera_needed and last_frame_s is not None:
-            age = now_s - last_frame_s
+        if camera_needed:
+            age = math.inf if last_frame_s is None else now_s - last_frame_s
             if age >= fs.no_frame_climb_s:
                 found.add(Failsafe.NO_FRAME_CLIMB)
             elif age >= fs.no_frame_zero_s:

@@ -1,4 +1,4 @@
-"""MQTT bridge of one vehicle: status, telemetry, events out; commands in (issue 7).
+"""MQTT bridge of one vehicle: status, telemetry, events out; commands in.
 
 See ``docs/mqtt.md`` for topics, payloads, authentication and the broker's ACL.
 """

@@ -1,4 +1,4 @@
-"""Pilot input (issue 7): sources of stick samples and the merger the arbiter reads.
+"""Pilot input: sources of stick samples and the merger the arbiter reads.
 
 Sources: :class:`gcs.pilot.joystick.JoystickSource` (pygame/SDL; import that module
 explicitly, it loads pygame), :class:`ManualControlSource` (MAVLink MANUAL_CONTROL),

@@ -1,6 +1,6 @@
 """MAVLink MANUAL_CONTROL (#69) from another ground station → :class:`PilotInput`.
 
-Fields (MAVLINK.md): ``x`` pitch/forward, ``y`` roll/right, ``r`` yaw, each -1000..1000;
+Fields (MAVLink MANUAL_CONTROL): ``x`` pitch/forward, ``y`` roll/right, ``r`` yaw, each -1000..1000;
 ``z`` throttle 0..1000 with 500 = hold altitude; ``buttons`` a bitmask. ``INT16_MAX``
 (32767) marks an axis as unused (read as centred). QGroundControl sends about 25 Hz;
 silence over 0.5 s means the sticks are centred: the source then returns ``None``.

@@ -16,8 +16,8 @@ import math
 import time
 from typing import Any
 
+from gcs.mavlink.dialect import mav
 from gcs.vehicle.port import AutopilotKind, LandingTargetBody, VehicleTelemetry
-from sim.autopilot.dialect import mav
 
 __all__ = ["landing_target_message"]
 

@@ -23,6 +23,8 @@ from collections.abc import Callable
 from typing import Any
 
 from control.signals import Setpoint
+from gcs.mavlink.codec import Codec
+from gcs.mavlink.dialect import mav
 from gcs.vehicle.base import ZERO, VehicleBase, log
 from gcs.vehicle.config import VehicleConfig, parse_url
 from gcs.vehicle.landing import landing_target_message
@@ -38,8 +40,6 @@ from gcs.vehicle.port import (
     VehicleInfo,
 )
 from gcs.vehicle.transport import Transport, UdpTransport, open_transport
-from sim.autopilot.codec import Codec
-from sim.autopilot.dialect import mav
 
 __all__ = ["MavlinkVehicle", "OnManualControl", "OnTraffic"]
 

@@ -47,6 +47,7 @@ from mavsdk.plugins.offboard import Offboard, VelocityBodyYawspeed
 from mavsdk.system import System
 
 from control.signals import Setpoint
+from gcs.mavlink.dialect import mav
 from gcs.vehicle.base import ZERO, VehicleBase, log
 from gcs.vehicle.config import Endpoint, VehicleConfig, parse_url
 from gcs.vehicle.landing import landing_target_message
@@ -63,7 +64,6 @@ from gcs.vehicle.port import (
     VehicleEvent,
     VehicleInfo,
 )
-from sim.autopilot.dialect import mav
 
 __all__ = ["MavsdkVehicle", "mavsdk_url"]
 

@@ -14,6 +14,7 @@ import math
 from typing import Any
 
 from control.signals import Telemetry
+from gcs.mavlink.dialect import mav
 from gcs.vehicle.port import (
     AutopilotKind,
     EventKind,
@@ -22,7 +23,6 @@ from gcs.vehicle.port import (
     VehicleInfo,
     VehicleTelemetry,
 )
-from sim.autopilot.dialect import mav
 
 __all__ = ["ARDUPILOT_MODES", "PX4_MODES", "VehicleState", "body_velocity", "mode_name"]
 

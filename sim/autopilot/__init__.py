@@ -29,11 +29,11 @@ Module map::
     link        AutopilotLink: bytes in, bytes out
 """
 
+from gcs.mavlink.codec import Codec, CodecStats
+from gcs.mavlink.dialect import Message, mav
 from sim.autopilot.ardupilot import ArduPilot
 from sim.autopilot.autopilot import Autopilot, AutopilotStats, AutopilotTruth, firmware_for
-from sim.autopilot.codec import Codec, CodecStats
 from sim.autopilot.config import DEFAULT_STREAM_RATES_HZ, AutopilotConfig
-from sim.autopilot.dialect import Message, mav
 from sim.autopilot.errors import AutopilotConfigError, AutopilotError
 from sim.autopilot.firmware import Firmware, Personality
 from sim.autopilot.flight import AutopilotEvent

@@ -27,10 +27,10 @@ from typing import NamedTuple
 
 import numpy as np
 
+from gcs.mavlink.dialect import Message, mav
 from sim.autopilot import behaviours
 from sim.autopilot.ardupilot import ArduPilot
 from sim.autopilot.config import AutopilotConfig
-from sim.autopilot.dialect import Message, mav
 from sim.autopilot.errors import AutopilotConfigError, AutopilotError
 from sim.autopilot.failsafe import check_setpoint_loss
 from sim.autopilot.firmware import Firmware, Personality

@@ -24,7 +24,7 @@ import math
 from collections.abc import Callable
 from typing import TYPE_CHECKING, NamedTuple
 
-from sim.autopilot.dialect import Message, mav
+from gcs.mavlink.dialect import Message, mav
 from sim.autopilot.firmware import AltitudeFrame
 from sim.autopilot.flight import Verdict
 from sim.autopilot.telemetry import STREAMS, autopilot_version, home_position

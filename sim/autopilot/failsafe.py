@@ -14,7 +14,7 @@ Position targets never time out.
 
 from __future__ import annotations
 
-from sim.autopilot.dialect import mav
+from gcs.mavlink.dialect import mav
 from sim.autopilot.flight import Failsafe, Flight
 from sim.autopilot.modes import Behaviour
 

@@ -20,8 +20,8 @@ import math
 from dataclasses import dataclass
 from typing import Literal, NamedTuple
 
+from gcs.mavlink.dialect import mav
 from sim.autopilot.config import AutopilotConfig
-from sim.autopilot.dialect import mav
 from sim.autopilot.firmware import AltitudeFrame, Firmware
 from sim.autopilot.guidance import Gains, Pose, stopping_pose
 from sim.autopilot.inputs import LandingTarget, Sticks

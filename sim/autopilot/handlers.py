@@ -13,8 +13,8 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
+from gcs.mavlink.dialect import Message, mav, source_component, source_system
 from sim.autopilot.commands import BROADCAST_COMMANDS, CommandRequest, handle_command
-from sim.autopilot.dialect import Message, mav, source_component, source_system
 from sim.autopilot.inputs import decode_landing_target, decode_sticks
 from sim.autopilot.setpoints import decode_setpoint
 

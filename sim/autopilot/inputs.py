@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-from sim.autopilot.dialect import Message
+from gcs.mavlink.dialect import Message
 from sim.autopilot.firmware import ManualLimits
 from sim.vehicle import VelocityBody
 

@@ -9,9 +9,9 @@ returns. Garbage, bad CRCs and truncated frames are dropped and counted by the c
 
 from __future__ import annotations
 
+from gcs.mavlink.codec import Codec
+from gcs.mavlink.dialect import Message
 from sim.autopilot.autopilot import Autopilot
-from sim.autopilot.codec import Codec
-from sim.autopilot.dialect import Message
 
 __all__ = ["AutopilotLink"]
 

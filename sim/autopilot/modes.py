@@ -19,7 +19,7 @@ from __future__ import annotations
 import enum
 from dataclasses import dataclass
 
-from sim.autopilot.dialect import mav
+from gcs.mavlink.dialect import mav
 
 __all__ = ["Behaviour", "ModeSpec", "base_mode"]
 

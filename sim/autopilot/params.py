@@ -17,7 +17,7 @@ import math
 import struct
 from dataclasses import dataclass
 
-from sim.autopilot.dialect import Message, mav
+from gcs.mavlink.dialect import Message, mav
 
 __all__ = ["ParamSpec", "ParamStore"]
 

@@ -20,7 +20,7 @@ import math
 from types import MappingProxyType
 from typing import ClassVar
 
-from sim.autopilot.dialect import mav
+from gcs.mavlink.dialect import mav
 from sim.autopilot.firmware import AltitudeFrame, Firmware, ManualLimits, SpeedLimits
 from sim.autopilot.modes import Behaviour, ModeSpec
 from sim.autopilot.params import ParamSpec, ParamStore

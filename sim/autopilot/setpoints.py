@@ -23,7 +23,7 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-from sim.autopilot.dialect import Message, mav
+from gcs.mavlink.dialect import Message, mav
 from sim.autopilot.firmware import SpeedLimits
 from sim.vehicle import PositionNed, VehicleCommand, VehicleState, VelocityBody, VelocityNed
 from sim.vehicle.frames import heading_to_ned, wrap_angle_rad

@@ -12,7 +12,7 @@ import math
 from collections.abc import Callable
 from typing import NamedTuple
 
-from sim.autopilot.dialect import Message, mav
+from gcs.mavlink.dialect import Message, mav
 from sim.autopilot.firmware import Firmware
 from sim.autopilot.geo import GeoOrigin, euler_to_quaternion, ned_to_geodetic
 from sim.autopilot.guidance import Pose

@@ -1,6 +1,6 @@
-"""Fast closed-loop flights in simulated time: vehicle + wind + cameras + detector + autonomy.
+"""Fast closed-loop flights in simulated time: vehicle + wind + cameras + perception + autonomy.
 
-Start with :mod:`sim.closedloop.scenario` (the default scenario of issue 5) and
+Start with :mod:`sim.closedloop.scenario` (the default scenario) and
 :func:`run_episode`; :mod:`sim.closedloop.metrics` measures flights.
 """
 
@@ -15,7 +15,12 @@ from sim.closedloop.episode import (
     run_episode,
 )
 from sim.closedloop.metrics import Transitions, evaluate_summary, transitions_of
-from sim.closedloop.perception import CameraRig, Sight, observation_of, pad_offset_of
+from sim.closedloop.perception import (
+    FrameTruth,
+    GroundTruthCameras,
+    RenderedCameras,
+    pad_offset_of,
+)
 from sim.closedloop.scenario import (
     DEFAULT_SCENARIO,
     FlightSetup,
@@ -29,24 +34,24 @@ from sim.closedloop.shell import AutopilotShell, ShellConfig, telemetry_of
 __all__ = [
     "DEFAULT_SCENARIO",
     "AutopilotShell",
-    "CameraRig",
     "Controller",
     "EpisodeOptions",
     "EpisodeResult",
     "EpisodeRngs",
     "FlightSetup",
+    "FrameTruth",
+    "GroundTruthCameras",
     "Pilot",
+    "RenderedCameras",
     "ScenarioConfig",
     "ScenarioError",
     "ShellConfig",
-    "Sight",
     "TickLog",
     "Transitions",
     "default_realism",
     "draw_flight",
     "episode_rngs",
     "evaluate_summary",
-    "observation_of",
     "pad_offset_of",
     "run_episode",
     "telemetry_of",

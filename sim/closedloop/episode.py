@@ -1,25 +1,30 @@
-"""One closed-loop flight in simulated time: vehicle, wind, camera, detector, autonomy.
+"""One closed-loop flight in simulated time: vehicle, wind, cameras, perception, autonomy.
 
-Each tick (the camera's rate, 30 Hz by default):
+The flight runs on the physics clock (200 Hz by default) with three kinds of events:
 
-1. render the camera the last decision asked for at the vehicle's true pose, run the real
-   detector, translate the detection into an :class:`~control.signals.Observation`;
-2. build the :class:`~control.signals.Telemetry` and, with a simulated pilot, its
-   :class:`~control.signals.PilotInput`;
-3. ``controller.step(observation, telemetry, pilot, now_s)`` (the real ``Autonomy`` or any
-   object with that method);
-4. the :class:`~sim.closedloop.shell.AutopilotShell` turns the decision into a vehicle
-   command, and the vehicle model advances to the next tick under it.
+1. **exposure** (the camera's rate, 30 Hz): the vehicle's state is kept for the frame, and
+   the frame's latency to the autonomy is drawn (``ScenarioConfig.frame_latency_s``,
+   uniform, 60-120 ms by default; frames keep their order);
+2. **decision** (when a frame arrives): the camera the autonomy last asked for renders the
+   frame from the kept state and the one perception path searches it
+   (:mod:`sim.closedloop.perception`); with the :class:`~control.signals.Telemetry` of now
+   and, with a simulated pilot, its :class:`~control.signals.PilotInput`,
+   ``controller.step(observation, telemetry, pilot, now_s)`` decides (the real
+   ``Autonomy`` or any object with that method);
+3. **command** (``link_latency_s`` after a decision): the
+   :class:`~sim.closedloop.shell.AutopilotShell` turns the decision into a vehicle command,
+   which the vehicle model flies until the next one.
 
 The flight ends when the vehicle has landed and disarmed, leaves the geofence, reaches
 ``max_transitions`` image-grid transitions (if set), or runs out of time. Randomness comes
-from four generators spawned from the seed (wind, camera, pilot, controller), so the same
-seed gives the same flight, bit for bit, whatever else ran before.
+from generators spawned from the seed (wind, camera, pilot, controller, latency), so the
+same seed gives the same flight, bit for bit, whatever else ran before.
 """
 
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import NamedTuple, Protocol
@@ -28,7 +33,7 @@ import numpy as np
 
 from control.signals import CameraName, Decision, Observation, Phase, PilotInput, Telemetry
 from sim.closedloop.metrics import Transitions, transitions_of
-from sim.closedloop.perception import CameraRig, Sight, TruthRig
+from sim.closedloop.perception import FrameTruth, GroundTruthCameras, RenderedCameras
 from sim.closedloop.scenario import (
     DEFAULT_SCENARIO,
     FlightSetup,
@@ -37,7 +42,7 @@ from sim.closedloop.scenario import (
     draw_flight,
 )
 from sim.closedloop.shell import AutopilotShell, ShellConfig, telemetry_of
-from sim.vehicle import VehicleModel, VehicleState
+from sim.vehicle import Idle, VehicleCommand, VehicleModel, VehicleState
 
 __all__ = [
     "Controller",
@@ -64,9 +69,17 @@ class Controller(Protocol):
 
 
 class Pilot(Protocol):
-    """A simulated pilot: sees the frame's truth and the telemetry, moves the sticks."""
+    """A simulated pilot: sees the pad where it truly is in the picture (``offset``,
+    image-normalised; None when no fiducial is in view) and the telemetry, moves the
+    sticks."""
 
-    def sticks(self, sight: Sight, telemetry: Telemetry, now_s: float) -> PilotInput | None: ...
+    def sticks(
+        self,
+        camera: CameraName,
+        offset: tuple[float, float] | None,
+        telemetry: Telemetry,
+        now_s: float,
+    ) -> PilotInput | None: ...
 
 
 class EpisodeRngs(NamedTuple):
@@ -74,11 +87,12 @@ class EpisodeRngs(NamedTuple):
     camera: np.random.Generator
     pilot: np.random.Generator
     control: np.random.Generator
+    latency: np.random.Generator
 
 
 def episode_rngs(seed: int) -> EpisodeRngs:
     """Independent generators of one flight (spawned from ``seed``)."""
-    children = np.random.SeedSequence([seed, 0xC105ED]).spawn(4)
+    children = np.random.SeedSequence([seed, 0xC105ED]).spawn(5)
     return EpisodeRngs(*(np.random.default_rng(c) for c in children))
 
 
@@ -91,7 +105,9 @@ class EpisodeOptions:
     max_transitions: int | None = None  # stop after this many image-grid transitions
     start_camera: CameraName = CameraName.FORWARD
     start_armed: bool = False  # airborne starts (start_height_m > 0) fly armed
-    perception: str = "rendered"  # "rendered" (renderer + real detector) or "truth" (fast)
+    # "rendered": the renderer and the one perception path (what flies); "truth": the
+    # pad's true image position plus noise, for training only
+    perception: str = "rendered"
     stop_phases: frozenset[Phase] = frozenset()  # a decision in one of these ends the flight
 
     def __post_init__(self) -> None:
@@ -105,9 +121,10 @@ class EpisodeOptions:
 
 @dataclass(frozen=True)
 class TickLog:
-    """Per tick: time, true pose, the decision, what the camera showed (numpy arrays)."""
+    """Per decision: time, true pose, the decision, what the camera showed (numpy arrays)."""
 
-    time_s: np.ndarray
+    time_s: np.ndarray  # decision time
+    frame_s: np.ndarray  # capture time of the frame decided on
     north_m: np.ndarray  # true position relative to the pad centre
     east_m: np.ndarray
     altitude_m: np.ndarray  # above the surface below
@@ -116,6 +133,7 @@ class TickLog:
     setpoint: np.ndarray  # (n, 4): forward, right, down, yaw rate
     detected: np.ndarray
     pad_visible: np.ndarray
+    false_detection: np.ndarray
     phase: tuple[str, ...]
     camera: tuple[str, ...]
     authority: tuple[str, ...]
@@ -140,7 +158,12 @@ class EpisodeResult:
     log: TickLog
     events: tuple[tuple[float, str], ...]
     rejected_setpoints: int
-    detector_runs: int
+    detector_runs: int  # frames the perception searched
+    perception: str  # "rendered" or "truth"
+
+    @property
+    def false_detections(self) -> int:
+        return int(np.count_nonzero(self.log.false_detection))
 
     @property
     def seed(self) -> int:
@@ -155,24 +178,25 @@ class _Recorder:
         self.events: list[tuple[float, str]] = []
 
     def add(self, state: VehicleState, pad: tuple[float, float], tel: Telemetry,
-            decision: Decision, sight: Sight, compute_s: float) -> None:  # fmt: skip
+            decision: Decision, seen: FrameTruth, compute_s: float) -> None:  # fmt: skip
         cell = -1 if decision.cell is None else int(decision.cell)
         self.rows.append((state.time_s, state.north_m - pad[0], state.east_m - pad[1],
-                          tel.altitude_m, cell, decision.deviation, sight.detected,
-                          sight.pad_visible, compute_s))  # fmt: skip
+                          tel.altitude_m, cell, decision.deviation, seen.detected,
+                          seen.pad_visible, compute_s, seen.time_s,
+                          seen.false_detection))  # fmt: skip
         sp = decision.setpoint
         self.setpoints.append((sp.forward_m_s, sp.right_m_s, sp.down_m_s, sp.yaw_rate_rad_s))
         self.labels.append((str(decision.phase), str(decision.camera), str(decision.authority)))
         self.events += [(state.time_s, e) for e in decision.events]
 
     def log(self) -> TickLog:
-        a = np.array(self.rows, dtype=np.float64).reshape(-1, 9)
+        a = np.array(self.rows, dtype=np.float64).reshape(-1, 11)
         labels = list(zip(*self.labels, strict=True)) if self.labels else [(), (), ()]
         return TickLog(
-            time_s=a[:, 0], north_m=a[:, 1], east_m=a[:, 2], altitude_m=a[:, 3],
+            time_s=a[:, 0], frame_s=a[:, 9], north_m=a[:, 1], east_m=a[:, 2], altitude_m=a[:, 3],
             cell=a[:, 4].astype(np.int64), deviation=a[:, 5].astype(np.int64),
             setpoint=np.array(self.setpoints, dtype=np.float64).reshape(-1, 4),
-            detected=a[:, 6] > 0.5, pad_visible=a[:, 7] > 0.5,
+            detected=a[:, 6] > 0.5, pad_visible=a[:, 7] > 0.5, false_detection=a[:, 10] > 0.5,
             phase=tuple(labels[0]), camera=tuple(labels[1]), authority=tuple(labels[2]),
             compute_s=a[:, 8],
         )  # fmt: skip
@@ -190,81 +214,142 @@ def run_episode(
     ``timer`` (e.g. ``time.perf_counter``), when given, times each controller step.
     """
     opts = options if options is not None else EpisodeOptions()
-    scenario = opts.scenario
-    setup = draw_flight(scenario, seed)
-    rngs = episode_rngs(seed)
-    model = VehicleModel(setup.vehicle)
-    state = model.initial_state(north_m=setup.start_north_m, east_m=setup.start_east_m,
-                                yaw_rad=setup.start_yaw_rad,
-                                height_above_surface_m=setup.start_height_m,
-                                rng=rngs.wind)  # fmt: skip
-    shell = AutopilotShell(model, opts.shell)
-    if opts.start_armed and not state.on_ground:
-        shell.armed, shell.behaviour = True, "hold"
-    controller = controller_factory(rngs.control)
-    pilot = pilot_factory(rngs.pilot) if pilot_factory is not None else None
-    rig: CameraRig | TruthRig = (
-        CameraRig(scenario, rngs.camera)
-        if opts.perception == "rendered"
-        else TruthRig(scenario, rngs.camera)
-    )
-    origin = (setup.start_north_m, setup.start_east_m)
-    pad = scenario.pad_center_ne_m
-    rec = _Recorder()
-    camera, tick, outcome = opts.start_camera, 0, "timeout"
-    ticks = max(1, math.floor(scenario.max_flight_s * scenario.camera_rate_hz))
-    steps_per_tick = scenario.physics_rate_hz / scenario.camera_rate_hz
-    cells: list[int] = []
-    changes = 0
-    while tick < ticks:
-        obs, sight, _ = rig.look(camera, state, rngs.camera)
-        tel = telemetry_of(model, state, origin, shell.armed)
-        sticks = pilot.sticks(sight, tel, state.time_s) if pilot is not None else None
-        start = timer() if timer is not None else 0.0
-        decision = controller.step(obs, tel, sticks, state.time_s)
-        compute = timer() - start if timer is not None else 0.0
-        rec.add(state, pad, tel, decision, sight, compute)
-        command = shell.command(decision, state)
-        tick += 1
-        n = round(tick * steps_per_tick) - state.step_index
-        state = model.advance(state, command, n, rngs.wind)
-        shell.after_step(state)
-        camera = decision.camera
+    flight = _Flight(seed, opts, controller_factory, pilot_factory, timer)
+    flight.run()
+    return flight.result()
+
+
+class _Flight:
+    """The state of one flight; :meth:`run` is the event loop on the physics clock."""
+
+    def __init__(
+        self,
+        seed: int,
+        opts: EpisodeOptions,
+        controller_factory: Callable[[np.random.Generator], Controller],
+        pilot_factory: Callable[[np.random.Generator], Pilot] | None,
+        timer: Callable[[], float] | None,
+    ) -> None:
+        scenario = opts.scenario
+        self.opts, self.scenario, self.timer = opts, scenario, timer
+        self.setup = draw_flight(scenario, seed)
+        self.rngs = episode_rngs(seed)
+        setup = self.setup
+        self.model = VehicleModel(setup.vehicle)
+        self.state = self.model.initial_state(
+            north_m=setup.start_north_m, east_m=setup.start_east_m, yaw_rad=setup.start_yaw_rad,
+            height_above_surface_m=setup.start_height_m, rng=self.rngs.wind,
+        )  # fmt: skip
+        self.shell = AutopilotShell(self.model, opts.shell)
+        if opts.start_armed and not self.state.on_ground:
+            self.shell.armed, self.shell.behaviour = True, "hold"
+        self.controller = controller_factory(self.rngs.control)
+        self.pilot = pilot_factory(self.rngs.pilot) if pilot_factory is not None else None
+        self.rig: RenderedCameras | GroundTruthCameras = (
+            RenderedCameras(scenario, self.rngs.camera)
+            if opts.perception == "rendered"
+            else GroundTruthCameras(scenario, self.rngs.camera)
+        )
+        self.origin = (setup.start_north_m, setup.start_east_m)
+        self.pad = scenario.pad_center_ne_m
+        self.rec = _Recorder()
+        self.camera = opts.start_camera
+        self.command: VehicleCommand = Idle()
+        self.outcome = "timeout"
+        self.cells: list[int] = []
+        self.changes = 0
+        rate = scenario.physics_rate_hz
+        self.steps_per_frame = rate / scenario.camera_rate_hz
+        self.link_steps = round(scenario.link_latency_s * rate)
+        self.end_step = max(1, math.floor(scenario.max_flight_s * rate))
+        self.frames_taken = 0
+        self.last_arrival = 0
+        self.frames: deque[tuple[int, VehicleState]] = deque()  # (arrival step, exposure)
+        self.commands: deque[tuple[int, Decision]] = deque()  # (arrival step, decision)
+
+    def _next_exposure(self) -> int:
+        return round(self.frames_taken * self.steps_per_frame)
+
+    def run(self) -> None:
+        lo, hi = self.scenario.frame_latency_s
+        rate = self.scenario.physics_rate_hz
+        while True:
+            step = self.state.step_index
+            if step >= self.end_step:
+                return
+            while self._next_exposure() <= step:
+                delay = round(float(self.rngs.latency.uniform(lo, hi)) * rate)
+                self.last_arrival = max(self.last_arrival, step + delay)
+                self.frames.append((self.last_arrival, self.state))
+                self.frames_taken += 1
+            while self.frames and self.frames[0][0] <= step:
+                if self._decide(self.frames.popleft()[1]):
+                    return
+            while self.commands and self.commands[0][0] <= step:
+                self.command = self.shell.command(self.commands.popleft()[1], self.state)
+            due = [self._next_exposure(), self.end_step]
+            due += [q[0][0] for q in (self.frames, self.commands) if q]
+            n = max(1, min(due) - step)
+            self.state = self.model.advance(self.state, self.command, n, self.rngs.wind)
+            self.shell.after_step(self.state)
+            if self._ended():
+                return
+
+    def _decide(self, exposed: VehicleState) -> bool:
+        """A frame arrives: render and search it, decide; True when the flight stops."""
+        state = self.state
+        obs, seen = self.rig.see(self.camera, exposed, self.rngs.camera)
+        tel = telemetry_of(self.model, state, self.origin, self.shell.armed)
+        sticks = None
+        if self.pilot is not None:
+            offset = seen.true_offset if seen.pad_visible else None
+            sticks = self.pilot.sticks(seen.camera, offset, tel, state.time_s)
+        start = self.timer() if self.timer is not None else 0.0
+        decision = self.controller.step(obs, tel, sticks, state.time_s)
+        compute = self.timer() - start if self.timer is not None else 0.0
+        self.rec.add(state, self.pad, tel, decision, seen, compute)
+        self.commands.append((state.step_index + self.link_steps, decision))
+        self.camera = decision.camera
         cell = -1 if decision.cell is None else int(decision.cell)
-        changes += int(bool(cells) and cells[-1] != cell)
-        cells.append(cell)
-        if shell.landed:
-            outcome = "landed"
-            break
-        if math.hypot(state.north_m - pad[0], state.east_m - pad[1]) > scenario.geofence_radius_m:
-            outcome = "geofence"
-            break
-        if opts.max_transitions is not None and changes >= opts.max_transitions:
-            outcome = "transitions"
-            break
-        if decision.phase in opts.stop_phases:
-            outcome = str(decision.phase)
-            break
-    return _result(setup, outcome, state, pad, rec, shell, rig)
+        self.changes += int(bool(self.cells) and self.cells[-1] != cell)
+        self.cells.append(cell)
+        limit = self.opts.max_transitions
+        if limit is not None and self.changes >= limit:
+            self.outcome = "transitions"
+            return True
+        if decision.phase in self.opts.stop_phases:
+            self.outcome = str(decision.phase)
+            return True
+        return False
 
+    def _ended(self) -> bool:
+        state, pad = self.state, self.pad
+        if self.shell.landed:
+            self.outcome = "landed"
+            return True
+        if math.hypot(state.north_m - pad[0], state.east_m - pad[1]) > (
+            self.scenario.geofence_radius_m
+        ):
+            self.outcome = "geofence"
+            return True
+        return False
 
-def _result(setup: FlightSetup, outcome: str, state: VehicleState, pad: tuple[float, float],
-            rec: _Recorder, shell: AutopilotShell,
-            rig: CameraRig | TruthRig) -> EpisodeResult:  # fmt: skip
-    td = state.last_touchdown
-    landed = outcome == "landed" and td is not None
-    nan = math.nan
-    tn, te = (td.north_m - pad[0], td.east_m - pad[1]) if landed and td else (nan, nan)
-    on_pad = bool(landed and td is not None and td.surface == "box")
-    if landed:
-        outcome = "landed_on_pad" if on_pad else "landed_off_pad"
-    log = rec.log()
-    return EpisodeResult(
-        setup=setup, outcome=outcome, landed=landed, on_pad=on_pad,
-        touchdown_north_m=tn, touchdown_east_m=te, touchdown_error_m=math.hypot(tn, te),
-        time_to_land_s=td.time_s if landed and td else nan,
-        geofence_breach=outcome == "geofence", duration_s=state.time_s,
-        transitions=transitions_of(log.cell, log.deviation), log=log,
-        events=tuple(rec.events), rejected_setpoints=shell.rejected_setpoints,
-        detector_runs=rig.detector_runs,
-    )  # fmt: skip
+    def result(self) -> EpisodeResult:
+        state, pad, outcome = self.state, self.pad, self.outcome
+        td = state.last_touchdown
+        landed = outcome == "landed" and td is not None
+        nan = math.nan
+        tn, te = (td.north_m - pad[0], td.east_m - pad[1]) if landed and td else (nan, nan)
+        on_pad = bool(landed and td is not None and td.surface == "box")
+        if landed:
+            outcome = "landed_on_pad" if on_pad else "landed_off_pad"
+        log = self.rec.log()
+        return EpisodeResult(
+            setup=self.setup, outcome=outcome, landed=landed, on_pad=on_pad,
+            touchdown_north_m=tn, touchdown_east_m=te, touchdown_error_m=math.hypot(tn, te),
+            time_to_land_s=td.time_s if landed and td else nan,
+            geofence_breach=outcome == "geofence", duration_s=state.time_s,
+            transitions=transitions_of(log.cell, log.deviation), log=log,
+            events=tuple(self.rec.events), rejected_setpoints=self.shell.rejected_setpoints,
+            detector_runs=self.rig.detector_runs, perception=self.opts.perception,
+        )  # fmt: skip

@@ -5,7 +5,8 @@ back as a small picklable :class:`FlightRecord` (metrics, the deviation series, 
 ground track), so 100 flights cost little memory.
 
 - :func:`landing_flight`: the default scenario (or its wind overridden), the real renderer
-  + detector + ``control.autonomy.Autonomy`` (+ the policy), take-off to landing.
+  + the one perception path + ``control.autonomy.Autonomy`` (+ the policy), take-off to
+  landing, with the scenario's latencies.
 - :func:`hover_flight`: one mode of the thesis's Figure 4.41 (:mod:`sim.closedloop.modes`)
   over the pad in :data:`~sim.closedloop.training.HOVER_SCENARIO` with the rendered camera,
   for ``transitions`` image-grid transitions.
@@ -17,7 +18,7 @@ import math
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import TypeVar
 
 import cv2
@@ -35,7 +36,6 @@ from sim.closedloop.scenario import DEFAULT_SCENARIO, ScenarioConfig
 from sim.closedloop.training import HOVER_SCENARIO, PolicyHover
 
 __all__ = [
-    "COLD_SEARCH_EVERY",
     "FlightRecord",
     "StartedAutonomy",
     "fly_many",
@@ -46,8 +46,6 @@ __all__ = [
     "single_threaded_opencv",
 ]
 
-# The full-frame search runs on every 3rd frame while the pad is not tracked (docs).
-COLD_SEARCH_EVERY = 3
 T = TypeVar("T")
 
 
@@ -69,6 +67,7 @@ class FlightRecord:
     track_east_m: tuple[float, ...]
     ticks: int
     detector_runs: int
+    false_detections: int
     wall_s: float
     step_ms_median: float  # the controller's step, median per tick
     setpoint_jerk_m_s: float  # mean |Δ horizontal setpoint| per tick on the downward camera
@@ -99,6 +98,7 @@ def record_of(result: EpisodeResult, label: str, wall_s: float) -> FlightRecord:
         track_east_m=tuple(float(x) for x in log.east_m[::10]),
         ticks=len(log.time_s),
         detector_runs=result.detector_runs,
+        false_detections=result.false_detections,
         wall_s=wall_s,
         step_ms_median=float(np.median(log.compute_s)) * 1e3 if len(log.compute_s) else 0.0,
         setpoint_jerk_m_s=float(np.mean(jerk)) if len(jerk) else 0.0,
@@ -137,11 +137,8 @@ class StartedAutonomy:
         return self.autonomy.step(observation, telemetry, pilot, now_s)
 
 
-def scenario_with_wind(
-    base: ScenarioConfig, wind: tuple[float, float] | None, cold_every: int = COLD_SEARCH_EVERY
-) -> ScenarioConfig:
-    scenario = base if wind is None else base.with_wind(*wind)
-    return replace(scenario, cold_search_every=cold_every)
+def scenario_with_wind(base: ScenarioConfig, wind: tuple[float, float] | None) -> ScenarioConfig:
+    return base if wind is None else base.with_wind(*wind)
 
 
 def _load(policy_path: str | None) -> DronePolicy | None:
@@ -157,7 +154,7 @@ def landing_flight(
     config = AutonomyConfig() if policy is None else AutonomyConfig(grid=policy.config.grid)
 
     def factory(rng: np.random.Generator) -> StartedAutonomy:
-        return StartedAutonomy(Autonomy(config, policy=policy))
+        return StartedAutonomy(Autonomy(config, policy=policy, strict=True))
 
     start = time.perf_counter()
     result = run_episode(seed, factory, EpisodeOptions(scenario), timer=time.perf_counter)
@@ -170,11 +167,13 @@ def hover_flight(
     policy_path: str | None,
     transitions: int,
     wind: tuple[float, float] | None,
+    reaction_s: float = PilotConfig().reaction_delay_s,
 ) -> FlightRecord:
-    """One hover-and-hold flight of ``mode`` (teleoperation, assistive, gpfmorl)."""
+    """One hover-and-hold flight of ``mode`` (teleoperation, assistive, gpfmorl); the
+    simulated pilot (the first two) reacts ``reaction_s`` late."""
     if mode not in MODES:
         raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
-    scenario = scenario_with_wind(HOVER_SCENARIO, wind, cold_every=1)  # the pad stays near
+    scenario = scenario_with_wind(HOVER_SCENARIO, wind)
     options = EpisodeOptions(
         scenario, max_transitions=transitions, start_camera=CameraName.DOWN, start_armed=True
     )
@@ -204,7 +203,7 @@ def hover_flight(
             return PilotHover(chosen, field=HOVER_FIELD, field_motion=True)
 
         def pilot_factory(rng: np.random.Generator) -> SimulatedPilot:
-            return SimulatedPilot(PilotConfig(), rng)
+            return SimulatedPilot(PilotConfig(reaction_delay_s=reaction_s), rng)
 
     start = time.perf_counter()
     result = run_episode(seed, factory, options, pilot_factory)  # type: ignore[arg-type]

@@ -3,7 +3,7 @@
 A *transition* is a tick at which the pad's image-grid cell changes (not seen counts as one
 more state, "lost"); its deviation is the zone entered: 0 goal, 1 safe, 2 danger, 3 lost.
 Reaching the pad is a run of entries in 0, losing it a run in 3; a *flat ridge* is a
-maximal run of at least two entries in one zone (ALGORITHMS.md §5.1, ``control.grid``).
+maximal run of at least two entries in one zone (``control.grid``).
 """
 
 from __future__ import annotations

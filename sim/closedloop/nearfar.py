@@ -1,4 +1,4 @@
-"""Labelled rendered frames for the near/far classifier, and its fit (ALGORITHMS.md §5.4).
+"""Labelled rendered frames for the near/far classifier, and its fit.
 
 Each sample puts the vehicle at a random altitude and ground distance from the pad, facing
 it (give or take ``yaw_jitter_rad``), renders the forward camera with the scenario's

@@ -1,35 +1,22 @@
-"""The closed loop's eyes: render the camera asked for, run the real detector, translate.
+"""The closed loop's cameras: render a frame, hand it to the one perception path, and say
+what was true.
 
-:class:`CameraRig` holds the two cameras of the vehicle (``sim.render``'s forward and
-downward mounts with the scenario's realism) and one :class:`vision.detect.PadDetector` per
-camera, built with the intrinsics the frames are delivered with. :meth:`CameraRig.look`
-renders one frame and returns what the autonomy sees (an
-:class:`~control.signals.Observation`, or None) and what is true (:class:`Sight`).
+:class:`RenderedCameras` holds the vehicle's two cameras (``sim.render``'s forward and
+downward mounts with the scenario's realism) and one :class:`gcs.perception.Perception`,
+the same object the daemon detects with, its deep searches run inline (their finds reach
+the track with the next frame, as in the daemon when its worker keeps up). Every frame the
+flight asks for is rendered and searched; the renderer's ground truth is computed beside it
+for the metrics and the simulated pilot only (:class:`FrameTruth`), and never tells the
+perception anything.
 
-The detector runs on every frame in which some fiducial of the pad (facing the camera)
-lies wholly inside the image, its shortest side at least :data:`MIN_DECODABLE_PX` long. On
-other frames no fiducial can be decoded (ArUco needs all of a marker's border in view, and
-a pixel or so per cell), so they count as "no detection" without running the detector unless
-``ScenarioConfig.detect_out_of_view`` is set (the detector's whole-frame fallbacks cost
-25-40 ms on an empty forward frame, and they would only ever find false positives); such
-a frame also resets that camera's track, so the pad's return is found by a fresh search.
+One saving leaves the answers as they are: while the pad is tracked only the tracked
+region is rendered (``render(window=...)``, the same pixels there) and the perception reads
+only it; when that does not settle the frame the whole frame is rendered from the same
+generator state and searched as usual (``whole_frame_retries`` counts these).
 
-``ScenarioConfig.cold_search_every = k`` runs that fresh (full-frame) search on every k-th
-frame only while the pad is not tracked (the detector's own track lasts
-``max_lost_frames`` frames; within it the ROI search runs on every frame): the cost of a
-frame that finds nothing is the full search (17-40 ms), of a tracked one about 1 ms.
-
-Two more savings leave the detector's answers as they are (or nearly):
-
-- a frame whose largest fiducial in view is under :data:`MIN_DEEP_SEARCH_PX` gets only the
-  detector's quick passes (``update_quick``: the tracked region and the cheap whole-frame
-  searches), as the daemon's tick does; its slow passes (~20 ms) almost never find such
-  codes;
-- while the pad is tracked, only the tracked region is rendered (``render(window=...)``,
-  the same pixels there) and the detector reads only it (``update_within``); when that
-  does not settle the frame, the whole frame is rendered from the same generator state
-  and detected as usual (``whole_frame_retries`` counts these, ~7 % of the frames
-  searched).
+:class:`GroundTruthCameras` is the fast rig for training only: the pad's true image
+position plus noise, nothing rendered, nothing detected. Whatever uses it says
+``perception: "truth"``.
 """
 
 from __future__ import annotations
@@ -40,6 +27,7 @@ from typing import NamedTuple
 import numpy as np
 
 from control.signals import CameraName, Observation
+from gcs.perception import InlineExecutor, Perception, Sighting
 from sim.closedloop.scenario import ScenarioConfig
 from sim.render import (
     DOWNWARD_MOUNT,
@@ -56,29 +44,18 @@ from sim.render import (
 from sim.render.effects import NoiseBank, noise_bank
 from sim.render.truth import GroundTruth, ground_truth
 from sim.vehicle import VehicleState
-from vision.detect import Detection, NeedsWholeFrame, PadDetector
+from vision.detect import Detection, NeedsWholeFrame
 
 __all__ = [
-    "MIN_DECODABLE_PX",
-    "MIN_DEEP_SEARCH_PX",
-    "CameraRig",
-    "Sight",
-    "TruthRig",
-    "observation_of",
+    "FrameTruth",
+    "GroundTruthCameras",
+    "RenderedCameras",
+    "is_false_detection",
     "pad_offset_of",
     "shared_world",
 ]
 
 _WORLDS: dict[tuple[int, int], World] = {}
-# A fiducial whose shortest side is shorter than this (2/3 px per cell of its 6x6 grid,
-# border included) cannot be decoded: a hover straight above the pad decodes its big code
-# down to 5 px and never below; in the default flights no code under 6 px was decoded
-MIN_DECODABLE_PX = 4.0
-# A frame whose largest fiducial wholly in view is shorter than this gets only the
-# detector's quick passes (the tracked region, the cheap whole-frame searches), as the
-# daemon's tick does: in 8 default flights the slow passes (sharpened, relit, enlarged;
-# ~20 ms on a 320x240 frame) ran on 170 such frames and found the pad in 5
-MIN_DEEP_SEARCH_PX = 12.0
 
 
 def shared_world(config: ScenarioConfig) -> World:
@@ -119,16 +96,16 @@ def _grey_camera(config: ScenarioConfig, mount: CameraMount, rng: np.random.Gene
     return Camera(camera, rng, _shared_noise(config, camera))
 
 
-class Sight(NamedTuple):
-    """What one frame really showed (from the renderer's ground truth)."""
+class FrameTruth(NamedTuple):
+    """What one frame really showed (the renderer's ground truth), and what was detected."""
 
     camera: CameraName
-    time_s: float
+    time_s: float  # capture time
     pad_in_view: bool  # the whole pad top inside the image, facing the camera
     pad_visible: bool  # some fiducial wholly inside the image (the pad is detectable)
     true_offset: tuple[float, float] | None  # pad centre, image-normalised, when in front
     detected: bool
-    detector_ran: bool
+    false_detection: bool  # detected, but no fiducial in view or a pad width off
 
 
 def pad_offset_of(truth: GroundTruth, width_px: int, height_px: int) -> tuple[float, float] | None:
@@ -142,47 +119,40 @@ def pad_offset_of(truth: GroundTruth, width_px: int, height_px: int) -> tuple[fl
     )
 
 
-def observation_of(detection: Detection, camera: CameraName, stamp_s: float) -> Observation:
-    """A vision detection as the numbers the autonomy tick reads."""
-    w, h = detection.image_size
-    pose = detection.pose
-    return Observation(
-        camera=camera,
-        u=float(detection.offset[0]),
-        v=float(detection.offset[1]),
-        area=float(detection.area_px) / float(w * h),
-        confidence=float(detection.confidence),
-        stamp_s=stamp_s,
-        distance_m=float(pose.distance_m) if pose is not None else None,
-    )
-
-
-def _largest_visible_side(truth: GroundTruth, width_px: int, height_px: int) -> float:
-    """The longest shortest side (px) of the fiducials facing the camera, in front of it,
-    that lie wholly in the image; -1 when there is none."""
-    best = -1.0
+def _any_fiducial_in_view(truth: GroundTruth, width_px: int, height_px: int) -> bool:
+    """Whether some fiducial facing the camera, in front of it, lies wholly in the image."""
     hi_x, hi_y = width_px - 0.5, height_px - 0.5
     for corners in truth.fiducials_px.values():
-        (x0, y0), (x1, y1), (x2, y2), (x3, y3) = corners.tolist()
-        if (
-            min(x0, x1, x2, x3) >= -0.5
-            and max(x0, x1, x2, x3) <= hi_x
-            and min(y0, y1, y2, y3) >= -0.5
-            and max(y0, y1, y2, y3) <= hi_y
-        ):
-            side = min(
-                math.hypot(x1 - x0, y1 - y0),
-                math.hypot(x2 - x1, y2 - y1),
-                math.hypot(x3 - x2, y3 - y2),
-                math.hypot(x0 - x3, y0 - y3),
-            )
-            best = max(best, side)
-    return best
+        xs, ys = corners[:, 0], corners[:, 1]
+        if xs.min() >= -0.5 and xs.max() <= hi_x and ys.min() >= -0.5 and ys.max() <= hi_y:
+            return True
+    return False
 
 
-class CameraRig:
-    """Both cameras (delivering grey frames), one detector each; the detector of a camera
-    not looked at is reset."""
+def _pad_width_px(truth: GroundTruth) -> float:
+    """The projected pad's longest side (px); inf when a corner is behind the camera."""
+    corners = truth.pad_corners_px
+    if corners is None:
+        return math.inf
+    return float(np.max(np.hypot(*(np.roll(corners, -1, axis=0) - corners).T)))
+
+
+def is_false_detection(detection: Detection | None, truth: GroundTruth, visible: bool) -> bool:
+    """A detection while no fiducial is in view, or one whose centre is more than a pad
+    width from the true centre."""
+    if detection is None:
+        return False
+    if not visible:
+        return True
+    centre = truth.pad_center_px
+    if centre is None:
+        return False
+    off = math.hypot(detection.center_px[0] - centre[0], detection.center_px[1] - centre[1])
+    return off > _pad_width_px(truth)
+
+
+class RenderedCameras:
+    """Both cameras (delivering grey frames) and the one perception path behind them."""
 
     def __init__(self, config: ScenarioConfig, rng: np.random.Generator) -> None:
         self.config = config
@@ -192,92 +162,61 @@ class CameraRig:
             CameraName.FORWARD: _grey_camera(config, FORWARD_MOUNT, rng),
             CameraName.DOWN: _grey_camera(config, DOWNWARD_MOUNT, rng),
         }
-        self.detectors = {
-            name: PadDetector(self.world.layout, cam.model) for name, cam in self.cameras.items()
-        }
-        self._last: CameraName | None = None
-        self._misses = 0  # consecutive frames without a detection (on the current camera)
-        self.detector_runs = 0
-        self.skipped_searches = 0
-        self.whole_frame_retries = 0  # tracked frames rendered again whole (see _detect)
+        self.perception = Perception(
+            models={name: cam.model for name, cam in self.cameras.items()},
+            layout=self.world.layout,
+            executor=InlineExecutor(),
+            strict=True,
+        )
+        self.whole_frame_retries = 0  # tracked frames rendered again whole
+        self.last_frame: Frame | None = None  # the frame searched last (for tests, plots)
 
-    def _due(self, camera: CameraName) -> bool:
-        """Whether to run the detector: always while it may still track, else every k-th."""
-        every = self.config.cold_search_every
-        if every <= 1 or self._misses <= self.detectors[camera].config.max_lost_frames:
-            return True
-        return (self._misses - self.detectors[camera].config.max_lost_frames) % every == 0
+    @property
+    def detector_runs(self) -> int:
+        return self.perception.frames
 
-    def _detect(
-        self, camera: CameraName, state: VehicleState, rng: np.random.Generator, largest: float
-    ) -> tuple[Frame, Detection | None]:
-        """Render and detect. While the pad is tracked, first only the tracked region is
-        rendered; when the detector needs more of the frame than that (it lost the pad
-        there), the whole frame is rendered from the same generator state (same draws,
-        same pixels) and detected as usual."""
-        cam, detector = self.cameras[camera], self.detectors[camera]
+    def see(
+        self, camera: CameraName, state: VehicleState, rng: np.random.Generator
+    ) -> tuple[Observation | None, FrameTruth]:
+        """Render ``camera``'s frame at the vehicle state ``state`` (captured at its time)
+        and run the perception on it."""
+        cam = self.cameras[camera]
         w, h = cam.model.width_px, cam.model.height_px
-        window = detector.tracked_window(w, h)
+        t = state.time_s
+        sighting = self._look(camera, cam, state, rng)
+        truth = ground_truth(cam.model, camera_view(cam, state), self.world)
+        visible = _any_fiducial_in_view(truth, w, h)
+        det = sighting.detection
+        seen = FrameTruth(camera, t, truth.pad_in_view, visible, pad_offset_of(truth, w, h),
+                          det is not None, is_false_detection(det, truth, visible))  # fmt: skip
+        return sighting.observation, seen
+
+    def _look(
+        self, camera: CameraName, cam: Camera, state: VehicleState, rng: np.random.Generator
+    ) -> Sighting:
+        w, h, t = cam.model.width_px, cam.model.height_px, state.time_s
+        window = self.perception.tracked_window(camera, w, h, t)
         if window is not None:
             before = rng.bit_generator.state
-            frame = render(cam, state, self.world, state.time_s, rng, window=window)
-            if frame.window is None:  # the camera renders whole frames only
-                return frame, self._update(detector, frame, largest)
+            frame = render(cam, state, self.world, t, rng, window=window)
             try:
-                return frame, detector.update_within(frame.image, frame.window)
+                sighting = self.perception.look(camera, frame.image, t, window=frame.window)
             except NeedsWholeFrame:
                 rng.bit_generator.state = before
                 self.whole_frame_retries += 1
-        frame = render(cam, state, self.world, state.time_s, rng)
-        return frame, self._update(detector, frame, largest)
-
-    @staticmethod
-    def _update(detector: PadDetector, frame: Frame, largest: float) -> Detection | None:
-        if largest >= MIN_DEEP_SEARCH_PX:
-            return detector.update(frame.image)
-        # only tiny codes in view: the slow whole-frame passes are left out
-        return detector.update_quick(frame.image)[0]
-
-    def look(
-        self, camera: CameraName, state: VehicleState, rng: np.random.Generator
-    ) -> tuple[Observation | None, Sight, Frame | None]:
-        """Render ``camera`` at the vehicle's state and detect the pad in the frame.
-
-        The frame is rendered only when the detector will run on it (the ground truth says
-        whether a fiducial is decodable first); otherwise it is None and so is the
-        observation, exactly as a rendered frame the detector skipped.
-        """
-        if camera is not self._last and self._last is not None:
-            self.detectors[self._last].reset()
-            self._misses = self.detectors[camera].config.max_lost_frames  # a cold camera
-        self._last = camera
-        cam = self.cameras[camera]
-        w, h = cam.model.width_px, cam.model.height_px
-        truth = ground_truth(cam.model, camera_view(cam, state), self.world)
-        largest = _largest_visible_side(truth, w, h)
-        visible = largest >= 0.0
-        decodable = largest >= MIN_DECODABLE_PX
-        run = decodable or self.config.detect_out_of_view
-        due = run and self._due(camera)
-        frame, detection = self._detect(camera, state, rng, largest) if due else (None, None)
-        if not run:
-            self.detectors[camera].reset()  # nothing decodable in view: the track is gone
-        self._misses = 0 if detection is not None else self._misses + 1
-        self.detector_runs += int(due)
-        self.skipped_searches += int(run and not due)
-        stamp = state.time_s if frame is None else frame.time_s
-        obs = None if detection is None else observation_of(detection, camera, stamp)
-        sight = Sight(camera, stamp, truth.pad_in_view, visible,
-                      pad_offset_of(truth, w, h), detection is not None, due)  # fmt: skip
-        return obs, sight, frame
+            else:
+                self.last_frame = frame
+                return sighting
+        frame = self.last_frame = render(cam, state, self.world, t, rng)
+        return self.perception.look(camera, frame.image, t)
 
 
-class TruthRig:
-    """Fast eyes for training: the pad's true image position plus noise, nothing rendered.
+class GroundTruthCameras:
+    """Fast eyes for training only: the pad's true image position plus noise.
 
-    The pad is "detected" when some fiducial lies wholly in the image (as for the rendered
-    rig); its offset gets Gaussian noise of ``noise`` (image-normalised), its area is the
-    true quadrilateral's. Same interface as :class:`CameraRig` (the frame is None).
+    The pad is "detected" when some fiducial lies wholly in the image; its offset gets
+    Gaussian noise of ``noise`` (image-normalised), its area is the true quadrilateral's.
+    Nothing is rendered or detected. Same interface as :class:`RenderedCameras`.
     """
 
     def __init__(
@@ -292,13 +231,13 @@ class TruthRig:
         self.noise = noise
         self.detector_runs = 0
 
-    def look(
+    def see(
         self, camera: CameraName, state: VehicleState, rng: np.random.Generator
-    ) -> tuple[Observation | None, Sight, None]:
+    ) -> tuple[Observation | None, FrameTruth]:
         cam = self.cameras[camera]
         w, h = cam.model.width_px, cam.model.height_px
         truth = ground_truth(cam.model, camera_view(cam, state), self.world)
-        visible = _largest_visible_side(truth, w, h) >= 0.0
+        visible = _any_fiducial_in_view(truth, w, h)
         offset = pad_offset_of(truth, w, h)
         obs = None
         if visible and offset is not None and truth.pad_corners_px is not None:
@@ -308,7 +247,7 @@ class TruthRig:
             obs = Observation(camera, float(np.clip(offset[0] + du, -1, 1)),
                               float(np.clip(offset[1] + dv, -1, 1)), area / (w * h), 1.0,
                               state.time_s)  # fmt: skip
-        sight = Sight(
+        seen = FrameTruth(
             camera, state.time_s, truth.pad_in_view, visible, offset, obs is not None, False
         )
-        return obs, sight, None
+        return obs, seen

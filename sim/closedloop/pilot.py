@@ -1,4 +1,4 @@
-"""A simulated pilot for teleoperation (ALGORITHMS.md §5.5): late, noisy and proportional.
+"""A simulated pilot for teleoperation: late, noisy and proportional.
 
 The pilot watches the video of the camera the flight uses and tries to keep the pad on that
 camera's goal point (the image centre for the downward camera, the lower middle for the
@@ -26,7 +26,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from control.signals import CameraName, PilotInput, Telemetry
-from sim.closedloop.perception import Sight
 
 __all__ = ["PilotConfig", "SimulatedPilot"]
 
@@ -64,21 +63,30 @@ class SimulatedPilot:
         self._next_update_s = -math.inf
         self._sticks = (0.0, 0.0, 0.0, 0.0)  # forward, right, up, yaw
 
-    def sticks(self, sight: Sight, telemetry: Telemetry, now_s: float) -> PilotInput:
-        self._perceive(sight, now_s)
+    def sticks(
+        self,
+        camera: CameraName,
+        offset: tuple[float, float] | None,
+        telemetry: Telemetry,
+        now_s: float,
+    ) -> PilotInput:
+        """The sticks at ``now_s``, given where the pad is in ``camera``'s picture now
+        (``offset``, image-normalised; None when it is not in the picture)."""
+        self._perceive(camera, offset, now_s)
         if now_s >= self._next_update_s - 1e-9:
             self._next_update_s = now_s + self.config.update_period_s
             self._sticks = self._correct(now_s)
         f, r, u, y = self._sticks
         return PilotInput(forward=f, right=r, up=u, yaw=y, stamp_s=now_s, source="simulated")
 
-    def _perceive(self, sight: Sight, now_s: float) -> None:
-        offset = sight.true_offset if sight.pad_visible else None
+    def _perceive(
+        self, camera: CameraName, offset: tuple[float, float] | None, now_s: float
+    ) -> None:
         judged = None
         if offset is not None:
             noise = self.rng.normal(0.0, self.config.perception_noise, 2)
             judged = (offset[0] + float(noise[0]), offset[1] + float(noise[1]))
-        self._seen.append((now_s, sight.camera, judged))
+        self._seen.append((now_s, camera, judged))
 
     def _delayed(self, now_s: float) -> tuple[float, CameraName, tuple[float, float] | None]:
         """The newest picture at least ``reaction_delay_s`` old (the oldest one early on)."""

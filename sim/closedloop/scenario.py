@@ -1,4 +1,4 @@
-"""The default closed-loop scenario (issue 5), frozen, and the flights drawn from it.
+"""The default closed-loop scenario, frozen, and the flights drawn from it.
 
 One :class:`ScenarioConfig` describes a family of flights; :func:`draw_flight` turns it and a
 seed into one :class:`FlightSetup` (start pose, wind), always the same for the same seed:
@@ -9,7 +9,9 @@ seed into one :class:`FlightSetup` (start pose, wind), always the same for the s
 - a steady wind of ``wind_speed_m_s`` (1 m/s) from a uniformly random direction, plus
   Gauss-Markov gusts (sigma ``gust_sigma_m_s`` 0.4 m/s per horizontal axis, correlation
   time ``gust_correlation_s`` 2 s);
-- camera realism: sensor noise, motion blur and slow exposure (light) changes on.
+- camera realism: sensor noise, motion blur and slow exposure (light) changes on;
+- latency: each frame reaches the autonomy 60-120 ms after its exposure, and each decision
+  reaches the autopilot 20 ms later.
 
 The world's floor texture is drawn once from ``world_seed`` (the same floor for every
 flight); everything else that varies comes from the flight's seed.
@@ -54,7 +56,7 @@ def default_realism() -> RealismConfig:
 
 @dataclass(frozen=True)
 class ScenarioConfig:
-    """A family of closed-loop flights (defaults: the issue's default scenario)."""
+    """A family of closed-loop flights (defaults: the default scenario)."""
 
     start_distance_m: tuple[float, float] = (3.0, 8.0)
     start_height_m: float = 0.0  # 0 = resting on the floor
@@ -68,11 +70,12 @@ class ScenarioConfig:
     physics_rate_hz: float = 200.0
     max_flight_s: float = 120.0
     geofence_radius_m: float = 15.0  # a breach ends the flight (measured from the box)
-    detect_out_of_view: bool = False  # run the detector even on frames the pad is not in
-    # While the pad is not tracked (no detection for longer than the detector's track
-    # keeps), the detector's full-frame search runs on every k-th frame only (1 = every
-    # frame). The tracking ROI search runs on every frame.
-    cold_search_every: int = 1
+    # Exposure to decision: each frame reaches the autonomy this long after it was
+    # captured, drawn uniformly per frame (a companion computer's camera pipeline); frames
+    # keep their order. Decision to autopilot: every setpoint and request takes the link's
+    # delay. Both are simulated time.
+    frame_latency_s: tuple[float, float] = (0.06, 0.12)
+    link_latency_s: float = 0.02
 
     def __post_init__(self) -> None:
         lo, hi = self.start_distance_m
@@ -84,10 +87,13 @@ class ScenarioConfig:
         _non_negative(self, "start_height_m", "wind_speed_m_s", "gust_sigma_m_s")
         _positive(self, "gust_correlation_s", "camera_rate_hz", "max_flight_s")
         _positive(self, "geofence_radius_m")
-        if not (isinstance(self.cold_search_every, int) and self.cold_search_every >= 1):
+        lat_lo, lat_hi = self.frame_latency_s
+        if not (math.isfinite(lat_lo) and math.isfinite(lat_hi) and 0.0 <= lat_lo <= lat_hi):
             raise ScenarioError(
-                f"cold_search_every must be a whole number >= 1, got {self.cold_search_every!r}"
+                f"frame_latency_s must be a (low, high) range of seconds with 0 <= low <= "
+                f"high, got {self.frame_latency_s}"
             )
+        _non_negative(self, "link_latency_s")
         if not self.physics_rate_hz >= self.camera_rate_hz:
             raise ScenarioError(
                 f"physics_rate_hz ({self.physics_rate_hz}) must be at least camera_rate_hz "

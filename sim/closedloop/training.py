@@ -1,4 +1,4 @@
-"""GPFMORL on the helipad task, trained in fast closed-loop episodes (ALGORITHMS.md §5.2).
+"""GPFMORL on the helipad task, trained in fast closed-loop episodes.
 
 The task is the image-grid MDP of the downward camera: the vehicle hovers at
 ``altitude_m`` in the scenario's gusty wind, the pad somewhere in view; the state is the

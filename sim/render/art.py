@@ -5,21 +5,20 @@ provide ``helipad_layout(size_m, wall_height_fraction) -> PadLayout`` and
 ``render_face(layout, face, px_per_m) -> greyscale art`` as :mod:`vision.marker` does.
 Switching the art is a change of that import.
 
-The layout gives each face's art and its fiducials' places on the face. :func:`box_layout`
-then hangs the walls where a box's sides are: centred on the box's side faces, below the
-top (pad-frame z from ``-height`` to 0), whatever the art module's own wall placement. The
-world, its ground truth and a detector given ``World.layout`` thus agree on every fiducial.
+The layout gives each face's art and its fiducials' places on the face;
+:func:`vision.marker.box_layout` (re-exported here) hangs the walls where a box's sides
+are: centred on the box's side faces, below the top (pad-frame z from ``-height`` to 0).
+The world, its ground truth and a detector given ``World.layout`` thus agree on every
+fiducial.
 """
 
 from __future__ import annotations
-
-from dataclasses import replace
 
 import numpy as np
 from numpy.typing import NDArray
 
 from vision import marker as _art  # the marker art in use: the one-line switch
-from vision.marker import PadLayout
+from vision.marker import PadLayout, box_layout, wall_centre_pad_m
 
 __all__ = [
     "ART_PX_ACROSS_PAD",
@@ -34,34 +33,6 @@ __all__ = [
 # art falls on a pixel edge, and fine enough for a camera a few centimetres above the pad.
 ART_PX_ACROSS_PAD = 1440
 WALLS = ("north", "east", "south", "west")
-
-
-def wall_centre_pad_m(
-    normal: NDArray[np.float64], box_size_m: tuple[float, float], height_m: float
-) -> NDArray[np.float64]:
-    """Centre (pad frame) of the box side with this outward normal; the box's (x, y) size."""
-    half_depth = box_size_m[0] / 2 if abs(normal[0]) > 0.5 else box_size_m[1] / 2
-    return np.asarray(normal * half_depth - np.array([0.0, 0.0, height_m / 2]))
-
-
-def box_layout(pad_size_m: float, box_size_m: tuple[float, float], height_m: float) -> PadLayout:
-    """The marker layout of a pad ``pad_size_m`` wide on a box of pad-frame (x, y) size
-    ``box_size_m`` and ``height_m`` tall, its wall markers centred on the box's sides."""
-    fraction = min(1.0, max(0.1, height_m / pad_size_m))
-    layout = _art.helipad_layout(pad_size_m, fraction)
-    faces, moved = [], {}
-    for face in layout.faces:
-        if face.name in WALLS:
-            normal = np.cross(np.array(face.right), np.array(face.up))
-            centre = wall_centre_pad_m(normal, box_size_m, height_m)
-            moved[face.name] = centre - np.array(face.centre_m)
-            face = replace(face, centre_m=_vec(centre))
-        faces.append(face)
-    fiducials = [
-        replace(f, centre_m=_vec(np.array(f.centre_m) + moved[f.face])) if f.face in moved else f
-        for f in layout.fiducials
-    ]
-    return replace(layout, faces=tuple(faces), fiducials=tuple(fiducials))
 
 
 def marker_ids() -> frozenset[int]:
@@ -92,7 +63,3 @@ def face_canvas(
         sy0 : sy0 + h, sx0 : sx0 + w
     ]
     return canvas
-
-
-def _vec(v: NDArray[np.float64]) -> tuple[float, float, float]:
-    return (float(v[0]), float(v[1]), float(v[2]))

@@ -21,8 +21,8 @@ from typing import Any, TextIO
 
 import numpy as np
 
+from gcs.mavlink.codec import Codec
 from sim.autopilot import Autopilot, AutopilotConfig
-from sim.autopilot.codec import Codec
 from sim.render import DOWNWARD_MOUNT, FORWARD_MOUNT, Camera, CameraConfig, build_world
 from sim.sitl.config import SitlConfig
 from sim.sitl.feeds import CameraFeed

@@ -37,7 +37,7 @@ def test_mounts_match_the_simulator() -> None:
 
 
 def test_design_mapping_image_to_body() -> None:
-    # image right -> body right; image up -> forward (ALGORITHMS.md §5.3)
+    # image right -> body right; image up -> forward
     for cam in CameraName:
         f, r = body_from_image(cam, 1.0, 0.0)
         assert (f, r) == (0.0, -1.0)  # a force moving the marker right = flying left

@@ -1,5 +1,5 @@
-"""The daemon against the real SITL process with faults on the wire (issue 6, "What it must
-show"): the MAVLink link is cut for 4 simulated seconds, the camera streams die and come
+"""The daemon against the real SITL process with faults on the wire: the MAVLink link is
+cut for 4 simulated seconds, the camera streams die and come
 back, the pad is hidden (grey frames), and garbage is pushed at the daemon's MAVLink port
 the whole flight.
 
@@ -26,8 +26,8 @@ import pytest
 
 from control.signals import Decision, Observation, Telemetry
 from gcs.commands.config import effective_config
-from gcs.daemon.fly import FlyOptions, SitlProcess, read_truth, service_config_for, sitl_command
 from gcs.daemon.service import ServiceOptions, ServiceResult, run_service
+from gcs.simflight.fly import FlyOptions, SitlProcess, read_truth, service_config_for, sitl_command
 from sim.closedloop.scenario import ScenarioConfig, draw_flight
 from tests.e2e.daemon_flights import policy_args, read_jsonl, read_tlog
 from tests.e2e.relays import FuzzStats, MjpegRelay, UdpRelay, fuzz

@@ -1,4 +1,4 @@
-"""``helipad fly`` as a user runs it (issue 6, "What it must show"): the real CLI in a
+"""``helipad fly`` as a user runs it: the real CLI in a
 subprocess starts the bundled SITL as its own process and the daemon flies it over real
 MAVLink/UDP and the real MJPEG streams, in the default scenario's gusty wind (~1 m/s, gusts
 σ 0.4 m/s), for both autopilot personalities; it must land on the pad, say so in ``--json``

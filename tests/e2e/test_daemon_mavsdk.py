@@ -1,4 +1,4 @@
-"""The daemon flying through the MAVSDK backend (issue 6): ``helipad fly --backend mavsdk``
+"""The daemon flying through the MAVSDK backend: ``helipad fly --backend mavsdk``
 as a user runs it (the real CLI in a subprocess, the bundled SITL as its own process, real
 MAVLink/UDP through MAVSDK's ``raw://`` connection and the real MJPEG streams) lands on the
 pad and leaves its flight folder; and the backend hands every byte it exchanges with the

@@ -1,4 +1,4 @@
-"""SIGTERM to ``helipad fly`` mid-flight (issue 6): the configured safe action (land, by
+"""SIGTERM to ``helipad fly`` mid-flight: the configured safe action (land, by
 default) is commanded and confirmed within ``failsafe.signal_deadline_s``, the logs are
 closed cleanly (summary complete, every JSON line whole) and the exit status is the
 designed one: 1, the drone did not land on the pad."""

@@ -1,5 +1,5 @@
-"""The real daemon (``helipad fly`` in a subprocess, SITL included) on a real mosquitto
-(issue 7, "What it must show"): retained status, the last will after ``kill -9``, every
+"""The real daemon (``helipad fly`` in a subprocess, SITL included) on a real mosquitto:
+retained status, the last will after ``kill -9``, every
 command with its reply against the flying vehicle, malformed/expired/unknown/unauthorised
 commands refused with no effect, and a broker restart mid-flight that the flight never
 notices.

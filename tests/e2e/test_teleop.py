@@ -1,4 +1,4 @@
-"""Teleoperation end to end (issue 7, "What it must show"): a virtual joystick, seen by the
+"""Teleoperation end to end: a virtual joystick, seen by the
 daemon through the real pygame/SDL joystick path (``SDL_JoystickAttachVirtual`` in pygame's
 own SDL; ``SDL_VIDEODRIVER=dummy``), flies the real SITL.
 
@@ -11,7 +11,7 @@ in **manual** mode (set over MQTT in the tick after the takeover) the same stick
 pad out of view.
 Then the joystick is unplugged: 0.5 s later the deadman hovers (zero setpoint, an event),
 and an MQTT ``land`` ends the flight. Last, ``helipad fly --mode assistive --pilot
-simulated`` flies a whole flight with the simulated pilot of issue 5.
+simulated`` flies a whole flight with the closed loop's simulated pilot.
 """
 
 from __future__ import annotations
@@ -33,11 +33,11 @@ os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
 from control.mission import MissionConfig
 from control.signals import Decision, Observation, Telemetry
 from gcs.commands.config import effective_config
-from gcs.daemon.fly import FlyOptions, fly
 from gcs.daemon.service import ServiceOptions
 from gcs.mqtt import MqttCommander, parse_mqtt_url
 from gcs.pilot.joystick import JoystickConfig
 from gcs.pilot.virtual_joystick import VirtualJoystick
+from gcs.simflight.fly import FlyOptions, fly
 from tests.e2e.daemon_flights import REPO, SPEED, policy_args, read_jsonl
 
 sys.path.insert(0, str(REPO / "tests" / "fixtures"))
@@ -51,7 +51,7 @@ SEED = 0
 # Right stick 0.5 (0.39 after dead zone and expo: 0.47 m/s): a sideways flight that slides
 # the pad left in the forward camera and out of it within the 14 s. (A yaw stick is not in
 # the script: the field cuts yaw only at ``d_hard``, too late for a pad whose detection
-# breaks up at the border; see the report of issue 7.)
+# breaks up at the border.)
 SCRIPT = ((0.0, 14.0, 0.5, 0.0), (14.0, 15.0, 0.0, 0.0))
 UNPLUG_S = 15.0
 # the pad counts as lost as the mission counts it: not tracked for longer than this (a

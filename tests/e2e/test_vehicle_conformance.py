@@ -28,11 +28,11 @@ import numpy as np
 import pytest
 
 from control.signals import Setpoint
+from gcs.mavlink.codec import Codec
+from gcs.mavlink.dialect import mav
 from gcs.vehicle import AutopilotKind, EventKind, Vehicle, VehicleConfig, open_vehicle
 from gcs.vehicle.conformance import SitlHarness, check_vehicle
 from gcs.vehicle.mavlink_backend import MavlinkVehicle
-from sim.autopilot.codec import Codec
-from sim.autopilot.dialect import mav
 from sim.autopilot.inputs import decode_landing_target
 
 SPEED = 4.0

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from control.signals import CameraName
-from gcs.daemon.eyes import Eyes, landing_target
+from gcs.daemon.perception_config import landing_target
+from gcs.perception import Perception
 from sim.render import (
     DOWNWARD_MOUNT,
     Camera,
@@ -33,7 +34,7 @@ def test_the_target_is_where_the_pad_is_in_the_body_frame(
     from sim.render import render
 
     frame = render(camera, pose, world, 0.0, np.random.default_rng(0))
-    sight = Eyes().look(CameraName.DOWN, frame.image, 0.0)
+    sight = Perception().look(CameraName.DOWN, frame.image, 0.0)
     target = landing_target(sight)
     assert target is not None, "the pad was not detected"
     # the pad (origin) from the vehicle, rotated into the body frame
@@ -48,5 +49,5 @@ def test_the_target_is_where_the_pad_is_in_the_body_frame(
 
 def test_no_target_from_the_forward_camera_or_without_a_pose() -> None:
     blank = np.zeros((240, 320, 3), np.uint8)
-    assert landing_target(Eyes().look(CameraName.DOWN, blank, 0.0)) is None
-    assert landing_target(Eyes().look(CameraName.FORWARD, blank, 0.0)) is None
+    assert landing_target(Perception().look(CameraName.DOWN, blank, 0.0)) is None
+    assert landing_target(Perception().look(CameraName.FORWARD, blank, 0.0)) is None

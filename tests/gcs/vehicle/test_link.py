@@ -12,6 +12,8 @@ from typing import cast
 import numpy as np
 import pytest
 
+from gcs.mavlink.codec import Codec
+from gcs.mavlink.dialect import mav
 from gcs.vehicle import (
     AutopilotKind,
     CommandRejected,
@@ -21,8 +23,6 @@ from gcs.vehicle import (
     VehicleConfig,
     open_vehicle,
 )
-from sim.autopilot.codec import Codec
-from sim.autopilot.dialect import mav
 from sim.autopilot.px4 import px4_custom_mode
 
 

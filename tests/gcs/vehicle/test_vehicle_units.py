@@ -8,6 +8,8 @@ import math
 import pytest
 
 from control.signals import Setpoint, Telemetry
+from gcs.mavlink.codec import Codec
+from gcs.mavlink.dialect import mav
 from gcs.vehicle import (
     AutopilotKind,
     EventKind,
@@ -23,8 +25,6 @@ from gcs.vehicle.base import SetpointWatchdog, clean_setpoint
 from gcs.vehicle.landing import landing_target_message
 from gcs.vehicle.mavsdk_backend import mavsdk_url
 from gcs.vehicle.state import body_velocity, mode_name
-from sim.autopilot.codec import Codec
-from sim.autopilot.dialect import mav
 from sim.autopilot.inputs import decode_landing_target
 from sim.autopilot.px4 import px4_custom_mode
 

@@ -27,8 +27,8 @@ from control.signals import (
 from sim.closedloop import (
     DEFAULT_SCENARIO,
     AutopilotShell,
-    CameraRig,
     EpisodeOptions,
+    RenderedCameras,
     ScenarioConfig,
     ScenarioError,
     draw_flight,
@@ -174,12 +174,13 @@ def test_telemetry_is_relative_to_the_take_off_point_and_the_surface_below() -> 
 
 def test_the_rig_translates_a_real_detection_into_an_observation() -> None:
     rng = np.random.default_rng(3)
-    rig = CameraRig(DEFAULT_SCENARIO, rng)
+    rig = RenderedCameras(DEFAULT_SCENARIO, rng)
     model = VehicleModel(draw_flight(DEFAULT_SCENARIO, 0).vehicle)
     state = model.initial_state(
         north_m=0.15, east_m=-0.1, yaw_rad=0.4, height_above_surface_m=1.2, rng=rng
     )
-    obs, sight, frame = rig.look(CameraName.DOWN, state, rng)
+    obs, sight = rig.see(CameraName.DOWN, state, rng)
+    frame = rig.last_frame
     assert obs is not None and sight.detected and sight.pad_in_view and frame is not None
     assert obs.camera is CameraName.DOWN and obs.stamp_s == frame.time_s
     assert sight.true_offset is not None
@@ -195,8 +196,10 @@ def test_the_rig_translates_a_real_detection_into_an_observation() -> None:
     state = model.initial_state(
         north_m=4.0, east_m=0.0, yaw_rad=0.0, height_above_surface_m=1.5, rng=rng
     )
-    obs, sight, _ = rig.look(CameraName.FORWARD, state, rng)
-    assert obs is None and not sight.pad_visible and not sight.detector_ran
+    runs = rig.detector_runs
+    obs, sight = rig.see(CameraName.FORWARD, state, rng)
+    assert obs is None and not sight.pad_visible and not sight.false_detection
+    assert rig.detector_runs == runs + 1  # searched all the same
 
 
 def test_a_flight_lands_on_the_pad_and_is_measured_against_its_centre() -> None:
@@ -211,8 +214,13 @@ def test_a_flight_lands_on_the_pad_and_is_measured_against_its_centre() -> None:
     assert 5.0 < result.time_to_land_s < result.duration_s
     log = result.log
     assert len(log.time_s) == len(log.phase) == log.setpoint.shape[0]
-    dt = np.diff(log.time_s)  # 30 Hz on the 200 Hz physics grid: 6 or 7 steps
+    dt = np.diff(log.frame_s)  # 30 Hz on the 200 Hz physics grid: 6 or 7 steps
     assert np.mean(dt) == pytest.approx(1 / 30, abs=1e-3) and np.all((dt > 0.0299) & (dt < 0.0351))
+    # each frame decided on 60-120 ms after its exposure, on the physics grid, in order
+    age = log.time_s - log.frame_s
+    assert np.all(age >= 0.06 - 1e-9) and np.all(age <= 0.12 + 0.0051)
+    assert np.all(np.diff(log.time_s) >= 0.0)
+    assert result.false_detections == 0
     # over the pad the real detector saw it in the downward camera
     over = (np.hypot(log.north_m, log.east_m) < 0.1) & (log.altitude_m > 0.6)
     assert over.sum() > 10 and log.detected[over].mean() > 0.9 and log.camera[-1] == "down"

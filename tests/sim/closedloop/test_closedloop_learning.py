@@ -13,15 +13,13 @@ from control.grid import GridConfig
 from control.policies import default_policy_path
 from control.signals import CameraName, Mode, Observation, PilotInput, Telemetry
 from sim.closedloop.modes import MarkerMemory, PilotHover
-from sim.closedloop.perception import CameraRig
-from sim.closedloop.scenario import DEFAULT_SCENARIO, ScenarioError, draw_flight
+from sim.closedloop.scenario import DEFAULT_SCENARIO, ScenarioError
 from sim.closedloop.training import (
     PolicyHover,
     TrainingConfig,
     baseline_stats,
     hand_policy,
 )
-from sim.vehicle import VehicleModel
 
 TEL = Telemetry(0.0, 1.2, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, True, True)
 
@@ -139,23 +137,19 @@ def test_a_detection_gap_shorter_than_the_grace_is_not_a_loss() -> None:
     assert memory.marker(_obs(math.nan, 0.0, 0.4), 0.4) is None
 
 
-def test_the_full_search_runs_on_every_kth_frame_only_while_the_pad_is_not_tracked() -> None:
-    scenario = replace(DEFAULT_SCENARIO, cold_search_every=4)
-    rng = np.random.default_rng(1)
-    rig = CameraRig(scenario, rng)
-    model = VehicleModel(draw_flight(scenario, 0).vehicle)
-    # 27 m over the pad: its fiducials are wholly in view but too small to decode (4-5 px:
-    # above perception.MIN_DECODABLE_PX, so the detector still runs on them)
-    state = model.initial_state(height_above_surface_m=27.0, rng=rng)
-    sights = [rig.look(CameraName.DOWN, state, rng)[1] for _ in range(26)]
-    assert all(s.pad_visible and not s.detected for s in sights)
-    lost = rig.detectors[CameraName.DOWN].config.max_lost_frames
-    ran = [s.detector_ran for s in sights]
-    assert all(ran[: lost + 1])  # the track may still hold: every frame
-    assert sum(ran[lost + 1 :]) == pytest.approx((26 - lost - 1) / 4, abs=1)
-    assert rig.skipped_searches == 26 - sum(ran)
-    with pytest.raises(ScenarioError, match="cold_search_every"):
-        replace(DEFAULT_SCENARIO, cold_search_every=0)
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [
+        ("frame_latency_s", (0.12, 0.06)),
+        ("frame_latency_s", (-0.01, 0.1)),
+        ("frame_latency_s", (0.0, math.inf)),
+        ("link_latency_s", -0.02),
+        ("link_latency_s", math.nan),
+    ],
+)
+def test_a_latency_that_cannot_be_is_a_scenario_error(field: str, value: object) -> None:
+    with pytest.raises(ScenarioError, match=field):
+        replace(DEFAULT_SCENARIO, **{field: value})
 
 
 def test_bad_training_settings_say_what_to_fix() -> None:

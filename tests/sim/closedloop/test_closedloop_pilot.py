@@ -8,18 +8,9 @@ import numpy as np
 import pytest
 
 from control.signals import CameraName, Telemetry
-from sim.closedloop.perception import Sight
 from sim.closedloop.pilot import PilotConfig, SimulatedPilot
 
 TEL = Telemetry(0.0, 1.2, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, True, True)
-
-
-def _sight(
-    t: float, offset: tuple[float, float] | None, camera: CameraName = CameraName.DOWN
-) -> Sight:
-    return Sight(
-        camera, t, offset is not None, offset is not None, offset, offset is not None, True
-    )
 
 
 def _fly(
@@ -29,7 +20,7 @@ def _fly(
 ) -> list[tuple[float, float, float, float, float]]:
     out = []
     for t, off in offsets:
-        s = pilot.sticks(_sight(t, off, camera), TEL, t)
+        s = pilot.sticks(camera, off, TEL, t)
         out.append((t, s.forward, s.right, s.up, s.yaw))
     return out
 

@@ -1,4 +1,4 @@
-"""The grid worlds reproduce ALGORITHMS.md §1 exactly."""
+"""The grid worlds reproduce the thesis's worlds exactly."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The camera test of issue 3: the real detector finds the pad where the true pose puts it.
+"""The camera test: the real detector finds the pad where the true pose puts it.
 
 Frames of both cameras are rendered from known vehicle poses; ``vision.detect`` finds the
 pad's corners, which must lie within 2 px of the ground truth's projection of the pad, with

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from sim.autopilot.dialect import Message, mav
+from gcs.mavlink.dialect import Message, mav
 
 __all__ = ["Codec", "CodecStats"]
 

@@ -1,6 +1,6 @@
 """``helipad fly``: the bundled SITL as a separate process, and the daemon flying it.
 
-The SITL runs the default scenario of issue 5 (``sim.closedloop.scenario``: start 3–8 m
+The SITL runs the closed loop's default scenario (``sim.closedloop.scenario``: start 3–8 m
 from the box at a random bearing and heading, ~1 m/s wind from a random direction, gusts
 σ 0.4 m/s, camera realism on) drawn from ``--seed``. The daemon talks to it exactly as it
 would to a drone: MAVLink over loopback UDP and the MJPEG camera streams. When the flight

@@ -1,4 +1,4 @@
-"""The simulated pilot of issue 5 as a pilot input source for the daemon.
+"""The closed loop's simulated pilot as a pilot input source for the daemon.
 
 ``helipad fly --pilot simulated`` flies the SITL with it: the pilot watches the same camera
 the daemon watches (through the detector's observation, with its own perception noise and
@@ -10,7 +10,6 @@ from __future__ import annotations
 import numpy as np
 
 from control.signals import CameraName, Observation, PilotInput, Telemetry
-from sim.closedloop.perception import Sight
 from sim.closedloop.pilot import PilotConfig, SimulatedPilot
 
 __all__ = ["SimulatedPilotSource"]
@@ -32,8 +31,7 @@ class SimulatedPilotSource:
     ) -> None:
         seen = obs is not None and obs.camera == camera
         offset = (obs.u, obs.v) if obs is not None and seen else None
-        sight = Sight(camera, now_s, seen, seen, offset, seen, True)
-        self._last = self.pilot.sticks(sight, tel, now_s)
+        self._last = self.pilot.sticks(camera, offset, tel, now_s)
 
     def latest(self, now_s: float) -> PilotInput | None:
         last = self._last

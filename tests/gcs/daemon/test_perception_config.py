@@ -1,6 +1,6 @@
-"""``eyes_from_config``: the cameras' calibration files and the printed marker's size make
-the daemon's eyes (real OpenCV on rendered frames, calibration files written by vision's
-own writer)."""
+"""``perception_from_config``: the cameras' calibration files and the printed marker's size
+make the daemon's perception (real OpenCV on rendered frames, calibration files written by
+vision's own writer)."""
 
 from __future__ import annotations
 
@@ -14,11 +14,15 @@ from numpy.typing import NDArray
 
 from control.signals import CameraName
 from gcs.config import ConfigError, MarkerConfig, ServiceConfig, load_config
-from gcs.daemon.eyes import Eyes
-from gcs.daemon.eyes_config import camera_models, describe_eyes, eyes_from_config, marker_layout
-from sim.render import WorldConfig, world_layout
+from gcs.daemon.perception_config import (
+    camera_models,
+    describe_perception,
+    marker_layout,
+    perception_from_config,
+)
+from gcs.perception import InlineExecutor, Perception, Sighting
 from vision.camera import SITL_DOWNWARD, SITL_FORWARD, CameraModel, write_calibration
-from vision.marker import PadLayout
+from vision.marker import PadLayout, default_box_layout
 from vision.synth import Appearance, downward_pose, render_pad
 
 LOOK = Appearance(texture=20.0, noise_std=1.5)
@@ -34,6 +38,16 @@ def _frame(
     return image, math.hypot(height_m, math.hypot(*offset_m))
 
 
+def _inline(cfg: ServiceConfig) -> Perception:
+    return perception_from_config(cfg, executor=InlineExecutor())
+
+
+def _look(perception: Perception, image: NDArray[np.uint8], t: float) -> Sighting:
+    """The second of two looks at the same frame: a deep search's find has arrived."""
+    perception.look(CameraName.DOWN, image, t)
+    return perception.look(CameraName.DOWN, image, t + 0.04)
+
+
 def _config(
     forward_calibration: Path | None = None, down_calibration: Path | None = None
 ) -> ServiceConfig:
@@ -45,15 +59,15 @@ def _config(
     return replace(ServiceConfig(), video=video)
 
 
-def test_without_files_the_eyes_are_the_sitl_cameras_and_the_sitl_box() -> None:
+def test_without_files_the_cameras_are_the_sitl_cameras_and_the_box_the_sitl_box() -> None:
     cfg = ServiceConfig()
     assert camera_models(cfg.video) == {
         CameraName.FORWARD: SITL_FORWARD,
         CameraName.DOWN: SITL_DOWNWARD,
     }
-    assert marker_layout(cfg.marker) == world_layout(WorldConfig())
-    eyes = eyes_from_config(cfg)
-    assert isinstance(eyes, Eyes) and eyes.layout == Eyes().layout and eyes.models == Eyes().models
+    assert marker_layout(cfg.marker) == default_box_layout()
+    perception = perception_from_config(cfg)
+    assert perception.layout == Perception().layout and perception.models == Perception().models
 
 
 @pytest.mark.parametrize("suffix", [".yaml", ".json", ".xml"])
@@ -68,14 +82,14 @@ def test_a_calibration_file_gives_a_pose_at_another_aspect_ratio(
     layout = marker_layout(MarkerConfig())
     image, distance = _frame(layout, streamed, 1.4, (0.15, -0.1))
 
-    calibrated = eyes_from_config(_config(down_calibration=calibration), background=False)
-    sight = calibrated.look(CameraName.DOWN, image, 1.0)
+    calibrated = _inline(_config(down_calibration=calibration))
+    sight = _look(calibrated, image, 1.0)
     assert sight.detection is not None and sight.detection.pose is not None
     assert sight.detection.pose.distance_m == pytest.approx(distance, rel=0.03)
     assert sight.observation is not None and sight.observation.distance_m is not None
 
-    sitl = eyes_from_config(ServiceConfig(), background=False)  # 4:3 intrinsics, 16:9 frames
-    blind = sitl.look(CameraName.DOWN, image, 1.0)
+    sitl = _inline(ServiceConfig())  # 4:3 intrinsics, 16:9 frames
+    blind = _look(sitl, image, 1.0)
     assert blind.detection is not None and blind.detection.pose is None
 
 
@@ -95,14 +109,14 @@ def test_the_marker_size_sets_the_scale_of_the_pose(pad_size_m: float) -> None:
     height = 2.5 * pad_size_m
     image, distance = _frame(printed, SITL_DOWNWARD, height, (0.1 * pad_size_m, 0.0))
 
-    right = eyes_from_config(replace(ServiceConfig(), marker=marker), background=False)
-    seen = right.look(CameraName.DOWN, image, 0.0).detection
+    right = _inline(replace(ServiceConfig(), marker=marker))
+    seen = _look(right, image, 0.0).detection
     assert seen is not None and seen.pose is not None
     assert seen.pose.distance_m == pytest.approx(distance, rel=0.03)
 
     # the default 0.5 m marker scales the same picture by 0.5 / pad_size_m
-    wrong = eyes_from_config(ServiceConfig(), background=False)
-    assumed = wrong.look(CameraName.DOWN, image, 0.0).detection
+    wrong = _inline(ServiceConfig())
+    assumed = _look(wrong, image, 0.0).detection
     assert assumed is not None and assumed.pose is not None
     assert assumed.pose.distance_m == pytest.approx(distance * 0.5 / pad_size_m, rel=0.03)
 
@@ -118,7 +132,7 @@ def test_the_wall_markers_follow_the_wall_height() -> None:
 def test_a_missing_calibration_file_is_a_config_error(tmp_path: Path) -> None:
     missing = tmp_path / "gone.yaml"
     with pytest.raises(ConfigError, match=r"\[video\] down_calibration: .*gone.yaml") as info:
-        eyes_from_config(_config(down_calibration=missing))
+        perception_from_config(_config(down_calibration=missing))
     assert info.value.key == "video.down_calibration"
     assert "helipad calibrate" in str(info.value) and "\n" not in str(info.value)
 
@@ -143,9 +157,9 @@ def test_a_corrupt_calibration_file_is_a_config_error(tmp_path: Path, text: str)
     assert path.read_bytes() == before  # nothing lost: the file is left as it was
 
 
-def test_describe_eyes_says_where_the_intrinsics_come_from(tmp_path: Path) -> None:
+def test_describe_perception_says_where_the_intrinsics_come_from(tmp_path: Path) -> None:
     path = write_calibration(tmp_path / "down.yaml", CameraModel.from_diagonal_fov(640, 480, 70.0))
-    lines = describe_eyes(_config(down_calibration=path))
+    lines = describe_perception(_config(down_calibration=path))
     assert lines["camera.down"].startswith(f"ok: {path}, 640x480")
     assert lines["camera.forward"].startswith("ok: the SITL camera, 640x360")
     assert lines["marker"] == "ok: pad 0.5 m, walls 0.3 m"
