@@ -1,15 +1,17 @@
 """Closed-loop simulation speed: simulated seconds per CPU second, one process.
 
-Run: ``.venv/bin/python bench/bench_closed_loop.py [--seeds N] [--cold-every K]``
+Run: ``.venv/bin/python bench/bench_closed_loop.py [--seeds N]``
 
 Flies default-scenario landings (take-off to touchdown, the real ``Autonomy`` with the
-shipped policy, one camera at 30 Hz, 200 Hz physics) three ways in the same run:
+shipped policy, one camera at 30 Hz, 200 Hz physics, the default frame and link latency)
+three ways in the same run:
 
 1. **physics only**: the vehicle model and the autopilot shell under the same flights'
    recorded setpoints (no perception, no autonomy) — the baseline;
-2. **truth perception**: the pad's true image position instead of render + detect;
-3. **rendered**: the renderer and the real detector (``cold_search_every`` K: while the
-   pad is not tracked the full-frame search runs on every K-th frame only).
+2. **truth perception**: the pad's true image position instead of render + detect (the
+   training rig);
+3. **rendered**: the renderer and the one perception path the daemon flies with, the
+   detector on every frame (what ``helipad evaluate`` flies).
 
 The per-process setup (the world's floor texture, the detector's art checks: about 1 s,
 paid once by each of ``helipad evaluate``'s workers) is done before the clock starts and
@@ -27,7 +29,6 @@ import platform
 import shlex
 import sys
 import time
-from dataclasses import replace
 
 import numpy as np
 
@@ -36,7 +37,7 @@ from control.drone_policy import DronePolicy
 from control.policies import default_policy_path
 from sim.closedloop.episode import EpisodeOptions, EpisodeResult, episode_rngs, run_episode
 from sim.closedloop.flights import StartedAutonomy, single_threaded_opencv
-from sim.closedloop.perception import CameraRig
+from sim.closedloop.perception import RenderedCameras
 from sim.closedloop.scenario import DEFAULT_SCENARIO, ScenarioConfig, draw_flight
 from sim.closedloop.shell import AutopilotShell
 from sim.vehicle import VehicleModel, VelocityBody
@@ -48,7 +49,7 @@ def _fly(seed: int, scenario: ScenarioConfig, perception: str) -> tuple[EpisodeR
     policy, _ = DronePolicy.load(default_policy_path())
 
     def factory(rng: np.random.Generator) -> StartedAutonomy:
-        return StartedAutonomy(Autonomy(AutonomyConfig(), policy=policy))
+        return StartedAutonomy(Autonomy(AutonomyConfig(), policy=policy, strict=True))
 
     c0 = time.process_time()
     result = run_episode(seed, factory, EpisodeOptions(scenario, perception=perception))
@@ -76,14 +77,13 @@ def _physics(result: EpisodeResult, scenario: ScenarioConfig) -> float:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=4)
-    ap.add_argument("--cold-every", type=int, default=3)
     args = ap.parse_args()
-    scenario = replace(DEFAULT_SCENARIO, cold_search_every=args.cold_every)
+    scenario = DEFAULT_SCENARIO
     single_threaded_opencv()  # as helipad evaluate / compare-modes / train fly
     # Once per process, not per flight (helipad evaluate's workers pay it once for all
     # their flights): the world's floor texture and the detector's art checks.
     c0 = time.process_time()
-    CameraRig(scenario, np.random.default_rng(0))
+    RenderedCameras(scenario, np.random.default_rng(0))
     setup_s = time.process_time() - c0
     rows: dict[str, list[tuple[float, float]]] = {
         "physics only": [],

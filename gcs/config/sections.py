@@ -19,16 +19,16 @@ from gcs.config.errors import ConfigError
 
 __all__ = [
     "SECTIONS",
-    "AutonomyConfig",
-    "EnvelopeConfig",
-    "FailsafeConfig",
-    "LinkConfig",
-    "LoggingConfig",
-    "MarkerConfig",
-    "MqttConfig",
-    "PilotConfig",
+    "AutonomySection",
+    "EnvelopeSection",
+    "FailsafeSection",
+    "LinkSection",
+    "LoggingSection",
+    "MarkerSection",
+    "MqttSection",
+    "PilotSection",
     "ServiceConfig",
-    "VideoConfig",
+    "VideoSection",
 ]
 
 Backend = Literal["pymavlink", "mavsdk"]
@@ -64,7 +64,7 @@ def _choice(section: str, obj: object, name: str, allowed: tuple[str, ...]) -> N
 
 
 @dataclass(frozen=True)
-class LinkConfig:
+class LinkSection:
     """The MAVLink link to the autopilot."""
 
     connect: str = field(
@@ -107,7 +107,7 @@ class LinkConfig:
 
 
 @dataclass(frozen=True)
-class VideoConfig:
+class VideoSection:
     """Camera streams (see ``gcs.video.open_frame_source`` for the URL forms)."""
 
     forward: str | None = field(
@@ -148,7 +148,7 @@ class VideoConfig:
         _range("video", self, "read_timeout_s", 0.1, 120, " s")
 
 
-def _calibration_path(video: VideoConfig, name: str) -> None:
+def _calibration_path(video: VideoSection, name: str) -> None:
     """Expand ``~``; the file itself is read when the daemon starts (``perception_from_config``)."""
     value = getattr(video, name)
     if value is None:
@@ -165,7 +165,7 @@ def _calibration_path(video: VideoConfig, name: str) -> None:
 
 
 @dataclass(frozen=True)
-class MarkerConfig:
+class MarkerSection:
     """The helipad marker the cameras look for (print it: helipad marker --size-m S)."""
 
     pad_size_m: float = field(
@@ -193,7 +193,7 @@ class MarkerConfig:
 
 
 @dataclass(frozen=True)
-class AutonomyConfig:
+class AutonomySection:
     """What flies and how."""
 
     mode: Mode = field(default=Mode.AUTONOMOUS, metadata=_help("autonomous, assistive or manual"))
@@ -228,7 +228,7 @@ def _choice_int(section: str, obj: object, name: str, allowed: tuple[int, ...]) 
 
 
 @dataclass(frozen=True)
-class EnvelopeConfig:
+class EnvelopeSection:
     """Limits the arbiter clamps every setpoint to."""
 
     max_speed_m_s: float = field(default=1.0, metadata=_help("horizontal speed limit, m/s"))
@@ -254,7 +254,7 @@ class EnvelopeConfig:
 
 
 @dataclass(frozen=True)
-class FailsafeConfig:
+class FailsafeSection:
     """What the daemon's watchdog does when its inputs go stale."""
 
     no_frame_zero_s: float = field(
@@ -288,7 +288,7 @@ class FailsafeConfig:
 
 
 @dataclass(frozen=True)
-class LoggingConfig:
+class LoggingSection:
     """Flight logs (one folder per flight under ``root``)."""
 
     root: Path = field(
@@ -307,7 +307,7 @@ class LoggingConfig:
 
 
 @dataclass(frozen=True)
-class MqttConfig:
+class MqttSection:
     """The optional MQTT bridge (off unless ``url`` is set)."""
 
     url: str | None = field(
@@ -338,7 +338,7 @@ class MqttConfig:
 
 
 @dataclass(frozen=True)
-class PilotConfig:
+class PilotSection:
     """The human pilot's inputs (joystick, MANUAL_CONTROL)."""
 
     joystick: bool = field(default=False, metadata=_help("read a local joystick (pygame)"))
@@ -382,15 +382,15 @@ class PilotConfig:
 class ServiceConfig:
     """Everything ``helipad run`` needs, one section per component."""
 
-    link: LinkConfig = field(default_factory=LinkConfig)
-    video: VideoConfig = field(default_factory=VideoConfig)
-    marker: MarkerConfig = field(default_factory=MarkerConfig)
-    autonomy: AutonomyConfig = field(default_factory=AutonomyConfig)
-    envelope: EnvelopeConfig = field(default_factory=EnvelopeConfig)
-    failsafe: FailsafeConfig = field(default_factory=FailsafeConfig)
-    logging: LoggingConfig = field(default_factory=LoggingConfig)
-    mqtt: MqttConfig = field(default_factory=MqttConfig)
-    pilot: PilotConfig = field(default_factory=PilotConfig)
+    link: LinkSection = field(default_factory=LinkSection)
+    video: VideoSection = field(default_factory=VideoSection)
+    marker: MarkerSection = field(default_factory=MarkerSection)
+    autonomy: AutonomySection = field(default_factory=AutonomySection)
+    envelope: EnvelopeSection = field(default_factory=EnvelopeSection)
+    failsafe: FailsafeSection = field(default_factory=FailsafeSection)
+    logging: LoggingSection = field(default_factory=LoggingSection)
+    mqtt: MqttSection = field(default_factory=MqttSection)
+    pilot: PilotSection = field(default_factory=PilotSection)
 
     def __post_init__(self) -> None:
         if self.failsafe.safe_altitude_m > self.envelope.max_altitude_m:
@@ -403,14 +403,14 @@ class ServiceConfig:
 
 
 SECTIONS: dict[str, type[Any]] = {
-    "link": LinkConfig,
-    "video": VideoConfig,
-    "marker": MarkerConfig,
-    "autonomy": AutonomyConfig,
-    "envelope": EnvelopeConfig,
-    "failsafe": FailsafeConfig,
-    "logging": LoggingConfig,
-    "mqtt": MqttConfig,
-    "pilot": PilotConfig,
+    "link": LinkSection,
+    "video": VideoSection,
+    "marker": MarkerSection,
+    "autonomy": AutonomySection,
+    "envelope": EnvelopeSection,
+    "failsafe": FailsafeSection,
+    "logging": LoggingSection,
+    "mqtt": MqttSection,
+    "pilot": PilotSection,
 }
 assert tuple(SECTIONS) == tuple(f.name for f in fields(ServiceConfig))

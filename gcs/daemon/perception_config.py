@@ -19,7 +19,7 @@ from __future__ import annotations
 from concurrent.futures import Executor
 
 from control.signals import CameraName
-from gcs.config import ConfigError, MarkerConfig, ServiceConfig, VideoConfig
+from gcs.config import ConfigError, MarkerSection, ServiceConfig, VideoSection
 from gcs.perception import SITL_CAMERAS, Perception, Sighting
 from gcs.vehicle import LandingTargetBody
 from vision.camera import CalibrationError, CameraModel, read_calibration
@@ -36,13 +36,13 @@ __all__ = [
 _KEYS = {CameraName.FORWARD: "forward_calibration", CameraName.DOWN: "down_calibration"}
 
 
-def marker_layout(marker: MarkerConfig) -> PadLayout:
+def marker_layout(marker: MarkerSection) -> PadLayout:
     """The fiducial layout of a pad ``pad_size_m`` wide on a box as wide, its walls
     ``wall_height_m`` high (the layout ``helipad marker`` prints, and the SITL's box)."""
     return default_box_layout(marker.pad_size_m, marker.wall_height_m)
 
 
-def camera_models(video: VideoConfig) -> dict[CameraName, CameraModel]:
+def camera_models(video: VideoSection) -> dict[CameraName, CameraModel]:
     """Each camera's intrinsics: its calibration file, else the SITL camera's."""
     models = dict(SITL_CAMERAS)
     for camera, key in _KEYS.items():

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 from enum import StrEnum
 
 from control.signals import Setpoint, Telemetry, VehicleRequest
-from gcs.config import EnvelopeConfig, FailsafeConfig
+from gcs.config import EnvelopeSection, FailsafeSection
 
 __all__ = ["Failsafe", "Verdict", "Watchdog"]
 
@@ -58,7 +58,7 @@ class Verdict:
 class Watchdog:
     """Tracks which failsafes are active; ``assess`` is the only entry point."""
 
-    def __init__(self, failsafe: FailsafeConfig, envelope: EnvelopeConfig) -> None:
+    def __init__(self, failsafe: FailsafeSection, envelope: EnvelopeSection) -> None:
         self.failsafe = failsafe
         self.envelope = envelope
         self._active: frozenset[Failsafe] = frozenset()

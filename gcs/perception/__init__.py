@@ -7,6 +7,7 @@ simulator (``sim.closedloop``) share it without either importing the other.
 from gcs.perception.perception import (
     DEEP_INTERVAL_S,
     DEEP_MAX_AGE_S,
+    DEEP_MAX_INTERVAL_S,
     SITL_CAMERAS,
     InlineExecutor,
     Perception,
@@ -17,6 +18,7 @@ from gcs.perception.perception import (
 __all__ = [
     "DEEP_INTERVAL_S",
     "DEEP_MAX_AGE_S",
+    "DEEP_MAX_INTERVAL_S",
     "SITL_CAMERAS",
     "InlineExecutor",
     "Perception",

@@ -12,9 +12,12 @@ Rules, the same everywhere:
 - **Every frame is searched.** The tracker's region first; when the track is lost, the
   cheap whole-frame passes (``PadDetector.update_quick``). The slow passes (full
   resolution, sharpened, relit, enlarged) run as a *deep search* on the newest frame that
-  needed them, at most one at a time per camera and at most one per
-  ``deep_interval_s`` of frame time; what it finds is handed to the track at that camera's
-  next frame (``PadDetector.adopt``), unless it is older than :data:`DEEP_MAX_AGE_S`.
+  needed them, at most one at a time per camera, spaced by ``deep_interval_s`` of frame
+  time, the spacing doubling after each deep search that finds nothing up to
+  ``deep_max_interval_s`` (a pad gone for seconds is most likely out of view, and the
+  cheap passes still search every frame); what it finds is handed to the track at that
+  camera's next frame (``PadDetector.adopt``), unless it is older than
+  :data:`DEEP_MAX_AGE_S`. A detection or a camera switch resets the spacing.
   Where the deep search runs is the caller's choice of executor: a worker thread in the
   daemon (the tick never waits for it), inline in the simulator (the find arrives with
   the next frame, as it does in the daemon when the worker keeps up).
@@ -52,6 +55,7 @@ from vision.verify import prepare_context
 __all__ = [
     "DEEP_INTERVAL_S",
     "DEEP_MAX_AGE_S",
+    "DEEP_MAX_INTERVAL_S",
     "SITL_CAMERAS",
     "InlineExecutor",
     "Perception",
@@ -67,9 +71,11 @@ SITL_CAMERAS: Mapping[CameraName, CameraModel] = {
 }
 # a deep search's find older than this (frame time) is dropped: the pad has moved on
 DEEP_MAX_AGE_S = 0.5
-# at most one deep search per camera per this much frame time (a lost track's frames
-# still get the tracker's and the cheap whole-frame passes every frame)
+# deep searches of a lost track start this far apart (frame time) and back off to at most
+# DEEP_MAX_INTERVAL_S; its frames still get the tracker's and the cheap passes every frame.
+# A deep search costs 50-80 ms on this project's SITL frames (one core of a desktop CPU).
 DEEP_INTERVAL_S = 0.1
+DEEP_MAX_INTERVAL_S = 0.8
 
 _T = TypeVar("_T")
 
@@ -118,7 +124,8 @@ class _Camera:
     detector: PadDetector
     pending: Future[Detection | None] | None = None
     pending_stamp_s: float = 0.0
-    last_deep_s: float = -math.inf
+    next_deep_s: float = -math.inf  # frame time from which the next deep search may start
+    misses: int = 0  # deep searches in a row that found nothing
     frames_since: int = 0  # frames looked at since the pending search's frame
 
 
@@ -139,6 +146,7 @@ class Perception:
     layout: PadLayout = field(default_factory=default_box_layout)
     executor: Executor | None = None
     deep_interval_s: float = DEEP_INTERVAL_S
+    deep_max_interval_s: float = DEEP_MAX_INTERVAL_S
     strict: bool = False
     frames: int = 0
     deep_runs: int = 0
@@ -151,6 +159,13 @@ class Perception:
     def __post_init__(self) -> None:
         if not (math.isfinite(self.deep_interval_s) and self.deep_interval_s >= 0.0):
             raise ValueError(f"deep_interval_s must be >= 0, got {self.deep_interval_s}")
+        if not (
+            math.isfinite(self.deep_max_interval_s)
+            and self.deep_max_interval_s >= self.deep_interval_s
+        ):
+            raise ValueError(
+                f"deep_max_interval_s must be >= deep_interval_s, got {self.deep_max_interval_s}"
+            )
         prepare_cells(self.layout)  # the detector's art checks, before the first frame
         prepare_context(self.layout)
 
@@ -210,10 +225,13 @@ class Perception:
         if window is not None:
             return slot.detector.update_within(image, window)
         detection, deferred = slot.detector.update_quick(image)
-        due = stamp_s - slot.last_deep_s >= self.deep_interval_s - 1e-9
-        if deferred and slot.pending is None and due:
+        if detection is not None:
+            slot.misses, slot.next_deep_s = 0, -math.inf
+        elif deferred and slot.pending is None and stamp_s >= slot.next_deep_s - 1e-9:
             slot.pending = self._deep_executor().submit(slot.detector.search_deep, image)
-            slot.pending_stamp_s, slot.last_deep_s, slot.frames_since = stamp_s, stamp_s, 0
+            slot.pending_stamp_s, slot.frames_since = stamp_s, 0
+            spacing = self.deep_interval_s * 2.0 ** min(slot.misses, 30)
+            slot.next_deep_s = stamp_s + min(spacing, self.deep_max_interval_s)
             self.deep_runs += 1
         return detection
 
@@ -238,8 +256,12 @@ class Perception:
             self.errors += 1
             log.exception("deep detector search failed")
             return
+        if found is None:
+            slot.misses += 1
+            return
         fresh = stamp_s - slot.pending_stamp_s <= DEEP_MAX_AGE_S
-        if found is not None and fresh and slot.detector.adopt(found, slot.frames_since):
+        slot.misses, slot.next_deep_s = 0, -math.inf
+        if fresh and slot.detector.adopt(found, slot.frames_since):
             self.deep_adopted += 1
 
     def _start_cold(self, camera: CameraName) -> None:
@@ -247,7 +269,7 @@ class Perception:
         for (name, _, _), slot in self._cameras.items():
             if name is camera:
                 slot.detector.reset()
-                slot.pending = None
+                slot.pending, slot.misses, slot.next_deep_s = None, 0, -math.inf
 
     def _slot(self, camera: CameraName, w: int, h: int) -> _Camera:
         key = (camera, w, h)

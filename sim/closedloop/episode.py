@@ -42,7 +42,7 @@ from sim.closedloop.scenario import (
     draw_flight,
 )
 from sim.closedloop.shell import AutopilotShell, ShellConfig, telemetry_of
-from sim.vehicle import Idle, VehicleCommand, VehicleModel, VehicleState
+from sim.vehicle import VehicleCommand, VehicleModel, VehicleState
 
 __all__ = [
     "Controller",
@@ -254,7 +254,7 @@ class _Flight:
         self.pad = scenario.pad_center_ne_m
         self.rec = _Recorder()
         self.camera = opts.start_camera
-        self.command: VehicleCommand = Idle()
+        self.command: VehicleCommand = self.shell.standing_command(self.state)
         self.outcome = "timeout"
         self.cells: list[int] = []
         self.changes = 0

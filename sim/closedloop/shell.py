@@ -129,6 +129,15 @@ class AutopilotShell:
             self.target = stopping_pose(state, self.gains)
         return hold_pose(self.target)
 
+    def standing_command(self, state: VehicleState) -> VehicleCommand:
+        """What the autopilot flies before any decision has reached it: nothing while
+        disarmed, else a hold of the stopping point (an airborne start)."""
+        if not self.armed:
+            return Idle()
+        if self.target is None:
+            self.target = stopping_pose(state, self.gains)
+        return hold_pose(self.target)
+
     def after_step(self, state: VehicleState) -> None:
         """Land detection and auto-disarm, once per decision after the vehicle moved."""
         if not state.on_ground:

@@ -254,3 +254,48 @@ def test_the_centring_law_not_the_policy_holds_the_pad_at_touchdown_height(
     used = any(r.startswith("policy: action") for r in d.reasons)
     assert used == policy_moves, d.reasons
     assert any(r.startswith("descend: centring") for r in d.reasons) != policy_moves
+
+
+def _tilted(now: float, roll: float, north: float) -> Telemetry:
+    return Telemetry(
+        now, 1.2, north, 0.0, 0.0, 0.0, 0.0, 0.0, True, True, roll_rad=roll, pitch_rad=0.0
+    )
+
+
+def test_a_late_frame_is_placed_with_the_attitude_and_position_of_its_capture() -> None:
+    """Frames reach the tick ~0.1 s after their exposure: the pad is placed with the roll
+    and the position the vehicle had then, not with the newest telemetry."""
+    seen = Observation(CameraName.DOWN, 0.2, 0.1, 0.01, 0.9, stamp_s=0.0)
+    late = Autonomy()
+    late.step(None, _tilted(0.0, 0.08, 0.0), None, 0.0)  # the frame's exposure
+    late.step(seen, _tilted(0.1, 0.0, 0.05), None, 0.1)  # it arrives a tick later
+    at_once = Autonomy()
+    at_once.step(seen, _tilted(0.0, 0.08, 0.0), None, 0.0)
+    assert late.estimate is not None and at_once.estimate is not None
+    assert late.estimate.north_m == pytest.approx(at_once.estimate.north_m, abs=1e-9)
+    assert late.estimate.east_m == pytest.approx(at_once.estimate.east_m, abs=1e-9)
+    # placed with the newest telemetry instead, the pad would be 10 cm elsewhere
+    naive = Autonomy()
+    naive.step(seen, _tilted(0.1, 0.0, 0.05), None, 0.1)
+    assert naive.estimate is not None
+    moved = math.hypot(naive.estimate.north_m - late.estimate.north_m,
+                       naive.estimate.east_m - late.estimate.east_m)  # fmt: skip
+    assert moved > 0.05
+
+
+def test_an_error_in_a_tick_hovers_counts_and_logs_or_raises_when_strict(
+    caplog: pytest.LogCaptureFixture,
+) -> None:
+    from unittest import mock
+
+    a = Autonomy()
+    with mock.patch.object(Autonomy, "_step", side_effect=ZeroDivisionError("boom")):
+        d = a.step(None, tel(0.0), None, 0.0)
+    assert d.setpoint.forward_m_s == 0.0 and any("autonomy error" in r for r in d.reasons)
+    assert a.errors == 1 and "ZeroDivisionError: boom" in caplog.text
+    strict = Autonomy(strict=True)
+    with (
+        mock.patch.object(Autonomy, "_step", side_effect=ZeroDivisionError("boom")),
+        pytest.raises(ZeroDivisionError),
+    ):
+        strict.step(None, tel(0.0), None, 0.0)

@@ -10,7 +10,7 @@ import pytest
 
 from gcs.config import (
     ConfigError,
-    MarkerConfig,
+    MarkerSection,
     ServiceConfig,
     default_toml,
     load_config,
@@ -22,7 +22,7 @@ from gcs.config import (
 def test_the_defaults_are_the_sitl_cameras_and_box() -> None:
     cfg = ServiceConfig()
     assert cfg.video.forward_calibration is None and cfg.video.down_calibration is None
-    assert cfg.marker == MarkerConfig(pad_size_m=0.5, wall_height_m=0.3)
+    assert cfg.marker == MarkerSection(pad_size_m=0.5, wall_height_m=0.3)
     text = default_toml()
     assert (
         "\n[marker]\n# side of the printed pad art, m (helipad marker --size-m)\npad_size_m = 0.5\n"
@@ -43,7 +43,7 @@ def test_file_env_and_flag_set_the_keys_with_their_origins(tmp_path: Path) -> No
     cfg = resolved.config
     assert cfg.video.forward_calibration == Path.home() / "cams" / "front.yaml"
     assert cfg.video.down_calibration == Path("/etc/helipad/bottom.json")
-    assert cfg.marker == MarkerConfig(pad_size_m=0.8, wall_height_m=0.28)
+    assert cfg.marker == MarkerSection(pad_size_m=0.8, wall_height_m=0.28)
     assert resolved.origins["video.forward_calibration"] == f"file {path}"
     assert resolved.origins["marker.wall_height_m"] == "env HELIPAD_MARKER_WALL_HEIGHT_M"
     assert resolved.origins["marker.pad_size_m"] == f"file {path}"  # None: flag not given

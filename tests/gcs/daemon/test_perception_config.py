@@ -13,7 +13,7 @@ import pytest
 from numpy.typing import NDArray
 
 from control.signals import CameraName
-from gcs.config import ConfigError, MarkerConfig, ServiceConfig, load_config
+from gcs.config import ConfigError, MarkerSection, ServiceConfig, load_config
 from gcs.daemon.perception_config import (
     camera_models,
     describe_perception,
@@ -79,7 +79,7 @@ def test_a_calibration_file_gives_a_pose_at_another_aspect_ratio(
     real = CameraModel(1280, 720, 910.0, 905.0, 652.0, 351.0, (-0.08, 0.02, 0.0, 0.0, 0.0), "cam")
     calibration = write_calibration(tmp_path / f"down{suffix}", real, reprojection_error_px=0.3)
     streamed = real.scaled_to(640, 360)
-    layout = marker_layout(MarkerConfig())
+    layout = marker_layout(MarkerSection())
     image, distance = _frame(layout, streamed, 1.4, (0.15, -0.1))
 
     calibrated = _inline(_config(down_calibration=calibration))
@@ -103,7 +103,7 @@ def test_a_forward_calibration_applies_to_the_forward_camera_only(tmp_path: Path
 
 @pytest.mark.parametrize("pad_size_m", [0.8, 0.25])
 def test_the_marker_size_sets_the_scale_of_the_pose(pad_size_m: float) -> None:
-    marker = MarkerConfig(pad_size_m=pad_size_m, wall_height_m=0.35 * pad_size_m)
+    marker = MarkerSection(pad_size_m=pad_size_m, wall_height_m=0.35 * pad_size_m)
     printed = marker_layout(marker)  # what helipad marker --size-m prints
     assert printed.size_m == pad_size_m
     height = 2.5 * pad_size_m
@@ -122,7 +122,7 @@ def test_the_marker_size_sets_the_scale_of_the_pose(pad_size_m: float) -> None:
 
 
 def test_the_wall_markers_follow_the_wall_height() -> None:
-    layout = marker_layout(MarkerConfig(pad_size_m=0.8, wall_height_m=0.28))
+    layout = marker_layout(MarkerSection(pad_size_m=0.8, wall_height_m=0.28))
     north = layout.face("north")
     assert north.height_m == pytest.approx(0.28)
     assert north.centre_m == pytest.approx((0.0, 0.4, -0.14))

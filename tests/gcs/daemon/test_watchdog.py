@@ -6,7 +6,7 @@ import math
 from dataclasses import replace
 
 from control.signals import Setpoint, Telemetry, VehicleRequest
-from gcs.config import EnvelopeConfig, FailsafeConfig
+from gcs.config import EnvelopeSection, FailsafeSection
 from gcs.daemon.watchdog import Failsafe, Watchdog
 
 _NAN = float("nan")
@@ -22,7 +22,7 @@ def _tel(**kw: object) -> Telemetry:
 
 
 def _dog() -> Watchdog:
-    return Watchdog(FailsafeConfig(), EnvelopeConfig())
+    return Watchdog(FailsafeSection(), EnvelopeSection())
 
 
 def test_fresh_frames_leave_the_decision_alone() -> None:

@@ -81,19 +81,40 @@ def test_a_stale_deep_find_is_dropped() -> None:
     assert late.detection is None and perception.deep_adopted == 0
 
 
-@pytest.mark.parametrize("interval_s", [0.0, 0.1, 0.5])
-def test_deep_searches_are_spaced_by_the_interval(interval_s: float) -> None:
+@pytest.mark.parametrize(("interval_s", "max_s"), [(0.0, 0.0), (0.1, 0.8), (0.5, 0.5)])
+def test_deep_searches_back_off_while_they_find_nothing(interval_s: float, max_s: float) -> None:
     blank = np.full((480, 640, 3), 90, np.uint8)
-    perception = _inline(deep_interval_s=interval_s)
-    frames = 30
-    for k in range(frames):
-        perception.look(CameraName.FORWARD, blank, k / 30)
-    assert perception.frames == frames
+    perception = _inline(deep_interval_s=interval_s, deep_max_interval_s=max_s)
+    stamps = [k / 30 for k in range(60)]
+    for t in stamps:
+        perception.look(CameraName.FORWARD, blank, t)
+    assert perception.frames == len(stamps)
+    expected, due, misses = 0, 0.0, 0  # the schedule: spacing doubles per miss, capped
+    for t in stamps:
+        if t >= due - 1e-9:
+            expected += 1
+            due = t + min(interval_s * 2.0**misses, max_s)
+            misses += 1
+    assert perception.deep_runs == expected
     if interval_s == 0.0:
-        assert perception.deep_runs == frames  # inline: one per frame while lost
-    else:
-        expected = int((frames - 1) / 30 / interval_s + 1e-9) + 1
-        assert perception.deep_runs == expected
+        assert expected == len(stamps)  # inline and unspaced: one per frame while lost
+
+
+def test_a_find_resets_the_deep_search_spacing() -> None:
+    small, perception = _small_pad_frame(), _inline(deep_interval_s=0.1, deep_max_interval_s=0.8)
+    blank = np.full_like(small, 90)
+    for k in range(20):  # a second and a half of nothing: the spacing has grown
+        perception.look(CameraName.DOWN, blank, k / 30)
+    runs = perception.deep_runs
+    t = 20 / 30
+    while perception.deep_runs == runs:  # the next deep search, on the pad
+        perception.look(CameraName.DOWN, small, t)
+        t += 1 / 30
+    perception.look(CameraName.DOWN, small, t)  # its find becomes the track
+    assert perception.deep_adopted == 1
+    for k in range(1, 6):  # lost again: the next deep search comes at the short spacing
+        perception.look(CameraName.DOWN, blank, t + k / 30)
+    assert perception.deep_runs >= runs + 2
 
 
 def test_every_frame_is_searched_and_its_capture_time_kept() -> None:
@@ -136,6 +157,8 @@ def test_strict_perception_raises_the_detector_error() -> None:
         perception.look(CameraName.DOWN, frame, 0.0)
 
 
-def test_a_negative_deep_interval_is_refused() -> None:
+def test_a_deep_spacing_that_cannot_be_is_refused() -> None:
     with pytest.raises(ValueError, match="deep_interval_s"):
         Perception(deep_interval_s=-1.0)
+    with pytest.raises(ValueError, match="deep_max_interval_s"):
+        Perception(deep_interval_s=0.5, deep_max_interval_s=0.2)
