@@ -68,13 +68,10 @@ def main() -> None:
         f"Command: `.venv/bin/python bench/bench_gridworld.py` (bench: {runs} runs one at a "
         f"time, {batch} runs together, {episodes} episodes, Windy Hill wind 0.2).\n"
     )
-    print("| learner | one run (steps/s) | many runs: threads | many runs: numpy lockstep |")
-    print("|---|---|---|---|")
+    print("| learner | one run (steps/s) | many runs: threads |")
+    print("|---|---|---|")
     for name, rec in rates.items():
-        print(
-            f"| {name} | {rec['steps_per_s']:,} | {rec['threaded_steps_per_s']:,} | "
-            f"{rec['numpy_batched_steps_per_s']:,} |"
-        )
+        print(f"| {name} | {rec['steps_per_s']:,} | {rec['threaded_steps_per_s']:,} |")
     print("\nBaseline in the same run — the same loop as plain Python (NUMBA_DISABLE_JIT=1):\n")
     for name, rate in plain.items():
         print(
@@ -83,7 +80,7 @@ def main() -> None:
         )
     s_runs, s_eps = (10, 50) if quick else (100, 300)
     print(f"\nWhole comparison, one setting (5 learners × {s_runs} runs × {s_eps} episodes):\n")
-    for engine in ("threads", "loop", "batched"):
+    for engine in ("threads", "loop"):
         print(f"- engine {engine}: {study_wall(engine, s_runs, s_eps):.1f} s")
 
 

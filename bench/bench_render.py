@@ -48,7 +48,7 @@ from sim.render import (
     random_distractors,
     render,
 )
-from sim.vehicle import VehicleConfig, VehicleModel, VelocityNed, WindConfig
+from sim.vehicle import VehicleModel, VehicleModelConfig, VelocityNed, WindConfig
 from vision.detect import PadDetector
 
 FRAME_HZ = 30.0
@@ -75,7 +75,7 @@ def flight(
     """
     ground = world.config.ground_config()
     wind = WindConfig(steady_north_m_s=0.5)
-    model = VehicleModel(VehicleConfig(wind=wind, ground=ground))
+    model = VehicleModel(VehicleModelConfig(wind=wind, ground=ground))
     rng = np.random.default_rng(seed)
     down = mount.tilt_down_deg > 45.0
     start = (0.45, 0.0, 3.3) if down else (-5.0, 0.0, 1.0)

@@ -44,15 +44,15 @@ from sim.render import (
     DOWNWARD_MOUNT,
     Camera,
     CameraConfig,
-    Frame,
     RealismConfig,
+    RenderedFrame,
     World,
     WorldConfig,
     build_world,
     random_distractors,
     render,
 )
-from sim.vehicle import CrossWindLane, VehicleConfig, VehicleModel, VelocityBody, WindConfig
+from sim.vehicle import CrossWindLane, VehicleModel, VehicleModelConfig, VelocityBody, WindConfig
 from vision.detect import PadDetector
 
 FRAME_HZ = 30.0
@@ -82,7 +82,7 @@ def body_velocity(forward: float, right: float, down: float) -> Any:
 def airborne(world: World, seed: int) -> Autopilot:
     """A PX4 autopilot in OFFBOARD at 3 m, 0.6 m south-west of the pad (not timed)."""
     rng = np.random.default_rng(seed)
-    model = VehicleModel(VehicleConfig(wind=wind(), ground=world.config.ground_config()))
+    model = VehicleModel(VehicleModelConfig(wind=wind(), ground=world.config.ground_config()))
     start = model.initial_state(north_m=-0.6, east_m=-0.4, rng=rng)
     ap = Autopilot("px4", AutopilotConfig(), model=model, rng=rng, initial_state=start)
     alt = mav.MAVLink_param_set_message(1, 1, b"MIS_TAKEOFF_ALT", 3.0, 9)
@@ -112,10 +112,10 @@ def controller(t: float, pad_px: tuple[float, float] | None, height_m: float,
     return -gain * (pad_px[1] - target[1]), gain * (pad_px[0] - target[0]), down
 
 
-Sensor = Callable[[Frame], tuple[float, float] | None]
+Sensor = Callable[[RenderedFrame], tuple[float, float] | None]
 
 
-def truth_sensor(frame: Frame) -> tuple[float, float] | None:
+def truth_sensor(frame: RenderedFrame) -> tuple[float, float] | None:
     corners = frame.pad_corners_px
     if corners is None:
         return None
@@ -127,7 +127,7 @@ def truth_sensor(frame: Frame) -> tuple[float, float] | None:
 def detector_sensor(world: World, camera: Camera) -> Sensor:
     detector = PadDetector(world.layout, camera.model)
 
-    def sense(frame: Frame) -> tuple[float, float] | None:
+    def sense(frame: RenderedFrame) -> tuple[float, float] | None:
         det = detector.update(frame.image)
         return det.center_px if det is not None else None
 
@@ -155,7 +155,7 @@ def closed_loop(ap: Autopilot, camera: Camera | None, world: World, sensor: Sens
 def physics_alone(world: World, seconds: float, seed: int) -> float:
     """CPU s of the vehicle model flying 30 Hz body-velocity commands (no autopilot)."""
     rng = np.random.default_rng(seed)
-    model = VehicleModel(VehicleConfig(wind=wind(), ground=world.config.ground_config()))
+    model = VehicleModel(VehicleModelConfig(wind=wind(), ground=world.config.ground_config()))
     state = model.initial_state(north_m=-0.6, east_m=-0.4, height_above_surface_m=3.0, rng=rng)
     per_frame = model.steps_for(1.0 / FRAME_HZ)
     c0 = time.process_time()

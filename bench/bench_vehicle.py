@@ -22,8 +22,8 @@ import numpy as np
 from sim.vehicle import (
     CrossWindLane,
     Hold,
-    VehicleConfig,
     VehicleModel,
+    VehicleModelConfig,
     VelocityBody,
     WindConfig,
 )
@@ -74,7 +74,7 @@ def main() -> int:
     print(f"{'wind':<12} {'calls':<22} {'us/step':>8} {'x real time':>12} {'x (cpu)':>8}")
     worst_block = float("inf")
     for wind_name, wind in WINDS.items():
-        model = VehicleModel(VehicleConfig(wind=wind))
+        model = VehicleModel(VehicleModelConfig(wind=wind))
         steps = 2 * model.steps_for(args.seconds / 2)
         sim_s = steps * model.dt_s
         for chunk_name, chunk in CHUNKS.items():

@@ -38,7 +38,7 @@ from vision.camera import CameraModel
 from vision.corners import quad_area, quad_side
 from vision.fiducials import FiducialObservation, FiducialSearch, OutsideWindow, Rect, as_frame
 from vision.marker import PadLayout, helipad_layout
-from vision.pose import PadEstimate, PadPose, estimate_pad, top_fiducials_px
+from vision.pose import PadFit, PadPose, estimate_pad, top_fiducials_px
 
 __all__ = [
     "Detection",
@@ -494,7 +494,7 @@ def draw_detection(frame: NDArray[np.uint8], det: Detection | None) -> NDArray[n
     return np.asarray(out, dtype=np.uint8)
 
 
-def _detection(est: PadEstimate, image_size: tuple[int, int], with_pose: bool) -> Detection:
+def _detection(est: PadFit, image_size: tuple[int, int], with_pose: bool) -> Detection:
     w, h = image_size
     cx, cy = est.center_px
     offset = (

@@ -53,9 +53,9 @@ __all__ = [
     "SCENARIOS",
     "EvalFrame",
     "EvalSetConfig",
+    "FrameLabels",
     "FrameRenderer",
     "FrameSpec",
-    "GroundTruth",
     "SynthRenderer",
     "check_renderer",
     "eval_specs",
@@ -119,7 +119,7 @@ class FrameSpec:
 
 
 @dataclass(frozen=True)
-class GroundTruth:
+class FrameLabels:
     """What a frame shows, in pixels of the frame (no pad: ``pad`` False, the rest empty).
 
     Sizes "across" are a quad's width where it is narrowest (its least caliper width): a
@@ -147,7 +147,7 @@ class GroundTruth:
 class EvalFrame:
     spec: FrameSpec
     image: NDArray[np.uint8]
-    truth: GroundTruth
+    truth: FrameLabels
 
 
 class FrameRenderer(Protocol):
@@ -169,7 +169,7 @@ class SynthRenderer:
         if spec.pose is None:
             squares, hs, markers = spec.decoys
             image = render_decoys(spec.camera, rng, squares, hs, markers, spec.appearance)
-            return EvalFrame(spec, image, GroundTruth(pad=False))
+            return EvalFrame(spec, image, FrameLabels(pad=False))
         image, synth = _render_pad(self.layout, spec.camera, spec.pose, spec.appearance, rng)
         truth = ground_truth(self.layout, spec.camera, spec.pose, synth.visible_ids)
         return EvalFrame(spec, image, truth)
@@ -177,14 +177,14 @@ class SynthRenderer:
 
 def ground_truth(
     layout: PadLayout, camera: CameraModel, pose: CameraPose, visible_ids: Sequence[int]
-) -> GroundTruth:
+) -> FrameLabels:
     """The truth of a frame showing the pad from ``pose``, given which fiducials are wholly
     visible (in view, facing the camera, unoccluded), as the renderer knows them."""
     corners = project_points(camera, pose, layout.pad_corners_m())
     in_front = bool(np.all((pose.rotation @ layout.pad_corners_m().T)[2] + pose.tvec[2] > 0))
     centre = project_points(camera, pose, np.zeros((1, 3)))[0] if pose.tvec[2] > 0 else None
     readable = max((_readable_px(layout, camera, pose, i) for i in visible_ids), default=0.0)
-    return GroundTruth(
+    return FrameLabels(
         pad=True,
         centre_px=None if centre is None else (float(centre[0]), float(centre[1])),
         corners_px=tuple((float(x), float(y)) for x, y in corners),

@@ -30,7 +30,7 @@ import numpy as np
 
 from vision.camera import CameraModel
 from vision.detect import Detection, PadDetector
-from vision.evalset import EvalFrame, FrameRenderer, FrameSpec, GroundTruth, SynthRenderer
+from vision.evalset import EvalFrame, FrameLabels, FrameRenderer, FrameSpec, SynthRenderer
 from vision.marker import PadLayout
 
 __all__ = [
@@ -123,7 +123,7 @@ class EvalMetrics:
         return all(self.met.values())
 
 
-def is_scored(truth: GroundTruth, layout: PadLayout, min_pad_px: float = 20.0) -> bool:
+def is_scored(truth: FrameLabels, layout: PadLayout, min_pad_px: float = 20.0) -> bool:
     """Whether the pad shows at least ``min_pad_px`` across (see the module docstring)."""
     if not truth.pad:
         return False
@@ -171,13 +171,13 @@ class Evaluator:
         return self._detectors[camera]
 
 
-def _centre_error(det: Detection | None, truth: GroundTruth) -> float | None:
+def _centre_error(det: Detection | None, truth: FrameLabels) -> float | None:
     if det is None or truth.centre_px is None:
         return None
     return math.dist(det.center_px, truth.centre_px)
 
 
-def _pose_error(det: Detection | None, truth: GroundTruth) -> float | None:
+def _pose_error(det: Detection | None, truth: FrameLabels) -> float | None:
     if det is None or truth.tvec_m is None:
         return None
     if det.pose is None:

@@ -31,7 +31,7 @@ from vision.fiducials import FiducialObservation
 from vision.marker import Fiducial, PadLayout
 
 __all__ = [
-    "PadEstimate",
+    "PadFit",
     "PadPose",
     "consistent_subset",
     "estimate_pad",
@@ -58,7 +58,7 @@ class PadPose:
 
 
 @dataclass(frozen=True)
-class PadEstimate:
+class PadFit:
     """Where the pad is in one frame, before the detector dresses it up as a Detection."""
 
     center_px: tuple[float, float]
@@ -80,7 +80,7 @@ def estimate_pad(
     camera: CameraModel | None = None,
     tolerance_px: float = 3.0,
     tolerance_fraction: float = 0.15,
-) -> PadEstimate | None:
+) -> PadFit | None:
     """The pad from this frame's fiducials, or None if none is usable."""
     known = [o for o in observations if o.marker_id in layout.by_id]
     inliers = consistent_subset(known, layout, image_size, camera, tolerance_px, tolerance_fraction)
@@ -100,7 +100,7 @@ def estimate_pad(
         return None
     if not (np.all(np.isfinite(corners)) and np.all(np.isfinite(center))):
         return None
-    return PadEstimate(
+    return PadFit(
         (float(center[0]), float(center[1])),
         corners,
         tuple(inliers),

@@ -4,10 +4,8 @@ Figures per learner on Windy Hill World (wind 0.2, weights 1,1,1), counting ever
 environment step of every run:
 
 - ``steps_per_s``: one run at a time (the compiled loop, after a warm-up that compiles it);
-- ``batched_steps_per_s``: many runs stepped together, the fastest way this machine has —
-  the compiled loop on every core at once (``threaded_steps_per_s``) or numpy stepping all
-  runs in lockstep, vectorised over runs (``numpy_batched_steps_per_s``); ``batched_engine``
-  says which won. Both give the same results as one run at a time (tests check it).
+- ``threaded_steps_per_s``: many runs together, the compiled loop on every core at once;
+  the same results as one run at a time (a test checks it).
 """
 
 from __future__ import annotations
@@ -22,7 +20,6 @@ from rich.console import Console
 from rich.table import Table
 
 from gcs.commands.gridworld import positive_int
-from sim.gridworld.batched import run_batched
 from sim.gridworld.learn import ALGORITHMS, LearnerSpec, run_single, run_threads
 from sim.gridworld.world import build_table, windy_hill
 
@@ -51,19 +48,11 @@ def measure(runs: int, batch: int, episodes: int, seed: int = 0) -> dict[str, di
         )
         t1 = time.perf_counter()
         rngs = [np.random.default_rng(s) for s in seeds[:batch]]
-        numpy_steps = sum(int(r.steps.sum()) for r in run_batched(table, w, spec, episodes, rngs))
-        t2 = time.perf_counter()
-        rngs = [np.random.default_rng(s) for s in seeds[:batch]]
         threaded = sum(int(r.steps.sum()) for r in run_threads(table, w, spec, episodes, rngs))
-        t3 = time.perf_counter()
-        rates = {"threads": threaded / (t3 - t2), "numpy": numpy_steps / (t2 - t1)}
-        engine = max(rates, key=lambda k: rates[k])
+        t2 = time.perf_counter()
         out[algorithm] = {
             "steps_per_s": round(single / (t1 - t0)),
-            "batched_steps_per_s": round(rates[engine]),
-            "batched_engine": engine,
-            "threaded_steps_per_s": round(rates["threads"]),
-            "numpy_batched_steps_per_s": round(rates["numpy"]),
+            "threaded_steps_per_s": round(threaded / (t2 - t1)),
             "batched_runs": batch,
             "episodes": episodes,
         }
@@ -76,7 +65,7 @@ def bench(args: argparse.Namespace) -> int:
         print(json.dumps(result, indent=1))
         return 0
     table = Table(title=f"Windy Hill (wind 0.2), {args.episodes} episodes per run")
-    cols = ("learner", "one run (steps/s)", f"{args.batch} runs: threads", "numpy lockstep")
+    cols = ("learner", "one run (steps/s)", f"{args.batch} runs: threads")
     for col in cols:
         table.add_column(col, justify="right")
     for name, rec in result.items():
@@ -84,7 +73,6 @@ def bench(args: argparse.Namespace) -> int:
             name,
             f"{rec['steps_per_s']:,}",
             f"{rec['threaded_steps_per_s']:,}",
-            f"{rec['numpy_batched_steps_per_s']:,}",
         )
     Console().print(table)
     return 0

@@ -48,10 +48,10 @@ def add_run_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=0, help="root seed (run r uses child seed r)")
     p.add_argument(
         "--engine",
-        choices=("threads", "loop", "batched"),
+        choices=("threads", "loop"),
         default="threads",
-        help="compiled per-run loop on every core (threads), one run after another "
-        "(loop), or all runs stepped together with numpy (batched); same results",
+        help="compiled per-run loop on every core (threads) or one run after another "
+        "(loop); same results",
     )
     set_arg(p)
     p.add_argument("--out", default=None, help="output folder for JSON, table and plots")

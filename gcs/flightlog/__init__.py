@@ -1,4 +1,4 @@
-"""Flight logs: one folder per flight (tlog, decisions, events, config, summary).
+"""FlightFolder logs: one folder per flight (tlog, decisions, events, config, summary).
 
 See :mod:`gcs.flightlog.writer` (writing, durability), :mod:`gcs.flightlog.records`
 (schemas), :mod:`gcs.flightlog.reader` (reading back) and :mod:`gcs.flightlog.analysis`
@@ -6,7 +6,7 @@ See :mod:`gcs.flightlog.writer` (writing, durability), :mod:`gcs.flightlog.recor
 """
 
 from gcs.flightlog.analysis import FlightStats, flight_stats, phase_spans
-from gcs.flightlog.reader import Flight, FlightLogError, read_flight, read_jsonl
+from gcs.flightlog.reader import FlightFolder, FlightLogError, read_flight, read_jsonl
 from gcs.flightlog.records import (
     DECISION_SCHEMA,
     EVENT_KINDS,
@@ -23,7 +23,7 @@ __all__ = [
     "EVENT_KINDS",
     "EVENT_SCHEMA",
     "SUMMARY_SCHEMA",
-    "Flight",
+    "FlightFolder",
     "FlightLog",
     "FlightLogError",
     "FlightStats",

@@ -14,7 +14,7 @@ from dataclasses import asdict, dataclass
 from typing import Any
 
 from control.grid import DeviationLog, Zone
-from gcs.flightlog.reader import Flight
+from gcs.flightlog.reader import FlightFolder
 
 __all__ = [
     "FlightStats",
@@ -84,7 +84,7 @@ def phase_spans(decisions: list[dict[str, Any]]) -> list[PhaseSpan]:
     return spans
 
 
-def pad_position(flight: Flight) -> tuple[float, float] | None:
+def pad_position(flight: FlightFolder) -> tuple[float, float] | None:
     """The pad's north/east (m from take-off) if the log records it (summary or event)."""
     pad = (flight.summary or {}).get("pad")
     if isinstance(pad, dict):
@@ -124,7 +124,7 @@ def _max_altitude(decisions: list[dict[str, Any]]) -> float | None:
     return max(known) if known else None
 
 
-def flight_stats(flight: Flight) -> FlightStats:
+def flight_stats(flight: FlightFolder) -> FlightStats:
     """The numbers of ``flight`` (see the module docstring)."""
     summary = flight.summary or {}
     decisions = flight.decisions

@@ -1,8 +1,8 @@
-"""Reading a flight folder back: ``read_flight(path) -> Flight``.
+"""Reading a flight folder back: ``read_flight(path) -> FlightFolder``.
 
 A crash or power cut can leave the last line of a JSON-lines file torn (or followed by
 NUL bytes the file system had allocated); that line is skipped and counted in
-``Flight.torn_lines``. A bad line anywhere else, a folder that is not a flight log, or a
+``FlightFolder.torn_lines``. A bad line anywhere else, a folder that is not a flight log, or a
 record of an unknown schema version raises :class:`FlightLogError` naming the file and
 line.
 """
@@ -17,7 +17,7 @@ from typing import Any
 from gcs.flightlog.records import DECISION_SCHEMA, EVENT_SCHEMA, SUMMARY_SCHEMA
 from gcs.flightlog.writer import CONFIG, DECISIONS, EVENTS, SUMMARY, TLOG
 
-__all__ = ["Flight", "FlightLogError", "read_flight", "read_jsonl"]
+__all__ = ["FlightFolder", "FlightLogError", "read_flight", "read_jsonl"]
 
 
 class FlightLogError(ValueError):
@@ -25,7 +25,7 @@ class FlightLogError(ValueError):
 
 
 @dataclass(frozen=True)
-class Flight:
+class FlightFolder:
     """Everything a flight folder holds (the tlog is left to pymavlink: ``tlog_path``)."""
 
     path: Path
@@ -82,7 +82,7 @@ def _summary(path: Path) -> dict[str, Any] | None:
     return data
 
 
-def read_flight(path: Path) -> Flight:
+def read_flight(path: Path) -> FlightFolder:
     """Read a flight folder written by :class:`~gcs.flightlog.writer.FlightLog`."""
     path = Path(path).expanduser()
     if not path.is_dir():
@@ -104,7 +104,7 @@ def read_flight(path: Path) -> Flight:
         )
     config = path / CONFIG
     tlog = path / TLOG
-    return Flight(
+    return FlightFolder(
         path=path,
         decisions=decisions,
         events=events,

@@ -6,7 +6,7 @@ See ``docs/mqtt.md`` for topics, payloads, authentication and the broker's ACL.
 from __future__ import annotations
 
 from .bridge import BridgeStats, MqttBridge, PilotSink
-from .commander import CommandTimeout, MqttCommander
+from .commander import MqttCommander, ReplyTimeout
 from .commands import (
     CommandOutcome,
     CommandReply,
@@ -33,13 +33,13 @@ __all__ = [
     "CommandOutcome",
     "CommandReply",
     "CommandTarget",
-    "CommandTimeout",
     "MqttBridge",
     "MqttCommander",
     "MqttConfig",
     "MqttConfigError",
     "PilotSink",
     "ReplyCode",
+    "ReplyTimeout",
     "TelemetryKind",
     "TelemetryRates",
     "decode_command",

@@ -45,6 +45,7 @@ from typing import Self
 import aiomqtt
 
 from control.signals import Decision, PilotInput
+from gcs.retry import Backoff
 
 from .commands import (
     CommandError,
@@ -188,8 +189,7 @@ class MqttBridge:
 
     def _backoff_s(self, failures: int) -> float:
         c = self.config
-        ceiling = min(c.reconnect_max_s, c.reconnect_min_s * 2.0 ** max(failures - 1, 0))
-        return ceiling * self._rng.uniform(0.5, 1.0)
+        return Backoff(c.reconnect_min_s, c.reconnect_max_s).delay_s(failures, self._rng)
 
     def _status(self, status: str, reason: str = "") -> bytes:
         c = self.config

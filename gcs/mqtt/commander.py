@@ -24,10 +24,10 @@ from .bridge import NO_DELAY
 from .commands import encode_command
 from .config import BrokerAddress
 
-__all__ = ["CommandTimeout", "MqttCommander"]
+__all__ = ["MqttCommander", "ReplyTimeout"]
 
 
-class CommandTimeout(TimeoutError):
+class ReplyTimeout(TimeoutError):
     """No reply arrived within the deadline."""
 
 
@@ -109,7 +109,7 @@ class MqttCommander:
             async with asyncio.timeout(timeout_s):
                 return await future
         except TimeoutError:
-            raise CommandTimeout(f"no reply to {name} {request_id} within {timeout_s} s") from None
+            raise ReplyTimeout(f"no reply to {name} {request_id} within {timeout_s} s") from None
         finally:
             self._pending.pop(request_id, None)
 

@@ -1,7 +1,7 @@
 """Figures of one flight from its log: deviation graph, top view over the pad, altitude
 and velocity against time, phase timeline.
 
-Input is a :class:`gcs.flightlog.Flight` (``read_flight``). Figures are drawn on
+Input is a :class:`gcs.flightlog.FlightFolder` (``read_flight``). Figures are drawn on
 :class:`matplotlib.figure.Figure` with the Agg canvas, never through pyplot. Missing
 values (``null`` in the log) leave gaps; a flight without decisions gives figures that say
 so instead of failing.
@@ -21,7 +21,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from gcs.flightlog.analysis import deviation_log, pad_position, phase_spans
-from gcs.flightlog.reader import Flight
+from gcs.flightlog.reader import FlightFolder
 
 __all__ = [
     "DPI",
@@ -61,14 +61,14 @@ def _empty(ax: Axes, what: str) -> None:
     )
 
 
-def _failsafe_lines(ax: Axes, flight: Flight) -> None:
+def _failsafe_lines(ax: Axes, flight: FlightFolder) -> None:
     for event in flight.events:
         t = event.get("t_s")
         if event.get("kind") == "failsafe" and isinstance(t, int | float):
             ax.axvline(float(t), color="tab:red", lw=0.8, ls=":", alpha=0.8)
 
 
-def plot_deviation(flight: Flight) -> Figure:
+def plot_deviation(flight: FlightFolder) -> Figure:
     """The helipad deviation (zone 0 goal … 3 lost): per tick against time, and per
     transition (an entry on every change of cell or zone, as the thesis draws it)."""
     fig = Figure(figsize=(8, 5.2), dpi=DPI)
@@ -102,7 +102,7 @@ def plot_deviation(flight: Flight) -> Figure:
     return fig
 
 
-def plot_top_view(flight: Flight) -> Figure:
+def plot_top_view(flight: FlightFolder) -> Figure:
     """The trajectory (telemetry north/east) seen from above, with the pad if known."""
     fig = Figure(figsize=(5.5, 5.5), dpi=DPI)
     ax = fig.add_subplot()
@@ -129,7 +129,7 @@ def plot_top_view(flight: Flight) -> Figure:
     return fig
 
 
-def plot_altitude_velocity(flight: Flight) -> Figure:
+def plot_altitude_velocity(flight: FlightFolder) -> Figure:
     """Altitude, and measured and commanded body velocities, against time."""
     fig = Figure(figsize=(8, 5.5), dpi=DPI)
     top, bottom = fig.subplots(2, 1, sharex=True)
@@ -167,7 +167,7 @@ def plot_altitude_velocity(flight: Flight) -> Figure:
     return fig
 
 
-def plot_phases(flight: Flight) -> Figure:
+def plot_phases(flight: FlightFolder) -> Figure:
     """Which mission phase the autonomy was in, against time, with failsafe events."""
     spans = phase_spans(flight.decisions)
     names = list(dict.fromkeys(span.phase for span in spans))
@@ -190,7 +190,7 @@ def plot_phases(flight: Flight) -> Figure:
     return fig
 
 
-_PLOTS: dict[str, Callable[[Flight], Figure]] = {
+_PLOTS: dict[str, Callable[[FlightFolder], Figure]] = {
     "deviation.png": plot_deviation,
     "top_view.png": plot_top_view,
     "altitude_velocity.png": plot_altitude_velocity,
@@ -198,7 +198,7 @@ _PLOTS: dict[str, Callable[[Flight], Figure]] = {
 }
 
 
-def write_flight_plots(flight: Flight, out_dir: Path) -> list[Path]:
+def write_flight_plots(flight: FlightFolder, out_dir: Path) -> list[Path]:
     """Draw every figure into ``out_dir`` (which must exist); the paths written."""
     written = []
     for name, draw in _PLOTS.items():

@@ -29,7 +29,7 @@ from gcs.vehicle.port import (
     VehicleInfo,
     VehicleTelemetry,
 )
-from gcs.vehicle.state import VehicleState
+from gcs.vehicle.state import TelemetryState
 
 __all__ = ["ZERO", "Broadcast", "SetpointWatchdog", "VehicleBase", "clean_setpoint"]
 
@@ -112,7 +112,7 @@ class VehicleBase:
         self.config = config
         self._events: Broadcast[VehicleEvent] = Broadcast(256)
         self.watchdog = SetpointWatchdog(config.setpoint_timeout_s, config.stale_hold_after_s)
-        self.state = VehicleState(config.link_timeout_s)
+        self.state = TelemetryState(config.link_timeout_s)
         self._telemetry: Broadcast[VehicleTelemetry] = Broadcast(1)
         self._streaming = False
         self._stack = AsyncExitStack()

@@ -39,6 +39,7 @@ from gcs.vehicle.port import (
     VehicleEvent,
     VehicleInfo,
 )
+from gcs.vehicle.state import ARDUPILOT_MODES, PX4_MODES
 from gcs.vehicle.transport import Transport, UdpTransport, open_transport
 
 __all__ = ["MavlinkVehicle", "OnManualControl", "OnTraffic"]
@@ -47,10 +48,9 @@ OnTraffic = Callable[[bytes, bool, float], None]
 OnManualControl = Callable[[ManualControl], None]
 
 _TYPE_MASK_VEL_YAWRATE = 0x5C7
-_PX4_MODES = {  # name -> (main, sub) for DO_SET_MODE
-    "OFFBOARD": (6, 0), "AUTO.LOITER": (4, 3), "AUTO.LAND": (4, 6), "AUTO.TAKEOFF": (4, 2),
-}  # fmt: skip
-_ARDU_MODES = {"GUIDED": 4, "BRAKE": 17, "LOITER": 5, "LAND": 9}
+# name -> number for DO_SET_MODE: the one mode table of each autopilot, read backwards
+_PX4_MODES = {name: key for key, name in PX4_MODES.items()}  # (main, sub)
+_ARDU_MODES = {name: number for number, name in ARDUPILOT_MODES.items()}
 _EXTERNAL = {AutopilotKind.PX4: "OFFBOARD", AutopilotKind.ARDUPILOT: "GUIDED"}
 _HOLD = {AutopilotKind.PX4: "AUTO.LOITER", AutopilotKind.ARDUPILOT: "BRAKE"}
 _LAND = {AutopilotKind.PX4: "AUTO.LAND", AutopilotKind.ARDUPILOT: "LAND"}

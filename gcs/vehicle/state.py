@@ -1,6 +1,6 @@
 """What the link knows about the vehicle, updated from decoded MAVLink messages (no I/O).
 
-:class:`VehicleState` takes pymavlink messages and the caller's clock (``now_s``) and keeps
+:class:`TelemetryState` takes pymavlink messages and the caller's clock (``now_s``) and keeps
 the newest telemetry, the autopilot's identity, mode and armed state, and the link's
 liveness; it returns the :class:`VehicleEvent` each message or clock check causes.
 
@@ -24,7 +24,7 @@ from gcs.vehicle.port import (
     VehicleTelemetry,
 )
 
-__all__ = ["ARDUPILOT_MODES", "PX4_MODES", "VehicleState", "body_velocity", "mode_name"]
+__all__ = ["ARDUPILOT_MODES", "PX4_MODES", "TelemetryState", "body_velocity", "mode_name"]
 
 PX4_MODES: dict[tuple[int, int], str] = {
     (1, 0): "MANUAL", (2, 0): "ALTCTL", (3, 0): "POSCTL", (3, 1): "POSCTL.ORBIT",
@@ -66,7 +66,7 @@ def _kind_of(autopilot: int) -> AutopilotKind | None:
     return None
 
 
-class VehicleState:
+class TelemetryState:
     """Newest vehicle telemetry and link liveness (see the module docstring)."""
 
     def __init__(self, link_timeout_s: float) -> None:
@@ -173,7 +173,7 @@ class VehicleState:
         )
 
 
-def _local_position(s: VehicleState, msg: Any, now_s: float) -> None:
+def _local_position(s: TelemetryState, msg: Any, now_s: float) -> None:
     s.local_ned = (float(msg.x), float(msg.y), float(msg.z))
     s.vel_ned = (float(msg.vx), float(msg.vy), float(msg.vz))
     s.boot_s = msg.time_boot_ms / 1000.0
@@ -183,21 +183,21 @@ def _local_position(s: VehicleState, msg: Any, now_s: float) -> None:
     s.position_updates += 1
 
 
-def _attitude(s: VehicleState, msg: Any, now_s: float) -> None:
+def _attitude(s: TelemetryState, msg: Any, now_s: float) -> None:
     s.yaw_rad = float(msg.yaw) % (2.0 * math.pi)
     s.roll_rad, s.pitch_rad = float(msg.roll), float(msg.pitch)
 
 
-def _global_position(s: VehicleState, msg: Any, now_s: float) -> None:
+def _global_position(s: TelemetryState, msg: Any, now_s: float) -> None:
     s.relative_alt_m = msg.relative_alt / 1000.0
     s.home_amsl_m = (msg.alt - msg.relative_alt) / 1000.0
 
 
-def _extended(s: VehicleState, msg: Any, now_s: float) -> None:
+def _extended(s: TelemetryState, msg: Any, now_s: float) -> None:
     s.landed = LandedState(msg.landed_state) if 0 <= msg.landed_state <= 4 else LandedState(0)
 
 
-def _distance(s: VehicleState, msg: Any, now_s: float) -> None:
+def _distance(s: TelemetryState, msg: Any, now_s: float) -> None:
     if msg.orientation != _DOWNWARD:
         return
     d_m = msg.current_distance / 100.0
@@ -205,7 +205,7 @@ def _distance(s: VehicleState, msg: Any, now_s: float) -> None:
         s.range_m, s.range_s = d_m, now_s
 
 
-def _battery(s: VehicleState, msg: Any, now_s: float) -> None:
+def _battery(s: TelemetryState, msg: Any, now_s: float) -> None:
     if 0 <= msg.battery_remaining <= 100:
         s.battery = msg.battery_remaining / 100.0
 

@@ -14,36 +14,18 @@ import collections
 import logging
 import threading
 import time
-from dataclasses import dataclass
 from types import TracebackType
 from typing import Generic, Self, TypeVar
 
 from control.signals import CameraName
+from gcs.retry import Backoff
 from gcs.video.source import EndOfStream, Frame, FrameStats, Image
 
-__all__ = ["Backoff", "ThreadedSource"]
+__all__ = ["Backoff", "ThreadedSource"]  # Backoff: re-exported from gcs.retry
 
 _log = logging.getLogger(__name__)
 H = TypeVar("H")
 _FPS_WINDOW_S = 2.0
-
-
-@dataclass(frozen=True)
-class Backoff:
-    """Reconnect delays: ``initial_s``, doubled after each failure up to ``max_s``."""
-
-    initial_s: float = 0.1
-    max_s: float = 5.0
-
-    def __post_init__(self) -> None:
-        if not 0.0 < self.initial_s <= self.max_s:
-            raise ValueError(
-                f"reconnect backoff needs 0 < initial_s <= max_s, got {self.initial_s}, "
-                f"{self.max_s}"
-            )
-
-    def next(self, delay_s: float) -> float:
-        return min(delay_s * 2.0, self.max_s)
 
 
 class _Slot:

@@ -34,7 +34,7 @@ from sim.autopilot.config import AutopilotConfig
 from sim.autopilot.errors import AutopilotConfigError, AutopilotError
 from sim.autopilot.failsafe import check_setpoint_loss
 from sim.autopilot.firmware import Firmware, Personality
-from sim.autopilot.flight import AutopilotEvent, Flight
+from sim.autopilot.flight import AutopilotEvent, FlightState
 from sim.autopilot.geo import GeoOrigin
 from sim.autopilot.guidance import Gains, Pose
 from sim.autopilot.handlers import handle_message
@@ -104,7 +104,7 @@ class Autopilot:
         self.params = self._boot_params()
         self.streams = self._boot_streams(state.time_s + self.config.control_dt_s)
         gains = Gains.of(self.model.config.loop, self.model.config.airframe.climb_tau_s)
-        self.flight = Flight(
+        self.flight = FlightState(
             self.firmware, self.params, self.config, gains, state, self._boot_mode()
         )
         c = self.config

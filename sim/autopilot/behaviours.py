@@ -18,7 +18,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from sim.autopilot.flight import Flight
+from sim.autopilot.flight import FlightState
 from sim.autopilot.guidance import (
     Gains,
     Pose,
@@ -41,7 +41,7 @@ _SETTLED_CLIMB_M_S = 0.1  # a take-off ends below this climb rate near its altit
 _TAKEOFF_ALTITUDE_GAIN_PER_S = 0.5  # gentler than a hold: no overshoot over the climb lag
 
 
-def progress(flight: Flight, now_s: float) -> None:
+def progress(flight: FlightState, now_s: float) -> None:
     """Advance take-off and return-to-launch (once per tick, after land detection)."""
     if not flight.armed:
         return
@@ -51,7 +51,7 @@ def progress(flight: Flight, now_s: float) -> None:
         _rtl_progress(flight, now_s)
 
 
-def _takeoff_progress(flight: Flight, now_s: float, target: Pose) -> None:
+def _takeoff_progress(flight: FlightState, now_s: float, target: Pose) -> None:
     """At the take-off altitude and no longer climbing: hold there (PX4: AUTO.LOITER)."""
     s = flight.state
     near = abs(s.down_m - target.down_m) <= flight.config.takeoff_acceptance_m
@@ -65,7 +65,7 @@ def _takeoff_progress(flight: Flight, now_s: float, target: Pose) -> None:
         flight.hold = target
 
 
-def _rtl_progress(flight: Flight, now_s: float) -> None:
+def _rtl_progress(flight: FlightState, now_s: float) -> None:
     plan, s, home, c = flight.rtl, flight.state, flight.home, flight.config
     if plan is None:
         return
@@ -81,14 +81,14 @@ def _rtl_progress(flight: Flight, now_s: float) -> None:
         flight.event(now_s, "mode", "return: landing at home")
 
 
-def _hold(flight: Flight) -> VehicleCommand:
+def _hold(flight: FlightState) -> VehicleCommand:
     if flight.hold is None:
         flight.hold = stopping_pose(flight.state, flight.gains)
     return hold_pose(flight.hold)
 
 
 def _climb_to(
-    flight: Flight, target: Pose, up_m_s: float, gains: Gains | None = None
+    flight: FlightState, target: Pose, up_m_s: float, gains: Gains | None = None
 ) -> VehicleCommand:
     fw, params = flight.fw, flight.params
     limits = fw.setpoint_limits(params)
@@ -96,13 +96,13 @@ def _climb_to(
     return fly_to(flight.state, target, fw.cruise_speed_m_s(params), up_m_s, limits.down_m_s, gains)
 
 
-def _takeoff(flight: Flight, target: Pose) -> VehicleCommand:
+def _takeoff(flight: FlightState, target: Pose) -> VehicleCommand:
     gain = min(flight.gains.altitude_per_s, _TAKEOFF_ALTITUDE_GAIN_PER_S)
     gains = flight.gains._replace(altitude_per_s=gain)
     return _climb_to(flight, target, flight.fw.takeoff_speed_m_s(flight.params), gains)
 
 
-def _rtl(flight: Flight) -> VehicleCommand:
+def _rtl(flight: FlightState) -> VehicleCommand:
     plan, home = flight.rtl, flight.home
     if plan is None:
         return _hold(flight)
@@ -119,13 +119,13 @@ def _rtl(flight: Flight) -> VehicleCommand:
     )
 
 
-def _external(flight: Flight) -> VehicleCommand:
+def _external(flight: FlightState) -> VehicleCommand:
     if flight.setpoint is None or flight.hold is not None:
         return _hold(flight)
     return setpoint_command(flight.setpoint, flight.state, flight.gains.yaw_per_s)
 
 
-def _manual(flight: Flight, now_s: float) -> VehicleCommand:
+def _manual(flight: FlightState, now_s: float) -> VehicleCommand:
     sticks = flight.sticks
     if sticks is None or now_s - sticks.time_s > flight.config.manual_timeout_s:
         return _hold(flight)
@@ -143,7 +143,7 @@ def _manual(flight: Flight, now_s: float) -> VehicleCommand:
     return dataclasses.replace(command, v_down_m_s=vd)
 
 
-def vehicle_command(flight: Flight, now_s: float) -> VehicleCommand:
+def vehicle_command(flight: FlightState, now_s: float) -> VehicleCommand:
     """The command for the vehicle until the next tick (may capture a hold pose)."""
     if not flight.armed:
         return Idle()

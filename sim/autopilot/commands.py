@@ -26,13 +26,13 @@ from typing import TYPE_CHECKING, NamedTuple
 
 from gcs.mavlink.dialect import Message, mav
 from sim.autopilot.firmware import AltitudeFrame
-from sim.autopilot.flight import Verdict
+from sim.autopilot.flight import CommandVerdict
 from sim.autopilot.telemetry import STREAMS, autopilot_version, home_position
 
 if TYPE_CHECKING:
     from sim.autopilot.autopilot import Autopilot
 
-__all__ = ["BROADCAST_COMMANDS", "CommandRequest", "handle_command"]
+__all__ = ["BROADCAST_COMMANDS", "CommandArgs", "handle_command"]
 
 _FORCE_MAGIC = 21196
 _ACCEPTED, _DENIED = mav.MAV_RESULT_ACCEPTED, mav.MAV_RESULT_DENIED
@@ -54,7 +54,7 @@ BROADCAST_COMMANDS = frozenset(
 """Commands also answered when sent to target system 0 (they change nothing)."""
 
 
-class CommandRequest(NamedTuple):
+class CommandArgs(NamedTuple):
     """A command from either message: param1..7 (COMMAND_INT x, y, z as 5, 6, 7)."""
 
     command: int
@@ -62,7 +62,7 @@ class CommandRequest(NamedTuple):
     frame: int | None  # COMMAND_INT's frame; None for COMMAND_LONG
 
     @classmethod
-    def of(cls, msg: Message) -> CommandRequest:
+    def of(cls, msg: Message) -> CommandArgs:
         if msg.get_msgId() == mav.MAVLINK_MSG_ID_COMMAND_INT:
             p = (msg.param1, msg.param2, msg.param3, msg.param4, msg.x, msg.y, msg.z)
             return cls(int(msg.command), tuple(float(v) for v in p), int(msg.frame))
@@ -70,14 +70,14 @@ class CommandRequest(NamedTuple):
         return cls(int(msg.command), tuple(float(v) for v in p), None)
 
 
-Reply = tuple[Verdict, list[Message]]
+Reply = tuple[CommandVerdict, list[Message]]
 
 
 def _invalid(ap: Autopilot, what: str) -> Reply:
     return ap.flight.refuse(ap.time_s, f"Command rejected: {what}"), []
 
 
-def _arm_disarm(ap: Autopilot, req: CommandRequest) -> Reply:
+def _arm_disarm(ap: Autopilot, req: CommandArgs) -> Reply:
     p1, p2 = req.params[0], req.params[1]
     force = math.isfinite(p2) and round(p2) == _FORCE_MAGIC
     if p1 == 1.0:
@@ -87,7 +87,7 @@ def _arm_disarm(ap: Autopilot, req: CommandRequest) -> Reply:
     return _invalid(ap, "arm param1 must be 0 or 1")
 
 
-def _set_mode(ap: Autopilot, req: CommandRequest) -> Reply:
+def _set_mode(ap: Autopilot, req: CommandArgs) -> Reply:
     p1, p2, p3 = req.params[:3]
     fw = ap.firmware
     if not (math.isfinite(p1) and int(p1) & mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED):
@@ -100,7 +100,7 @@ def _set_mode(ap: Autopilot, req: CommandRequest) -> Reply:
     return ap.flight.request_mode(ap.time_s, spec), []
 
 
-def _takeoff(ap: Autopilot, req: CommandRequest) -> Reply:
+def _takeoff(ap: Autopilot, req: CommandArgs) -> Reply:
     frame: AltitudeFrame = "default"
     if req.frame is not None:
         if req.frame in _AMSL_FRAMES:
@@ -115,11 +115,11 @@ def _takeoff(ap: Autopilot, req: CommandRequest) -> Reply:
     return ap.flight.request_takeoff(ap.time_s, altitude, frame), []
 
 
-def _land(ap: Autopilot, req: CommandRequest) -> Reply:
+def _land(ap: Autopilot, req: CommandArgs) -> Reply:
     return ap.flight.request_land(ap.time_s), []
 
 
-def _rtl(ap: Autopilot, req: CommandRequest) -> Reply:
+def _rtl(ap: Autopilot, req: CommandArgs) -> Reply:
     return ap.flight.request_rtl(ap.time_s), []
 
 
@@ -129,7 +129,7 @@ def _message_id(value: float) -> int | None:
     return None
 
 
-def _set_interval(ap: Autopilot, req: CommandRequest) -> Reply:
+def _set_interval(ap: Autopilot, req: CommandArgs) -> Reply:
     msg_id, interval = _message_id(req.params[0]), req.params[1]
     name = _STREAM_NAMES.get(msg_id) if msg_id is not None else None
     if name is None:
@@ -137,10 +137,10 @@ def _set_interval(ap: Autopilot, req: CommandRequest) -> Reply:
     if not (math.isfinite(interval) and (interval >= 0.0 or interval == -1.0)):
         return _invalid(ap, "interval must be > 0, 0 or -1")
     ap.streams.set_interval_us(name, interval, ap.time_s)
-    return Verdict(_ACCEPTED), []
+    return CommandVerdict(_ACCEPTED), []
 
 
-def _get_interval(ap: Autopilot, req: CommandRequest) -> Reply:
+def _get_interval(ap: Autopilot, req: CommandArgs) -> Reply:
     msg_id = _message_id(req.params[0])
     if msg_id is None:
         return _invalid(ap, "bad message id")
@@ -149,29 +149,29 @@ def _get_interval(ap: Autopilot, req: CommandRequest) -> Reply:
     if name is not None:
         interval = ap.streams.interval_s(name)
         interval_us = -1 if math.isinf(interval) else round(interval * 1e6)
-    return Verdict(_ACCEPTED), [mav.MAVLink_message_interval_message(msg_id, interval_us)]
+    return CommandVerdict(_ACCEPTED), [mav.MAVLink_message_interval_message(msg_id, interval_us)]
 
 
-def _request_message(ap: Autopilot, req: CommandRequest) -> Reply:
+def _request_message(ap: Autopilot, req: CommandArgs) -> Reply:
     msg_id = _message_id(req.params[0])
     snapshot = ap.snapshot()
     if msg_id == mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
-        return Verdict(_ACCEPTED), [autopilot_version(snapshot)]
+        return CommandVerdict(_ACCEPTED), [autopilot_version(snapshot)]
     if msg_id == mav.MAVLINK_MSG_ID_HOME_POSITION:
-        return Verdict(_ACCEPTED), [home_position(snapshot)]
+        return CommandVerdict(_ACCEPTED), [home_position(snapshot)]
     name = _STREAM_NAMES.get(msg_id) if msg_id is not None else None
     if name is None:
-        return Verdict(_DENIED, "message not available"), []
-    return Verdict(_ACCEPTED), [STREAMS[name][1](snapshot)]
+        return CommandVerdict(_DENIED, "message not available"), []
+    return CommandVerdict(_ACCEPTED), [STREAMS[name][1](snapshot)]
 
 
-def _capabilities(ap: Autopilot, req: CommandRequest) -> Reply:
+def _capabilities(ap: Autopilot, req: CommandArgs) -> Reply:
     if req.params[0] != 1.0:
         return _invalid(ap, "param1 must be 1")
-    return Verdict(_ACCEPTED), [autopilot_version(ap.snapshot())]
+    return CommandVerdict(_ACCEPTED), [autopilot_version(ap.snapshot())]
 
 
-_HANDLERS: dict[int, Callable[[Autopilot, CommandRequest], Reply]] = {
+_HANDLERS: dict[int, Callable[[Autopilot, CommandArgs], Reply]] = {
     mav.MAV_CMD_COMPONENT_ARM_DISARM: _arm_disarm,
     mav.MAV_CMD_DO_SET_MODE: _set_mode,
     mav.MAV_CMD_NAV_TAKEOFF: _takeoff,
@@ -184,11 +184,11 @@ _HANDLERS: dict[int, Callable[[Autopilot, CommandRequest], Reply]] = {
 }
 
 
-def handle_command(ap: Autopilot, req: CommandRequest, sender: tuple[int, int]) -> list[Message]:
+def handle_command(ap: Autopilot, req: CommandArgs, sender: tuple[int, int]) -> list[Message]:
     """Run a command; the COMMAND_ACK (to ``sender``) first, then any answer."""
     handler = _HANDLERS.get(req.command)
     verdict, extra = (
-        (Verdict(mav.MAV_RESULT_UNSUPPORTED), []) if handler is None else handler(ap, req)
+        (CommandVerdict(mav.MAV_RESULT_UNSUPPORTED), []) if handler is None else handler(ap, req)
     )
     ack = mav.MAVLink_command_ack_message(req.command, verdict.result, 0, 0, *sender)
     return [ack, *extra]

@@ -15,7 +15,7 @@ Position targets never time out.
 from __future__ import annotations
 
 from gcs.mavlink.dialect import mav
-from sim.autopilot.flight import Failsafe, Flight
+from sim.autopilot.flight import ActiveFailsafe, FlightState
 from sim.autopilot.modes import Behaviour
 
 __all__ = ["check_setpoint_loss"]
@@ -30,14 +30,14 @@ _PX4_LOSS_ACTIONS = {
 }
 
 
-def check_setpoint_loss(flight: Flight, now_s: float) -> None:
+def check_setpoint_loss(flight: FlightState, now_s: float) -> None:
     if flight.fw.personality == "px4":
         _px4_offboard_loss(flight, now_s)
     else:
         _ardupilot_guided_timeout(flight, now_s)
 
 
-def _px4_offboard_loss(flight: Flight, now_s: float) -> None:
+def _px4_offboard_loss(flight: FlightState, now_s: float) -> None:
     fs = flight.failsafe
     if fs is None:
         if not (flight.armed and flight.behaviour is Behaviour.EXTERNAL):
@@ -46,7 +46,7 @@ def _px4_offboard_loss(flight: Flight, now_s: float) -> None:
         if last is not None and now_s - last <= flight.params.get("COM_OF_LOSS_T"):
             return
         delay = flight.params.get("COM_FAIL_ACT_T")
-        flight.failsafe = Failsafe("offboard_loss", now_s, now_s + delay)
+        flight.failsafe = ActiveFailsafe("offboard_loss", now_s, now_s + delay)
         text = flight.fw.text("offboard_lost")
         flight.notice(mav.MAV_SEVERITY_CRITICAL, text)
         flight.event(now_s, "failsafe", text)
@@ -56,7 +56,7 @@ def _px4_offboard_loss(flight: Flight, now_s: float) -> None:
         _px4_loss_action(flight, now_s, int(flight.params.get("COM_OBL_RC_ACT")))
 
 
-def _px4_loss_action(flight: Flight, now_s: float, action: int) -> None:
+def _px4_loss_action(flight: FlightState, now_s: float, action: int) -> None:
     if action in (6, 7):
         flight.disarm(now_s, force=True)
         return
@@ -69,7 +69,7 @@ def _px4_loss_action(flight: Flight, now_s: float, action: int) -> None:
         flight.enter(now_s, flight.fw.mode(name))
 
 
-def _ardupilot_guided_timeout(flight: Flight, now_s: float) -> None:
+def _ardupilot_guided_timeout(flight: FlightState, now_s: float) -> None:
     sp = flight.setpoint
     if not (flight.armed and flight.behaviour is Behaviour.EXTERNAL and sp is not None):
         return

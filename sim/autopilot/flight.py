@@ -1,9 +1,9 @@
 """The flight state machine: arming, modes, take-off, landing, land detection, auto-disarm.
 
-:class:`Flight` holds everything the autopilot knows about the flight; its methods (and
+:class:`FlightState` holds everything the autopilot knows about the flight; its methods (and
 the per-tick functions of ``behaviours`` and ``failsafe``) change it, each given the
 simulated time ``now_s``. Requests from the ground
-(arm, mode, take-off, land, return) return a :class:`Verdict` — the MAV_RESULT and, when
+(arm, mode, take-off, land, return) return a :class:`CommandVerdict` — the MAV_RESULT and, when
 refused, the reason — and queue human-readable :class:`Notice` s (the STATUSTEXTs) and
 :class:`AutopilotEvent` s (the ground truth the SITL logs). What the vehicle is told to do
 each tick is :mod:`sim.autopilot.behaviours`; setpoint-loss failsafes are
@@ -27,10 +27,10 @@ from sim.autopilot.guidance import Gains, Pose, stopping_pose
 from sim.autopilot.inputs import LandingTarget, Sticks
 from sim.autopilot.modes import Behaviour, ModeSpec
 from sim.autopilot.params import ParamStore
-from sim.autopilot.setpoints import Setpoint
+from sim.autopilot.setpoints import ResolvedSetpoint
 from sim.vehicle import Idle, VehicleCommand, VehicleState
 
-__all__ = ["AutopilotEvent", "Failsafe", "Flight", "Notice", "RtlPlan", "Verdict"]
+__all__ = ["ActiveFailsafe", "AutopilotEvent", "CommandVerdict", "FlightState", "Notice", "RtlPlan"]
 
 _ACCEPTED = mav.MAV_RESULT_ACCEPTED
 _DENIED = mav.MAV_RESULT_DENIED
@@ -53,7 +53,7 @@ class Notice(NamedTuple):
     text: str
 
 
-class Verdict(NamedTuple):
+class CommandVerdict(NamedTuple):
     result: int  # MAV_RESULT
     reason: str | None = None
 
@@ -67,13 +67,13 @@ class RtlPlan:
 
 
 @dataclass
-class Failsafe:
+class ActiveFailsafe:
     kind: str
     started_s: float
     action_at_s: float | None  # when the hold ends and the action runs; None once run
 
 
-class Flight:
+class FlightState:
     """Mutable flight state of one autopilot."""
 
     def __init__(
@@ -100,10 +100,10 @@ class Flight:
         self.takeoff: Pose | None = None
         self.land_over: Pose | None = None
         self.rtl: RtlPlan | None = None
-        self.setpoint: Setpoint | None = None
+        self.setpoint: ResolvedSetpoint | None = None
         self.stream_start_s: float | None = None
         self.last_setpoint_s: float | None = None
-        self.failsafe: Failsafe | None = None
+        self.failsafe: ActiveFailsafe | None = None
         self.sticks: Sticks | None = None
         self.manual_down_m: float | None = None  # altitude held while the throttle is centred
         self.landing_target: LandingTarget | None = None
@@ -120,14 +120,14 @@ class Flight:
     def event(self, now_s: float, kind: str, text: str) -> None:
         self.events.append(AutopilotEvent(now_s, kind, text))
 
-    def refuse(self, now_s: float, reason: str, result: int = _DENIED) -> Verdict:
+    def refuse(self, now_s: float, reason: str, result: int = _DENIED) -> CommandVerdict:
         """A refusal: its verdict, a STATUSTEXT, and an event (repeats within a second: once)."""
         self.notice(_WARNING, reason)
         last = self._refused_s.get(reason)
         if last is None or now_s - last >= self.config.statustext_repeat_s:
             self._refused_s[reason] = now_s
             self.event(now_s, "rejected", reason)
-        return Verdict(result, reason)
+        return CommandVerdict(result, reason)
 
     @property
     def behaviour(self) -> Behaviour:
@@ -200,9 +200,9 @@ class Flight:
 
     # -- arming ------------------------------------------------------------------------
 
-    def arm(self, now_s: float, force: bool) -> Verdict:
+    def arm(self, now_s: float, force: bool) -> CommandVerdict:
         if self.armed:
-            return Verdict(_ACCEPTED)
+            return CommandVerdict(_ACCEPTED)
         if not force:
             reason = self.arm_refusal(now_s)
             if reason is not None:
@@ -213,7 +213,7 @@ class Flight:
             self.home, self.home_changed = stopping_pose(self.state, self.gains), True
         self.notice(_INFO, self.fw.text("armed"))
         self.event(now_s, "armed", f"armed in {self.mode.name}" + (" (forced)" if force else ""))
-        return Verdict(_ACCEPTED)
+        return CommandVerdict(_ACCEPTED)
 
     def arm_refusal(self, now_s: float) -> str | None:
         """Why arming would be refused now (None: the pre-arm checks pass)."""
@@ -228,14 +228,14 @@ class Flight:
             return self.fw.text("arm_battery")
         return None
 
-    def disarm(self, now_s: float, force: bool) -> Verdict:
+    def disarm(self, now_s: float, force: bool) -> CommandVerdict:
         if not self.armed:
-            return Verdict(_ACCEPTED)
+            return CommandVerdict(_ACCEPTED)
         if not self.landed and not force:
             return self.refuse(now_s, self.fw.text("disarm_in_air"))
         text = self.fw.text("disarmed" if self.landed else "forced_disarm")
         self._disarm(now_s, text)
-        return Verdict(_ACCEPTED)
+        return CommandVerdict(_ACCEPTED)
 
     def _disarm(self, now_s: float, text: str) -> None:
         self.armed = False
@@ -246,7 +246,7 @@ class Flight:
 
     # -- modes -------------------------------------------------------------------------
 
-    def request_mode(self, now_s: float, spec: ModeSpec) -> Verdict:
+    def request_mode(self, now_s: float, spec: ModeSpec) -> CommandVerdict:
         """A mode change asked for from the ground (the mode it is in already: a no-op)."""
         external = spec.behaviour is Behaviour.EXTERNAL
         if external and self.fw.personality == "px4" and not self.stream_ok(now_s):
@@ -255,7 +255,7 @@ class Flight:
         self.failsafe = None  # whoever gets a mode takes over from a failsafe
         if spec != self.mode:
             self.enter(now_s, spec)
-        return Verdict(_ACCEPTED)
+        return CommandVerdict(_ACCEPTED)
 
     def enter(self, now_s: float, spec: ModeSpec, *, hold: Pose | None = None) -> None:
         """Switch mode (requests, failsafes and mode progress all end here)."""
@@ -298,12 +298,14 @@ class Flight:
             self.notice(_INFO, note)
         return Pose(s.north_m, s.east_m, self.config.origin_alt_m - target_amsl, s.yaw_rad)
 
-    def request_takeoff(self, now_s: float, altitude_m: float, frame: AltitudeFrame) -> Verdict:
+    def request_takeoff(
+        self, now_s: float, altitude_m: float, frame: AltitudeFrame
+    ) -> CommandVerdict:
         if self.fw.takeoff_mode is not None:  # PX4: AUTO.TAKEOFF, armed or not
             self.failsafe = None
             self.takeoff = self._takeoff_pose(altitude_m, frame, notify=True)
             self.enter(now_s, self.fw.mode(self.fw.takeoff_mode))
-            return Verdict(_ACCEPTED)
+            return CommandVerdict(_ACCEPTED)
         reason = self._user_takeoff_refusal()
         if reason is not None:
             return self.refuse(now_s, reason)
@@ -312,7 +314,7 @@ class Flight:
             return self.refuse(now_s, self.fw.text("takeoff_alt"))
         self.takeoff, self.hold, self.setpoint = pose, None, None
         self.event(now_s, "takeoff", f"take-off to {-pose.down_m:.2f} m")
-        return Verdict(_ACCEPTED)
+        return CommandVerdict(_ACCEPTED)
 
     def _user_takeoff_refusal(self) -> str | None:
         if not self.armed:
@@ -323,19 +325,19 @@ class Flight:
             return self.fw.text("takeoff_mode", mode=self.mode.name)
         return None
 
-    def request_land(self, now_s: float) -> Verdict:
+    def request_land(self, now_s: float) -> CommandVerdict:
         return self.request_mode(now_s, self.fw.mode(self.fw.land_mode))
 
-    def request_rtl(self, now_s: float) -> Verdict:
+    def request_rtl(self, now_s: float) -> CommandVerdict:
         return self.request_mode(now_s, self.fw.mode(self.fw.rtl_mode))
 
     # -- inputs ------------------------------------------------------------------------
 
-    def on_setpoint(self, now_s: float, setpoint: Setpoint | str) -> None:
+    def on_setpoint(self, now_s: float, setpoint: ResolvedSetpoint | str) -> None:
         """A SET_POSITION_TARGET_LOCAL_NED, decoded (or the reason it was rejected)."""
         active = self.armed and self.behaviour is Behaviour.EXTERNAL
         if isinstance(setpoint, str):
-            self.refuse(now_s, f"Setpoint rejected: {setpoint}")
+            self.refuse(now_s, f"ResolvedSetpoint rejected: {setpoint}")
             if active and self.setpoint is not None:
                 self.setpoint, self.hold = None, None  # hold at the stopping point
             return

@@ -14,7 +14,7 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 from gcs.mavlink.dialect import Message, mav, source_component, source_system
-from sim.autopilot.commands import BROADCAST_COMMANDS, CommandRequest, handle_command
+from sim.autopilot.commands import BROADCAST_COMMANDS, CommandArgs, handle_command
 from sim.autopilot.inputs import decode_landing_target, decode_sticks
 from sim.autopilot.setpoints import decode_setpoint
 
@@ -55,7 +55,7 @@ def _sender(msg: Message) -> tuple[int, int]:
 
 
 def _command(ap: Autopilot, msg: Message) -> list[Message]:
-    return handle_command(ap, CommandRequest.of(msg), _sender(msg))
+    return handle_command(ap, CommandArgs.of(msg), _sender(msg))
 
 
 def _set_mode(ap: Autopilot, msg: Message) -> list[Message]:

@@ -28,7 +28,7 @@ from sim.autopilot.firmware import SpeedLimits
 from sim.vehicle import PositionNed, VehicleCommand, VehicleState, VelocityBody, VelocityNed
 from sim.vehicle.frames import heading_to_ned, wrap_angle_rad
 
-__all__ = ["Setpoint", "SetpointBounds", "decode_setpoint", "setpoint_command"]
+__all__ = ["ResolvedSetpoint", "SetpointBounds", "decode_setpoint", "setpoint_command"]
 
 _POS, _VEL, _ACC = 0x007, 0x038, 0x1C0
 _YAW, _YAW_RATE = 0x400, 0x800
@@ -46,7 +46,7 @@ class SetpointBounds(NamedTuple):
     distance_m: float
 
 
-class Setpoint(NamedTuple):
+class ResolvedSetpoint(NamedTuple):
     """A validated setpoint, resolved against the vehicle state when it arrived."""
 
     time_s: float
@@ -139,7 +139,7 @@ def decode_setpoint(
     frames: frozenset[int],
     limits: SpeedLimits,
     bounds: SetpointBounds,
-) -> Setpoint | str:
+) -> ResolvedSetpoint | str:
     """The setpoint a SET_POSITION_TARGET_LOCAL_NED asks for, or why it is rejected."""
     if msg.coordinate_frame not in frames:
         return f"frame {msg.coordinate_frame} unsupported"
@@ -160,10 +160,12 @@ def decode_setpoint(
     if position is not None and yaw is None:
         yaw = state.yaw_rad  # hold the heading it had when the target arrived
     body = msg.coordinate_frame in _BODY_FRAMES
-    return Setpoint(now_s, int(msg.coordinate_frame), position, velocity, body, yaw, rate)
+    return ResolvedSetpoint(now_s, int(msg.coordinate_frame), position, velocity, body, yaw, rate)
 
 
-def setpoint_command(sp: Setpoint, state: VehicleState, yaw_gain_per_s: float) -> VehicleCommand:
+def setpoint_command(
+    sp: ResolvedSetpoint, state: VehicleState, yaw_gain_per_s: float
+) -> VehicleCommand:
     """The vehicle command that tracks a setpoint from the current state."""
     if sp.position_ned is not None:
         heading = sp.yaw_rad if sp.yaw_rad is not None else state.yaw_rad

@@ -35,7 +35,7 @@ from sim.render import (
     Camera,
     CameraConfig,
     CameraMount,
-    Frame,
+    RenderedFrame,
     World,
     build_world,
     camera_view,
@@ -169,7 +169,7 @@ class RenderedCameras:
             strict=True,
         )
         self.whole_frame_retries = 0  # tracked frames rendered again whole
-        self.last_frame: Frame | None = None  # the frame searched last (for tests, plots)
+        self.last_frame: RenderedFrame | None = None  # the frame searched last (for tests, plots)
 
     @property
     def detector_runs(self) -> int:

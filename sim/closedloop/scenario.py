@@ -31,7 +31,7 @@ from sim.render import (
     RealismConfig,
     WorldConfig,
 )
-from sim.vehicle import VehicleConfig, WindConfig
+from sim.vehicle import VehicleModelConfig, WindConfig
 
 __all__ = [
     "DEFAULT_SCENARIO",
@@ -136,7 +136,7 @@ class FlightSetup:
     start_yaw_rad: float
     start_height_m: float
     wind_from_rad: float  # where the steady wind comes from, 0 = north, clockwise
-    vehicle: VehicleConfig
+    vehicle: VehicleModelConfig
 
     @property
     def start_distance_m(self) -> float:
@@ -159,7 +159,7 @@ def draw_flight(config: ScenarioConfig, seed: int) -> FlightSetup:
         gust_sigma_m_s=config.gust_sigma_m_s,
         gust_correlation_s=config.gust_correlation_s,
     )
-    vehicle = VehicleConfig(
+    vehicle = VehicleModelConfig(
         rate_hz=config.physics_rate_hz, wind=wind, ground=config.world.ground_config()
     )
     return FlightSetup(seed, north, east, heading, config.start_height_m, wind_from, vehicle)

@@ -2,14 +2,13 @@
 
 The loop below is the plain form of every learner, read top to bottom; numba compiles it
 (with the update rules from ``control.tabular`` and ``control.gpfmorl``) so one run steps at
-millions of environment steps a second. ``sim.gridworld.batched`` steps many runs together
-with numpy and must give the same result for the same seeds (a test checks it).
+millions of environment steps a second; ``run_threads`` runs many on every core and must
+give the same result for the same seeds (a test checks it).
 
 Randomness: each run owns one ``np.random.Generator``; every environment step draws exactly
 ``ROW_WIDTH`` uniforms from it, in this order: ``u_env`` (which outcome of the transition),
 ``u_eps`` (explore or not), ``u_act`` (which action), then one noise uniform per action slot
-for GPFMORL's action modifier. A fixed draw per step is what lets the batched path consume
-the same streams.
+for GPFMORL's action modifier.
 
 SARSA-style learners update a transition once the next action is chosen (at the start of
 the next step); a transition cut by the step cap has no next action and is not updated.

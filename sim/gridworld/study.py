@@ -17,7 +17,6 @@ from typing import Any, Literal
 import numpy as np
 import numpy.typing as npt
 
-from sim.gridworld.batched import run_batched
 from sim.gridworld.learn import ALGORITHMS, LearnerSpec, RunResult, run_single, run_threads
 from sim.gridworld.solver import evaluate_policies, greedy_path, solve
 from sim.gridworld.world import GridWorldConfig, TransitionTable, build_table
@@ -40,7 +39,7 @@ class StudyConfig:
     seed: int = 0
     algorithms: tuple[str, ...] = ALGORITHMS
     specs: dict[str, LearnerSpec] = field(default_factory=dict)
-    engine: Literal["threads", "loop", "batched"] = "threads"
+    engine: Literal["threads", "loop"] = "threads"
     tolerance: float = 0.02
 
     def __post_init__(self) -> None:
@@ -133,9 +132,8 @@ def _train(
     seeds = np.random.SeedSequence(cfg.seed).spawn(cfg.runs)
     rngs = [np.random.default_rng(s) for s in seeds]
     spec = cfg.spec(algorithm)
-    if cfg.engine in ("batched", "threads"):
-        run_many = run_batched if cfg.engine == "batched" else run_threads
-        results = run_many(table, w, spec, cfg.episodes, rngs)
+    if cfg.engine == "threads":
+        results = run_threads(table, w, spec, cfg.episodes, rngs)
         if progress is not None:
             progress(algorithm, cfg.runs)
         return results

@@ -12,7 +12,7 @@ camera once with :class:`Camera` (a :class:`CameraConfig`: mount and realism), t
     frame.image            # uint8 BGR, 240x320
     frame.pad_corners_px   # ground truth, comparable with vision.detect's corners
 
-Frame conventions are in :mod:`sim.render.frames`; the marker art is chosen in
+RenderedFrame conventions are in :mod:`sim.render.frames`; the marker art is chosen in
 :mod:`sim.render.art`.
 """
 
@@ -28,7 +28,7 @@ from sim.render.realism import (
     ReflectionConfig,
     TimingConfig,
 )
-from sim.render.render import Frame, PoseLike, VehiclePose, camera_view, render
+from sim.render.render import PoseLike, RenderedFrame, VehiclePose, camera_view, render
 from sim.render.timing import Delivery, FrameQueue, plan_delivery
 from sim.render.truth import GroundTruth
 from sim.render.world import TexturedQuad, World, build_world, world_layout
@@ -46,7 +46,6 @@ __all__ = [
     "DistractorConfig",
     "ExposureConfig",
     "FloorConfig",
-    "Frame",
     "FrameQueue",
     "GroundTruth",
     "MotionBlurConfig",
@@ -56,6 +55,7 @@ __all__ = [
     "ReflectionConfig",
     "RenderConfigError",
     "RenderError",
+    "RenderedFrame",
     "TexturedQuad",
     "TimingConfig",
     "VehiclePose",

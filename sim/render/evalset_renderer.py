@@ -41,7 +41,7 @@ from sim.render.world import World, build_world
 from sim.render.world_config import BGR, FloorConfig, WorldConfig, random_distractors
 from sim.vehicle.ground import LandingBoxConfig
 from vision.camera import CameraModel
-from vision.evalset import EvalFrame, FrameSpec, GroundTruth, ground_truth
+from vision.evalset import EvalFrame, FrameLabels, FrameSpec, ground_truth
 from vision.marker import DEFAULT_PAD_SIZE_M, PadLayout, helipad_layout
 from vision.synth import Appearance, CameraPose
 
@@ -130,7 +130,7 @@ class SitlEvalRenderer:
             world = self._empty_world(int(rng.integers(_NO_PAD_WORLDS)))
             view = _view(camera, world, _no_pad_pose(spec, world, rng))
             image = _look(_draw(view, world), spec.appearance, rng)
-            return EvalFrame(spec, image, GroundTruth(pad=False))
+            return EvalFrame(spec, image, FrameLabels(pad=False))
         world = self._pad_world(_nearest_floor(spec.appearance))
         view = _view(camera, world, spec.pose)
         image = _look(_draw(view, world), spec.appearance, rng)

@@ -1,4 +1,4 @@
-"""Render one camera frame: ``render(camera, vehicle_pose, world, time_s, rng) -> Frame``.
+"""Render one camera frame: ``render(camera, vehicle_pose, world, time_s, rng) -> RenderedFrame``.
 
 Pure apart from the camera's scratch buffers: the same camera, pose, world, time and
 generator state give the same frame, bit for bit. ``rng`` is drawn in a fixed order
@@ -34,7 +34,7 @@ from sim.render.warp import Roi, View
 from sim.render.world import World
 from vision.camera import CameraModel
 
-__all__ = ["Frame", "PoseLike", "VehiclePose", "camera_view", "render"]
+__all__ = ["PoseLike", "RenderedFrame", "VehiclePose", "camera_view", "render"]
 
 
 class PoseLike(Protocol):
@@ -91,7 +91,7 @@ class VehiclePose(NamedTuple):
 
 
 @dataclass(frozen=True, eq=False)
-class Frame:
+class RenderedFrame:
     """One rendered frame: the image (BGR, HxWx3; HxW grey from a grey camera), when it was
     taken, and the truth behind it.
 
@@ -143,7 +143,7 @@ def render(
     time_s: float,
     rng: np.random.Generator,
     window: Roi | None = None,
-) -> Frame:
+) -> RenderedFrame:
     """The frame ``camera`` takes at simulated ``time_s`` from ``vehicle_pose`` in ``world``.
 
     ``window`` (x0, y0, x1, y1 in image pixels, exclusive): render only that part of the
@@ -166,7 +166,7 @@ def render(
         view = replace(view, area=_clamp(area, camera.canvas_size_px))
     draw_scene(world, view)
     image = _finish(camera, view, shift, world, time_s, rng, window)
-    return Frame(
+    return RenderedFrame(
         image, time_s, delivery.delivery_time_s, delivery.dropped, delivery.late,
         camera.name, camera.model, pose, view, world, window,
     )  # fmt: skip

@@ -14,7 +14,7 @@ from typing import Any
 
 from sim.autopilot.firmware import Personality
 from sim.render import RealismConfig, TimingConfig, WorldConfig
-from sim.vehicle import CrossWindLane, VehicleConfig, VehicleModel, WindConfig
+from sim.vehicle import CrossWindLane, VehicleModel, VehicleModelConfig, WindConfig
 from sim.vehicle.wind import GustModel
 
 __all__ = ["SitlConfig", "SitlConfigError"]
@@ -140,7 +140,7 @@ class SitlConfig:
 
     def vehicle_model(self) -> VehicleModel:
         ground = self.world.ground_config()
-        return VehicleModel(VehicleConfig(wind=self.wind_config(), ground=ground))
+        return VehicleModel(VehicleModelConfig(wind=self.wind_config(), ground=ground))
 
     def timing_config(self) -> TimingConfig | None:
         """Frame delivery: latency, dropped and late frames; ``None`` if every frame is on time."""

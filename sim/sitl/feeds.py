@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim.render import Camera, Frame, FrameQueue, PoseLike, World, render
+from sim.render import Camera, FrameQueue, PoseLike, RenderedFrame, World, render
 
 __all__ = ["CameraFeed", "FeedStats"]
 
@@ -32,10 +32,10 @@ class CameraFeed:
 
     def __init__(self, name: str, camera: Camera, rng: np.random.Generator) -> None:
         self.name, self.camera, self.rng = name, camera, rng
-        self.queue: FrameQueue[Frame] = FrameQueue()
+        self.queue: FrameQueue[RenderedFrame] = FrameQueue()
         self.stats = FeedStats()
 
-    def capture(self, pose: PoseLike, world: World, time_s: float) -> Frame:
+    def capture(self, pose: PoseLike, world: World, time_s: float) -> RenderedFrame:
         """Render the frame taken at ``time_s`` and queue it (unless it is dropped)."""
         frame = render(self.camera, pose, world, time_s, self.rng)
         self.stats.captured += 1
@@ -44,7 +44,7 @@ class CameraFeed:
         self.queue.push(frame)
         return frame
 
-    def due(self, now_s: float) -> list[Frame]:
+    def due(self, now_s: float) -> list[RenderedFrame]:
         """The frames to serve by ``now_s``, in delivery order."""
         frames = self.queue.pop_due(now_s + 1e-9)
         self.stats.delivered += len(frames)

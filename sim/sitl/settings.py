@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from sim.sitl.config import SitlConfig, SitlConfigError
-from sim.vehicle import CrossWindLane, VehicleConfigError
+from sim.vehicle import CrossWindLane, VehicleModelConfigError
 
 __all__ = [
     "KEYS",
@@ -149,7 +149,7 @@ def _lane(table: Mapping[str, object], where: str) -> CrossWindLane:
         fields[target] = _lane_value(kind, value, f"{where}: {name}")
     try:
         return CrossWindLane(**fields)
-    except VehicleConfigError as exc:
+    except VehicleModelConfigError as exc:
         message = str(exc)
         for short, (target, _) in LANE_KEYS.items():
             message = message.replace(target, short)

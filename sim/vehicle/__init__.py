@@ -7,10 +7,10 @@ in :mod:`sim.vehicle.command`; frame conventions are in :mod:`sim.vehicle.frames
 from sim.vehicle.airframe import Airframe, AirframeConfig, ground_effect_factor
 from sim.vehicle.battery import Battery, BatteryConfig, BatteryState
 from sim.vehicle.command import Hold, Idle, PositionNed, VehicleCommand, VelocityBody, VelocityNed
-from sim.vehicle.errors import VehicleCommandError, VehicleConfigError, VehicleError
+from sim.vehicle.errors import VehicleCommandError, VehicleModelConfigError, VehicleModelError
 from sim.vehicle.frames import GRAVITY_M_S2, heading_to_ned, ned_to_heading, wrap_angle_rad
 from sim.vehicle.ground import Ground, GroundConfig, LandingBoxConfig, Surface, Touchdown
-from sim.vehicle.model import LoopState, VehicleConfig, VehicleModel, VehicleState
+from sim.vehicle.model import LoopState, VehicleModel, VehicleModelConfig, VehicleState
 from sim.vehicle.velocity_loop import VelocityLoop, VelocityLoopConfig
 from sim.vehicle.wind import CrossWindLane, GustModel, WindConfig, WindModel, WindState
 
@@ -34,10 +34,10 @@ __all__ = [
     "Touchdown",
     "VehicleCommand",
     "VehicleCommandError",
-    "VehicleConfig",
-    "VehicleConfigError",
-    "VehicleError",
     "VehicleModel",
+    "VehicleModelConfig",
+    "VehicleModelConfigError",
+    "VehicleModelError",
     "VehicleState",
     "VelocityBody",
     "VelocityLoop",

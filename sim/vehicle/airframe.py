@@ -28,7 +28,7 @@ from dataclasses import dataclass
 from math import cos, sin, sqrt
 
 from sim.vehicle._checks import require_finite, require_non_negative, require_positive
-from sim.vehicle.errors import VehicleConfigError
+from sim.vehicle.errors import VehicleModelConfigError
 from sim.vehicle.frames import GRAVITY_M_S2
 
 __all__ = ["Airframe", "AirframeConfig", "ground_effect_factor"]
@@ -68,28 +68,28 @@ class AirframeConfig:
         require_non_negative(self, "drag_linear_per_s", "drag_quadratic_per_m",
                              "drag_vertical_per_s", "thrust_trim_rate_per_s")  # fmt: skip
         if self.drag_linear_per_s + self.drag_quadratic_per_m <= 0.0:
-            raise VehicleConfigError(
+            raise VehicleModelConfigError(
                 "give drag_linear_per_s or drag_quadratic_per_m a positive value, "
                 "or the vehicle has no top speed"
             )
         if not 0.0 < self.max_tilt_rad <= _MAX_TILT_LIMIT_RAD:
-            raise VehicleConfigError(
+            raise VehicleModelConfigError(
                 f"max_tilt_rad must be in (0, {_MAX_TILT_LIMIT_RAD}] (0.21 is the AR.Drone "
                 f"default), got {self.max_tilt_rad}"
             )
         needed = 1.0 / math.cos(self.max_tilt_rad) ** 2
         if not (math.isfinite(self.max_thrust_to_weight) and self.max_thrust_to_weight > needed):
-            raise VehicleConfigError(
+            raise VehicleModelConfigError(
                 f"max_thrust_to_weight must exceed {needed:.3f} to hold altitude at "
                 f"max_tilt_rad={self.max_tilt_rad}, got {self.max_thrust_to_weight}"
             )
         if not self.ground_effect_max_factor >= 1.0:
-            raise VehicleConfigError(
+            raise VehicleModelConfigError(
                 "ground_effect_max_factor must be >= 1 (1 turns ground effect off), "
                 f"got {self.ground_effect_max_factor}"
             )
         if not self.ground_effect_cutoff_rotor_radii > 0.25:
-            raise VehicleConfigError(
+            raise VehicleModelConfigError(
                 "ground_effect_cutoff_rotor_radii must be > 0.25 (the formula's pole), "
                 f"got {self.ground_effect_cutoff_rotor_radii}"
             )

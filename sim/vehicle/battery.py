@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 from sim.vehicle._checks import require_non_negative, require_positive
-from sim.vehicle.errors import VehicleConfigError
+from sim.vehicle.errors import VehicleModelConfigError
 
 __all__ = ["Battery", "BatteryConfig", "BatteryState"]
 
@@ -39,7 +39,7 @@ class BatteryConfig:
         require_positive(self, "capacity_mah", "empty_voltage_v", "hover_power_w")
         require_non_negative(self, "internal_resistance_ohm", "idle_power_w", "avionics_power_w")
         if not (math.isfinite(self.full_voltage_v) and self.full_voltage_v > self.empty_voltage_v):
-            raise VehicleConfigError(
+            raise VehicleModelConfigError(
                 f"full_voltage_v ({self.full_voltage_v}) must exceed empty_voltage_v "
                 f"({self.empty_voltage_v}); a 3S LiPo is 12.6 V full, about 9.9 V empty"
             )

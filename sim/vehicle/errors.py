@@ -2,23 +2,23 @@
 
 ::
 
-    VehicleError                         anything the vehicle model refuses
-    ├── VehicleConfigError (ValueError)  a config value is out of range; says how to fix it
+    VehicleModelError                         anything the vehicle model refuses
+    ├── VehicleModelConfigError (ValueError)  a config value is out of range; says how to fix it
     └── VehicleCommandError (ValueError) a command holds NaN or infinity; it is rejected whole
 """
 
 from __future__ import annotations
 
-__all__ = ["VehicleCommandError", "VehicleConfigError", "VehicleError"]
+__all__ = ["VehicleCommandError", "VehicleModelConfigError", "VehicleModelError"]
 
 
-class VehicleError(Exception):
+class VehicleModelError(Exception):
     """Base class of everything the vehicle model raises."""
 
 
-class VehicleConfigError(VehicleError, ValueError):
+class VehicleModelConfigError(VehicleModelError, ValueError):
     """A vehicle, wind, battery or ground configuration value is out of range."""
 
 
-class VehicleCommandError(VehicleError, ValueError):
+class VehicleCommandError(VehicleModelError, ValueError):
     """A vehicle command holds a non-finite number (NaN or infinity)."""

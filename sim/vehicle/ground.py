@@ -13,7 +13,7 @@ import math
 from dataclasses import dataclass
 from typing import Literal, NamedTuple
 
-from sim.vehicle.errors import VehicleConfigError
+from sim.vehicle.errors import VehicleModelConfigError
 
 __all__ = ["Ground", "GroundConfig", "LandingBoxConfig", "Surface", "Touchdown"]
 
@@ -33,11 +33,13 @@ class LandingBoxConfig:
     def __post_init__(self) -> None:
         for name in ("center_north_m", "center_east_m"):
             if not math.isfinite(getattr(self, name)):
-                raise VehicleConfigError(f"box {name} must be finite, got {getattr(self, name)}")
+                raise VehicleModelConfigError(
+                    f"box {name} must be finite, got {getattr(self, name)}"
+                )
         for name in ("size_north_m", "size_east_m", "height_m"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
-                raise VehicleConfigError(
+                raise VehicleModelConfigError(
                     f"box {name} must be a positive length in metres, got {value} "
                     "(leave the box out with GroundConfig(box=None))"
                 )
@@ -51,7 +53,7 @@ class GroundConfig:
 
     def __post_init__(self) -> None:
         if self.box is not None and not isinstance(self.box, LandingBoxConfig):
-            raise VehicleConfigError("box must be a LandingBoxConfig or None")
+            raise VehicleModelConfigError("box must be a LandingBoxConfig or None")
 
 
 class Touchdown(NamedTuple):

@@ -26,20 +26,20 @@ import numpy as np
 from sim.vehicle.airframe import Airframe, AirframeConfig
 from sim.vehicle.battery import Battery, BatteryConfig, BatteryState
 from sim.vehicle.command import Hold, Idle, PositionNed, VehicleCommand, VelocityBody, VelocityNed
-from sim.vehicle.errors import VehicleConfigError, VehicleError
+from sim.vehicle.errors import VehicleModelConfigError, VehicleModelError
 from sim.vehicle.frames import wrap_angle_rad
 from sim.vehicle.ground import Ground, GroundConfig, Touchdown
 from sim.vehicle.velocity_loop import VelocityLoop, VelocityLoopConfig
 from sim.vehicle.wind import WindConfig, WindModel, WindState
 
-__all__ = ["LoopState", "VehicleConfig", "VehicleModel", "VehicleState"]
+__all__ = ["LoopState", "VehicleModel", "VehicleModelConfig", "VehicleState"]
 
 Pose = tuple[float, float, float, float]
 _IDLE, _VEL_NED, _VEL_BODY, _POSE = 0, 1, 2, 3
 
 
 @dataclass(frozen=True)
-class VehicleConfig:
+class VehicleModelConfig:
     """The whole vehicle model: one config per component and the integration rate."""
 
     rate_hz: float = 200.0
@@ -51,7 +51,7 @@ class VehicleConfig:
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.rate_hz) and 50.0 <= self.rate_hz <= 5000.0):
-            raise VehicleConfigError(
+            raise VehicleModelConfigError(
                 f"rate_hz must be in [50, 5000] (200 is the default), got {self.rate_hz}"
             )
         for name, kind in (
@@ -62,7 +62,7 @@ class VehicleConfig:
             ("ground", GroundConfig),
         ):
             if not isinstance(getattr(self, name), kind):
-                raise VehicleConfigError(f"{name} must be a {kind.__name__}")
+                raise VehicleModelConfigError(f"{name} must be a {kind.__name__}")
 
     @property
     def dt_s(self) -> float:
@@ -181,10 +181,10 @@ class _Run:
 
 
 class VehicleModel:
-    """A :class:`VehicleConfig` compiled for its step size; steps states purely."""
+    """A :class:`VehicleModelConfig` compiled for its step size; steps states purely."""
 
-    def __init__(self, config: VehicleConfig | None = None) -> None:
-        self.config = config if config is not None else VehicleConfig()
+    def __init__(self, config: VehicleModelConfig | None = None) -> None:
+        self.config = config if config is not None else VehicleModelConfig()
         c, dt = self.config, self.config.dt_s
         self.dt_s = dt
         self.airframe = Airframe(c.airframe, dt)
@@ -222,7 +222,7 @@ class VehicleModel:
         """
         values = (north_m, east_m, yaw_rad, height_above_surface_m)
         if not all(math.isfinite(v) for v in values) or height_above_surface_m < 0.0:
-            raise VehicleError(f"initial pose must be finite with height >= 0, got {values}")
+            raise VehicleModelError(f"initial pose must be finite with height >= 0, got {values}")
         airborne = height_above_surface_m > 0.0
         ge = self.airframe.ground_effect(height_above_surface_m)
         learns = self.config.airframe.thrust_trim_rate_per_s > 0.0
@@ -262,7 +262,7 @@ class VehicleModel:
     ) -> VehicleState:
         """``n_steps`` steps under one command; ``rng`` is required when the wind is random."""
         if n_steps < 0:
-            raise VehicleError(f"n_steps must be >= 0, got {n_steps}")
+            raise VehicleModelError(f"n_steps must be >= 0, got {n_steps}")
         if n_steps == 0:
             return state
         self.wind.require_rng(rng)
@@ -308,7 +308,7 @@ class VehicleModel:
             return _POSE, hold
         if isinstance(command, Idle):
             return _IDLE, (0.0, 0.0, 0.0, 0.0)
-        raise VehicleError(f"not a vehicle command: {command!r}")
+        raise VehicleModelError(f"not a vehicle command: {command!r}")
 
     def _step(self, run: _Run, kind: int, setpoint: Pose, index: int) -> None:
         x = run.x

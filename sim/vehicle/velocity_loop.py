@@ -27,7 +27,7 @@ from math import atan, cos, sqrt
 
 from sim.vehicle._checks import require_non_negative, require_positive
 from sim.vehicle.airframe import AirframeConfig
-from sim.vehicle.errors import VehicleConfigError
+from sim.vehicle.errors import VehicleModelConfigError
 from sim.vehicle.frames import GRAVITY_M_S2
 
 __all__ = ["VelocityLoop", "VelocityLoopConfig"]
@@ -63,7 +63,7 @@ class VelocityLoopConfig:
     def matched(cls, airframe: AirframeConfig, response_tau_s: float = 0.7) -> VelocityLoopConfig:
         """Gains for a velocity response of about ``response_tau_s`` on this airframe."""
         if not (math.isfinite(response_tau_s) and response_tau_s > 0.0):
-            raise VehicleConfigError(
+            raise VehicleModelConfigError(
                 f"response_tau_s must be a positive number of seconds, got {response_tau_s}"
             )
         p = 1.0 / response_tau_s

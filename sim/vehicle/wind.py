@@ -34,7 +34,7 @@ from typing import Literal, NamedTuple
 import numpy as np
 
 from sim.vehicle._checks import require_finite, require_non_negative
-from sim.vehicle.errors import VehicleConfigError, VehicleError
+from sim.vehicle.errors import VehicleModelConfigError, VehicleModelError
 
 __all__ = ["CrossWindLane", "GustModel", "WindConfig", "WindModel", "WindState"]
 
@@ -59,18 +59,18 @@ class CrossWindLane:
     def __post_init__(self) -> None:
         for name in ("north_min_m", "north_max_m", "east_min_m", "east_max_m"):
             if math.isnan(getattr(self, name)):
-                raise VehicleConfigError(f"lane {name} must be a number (±inf for no bound)")
+                raise VehicleModelConfigError(f"lane {name} must be a number (±inf for no bound)")
         if not (self.north_min_m < self.north_max_m and self.east_min_m < self.east_max_m):
-            raise VehicleConfigError(
+            raise VehicleModelConfigError(
                 "lane region is empty: set north_min_m < north_max_m and east_min_m < east_max_m"
             )
         require_finite(self, "push_north_m_s", "push_east_m_s")
         if not 0.0 <= self.on_probability <= 1.0:
-            raise VehicleConfigError(
+            raise VehicleModelConfigError(
                 f"lane on_probability must be in [0, 1], got {self.on_probability}"
             )
         if not (math.isfinite(self.mean_on_s) and self.mean_on_s > 0.0):
-            raise VehicleConfigError(
+            raise VehicleModelConfigError(
                 f"lane mean_on_s must be a positive number of seconds, got {self.mean_on_s}"
             )
 
@@ -91,17 +91,17 @@ class WindConfig:
     def __post_init__(self) -> None:
         require_finite(self, "steady_north_m_s", "steady_east_m_s", "steady_down_m_s")
         if self.gust_model not in ("none", "gauss_markov", "dryden"):
-            raise VehicleConfigError(
+            raise VehicleModelConfigError(
                 f"gust_model must be 'none', 'gauss_markov' or 'dryden', got {self.gust_model!r}"
             )
         require_non_negative(self, "gust_sigma_m_s", "gust_sigma_down_m_s")
         if not (math.isfinite(self.gust_correlation_s) and self.gust_correlation_s > 0.0):
-            raise VehicleConfigError(
+            raise VehicleModelConfigError(
                 "gust_correlation_s must be a positive number of seconds (Dryden: L / V), "
                 f"got {self.gust_correlation_s}"
             )
         if not all(isinstance(lane, CrossWindLane) for lane in self.lanes):
-            raise VehicleConfigError("lanes must be a tuple of CrossWindLane")
+            raise VehicleModelConfigError("lanes must be a tuple of CrossWindLane")
 
     @property
     def is_random(self) -> bool:
@@ -210,7 +210,7 @@ class WindModel:
 
     def __init__(self, config: WindConfig, dt_s: float) -> None:
         if not (math.isfinite(dt_s) and dt_s > 0.0):
-            raise VehicleConfigError(f"dt_s must be a positive number of seconds, got {dt_s}")
+            raise VehicleModelConfigError(f"dt_s must be a positive number of seconds, got {dt_s}")
         self.config = config
         self.dt_s = dt_s
         self._steady = (config.steady_north_m_s, config.steady_east_m_s, config.steady_down_m_s)
@@ -247,7 +247,9 @@ class WindModel:
     def require_rng(self, rng: np.random.Generator | None) -> None:
         """Raise if this wind needs random numbers and none were given."""
         if rng is None and self.noise_per_step:
-            raise VehicleError("this wind has gusts or lanes: pass rng=np.random.default_rng(seed)")
+            raise VehicleModelError(
+                "this wind has gusts or lanes: pass rng=np.random.default_rng(seed)"
+            )
 
     def air_velocity(
         self, north_m: float, east_m: float, gust: list[float], lanes: list[float]

@@ -154,15 +154,15 @@ def test_compare_writes_json_table_and_plots(tmp_path: Path) -> None:
         "--seed",
         "7",
         "--engine",
-        "batched",
+        "loop",
         "--json",
         "--out",
         str(tmp_path / "b"),
     )
-    batched = json.loads(again.stdout)["algorithms"]
+    looped = json.loads(again.stdout)["algorithms"]
     for name, record in summary["algorithms"].items():
-        assert batched[name]["converged_fraction"] == record["converged_fraction"]
-        assert batched[name]["final_steps_mean"] == record["final_steps_mean"]
+        assert looped[name]["converged_fraction"] == record["converged_fraction"]
+        assert looped[name]["final_steps_mean"] == record["final_steps_mean"]
 
 
 def test_bench_json_has_both_rates() -> None:
@@ -171,7 +171,7 @@ def test_bench_json_has_both_rates() -> None:
     result = json.loads(out.stdout)
     assert set(result) == {"gpfmorl", "moq", "mosarsa", "q", "sarsa"}
     for rec in result.values():
-        assert rec["steps_per_s"] > 0 and rec["batched_steps_per_s"] > 0
+        assert rec["steps_per_s"] > 0 and rec["threaded_steps_per_s"] > 0
 
 
 def test_train_save_and_evaluate_round_trip(tmp_path: Path) -> None:

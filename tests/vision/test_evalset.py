@@ -19,8 +19,8 @@ from vision.camera import SITL_DOWNWARD, SITL_FORWARD
 from vision.evalset import (
     DEFAULT_FRAMES,
     EvalSetConfig,
+    FrameLabels,
     FrameSpec,
-    GroundTruth,
     SynthRenderer,
     check_renderer,
     eval_specs,
@@ -103,9 +103,9 @@ def test_a_grazing_view_is_not_twenty_pixels_across() -> None:
     assert _across_px(square) == pytest.approx(10.0)
     turned = square @ np.array([[0.6, -0.8], [0.8, 0.6]])
     assert _across_px(turned) == pytest.approx(10.0)
-    tilted = GroundTruth(pad=True, pad_px_across=19.9, readable_px=40.0)
+    tilted = FrameLabels(pad=True, pad_px_across=19.9, readable_px=40.0)
     assert not is_scored(tilted, LAYOUT)
-    cut = GroundTruth(pad=True, pad_px_across=200.0, readable_px=15.9)  # nothing whole in view
+    cut = FrameLabels(pad=True, pad_px_across=200.0, readable_px=15.9)  # nothing whole in view
     assert not is_scored(cut, LAYOUT)
 
 

@@ -16,10 +16,10 @@ from mosquitto import MosquittoBroker
 from mqtt_helpers import RecordingTarget, listen
 
 from gcs.mqtt import (
-    CommandTimeout,
     MqttBridge,
     MqttCommander,
     MqttConfig,
+    ReplyTimeout,
     parse_mqtt_url,
 )
 
@@ -48,7 +48,7 @@ def test_observer_reads_telemetry_but_cannot_command_operator_can(
             assert obs.on("helipad/helipad1/status")[-1]["status"] == "online"  # type: ignore[index]
 
             async with MqttCommander(observer, "helipad1") as sneaky:
-                with pytest.raises(CommandTimeout):  # the broker drops it: no reply, no effect
+                with pytest.raises(ReplyTimeout):  # the broker drops it: no reply, no effect
                     await sneaky.send("land", timeout_s=1.0)
             async with MqttCommander(operator, "helipad1") as cmd:
                 reply = await cmd.send("land")
@@ -82,7 +82,7 @@ def test_a_vehicle_cannot_act_for_another_and_bad_passwords_stay_out(
         async with MqttBridge(impostor, impostor_target) as bridge:
             await bridge.wait_connected(5.0)
             async with MqttCommander(operator, "helipad2") as cmd:
-                with pytest.raises(CommandTimeout):
+                with pytest.raises(ReplyTimeout):
                     await cmd.send("takeoff", timeout_s=1.0)
         assert impostor_target.calls == []
 

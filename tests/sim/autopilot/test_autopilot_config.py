@@ -7,7 +7,7 @@ import math
 import pytest
 
 from sim.autopilot import Autopilot, AutopilotConfig, AutopilotConfigError, AutopilotError
-from sim.vehicle import VehicleConfig, VehicleModel
+from sim.vehicle import VehicleModel, VehicleModelConfig
 
 
 @pytest.mark.parametrize(
@@ -40,7 +40,7 @@ def test_unknown_names_are_refused_at_construction() -> None:
 
 
 def test_vehicle_rate_must_be_a_multiple_of_the_control_rate() -> None:
-    model = VehicleModel(VehicleConfig(rate_hz=210.0))
+    model = VehicleModel(VehicleModelConfig(rate_hz=210.0))
     with pytest.raises(AutopilotConfigError, match="whole multiple"):
         Autopilot("px4", model=model)
     Autopilot("px4", AutopilotConfig(control_rate_hz=100.0), VehicleModel())  # 200 / 100 is fine

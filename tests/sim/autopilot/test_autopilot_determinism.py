@@ -6,7 +6,7 @@ import numpy as np
 from autopilot_harness import NAN, velocity_body, velocity_ned
 
 from sim.autopilot import Autopilot, AutopilotLink, Codec, mav
-from sim.vehicle import VehicleConfig, VehicleModel, WindConfig
+from sim.vehicle import VehicleModel, VehicleModelConfig, WindConfig
 
 SEED = 7
 
@@ -14,7 +14,7 @@ SEED = 7
 def fly(seed: int, slices: tuple[float, ...]) -> tuple[list[bytes], object]:
     """A gusty PX4 flight; ``slices`` is how the shell chops time into steps."""
     wind = WindConfig(steady_east_m_s=0.5, gust_model="gauss_markov", gust_sigma_m_s=0.4)
-    model = VehicleModel(VehicleConfig(wind=wind))
+    model = VehicleModel(VehicleModelConfig(wind=wind))
     link = AutopilotLink(Autopilot("px4", model=model, rng=np.random.default_rng(seed)))
     gcs = Codec(255, 190)
     script = {

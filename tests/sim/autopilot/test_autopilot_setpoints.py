@@ -15,7 +15,12 @@ from autopilot_harness import (
 
 from sim.autopilot import mav
 from sim.autopilot.firmware import Personality, SpeedLimits
-from sim.autopilot.setpoints import Setpoint, SetpointBounds, decode_setpoint, setpoint_command
+from sim.autopilot.setpoints import (
+    ResolvedSetpoint,
+    SetpointBounds,
+    decode_setpoint,
+    setpoint_command,
+)
 from sim.vehicle import PositionNed, VehicleModel, VelocityBody, VelocityNed
 
 LIMITS = SpeedLimits(12.0, 3.0, 1.5)
@@ -34,38 +39,38 @@ def target(frame: int = 1, mask: int = VELOCITY_YAW, **fields: float) -> object:
     return mav.MAVLink_set_position_target_local_ned_message(0, 1, 1, frame, mask, **values)
 
 
-def decode(msg: object, frames: frozenset[int] = ALL_FRAMES) -> Setpoint | str:
+def decode(msg: object, frames: frozenset[int] = ALL_FRAMES) -> ResolvedSetpoint | str:
     return decode_setpoint(msg, 5.0, STATE, frames, LIMITS, BOUNDS)
 
 
 def test_mavsdk_masks_decode() -> None:
     sp = decode(target(8, VELOCITY_YAW_RATE, vx=1.0, vy=0.5, vz=-0.2, yaw_rate=0.3))
-    assert isinstance(sp, Setpoint)
+    assert isinstance(sp, ResolvedSetpoint)
     assert sp.body and sp.velocity == (1.0, 0.5, -0.2) and sp.yaw_rate_rad_s == 0.3
     assert sp.is_velocity and sp.position_ned is None and sp.yaw_rad is None
     assert setpoint_command(sp, STATE, 2.0) == VelocityBody(1.0, 0.5, -0.2, 0.3)
 
     sp = decode(target(1, VELOCITY_YAW, vx=1.0, yaw=math.pi / 2 + 0.1))
-    assert isinstance(sp, Setpoint) and sp.yaw_rad == pytest.approx(math.pi / 2 + 0.1)
+    assert isinstance(sp, ResolvedSetpoint) and sp.yaw_rad == pytest.approx(math.pi / 2 + 0.1)
     command = setpoint_command(sp, STATE, 2.0)
     assert isinstance(command, VelocityNed)
     assert command.yaw_rate_rad_s == pytest.approx(0.2)  # turns toward the yaw
 
     sp = decode(target(1, VELOCITY_ONLY, vx=1.0))
-    assert isinstance(sp, Setpoint)
+    assert isinstance(sp, ResolvedSetpoint)
     assert setpoint_command(sp, STATE, 2.0) == VelocityNed(1.0, 0.0, 0.0, 0.0)
 
 
 def test_position_frames() -> None:
     local = decode(target(1, 0xDF8, x=5.0, y=-1.0, z=-2.0))
-    assert isinstance(local, Setpoint) and local.position_ned == (5.0, -1.0, -2.0)
+    assert isinstance(local, ResolvedSetpoint) and local.position_ned == (5.0, -1.0, -2.0)
     assert local.yaw_rad == pytest.approx(math.pi / 2)  # keeps the heading it had
     assert not local.is_velocity
     offset = decode(target(7, 0xDF8, x=1.0, y=1.0, z=-0.5))
-    assert isinstance(offset, Setpoint)
+    assert isinstance(offset, ResolvedSetpoint)
     assert offset.position_ned == pytest.approx((2.0, 3.0, -1.5))
     body = decode(target(9, 0x9F8, x=1.0, y=0.0, z=0.0, yaw=0.5))  # facing east
-    assert isinstance(body, Setpoint)
+    assert isinstance(body, ResolvedSetpoint)
     assert body.position_ned == pytest.approx((1.0, 3.0, -1.0))
     assert body.yaw_rad == pytest.approx(math.pi / 2 + 0.5)  # relative in BODY_OFFSET_NED
     assert isinstance(setpoint_command(body, STATE, 2.0), PositionNed)
@@ -73,11 +78,11 @@ def test_position_frames() -> None:
 
 def test_velocity_is_clamped_to_the_limits() -> None:
     sp = decode(target(1, VELOCITY_ONLY, vx=18.0, vy=24.0, vz=5.0))
-    assert isinstance(sp, Setpoint) and sp.velocity is not None
+    assert isinstance(sp, ResolvedSetpoint) and sp.velocity is not None
     assert math.hypot(sp.velocity[0], sp.velocity[1]) == pytest.approx(12.0)
     assert sp.velocity[2] == 1.5
     sp = decode(target(1, VELOCITY_ONLY, vz=-9.0))
-    assert isinstance(sp, Setpoint) and sp.velocity is not None and sp.velocity[2] == -3.0
+    assert isinstance(sp, ResolvedSetpoint) and sp.velocity is not None and sp.velocity[2] == -3.0
 
 
 @pytest.mark.parametrize(
@@ -106,7 +111,7 @@ def test_bad_setpoints_are_rejected_with_a_reason(msg: object, reason: str) -> N
 
 def test_nan_in_an_ignored_field_is_fine() -> None:
     sp = decode(target(1, VELOCITY_ONLY, vx=1.0, x=math.nan, yaw=math.nan, afx=math.nan))
-    assert isinstance(sp, Setpoint)
+    assert isinstance(sp, ResolvedSetpoint)
 
 
 def test_px4_takes_only_local_ned_and_body_ned() -> None:
@@ -123,7 +128,7 @@ def test_nan_setpoint_in_flight_is_rejected_and_the_vehicle_holds(personality: P
     gcs.run(3.0)
     gcs.stream = velocity_ned(math.nan)
     replies = gcs.run(1.0)
-    assert any("Setpoint rejected: vx is nan" in t for t in gcs.texts(replies))
+    assert any("ResolvedSetpoint rejected: vx is nan" in t for t in gcs.texts(replies))
     assert len(gcs.texts(replies)) <= 2  # rate limited: 20 Hz of NaN, one text a second
     assert isinstance(gcs.ap.command, PositionNed)  # holding, never flying the NaN
     gcs.run(4.0)

@@ -9,7 +9,7 @@ import pytest
 from control.signals import CameraName, Observation
 from sim.closedloop import DEFAULT_SCENARIO, RenderedCameras, draw_flight
 from sim.closedloop.perception import FrameTruth, is_false_detection
-from sim.render import Frame
+from sim.render import RenderedFrame
 from sim.render.truth import GroundTruth
 from sim.vehicle import VehicleModel, VehicleState
 from vision.detect import Detection
@@ -57,7 +57,7 @@ class _WholeFrames(RenderedCameras):
 
 def _see_both(
     rigs: tuple[RenderedCameras, RenderedCameras], state: VehicleState, seed: int
-) -> list[tuple[Observation | None, FrameTruth, Frame | None]]:
+) -> list[tuple[Observation | None, FrameTruth, RenderedFrame | None]]:
     out = []
     for rig in rigs:
         obs, seen = rig.see(CameraName.DOWN, state, np.random.default_rng(seed))

@@ -12,8 +12,7 @@ import pytest
 
 from control.gpfmorl import GpfmorlConfig
 from control.tabular import TabularConfig
-from sim.gridworld.batched import run_batched
-from sim.gridworld.learn import ALGORITHMS, LearnerSpec, RunResult, run_single
+from sim.gridworld.learn import ALGORITHMS, LearnerSpec, RunResult, run_single, run_threads
 from sim.gridworld.solver import solve
 from sim.gridworld.world import build_table, windy_hill
 
@@ -46,22 +45,17 @@ def test_multi_objective_learner_is_its_scalar_twin_on_linear_weights(
 
 
 @pytest.mark.parametrize("algorithm", ALGORITHMS)
-def test_batched_runs_equal_single_runs(table, algorithm: str) -> None:  # type: ignore[no-untyped-def]
+def test_threaded_runs_equal_single_runs(table, algorithm: str) -> None:  # type: ignore[no-untyped-def]
     seeds = np.random.SeedSequence(11).spawn(6)
     spec = LearnerSpec(algorithm)
     singles = [run_single(table, WEIGHTS, spec, 80, np.random.default_rng(s)) for s in seeds]
-    batched = run_batched(
-        table, WEIGHTS, spec, 80, [np.random.default_rng(s) for s in seeds], chunk=37
-    )
-    for one, many in zip(singles, batched, strict=True):
+    threaded = run_threads(table, WEIGHTS, spec, 80, [np.random.default_rng(s) for s in seeds])
+    for one, many in zip(singles, threaded, strict=True):
         np.testing.assert_array_equal(one.steps, many.steps)
         np.testing.assert_array_equal(one.greedy, many.greedy)
         np.testing.assert_allclose(one.returns, many.returns, atol=1e-12)
         for key, value in one.arrays.items():
-            if algorithm == "gpfmorl":  # numpy's exp vs libm's may differ in the last bit
-                np.testing.assert_allclose(value, many.arrays[key], rtol=0, atol=1e-9)
-            else:
-                np.testing.assert_array_equal(value, many.arrays[key])
+            np.testing.assert_array_equal(value, many.arrays[key])
 
 
 @pytest.mark.parametrize(
@@ -73,12 +67,12 @@ def test_batched_runs_equal_single_runs(table, algorithm: str) -> None:  # type:
         GpfmorlConfig(loss_aversion=1.0, actor_rate=0.2, critic_rate=0.05, critic_init=1.0),
     ],
 )
-def test_batched_gpfmorl_options_equal_single(table, gp: GpfmorlConfig) -> None:  # type: ignore[no-untyped-def]
+def test_threaded_gpfmorl_options_equal_single(table, gp: GpfmorlConfig) -> None:  # type: ignore[no-untyped-def]
     spec = LearnerSpec("gpfmorl", gpfmorl=gp)
     seeds = np.random.SeedSequence(5).spawn(4)
     singles = [run_single(table, WEIGHTS, spec, 60, np.random.default_rng(s)) for s in seeds]
-    batched = run_batched(table, WEIGHTS, spec, 60, [np.random.default_rng(s) for s in seeds])
-    for one, many in zip(singles, batched, strict=True):
+    threaded = run_threads(table, WEIGHTS, spec, 60, [np.random.default_rng(s) for s in seeds])
+    for one, many in zip(singles, threaded, strict=True):
         np.testing.assert_array_equal(one.steps, many.steps)
         assert one.arrays.keys() == many.arrays.keys()
         for key in one.arrays:

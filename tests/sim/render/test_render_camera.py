@@ -19,8 +19,8 @@ from sim.render import (
     Camera,
     CameraConfig,
     DistortionConfig,
-    Frame,
     RealismConfig,
+    RenderedFrame,
     VehiclePose,
     World,
     WorldConfig,
@@ -61,13 +61,13 @@ def _camera(mount_name: str, distorted: bool) -> Camera:
     return Camera(CameraConfig(mount, realism), np.random.default_rng(SEED))
 
 
-def _detect(frame: Frame, world: World) -> Detection:
+def _detect(frame: RenderedFrame, world: World) -> Detection:
     det = PadDetector(world.layout, frame.camera_model).detect(frame.image)
     assert det is not None, "the detector found no pad"
     return det
 
 
-def _corner_error_px(det: Detection, frame: Frame) -> float:
+def _corner_error_px(det: Detection, frame: RenderedFrame) -> float:
     assert frame.pad_corners_px is not None
     return float(np.linalg.norm(det.corners - frame.pad_corners_px, axis=1).max())
 

@@ -14,12 +14,12 @@ from sim.render import (
     CameraConfig,
     Delivery,
     ExposureConfig,
-    Frame,
     FrameQueue,
     MotionBlurConfig,
     NoiseConfig,
     RealismConfig,
     ReflectionConfig,
+    RenderedFrame,
     TimingConfig,
     VehiclePose,
     World,
@@ -47,7 +47,7 @@ def _frame(
     pose: VehiclePose = HOVER,
     t: float = 1.0,
     seed: int = SEED,
-) -> Frame:
+) -> RenderedFrame:
     camera = Camera(CameraConfig(DOWNWARD_MOUNT, realism), np.random.default_rng(seed))
     return render(camera, pose, world, t, np.random.default_rng(seed + 1))
 
@@ -156,7 +156,7 @@ def test_a_late_frame_keeps_its_timestamp_and_the_queue_delivers_in_order(world:
         np.random.default_rng(SEED),
     )
     rng = np.random.default_rng(SEED)
-    queue: FrameQueue[Frame] = FrameQueue()
+    queue: FrameQueue[RenderedFrame] = FrameQueue()
     frames = [render(camera, HOVER, world, i / 30, rng) for i in range(40)]
     for f in frames:
         queue.push(f)

@@ -10,9 +10,9 @@ from sim.vehicle import (
     AirframeConfig,
     BatteryConfig,
     LandingBoxConfig,
-    VehicleConfig,
-    VehicleConfigError,
     VehicleModel,
+    VehicleModelConfig,
+    VehicleModelConfigError,
     VelocityLoopConfig,
 )
 
@@ -31,11 +31,11 @@ from sim.vehicle import (
         (lambda: VelocityLoopConfig(velocity_i_gain_per_s2=-1.0), "velocity_i_gain_per_s2"),
         (lambda: BatteryConfig(full_voltage_v=9.0), "must exceed empty_voltage_v"),
         (lambda: LandingBoxConfig(height_m=0.0), "box=None"),
-        (lambda: VehicleConfig(rate_hz=10.0), r"rate_hz must be in \[50, 5000\]"),
+        (lambda: VehicleModelConfig(rate_hz=10.0), r"rate_hz must be in \[50, 5000\]"),
     ],
 )
 def test_bad_values_are_refused_with_a_fix(factory: object, message: str) -> None:
-    with pytest.raises(VehicleConfigError, match=message):
+    with pytest.raises(VehicleModelConfigError, match=message):
         factory()  # type: ignore[operator]
 
 
@@ -55,7 +55,7 @@ def test_a_different_rate_gives_the_same_dynamics() -> None:
 
     ends = []
     for rate in (100.0, 200.0, 400.0):
-        model = VehicleModel(VehicleConfig(rate_hz=rate))
+        model = VehicleModel(VehicleModelConfig(rate_hz=rate))
         start = model.initial_state(height_above_surface_m=1.0)
         ends.append(model.advance(start, VelocityNed(1.0, 0.0, -0.3), model.steps_for(2.0)))
     for end in ends[:2]:

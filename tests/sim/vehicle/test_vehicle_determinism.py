@@ -10,8 +10,8 @@ from sim.vehicle import (
     Hold,
     LandingBoxConfig,
     PositionNed,
-    VehicleConfig,
     VehicleModel,
+    VehicleModelConfig,
     VehicleState,
     VelocityBody,
     VelocityNed,
@@ -39,7 +39,7 @@ def windy(gust_model: str) -> VehicleModel:
         lanes=(CrossWindLane(north_min_m=0.5, north_max_m=1.5, on_probability=0.4),),
     )
     ground = GroundConfig(box=LandingBoxConfig(center_north_m=2.0, center_east_m=1.0))
-    return VehicleModel(VehicleConfig(wind=wind, ground=ground))
+    return VehicleModel(VehicleModelConfig(wind=wind, ground=ground))
 
 
 def flight(model: VehicleModel, seed: int, batched: bool) -> list[VehicleState]:

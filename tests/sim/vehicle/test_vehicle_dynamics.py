@@ -10,8 +10,8 @@ from sim.vehicle import (
     AirframeConfig,
     Hold,
     PositionNed,
-    VehicleConfig,
     VehicleModel,
+    VehicleModelConfig,
     VehicleState,
     VelocityBody,
     VelocityLoopConfig,
@@ -69,7 +69,7 @@ def test_top_speed_at_the_default_tilt_limit_is_about_3_1_m_s() -> None:
 
 def test_a_larger_tilt_limit_gives_the_drag_balance_speed() -> None:
     airframe = AirframeConfig(max_tilt_rad=0.52)
-    config = VehicleConfig(airframe=airframe, loop=VelocityLoopConfig(max_speed_m_s=20.0))
+    config = VehicleModelConfig(airframe=airframe, loop=VelocityLoopConfig(max_speed_m_s=20.0))
     model = VehicleModel(config)
     end = model.advance(
         model.initial_state(height_above_surface_m=2.0), VelocityNed(0.0, 20.0), 200 * 20
@@ -132,7 +132,7 @@ def test_climb_rate_is_limited_to_0_7_m_s_and_lags_0_71_s() -> None:
 
 
 def test_climb_p_gain_shortens_the_climb_response() -> None:
-    model = VehicleModel(VehicleConfig(loop=VelocityLoopConfig(climb_p_gain=1.0)))
+    model = VehicleModel(VehicleModelConfig(loop=VelocityLoopConfig(climb_p_gain=1.0)))
     states = fly(model, model.initial_state(height_above_surface_m=1.0), VelocityNed(0, 0, -0.3), 3)
     climbs = [-s.v_down_m_s for s in states]
     assert time_to_fraction(states, climbs, 0.632 * 0.3) == pytest.approx(0.71 / 2.0, abs=0.05)

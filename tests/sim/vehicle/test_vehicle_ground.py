@@ -13,8 +13,8 @@ from sim.vehicle import (
     Idle,
     LandingBoxConfig,
     PositionNed,
-    VehicleConfig,
     VehicleModel,
+    VehicleModelConfig,
     VelocityNed,
     ground_effect_factor,
 )
@@ -25,7 +25,7 @@ BOX = LandingBoxConfig(center_north_m=2.0, center_east_m=1.0, size_north_m=0.5,
 
 def boxed(**airframe: float) -> VehicleModel:
     return VehicleModel(
-        VehicleConfig(airframe=AirframeConfig(**airframe), ground=GroundConfig(box=BOX))
+        VehicleModelConfig(airframe=AirframeConfig(**airframe), ground=GroundConfig(box=BOX))
     )
 
 
@@ -142,7 +142,7 @@ def test_battery_drains_with_thrust() -> None:
 def test_battery_stops_at_empty() -> None:
     from sim.vehicle import BatteryConfig
 
-    model = VehicleModel(VehicleConfig(battery=BatteryConfig(capacity_mah=5.0)))
+    model = VehicleModel(VehicleModelConfig(battery=BatteryConfig(capacity_mah=5.0)))
     state = model.advance(model.initial_state(height_above_surface_m=1.0), Hold(), 200 * 10)
     assert state.battery.remaining_fraction == 0.0
     assert state.battery.voltage_v < model.config.battery.empty_voltage_v

@@ -22,8 +22,8 @@ from sim.vehicle import (
     LandingBoxConfig,
     PositionNed,
     VehicleCommandError,
-    VehicleConfig,
     VehicleModel,
+    VehicleModelConfig,
     VelocityBody,
     VelocityNed,
     WindConfig,
@@ -32,7 +32,7 @@ from sim.vehicle.command import VehicleCommand
 
 MAX_TILT = 0.3
 MODEL = VehicleModel(
-    VehicleConfig(
+    VehicleModelConfig(
         airframe=AirframeConfig(max_tilt_rad=MAX_TILT),
         wind=WindConfig(
             gust_model="gauss_markov",

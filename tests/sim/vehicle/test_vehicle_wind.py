@@ -10,10 +10,10 @@ import pytest
 from sim.vehicle import (
     CrossWindLane,
     Hold,
-    VehicleConfig,
-    VehicleConfigError,
-    VehicleError,
     VehicleModel,
+    VehicleModelConfig,
+    VehicleModelConfigError,
+    VehicleModelError,
     WindConfig,
     WindModel,
 )
@@ -97,7 +97,7 @@ def test_lanes_push_inside_their_region_for_the_configured_fraction_of_time() ->
 
 def test_a_lane_pushes_the_vehicle_sideways_in_hold() -> None:
     lane = CrossWindLane(push_east_m_s=2.0, on_probability=1.0, random_sign=False)
-    model = VehicleModel(VehicleConfig(wind=WindConfig(lanes=(lane,))))
+    model = VehicleModel(VehicleModelConfig(wind=WindConfig(lanes=(lane,))))
     rng = np.random.default_rng(SEED + 3)
     state = model.advance(
         model.initial_state(height_above_surface_m=1.0, rng=rng), Hold(), 200, rng
@@ -111,7 +111,7 @@ def test_a_lane_pushes_the_vehicle_sideways_in_hold() -> None:
 
 def test_steady_wind_sets_the_drift_and_the_hold_rejects_it() -> None:
     wind = WindConfig(steady_north_m_s=1.0, steady_east_m_s=-0.5)
-    model = VehicleModel(VehicleConfig(wind=wind))
+    model = VehicleModel(VehicleModelConfig(wind=wind))
     idle_air = model.initial_state(height_above_surface_m=1.0)
     assert (idle_air.wind_north_m_s, idle_air.wind_east_m_s) == (1.0, -0.5)
     held = model.advance(idle_air, Hold(), 200 * 30)
@@ -120,9 +120,9 @@ def test_steady_wind_sets_the_drift_and_the_hold_rejects_it() -> None:
 
 
 def test_random_wind_needs_an_rng() -> None:
-    model = VehicleModel(VehicleConfig(wind=WindConfig(gust_model="gauss_markov",
+    model = VehicleModel(VehicleModelConfig(wind=WindConfig(gust_model="gauss_markov",
                                                        gust_sigma_m_s=0.5)))  # fmt: skip
-    with pytest.raises(VehicleError, match="rng"):
+    with pytest.raises(VehicleModelError, match="rng"):
         model.step(model.initial_state(), Hold())
 
 
@@ -136,12 +136,12 @@ def test_random_wind_needs_an_rng() -> None:
     ],
 )
 def test_wind_config_errors_say_what_to_fix(kwargs: dict[str, object], message: str) -> None:
-    with pytest.raises(VehicleConfigError, match=message):
+    with pytest.raises(VehicleModelConfigError, match=message):
         WindConfig(**kwargs)  # type: ignore[arg-type]
 
 
 def test_lane_config_errors_say_what_to_fix() -> None:
-    with pytest.raises(VehicleConfigError, match="on_probability"):
+    with pytest.raises(VehicleModelConfigError, match="on_probability"):
         CrossWindLane(on_probability=1.5)
-    with pytest.raises(VehicleConfigError, match="north_min_m < north_max_m"):
+    with pytest.raises(VehicleModelConfigError, match="north_min_m < north_max_m"):
         CrossWindLane(north_min_m=2.0, north_max_m=1.0)
