@@ -212,9 +212,15 @@ async def _flights(cfg: ServiceConfig, opts: ServiceOptions, *, once: bool, as_j
             "reached": result.reached,
             "lost": result.lost,
             "failsafes": result.failsafes,
+            "autonomy_errors": result.autonomy_errors,
+            "detector_errors": result.detector_errors,
+            "error": result.error,
             "flight_dir": str(result.flight_dir),
         }
         print(json.dumps(summary) if as_json else _text(summary), flush=True)
+        if result.error is not None:  # it never flew (e.g. a camera that gives no frame)
+            print(f"helipad: {result.error}", file=sys.stderr, flush=True)
+            return 1
         if once or stop.is_set():
             return 0
         opts.autostart = False  # the next flight starts on a command, never by itself

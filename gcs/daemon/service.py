@@ -103,6 +103,8 @@ class ServiceResult:
     stopped_by_signal: bool = False
     link_garbage_bytes: int = 0
     error: str | None = None  # the run ended without flying: why
+    autonomy_errors: int = 0  # ticks that failed and hovered (each logged with its traceback)
+    detector_errors: int = 0  # frames whose detection failed (each logged, "no pad")
 
 
 class _Flight:
@@ -557,7 +559,7 @@ async def run_service(cfg: ServiceConfig, opts: ServiceOptions | None = None) ->
         if bridge_cfg is not None:
             flight.bridge = await stack.enter_async_context(
                 MqttBridge(bridge_cfg, flight.autonomy, pilot_sink=mqtt_pilot.push,
-                           clock=flight.clock.now_s)
+                           clock=flight.clock.now_s, background=False)
             )  # fmt: skip
         info = await vehicle.wait_connected(opts.connect_timeout_s)
         flight.event("link", f"connected to {info.autopilot} system {info.system_id}")
@@ -581,6 +583,8 @@ async def _fly(flight: _Flight) -> None:
             tg.create_task(flight.vehicle_events_loop(), name="vehicle-events")
             tg.create_task(flight.stop_loop(), name="stop")
             tg.create_task(flight.until_done(), name="until-done")
+            if flight.bridge is not None:
+                tg.create_task(flight.bridge.run(), name="mqtt")
     except* _FlightOver:
         pass
     finally:
@@ -606,6 +610,8 @@ def _result(flight: _Flight, vehicle: Vehicle) -> ServiceResult:
         stopped_by_signal=flight.stopped_by_signal,
         link_garbage_bytes=int(vehicle.counters.bad_bytes),
         error=flight.error,
+        autonomy_errors=flight.autonomy.errors,
+        detector_errors=flight.perception.errors,
     )
     flight.log.update_summary(
         landed=result.landed,
@@ -621,7 +627,8 @@ def _result(flight: _Flight, vehicle: Vehicle) -> ServiceResult:
             "run": flight.perception.deep_runs,
             "adopted": flight.perception.deep_adopted,
         },
-        detector_errors=flight.perception.errors,
+        detector_errors=result.detector_errors,
+        autonomy_errors=result.autonomy_errors,
         error=flight.error,
         wall_time_unix_s=time.time(),
     )

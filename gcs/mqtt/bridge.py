@@ -17,14 +17,17 @@ topic                      QoS    retain  content
 The control path only calls the non-blocking ``offer*``/``publish_event`` methods. The
 bridge's own task (:meth:`MqttBridge.run`) connects, publishes and serves commands; when
 the broker goes away it reconnects with exponential backoff, re-publishes the retained
-status and re-subscribes. It never raises into its caller except ``CancelledError``.
+status and re-subscribes. It catches only the broker's and the network's errors
+(``aiomqtt.MqttError``, ``OSError``, ``TimeoutError``); anything else is a bug and ends
+the task.
 
-Usage in the daemon::
+Usage on its own::
 
     async with MqttBridge(config, target=autonomy_adapter, pilot_sink=pilot.mqtt.push) as bridge:
         ...  # each tick: bridge.offer("pose", telemetry, now_s); bridge.offer_decision(d, now_s)
 
-or ``tg.create_task(bridge.run(), name="mqtt")`` inside the daemon's own TaskGroup.
+The daemon opens it with ``background=False`` and runs ``bridge.run()`` as the ``mqtt``
+task of its own TaskGroup.
 """
 
 from __future__ import annotations
@@ -96,10 +99,12 @@ class MqttBridge:
         pilot_sink: PilotSink | None = None,
         clock: Callable[[], float] = time.monotonic,
         wall_clock: Callable[[], float] = time.time,
+        background: bool = True,
     ) -> None:
         """``clock`` gives the ``now_s`` passed to the target and stamped on pilot input
         (use the daemon's tick clock); ``wall_clock`` (Unix time) checks command expiry."""
         self.config = config
+        self.background = background
         self.target = target
         self.pilot_sink = pilot_sink
         self._clock = clock
@@ -151,8 +156,11 @@ class MqttBridge:
             await self._connected.wait()
 
     async def __aenter__(self) -> Self:
-        name = f"mqtt-bridge-{self.config.vehicle_id}"
-        self._task = asyncio.get_running_loop().create_task(self.run(), name=name)
+        """Runs :meth:`run` in a task of its own until the exit, unless ``background`` is
+        False: then the caller runs it in its own TaskGroup (the daemon does)."""
+        if self.background:
+            name = f"mqtt-bridge-{self.config.vehicle_id}"
+            self._task = asyncio.get_running_loop().create_task(self.run(), name=name)
         return self
 
     async def __aexit__(
@@ -169,14 +177,16 @@ class MqttBridge:
             await task
 
     async def run(self) -> None:
-        """Connect, serve, reconnect with backoff -- until cancelled. Never raises otherwise."""
+        """Connect, serve, reconnect with backoff -- until cancelled. The broker's and the
+        network's errors are retried; any other error is a bug and ends the task (in the
+        daemon's TaskGroup: the flight's safe exit)."""
         failures = 0
         while True:
             started = time.monotonic()
             try:
                 await self._session()
-            except Exception as exc:  # nothing but cancellation reaches the daemon
-                self.stats.last_error = _describe(exc)
+            except* _NETWORK_ERRORS as group:  # the broker or the network: retried
+                self.stats.last_error = _describe(group)
                 log.warning("MQTT %s: %s", self.config.broker.redacted(), self.stats.last_error)
             finally:
                 if self._connected.is_set():
@@ -355,6 +365,10 @@ class MqttBridge:
 
 def _f(value: object) -> float:
     return float(value) if isinstance(value, int | float) else 0.0
+
+
+# what a broker going away or a network failing raises (ssl.SSLError is an OSError)
+_NETWORK_ERRORS = (aiomqtt.MqttError, OSError, TimeoutError)
 
 
 def _describe(exc: BaseException) -> str:

@@ -58,6 +58,9 @@ class FlySummary:
     personality: str
     seed: int
     final_phase: str
+    autonomy_errors: int = 0
+    detector_errors: int = 0
+    error: str | None = None  # the flight never took off: why
 
     def as_dict(self) -> dict[str, Any]:
         return dict(self.__dict__)
@@ -254,5 +257,8 @@ async def fly(
         personality=opts.personality,
         seed=opts.seed,
         final_phase=str(result.final_phase),
+        autonomy_errors=result.autonomy_errors,
+        detector_errors=result.detector_errors,
+        error=result.error,
     )
     return summary, result

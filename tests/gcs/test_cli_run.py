@@ -47,3 +47,24 @@ def test_a_bad_setting_is_one_line_and_exit_2() -> None:
     assert out.returncode == 2
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and "setpoint_rate_hz" in lines[0], out.stderr
+
+
+def test_a_camera_that_never_delivers_a_frame_stops_the_run_before_arming(
+    sitl: tuple[int, dict[str, str]], tmp_path: Path
+) -> None:
+    """A vehicle must not take off blind: the downward stream's URL answers nothing, so the
+    daemon says which camera gave no frame, never arms, and exits 1."""
+    port, urls = sitl
+    env = {**os.environ, "HELIPAD_VIDEO_OPEN_TIMEOUT_S": "1", "HELIPAD_VIDEO_READ_TIMEOUT_S": "1",
+           "HELIPAD_LOGGING_ROOT": str(tmp_path / "flights")}  # fmt: skip
+    out = _helipad("run", "--start", "--once", "--json", "--connect", f"udpin:127.0.0.1:{port}",
+                   "--video", urls["forward"], "--video-down", "http://127.0.0.1:9/down.mjpg",
+                   env=env)  # fmt: skip
+    assert out.returncode == 1, out.stdout + out.stderr
+    summary = json.loads(out.stdout)
+    assert summary["landed"] is False
+    assert summary["error"].startswith("no frame from the down camera in 2 s")
+    assert "helipad: no frame from the down camera" in out.stderr
+    events = (Path(summary["flight_dir"]) / "events.jsonl").read_text()
+    assert "no frame from the down camera" in events
+    assert "arming and taking off" not in events  # the daemon's line before it arms

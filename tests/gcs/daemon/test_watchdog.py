@@ -5,9 +5,13 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
+import pytest
+
 from control.signals import Setpoint, Telemetry, VehicleRequest
 from gcs.config import EnvelopeSection, FailsafeSection
 from gcs.daemon.watchdog import Failsafe, Watchdog
+
+pytestmark = pytest.mark.quick
 
 _NAN = float("nan")
 
@@ -77,3 +81,15 @@ def test_unknown_telemetry_triggers_nothing_but_link_state() -> None:
     t = _tel(altitude_m=_NAN, north_m=_NAN, east_m=_NAN, battery_fraction=_NAN)
     v = _dog().assess(1.0, 1.0, t, airborne=True, camera_needed=True)
     assert not v.active and math.isnan(t.altitude_m)
+
+
+def test_airborne_with_no_frame_ever_is_the_oldest_frame_there_is() -> None:
+    """A dead camera must not let a vehicle search forever: no frame at all while airborne
+    is no frame for longer than any bound (the daemon also refuses to take off blind)."""
+    dog = _dog()
+    v = dog.assess(3.0, None, _tel(altitude_m=1.5), airborne=True, camera_needed=True)
+    assert Failsafe.NO_FRAME_CLIMB in v.started and v.setpoint is not None
+    on_ground = _dog().assess(3.0, None, _tel(in_air=False), airborne=False, camera_needed=True)
+    assert not on_ground.active
+    manual = _dog().assess(3.0, None, _tel(), airborne=True, camera_needed=False)
+    assert not manual.active
