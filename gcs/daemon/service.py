@@ -190,8 +190,10 @@ class _Flight:
         arrival = self.clock.at_monotonic(frame.arrival_s)
         if frame.source_stamp_s is not None:
             mapped = self.clock.from_vehicle(frame.source_stamp_s)
-            if mapped is not None and arrival - 2.0 <= mapped <= arrival + 1e-3:
-                return mapped
+            # a stamp on another clock (a camera's own) maps far off: the arrival is used;
+            # the vehicle clock's offset is a telemetry latency late, hence the tolerance
+            if mapped is not None and arrival - 2.0 <= mapped <= arrival + 0.05:
+                return min(mapped, arrival)
         return arrival
 
     async def _precision_landing(self, sight: Sighting) -> None:

@@ -5,13 +5,9 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
-import pytest
-
 from control.signals import Setpoint, Telemetry, VehicleRequest
 from gcs.config import EnvelopeSection, FailsafeSection
 from gcs.daemon.watchdog import Failsafe, Watchdog
-
-pytestmark = pytest.mark.quick
 
 _NAN = float("nan")
 

@@ -14,8 +14,6 @@ from sim.render.truth import GroundTruth
 from sim.vehicle import VehicleModel, VehicleState
 from vision.detect import Detection
 
-pytestmark = pytest.mark.quick
-
 SEED = 5
 
 

@@ -1,0 +1,38 @@
+"""The quick tier: ``pytest -m quick`` runs the pure and unit tests (under a minute on two
+cores); the plain ``pytest`` runs everything, the quick tier included."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+_HERE = Path(__file__).resolve().parent
+# folders (relative to tests/) whose tests are pure or unit tests on in-process parts
+QUICK = (
+    "control",
+    "gcs/config",
+    "gcs/daemon",
+    "gcs/flightlog",
+    "gcs/perception",
+    "gcs/pilot",
+    "sim/closedloop/test_closedloop_perception.py",
+    "sim/closedloop/test_closedloop_pilot.py",
+    "sim/gridworld/test_world.py",
+    "sim/vehicle",
+    "vision/test_boundaries.py",
+    "vision/test_camera.py",
+    "vision/test_corners.py",
+    "vision/test_marker.py",
+    "vision/test_marker_windows.py",
+    "test_architecture.py",
+)
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    for item in items:
+        rel = Path(str(item.path)).resolve().relative_to(_HERE).as_posix()
+        if item.get_closest_marker("slow") is None and any(
+            rel == q or rel.startswith(q + "/") for q in QUICK
+        ):
+            item.add_marker(pytest.mark.quick)
