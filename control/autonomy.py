@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import logging
 import math
-from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
@@ -57,6 +56,7 @@ from control.guidance import (
     search_yaw_rate,
     toward_move,
 )
+from control.history import TelemetryHistory
 from control.mission import (
     FLYING_PHASES,
     MissionConfig,
@@ -84,8 +84,6 @@ log = logging.getLogger(__name__)
 
 __all__ = ["Autonomy", "AutonomyConfig", "CommandResult", "PadEstimate"]
 
-# ticks of telemetry kept for placing late frames (2 s at 30 Hz; frames arrive ~0.1 s late)
-_HISTORY_TICKS = 64
 _TRACKING = frozenset({Phase.APPROACH, Phase.ALIGN, Phase.DESCEND, Phase.LAND, Phase.LOST})
 _DOWN_PHASES = frozenset({Phase.SWITCH, Phase.ALIGN, Phase.DESCEND, Phase.LAND})
 
@@ -202,9 +200,8 @@ class Autonomy:
         self._low_since: float | None = None
         self._approach_integral = 0.0
         self._down_offset: tuple[float, float, float] | None = None  # (f, r, at_s)
-        # the telemetry of the last ticks, (now, telemetry): a frame is placed with the
-        # attitude, height and position the vehicle had when the frame was captured
-        self._history: deque[tuple[float, Telemetry]] = deque(maxlen=_HISTORY_TICKS)
+        # a frame is placed with the telemetry of its capture (attitude, height, position)
+        self._history = TelemetryHistory()
         self._last_now = 0.0
         self._last_zone: Zone | None = None
         self._policy_step = _PolicyStep()
@@ -349,7 +346,7 @@ class Autonomy:
     ) -> Decision:
         events = self._pending
         self._pending = []
-        self._history.append((now, tel))
+        self._history.push(now, tel)
         events.extend(self.arbiter.update(pilot, now))
         camera = self._camera
         marker = self._perceive(obs, tel, now, camera)
@@ -421,7 +418,7 @@ class Autonomy:
         self, obs: Observation, uv: tuple[float, float], tel: Telemetry, now: float
     ) -> None:
         g = self.config.guidance
-        tel = self._telemetry_at(obs.stamp_s, tel)
+        tel = self._history.at(obs.stamp_s, tel)
         down = obs.camera == CameraName.DOWN
         height = tel.altitude_m if down else tel.altitude_m - g.pad_height_m
         offset = pad_offset_level(
@@ -441,16 +438,6 @@ class Autonomy:
             n = old.north_m + blend * (n - old.north_m)
             e = old.east_m + blend * (e - old.east_m)
         self.estimate = PadEstimate(n, e, now, obs.camera)
-
-    def _telemetry_at(self, stamp_s: float, latest: Telemetry) -> Telemetry:
-        """The telemetry of the last tick at or before ``stamp_s`` (a frame's capture time),
-        the oldest kept if all are later, ``latest`` without history."""
-        best = latest
-        for at, tel in reversed(self._history):
-            best = tel
-            if at <= stamp_s + 1e-9:
-                break
-        return best
 
     def _deviation(
         self, marker: tuple[float, float] | None, camera: CameraName, now: float

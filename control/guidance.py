@@ -195,6 +195,17 @@ def marker_rate(
     return du, v_forward_m_s / (depth * geometry.tan_half_v)
 
 
+def moved_on(
+    uv: tuple[float, float] | None, rate: tuple[float, float] | None, age_s: float
+) -> tuple[float, float] | None:
+    """An image position seen ``age_s`` ago, moved on by the image velocity ``rate``
+    (``marker_rate``) for at most half a second (older positions are held as they are)."""
+    if uv is None or rate is None:
+        return uv
+    dt = min(max(age_s, 0.0), 0.5)
+    return uv[0] + rate[0] * dt, uv[1] + rate[1] * dt
+
+
 def final_weight(
     config: GuidanceConfig, marker_v: float | None, goal_v: float, p_near: float
 ) -> float:

@@ -29,7 +29,8 @@ import math
 
 from control.arbiter import ArbiterConfig, clamp_setpoint, pilot_setpoint
 from control.grid import GridConfig, cell_of, zone_of
-from control.guidance import GuidanceConfig, level_image_offset, marker_rate
+from control.guidance import GuidanceConfig, level_image_offset, marker_rate, moved_on
+from control.history import TelemetryHistory
 from control.safety import FieldConfig, Move, shape
 from control.signals import (
     Authority,
@@ -110,6 +111,8 @@ class PilotHover:
         # the field sees the attitude-free position and the marker's motion (control.safety)
         self.field_motion = field_motion
         self._level: tuple[float, float] | None = None
+        self._level_at_s = 0.0
+        self._history = TelemetryHistory()
 
     def step(
         self,
@@ -118,6 +121,7 @@ class PilotHover:
         pilot: PilotInput | None,
         now_s: float,
     ) -> Decision:
+        self._history.push(now_s, telemetry)
         marker = self.memory.marker(observation, now_s)
         cell = None if marker is None else cell_of(self.grid, *marker)
         zone = zone_of(self.grid, CameraName.DOWN, cell)
@@ -125,7 +129,7 @@ class PilotHover:
         move = Move(sticks.forward_m_s, sticks.right_m_s, 0.0)
         shaped_on = self.field_memory.marker(observation, now_s)
         goal = self.grid.goal_uv(CameraName.DOWN)
-        level, rate = self._motion(observation, telemetry, shaped_on)
+        level, rate = self._motion(observation, telemetry, shaped_on, now_s)
         verdict = shape(
             self.field, CameraName.DOWN, self.mode, move, shaped_on, goal, 1.0, level, rate
         )
@@ -150,14 +154,19 @@ class PilotHover:
         observation: Observation | None,
         telemetry: Telemetry,
         marker: tuple[float, float] | None,
+        now_s: float,
     ) -> tuple[tuple[float, float] | None, tuple[float, float] | None]:
-        """The marker's attitude-free position (from its last frame) and image velocity."""
+        """The marker's attitude-free position now (from its last frame, levelled with the
+        attitude of that frame's capture, moved on by the image velocity since) and its
+        image velocity."""
         if not self.field_motion or marker is None:
             self._level = None
             return None, None
         if observation is not None and observation.camera is CameraName.DOWN:
+            then = self._history.at(observation.stamp_s, telemetry)
             self._level = level_image_offset(
-                observation.u, observation.v, telemetry.roll_rad, telemetry.pitch_rad
+                observation.u, observation.v, then.roll_rad, then.pitch_rad
             )
+            self._level_at_s = observation.stamp_s
         rate = marker_rate(telemetry.v_forward_m_s, telemetry.v_right_m_s, telemetry.altitude_m)
-        return self._level, rate
+        return moved_on(self._level, rate, now_s - self._level_at_s), rate

@@ -30,7 +30,8 @@ import numpy as np
 from control.drone_policy import DronePolicy, DronePolicyConfig, transition_rewards
 from control.gpfmorl import GpfmorlConfig
 from control.grid import GridConfig, Zone, cell_of, zone_of
-from control.guidance import level_image_offset, marker_rate
+from control.guidance import level_image_offset, marker_rate, moved_on
+from control.history import TelemetryHistory
 from control.safety import FieldConfig, Move, field_velocity, shape
 from control.signals import (
     Authority,
@@ -184,6 +185,8 @@ class PolicyHover:
         self.memory = MarkerMemory(lost_grace_s)
         self.field_motion, self.recover_s = field_motion, recover_s
         self._level_uv: tuple[float, float] | None = None
+        self._level_at_s = 0.0
+        self._history = TelemetryHistory()
         # the pad's last sighting: (seen, level, time)
         self._last: tuple[tuple[float, float], tuple[float, float] | None, float] | None = None
         self._window: deque[tuple[tuple[float, float] | None, int, np.ndarray]] = deque()
@@ -204,6 +207,7 @@ class PolicyHover:
         pilot: PilotInput | None,
         now_s: float,
     ) -> Decision:
+        self._history.push(now_s, telemetry)
         seen = self.memory.marker(observation, now_s)
         cell = None if seen is None else cell_of(self.grid, *seen)
         zone = zone_of(self.grid, CameraName.DOWN, cell)
@@ -224,15 +228,16 @@ class PolicyHover:
         telemetry: Telemetry,
         seen: tuple[float, float] | None,
     ) -> None:
-        """The pad's position with the vehicle's roll and pitch removed (taken when a frame
-        arrives, held through short gaps) and its last sighting."""
+        """The pad's position with the vehicle's roll and pitch removed (those of the frame's
+        capture; taken when a frame arrives, held through short gaps) and its last
+        sighting."""
         if seen is None:
             self._level_uv = None
             return
         if observation is not None and observation.camera is CameraName.DOWN:
-            uv = level_image_offset(
-                observation.u, observation.v, telemetry.roll_rad, telemetry.pitch_rad
-            )
+            then = self._history.at(observation.stamp_s, telemetry)
+            uv = level_image_offset(observation.u, observation.v, then.roll_rad, then.pitch_rad)
+            self._level_at_s = observation.stamp_s
             if uv is not None:
                 self._level_uv = (min(max(uv[0], -1.0), 1.0), min(max(uv[1], -1.0), 1.0))
             self._last = (seen, self._level_uv, observation.stamp_s)
@@ -294,7 +299,7 @@ class PolicyHover:
                     move,
                     seen,
                     self.grid.goal_uv(CameraName.DOWN),
-                    level_marker=self._level_uv if self.field_motion else None,
+                    level_marker=self._level_now(telemetry, now_s) if self.field_motion else None,
                     marker_rate=self._rate(telemetry) if self.field_motion else None,
                 )
                 move, reasons = verdict.move, verdict.reasons
@@ -310,6 +315,10 @@ class PolicyHover:
             deviation=int(zone),
             reasons=reasons,
         )
+
+    def _level_now(self, telemetry: Telemetry, now_s: float) -> tuple[float, float] | None:
+        """The levelled pad position moved on by the image velocity since its frame."""
+        return moved_on(self._level_uv, self._rate(telemetry), now_s - self._level_at_s)
 
     @staticmethod
     def _rate(telemetry: Telemetry) -> tuple[float, float] | None:
