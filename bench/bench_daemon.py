@@ -228,7 +228,7 @@ async def _fly(video: str | None, daemon_port: int, relay_port: int, seconds: fl
     # (a geofence hold stops the stream on purpose, for ~0.5 s, before it resumes).
     cfg = effective_config(None, {
         "link.connect": f"udpin:127.0.0.1:{daemon_port}", "link.setpoint_rate_hz": RATE_HZ,
-        "video.forward": video or "", "logging.root": str(work),
+        "video.forward": video or "", "video.down": "", "logging.root": str(work),
         "envelope.geofence_radius_m": 200.0,
         "video.forward_calibration": str(_calibration_file(work)),
     })  # fmt: skip
@@ -245,8 +245,11 @@ async def _fly(video: str | None, daemon_port: int, relay_port: int, seconds: fl
                           connect_timeout_s=30.0)  # fmt: skip
     try:
         async with asyncio.TaskGroup() as tg:
-            tg.create_task(measure())
+            measuring = tg.create_task(measure())
             result = await run_service(cfg, opts)
+            if result.error is not None:  # it never flew: nothing to measure
+                measuring.cancel()
+                raise RuntimeError(f"the daemon did not fly: {result.error}")
     finally:
         sitl.terminate()
         await sitl.wait()
