@@ -232,16 +232,16 @@ def _check_outage(
 ) -> None:
     """The control loop kept its cadence through the broker's outage; no failsafe began
     because of it (failsafes the loaded machine causes anyway also begin outside it)."""
-    offsets = [
-        script.anchors[name] - _phase_t(events, f"{name} command") / SPEED
-        for name in ("hold", "land")
-    ]
-    # each phase change is logged at the first tick after its reply was sent, so each
-    # estimate is a lower bound of the true offset: the larger one is the tighter
-    assert abs(offsets[0] - offsets[1]) < 5.0, offsets
-    offset = max(offsets)
-    down, up = ((t - offset) * SPEED for t in script.outage)
-    window = (down, up + script.reconnect_s * SPEED + 1.0)
+    # the daemon's clock follows the SITL, which a loaded machine may run slower than
+    # SPEED: map wall time to the daemon's clock through the two commands around the
+    # outage (each logged at the first tick after its reply), not through SPEED
+    (w0, w1) = (script.anchors["hold"], script.anchors["land"])
+    (t0, t1) = (_phase_t(events, "hold command"), _phase_t(events, "land command"))
+    assert w0 < script.outage[0] < script.outage[1] < w1 and t0 < t1, (script, t0, t1)
+    rate = (t1 - t0) / (w1 - w0)  # daemon seconds per wall second
+    assert 0.4 * SPEED < rate < 1.5 * SPEED, rate  # tolerates a SITL at half speed
+    down, up = (t0 + (w - w0) * rate for w in script.outage)
+    window = (down, up + script.reconnect_s * rate + 1.0)
     ticks = [r["t_s"] for r in decisions]
     gaps = [(b["t_s"] - a["t_s"], b) for a, b in itertools.pairwise(decisions)]
     inside = [g for g, r in gaps if window[0] <= r["t_s"] <= window[1]]

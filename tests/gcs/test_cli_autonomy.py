@@ -69,7 +69,8 @@ def test_the_shipped_default_policy_loads_and_records_how_it_was_trained() -> No
 
 def test_evaluate_two_seeds_json_and_plots(tmp_path: Path) -> None:
     out = tmp_path / "eval"
-    run = _helipad("evaluate", "--seeds", "2", "--json", "--out", str(out))
+    # two short flights (seeds 3 and 7 land in 34 and 29 simulated seconds)
+    run = _helipad("evaluate", "--only", "3,7", "--json", "--out", str(out))
     assert run.returncode == 0, run.stderr
     s = json.loads(run.stdout)
     for key in (
@@ -82,7 +83,9 @@ def test_evaluate_two_seeds_json_and_plots(tmp_path: Path) -> None:
     ):
         assert key in s, key
     assert s["flights"] == 2 and s["geofence_breaches"] == 0
-    assert s["landed_fraction"] >= 0.5  # seeds 0 and 1 land on the pad (measured: both)
+    assert s["landed_fraction"] >= 0.5  # seeds 3 and 7 land on the pad (measured: both)
+    assert s["perception"] == "rendered" and s["false_detections"] == 0
+    assert s["frame_latency_s"] == [0.06, 0.12] and s["autonomy_errors"] == 0
     assert s["touchdown_error_median_m"] is not None and s["touchdown_error_median_m"] < 0.25
     assert abs(sum(s["zone_share"].values()) - 1.0) < 1e-9
     assert json.loads((out / "summary.json").read_text())["flights"] == 2
@@ -93,15 +96,17 @@ def test_evaluate_two_seeds_json_and_plots(tmp_path: Path) -> None:
 def test_compare_modes_small(tmp_path: Path) -> None:
     out = tmp_path / "cmp"
     run = _helipad(
-        "compare-modes", "--seeds", "1", "--transitions", "8", "--json", "--out", str(out)
-    )
+        "compare-modes", "--seeds", "1", "--transitions", "4", "--reaction-s", "0.2", "--json",
+        "--out", str(out),
+    )  # fmt: skip
     assert run.returncode == 0, run.stderr
     s = json.loads(run.stdout)
     assert set(s["modes"]) == {"teleoperation", "assistive", "gpfmorl"}
     for mode in s["modes"].values():
         for key in ("first_reach_median", "reached_median", "lost_median", "flat_ridges_median"):
             assert key in mode
-        assert mode["flights"] == 1 and mode["transitions_median"] <= 8
+        assert mode["flights"] == 1 and mode["transitions_median"] <= 4
+    assert s["pilot_reaction_s"] == 0.2 and s["perception"] == "rendered"
     assert (out / "deviation.png").stat().st_size > 1000
 
 
