@@ -97,7 +97,7 @@ class InlineExecutor(Executor):
         future: Future[_T] = Future()
         try:
             future.set_result(fn(*args, **kwargs))
-        except BaseException as exc:  # handed to whoever reads the future
+        except Exception as exc:  # handed to whoever reads the future
             future.set_exception(exc)
         return future
 
