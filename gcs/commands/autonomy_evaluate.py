@@ -111,14 +111,18 @@ def resolve_policy(text: str | None) -> str:
 
 
 def perception_summary(records: list[FlightRecord]) -> dict[str, Any]:
-    """How the flights saw: the one perception path, its latencies and its false finds."""
+    """How the flights saw, as they were flown: the perception, its latencies (one value
+    when every flight had the same) and its false finds."""
     frames = sum(r.detector_runs for r in records)
     false = sum(r.false_detections for r in records)
-    lo, hi = DEFAULT_SCENARIO.frame_latency_s
+
+    def one(values: set[Any]) -> Any:
+        return next(iter(values)) if len(values) == 1 else sorted(values)
+
     return {
-        "perception": "rendered",
-        "frame_latency_s": [lo, hi],
-        "link_latency_s": DEFAULT_SCENARIO.link_latency_s,
+        "perception": one({r.perception for r in records}),
+        "frame_latency_s": list(one({r.frame_latency_s for r in records})),
+        "link_latency_s": one({r.link_latency_s for r in records}),
         "frames_searched": frames,
         "false_detections": false,
         "false_detection_rate": round(false / frames, 6) if frames else 0.0,

@@ -160,6 +160,8 @@ class EpisodeResult:
     rejected_setpoints: int
     detector_runs: int  # frames the perception searched
     perception: str  # "rendered" or "truth"
+    frame_latency_s: tuple[float, float]  # the scenario's, as flown
+    link_latency_s: float
 
     @property
     def false_detections(self) -> int:
@@ -352,4 +354,6 @@ class _Flight:
             transitions=transitions_of(log.cell, log.deviation), log=log,
             events=tuple(self.rec.events), rejected_setpoints=self.shell.rejected_setpoints,
             detector_runs=self.rig.detector_runs, perception=self.opts.perception,
+            frame_latency_s=self.scenario.frame_latency_s,
+            link_latency_s=self.scenario.link_latency_s,
         )  # fmt: skip

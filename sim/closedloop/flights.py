@@ -68,6 +68,9 @@ class FlightRecord:
     ticks: int
     detector_runs: int
     false_detections: int
+    perception: str  # "rendered" or "truth"
+    frame_latency_s: tuple[float, float]
+    link_latency_s: float
     wall_s: float
     step_ms_median: float  # the controller's step, median per tick
     setpoint_jerk_m_s: float  # mean |Δ horizontal setpoint| per tick on the downward camera
@@ -99,6 +102,9 @@ def record_of(result: EpisodeResult, label: str, wall_s: float) -> FlightRecord:
         ticks=len(log.time_s),
         detector_runs=result.detector_runs,
         false_detections=result.false_detections,
+        perception=result.perception,
+        frame_latency_s=result.frame_latency_s,
+        link_latency_s=result.link_latency_s,
         wall_s=wall_s,
         step_ms_median=float(np.median(log.compute_s)) * 1e3 if len(log.compute_s) else 0.0,
         setpoint_jerk_m_s=float(np.mean(jerk)) if len(jerk) else 0.0,
