@@ -19,11 +19,20 @@ from pathlib import Path
 from typing import Any
 
 from gcs.errors import UsageError
+from sim.autopilot import Autopilot, AutopilotConfig, AutopilotConfigError
 from sim.sitl.config import SitlConfig, SitlConfigError
 from sim.sitl.links import LinkError
 from sim.sitl.mjpeg import StreamError
 from sim.sitl.process import SitlInfo, run_sitl
-from sim.sitl.settings import KEYS, Key, describe_keys, load_settings, parse_lane, parse_range
+from sim.sitl.settings import (
+    KEYS,
+    Key,
+    describe_keys,
+    load_settings,
+    parse_lane,
+    parse_param,
+    parse_range,
+)
 from sim.sitl.settings import sitl_config as build_config
 
 __all__ = ["register"]
@@ -66,6 +75,9 @@ def _add(p: argparse.ArgumentParser, key: Key) -> None:
     elif key.kind == "lanes":
         p.add_argument(key.flag, action="append", metavar="KEY=VALUE,…",
                        type=_argument_type(parse_lane, key.flag), **common)  # fmt: skip
+    elif key.kind == "params":
+        p.add_argument(key.flag, action="append", metavar="NAME=VALUE",
+                       type=_argument_type(parse_param, key.flag), **common)  # fmt: skip
     elif key.kind == "range":
         p.add_argument(
             key.flag, metavar="LOW,HIGH", type=_argument_type(parse_range, key.flag), **common
@@ -120,6 +132,10 @@ async def _main(cfg: SitlConfig) -> None:
 
 def _sitl(args: argparse.Namespace) -> int:
     cfg = _config(args)
+    try:  # a parameter the personality does not have: before anything opens
+        Autopilot(cfg.personality, AutopilotConfig(param_overrides=cfg.params))
+    except AutopilotConfigError as exc:
+        raise UsageError(f"--param: {exc}".replace("param_overrides: ", "")) from None
     if cfg.truth_path is not None and not cfg.truth_path.parent.is_dir():
         raise UsageError(f"folder {cfg.truth_path.parent} for --truth does not exist")
     try:

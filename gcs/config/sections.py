@@ -10,12 +10,15 @@ TOML and environment variables they are written as the empty string ``""``.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field, fields
+from functools import partial
 from pathlib import Path
 from typing import Any, Literal
 
 from control.signals import Mode
 from gcs.config.errors import ConfigError
+from gcs.urls import UrlError, check_video, http_like, mavlink_endpoint
 
 __all__ = [
     "SECTIONS",
@@ -52,6 +55,14 @@ def _range(section: str, obj: object, name: str, lo: float, hi: float, unit: str
             f"[{section}] {name} = {value!r} is out of range: use {lo:g}..{hi:g}{unit}",
             f"{section}.{name}",
         )
+
+
+def _url(section: str, name: str, check: Callable[[], object]) -> None:
+    """A URL checked when the config is loaded: one clear line, before anything opens."""
+    try:
+        check()
+    except UrlError as err:
+        raise ConfigError(f"[{section}] {name}: {err}", f"{section}.{name}") from None
 
 
 def _choice(section: str, obj: object, name: str, allowed: tuple[str, ...]) -> None:
@@ -96,6 +107,7 @@ class LinkSection:
             raise ConfigError(
                 "[link] connect is empty: give e.g. udpin:0.0.0.0:14540", "link.connect"
             )
+        _url("link", "connect", lambda: mavlink_endpoint(self.connect))
         _choice("link", self, "backend", ("pymavlink", "mavsdk"))
         _range("link", self, "sysid", 1, 255)
         _range("link", self, "compid", 1, 255)
@@ -140,6 +152,9 @@ class VideoSection:
     def __post_init__(self) -> None:
         if self.forward is None and self.down is None:
             raise ConfigError("[video] give at least one camera: forward or down", "video.forward")
+        for name, spec in (("forward", self.forward), ("down", self.down)):
+            if spec:
+                _url("video", name, partial(check_video, spec))
         for name in ("forward_calibration", "down_calibration"):
             _calibration_path(self, name)
         _range("video", self, "reconnect_initial_s", 0.01, 60, " s")
@@ -320,12 +335,10 @@ class MqttSection:
     accept_commands: bool = field(default=False, metadata=_help("obey commands sent over MQTT"))
 
     def __post_init__(self) -> None:
-        if self.url is not None and not self.url.startswith(("mqtt://", "mqtts://")):
-            raise ConfigError(
-                f"[mqtt] url = {self.url!r}: use mqtt://HOST:PORT or mqtts://HOST:PORT "
-                '(or "" for off)',
-                "mqtt.url",
-            )
+        if self.url is not None:
+            url = self.url
+            example = 'mqtt://HOST:1883, mqtts:// for TLS ("" = off)'
+            _url("mqtt", "url", lambda: http_like(url, ("mqtt", "mqtts"), example))
         for name in ("vehicle_id", "topic_prefix"):
             value = getattr(self, name)
             if not value or any(c in value for c in "/+# "):

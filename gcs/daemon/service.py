@@ -9,14 +9,19 @@ named:
   ``idle_tick_s`` without one) detect → ``Autonomy.step`` → the watchdog's verdict →
   ``vehicle.set_velocity``; vehicle requests go to the ``actions`` queue. Each tick is one
   decision record in the flight log.
-- ``actions``: performs take-off, entering velocity control, hold and land, one at a time,
-  never blocking a tick; never arms or takes off unless the autonomy asked for it.
-- ``vehicle-events``: STATUSTEXT, modes, failsafes, link lost/back → events.
+- ``actions``: performs what the flight supervisor (``gcs.supervisor``) decides: take-off,
+  entering velocity control, hold and land, one at a time, never blocking a tick; never
+  arms or takes off unless the autonomy asked for it.
+- ``vehicle-events``: STATUSTEXT, modes, failsafes, link lost/back, restarts → events, and
+  to the supervisor.
 - ``stop``: on the stop event (SIGINT/SIGTERM) performs the configured safe action within
   its deadline, then ends the flight.
 
-The flight ends when the vehicle is on the ground after a landing (or was never flown and
-the stop event fires); :class:`ServiceResult` then says how it went.
+Who has the vehicle is the supervisor's alone: the daemon feeds it every tick, mode change,
+link loss and action outcome, performs the actions it returns and streams only what its
+``stream`` allows. The flight ends when the supervisor is ``done`` (on the ground after
+flying, or the autopilot restarted), or was never flown and the stop event fires;
+:class:`ServiceResult` then says how it went.
 """
 
 from __future__ import annotations
@@ -31,7 +36,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from control.autonomy import Autonomy
+from control.autonomy import Autonomy, CommandResult
 from control.signals import (
     Authority,
     CameraName,
@@ -54,14 +59,39 @@ from gcs.flightlog import FlightLog, decision_record
 from gcs.mqtt import ALL_COMMANDS, MqttBridge, MqttConfig, MqttConfigError, TelemetryRates
 from gcs.perception import Sighting
 from gcs.pilot import ManualControlSource, MqttPilotSource, PilotMerger, PilotSource
-from gcs.vehicle import ManualControl, Vehicle, VehicleError, VehicleEvent, open_vehicle
+from gcs.supervisor import (
+    Action,
+    ActionDone,
+    ActionFailed,
+    Event,
+    FailsafeText,
+    LinkBack,
+    LinkLost,
+    ModeSeen,
+    Rebooted,
+    Request,
+    Resume,
+    State,
+    Stop,
+    Stream,
+    Supervisor,
+    Tick,
+)
+from gcs.vehicle import (
+    AutopilotKind,
+    EventKind,
+    ManualControl,
+    Vehicle,
+    VehicleError,
+    VehicleEvent,
+    open_vehicle,
+)
 from gcs.video import Backoff, Frame, FrameSource, open_frame_source
 
 __all__ = ["ServiceOptions", "ServiceResult", "run_service"]
 
 log = logging.getLogger(__name__)
 
-_OURS_MODES = frozenset({"OFFBOARD", "GUIDED"})
 _VELOCITY_PHASES = frozenset(
     {Phase.SEARCH, Phase.APPROACH, Phase.SWITCH, Phase.ALIGN, Phase.DESCEND, Phase.LOST}
 )
@@ -102,9 +132,12 @@ class ServiceResult:
     first_reach: int | None = None
     stopped_by_signal: bool = False
     link_garbage_bytes: int = 0
-    error: str | None = None  # the run ended without flying: why
+    error: str | None = None  # the run ended without flying, or the autopilot restarted: why
     autonomy_errors: int = 0  # ticks that failed and hovered (each logged with its traceback)
     detector_errors: int = 0  # frames whose detection failed (each logged, "no pad")
+    supervisor: str = "grounded"  # the supervisor's last state, and why
+    supervisor_reason: str = ""
+    resumes: int = 0  # times a person gave the vehicle back
 
 
 class _Flight:
@@ -125,15 +158,11 @@ class _Flight:
         self.autonomy: Autonomy = build_autonomy(cfg, seed=opts.seed)
         self.watchdog = Watchdog(cfg.failsafe, cfg.envelope)
         self.perception = perception_from_config(cfg)
-        self.actions: asyncio.Queue[VehicleRequest | str] = asyncio.Queue()
-        self.velocity_control = False  # the autopilot is in OFFBOARD / GUIDED for us
-        # may the daemon (re-)enter velocity control by itself? After take-off, and after the
-        # link returns; not after someone else (a pilot, the autopilot) changed the mode
-        self.reenter_allowed = True
-        self.link_was_lost = False  # since velocity control was last entered
-        self.busy = False  # an action is being performed
-        self.took_off = False
-        self.landing = False
+        self.supervisor = Supervisor()
+        self.actions: asyncio.Queue[Action] = asyncio.Queue()
+        self._action_task: asyncio.Task[None] | None = None
+        self._limit_land = False  # the flight time limit asks for a landing
+        self._resume_pressed = False  # the pilot's resume button, last tick
         self.done = asyncio.Event()
         self.stopped_by_signal = False
         self.last_frame_s: float | None = None  # capture time of the newest frame (clock)
@@ -153,6 +182,39 @@ class _Flight:
         if math.isfinite(stamp) and math.isfinite(received):
             return stamp, received
         return None
+
+    @property
+    def took_off(self) -> bool:
+        return self.supervisor.took_off
+
+    @property
+    def landing(self) -> bool:
+        return self.supervisor.state is State.LANDING
+
+    # --- the supervisor ---------------------------------------------------------------
+
+    def supervise(self, event: Event) -> None:
+        """Feed the supervisor; log what changed; perform what it decides."""
+        was = self.supervisor.state
+        actions = self.supervisor.on(event)
+        for note in self.supervisor.notes:
+            self.event("supervisor", note, state=str(self.supervisor.state))
+        for action in actions:
+            if action is Action.CANCEL:
+                if self._action_task is not None:
+                    self._action_task.cancel()
+                while not self.actions.empty():
+                    self.actions.get_nowait()
+            elif action is Action.STOP_STREAM:
+                self.vehicle.stop_streaming()  # commands no mode
+            else:
+                self.actions.put_nowait(action)
+        if self.supervisor.state is State.DONE and was is not State.DONE:
+            reason = self.supervisor.reason
+            if self.supervisor.rebooted:
+                self.error = f"{reason}: the flight did not end in a landing"
+            self.event("flight", f"{reason}: flight over", phase=str(self.autonomy.phase))
+            self.done.set()
 
     # --- events ----------------------------------------------------------------------
 
@@ -234,6 +296,10 @@ class _Flight:
         if self.opts.on_sight is not None:
             self.opts.on_sight(self.autonomy.camera, obs, tel, now)
         pilot = self.pilot.sample(now)
+        pressed = pilot is not None and pilot.resume_autonomy
+        if pilot is not None and pressed and not self._resume_pressed and self.supervisor.final:
+            self.supervise(Resume(now, f"the pilot's resume button ({pilot.source})"))
+        self._resume_pressed = pressed
         decision = self.autonomy.step(obs, tel, pilot, now)
         airborne = self.took_off and (tel.in_air or not math.isfinite(tel.altitude_m))
         frame_clock = self.last_frame_s
@@ -246,7 +312,7 @@ class _Flight:
             airborne=airborne and not self.landing,
             camera_needed=decision.mode != Mode.MANUAL,
         )
-        sent = self._apply(decision, verdict, tel)
+        sent = self._apply(decision, verdict, tel, now)
         self.ticks += 1
         self.log.write_decision(
             decision_record(
@@ -258,6 +324,7 @@ class _Flight:
                 streaming=self.vehicle.streaming,
                 sent_setpoint=sent,
                 frame_s=None if sight is None else sight.stamp_s,
+                supervisor=str(self.supervisor.state),
             )
         )
         if self.bridge is not None:
@@ -268,9 +335,10 @@ class _Flight:
         if self.opts.on_tick is not None:
             self.opts.on_tick(decision, obs, tel)
         self.last_decision = decision
-        self._check_end(decision, tel, now)
 
-    def _apply(self, decision: Decision, verdict: Verdict, tel: Telemetry) -> Setpoint | None:
+    def _apply(
+        self, decision: Decision, verdict: Verdict, tel: Telemetry, now: float
+    ) -> Setpoint | None:
         """Acts on the tick; returns the setpoint streamed (None: nothing streamed)."""
         for text in decision.events:
             self.event("autonomy", text, phase=str(decision.phase))
@@ -279,93 +347,77 @@ class _Flight:
             self.event("failsafe", f"{kind} began", name=str(kind))
         for kind in verdict.ended:
             self.event("failsafe", f"{kind} ended", name=str(kind))
-        if not verdict.stream:
-            if self.vehicle.streaming:
-                self.vehicle.stop_streaming()
-                self.velocity_control = False
-            return None
+        self._check_limit(now)
         request = verdict.request or decision.request
-        if request is not None:
-            self._queue(request)
-        elif self._wants_velocity(decision, tel):
-            self._queue("velocity")
-        if self.velocity_control and verdict.request is None:
-            sent = verdict.setpoint or decision.setpoint
-            self.vehicle.set_velocity(sent)
-            return sent
-        return None
-
-    def _wants_velocity(self, decision: Decision, tel: Telemetry) -> bool:
-        if self.velocity_control or self.busy or not self.took_off or self.landing:
-            return False
-        if not self.reenter_allowed:
-            return False
+        if self._limit_land:
+            request = VehicleRequest.LAND
         flying = decision.phase in _VELOCITY_PHASES or decision.authority == Authority.PILOT
-        return flying and tel.in_air and tel.link_ok
-
-    def _queue(self, request: VehicleRequest | str) -> None:
-        """Entering velocity control waits its turn; a vehicle request (take-off, hold,
-        land: the autonomy's or a failsafe's, possibly asked for once) is never dropped and
-        replaces whatever waits, to run after the action in progress."""
-        if request == "velocity":
-            if self.busy or not self.actions.empty():
-                return
+        self.supervise(Tick(
+            now, in_air=tel.in_air, armed=tel.armed, link_ok=tel.link_ok,
+            wants_velocity=flying, request=_REQUESTS.get(request) if request else None,
+            landed=decision.phase == Phase.LANDED,
+        ))  # fmt: skip
+        stream = self.supervisor.stream
+        if stream is Stream.SETPOINT and verdict.request is None:
+            sent = verdict.setpoint or decision.setpoint
+        elif stream is Stream.ZERO:
+            sent = Setpoint()
         else:
-            while not self.actions.empty():
-                self.actions.get_nowait()
-        self.actions.put_nowait(request)
+            return None
+        self.vehicle.set_velocity(sent)
+        return sent
 
-    def _check_end(self, decision: Decision, tel: Telemetry, now: float) -> None:
+    def _check_limit(self, now: float) -> None:
         if self.started_s is None and self.took_off:
             self.started_s = now
-        on_ground = self.took_off and not tel.in_air and not self.busy
-        # landed by us, by the mission, or by the autopilot's own failsafe (then disarmed)
-        if on_ground and (decision.phase == Phase.LANDED or self.landing or not tel.armed):
-            self.event("flight", "on the ground: flight over", phase=str(decision.phase))
-            self.done.set()
         limit = self.opts.max_flight_s
         late = self.started_s is not None and limit is not None and now - self.started_s > limit
-        if late and not self.landing:
+        if late and not self._limit_land and not self.landing:
+            self._limit_land = True
             self.event("flight", f"flight time limit {limit} s: landing")
-            self._queue(VehicleRequest.LAND)
 
     # --- vehicle actions ---------------------------------------------------------------
 
     async def actions_loop(self) -> None:
+        """One supervisor action at a time; each one's outcome goes back to the supervisor.
+        The supervisor may cancel the action in flight (a failsafe mode while entering
+        velocity control): its outcome is then not reported."""
         while True:
-            request = await self.actions.get()
-            self.busy = True
+            action = await self.actions.get()
+            task = asyncio.create_task(self._perform(action), name=f"action {action}")
+            self._action_task = task
             try:
-                await self._perform(request)
+                await asyncio.shield(task)
+            except asyncio.CancelledError:
+                if not task.cancelled():
+                    task.cancel()
+                    raise  # the loop itself is being cancelled
+                self.event("vehicle", f"{action} cancelled by the supervisor")
+                continue
             except VehicleError as err:
-                self.event("vehicle", f"{request} failed: {err}")
+                self.event("vehicle", f"{action} failed: {err}")
+                self.supervise(ActionFailed(self.clock.now_s(), action, str(err)))
+                continue
             finally:
-                self.busy = False
+                self._action_task = None
+            self.supervise(ActionDone(self.clock.now_s(), action))
 
-    async def _perform(self, request: VehicleRequest | str) -> None:
+    async def _perform(self, action: Action) -> None:
         v = self.vehicle
-        if request == VehicleRequest.TAKEOFF:
-            if self.took_off:
-                return
+        if action is Action.TAKE_OFF:
             if not await self._cameras_ready():
-                return
+                raise _NotReady(self.error or "cameras not ready")
             altitude = self.autonomy.config.mission.search_altitude_m
             self.event("vehicle", f"arming and taking off to {altitude:g} m")
             await v.take_off(altitude)
-            self.took_off = True
             self.took_off_s = self.clock.now_s()
-        elif request == "velocity":
+        elif action is Action.ENTER_VELOCITY:
             await v.start_velocity_control()
-            self.velocity_control = True
-            self.link_was_lost = False
             self.event("vehicle", "velocity control: streaming setpoints")
-        elif request == VehicleRequest.HOLD:
-            self.velocity_control = False
+        elif action is Action.HOLD:
             await v.hold()
             self.event("vehicle", "holding")
-        elif request == VehicleRequest.LAND:
-            self.velocity_control = False
-            self.landing = True
+        elif action is Action.LAND:
             await v.land()
             self.event("vehicle", "landing")
 
@@ -397,35 +449,31 @@ class _Flight:
 
     def _on_vehicle_event(self, e: VehicleEvent) -> None:
         kind = str(e.kind)
-        if kind in ("link_lost", "link_back"):
+        now = self.clock.now_s()
+        if kind in ("link_lost", "link_back", "garbage"):
             self.event("link", e.text or kind, what=kind)
-            if kind == "link_lost":
-                self.velocity_control = False
-                self.link_was_lost = True
-            elif not self.landing:
-                self.reenter_allowed = True  # resume (never re-arming or taking off)
-        elif kind == "mode":
-            self.event("vehicle", e.text or kind, what=kind)
-            self._on_mode(str(e.text or "").upper())
-        elif kind == "garbage":
-            self.event("link", e.text or "garbage on the link", what=kind)
         else:
             self.event("vehicle", e.text or kind, what=kind)
+        if e.kind is EventKind.MODE:
+            self.supervise(ModeSeen(now, str(e.text or "").upper()))
+        elif e.kind is EventKind.LINK_LOST:
+            self.supervise(LinkLost(now))
+        elif e.kind is EventKind.LINK_BACK:
+            self.supervise(LinkBack(now))
+        elif e.kind is EventKind.FAILSAFE:
+            self.supervise(FailsafeText(now, e.text))
+        elif e.kind is EventKind.REBOOTED:
+            self.supervise(Rebooted(now))
 
-    def _on_mode(self, mode: str) -> None:
-        """The autopilot changed mode. Ours (OFFBOARD/GUIDED) or during our own action: fine;
-        otherwise someone else has the vehicle: stop assuming velocity control, and respect a
-        landing (the autopilot's failsafe or a pilot's)."""
-        if self.busy or mode in _OURS_MODES:
-            return
-        if "LAND" in mode or "RTL" in mode:
-            self.landing = True
-        if not self.velocity_control:
-            return  # e.g. PX4's loiter after its take-off: ours to leave
-        self.velocity_control = False
-        self.reenter_allowed = self.link_was_lost  # a link-loss hold may resume
-        if not self.reenter_allowed:
-            self.event("vehicle", f"the autopilot left velocity control ({mode}): not resuming")
+    def command(self, name: str, args: Mapping[str, object], now_s: float) -> CommandResult:
+        """An operator command (MQTT): the autonomy's, and ``resume`` also gives the vehicle
+        back to the daemon when the autopilot or someone else had it."""
+        result = self.autonomy.command(name, args, now_s)
+        if name != "resume" or not self.supervisor.final:
+            return result
+        was = self.supervisor.state
+        self.supervise(Resume(now_s, "the resume command"))
+        return CommandResult(True, f"resumed from {was}: velocity control will be re-entered")
 
     async def stop_loop(self) -> None:
         stop = self.opts.stop
@@ -436,10 +484,17 @@ class _Flight:
         self.stopped_by_signal = True
         action = self.cfg.failsafe.on_signal
         self.event("signal", f"stop requested: {action}")
-        if not self.took_off or not self.vehicle.latest.in_air:
+        final, owner = self.supervisor.final, self.supervisor.mode
+        flying = self.took_off and self.vehicle.latest.in_air
+        self.supervise(Stop(self.clock.now_s(), action))  # it commands nothing from now on
+        if not flying:
             self.done.set()
             return
-        self.velocity_control = False
+        if final:  # the autopilot's failsafe or someone else has it: theirs stands
+            stays = f"the vehicle stays in {owner or 'its mode'}: not commanding {action}"
+            self.event("signal", stays)
+            self.done.set()
+            return
         try:
             async with asyncio.timeout(self.cfg.failsafe.signal_deadline_s):
                 await (self.vehicle.land() if action == "land" else self.vehicle.hold())
@@ -461,7 +516,8 @@ def _state(flight: _Flight, decision: Decision, verdict: Verdict) -> dict[str, o
         "camera": str(decision.camera),
         "failsafes": sorted(str(f) for f in verdict.active),
         "streaming": flight.vehicle.streaming,
-        "velocity_control": flight.velocity_control,
+        "velocity_control": flight.supervisor.state is State.VELOCITY,
+        "supervisor": str(flight.supervisor.state),
     }
 
 
@@ -501,6 +557,17 @@ def _pilot_sources(cfg: ServiceConfig) -> list[PilotSource]:
 
 class _FlightOver(Exception):
     """Ends the task group when the flight is over."""
+
+
+class _NotReady(VehicleError):
+    """A take-off refused before arming (e.g. a camera gives no frame)."""
+
+
+_REQUESTS = {
+    VehicleRequest.TAKEOFF: Request.TAKEOFF,
+    VehicleRequest.HOLD: Request.HOLD,
+    VehicleRequest.LAND: Request.LAND,
+}
 
 
 def _open_sources(cfg: ServiceConfig, stack: AsyncExitStack) -> dict[CameraName, FrameSource]:
@@ -544,15 +611,11 @@ async def run_service(cfg: ServiceConfig, opts: ServiceOptions | None = None) ->
             tlog=cfg.logging.tlog,
         )
         stack.enter_context(flight_log)
-        raw_access = cfg.link.backend == "pymavlink"  # MAVSDK handles MANUAL_CONTROL itself
-        tap = MavlinkTap(flight_log.write_mavlink) if cfg.logging.tlog else None
-        vehicle: Vehicle = await stack.enter_async_context(
-            open_vehicle(
-                vehicle_config(cfg, speed=opts.speed),
-                on_traffic=tap,
-                on_manual_control=on_manual if cfg.pilot.manual_control and raw_access else None,
-            )
-        )
+        try:
+            vehicle = await _connect(cfg, opts, stack, flight_log, on_manual)
+        except VehicleError:
+            flight_log.discard = True  # nothing flew: no flight folder is left behind
+            raise
         cameras = _open_sources(cfg, stack)
         for source in cameras.values():
             await stack.enter_async_context(source)
@@ -560,11 +623,13 @@ async def run_service(cfg: ServiceConfig, opts: ServiceOptions | None = None) ->
         clock_holder.append(flight.clock)
         if bridge_cfg is not None:
             flight.bridge = await stack.enter_async_context(
-                MqttBridge(bridge_cfg, flight.autonomy, pilot_sink=mqtt_pilot.push,
+                MqttBridge(bridge_cfg, flight, pilot_sink=mqtt_pilot.push,
                            clock=flight.clock.now_s, background=False)
             )  # fmt: skip
-        info = await vehicle.wait_connected(opts.connect_timeout_s)
+        info = vehicle.info
+        assert info is not None
         flight.event("link", f"connected to {info.autopilot} system {info.system_id}")
+        await _align_link_timeout(flight, info.autopilot)
         if opts.pad_ne_m is not None:
             north, east = opts.pad_ne_m
             flight_log.write_event("pad", 0.0, "pad position", north_m=north, east_m=east)
@@ -575,6 +640,75 @@ async def run_service(cfg: ServiceConfig, opts: ServiceOptions | None = None) ->
             extra = await opts.finish()
             flight_log.update_summary(**extra)
         return result
+
+
+async def _connect(
+    cfg: ServiceConfig,
+    opts: ServiceOptions,
+    stack: AsyncExitStack,
+    flight_log: FlightLog,
+    on_manual: Callable[[ManualControl], None],
+) -> Vehicle:
+    """Open the link and wait for the autopilot (VehicleError when there is none)."""
+    raw_access = cfg.link.backend == "pymavlink"  # MAVSDK handles MANUAL_CONTROL itself
+    tap = MavlinkTap(flight_log.write_mavlink) if cfg.logging.tlog else None
+    vehicle: Vehicle = await stack.enter_async_context(
+        open_vehicle(
+            vehicle_config(cfg, speed=opts.speed),
+            on_traffic=tap,
+            on_manual_control=on_manual if cfg.pilot.manual_control and raw_access else None,
+        )
+    )
+    await vehicle.wait_connected(opts.connect_timeout_s)
+    return vehicle
+
+
+# each autopilot's own setpoint-loss timeout: the daemon detects an outage in half of it,
+# before the autopilot acts on it, so that the autopilot's hold is known to answer an outage
+_SETPOINT_LOSS_PARAM = {AutopilotKind.PX4: "COM_OF_LOSS_T", AutopilotKind.ARDUPILOT: "GUID_TIMEOUT"}
+_MIN_LINK_TIMEOUT_S = 0.3  # shorter than this, ordinary jitter would read as an outage
+
+
+async def _align_link_timeout(flight: _Flight, kind: AutopilotKind) -> None:
+    """Link loss after min(``failsafe.link_loss_s``, half the autopilot's own timeout)."""
+    name = _SETPOINT_LOSS_PARAM[kind]
+    configured = flight.cfg.failsafe.link_loss_s
+    try:
+        value = await flight.vehicle.get_param(name)
+    except VehicleError as err:
+        flight.event("link", f"{name} not read ({err}): link loss after {configured:g} s")
+        return
+    timeout = configured
+    if math.isfinite(value) and value > 0:
+        timeout = min(configured, max(_MIN_LINK_TIMEOUT_S, value / 2.0))
+    flight.vehicle.set_link_timeout(timeout)
+    flight.event(
+        "link",
+        f"link loss after {timeout:g} s of silence on the autopilot's clock ({name} {value:g} s)",
+        link_timeout_s=timeout,
+    )
+    if kind is AutopilotKind.ARDUPILOT:
+        await _check_gcs_failsafe(flight)
+
+
+async def _check_gcs_failsafe(flight: _Flight) -> None:
+    """ArduPilot keeps GUIDED forever if this daemon dies unless its GCS failsafe watches
+    our HEARTBEAT (``FS_GCS_ENABLE`` and ``SYSID_MYGCS``): say so once, at connect."""
+    try:
+        enabled = await flight.vehicle.get_param("FS_GCS_ENABLE")
+        watched = await flight.vehicle.get_param("SYSID_MYGCS")
+    except VehicleError as err:
+        flight.event("link", f"ArduPilot's GCS failsafe not read: {err}")
+        return
+    ours = flight.cfg.link.sysid
+    if enabled and int(watched) == ours:
+        flight.event("link", f"ArduPilot's GCS failsafe watches this daemon (FS_GCS_ENABLE "
+                     f"{enabled:g}, SYSID_MYGCS {ours})")  # fmt: skip
+        return
+    why = "is off (FS_GCS_ENABLE 0)" if not enabled else f"watches system {watched:g}, not {ours}"
+    fix = f"set FS_GCS_ENABLE 5 and SYSID_MYGCS {ours}"
+    flight.event("link", f"warning: ArduPilot's GCS failsafe {why}: if this daemon dies in "
+                 f"GUIDED the vehicle hovers; {fix}")  # fmt: skip
 
 
 async def _fly(flight: _Flight) -> None:
@@ -599,7 +733,7 @@ def _result(flight: _Flight, vehicle: Vehicle) -> ServiceResult:
     started = flight.started_s if flight.started_s is not None else now
     result = ServiceResult(
         flight_dir=flight.log.path,
-        landed=flight.took_off and not vehicle.latest.in_air,
+        landed=flight.took_off and not vehicle.latest.in_air and not flight.supervisor.rebooted,
         final_phase=flight.autonomy.phase,
         flight_s=round(now - started, 3),
         ticks=flight.ticks,
@@ -614,6 +748,9 @@ def _result(flight: _Flight, vehicle: Vehicle) -> ServiceResult:
         error=flight.error,
         autonomy_errors=flight.autonomy.errors,
         detector_errors=flight.perception.errors,
+        supervisor=str(flight.supervisor.state),
+        supervisor_reason=flight.supervisor.reason,
+        resumes=flight.supervisor.resumes,
     )
     flight.log.update_summary(
         landed=result.landed,
@@ -632,6 +769,15 @@ def _result(flight: _Flight, vehicle: Vehicle) -> ServiceResult:
         detector_errors=result.detector_errors,
         autonomy_errors=result.autonomy_errors,
         error=flight.error,
+        supervisor={
+            "state": result.supervisor,
+            "reason": result.supervisor_reason,
+            "resumes": result.resumes,
+            "transitions": [
+                {"t_s": round(t, 3), "to": str(to), "why": why}
+                for t, to, why in flight.supervisor.history
+            ],
+        },
         wall_time_unix_s=time.time(),
     )
     return result

@@ -9,8 +9,8 @@ line). Rules, only while airborne:
 - no new frame for ``no_frame_zero_s`` (0.5 s) → zero velocity; after ``no_frame_climb_s``
   (2 s) → climb to ``safe_altitude_m`` and hold there. Not in manual mode (the pilot flies
   without the camera).
-- no heartbeat/telemetry for ``link_loss_s`` (3 s) → stop streaming: the autopilot's own
-  failsafe takes over. When the link returns the stream resumes at zero velocity; the
+- the link lost (see ``gcs.vehicle.state``) → zero velocity; what happens to the vehicle is
+  the flight supervisor's (``gcs.supervisor``) and the autopilot's own failsafe's. The
   watchdog never asks to arm or take off.
 - beyond the geofence radius or the altitude ceiling → hold.
 - battery below ``low_battery_fraction`` → land (latched: the flight does not resume).
@@ -46,13 +46,12 @@ class Verdict:
     active: frozenset[Failsafe]
     setpoint: Setpoint | None = None  # replaces the autonomy's setpoint when set
     request: VehicleRequest | None = None  # hold / land to perform once
-    stream: bool = True  # False: stop streaming setpoints (link lost)
     started: tuple[Failsafe, ...] = ()
     ended: tuple[Failsafe, ...] = ()
 
     @property
     def overrides(self) -> bool:
-        return self.setpoint is not None or self.request is not None or not self.stream
+        return self.setpoint is not None or self.request is not None
 
 
 class Watchdog:
@@ -90,7 +89,6 @@ class Watchdog:
             active=active,
             setpoint=verdict[0],
             request=verdict[1],
-            stream=verdict[2],
             started=started,
             ended=ended,
         )
@@ -130,26 +128,26 @@ class Watchdog:
 
     def _verdict(
         self, active: frozenset[Failsafe], t: Telemetry
-    ) -> tuple[Setpoint | None, VehicleRequest | None, bool]:
+    ) -> tuple[Setpoint | None, VehicleRequest | None]:
         if Failsafe.LINK_LOST in active:
-            return None, None, False
+            return Setpoint(), None
         if Failsafe.LOW_BATTERY in active:
-            return Setpoint(), self._once(Failsafe.LOW_BATTERY, VehicleRequest.LAND), True
+            return Setpoint(), self._once(Failsafe.LOW_BATTERY, VehicleRequest.LAND)
         for kind in (Failsafe.GEOFENCE, Failsafe.ALTITUDE):
             if kind in active:
-                return Setpoint(), self._once(kind, VehicleRequest.HOLD), True
+                return Setpoint(), self._once(kind, VehicleRequest.HOLD)
         if Failsafe.NO_FRAME_CLIMB in active:
             return self._climb_and_hold(t)
         if Failsafe.NO_FRAME_STOP in active:
-            return Setpoint(), None, True
-        return None, None, True
+            return Setpoint(), None
+        return None, None
 
-    def _climb_and_hold(self, t: Telemetry) -> tuple[Setpoint, VehicleRequest | None, bool]:
+    def _climb_and_hold(self, t: Telemetry) -> tuple[Setpoint, VehicleRequest | None]:
         target = self.failsafe.safe_altitude_m
         if math.isfinite(t.altitude_m) and t.altitude_m < target - 0.1:
             climb = min(self.envelope.max_climb_m_s, 0.5)
-            return Setpoint(down_m_s=-climb), None, True
-        return Setpoint(), self._once(Failsafe.NO_FRAME_CLIMB, VehicleRequest.HOLD), True
+            return Setpoint(down_m_s=-climb), None
+        return Setpoint(), self._once(Failsafe.NO_FRAME_CLIMB, VehicleRequest.HOLD)
 
     def _once(self, kind: Failsafe, request: VehicleRequest) -> VehicleRequest | None:
         if kind in self._requested:

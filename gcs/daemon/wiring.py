@@ -24,8 +24,9 @@ __all__ = ["autonomy_config", "build_autonomy", "load_policy", "vehicle_config"]
 
 
 def vehicle_config(cfg: ServiceConfig, speed: float = 1.0) -> VehicleConfig:
-    """``speed``: the daemon's clock scale (a SITL at ``--speed K``); the link's watchdog
-    timeouts are simulated seconds like the daemon's own failsafes, so they shrink by it."""
+    """``speed``: the daemon's clock scale (a SITL at ``--speed K``); the link's setpoint
+    watchdog counts simulated seconds like the daemon's own failsafes, so it shrinks by it;
+    link loss is timed on the autopilot's own clock (``speed`` is its prior rate)."""
     link, fs = cfg.link, cfg.failsafe
     return VehicleConfig(
         url=link.connect,
@@ -35,7 +36,8 @@ def vehicle_config(cfg: ServiceConfig, speed: float = 1.0) -> VehicleConfig:
         heartbeat_hz=link.heartbeat_rate_hz,
         setpoint_rate_hz=link.setpoint_rate_hz,
         setpoint_timeout_s=fs.no_frame_zero_s / speed,
-        link_timeout_s=fs.link_loss_s / speed,
+        link_timeout_s=fs.link_loss_s,
+        clock_speed=speed,
         command_retry_s=link.command_timeout_s,
         command_timeout_s=link.command_timeout_s * (link.command_retries + 1),
         safe_action=fs.on_signal,

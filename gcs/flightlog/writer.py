@@ -23,11 +23,13 @@ flight; ``closed_ok`` tells afterwards.
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import datetime as dt
 import json
 import logging
 import os
 import secrets
+import shutil
 import struct
 import threading
 import time
@@ -95,6 +97,11 @@ class FlightLog:
         self._opened = self._closed = False
         self.write_errors = 0
         self.closed_ok = False
+        # a start that failed before anything flew (no autopilot): close removes the folder,
+        # and the log root too when this log created it and it is left empty
+        self.discard = False
+        self._root = Path(root).expanduser()
+        self._root_existed = self._root.exists()
 
     # -- lifetime ------------------------------------------------------------------------
     def open(self) -> Self:
@@ -131,11 +138,20 @@ class FlightLog:
                 f.close()
             except OSError as exc:
                 ok = self._error("close", exc)
+        if self.discard:
+            self._remove()
+            return
         try:
             _write_atomic(self.path / SUMMARY, self._summary_text(complete=True))
         except OSError as exc:
             ok = self._error("summary", exc)
         self.closed_ok = ok and self.write_errors == 0
+
+    def _remove(self) -> None:
+        shutil.rmtree(self.path, ignore_errors=True)
+        if not self._root_existed:
+            with contextlib.suppress(OSError):  # not empty: another flight's
+                self._root.rmdir()
 
     def __enter__(self) -> Self:
         return self.open()

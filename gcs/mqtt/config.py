@@ -12,7 +12,9 @@ import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from urllib.parse import unquote, urlsplit
+from urllib.parse import unquote
+
+from gcs.urls import UrlError, http_like
 
 __all__ = [
     "ALL_COMMANDS",
@@ -61,12 +63,10 @@ class BrokerAddress:
 def parse_mqtt_url(url: str) -> BrokerAddress:
     """``mqtt://user:password@host:port`` or ``mqtts://…`` → :class:`BrokerAddress`."""
     try:
-        parts = urlsplit(url)
-        port = parts.port
-    except ValueError as exc:
-        raise MqttConfigError(f"bad MQTT URL {url!r}: {exc}") from None
-    if parts.scheme not in ("mqtt", "mqtts"):
-        raise MqttConfigError(f"bad MQTT URL {url!r}: the scheme must be mqtt:// or mqtts:// (TLS)")
+        address = http_like(url, ("mqtt", "mqtts"), "mqtt://HOST:1883, or mqtts:// for TLS")
+    except UrlError as exc:
+        raise MqttConfigError(f"bad MQTT URL: {exc}") from None
+    parts, port = address.parts, address.port
     if parts.path not in ("", "/") or parts.query or parts.fragment:
         raise MqttConfigError(f"bad MQTT URL {url!r}: use mqtt://user:password@host:port only")
     tls = parts.scheme == "mqtts"

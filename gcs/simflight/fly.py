@@ -12,8 +12,10 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import ctypes
 import json
 import math
+import signal
 import socket
 import sys
 from collections.abc import AsyncIterator, Sequence
@@ -82,8 +84,14 @@ def _scenario(opts: FlyOptions) -> ScenarioConfig:
     )
 
 
-def sitl_command(opts: FlyOptions, mavlink_port: int, truth: Path) -> list[str]:
-    """The ``helipad sitl`` command line of one flight of the default scenario."""
+def sitl_command(
+    opts: FlyOptions, mavlink_port: int, truth: Path, gcs_sysid: int | None = None
+) -> list[str]:
+    """The ``helipad sitl`` command line of one flight of the default scenario.
+
+    ArduPilot boots with its GCS failsafe on (land after ``FS_GCS_TIMEOUT`` without the
+    daemon's heartbeat, ``SYSID_MYGCS`` = ``gcs_sysid``), as a vehicle flown by this
+    service should be set up: a dead daemon must not leave it hovering in GUIDED."""
     setup = draw_flight(_scenario(opts), opts.seed)
     wind = setup.vehicle.wind
     args = [
@@ -104,7 +112,19 @@ def sitl_command(opts: FlyOptions, mavlink_port: int, truth: Path) -> list[str]:
         "--realism" if opts.realism else "--no-realism",
         *opts.sitl_args,
     ]  # fmt: skip
+    if opts.personality == "ardupilot" and gcs_sysid is not None:
+        args += ["--param", "FS_GCS_ENABLE=5", "--param", f"SYSID_MYGCS={gcs_sysid}"]
     return args
+
+
+def _die_with_parent() -> None:
+    """In the child, before exec: SIGTERM when the parent dies (Linux ``PR_SET_PDEATHSIG``),
+    so a ``helipad fly`` killed from outside leaves no SITL behind."""
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, signal.SIGTERM, 0, 0, 0)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass  # not Linux: the parent's own cleanup still stops it
 
 
 class SitlProcess:
@@ -118,7 +138,10 @@ class SitlProcess:
 
     async def __aenter__(self) -> SitlProcess:
         self.proc = await asyncio.create_subprocess_exec(
-            *self.command, stdout=asyncio.subprocess.PIPE, stderr=asyncio.subprocess.PIPE
+            *self.command,
+            stdout=asyncio.subprocess.PIPE,
+            stderr=asyncio.subprocess.PIPE,
+            preexec_fn=_die_with_parent,
         )
         try:
             async with asyncio.timeout(30.0):
@@ -142,6 +165,10 @@ class SitlProcess:
                     self.urls[camera] = line.split(": ", 1)[1].strip()
 
     async def __aexit__(self, *exc: object) -> None:
+        await self._stop()
+
+    async def stop(self) -> None:
+        """Terminate the SITL now (SIGTERM, then SIGKILL after 10 s)."""
         await self._stop()
 
     async def _stop(self) -> None:
@@ -199,9 +226,11 @@ def touchdown_error(truth: dict[str, Any]) -> tuple[float | None, str | None, bo
 
 
 @contextlib.asynccontextmanager
-async def started_sitl(opts: FlyOptions, truth: Path) -> AsyncIterator[tuple[SitlProcess, int]]:
+async def started_sitl(
+    opts: FlyOptions, truth: Path, gcs_sysid: int | None = None
+) -> AsyncIterator[tuple[SitlProcess, int]]:
     port = _free_udp_port()
-    async with SitlProcess(sitl_command(opts, port, truth)) as sitl:
+    async with SitlProcess(sitl_command(opts, port, truth, gcs_sysid)) as sitl:
         yield sitl, port
 
 
@@ -230,7 +259,7 @@ async def fly(
             "landed_on_pad": on_pad,
         }
 
-    async with started_sitl(opts, truth_path) as (sitl, port):
+    async with started_sitl(opts, truth_path, cfg.link.sysid) as (sitl, port):
         flying = service_config_for(cfg, port, sitl.urls)
         service = replace(
             service,

@@ -112,7 +112,7 @@ class VehicleBase:
         self.config = config
         self._events: Broadcast[VehicleEvent] = Broadcast(256)
         self.watchdog = SetpointWatchdog(config.setpoint_timeout_s, config.stale_hold_after_s)
-        self.state = TelemetryState(config.link_timeout_s)
+        self.state = TelemetryState(config.link_timeout_s, config.clock_speed)
         self._telemetry: Broadcast[VehicleTelemetry] = Broadcast(1)
         self._streaming = False
         self._stack = AsyncExitStack()
@@ -154,6 +154,21 @@ class VehicleBase:
     @property
     def streaming(self) -> bool:
         return self._streaming
+
+    @property
+    def link_timeout_s(self) -> float:
+        """Silence (the autopilot's seconds) after which the link counts as lost."""
+        return self.state.link_timeout_s
+
+    def set_link_timeout(self, seconds: float) -> None:
+        """Align link-loss detection (e.g. with the autopilot's own setpoint-loss timeout)."""
+        if not (math.isfinite(seconds) and seconds > 0):
+            raise ValueError(f"link timeout {seconds!r}: must be > 0 s")
+        self.state.link_timeout_s = seconds
+
+    def in_external_mode(self) -> bool:
+        """The autopilot is in the mode that obeys our setpoints (OFFBOARD / GUIDED)."""
+        return self.state.mode in ("OFFBOARD", "GUIDED")
 
     def _armed(self) -> bool:
         return self.state.armed

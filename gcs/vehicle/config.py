@@ -1,13 +1,7 @@
 """Configuration of the vehicle link (one frozen dataclass, validated on construction).
 
-Connection URLs (``url``):
-
-- ``udpin:HOST:PORT`` listen for the autopilot's datagrams (answers go to the last sender);
-  ``udp://:PORT`` / ``udp://HOST:PORT`` (MAVSDK style) mean the same.
-- ``udpout:HOST:PORT`` send to the autopilot first (``udpout://HOST:PORT`` also accepted).
-- ``tcp:HOST:PORT`` connect to an autopilot listening on TCP (``tcp://HOST:PORT``).
-- ``serial:/dev/ttyUSB0:57600`` or ``/dev/ttyACM0:115200`` (``serial://`` also accepted;
-  pymavlink backend only; needs ``pyserial``).
+Connection URLs (``url``) are those of ``gcs.urls.mavlink_endpoint``; serial needs the
+pymavlink backend and ``pyserial``.
 """
 
 from __future__ import annotations
@@ -16,6 +10,7 @@ import math
 from dataclasses import dataclass
 from typing import Literal
 
+from gcs.urls import Endpoint, UrlError, mavlink_endpoint
 from gcs.vehicle.port import VehicleConfigError
 
 __all__ = ["Endpoint", "VehicleConfig", "parse_url"]
@@ -25,37 +20,12 @@ SafeAction = Literal["hold", "land"]
 HeartbeatType = Literal["onboard", "gcs"]
 
 
-@dataclass(frozen=True)
-class Endpoint:
-    kind: Literal["udpin", "udpout", "tcp", "serial"]
-    host: str  # the device path for serial
-    port: int  # the baud rate for serial
-
-
 def parse_url(url: str) -> Endpoint:
-    """Parse a connection URL (see the module docstring); VehicleConfigError if malformed."""
-    text = url.strip()
-    for prefix, kind in (("udp://", "udpin"), ("udpin://", "udpin"), ("udpout://", "udpout"),
-                         ("tcp://", "tcp"), ("serial://", "serial")):  # fmt: skip
-        if text.startswith(prefix):
-            text = f"{kind}:{text[len(prefix) :]}"
-            break
-    if text.startswith("/"):
-        text = f"serial:{text}"
-    kind, _, rest = text.partition(":")
-    host, _, port_text = rest.rpartition(":")
-    if kind not in ("udpin", "udpout", "tcp", "serial") or not port_text.isdigit():
-        raise VehicleConfigError(
-            f"connection URL {url!r}: use udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT, "
-            "udp://:PORT or serial:/dev/ttyX:BAUD"
-        )
-    port = int(port_text)
-    if kind != "serial" and not 0 < port < 65536:
-        raise VehicleConfigError(f"connection URL {url!r}: port must be 1..65535")
-    if kind == "serial" and not host:
-        raise VehicleConfigError(f"connection URL {url!r}: name the device, serial:/dev/ttyX:BAUD")
-    default_host = "0.0.0.0" if kind == "udpin" else "127.0.0.1"
-    return Endpoint(kind, host or default_host, port)  # type: ignore[arg-type]
+    """Parse a connection URL (see ``gcs.urls``); VehicleConfigError if malformed."""
+    try:
+        return mavlink_endpoint(url)
+    except UrlError as err:
+        raise VehicleConfigError(str(err)) from None
 
 
 def _positive(name: str, value: float, hint: str) -> None:
@@ -74,7 +44,8 @@ class VehicleConfig:
     setpoint_rate_hz: float = 50.0
     setpoint_timeout_s: float = 0.5  # no set_velocity for this long: stream zero velocity
     stale_hold_after_s: float | None = 3.0  # ... and for this long: command hold (None: never)
-    link_timeout_s: float = 3.0  # no HEARTBEAT for this long: link lost
+    link_timeout_s: float = 3.0  # no message for this long (the autopilot's time): link lost
+    clock_speed: float = 1.0  # the autopilot's seconds per wall second, until measured
     command_retry_s: float = 0.5
     command_timeout_s: float = 5.0  # deadline for one command (all retries)
     mode_confirm_s: float = 3.0  # how long the HEARTBEAT may take to show a new mode
@@ -104,6 +75,7 @@ class VehicleConfig:
         _positive("heartbeat_hz", self.heartbeat_hz, "1 is usual")
         _positive("setpoint_timeout_s", self.setpoint_timeout_s, "0.5 is usual")
         _positive("link_timeout_s", self.link_timeout_s, "3 is usual")
+        _positive("clock_speed", self.clock_speed, "1 against a real vehicle")
         _positive("command_retry_s", self.command_retry_s, "0.5 is usual")
         _positive("command_timeout_s", self.command_timeout_s, "5 is usual")
         _positive("mode_confirm_s", self.mode_confirm_s, "3 is usual")

@@ -234,7 +234,8 @@ class MavlinkVehicle(VehicleBase):
             self._emit(VehicleEvent(event, f"no setpoint for {age:.2f} s", now))
             if event is EventKind.SETPOINT_HOLD:
                 self._streaming = False
-                self._spawn(self._watchdog_hold(), "watchdog hold")
+                if self.in_external_mode():  # never out of the autopilot's own failsafe
+                    self._spawn(self._watchdog_hold(), "watchdog hold")
                 return
         self._send_setpoint(sp)
 
@@ -367,6 +368,27 @@ class MavlinkVehicle(VehicleBase):
             except TimeoutError:
                 raise CommandTimeout(mav.MAVLINK_MSG_ID_PARAM_SET,
                                      f"{name}: no PARAM_VALUE echo") from None  # fmt: skip
+            finally:
+                self._params.pop(name, None)
+
+    async def get_param(self, name: str) -> float:
+        """PARAM_REQUEST_READ until its PARAM_VALUE arrives, within the command deadline."""
+        async with self._command_lock:
+            future: asyncio.Future[float] = asyncio.get_running_loop().create_future()
+            self._params[name] = future
+            try:
+                async with asyncio.timeout(self.config.command_timeout_s):
+                    while True:
+                        self._send(mav.MAVLink_param_request_read_message(
+                            *self._target(), name.encode(), -1
+                        ))  # fmt: skip
+                        with contextlib.suppress(TimeoutError):
+                            return await asyncio.wait_for(
+                                asyncio.shield(future), self.config.command_retry_s
+                            )
+            except TimeoutError:
+                raise CommandTimeout(mav.MAVLINK_MSG_ID_PARAM_REQUEST_READ,
+                                     f"{name}: no PARAM_VALUE") from None  # fmt: skip
             finally:
                 self._params.pop(name, None)
 

@@ -44,6 +44,7 @@ from mavsdk import Configuration, Mavsdk
 from mavsdk.plugins.action import Action
 from mavsdk.plugins.mavlink_direct import MavlinkDirect, MavlinkMessage
 from mavsdk.plugins.offboard import Offboard, VelocityBodyYawspeed
+from mavsdk.plugins.param import Param
 from mavsdk.system import System
 
 from control.signals import Setpoint
@@ -221,6 +222,7 @@ class MavsdkVehicle(VehicleBase):
         self._thread: threading.Thread | None = None
         self._messages_in = 0
         self._setpoints_out = 0
+        self._stream_started_s = math.inf
 
     # -- lifetime ---------------------------------------------------------------------
     async def _open(self) -> None:
@@ -312,8 +314,10 @@ class MavsdkVehicle(VehicleBase):
                 continue
             text = f"no setpoint for {age:.2f} s"
             self._threadsafe_emit(VehicleEvent(event, text, now))
-            if event is EventKind.SETPOINT_HOLD and self._action is not None:
+            if event is EventKind.SETPOINT_HOLD:
                 self._streaming = False
+            # never out of the autopilot's own failsafe: hold only from our own mode
+            if event is EventKind.SETPOINT_HOLD and self._action and self.in_external_mode():
                 try:
                     self._action.hold()
                 except Exception as exc:
@@ -427,11 +431,14 @@ class MavsdkVehicle(VehicleBase):
         _, offboard = self._plugins()
         kind = self._kind()
         now = time.monotonic()
+        warm = self._streaming and now - self._stream_started_s >= self.config.offboard_prestream_s
+        if not self._streaming:
+            self._stream_started_s = now
         with self._lock:
             self.watchdog.set(ZERO, now)  # a new stream never resumes an old velocity
         self._offboard_setpoint(ZERO)
         if self.state.mode != _EXTERNAL[kind]:
-            if kind is AutopilotKind.PX4:
+            if kind is AutopilotKind.PX4 and not warm:  # a stream already up needs no wait
                 await asyncio.sleep(self.config.offboard_prestream_s)  # MAVSDK streams at 20 Hz
             await self._call("offboard start", mav.MAV_CMD_DO_SET_MODE, offboard.start)
             name = _EXTERNAL[kind]
@@ -447,9 +454,28 @@ class MavsdkVehicle(VehicleBase):
                 self._offboard_setpoint(self.watchdog.setpoint)
 
     def stop_streaming(self) -> None:
-        if self._streaming and self._offboard is not None:
-            self._streaming = False
+        """Stops our setpoints. MAVSDK's offboard stop also commands a hold, so it is used
+        only while the autopilot is still in our mode: it never takes the vehicle out of a
+        mode someone else chose (it then keeps re-sending zero velocity, which that mode
+        ignores)."""
+        if not self._streaming:
+            return
+        self._streaming = False
+        if self._offboard is None:
+            return
+        if self.in_external_mode():
             self._offboard.stop_async(lambda result, _ud: None)  # MAVSDK then holds
+        else:
+            with self._lock:
+                self.watchdog.set(ZERO, time.monotonic())
+            self._offboard_setpoint(ZERO)
+
+    async def get_param(self, name: str) -> float:
+        if self._system is None:
+            raise ConnectTimeout("no autopilot yet: call wait_connected first")
+        params = Param(self._system)
+        return float(await self._call(f"read {name}", mav.MAVLINK_MSG_ID_PARAM_REQUEST_READ,
+                                      lambda: params.get_param_float(name)))  # fmt: skip
 
     async def send_landing_target(self, target: LandingTargetBody) -> None:
         if self._direct is None or self.state.info is None:

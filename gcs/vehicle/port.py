@@ -70,8 +70,9 @@ class EventKind(StrEnum):
     ARMED = "armed"
     DISARMED = "disarmed"
     FAILSAFE = "failsafe"  # a STATUSTEXT/mode change that reads as a failsafe
-    LINK_LOST = "link_lost"  # no HEARTBEAT for link_timeout_s
-    LINK_BACK = "link_back"
+    LINK_LOST = "link_lost"  # no message for link_timeout_s of the autopilot's time
+    LINK_BACK = "link_back"  # a HEARTBEAT again (after its MODE event, if the mode changed)
+    REBOOTED = "rebooted"  # the autopilot's boot clock went back: it restarted
     SETPOINT_STALE = "setpoint_stale"  # the service stopped calling set_velocity: zero sent
     SETPOINT_HOLD = "setpoint_hold"  # ... for stale_hold_after_s: hold commanded
     GARBAGE = "garbage"  # malformed bytes dropped (rate-limited: at most one per second)
@@ -224,6 +225,14 @@ class Vehicle(Protocol):
 
         Returns once the take-off is accepted; watch telemetry for the altitude.
         """
+        ...
+
+    async def get_param(self, name: str) -> float:
+        """The autopilot's parameter ``name`` (a float), within the command deadline."""
+        ...
+
+    def set_link_timeout(self, seconds: float) -> None:
+        """Silence (the autopilot's seconds) after which the link counts as lost."""
         ...
 
     async def land(self) -> None:

@@ -6,6 +6,16 @@ liveness; it returns the :class:`VehicleEvent` each message or clock check cause
 
 The autopilot is the first HEARTBEAT sender whose ``autopilot`` is PX4 (12) or
 ArduPilot (3); heartbeats from anyone else (other ground stations) are ignored.
+
+Liveness is timed on the autopilot's clock and tolerates packet loss: the link is lost when
+*no* message from the autopilot (60 or more a second, not only its 1 Hz HEARTBEAT) has
+arrived for ``link_timeout_s`` of the autopilot's time, the silence measured in wall time
+and scaled by the autopilot's measured clock rate (a SITL that runs at half its nominal
+speed counts half). It is back with the next message (a HEARTBEAT reports its mode first).
+Only a message whose ``time_boot_ms`` is newer than any before of its kind counts (a
+duplicate, a reordered or a replayed one is dropped, telemetry and all); a run of messages
+far behind the newest, each newer than the last, is an autopilot restart: the REBOOTED
+event.
 """
 
 from __future__ import annotations
@@ -41,6 +51,10 @@ ARDUPILOT_MODES: dict[int, str] = {
 }  # fmt: skip
 _FAILSAFE_WORDS = ("failsafe", "offboard lost", "timeout", "link lost", "lost")
 _RANGE_FRESH_S = 0.5
+_RATE_WINDOW_S = 2.0  # wall seconds between the samples of the autopilot's clock rate
+_REBOOT_JUMP_S = 1.0  # a boot clock this far back ...
+_REBOOT_RUN = 5  # ... in this many messages in a row, each newer than the last: a restart
+_STAMPED = frozenset({"LOCAL_POSITION_NED", "ATTITUDE", "GLOBAL_POSITION_INT"})
 _DOWNWARD = mav.MAV_SENSOR_ROTATION_PITCH_270
 _NAN = math.nan
 
@@ -69,8 +83,16 @@ def _kind_of(autopilot: int) -> AutopilotKind | None:
 class TelemetryState:
     """Newest vehicle telemetry and link liveness (see the module docstring)."""
 
-    def __init__(self, link_timeout_s: float) -> None:
-        self.link_timeout_s = link_timeout_s
+    def __init__(self, link_timeout_s: float, clock_speed: float = 1.0) -> None:
+        self.link_timeout_s = link_timeout_s  # the autopilot's seconds
+        self.clock_speed = clock_speed  # autopilot seconds per wall second, until measured
+        self.clock_rate: float | None = None  # measured from time_boot_ms
+        self._rate_anchor: tuple[float, float] | None = None  # (boot_s, now_s)
+        self.last_message_s = -math.inf  # when the newest message arrived (the caller's clock)
+        self.newest_stamp_s = -math.inf  # the autopilot's newest time_boot_ms, s
+        self._newest: dict[str, float] = {}  # ... per message kind
+        self._behind: dict[str, list[float]] = {}  # stamps far behind the newest, in a row
+        self.reboots = 0
         self.info: VehicleInfo | None = None
         self.custom_mode: int | None = None
         self.mode = ""
@@ -98,12 +120,80 @@ class TelemetryState:
             return self._heartbeat(msg, now_s)
         if self.info is not None and msg.get_srcSystem() != self.info.system_id:
             return []
+        stamp = _boot_stamp(msg) if kind in _STAMPED else None
+        if stamp is None and self._confirming():
+            return []  # a restart is being confirmed: its state messages wait for it
+        events: list[VehicleEvent] = []
+        if stamp is not None:
+            verdict, events = self._stamped(kind, stamp, now_s)
+            if verdict == "stale":
+                return []  # a duplicate, a reordered or a replayed message: nothing new
+        elif self.newest_stamp_s == -math.inf:
+            self.last_message_s = now_s  # an autopilot without stamped telemetry
+        events = self._back(now_s, kind) + events if self.last_message_s == now_s else events
         if kind == "STATUSTEXT":
-            return self._statustext(msg, now_s)
+            return events + self._statustext(msg, now_s)
         handler = _TELEMETRY.get(kind)
         if handler is not None:
             handler(self, msg, now_s)
-        return []
+        return events
+
+    def _stamped(self, kind: str, stamp: float, now_s: float) -> tuple[str, list[VehicleEvent]]:
+        """Liveness from the autopilot's own clock: only a message newer than any before of
+        its kind shows that the autopilot is heard now. A run of messages far behind the
+        newest, each newer than the last, is a restart."""
+        newest = self._newest.get(kind, -math.inf)
+        behind = self._behind.setdefault(kind, [])
+        if stamp > newest:
+            self._newest[kind] = stamp
+            self.newest_stamp_s = max(self.newest_stamp_s, stamp)
+            self.last_message_s = now_s
+            behind.clear()
+            if kind == "LOCAL_POSITION_NED":
+                self._rate_sample(stamp, now_s)
+            return "fresh", []
+        if stamp >= newest - _REBOOT_JUMP_S or (behind and stamp <= behind[-1]):
+            return "stale", []
+        behind.append(stamp)
+        if len(behind) < _REBOOT_RUN:
+            return "stale", []
+        self.reboots += 1
+        self._newest = {kind: stamp}
+        self._behind = {}
+        self.newest_stamp_s = stamp
+        self.last_message_s = now_s
+        self._rate_anchor = (stamp, now_s)
+        text = f"the autopilot restarted (boot clock {newest:.1f} s -> {stamp:.1f} s)"
+        return "fresh", [VehicleEvent(EventKind.REBOOTED, text, now_s)]
+
+    def _confirming(self) -> bool:
+        """Stamps far behind the newest have arrived and no fresh one since: a restart, or
+        replayed traffic. Until that is decided (a few messages), unstamped messages (a
+        HEARTBEAT saying disarmed, a landed state) are dropped: a restarted autopilot must
+        not read as a landing."""
+        return any(self._behind.values())
+
+    def _back(self, now_s: float, what: str) -> list[VehicleEvent]:
+        if self.link_ok or self.heartbeats == 0 or self.info is None:
+            return []
+        self.link_ok = True
+        return [VehicleEvent(EventKind.LINK_BACK, f"the autopilot heard again ({what})", now_s)]
+
+    def _rate_sample(self, stamp: float, now_s: float) -> None:
+        """The autopilot's clock rate, over windows of ``_RATE_WINDOW_S`` wall seconds."""
+        anchor = self._rate_anchor
+        if anchor is None:
+            self._rate_anchor = (stamp, now_s)
+        elif now_s - anchor[1] >= _RATE_WINDOW_S:
+            rate = (stamp - anchor[0]) / (now_s - anchor[1])
+            if 0.01 < rate < 100.0:
+                self.clock_rate = rate
+            self._rate_anchor = (stamp, now_s)
+
+    @property
+    def rate(self) -> float:
+        """Autopilot seconds per wall second (measured, else the nominal speed)."""
+        return self.clock_rate if self.clock_rate is not None else self.clock_speed
 
     def _heartbeat(self, msg: Any, now_s: float) -> list[VehicleEvent]:
         kind = _kind_of(int(msg.autopilot))
@@ -114,13 +204,14 @@ class TelemetryState:
             self.info = VehicleInfo(kind, sysid, compid, int(msg.type))
         elif (sysid, compid) != (self.info.system_id, self.info.component_id):
             return []
+        if self._confirming():
+            return []
         events: list[VehicleEvent] = []
         self.heartbeats += 1
         self.last_heartbeat_s = now_s
-        if not self.link_ok:
-            self.link_ok = True
-            if self.heartbeats > 1:
-                events.append(VehicleEvent(EventKind.LINK_BACK, "heartbeat again", now_s))
+        unstamped = self.newest_stamp_s == -math.inf  # else liveness is the stamps'
+        if unstamped:
+            self.last_message_s = now_s
         custom = int(msg.custom_mode)
         if custom != self.custom_mode:
             self.custom_mode = custom
@@ -131,6 +222,10 @@ class TelemetryState:
             self.armed = armed
             kind_ = EventKind.ARMED if armed else EventKind.DISARMED
             events.append(VehicleEvent(kind_, self.mode, now_s))
+        if self.heartbeats == 1:
+            self.link_ok = True
+        elif unstamped:  # after the mode: "back" comes with what the autopilot does
+            events += self._back(now_s, f"HEARTBEAT, {self.mode}")
         return events
 
     def _statustext(self, msg: Any, now_s: float) -> list[VehicleEvent]:
@@ -141,12 +236,17 @@ class TelemetryState:
             events.append(VehicleEvent(EventKind.FAILSAFE, text, now_s, severity))
         return events
 
+    def silence_s(self, now_s: float) -> float:
+        """How long the autopilot has been silent, in the autopilot's seconds."""
+        return (now_s - self.last_message_s) * self.rate
+
     def check_link(self, now_s: float) -> list[VehicleEvent]:
-        """LINK_LOST once the HEARTBEAT has been silent for ``link_timeout_s``."""
-        if self.link_ok and now_s - self.last_heartbeat_s > self.link_timeout_s:
+        """LINK_LOST once the autopilot has been silent for ``link_timeout_s`` (its time)."""
+        silent = self.silence_s(now_s)
+        if self.link_ok and silent > self.link_timeout_s:
             self.link_ok = False
-            silent = now_s - self.last_heartbeat_s
-            return [VehicleEvent(EventKind.LINK_LOST, f"no heartbeat for {silent:.1f} s", now_s)]
+            text = f"no message from the autopilot for {silent:.2f} s (its clock)"
+            return [VehicleEvent(EventKind.LINK_LOST, text, now_s)]
         return []
 
     # -- telemetry out ----------------------------------------------------------------
@@ -171,6 +271,11 @@ class TelemetryState:
         return VehicleTelemetry(
             t, self.received_s, self.mode, self.landed, relative, range_m, self.local_ned
         )
+
+
+def _boot_stamp(msg: Any) -> float | None:
+    value = getattr(msg, "time_boot_ms", None)
+    return None if value is None else float(value) / 1000.0
 
 
 def _local_position(s: TelemetryState, msg: Any, now_s: float) -> None:

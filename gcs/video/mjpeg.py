@@ -13,13 +13,13 @@ from __future__ import annotations
 
 import io
 import socket
-import urllib.parse
 from dataclasses import dataclass
 
 import cv2
 import numpy as np
 
 from control.signals import CameraName
+from gcs.urls import UrlError, http_like
 from gcs.video.source import Image, VideoError
 from gcs.video.threaded import Backoff, ThreadedSource
 
@@ -50,14 +50,14 @@ class MjpegHttpSource(ThreadedSource[_Stream]):
         read_timeout_s: float = 2.0,
     ) -> None:
         super().__init__(camera, reconnect=reconnect, backoff=backoff)
-        parts = urllib.parse.urlsplit(url)
-        if parts.scheme != "http" or not parts.hostname:
-            raise VideoError(
-                f"not an http:// MJPEG URL: {url!r} (e.g. http://HOST:8554/forward.mjpg)"
-            )
+        try:
+            address = http_like(url, ("http",), "http://HOST:8554/forward.mjpg")
+        except UrlError as err:
+            raise VideoError(f"not an http:// MJPEG URL: {err}") from None
+        parts = address.parts
         self.url = url
-        self._host = parts.hostname
-        self._port = parts.port or 80
+        self._host = address.host
+        self._port = address.port or 80
         self._path = (parts.path or "/") + (f"?{parts.query}" if parts.query else "")
         self._open_s = open_timeout_s
         self._read_s = read_timeout_s

@@ -8,6 +8,9 @@
   in the mode.
 - GUIDED: a velocity target is dropped after GUID_TIMEOUT without a new one (the vehicle
   stops and holds, still in GUIDED); position targets never time out.
+- GCS failsafe (``FS_GCS_ENABLE``, off by default as in the firmware): armed and flying,
+  once a HEARTBEAT from ``SYSID_MYGCS`` has been heard and then not for ``FS_GCS_TIMEOUT``,
+  the vehicle switches to RTL (1, 3) or LAND (4, 5, 7; RTL for 2 and 6).
 - Auto-disarm: at once on landing in LAND / RTL, otherwise after DISARM_DELAY on the ground.
 - Speeds are in cm/s as the firmware has them; integer parameters are C-cast to float.
 """
@@ -55,6 +58,16 @@ _PARAMS = (
     ParamSpec("RTL_SPEED", 0, _I16, 0, 2000, "return speed, cm/s (0: WPNAV_SPEED)"),
     ParamSpec("RTL_LOIT_TIME", 5000, _I32, 0, 60000, "hover above home before landing, ms"),
     ParamSpec("DISARM_DELAY", 10, _I8, 0, 127, "disarm after this long landed, s (0 off)"),
+    ParamSpec(
+        "FS_GCS_ENABLE",
+        0,
+        _I8,
+        0,
+        7,
+        "GCS heartbeat failsafe: 0 off, 1 RTL, 3/4 SmartRTL (RTL/land), 5 land, 7 brake",
+    ),
+    ParamSpec("FS_GCS_TIMEOUT", 5.0, _F, 2.0, 120.0, "GCS heartbeat failsafe timeout, s"),
+    ParamSpec("SYSID_MYGCS", 255, _I16, 1, 255, "the ground station whose heartbeat counts"),
 )
 
 _TEXTS = MappingProxyType(
@@ -78,6 +91,8 @@ _TEXTS = MappingProxyType(
         "takeoff_detected": "Takeoff detected",
         "landing_detected": "Land complete",
         "guided_timeout": "Guided velocity timeout: stopping",
+        "gcs_failsafe": "GCS Failsafe",
+        "gcs_failsafe_cleared": "GCS Failsafe Cleared",
         "forced_disarm": "Disarmed in flight: forced",
     }
 )

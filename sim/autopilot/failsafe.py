@@ -10,6 +10,8 @@ HEARTBEAT ``system_status`` is CRITICAL while it is latched.
 ArduPilot, GUIDED timeout: a *velocity* target older than ``GUID_TIMEOUT`` (3 s) is
 dropped; the vehicle stops and holds its position, still in GUIDED, until the next target.
 Position targets never time out.
+
+ArduPilot, GCS failsafe (``FS_GCS_ENABLE``, off by default): see ``sim.autopilot.ardupilot``.
 """
 
 from __future__ import annotations
@@ -35,6 +37,34 @@ def check_setpoint_loss(flight: FlightState, now_s: float) -> None:
         _px4_offboard_loss(flight, now_s)
     else:
         _ardupilot_guided_timeout(flight, now_s)
+        _ardupilot_gcs_failsafe(flight, now_s)
+
+
+_GCS_ACTIONS = {1: "RTL", 2: "RTL", 3: "RTL", 4: "LAND", 5: "LAND", 6: "RTL", 7: "LAND"}
+
+
+def _ardupilot_gcs_failsafe(flight: FlightState, now_s: float) -> None:
+    """ArduCopter's GCS failsafe: the SYSID_MYGCS heartbeat silent for FS_GCS_TIMEOUT."""
+    params = flight.params
+    action = int(params.get("FS_GCS_ENABLE"))
+    last = flight.gcs_heartbeat_s
+    if action == 0 or last is None:
+        return
+    silent = now_s - last > params.get("FS_GCS_TIMEOUT")
+    if not silent:
+        if flight.gcs_failsafe:
+            flight.gcs_failsafe = False
+            flight.notice(mav.MAV_SEVERITY_INFO, flight.fw.text("gcs_failsafe_cleared"))
+        return
+    if flight.gcs_failsafe or not flight.armed or flight.landed:
+        return
+    flight.gcs_failsafe = True
+    text = flight.fw.text("gcs_failsafe")
+    flight.notice(mav.MAV_SEVERITY_CRITICAL, text)
+    flight.event(now_s, "failsafe", text)
+    name = _GCS_ACTIONS.get(action, "LAND")
+    if name != flight.mode.name:
+        flight.enter(now_s, flight.fw.mode(name))
 
 
 def _px4_offboard_loss(flight: FlightState, now_s: float) -> None:

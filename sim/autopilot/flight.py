@@ -104,6 +104,8 @@ class FlightState:
         self.stream_start_s: float | None = None
         self.last_setpoint_s: float | None = None
         self.failsafe: ActiveFailsafe | None = None
+        self.gcs_heartbeat_s: float | None = None  # the newest HEARTBEAT from SYSID_MYGCS
+        self.gcs_failsafe = False  # ArduPilot's GCS failsafe is latched
         self.sticks: Sticks | None = None
         self.manual_down_m: float | None = None  # altitude held while the throttle is centred
         self.landing_target: LandingTarget | None = None

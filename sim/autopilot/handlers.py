@@ -133,6 +133,8 @@ def _timesync(ap: Autopilot, msg: Message) -> list[Message]:
 
 def _heartbeat(ap: Autopilot, msg: Message) -> list[Message]:
     ap.peers[_sender(msg)] = ap.time_s
+    if "SYSID_MYGCS" in ap.params and source_system(msg) == int(ap.params.get("SYSID_MYGCS")):
+        ap.flight.gcs_heartbeat_s = ap.time_s  # ArduPilot's GCS failsafe watches this one
     return []
 
 

@@ -65,6 +65,7 @@ class SitlConfig:
     frame_latency_s: float = 0.0
     truth_path: Path | None = None
     duration_s: float | None = None
+    params: tuple[tuple[str, float], ...] = ()  # autopilot parameters at boot
     tick_hz: float = 90.0  # 3 ticks per 30 Hz frame; the autopilot keeps its own 50 Hz loop
     world: WorldConfig = field(default_factory=WorldConfig)
 

@@ -60,7 +60,7 @@ def _autopilot(cfg: SitlConfig, rng: np.random.Generator) -> Autopilot:
     start = model.initial_state(
         north_m=cfg.start_north_m, east_m=cfg.start_east_m, yaw_rad=cfg.start_yaw_rad, rng=rng
     )
-    config = AutopilotConfig(system_id=cfg.sysid)
+    config = AutopilotConfig(system_id=cfg.sysid, param_overrides=cfg.params)
     return Autopilot(cfg.personality, config, model=model, rng=rng, initial_state=start)
 
 

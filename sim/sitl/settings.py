@@ -34,7 +34,7 @@ __all__ = [
     "sitl_config",
 ]
 
-Kind = Literal["str", "int", "float", "bool", "urls", "lanes", "range", "path"]
+Kind = Literal["str", "int", "float", "bool", "urls", "lanes", "range", "path", "params"]
 
 
 @dataclass(frozen=True)
@@ -92,6 +92,8 @@ KEYS: tuple[Key, ...] = (
     Key("frame_latency", "float", "fixed delay of every frame, s", "frame_latency_s"),
     Key("truth", "path", "ground-truth JSON-lines file", "truth_path"),
     Key("duration", "float", "stop after this many simulated seconds", "duration_s"),
+    Key("param", "params", "an autopilot parameter at boot, NAME=VALUE (e.g. FS_GCS_ENABLE=5); "
+        "repeatable", "params"),
 )  # fmt: skip
 _BY_NAME = {key.name: key for key in KEYS}
 
@@ -167,6 +169,20 @@ def parse_lane(text: str) -> CrossWindLane:
     return _lane(table, "--lane")
 
 
+def parse_param(text: str) -> tuple[str, float]:
+    """``NAME=VALUE`` (``--param``): a parameter the autopilot boots with."""
+    name, sep, value = text.partition("=")
+    try:
+        if not sep or not name.strip():
+            raise ValueError
+        number = float(value)
+    except ValueError:
+        raise SitlConfigError(f"--param must be NAME=VALUE, got {text!r}") from None
+    if not math.isfinite(number):
+        raise SitlConfigError(f"--param {name}: the value must be finite, got {value!r}")
+    return name.strip().upper(), number
+
+
 def parse_range(text: str) -> tuple[float, float]:
     """``LOW,HIGH`` seconds (``--late-delay``)."""
     parts = text.split(",")
@@ -190,6 +206,7 @@ def _from_toml(key: Key, value: object, where: str, base: Path) -> object:
         "lanes": lambda: _lanes(value, where),
         "range": lambda: _range(value, where),
         "path": lambda: base / _text(key, value, where),
+        "params": lambda: _params(value, where),
     }
     return checks[key.kind]()
 
@@ -235,6 +252,12 @@ def _lanes(value: object, where: str) -> list[CrossWindLane]:
     return lanes
 
 
+def _params(value: object, where: str) -> list[tuple[str, float]]:
+    if not (isinstance(value, list) and all(isinstance(v, str) for v in value)):
+        raise SitlConfigError(f'{where} must be a list of "NAME=VALUE" strings, got {value!r}')
+    return [parse_param(v) for v in value]
+
+
 def _range(value: object, where: str) -> tuple[float, float]:
     if not (isinstance(value, list) and len(value) == 2):
         raise SitlConfigError(f"{where} must be [LOW, HIGH] seconds, got {value!r}")
@@ -276,7 +299,7 @@ def sitl_config(settings: Mapping[str, object]) -> SitlConfig:
         fields[key.field] = value
     if "start_yaw_rad" in fields:
         fields["start_yaw_rad"] = math.radians(_number(fields["start_yaw_rad"], "--start-yaw"))
-    for name in ("mavlink", "lanes"):
+    for name in ("mavlink", "lanes", "params"):
         if name in fields:
             fields[name] = tuple(fields[name])
     if "truth_path" in fields:

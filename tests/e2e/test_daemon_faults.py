@@ -13,6 +13,7 @@ the daemon is not changed for the test.
 from __future__ import annotations
 
 import asyncio
+import bisect
 import contextlib
 import socket
 import time
@@ -29,8 +30,9 @@ from gcs.commands.config import effective_config
 from gcs.daemon.service import ServiceOptions, ServiceResult, run_service
 from gcs.simflight.fly import FlyOptions, SitlProcess, read_truth, service_config_for, sitl_command
 from sim.closedloop.scenario import ScenarioConfig, draw_flight
+from sim.faults import MavlinkRelay, MjpegRelay
 from tests.e2e.daemon_flights import policy_args, read_jsonl, read_tlog
-from tests.e2e.relays import FuzzStats, MjpegRelay, UdpRelay, fuzz
+from tests.e2e.relays import FuzzStats, fuzz
 
 pytestmark = pytest.mark.slow
 
@@ -104,6 +106,13 @@ class _Script:
         mono, _, _ = self.seen[0]
         return mono - float(result.events[0]["t_s"]) / SPEED
 
+    def daemon_s(self, result: ServiceResult, mono_s: float) -> float:
+        """A monotonic instant on the daemon's clock, through the nearest event before it
+        (the daemon's clock follows the SITL's, which a loaded machine slows down)."""
+        i = max(0, bisect.bisect_right([m for m, _, _ in self.seen], mono_s) - 1)
+        mono, _, _ = self.seen[i]
+        return float(result.events[i]["t_s"]) + (mono_s - mono) * SPEED
+
 
 _FLYING_PHASES = {"search", "approach", "switch", "align", "descend", "lost"}
 
@@ -125,7 +134,10 @@ async def _cameras_for(cams: list[MjpegRelay], mode: str, sim_s: float) -> tuple
 
 
 async def _play(
-    script: _Script, relay: UdpRelay, cams: list[MjpegRelay], marks: dict[str, tuple[float, float]]
+    script: _Script,
+    relay: MavlinkRelay,
+    cams: list[MjpegRelay],
+    marks: dict[str, tuple[float, float]],
 ) -> None:
     """Video death, then the hidden pad, then the link cut (last: PX4 may land on it)."""
     await script.until(lambda: script.flying and script.streaming, 60.0)
@@ -153,7 +165,7 @@ async def _faulted_flight(work: Path) -> Faulted:
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))
         daemon_port = int(s.getsockname()[1])
-    relay = await UdpRelay.start(daemon_port)
+    relay = await MavlinkRelay.start(daemon_port)
     truth_path = work / "truth.jsonl"
     policy = policy_args(work)
     overrides: dict[str, object] = {"logging.root": str(work / "flights")}
@@ -203,7 +215,7 @@ async def _faulted_flight(work: Path) -> Faulted:
         events=read_jsonl(flight / "events.jsonl"),
         decisions=read_jsonl(flight / "decisions.jsonl"),
         windows={
-            name: Window((a - origin) * SPEED, (b - origin) * SPEED)
+            name: Window(script.daemon_s(result, a), script.daemon_s(result, b))
             for name, (a, b) in marks.items()
         },
         clock_origin_unix_s=origin + unix_minus_mono,
@@ -264,9 +276,15 @@ def test_link_cut_engages_the_sitl_failsafe_and_the_daemon_resumes_safely(
     whats = [e.get("what") for e in link]
     assert "link_lost" in whats and "link_back" in whats, link
     lost_at = next(e["t_s"] for e in link if e.get("what") == "link_lost")
-    assert cut.start_s + 1.8 <= lost_at <= cut.end_s + 0.5, (lost_at, cut)
-    during = [d for d in _decisions(faulted, lost_at + 0.2, cut.end_s)]
-    assert during and all(not d["streaming"] for d in during), "streamed while the link was lost"
+    # detected in half of PX4's COM_OF_LOSS_T (1 s), on the autopilot's clock: before PX4
+    # acts on it, so that its hold is known to answer the outage
+    assert cut.start_s + 0.3 <= lost_at <= cut.start_s + 1.5, (lost_at, cut)
+    during = [d for d in _decisions(faulted, lost_at + 0.2, cut.end_s - 0.3)]
+    assert during and all(d["supervisor"] == "link_lost" for d in during), during[:3]
+    zero = {"forward_m_s": 0.0, "right_m_s": 0.0, "down_m_s": 0.0, "yaw_rate_rad_s": 0.0}
+    assert all(d["sent_setpoint"] in (None, zero) for d in during), (
+        "flew on while the link was lost"
+    )
     assert all("link_lost" in d["failsafes"] for d in during)
     # never re-armed or took off by itself: the arm and take-off commands (with their
     # retries) are one burst at the start, long before the cut
@@ -299,7 +317,9 @@ def test_video_death_zeroes_velocity_then_climbs_and_the_flight_continues(
         if e["message"].endswith("began")
     }
     assert "no_frame_climb" in began, began
-    assert dead.start_s + 1.9 <= began["no_frame_climb"] <= dead.start_s + 3.0, (began, dead)
+    # 2 s after the last frame's capture, which precedes the cut by up to a frame period
+    # plus the stream's latency
+    assert dead.start_s + 1.7 <= began["no_frame_climb"] <= dead.start_s + 3.0, (began, dead)
     # zero velocity from 0.5 s on (a frame gap just before the cut may have started it)
     stop_at = began.get("no_frame_stop", dead.start_s + 0.5)
     assert stop_at <= dead.start_s + 1.5, (began, dead)

@@ -69,6 +69,7 @@ class Stick:
     ticks: int = 0
     start_tick: int | None = None  # the tick after which the first deflection was set
     start_s: float | None = None  # monotonic
+    start_stamp_s: float = 0.0  # the autopilot's clock at the start
     unplug_tick: int | None = None
     unplugged_s: float | None = None
     side: float = 1.0  # +1: the script's first push is to the right (pad on the left)
@@ -81,6 +82,7 @@ class Stick:
         if self.start_s is None:
             if decision.phase.value == "approach" and obs is not None and abs(obs.u) < START_U:
                 self.start_tick, self.start_s = self.ticks, loop.time()
+                self.start_stamp_s = tel.stamp_s  # the script runs on the autopilot's clock
                 # push the pad towards the image border it is nearer to (moving right
                 # slides it left): the same script relative to where the pad is
                 self.side = 1.0 if obs.u < 0.0 else -1.0
@@ -91,7 +93,7 @@ class Stick:
             self.took_over.set()
         if self.unplug_tick is not None:
             return
-        t = (loop.time() - self.start_s) * SPEED
+        t = tel.stamp_s - self.start_stamp_s  # simulated seconds, however fast the SITL runs
         if t >= UNPLUG_S:
             self.vj.close()  # pygame sees it unplugged at the next pump: no pilot input
             self.unplug_tick, self.unplugged_s = self.ticks, loop.time()

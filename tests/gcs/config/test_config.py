@@ -106,7 +106,7 @@ def test_precedence_default_file_env_flag(tmp_path: Path) -> None:
             r"no_frame_climb_s = 0.2 is out of range: use 0.5\.\.60 s",
         ),
         ("[pilot]\naxes = [1, 2]\n", r"give 4 axis numbers"),
-        ("[mqtt]\nurl = 'tcp://x'\n", r"use mqtt://HOST:PORT"),
+        ("[mqtt]\nurl = 'tcp://x'\n", r"the scheme must be mqtt:// or mqtts://"),
         ("link = 3\n", r"link must be a table"),
         ("[link\n", r"not valid TOML"),
     ],

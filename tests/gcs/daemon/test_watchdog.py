@@ -27,7 +27,7 @@ def _dog() -> Watchdog:
 
 def test_fresh_frames_leave_the_decision_alone() -> None:
     v = _dog().assess(10.0, 9.95, _tel(), airborne=True, camera_needed=True)
-    assert not v.overrides and not v.active and v.stream
+    assert not v.overrides and not v.active
 
 
 def test_no_frame_zero_velocity_then_climb_and_hold_once() -> None:
@@ -52,12 +52,12 @@ def test_no_frame_failsafe_not_in_manual_or_on_the_ground() -> None:
     assert not dog.assess(10.0, 5.0, _tel(), airborne=False, camera_needed=True).active
 
 
-def test_link_loss_stops_the_stream_and_never_asks_to_take_off() -> None:
+def test_link_loss_zeroes_the_velocity_and_never_asks_for_anything() -> None:
     dog = _dog()
     v = dog.assess(10.0, 9.9, _tel(link_ok=False), airborne=True, camera_needed=True)
-    assert not v.stream and v.request is None and Failsafe.LINK_LOST in v.started
+    assert v.setpoint == Setpoint() and v.request is None and Failsafe.LINK_LOST in v.started
     v = dog.assess(11.0, 10.9, _tel(link_ok=True), airborne=True, camera_needed=True)
-    assert v.stream and Failsafe.LINK_LOST in v.ended and v.request is None
+    assert not v.overrides and Failsafe.LINK_LOST in v.ended
 
 
 def test_geofence_and_ceiling_hold_and_low_battery_lands_and_latches() -> None:

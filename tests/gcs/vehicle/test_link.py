@@ -36,6 +36,7 @@ class Peer(asyncio.DatagramProtocol):
         self.transport: asyncio.DatagramTransport | None = None
         self.vehicle_addr: tuple[str, int] | None = None
         self.received: list[str] = []
+        self.boot_ms = 1000
 
     def connection_made(self, transport: asyncio.BaseTransport) -> None:
         self.transport = cast(asyncio.DatagramTransport, transport)
@@ -54,8 +55,13 @@ class Peer(asyncio.DatagramProtocol):
         self.transport.sendto(self.codec.encode(msg), self.vehicle_addr)
 
     def beat(self) -> None:
+        """A HEARTBEAT and a position, stamped later each time (the autopilot's clock: the
+        link counts only news as the autopilot heard)."""
+        self.boot_ms += 100
         self.send(mav.MAVLink_heartbeat_message(2, 12, 1 | 128, px4_custom_mode(4, 3), 4, 3))
-        self.send(mav.MAVLink_local_position_ned_message(1000, 1.0, 2.0, -3.0, 0.0, 0.0, 0.0))
+        self.send(
+            mav.MAVLink_local_position_ned_message(self.boot_ms, 1.0, 2.0, -3.0, 0.0, 0.0, 0.0)
+        )
 
 
 async def _setup(

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 from autopilot_harness import Gcs, position_ned, velocity_ned
 
-from sim.autopilot import mav
+from sim.autopilot import AutopilotConfig, Message, mav
 
 
 def first_time(gcs: Gcs, predicate: object, since: float) -> float:
@@ -156,3 +156,47 @@ def test_px4_a_refused_offboard_request_does_not_cancel_the_failsafe() -> None:
     assert gcs.set_mode("OFFBOARD").result == mav.MAV_RESULT_TEMPORARILY_REJECTED
     gcs.run(5.0)
     assert gcs.ap.mode == "AUTO.LAND"
+
+
+def _gcs_heartbeat() -> Message:
+    return mav.MAVLink_heartbeat_message(mav.MAV_TYPE_GCS, mav.MAV_AUTOPILOT_INVALID, 0, 0, 4, 3)
+
+
+def _with_gcs_failsafe(enable: int, mygcs: int = 255) -> Gcs:
+    overrides = (("FS_GCS_ENABLE", float(enable)), ("SYSID_MYGCS", float(mygcs)))
+    gcs = Gcs("ardupilot", AutopilotConfig(param_overrides=overrides))
+    gcs.take_off(1.5)
+    gcs.start_external()
+    gcs.stream = _gcs_heartbeat()  # the ground station's heartbeat, while it lives
+    gcs.stream_hz = 1.0
+    gcs.run(3.0)
+    return gcs
+
+
+def test_ardupilot_gcs_failsafe_lands_after_fs_gcs_timeout_without_the_heartbeat() -> None:
+    gcs = _with_gcs_failsafe(5)
+    assert gcs.ap.mode == "GUIDED"
+    last = gcs.ap.flight.gcs_heartbeat_s
+    assert last is not None
+    gcs.stream = None  # the daemon dies
+    gcs.run(7.0)
+    at = first_time(gcs, statustext("GCS Failsafe"), last)
+    assert at - last == pytest.approx(5.0, abs=0.1)  # FS_GCS_TIMEOUT
+    assert gcs.ap.mode == "LAND"
+    gcs.run(30.0, until=lambda g: not g.ap.armed)
+    assert gcs.ap.state.on_ground and not gcs.ap.armed
+
+
+def test_ardupilot_gcs_failsafe_is_off_by_default_and_watches_only_sysid_mygcs() -> None:
+    off = _with_gcs_failsafe(0)
+    off.stream = None
+    off.run(8.0)
+    assert off.ap.mode == "GUIDED" and off.ap.armed  # as the firmware: off unless enabled
+    other = _with_gcs_failsafe(1, mygcs=42)  # our heartbeat (system 255) is not the one watched
+    other.stream = None
+    other.run(8.0)
+    assert other.ap.mode == "GUIDED"
+    rtl = _with_gcs_failsafe(1)
+    rtl.stream = None
+    rtl.run(7.0)
+    assert rtl.ap.mode == "RTL"

@@ -1,0 +1,507 @@
+"""The flight supervisor: who has the vehicle, as one pure state machine.
+
+The daemon feeds it every fact that bears on authority over the vehicle (a tick of the
+autonomy, a mode seen in the autopilot's HEARTBEAT, an autopilot failsafe message, the link
+lost and back, an action of ours finished or failed, a person's resume, a restart of the
+autopilot) through :meth:`Supervisor.on`; it answers with the :class:`Action` list to
+perform, and says through :attr:`Supervisor.stream` what the tick may send. It never reads
+a clock or does I/O: every event carries its time.
+
+States (:class:`State`):
+
+=================  =======================================================================
+``grounded``       before take-off; only a take-off request leaves it
+``taking_off``     our take-off is in progress
+``holding``        the autopilot holds in the air and the daemon may take it (after our
+                   take-off, our hold, a person's resume, or an outage the daemon detected
+                   and the autopilot answered with a hold)
+``velocity``       the autopilot is in our mode (OFFBOARD / GUIDED); setpoints stream
+``link_lost``      the daemon hears nothing; zero velocity streams in case the autopilot
+                   still hears us
+``failsafe``       the autopilot's own failsafe (LAND, RTL, or a hold after its own
+                   setpoint-loss message) has the vehicle
+``foreign``        someone else changed the mode (a pilot's switch, another ground station)
+``landing``        our landing is in progress
+``done``           on the ground after flying, or the autopilot restarted
+=================  =======================================================================
+
+Rules that matter most:
+
+- ``failsafe`` and ``foreign`` are final for the flight unless a person resumes (the MQTT
+  ``resume`` command, the resume button): the daemon commands no mode and streams nothing.
+- The daemon resumes by itself only from an outage it detected (``link_lost``) that the
+  autopilot answered with a hold, or whose hold shows within ``outage_grace_s`` of the link
+  coming back; never from the autopilot's LAND or RTL.
+- A mode change during our own action is judged against what that action produces; any
+  other change is recorded at once, even while an action is in flight (which is cancelled).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from enum import StrEnum
+
+__all__ = [
+    "Action",
+    "ActionDone",
+    "ActionFailed",
+    "Event",
+    "FailsafeText",
+    "LinkBack",
+    "LinkLost",
+    "ModeKind",
+    "ModeSeen",
+    "Rebooted",
+    "Request",
+    "Resume",
+    "State",
+    "Stop",
+    "Stream",
+    "Supervisor",
+    "Tick",
+    "mode_kind",
+]
+
+
+class State(StrEnum):
+    GROUNDED = "grounded"
+    TAKING_OFF = "taking_off"
+    HOLDING = "holding"
+    VELOCITY = "velocity"
+    LINK_LOST = "link_lost"
+    FAILSAFE = "failsafe"
+    FOREIGN = "foreign"
+    LANDING = "landing"
+    DONE = "done"
+
+
+class ModeKind(StrEnum):
+    OURS = "ours"  # OFFBOARD, GUIDED: velocity setpoints are obeyed
+    HOLD = "hold"  # AUTO.LOITER, BRAKE: the autopilot holds position
+    LAND = "land"
+    RTL = "rtl"
+    TAKEOFF = "takeoff"
+    OTHER = "other"  # anything a pilot or another station would choose
+
+
+class Action(StrEnum):
+    TAKE_OFF = "take_off"
+    ENTER_VELOCITY = "enter_velocity"
+    HOLD = "hold"
+    LAND = "land"
+    STOP_STREAM = "stop_stream"  # stop our setpoint stream; commands no mode
+    CANCEL = "cancel"  # cancel the action in flight (its result is then ignored)
+
+
+class Request(StrEnum):
+    """What the autonomy or the daemon's own failsafes ask of the vehicle in a tick."""
+
+    TAKEOFF = "takeoff"
+    HOLD = "hold"
+    LAND = "land"
+
+
+class Stream(StrEnum):
+    """What the tick sends: the decision's setpoint, zero velocity, or nothing."""
+
+    SETPOINT = "setpoint"
+    ZERO = "zero"
+    NONE = "none"
+
+
+_MODE_KINDS = {
+    "OFFBOARD": ModeKind.OURS, "GUIDED": ModeKind.OURS,
+    "AUTO.LOITER": ModeKind.HOLD, "BRAKE": ModeKind.HOLD,
+    "AUTO.LAND": ModeKind.LAND, "AUTO.PRECLAND": ModeKind.LAND, "LAND": ModeKind.LAND,
+    "AUTO.RTL": ModeKind.RTL, "RTL": ModeKind.RTL, "SMART_RTL": ModeKind.RTL,
+    "AUTO_RTL": ModeKind.RTL,
+    "AUTO.TAKEOFF": ModeKind.TAKEOFF,
+}  # fmt: skip
+
+
+def mode_kind(name: str) -> ModeKind:
+    """The kind of a mode by the link's name for it (PX4 ``AUTO.LOITER``, ArduPilot ``BRAKE``)."""
+    return _MODE_KINDS.get(name.upper(), ModeKind.OTHER)
+
+
+# --- events ----------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Tick:
+    """One autonomy tick. ``request``: take-off / hold / land asked this tick (or None);
+    ``wants_velocity``: the autonomy flies (a flying phase, or the pilot through it);
+    ``landed``: the autonomy's mission says it touched down."""
+
+    now_s: float
+    in_air: bool
+    armed: bool
+    link_ok: bool = True
+    wants_velocity: bool = False
+    request: Request | None = None
+    landed: bool = False
+
+
+@dataclass(frozen=True)
+class ModeSeen:
+    now_s: float
+    name: str
+
+    @property
+    def kind(self) -> ModeKind:
+        return mode_kind(self.name)
+
+
+@dataclass(frozen=True)
+class FailsafeText:
+    """The autopilot said it is in a failsafe (its STATUSTEXT)."""
+
+    now_s: float
+    text: str
+
+
+@dataclass(frozen=True)
+class LinkLost:
+    now_s: float
+
+
+@dataclass(frozen=True)
+class LinkBack:
+    """The autopilot's HEARTBEAT again (its mode has been reported just before)."""
+
+    now_s: float
+
+
+@dataclass(frozen=True)
+class ActionDone:
+    now_s: float
+    action: Action
+
+
+@dataclass(frozen=True)
+class ActionFailed:
+    now_s: float
+    action: Action
+    reason: str
+
+
+@dataclass(frozen=True)
+class Resume:
+    """A person gives the vehicle back to the daemon (MQTT ``resume``, the resume button)."""
+
+    now_s: float
+    by: str
+
+
+@dataclass(frozen=True)
+class Rebooted:
+    """The autopilot restarted (its boot clock went back)."""
+
+    now_s: float
+
+
+@dataclass(frozen=True)
+class Stop:
+    """A stop signal (``action``: land or hold): the daemon performs it outside the
+    supervisor, which from then on commands nothing."""
+
+    now_s: float
+    action: str
+
+
+Event = (
+    Tick | ModeSeen | FailsafeText | LinkLost | LinkBack | ActionDone | ActionFailed | Resume
+    | Rebooted | Stop
+)  # fmt: skip
+
+_FLYING = frozenset({State.HOLDING, State.VELOCITY, State.LINK_LOST})
+_LANDING_WORDS = ("landing", "land ", "returning", "return", "rtl")
+_FINAL = frozenset({State.FAILSAFE, State.FOREIGN})
+# what each of our actions makes the autopilot show, besides the mode it started in
+_EXPECTS: dict[Action, frozenset[ModeKind]] = {
+    Action.TAKE_OFF: frozenset({ModeKind.TAKEOFF, ModeKind.HOLD, ModeKind.OURS}),
+    Action.ENTER_VELOCITY: frozenset({ModeKind.OURS}),
+    Action.HOLD: frozenset({ModeKind.HOLD}),
+    Action.LAND: frozenset({ModeKind.LAND}),
+}
+
+
+@dataclass
+class Supervisor:
+    """See the module docstring. ``outage_grace_s``: how long after the link comes back a
+    hold still counts as the autopilot's answer to the outage; ``retry_s``: how long to wait
+    before entering velocity control again after a failed attempt; ``failsafe_text_s``: how
+    recent an autopilot failsafe message must be to explain a hold."""
+
+    outage_grace_s: float = 3.0
+    retry_s: float = 1.0
+    failsafe_text_s: float = 5.0  # a failsafe message this recent explains a hold
+    # on the ground and disarmed while the daemon flew it (no landing asked for or seen):
+    # over only after this long, so that an autopilot restart is told from a landing
+    ground_settle_s: float = 1.0
+    state: State = State.GROUNDED
+    mode: str = ""
+    pending: Action | None = None  # our action in flight
+    reason: str = ""  # why the state is what it is (for failsafe, foreign, done)
+    notes: list[str] = field(default_factory=list)  # what the last event changed, in words
+    took_off: bool = False
+    rebooted: bool = False
+    stopping: bool = False  # a stop signal came: the daemon's safe action, nothing more
+    resumes: int = 0
+    _before_outage: State = State.VELOCITY
+    _warm: bool = False  # holding after an outage with our stream still up
+    _ground_since_s: float = math.inf
+    _held_in_outage: bool = False
+    _link_back_s: float = -math.inf
+    _retry_at_s: float = -math.inf
+    _failsafe_text: str = ""
+    _failsafe_s: float = -math.inf
+    history: list[tuple[float, State, str]] = field(default_factory=list)
+
+    # --- the one entry point ----------------------------------------------------------
+
+    def on(self, event: Event) -> list[Action]:
+        """Apply ``event``; the actions to perform, in order. ``notes`` says what changed."""
+        self.notes = []
+        if self.state is State.DONE:
+            return []
+        match event:
+            case Tick():
+                return self._tick(event)
+            case ModeSeen():
+                return self._mode(event)
+            case FailsafeText():
+                return self._failsafe(event)
+            case LinkLost():
+                return self._link_lost(event)
+            case LinkBack():
+                return self._link_back(event)
+            case ActionDone():
+                return self._done(event)
+            case ActionFailed():
+                return self._failed(event)
+            case Resume():
+                return self._resume(event)
+            case Rebooted():
+                self.rebooted = True
+                if self.took_off:
+                    return self._go(event.now_s, State.DONE, "the autopilot restarted mid-flight",
+                                    [Action.CANCEL] if self.pending else [])  # fmt: skip
+                return []
+            case Stop():
+                return self._stop(event)
+        raise TypeError(f"not a supervisor event: {event!r}")
+
+    @property
+    def stream(self) -> Stream:
+        """What the tick sends now."""
+        if self.state is State.VELOCITY and self.pending is None:
+            return Stream.SETPOINT
+        if self.state is State.LINK_LOST and self._before_outage is State.VELOCITY:
+            return Stream.ZERO
+        if self.state is State.HOLDING and self._warm:
+            return Stream.ZERO  # back from an outage: the stream stays up for the re-entry
+        return Stream.NONE
+
+    @property
+    def final(self) -> bool:
+        """The autopilot or someone else has the vehicle until a person resumes."""
+        return self.state in _FINAL
+
+    # --- handlers ---------------------------------------------------------------------
+
+    def _go(self, now_s: float, to: State, reason: str, actions: list[Action]) -> list[Action]:
+        if to is not State.HOLDING:
+            self._warm = False
+        if to is not self.state:
+            self.notes.append(f"{self.state} -> {to}: {reason}")
+            self.history.append((now_s, to, reason))
+            if to in _FINAL or to is State.DONE:
+                self.reason = reason
+            self.state = to
+        if Action.CANCEL in actions:
+            self.pending = None
+        return actions
+
+    def _start(self, action: Action) -> list[Action]:
+        self.pending = action
+        return [action]
+
+    def _failsafe(self, e: FailsafeText) -> list[Action]:
+        """The autopilot's failsafe message. One that lands or returns is final at once,
+        before its mode shows (a HEARTBEAT may be a second away, and an entry into velocity
+        control in flight would take the vehicle out of it); a hold's is remembered."""
+        self._failsafe_text, self._failsafe_s = e.text, e.now_s
+        landing = any(word in e.text.lower() for word in _LANDING_WORDS)
+        if not landing or self.state not in (*_FLYING, State.TAKING_OFF):
+            return []
+        cancel = [Action.CANCEL] if self.pending else []
+        return self._go(e.now_s, State.FAILSAFE,
+                        f"the autopilot's failsafe ({e.text}): not resuming (its landing stands)",
+                        [*cancel, Action.STOP_STREAM])  # fmt: skip
+
+    def _stop(self, e: Stop) -> list[Action]:
+        """A stop signal: the daemon performs its safe action itself (unless the autopilot
+        or someone else has the vehicle); from now on the supervisor commands nothing."""
+        self.stopping = True
+        cancel = [Action.CANCEL] if self.pending else []
+        if not self.took_off:
+            return self._go(e.now_s, State.DONE, f"stopped ({e.action}) before flying", cancel)
+        if self.final:
+            return cancel
+        to = State.LANDING if e.action == "land" else State.HOLDING
+        return self._go(e.now_s, to, f"stop signal: {e.action}", cancel)
+
+    def _tick(self, t: Tick) -> list[Action]:
+        s = self.state
+        grounded = self.took_off and not t.in_air and s is not State.TAKING_OFF
+        expected = s in (State.LANDING, State.FAILSAFE, State.FOREIGN) or t.landed or self.stopping
+        if not (grounded and (expected or not t.armed)):
+            self._ground_since_s = math.inf
+        elif expected or t.now_s - min(self._ground_since_s, t.now_s) >= self.ground_settle_s:
+            cancel = [Action.CANCEL] if self.pending else []
+            return self._go(t.now_s, State.DONE, "on the ground", cancel)
+        else:  # disarmed on the ground mid-flight: a restart shows as that first; wait
+            self._ground_since_s = min(self._ground_since_s, t.now_s)
+        if self.stopping:
+            return []
+        if s is State.GROUNDED:
+            if t.request is Request.TAKEOFF and self.pending is None:
+                self._go(t.now_s, State.TAKING_OFF, "take-off requested", [])
+                return self._start(Action.TAKE_OFF)
+            return []
+        if s in _FINAL or s in (State.TAKING_OFF, State.LANDING):
+            return []
+        if t.request is Request.LAND:
+            actions = [Action.CANCEL] if self.pending else []
+            self._go(t.now_s, State.LANDING, "landing requested", actions)
+            return [*actions, *self._start(Action.LAND)]
+        if t.request is Request.HOLD:
+            held = s is State.HOLDING and mode_kind(self.mode) is ModeKind.HOLD
+            if s is State.LINK_LOST or held or self.pending is Action.HOLD:
+                return []  # already holding; in an outage the autopilot answers itself
+            actions = [Action.CANCEL] if self.pending else []
+            self._go(t.now_s, State.HOLDING, "hold requested", actions)
+            return [*actions, *self._start(Action.HOLD)]
+        wants = t.wants_velocity and t.in_air and t.link_ok
+        if s is State.HOLDING and wants and self.pending is None and t.now_s >= self._retry_at_s:
+            self.notes.append("entering velocity control")
+            return self._start(Action.ENTER_VELOCITY)
+        return []
+
+    def _mode(self, m: ModeSeen) -> list[Action]:
+        previous, self.mode = self.mode, m.name
+        kind = m.kind
+        if m.name == previous:
+            return []
+        s = self.state
+        expected = self.pending is not None and kind in _EXPECTS.get(self.pending, frozenset())
+        if expected or s is State.GROUNDED:
+            return []
+        cancel = [Action.CANCEL] if self.pending else []
+        if s is State.LINK_LOST:
+            if kind is ModeKind.HOLD:
+                self._held_in_outage = True
+                self.notes.append(f"the autopilot holds ({m.name}) during the outage")
+                return []
+            if kind is ModeKind.OURS:
+                self._held_in_outage = False
+                return []
+            return self._final_for(m, cancel)
+        if s in _FINAL:
+            if kind in (ModeKind.LAND, ModeKind.RTL):
+                self.notes.append(f"the vehicle is landing or returning ({m.name})")
+            return []
+        if kind is ModeKind.OURS:
+            if s is State.VELOCITY:
+                return []
+            if s is State.HOLDING and self.pending is None:
+                return []  # someone put it in our mode: wait for our own entry
+        if kind is ModeKind.HOLD and s in (State.VELOCITY, State.HOLDING):
+            if s is State.HOLDING:
+                return []  # still holding, as expected
+            if m.now_s - self._link_back_s <= self.outage_grace_s:
+                self._before_outage = State.HOLDING
+                self._warm = True
+                return self._go(m.now_s, State.HOLDING,
+                                f"the autopilot held ({m.name}) after the outage: resuming",
+                                cancel)  # fmt: skip
+        if kind is ModeKind.TAKEOFF and s is State.HOLDING:
+            return []
+        if s is State.LANDING and kind is ModeKind.LAND:
+            return []
+        return self._final_for(m, cancel)
+
+    def _final_for(self, m: ModeSeen, cancel: list[Action]) -> list[Action]:
+        kind = m.kind
+        actions = [*cancel, Action.STOP_STREAM]
+        if kind in (ModeKind.LAND, ModeKind.RTL):
+            return self._go(m.now_s, State.FAILSAFE,
+                            f"the autopilot is in {m.name}: not resuming (its landing stands)",
+                            actions)  # fmt: skip
+        said = m.now_s - self._failsafe_s <= self.failsafe_text_s
+        if kind is ModeKind.HOLD and said:
+            return self._go(m.now_s, State.FAILSAFE,
+                            f"the autopilot's failsafe ({self._failsafe_text}) holds in {m.name}: "
+                            "not resuming", actions)  # fmt: skip
+        return self._go(m.now_s, State.FOREIGN,
+                        f"the mode was changed to {m.name} by someone else: not resuming",
+                        actions)  # fmt: skip
+
+    def _link_lost(self, e: LinkLost) -> list[Action]:
+        if self.state not in _FLYING and self.state is not State.TAKING_OFF:
+            return []
+        if self.state is not State.TAKING_OFF:
+            self._before_outage = self.state
+        else:
+            self._before_outage = State.HOLDING
+        self._held_in_outage = False
+        cancel = [Action.CANCEL] if self.pending is Action.ENTER_VELOCITY else []
+        return self._go(e.now_s, State.LINK_LOST, "no message from the autopilot", cancel)
+
+    def _link_back(self, e: LinkBack) -> list[Action]:
+        self._link_back_s = e.now_s
+        if self.state is not State.LINK_LOST:
+            return []
+        kind = mode_kind(self.mode)
+        if kind is ModeKind.OURS and self._before_outage is State.VELOCITY:
+            return self._go(e.now_s, State.VELOCITY, "link back, still in velocity control", [])
+        was_holding = self._before_outage is State.HOLDING
+        if kind is ModeKind.HOLD or (kind is ModeKind.OURS and was_holding):
+            why = "the autopilot held during the outage" if self._held_in_outage else "link back"
+            self._warm = self._before_outage is State.VELOCITY
+            return self._go(e.now_s, State.HOLDING, f"{why}: resuming", [])
+        if kind is ModeKind.TAKEOFF:
+            return self._go(e.now_s, State.HOLDING, "link back during the take-off", [])
+        return self._final_for(ModeSeen(e.now_s, self.mode), [])
+
+    def _done(self, e: ActionDone) -> list[Action]:
+        if e.action is not self.pending:
+            return []  # cancelled: its outcome no longer counts
+        self.pending = None
+        if e.action is Action.TAKE_OFF:
+            self.took_off = True
+            return self._go(e.now_s, State.HOLDING, "take-off accepted", [])
+        if e.action is Action.ENTER_VELOCITY and self.state is State.HOLDING:
+            return self._go(e.now_s, State.VELOCITY, "velocity control", [])
+        return []
+
+    def _failed(self, e: ActionFailed) -> list[Action]:
+        if e.action is not self.pending:
+            return []
+        self.pending = None
+        self.notes.append(f"{e.action} failed: {e.reason}")
+        if e.action is Action.TAKE_OFF:
+            return self._go(e.now_s, State.GROUNDED, f"take-off failed: {e.reason}", [])
+        if e.action is Action.ENTER_VELOCITY:
+            self._retry_at_s = e.now_s + self.retry_s
+        return []
+
+    def _resume(self, e: Resume) -> list[Action]:
+        if self.state not in _FINAL and self.state is not State.HOLDING:
+            return []
+        self.resumes += 1
+        self._failsafe_s = -math.inf
+        self._retry_at_s = -math.inf
+        return self._go(e.now_s, State.HOLDING, f"resumed by {e.by}", [])

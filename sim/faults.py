@@ -1,0 +1,264 @@
+"""Faults on the wire between the SITL and the daemon, the way a radio or a camera link fails.
+
+Neither side is changed: the relays sit between them on loopback.
+
+- :class:`MavlinkRelay` forwards MAVLink datagrams between the SITL (which pushes to the
+  relay's port) and the daemon (``udpin`` on its own port), with the faults of a
+  :class:`LinkFaults` in each direction: loss, delay with jitter, duplication, reordering,
+  and blackout windows (:meth:`MavlinkRelay.blackout`) that drop everything both ways.
+- :class:`MjpegRelay` is an HTTP proxy for one MJPEG camera stream: ``pass`` forwards the
+  frames, ``blank`` replaces each JPEG with a grey one of the same size (the pad is hidden,
+  the stream is alive), ``stall`` keeps the connection open and sends nothing, ``dead``
+  closes every connection and refuses new ones, until the mode changes back.
+
+Times are wall seconds (the relays do not know the simulation's speed); every random draw
+comes from the generator the caller passes, so a seed repeats a run's faults.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import time
+from dataclasses import dataclass
+from typing import Literal, cast
+
+import cv2
+import numpy as np
+
+__all__ = ["Direction", "LinkFaults", "MavlinkRelay", "MjpegRelay", "VideoMode"]
+
+Address = tuple[str, int]
+Direction = Literal["up", "down"]  # up: daemon -> autopilot; down: autopilot -> daemon
+VideoMode = Literal["pass", "blank", "stall", "dead"]
+
+
+@dataclass(frozen=True)
+class LinkFaults:
+    """Per-datagram faults, applied independently in each direction named in ``directions``."""
+
+    loss: float = 0.0  # probability a datagram is dropped
+    delay_s: float = 0.0  # added to every datagram
+    jitter_s: float = 0.0  # uniform in [-jitter, +jitter] on top of the delay
+    duplicate: float = 0.0  # probability a datagram is sent twice (the copy 1-20 ms later)
+    reorder: float = 0.0  # probability a datagram is held back 30-120 ms (others overtake it)
+    directions: tuple[Direction, ...] = ("up", "down")
+
+    def __post_init__(self) -> None:
+        for name in ("loss", "duplicate", "reorder"):
+            value = getattr(self, name)
+            if not 0.0 <= value <= 1.0:
+                raise ValueError(f"{name} = {value}: a probability, 0..1")
+        if self.delay_s < 0 or self.jitter_s < 0 or self.jitter_s > self.delay_s + 1e-9:
+            raise ValueError("delay_s >= jitter_s >= 0 (a datagram never arrives before it left)")
+
+    @property
+    def clean(self) -> bool:
+        return (self.loss, self.delay_s, self.duplicate, self.reorder) == (0.0, 0.0, 0.0, 0.0)
+
+
+class MavlinkRelay(asyncio.DatagramProtocol):
+    """``await MavlinkRelay.start(daemon_port, faults, rng)``; the SITL's ``--mavlink
+    udpout:`` goes to ``relay.port``."""
+
+    def __init__(self, daemon: Address, faults: LinkFaults, rng: np.random.Generator) -> None:
+        self.daemon = daemon
+        self.faults = faults
+        self.rng = rng
+        self.sitl: Address | None = None
+        self.cut = False  # drop everything, both ways, until cleared
+        self._blackout_until = -1.0
+        self.blackouts: list[tuple[float, float]] = []  # (monotonic start, end)
+        self.forwarded = 0
+        self.dropped = 0
+        self.duplicated = 0
+        self.recent: list[bytes] = []  # the last SITL datagrams (material for mutation)
+        self.transport: asyncio.DatagramTransport | None = None
+
+    @classmethod
+    async def start(
+        cls,
+        daemon_port: int,
+        faults: LinkFaults | None = None,
+        rng: np.random.Generator | None = None,
+    ) -> MavlinkRelay:
+        loop = asyncio.get_running_loop()
+        _, relay = await loop.create_datagram_endpoint(
+            lambda: cls(
+                ("127.0.0.1", daemon_port), faults or LinkFaults(), rng or np.random.default_rng(0)
+            ),
+            local_addr=("127.0.0.1", 0),
+        )
+        return relay
+
+    @property
+    def port(self) -> int:
+        assert self.transport is not None
+        return int(self.transport.get_extra_info("sockname")[1])
+
+    def blackout(self, seconds: float) -> None:
+        """Drop everything, both ways, for ``seconds`` (wall) from now."""
+        now = time.monotonic()
+        self._blackout_until = now + seconds
+        self.blackouts.append((now, now + seconds))
+
+    def connection_made(self, transport: asyncio.BaseTransport) -> None:
+        self.transport = cast(asyncio.DatagramTransport, transport)
+
+    def datagram_received(self, data: bytes, addr: Address) -> None:
+        assert self.transport is not None
+        from_daemon = addr[1] == self.daemon[1]
+        if not from_daemon:
+            self.sitl = addr
+            self.recent = [*self.recent[-63:], data]
+        if self.cut or time.monotonic() < self._blackout_until:
+            self.dropped += 1
+            return
+        target = self.sitl if from_daemon else self.daemon
+        if target is None:
+            return
+        direction: Direction = "up" if from_daemon else "down"
+        f = self.faults
+        if f.clean or direction not in f.directions:
+            self._send(data, target)
+            return
+        rng = self.rng
+        if rng.random() < f.loss:
+            self.dropped += 1
+            return
+        copies = [0.0]
+        if rng.random() < f.duplicate:
+            copies.append(float(rng.uniform(0.001, 0.02)))
+            self.duplicated += 1
+        loop = asyncio.get_running_loop()
+        for extra in copies:
+            delay = f.delay_s + extra
+            if f.jitter_s:
+                delay += float(rng.uniform(-f.jitter_s, f.jitter_s))
+            if rng.random() < f.reorder:
+                delay += float(rng.uniform(0.03, 0.12))
+            if delay <= 0.0:
+                self._send(data, target)
+            else:
+                loop.call_later(delay, self._send, data, target)
+
+    def _send(self, data: bytes, target: Address) -> None:
+        if self.transport is not None and not self.transport.is_closing():
+            self.transport.sendto(data, target)
+            self.forwarded += 1
+
+    def close(self) -> None:
+        if self.transport is not None:
+            self.transport.close()
+
+
+class MjpegRelay:
+    """An HTTP proxy in front of one MJPEG URL ``http://host:port/path``; see the module doc."""
+
+    def __init__(self, upstream_url: str) -> None:
+        rest = upstream_url.removeprefix("http://")
+        hostport, _, path = rest.partition("/")
+        host, _, port = hostport.partition(":")
+        self.upstream = (host, int(port or 80))
+        self.path = "/" + path
+        self.mode: VideoMode = "pass"
+        self.mode_since_s = time.monotonic()
+        self.frames_passed = 0
+        self.frames_blanked = 0
+        self.frames_held = 0
+        self.connections = 0
+        self.refused = 0
+        self._server: asyncio.Server | None = None
+        self._writers: set[asyncio.StreamWriter] = set()
+        self._blank: bytes | None = None
+
+    async def start(self) -> MjpegRelay:
+        self._server = await asyncio.start_server(self._client, "127.0.0.1", 0)
+        return self
+
+    @property
+    def url(self) -> str:
+        assert self._server is not None
+        port = self._server.sockets[0].getsockname()[1]
+        return f"http://127.0.0.1:{port}{self.path}"
+
+    def set_mode(self, mode: VideoMode) -> None:
+        assert mode in ("pass", "blank", "stall", "dead"), mode
+        self.mode, self.mode_since_s = mode, time.monotonic()
+        if mode == "dead":
+            for writer in list(self._writers):
+                writer.close()
+
+    async def aclose(self) -> None:
+        if self._server is not None:
+            self._server.close()
+        for writer in list(self._writers):
+            writer.close()
+
+    async def _client(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
+        if self.mode == "dead":
+            self.refused += 1
+            writer.close()
+            return
+        self.connections += 1
+        self._writers.add(writer)
+        up_writer: asyncio.StreamWriter | None = None
+        try:
+            up_reader, up_writer = await asyncio.open_connection(*self.upstream)
+            request = await reader.readuntil(b"\r\n\r\n")
+            up_writer.write(request)
+            head = await up_reader.readuntil(b"\r\n\r\n")
+            writer.write(head)
+            while self._alive():
+                part_head = await up_reader.readuntil(b"\r\n\r\n")
+                length = _content_length(part_head)
+                jpeg = await up_reader.readexactly(length)
+                tail = await up_reader.readexactly(2)  # the CRLF after the body
+                if self.mode == "stall":  # the connection stays open, nothing arrives
+                    self.frames_held += 1
+                    continue
+                if self.mode == "blank":
+                    jpeg = self._blank_like(jpeg)
+                    part_head = _with_length(part_head, len(jpeg))
+                    self.frames_blanked += 1
+                else:
+                    self.frames_passed += 1
+                writer.write(part_head + jpeg + tail)
+                await writer.drain()
+        except (OSError, asyncio.IncompleteReadError, asyncio.LimitOverrunError):
+            pass
+        finally:
+            self._writers.discard(writer)
+            writer.close()
+            if up_writer is not None:
+                up_writer.close()
+            with contextlib.suppress(OSError):
+                await writer.wait_closed()
+
+    def _alive(self) -> bool:
+        return self.mode != "dead"
+
+    def _blank_like(self, jpeg: bytes) -> bytes:
+        if self._blank is None:  # one camera, one size: decode the first frame only
+            image = cv2.imdecode(np.frombuffer(jpeg, np.uint8), cv2.IMREAD_COLOR)
+            h, w = (240, 320) if image is None else image.shape[:2]
+            ok, encoded = cv2.imencode(".jpg", np.full((h, w, 3), 110, np.uint8))
+            assert ok
+            self._blank = encoded.tobytes()
+        return self._blank
+
+
+def _content_length(head: bytes) -> int:
+    for line in head.split(b"\r\n"):
+        name, _, value = line.partition(b":")
+        if name.strip().lower() == b"content-length":
+            return int(value.strip())
+    raise OSError("MJPEG part without Content-Length")
+
+
+def _with_length(head: bytes, length: int) -> bytes:
+    lines = [
+        b"Content-Length: %d" % length if line.lower().startswith(b"content-length:") else line
+        for line in head.split(b"\r\n")
+    ]
+    return b"\r\n".join(lines)
