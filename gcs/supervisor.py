@@ -237,9 +237,10 @@ class Supervisor:
     outage_grace_s: float = 3.0
     retry_s: float = 1.0
     failsafe_text_s: float = 5.0  # a failsafe message this recent explains a hold
-    # on the ground and disarmed while the daemon flew it (no landing asked for or seen):
-    # over only after this long, so that an autopilot restart is told from a landing
-    ground_settle_s: float = 1.0
+    # on the ground, and not after our own landing: over only after this long, so that an
+    # autopilot restart (which first shows as a vehicle disarmed on the ground, its mode
+    # changed) is told from a landing
+    ground_settle_s: float = 2.0
     state: State = State.GROUNDED
     mode: str = ""
     pending: Action | None = None  # our action in flight
@@ -248,6 +249,7 @@ class Supervisor:
     took_off: bool = False
     rebooted: bool = False
     stopping: bool = False  # a stop signal came: the daemon's safe action, nothing more
+    airborne: bool = False  # seen in the air since the take-off
     resumes: int = 0
     _before_outage: State = State.VELOCITY
     _warm: bool = False  # holding after an outage with our stream still up
@@ -355,13 +357,16 @@ class Supervisor:
 
     def _tick(self, t: Tick) -> list[Action]:
         s = self.state
+        self.airborne = self.airborne or (self.took_off and t.in_air)
         grounded = self.took_off and not t.in_air and s is not State.TAKING_OFF
-        expected = s in (State.LANDING, State.FAILSAFE, State.FOREIGN) or t.landed or self.stopping
-        if not (grounded and (expected or not t.armed)):
+        expected = s is State.LANDING or t.landed or self.stopping
+        final = s in _FINAL  # the autopilot's or someone's landing: it ends disarmed
+        if not (grounded and (expected or final or not t.armed)):
             self._ground_since_s = math.inf
         elif expected or t.now_s - min(self._ground_since_s, t.now_s) >= self.ground_settle_s:
             cancel = [Action.CANCEL] if self.pending else []
-            return self._go(t.now_s, State.DONE, "on the ground", cancel)
+            why = "on the ground" if self.airborne else "on the ground, never airborne"
+            return self._go(t.now_s, State.DONE, why, cancel)
         else:  # disarmed on the ground mid-flight: a restart shows as that first; wait
             self._ground_since_s = min(self._ground_since_s, t.now_s)
         if self.stopping:

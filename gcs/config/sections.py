@@ -97,6 +97,9 @@ class LinkSection:
     heartbeat_rate_hz: float = field(default=1.0, metadata=_help("our HEARTBEAT rate, Hz"))
     command_timeout_s: float = field(default=1.0, metadata=_help("wait for COMMAND_ACK, s"))
     command_retries: int = field(default=3, metadata=_help("resends of an unanswered command"))
+    connect_timeout_s: float = field(
+        default=20.0, metadata=_help("give up when no autopilot is heard for this long, s")
+    )
     precision_landing: bool = field(
         default=False,
         metadata=_help("also send LANDING_TARGET for the autopilot's precision landing"),
@@ -116,6 +119,7 @@ class LinkSection:
         _range("link", self, "heartbeat_rate_hz", 0.2, 10, " Hz")
         _range("link", self, "command_timeout_s", 0.05, 30, " s")
         _range("link", self, "command_retries", 0, 20)
+        _range("link", self, "connect_timeout_s", 0.5, 600, " s")
 
 
 @dataclass(frozen=True)
@@ -280,7 +284,11 @@ class FailsafeSection:
     )
     safe_altitude_m: float = field(default=3.0, metadata=_help("height of that climb, m"))
     link_loss_s: float = field(
-        default=3.0, metadata=_help("no heartbeat/telemetry: stop streaming after, s")
+        default=3.0,
+        metadata=_help(
+            "longest silence of the autopilot before the link counts as lost, s (the "
+            "daemon uses half the autopilot's own COM_OF_LOSS_T / GUID_TIMEOUT when shorter)"
+        ),
     )
     on_signal: SafeAction = field(
         default="land", metadata=_help("SIGINT/SIGTERM in flight: hold or land")

@@ -104,7 +104,7 @@ class ServiceOptions:
     speed: float = 1.0  # clock scale (the SITL's --speed)
     autostart: bool = True  # start the mission (take off) as soon as the link is up
     stop: asyncio.Event | None = None  # set by a signal handler: safe action, then end
-    connect_timeout_s: float = 20.0
+    connect_timeout_s: float | None = None  # None: the config's link.connect_timeout_s
     max_flight_s: float | None = None  # clock seconds; then the safe action
     idle_tick_s: float = 0.1  # clock seconds between ticks when no frame arrives
     seed: int = 0
@@ -213,6 +213,8 @@ class _Flight:
             reason = self.supervisor.reason
             if self.supervisor.rebooted:
                 self.error = f"{reason}: the flight did not end in a landing"
+            elif self.supervisor.took_off and not self.supervisor.airborne:
+                self.error = f"the take-off was accepted but the vehicle {reason}"
             self.event("flight", f"{reason}: flight over", phase=str(self.autonomy.phase))
             self.done.set()
 
@@ -659,7 +661,8 @@ async def _connect(
             on_manual_control=on_manual if cfg.pilot.manual_control and raw_access else None,
         )
     )
-    await vehicle.wait_connected(opts.connect_timeout_s)
+    timeout_s = opts.connect_timeout_s or cfg.link.connect_timeout_s
+    await vehicle.wait_connected(timeout_s)
     return vehicle
 
 
@@ -673,11 +676,14 @@ async def _align_link_timeout(flight: _Flight, kind: AutopilotKind) -> None:
     """Link loss after min(``failsafe.link_loss_s``, half the autopilot's own timeout)."""
     name = _SETPOINT_LOSS_PARAM[kind]
     configured = flight.cfg.failsafe.link_loss_s
-    try:
-        value = await flight.vehicle.get_param(name)
-    except VehicleError as err:
-        flight.event("link", f"{name} not read ({err}): link loss after {configured:g} s")
-        return
+    for attempt in range(3):  # at connect, not in a hurry: a lossy link gets three deadlines
+        try:
+            value = await flight.vehicle.get_param(name)
+            break
+        except VehicleError as err:
+            if attempt == 2:
+                flight.event("link", f"{name} not read ({err}): link loss after {configured:g} s")
+                return
     timeout = configured
     if math.isfinite(value) and value > 0:
         timeout = min(configured, max(_MIN_LINK_TIMEOUT_S, value / 2.0))

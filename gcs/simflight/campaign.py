@@ -1,6 +1,7 @@
 """The fault campaign: the bundled SITL and the daemon, with faults on the wire between them.
 
-Each :class:`Case` is a fault played once per flight, at a seeded moment 3–15 simulated
+Each :class:`Case` is a fault played once per flight (its length in the SITL's own
+seconds, measured from its telemetry just before), at a seeded moment 3–15 simulated
 seconds after the daemon first has the vehicle under velocity control (or, for the link
 faults that last the whole flight, from the start): a MAVLink blackout, packet loss, delay
 and jitter, duplication, reordering (``sim.faults.MavlinkRelay``), a camera stall or cut
@@ -115,6 +116,7 @@ class _Watch:
         self.changed = asyncio.Event()
         self.velocity_since: float | None = None  # monotonic
         self.in_air = False
+        self.stamps: list[tuple[float, float]] = []  # (monotonic, the autopilot's clock)
         self.seen: list[float] = []  # the monotonic time of each daemon event, in order
 
     def on_event(self, kind: str, message: str) -> None:
@@ -132,7 +134,18 @@ class _Watch:
 
     def on_tick(self, decision: Decision, obs: Observation | None, tel: Telemetry) -> None:
         self.in_air = tel.in_air
+        if math.isfinite(tel.stamp_s) and (not self.stamps or tel.stamp_s > self.stamps[-1][1]):
+            self.stamps = [*self.stamps[-200:], (time.monotonic(), tel.stamp_s)]
         self.changed.set()
+
+    def sitl_rate(self, nominal: float) -> float:
+        """The SITL's simulated seconds per wall second over the last few seconds: a fault
+        of S simulated seconds lasts S / rate wall seconds, however loaded the machine."""
+        recent = [p for p in self.stamps if p[0] >= time.monotonic() - 3.0]
+        if len(recent) < 2 or recent[-1][0] - recent[0][0] < 1.0:
+            return nominal
+        (m0, s0), (m1, s1) = recent[0], recent[-1]
+        return max(0.05, (s1 - s0) / (m1 - m0))
 
     async def flying(self, timeout_s: float) -> bool:
         with contextlib.suppress(TimeoutError):
@@ -184,9 +197,10 @@ async def fly_case(
             flying = service_config_for(
                 cfg, daemon_port, {"forward": cams[0].url, "downward": cams[1].url}
             )
+            stop = asyncio.Event()  # a flight that never ends (someone else's hold) is stopped
             service = ServiceOptions(
                 speed=speed, seed=seed, max_flight_s=max_flight_s, on_event=watch.on_event,
-                on_tick=watch.on_tick,
+                on_tick=watch.on_tick, stop=stop,
                 pad_ne_m=(pad_n - setup.start_north_m, pad_e - setup.start_east_m),
             )  # fmt: skip
             play = _Player(c, relay, cams, sitl, watch, speed, fault_delay_s, fault_at)
@@ -194,7 +208,11 @@ async def fly_case(
                 async with asyncio.TaskGroup() as tg:
                     daemon = tg.create_task(run_service(flying, service), name="daemon")
                     player = tg.create_task(play.run(), name="faults")
+                    bound = asyncio.get_running_loop().call_later(
+                        (max_flight_s + 60.0) / speed, stop.set
+                    )
                     result = await daemon
+                    bound.cancel()
                     player.cancel()
             except* Exception as group:
                 crashed = "".join(traceback.format_exception(group.exceptions[0])).strip()
@@ -238,12 +256,13 @@ class _Player:
             return
         await asyncio.sleep(self.delay_s / self.speed)
         self.fault_at.append(time.monotonic())
+        rate = self.watch.sitl_rate(self.speed * c.sitl_rate)
         if c.blackout_s:
-            self.relay.blackout(c.blackout_s / self.speed)
+            self.relay.blackout(c.blackout_s / rate)
         if c.video:
             for cam in self.cams:
                 cam.set_mode(c.video)
-            await asyncio.sleep(c.video_s / self.speed)
+            await asyncio.sleep(c.video_s / rate)
             for cam in self.cams:
                 cam.set_mode("pass")
         if c.restart:

@@ -91,6 +91,7 @@ class MavlinkVehicle(VehicleBase):
         self._garbage_logged_s = -math.inf
         self._garbage_seen = 0
         self._t0 = time.monotonic()
+        self._streams_asked_s = -math.inf
 
     # -- lifetime ---------------------------------------------------------------------
     async def _open(self) -> None:
@@ -141,6 +142,8 @@ class MavlinkVehicle(VehicleBase):
         kind = msg.get_type()
         if info is not None and not had_info:
             self._on_connected(info)
+        elif kind == "HEARTBEAT" and from_autopilot and not self.state.link_ok:
+            self._heartbeat_in_outage(now)
         if kind == "COMMAND_ACK" and from_autopilot:
             self._on_ack(msg)
         elif kind == "PARAM_VALUE" and from_autopilot:
@@ -168,6 +171,18 @@ class MavlinkVehicle(VehicleBase):
         self._garbage_seen = stats.bad_bytes
         text = f"dropped {dropped} malformed bytes ({stats.bad_frames} bad frames so far)"
         self._emit(VehicleEvent(EventKind.GARBAGE, text, now))
+
+    def _heartbeat_in_outage(self, now: float) -> None:
+        """The autopilot's HEARTBEAT but none of its telemetry: a rebooted ArduPilot
+        streams little by default, so the telemetry streams are asked for again (at most
+        once a second)."""
+        info = self.state.info
+        if info is None or info.autopilot is not AutopilotKind.ARDUPILOT:
+            return
+        if now - self._streams_asked_s >= 1.0 and self.config.request_streams:
+            self._streams_asked_s = now
+            for msg_id, hz in _STREAMS_HZ.items():
+                self._command_send(mav.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, 1e6 / hz)
 
     def _on_connected(self, info: VehicleInfo) -> None:
         log.info("vehicle: %s system %d component %d", info.autopilot.value, info.system_id,
@@ -393,16 +408,27 @@ class MavlinkVehicle(VehicleBase):
                 self._params.pop(name, None)
 
     async def land(self) -> None:
-        self._streaming = False
+        """NAV_LAND, confirmed from the HEARTBEAT. Zero velocity keeps streaming until then:
+        a stream that stopped first would let PX4's offboard-loss hold come before the
+        landing (a lossy link can take a few tries to carry the command)."""
         name = _LAND[self._kind()]
-        if self.state.mode != name:
-            nan = math.nan
-            await self.command(mav.MAV_CMD_NAV_LAND, 0, 0, 0, nan, nan, nan, nan)
-            await self._confirm(lambda: self.state.mode == name, f"mode {name}")
+        try:
+            if self.state.mode != name:
+                self.watchdog.set(ZERO, time.monotonic())
+                nan = math.nan
+                await self.command(mav.MAV_CMD_NAV_LAND, 0, 0, 0, nan, nan, nan, nan)
+                await self._confirm(lambda: self.state.mode == name, f"mode {name}")
+        finally:
+            self._streaming = False
 
     async def hold(self) -> None:
-        self._streaming = False
-        await self.set_mode(_HOLD[self._kind()])
+        """The autopilot's hold mode (zero velocity streams until it shows, as for land)."""
+        try:
+            if self.state.mode != _HOLD[self._kind()]:
+                self.watchdog.set(ZERO, time.monotonic())
+            await self.set_mode(_HOLD[self._kind()])
+        finally:
+            self._streaming = False
 
     async def start_velocity_control(self) -> None:
         kind = self._kind()

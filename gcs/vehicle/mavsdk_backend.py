@@ -402,30 +402,33 @@ class MavsdkVehicle(VehicleBase):
         await self.arm()
         await self._call("take-off", mav.MAV_CMD_NAV_TAKEOFF, action.takeoff)
 
-    async def _leave_offboard(self) -> None:
-        _, offboard = self._plugins()
-        self._streaming = False
-        if await asyncio.to_thread(offboard.is_active):
-            try:
-                await self._call("offboard stop", mav.MAV_CMD_DO_SET_MODE, offboard.stop)
-            except VehicleError as exc:
-                log.warning("vehicle: offboard stop: %s", exc)
-
     async def land(self) -> None:
+        """NAV_LAND straight from velocity control (no offboard stop first: MAVSDK's stop
+        commands a hold, a mode of its own before the landing); the offboard plugin's
+        zero-velocity resend, ignored in LAND, keeps PX4's offboard-loss hold away until
+        the landing shows."""
         action, _ = self._plugins()
-        await self._leave_offboard()
         modes = _LAND_MODES[self._kind()]
+        self._quiet_stream()
         if self.state.mode not in modes:
             await self._call("land", mav.MAV_CMD_NAV_LAND, action.land)
             await self._confirm(lambda: self.state.mode in modes, f"mode {'/'.join(modes)}")
 
     async def hold(self) -> None:
         action, _ = self._plugins()
-        await self._leave_offboard()
         modes = _HOLD_MODES[self._kind()]
+        self._quiet_stream()
         if self.state.mode not in modes:
             await self._call("hold", mav.MAV_CMD_DO_SET_MODE, action.hold)
             await self._confirm(lambda: self.state.mode in modes, f"mode {'/'.join(modes)}")
+
+    def _quiet_stream(self) -> None:
+        """Our stream ends; the plugin's resend of zero velocity goes on (ignored outside
+        OFFBOARD / GUIDED)."""
+        self._streaming = False
+        with self._lock:
+            self.watchdog.set(ZERO, time.monotonic())
+        self._offboard_setpoint(ZERO)
 
     async def start_velocity_control(self) -> None:
         _, offboard = self._plugins()

@@ -4,9 +4,14 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
+
+import pytest
+
+from gcs.config import ConfigError, load_config
 
 
 def _helipad(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
@@ -68,3 +73,48 @@ def test_a_camera_that_never_delivers_a_frame_stops_the_run_before_arming(
     events = (Path(summary["flight_dir"]) / "events.jsonl").read_text()
     assert "no frame from the down camera" in events
     assert "arming and taking off" not in events  # the daemon's line before it arms
+
+
+BAD_URLS = [
+    ("--connect", "bogus://x"),
+    ("--connect", "udpin:127.0.0.1"),
+    ("--connect", "udpin:127.0.0.1:99999"),
+    ("--video", "http://[::1"),
+    ("--video", "http://127.0.0.1:notaport/f.mjpg"),
+    ("--video", "http://127.0.0.1:70000/f.mjpg"),
+    ("--mqtt", "mqtt://127.0.0.1:99999"),
+]
+
+
+def test_a_malformed_url_is_one_line_and_exit_2_before_anything_opens(tmp_path: Path) -> None:
+    """Checked when the config loads: ``run``, ``run --check`` and ``config show`` all refuse
+    it (a typo under a restart-on-failure unit must not become a restart loop). Every form
+    is refused by the loader; the CLI is tried with one URL of each kind."""
+    for flag, url in BAD_URLS:
+        key = {"--connect": "link.connect", "--video": "video.forward", "--mqtt": "mqtt.url"}
+        with pytest.raises(ConfigError, match=re.escape(repr(url))):
+            load_config(None, {}, {key[flag]: url})
+    logs = tmp_path / "flights"
+    for (flag, url), extra in zip(BAD_URLS[2:5], ((), ("--check",), ()), strict=True):
+        out = _helipad("run", flag, url, "--log-dir", str(logs), *extra)
+        lines = out.stderr.strip().splitlines()
+        assert out.returncode == 2, (flag, url, extra, out.stderr)
+        assert len(lines) == 1 and url in lines[0] and "Traceback" not in out.stderr, lines
+    out = _helipad("config", "show", env={**os.environ, "HELIPAD_MQTT_URL": BAD_URLS[-1][1]})
+    assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1, out.stderr
+    assert not logs.exists(), "a refused start left a log folder"
+
+
+def test_no_autopilot_leaves_no_flight_folder(tmp_path: Path) -> None:
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    logs = tmp_path / "flights"
+    env = {**os.environ, "HELIPAD_LINK_CONNECT_TIMEOUT_S": "1"}
+    out = _helipad("run", "--start", "--once", "--connect", f"udpin:127.0.0.1:{port}",
+                   "--log-dir", str(logs), env=env)  # fmt: skip
+    assert out.returncode == 1, out.stderr
+    assert "no autopilot heartbeat" in out.stderr and "Traceback" not in out.stderr
+    assert not logs.exists(), list(logs.rglob("*"))

@@ -183,12 +183,12 @@ TABLE: list[tuple[str, Event, State, list[Action]]] = [
     ("failsafe", LinkLost(T), S.FAILSAFE, []),
     ("failsafe", LinkBack(T), S.FAILSAFE, []),
     ("failsafe", Resume(T, "a person"), S.HOLDING, []),
-    ("failsafe", fly(in_air=False), S.DONE, []),
+    ("failsafe", fly(in_air=False), S.FAILSAFE, []),  # settles first (a restart looks alike)
     ("foreign", fly(), S.FOREIGN, []),
     ("foreign", fly(request=Request.LAND), S.FOREIGN, []),
     ("foreign", ModeSeen(T, "AUTO.LAND"), S.FOREIGN, []),
     ("foreign", Resume(T, "a person"), S.HOLDING, []),
-    ("foreign", fly(in_air=False), S.DONE, []),
+    ("foreign", fly(in_air=False), S.FOREIGN, []),
     ("landing", ModeSeen(T, "AUTO.LAND"), S.LANDING, []),
     ("landing", ActionDone(T, A.LAND), S.LANDING, []),
     ("landing", fly(), S.LANDING, []),
@@ -310,6 +310,14 @@ def test_disarmed_on_the_ground_mid_flight_ends_the_flight_after_it_settles() ->
     assert s.state is S.VELOCITY
     s.on(fly(now_s=9.0 + s.ground_settle_s, in_air=False, armed=False))
     assert s.state is S.DONE and not s.rebooted
+
+
+def test_the_autopilots_landing_ends_the_flight_once_settled() -> None:
+    for start in ("failsafe", "foreign"):
+        s = START[start]()
+        s.on(fly(now_s=20.0, in_air=False, armed=False))
+        s.on(fly(now_s=20.0 + s.ground_settle_s, in_air=False, armed=False))
+        assert s.state is S.DONE and s.reason == "on the ground", start
 
 
 def test_a_restart_that_first_looks_like_a_landing_is_a_restart() -> None:
