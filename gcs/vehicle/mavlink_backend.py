@@ -361,49 +361,36 @@ class MavlinkVehicle(VehicleBase):
 
     async def set_param(self, name: str, value: float) -> None:
         """PARAM_SET (REAL32) until the PARAM_VALUE echo shows it, within the command deadline."""
-        async with self._command_lock:
-            future: asyncio.Future[float] = asyncio.get_running_loop().create_future()
-            self._params[name] = future
-            try:
-                async with asyncio.timeout(self.config.command_timeout_s):
-                    while True:
-                        self._send(mav.MAVLink_param_set_message(
-                            *self._target(), name.encode(), value, mav.MAV_PARAM_TYPE_REAL32
-                        ))  # fmt: skip
-                        with contextlib.suppress(TimeoutError):
-                            echoed = await asyncio.wait_for(
-                                asyncio.shield(future), self.config.command_retry_s
-                            )
-                            if math.isclose(echoed, value, rel_tol=1e-6, abs_tol=1e-6):
-                                return
-                            raise CommandRejected(
-                                mav.MAVLINK_MSG_ID_PARAM_SET, mav.MAV_RESULT_DENIED,
-                                f"{name} = {value:g} refused (stays {echoed:g})",
-                            )  # fmt: skip
-            except TimeoutError:
-                raise CommandTimeout(mav.MAVLINK_MSG_ID_PARAM_SET,
-                                     f"{name}: no PARAM_VALUE echo") from None  # fmt: skip
-            finally:
-                self._params.pop(name, None)
+        message = mav.MAVLink_param_set_message(
+            *self._target(), name.encode(), value, mav.MAV_PARAM_TYPE_REAL32
+        )
+        echoed = await self._param_exchange(name, message, mav.MAVLINK_MSG_ID_PARAM_SET, "echo")
+        if not math.isclose(echoed, value, rel_tol=1e-6, abs_tol=1e-6):
+            raise CommandRejected(mav.MAVLINK_MSG_ID_PARAM_SET, mav.MAV_RESULT_DENIED,
+                                  f"{name} = {value:g} refused (stays {echoed:g})")  # fmt: skip
 
     async def get_param(self, name: str) -> float:
         """PARAM_REQUEST_READ until its PARAM_VALUE arrives, within the command deadline."""
+        message = mav.MAVLink_param_request_read_message(*self._target(), name.encode(), -1)
+        return await self._param_exchange(
+            name, message, mav.MAVLINK_MSG_ID_PARAM_REQUEST_READ, "answer"
+        )
+
+    async def _param_exchange(self, name: str, message: Any, msg_id: int, what: str) -> float:
+        """Send ``message`` every ``command_retry_s`` until a PARAM_VALUE for ``name``."""
         async with self._command_lock:
             future: asyncio.Future[float] = asyncio.get_running_loop().create_future()
             self._params[name] = future
             try:
                 async with asyncio.timeout(self.config.command_timeout_s):
                     while True:
-                        self._send(mav.MAVLink_param_request_read_message(
-                            *self._target(), name.encode(), -1
-                        ))  # fmt: skip
+                        self._send(message)
                         with contextlib.suppress(TimeoutError):
                             return await asyncio.wait_for(
                                 asyncio.shield(future), self.config.command_retry_s
                             )
             except TimeoutError:
-                raise CommandTimeout(mav.MAVLINK_MSG_ID_PARAM_REQUEST_READ,
-                                     f"{name}: no PARAM_VALUE") from None  # fmt: skip
+                raise CommandTimeout(msg_id, f"{name}: no PARAM_VALUE {what}") from None
             finally:
                 self._params.pop(name, None)
 
