@@ -254,6 +254,7 @@ class Supervisor:
     _before_outage: State = State.VELOCITY
     _warm: bool = False  # holding after an outage with our stream still up
     _ground_since_s: float = math.inf
+    _land_failed: bool = False
     _held_in_outage: bool = False
     _link_back_s: float = -math.inf
     _retry_at_s: float = -math.inf
@@ -376,7 +377,13 @@ class Supervisor:
                 self._go(t.now_s, State.TAKING_OFF, "take-off requested", [])
                 return self._start(Action.TAKE_OFF)
             return []
-        if s in _FINAL or s in (State.TAKING_OFF, State.LANDING):
+        if s is State.LANDING:  # our landing command failed (a lossy link): once more
+            again = self.pending is None and t.now_s >= self._retry_at_s
+            if again and mode_kind(self.mode) is not ModeKind.LAND and self._land_failed:
+                self.notes.append("landing again")
+                return self._start(Action.LAND)
+            return []
+        if s in _FINAL or s is State.TAKING_OFF:
             return []
         if t.request is Request.LAND:
             actions = [Action.CANCEL] if self.pending else []
@@ -499,8 +506,9 @@ class Supervisor:
         self.notes.append(f"{e.action} failed: {e.reason}")
         if e.action is Action.TAKE_OFF:
             return self._go(e.now_s, State.GROUNDED, f"take-off failed: {e.reason}", [])
-        if e.action is Action.ENTER_VELOCITY:
+        if e.action in (Action.ENTER_VELOCITY, Action.LAND):
             self._retry_at_s = e.now_s + self.retry_s
+            self._land_failed = e.action is Action.LAND
         return []
 
     def _resume(self, e: Resume) -> list[Action]:

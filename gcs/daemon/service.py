@@ -79,6 +79,7 @@ from gcs.supervisor import (
 )
 from gcs.vehicle import (
     AutopilotKind,
+    CommandRejected,
     EventKind,
     ManualControl,
     Vehicle,
@@ -411,7 +412,13 @@ class _Flight:
                 raise _NotReady(self.error or "cameras not ready")
             altitude = self.autonomy.config.mission.search_altitude_m
             self.event("vehicle", f"arming and taking off to {altitude:g} m")
-            await v.take_off(altitude)
+            try:
+                await v.take_off(altitude)
+            except CommandRejected as err:
+                # a retry of a take-off whose acknowledgement was lost ("already flying")
+                if not (v.latest.armed and v.latest.in_air):
+                    raise
+                self.event("vehicle", f"the take-off is under way ({err}: its answer was lost)")
             self.took_off_s = self.clock.now_s()
         elif action is Action.ENTER_VELOCITY:
             await v.start_velocity_control()
@@ -468,12 +475,18 @@ class _Flight:
             self.supervise(Rebooted(now))
 
     def command(self, name: str, args: Mapping[str, object], now_s: float) -> CommandResult:
-        """An operator command (MQTT): the autonomy's, and ``resume`` also gives the vehicle
-        back to the daemon when the autopilot or someone else had it."""
+        """An operator command (MQTT): the autonomy's. While the autopilot or someone else
+        has the vehicle, ``resume`` gives it back to the daemon, and ``land`` / ``hold`` /
+        ``abort`` (a person's explicit word) are performed."""
         result = self.autonomy.command(name, args, now_s)
-        if name != "resume" or not self.supervisor.final:
+        if not self.supervisor.final:
             return result
         was = self.supervisor.state
+        if name in ("land", "hold", "abort") and result.ok:  # a person's explicit command
+            self.supervise(Resume(now_s, f"the {name} command"))
+            return result
+        if name != "resume":
+            return result
         self.supervise(Resume(now_s, "the resume command"))
         return CommandResult(True, f"resumed from {was}: velocity control will be re-entered")
 

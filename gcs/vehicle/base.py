@@ -115,6 +115,7 @@ class VehicleBase:
         self.state = TelemetryState(config.link_timeout_s, config.clock_speed)
         self._telemetry: Broadcast[VehicleTelemetry] = Broadcast(1)
         self._streaming = False
+        self._stream_started_s = math.inf  # when the autopilot began to hear our stream
         self._stack = AsyncExitStack()
         self._tg: asyncio.TaskGroup | None = None
         self._tasks: set[asyncio.Task[None]] = set()
@@ -224,6 +225,10 @@ class VehicleBase:
     def _emit(self, event: VehicleEvent) -> None:
         level = logging.WARNING if event.kind in _WARN else logging.INFO
         log.log(level, "vehicle %s: %s", event.kind.value, event.text)
+        if event.kind is EventKind.LINK_BACK:
+            # the autopilot heard none of our stream during the outage: PX4 wants it again
+            # for offboard_prestream_s before it accepts OFFBOARD
+            self._stream_started_s = event.t_s
         self._events.publish(event)
 
     async def _open(self) -> None:

@@ -86,7 +86,6 @@ class MavlinkVehicle(VehicleBase):
         self._command_lock = asyncio.Lock()
         self._streaming = False
         self._starting = False
-        self._stream_started_s = math.inf
         self._setpoints_out = 0
         self._garbage_logged_s = -math.inf
         self._garbage_seen = 0
@@ -401,21 +400,27 @@ class MavlinkVehicle(VehicleBase):
         name = _LAND[self._kind()]
         try:
             if self.state.mode != name:
-                self.watchdog.set(ZERO, time.monotonic())
+                self._zero_on_purpose()
                 nan = math.nan
                 await self.command(mav.MAV_CMD_NAV_LAND, 0, 0, 0, nan, nan, nan, nan)
                 await self._confirm(lambda: self.state.mode == name, f"mode {name}")
         finally:
-            self._streaming = False
+            self._streaming = self._starting = False
 
     async def hold(self) -> None:
         """The autopilot's hold mode (zero velocity streams until it shows, as for land)."""
         try:
             if self.state.mode != _HOLD[self._kind()]:
-                self.watchdog.set(ZERO, time.monotonic())
+                self._zero_on_purpose()
             await self.set_mode(_HOLD[self._kind()])
         finally:
-            self._streaming = False
+            self._streaming = self._starting = False
+
+    def _zero_on_purpose(self) -> None:
+        """Zero velocity until the mode shows, streamed on purpose: the setpoint watchdog
+        raises no staleness (its hold would be a mode of its own before ours)."""
+        self.watchdog.set(ZERO, time.monotonic())
+        self._starting = True
 
     async def start_velocity_control(self) -> None:
         kind = self._kind()

@@ -222,7 +222,6 @@ class MavsdkVehicle(VehicleBase):
         self._thread: threading.Thread | None = None
         self._messages_in = 0
         self._setpoints_out = 0
-        self._stream_started_s = math.inf
 
     # -- lifetime ---------------------------------------------------------------------
     async def _open(self) -> None:

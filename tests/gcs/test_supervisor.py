@@ -289,6 +289,16 @@ def test_a_failed_entry_waits_before_trying_again() -> None:
     assert s.on(fly(now_s=5.2 + s.retry_s)) == [A.ENTER_VELOCITY]
 
 
+def test_a_failed_landing_command_is_sent_again() -> None:
+    s = _landing()
+    s.on(ActionFailed(8.5, A.LAND, "no COMMAND_ACK"))
+    assert s.on(fly(now_s=8.6)) == []
+    assert s.on(fly(now_s=8.5 + s.retry_s)) == [A.LAND]
+    s.on(ModeSeen(10.0, "AUTO.LAND"))
+    s.on(ActionFailed(10.1, A.LAND, "late"))
+    assert s.on(fly(now_s=12.0)) == []  # it lands: nothing more to ask
+
+
 def test_a_cancelled_actions_late_outcome_is_ignored() -> None:
     s = _entering()
     s.on(ModeSeen(5.2, "AUTO.LAND"))
