@@ -67,7 +67,10 @@ def _table(rows: list[dict[str, Any]], personality: str) -> list[str]:
         count = {o: sum(r["outcome"] == o for r in got) for o in _OUTCOMES}
         errors = [r["touchdown_error_m"] for r in got if r["touchdown_error_m"] is not None]
         median = f"{statistics.median(errors):.3f}" if errors else "-"
-        failsafes = sorted({f for r in got for f in r["autopilot_failsafes"]})
+        failsafes = sorted({  # the autopilot's own failsafe events, from its ground truth
+            f.removeprefix("failsafe: ") for r in got for f in r["autopilot_failsafes"]
+            if f.startswith("failsafe:")
+        })  # fmt: skip
         lines.append(
             f"| {case.name} | {case.what} | {n} | {count['pad']} | {count['failsafe']} "
             f"| {count['elsewhere'] + count['none']} | {count['restart']} | {median} "
@@ -133,6 +136,8 @@ def main() -> int:
     p.add_argument("--from", dest="from_", type=Path, default=None,
                    help="write the doc from a results file instead of flying")  # fmt: skip
     p.add_argument("--doc", type=Path, default=REPO / "docs" / "reliability.md")
+    p.add_argument("--command", default="", help="with --from: the command that flew it")
+    p.add_argument("--wall-s", type=float, default=0.0, help="with --from: its wall time")
     args = p.parse_args()
     names = [c.name for c in CASES]
     chosen = [c for c in args.cases.split(",") if c] or names
@@ -144,7 +149,7 @@ def main() -> int:
     started = time.monotonic()
     if args.from_ is not None:
         rows = [json.loads(line) for line in args.from_.read_text().splitlines() if line]
-        write_doc(rows, args.doc, command, 0.0)
+        write_doc(rows, args.doc, args.command or command, args.wall_s)
         return 0
     jobs = [(case, personality, seed)
             for seed in range(args.first_seed, args.first_seed + args.seeds)

@@ -98,7 +98,7 @@ class CaseResult:
     readable: bool
     crashed: str | None  # a traceback's last line, if the daemon raised
     link_lost: int  # the daemon's link_lost events
-    autopilot_failsafes: list[str] = field(default_factory=list)
+    autopilot_failsafes: list[str] = field(default_factory=list)  # its ground-truth events
     mode_changes: list[str] = field(default_factory=list)  # the autopilot's, in order
     supervisor: str = ""
     supervisor_reason: str = ""
@@ -305,7 +305,7 @@ def _judge(
         outcome = "none"
     elif on_pad:
         outcome = "pad"
-    elif result.supervisor == "failsafe" or failsafes:
+    elif any(_failsafe_landing(f) for f in failsafes):  # the autopilot's own landing
         outcome = "failsafe"
     else:
         outcome = "elsewhere"
@@ -318,6 +318,13 @@ def _judge(
         supervisor_reason=result.supervisor_reason,
         fault_at_s=None if fault_s is None else round(fault_s, 2), wall_s=round(wall_s, 1),
     )  # fmt: skip
+
+
+def _failsafe_landing(event: str) -> bool:
+    """A ground-truth event of the autopilot's failsafe that lands or returns (PX4's
+    offboard-loss action, ArduPilot's GCS failsafe), not a hold the daemon may resume."""
+    text = event.lower()
+    return text.startswith("failsafe:") and ("action" in text or "gcs failsafe" in text)
 
 
 def _jsonl(path: Path) -> tuple[list[dict[str, Any]], bool]:
