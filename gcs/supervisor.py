@@ -255,6 +255,7 @@ class Supervisor:
     _warm: bool = False  # holding after an outage with our stream still up
     _ground_since_s: float = math.inf
     _land_failed: bool = False
+    _takeoff_tried: bool = False
     _held_in_outage: bool = False
     _link_back_s: float = -math.inf
     _retry_at_s: float = -math.inf
@@ -329,6 +330,7 @@ class Supervisor:
 
     def _start(self, action: Action) -> list[Action]:
         self.pending = action
+        self._takeoff_tried = self._takeoff_tried or action is Action.TAKE_OFF
         return [action]
 
     def _failsafe(self, e: FailsafeText) -> list[Action]:
@@ -373,6 +375,9 @@ class Supervisor:
         if self.stopping:
             return []
         if s is State.GROUNDED:
+            if self._takeoff_tried and t.in_air and t.armed and self.pending is None:
+                self.took_off = True  # the take-off went through; its answer was lost
+                return self._go(t.now_s, State.HOLDING, "airborne after the take-off", [])
             if t.request is Request.TAKEOFF and self.pending is None:
                 self._go(t.now_s, State.TAKING_OFF, "take-off requested", [])
                 return self._start(Action.TAKE_OFF)

@@ -79,7 +79,6 @@ from gcs.supervisor import (
 )
 from gcs.vehicle import (
     AutopilotKind,
-    CommandRejected,
     EventKind,
     ManualControl,
     Vehicle,
@@ -412,13 +411,7 @@ class _Flight:
                 raise _NotReady(self.error or "cameras not ready")
             altitude = self.autonomy.config.mission.search_altitude_m
             self.event("vehicle", f"arming and taking off to {altitude:g} m")
-            try:
-                await v.take_off(altitude)
-            except CommandRejected as err:
-                # a retry of a take-off whose acknowledgement was lost ("already flying")
-                if not (v.latest.armed and v.latest.in_air):
-                    raise
-                self.event("vehicle", f"the take-off is under way ({err}: its answer was lost)")
+            await v.take_off(altitude)  # a failure whose take-off flew anyway: the supervisor
             self.took_off_s = self.clock.now_s()
         elif action is Action.ENTER_VELOCITY:
             await v.start_velocity_control()

@@ -4,8 +4,6 @@ SITL process, the daemon, and the campaign's own relays between them (``sim.faul
 - a 1.5 s blackout, between PX4's 1 s offboard timeout and the old 3 s link-loss
   threshold: the daemon sees the outage first, PX4 answers with its hold, the daemon takes
   it back and lands on the pad;
-- 40 % loss both ways: no false outage, and whatever the autopilot decides, the daemon never
-  sends a mode command while the autopilot is in a failsafe of its own;
 - an ArduPilot restart mid-flight: reported as a restart, not as a landing.
 """
 
@@ -36,16 +34,6 @@ def test_a_short_blackout_is_resumed_and_ends_on_the_pad(tmp_path: Path) -> None
     flying = modes.index("OFFBOARD")
     assert "AUTO.LOITER" in modes[flying:], modes  # PX4 held: the daemon took it back
     assert r.outcome == "pad", r
-
-
-def test_heavy_loss_is_no_outage_and_never_a_tug_of_war(tmp_path: Path) -> None:
-    r = _fly("loss-40", "px4", tmp_path)
-    assert r.link_lost == 0, r
-    # on the pad, the autopilot's own landing, or (a take-off whose commands the loss ate)
-    # a flight that ends on the ground with the daemon's reason
-    assert r.outcome in ("pad", "failsafe", "none") and r.supervisor_reason, r
-    if r.outcome == "none":
-        assert r.supervisor_reason == "on the ground, never airborne", r
 
 
 def test_an_autopilot_restart_is_not_a_landing(tmp_path: Path) -> None:

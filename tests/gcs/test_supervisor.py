@@ -289,6 +289,15 @@ def test_a_failed_entry_waits_before_trying_again() -> None:
     assert s.on(fly(now_s=5.2 + s.retry_s)) == [A.ENTER_VELOCITY]
 
 
+def test_a_take_off_whose_answer_was_lost_is_a_take_off() -> None:
+    s = _taking_off()
+    s.on(ActionFailed(5.0, A.TAKE_OFF, "no COMMAND_ACK"))
+    assert s.state is S.GROUNDED and not s.took_off
+    assert s.on(Tick(5.1, in_air=True, armed=True)) == []
+    assert s.state is S.HOLDING and s.took_off
+    assert s.on(fly(now_s=5.2)) == [A.ENTER_VELOCITY]
+
+
 def test_a_failed_landing_command_is_sent_again() -> None:
     s = _landing()
     s.on(ActionFailed(8.5, A.LAND, "no COMMAND_ACK"))
