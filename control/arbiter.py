@@ -110,7 +110,10 @@ def _fence(
     env: EnvelopeConfig, f: float, r: float, tel: Telemetry, reasons: list[str]
 ) -> tuple[float, float]:
     n, e, yaw = tel.north_m, tel.east_m, tel.yaw_rad
-    if not (math.isfinite(n) and math.isfinite(e) and math.isfinite(yaw)):
+    # a distance that overflows is no position either
+    if not (math.isfinite(n) and math.isfinite(e) and math.isfinite(yaw)) or not math.isfinite(
+        math.hypot(n, e)
+    ):
         cap = env.unknown_position_max_m_s
         speed = math.hypot(f, r)
         if speed > cap:

@@ -35,7 +35,8 @@ def inside(env: EnvelopeConfig, sp: Setpoint, t: Telemetry) -> None:
         assert sp.down_m_s <= 0.0
     elif t.altitude_m >= env.altitude_ceiling_m:
         assert sp.down_m_s >= 0.0
-    if all(math.isfinite(x) for x in (t.north_m, t.east_m, t.yaw_rad)):
+    known = all(math.isfinite(x) for x in (t.north_m, t.east_m, t.yaw_rad))
+    if known and math.isfinite(math.hypot(t.north_m, t.east_m)):
         dist = math.hypot(t.north_m, t.east_m)
         if dist >= env.geofence_radius_m:
             c, s = math.cos(t.yaw_rad), math.sin(t.yaw_rad)
