@@ -83,7 +83,7 @@ def http_like(url: str, schemes: tuple[str, ...], example: str) -> HostPort:
         names = " or ".join(f"{s}://" for s in schemes)
         raise UrlError(f"{url!r}: the scheme must be {names} (e.g. {example})")
     if not parts.hostname:
-        raise UrlError(f"{url!r} names no host: e.g. {example}")
+        raise UrlError(f"{url!r}: the host is empty: e.g. {example}")
     if port is not None and not 1 <= port <= 65535:
         raise UrlError(f"{url!r}: port {port} is not in 1..65535")
     return HostPort(parts.scheme, parts.hostname, port, parts)

@@ -110,10 +110,11 @@ class MavlinkRelay(asyncio.DatagramProtocol):
         from_daemon = addr[1] == self.daemon[1]
         if not from_daemon:
             self.sitl = addr
-            self.recent = [*self.recent[-63:], data]
         if self.cut or time.monotonic() < self._blackout_until:
             self.dropped += 1
             return
+        if not from_daemon:  # material for a fuzzer: only what got through (no leak of a cut)
+            self.recent = [*self.recent[-63:], data]
         target = self.sitl if from_daemon else self.daemon
         if target is None:
             return

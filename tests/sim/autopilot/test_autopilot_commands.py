@@ -280,7 +280,8 @@ def test_every_personality_words_every_reason() -> None:
     assert shared | {"takeoff_min", "offboard_lost", "failsafe_land", "failsafe_rtl"} == set(
         Px4.texts
     )
-    assert shared | {"takeoff_alt", "guided_timeout"} == set(ArduPilot.texts)
+    ardupilot_only = {"takeoff_alt", "guided_timeout", "gcs_failsafe", "gcs_failsafe_cleared"}
+    assert shared | ardupilot_only == set(ArduPilot.texts)
     for texts in (Px4.texts, ArduPilot.texts):
         for text in texts.values():
             assert len(text.format(mode="AUTO.TAKEOFF", height=12.5)) <= 50  # one STATUSTEXT
