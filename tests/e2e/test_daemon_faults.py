@@ -299,11 +299,18 @@ def test_link_cut_engages_the_sitl_failsafe_and_the_daemon_resumes_safely(
     # airborne after the cut: velocity control again, setpoints streaming
     after = _decisions(faulted, cut.end_s + 1.0, cut.end_s + 12.0)
     airborne = [d for d in after if d["telemetry"]["in_air"]]
-    if airborne:
+    # PX4 held 1 s into the cut and lands 5 s later: the daemon takes it back if the hold
+    # still stands when the link returns, and never once PX4's landing has begun
+    landing = [
+        e for e in _events(faulted, "supervisor", cut.start_s) if "-> failsafe" in e["message"]
+    ]
+    again = [
+        e for e in _events(faulted, "vehicle", cut.end_s) if "velocity control" in e["message"]
+    ]
+    if landing:
+        assert not [e for e in again if e["t_s"] > landing[0]["t_s"]], (landing, again)
+    elif airborne:
         assert any(d["streaming"] for d in airborne), "never resumed the setpoint stream"
-        again = [
-            e for e in _events(faulted, "vehicle", cut.end_s) if "velocity control" in e["message"]
-        ]
         assert again, "did not re-enter velocity control after the link came back"
 
 
