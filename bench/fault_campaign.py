@@ -20,6 +20,7 @@ import asyncio
 import datetime as dt
 import json
 import multiprocessing as mp
+import shutil
 import statistics
 import subprocess
 import sys
@@ -34,15 +35,18 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from gcs.simflight.campaign import CASES  # noqa: E402
+from gcs.simflight.fly import die_with_parent  # noqa: E402
 
 _OUTCOMES = ("pad", "failsafe", "elsewhere", "none", "restart")
 
 
-def _one(case: str, personality: str, seed: int, speed: float) -> dict[str, Any]:
+def _one(case: str, personality: str, seed: int, speed: float, keep: Path | None) -> dict[str, Any]:
     from gcs.simflight.campaign import fly_case
 
     with tempfile.TemporaryDirectory(prefix=f"campaign-{case}-") as work:
         result = asyncio.run(fly_case(case, personality, seed, Path(work), speed=speed))
+        if keep is not None and result.outcome != "pad":  # its logs, to find out why
+            shutil.copytree(work, keep / f"{case}-{personality}-{seed}", dirs_exist_ok=True)
     return result.as_dict()
 
 
@@ -121,7 +125,12 @@ def write_doc(rows: list[dict[str, Any]], doc: Path, command: str, wall_s: float
     body: list[str] = []
     for personality in personalities:
         body += [*_table(rows, personality), ""]
-    doc.write_text("\n".join(head + body))
+    kept = ""  # the hand-written reading of the table (its "## " sections) stays
+    if doc.exists():
+        text = doc.read_text()
+        at = text.find("\n## ")
+        kept = text[at + 1 :] if at >= 0 else ""
+    doc.write_text("\n".join(head + body) + kept)
 
 
 def main() -> int:
@@ -138,6 +147,8 @@ def main() -> int:
     p.add_argument("--doc", type=Path, default=REPO / "docs" / "reliability.md")
     p.add_argument("--command", default="", help="with --from: the command that flew it")
     p.add_argument("--wall-s", type=float, default=0.0, help="with --from: its wall time")
+    p.add_argument("--keep", type=Path, default=None,
+                   help="copy the logs of each flight not on the pad here")  # fmt: skip
     args = p.parse_args()
     names = [c.name for c in CASES]
     chosen = [c for c in args.cases.split(",") if c] or names
@@ -148,8 +159,8 @@ def main() -> int:
     command = "python bench/fault_campaign.py " + " ".join(sys.argv[1:])
     started = time.monotonic()
     if args.from_ is not None:
-        rows = [json.loads(line) for line in args.from_.read_text().splitlines() if line]
-        write_doc(rows, args.doc, args.command or command, args.wall_s)
+        flown = [json.loads(line) for line in args.from_.read_text().splitlines() if line]
+        write_doc(flown, args.doc, args.command or command, args.wall_s)
         return 0
     jobs = [(case, personality, seed)
             for seed in range(args.first_seed, args.first_seed + args.seeds)
@@ -157,8 +168,12 @@ def main() -> int:
             for case in chosen]  # fmt: skip
     rows: list[dict[str, Any]] = []
     ctx = mp.get_context("spawn")
-    with ProcessPoolExecutor(args.workers, mp_context=ctx) as pool, args.out.open("a") as out:
-        futures = {pool.submit(_one, c, p_, s, args.speed): (c, p_, s) for c, p_, s in jobs}
+    if args.keep is not None:
+        args.keep.mkdir(parents=True, exist_ok=True)
+    pool = ProcessPoolExecutor(args.workers, mp_context=ctx, initializer=die_with_parent)
+    with pool, args.out.open("a") as out:
+        futures = {pool.submit(_one, c, p_, s, args.speed, args.keep): (c, p_, s)
+                   for c, p_, s in jobs}  # fmt: skip
         for i, future in enumerate(as_completed(futures), 1):
             c, p_, s = futures[future]
             try:

@@ -430,6 +430,8 @@ class Autonomy:
             self._down_offset = (offset[0], offset[1], obs.stamp_s)
         if not all(math.isfinite(x) for x in (tel.north_m, tel.east_m, tel.yaw_rad)):
             return
+        if not tel.link_ok:  # the position is the last one heard, not where the frame was
+            return  # taken: placed with it, the pad would move by the vehicle's drift since
         dn, de = local_from_body(offset[0], offset[1], tel.yaw_rad)
         n, e = tel.north_m + dn, tel.east_m + de
         blend = 1.0 if down else g.estimate_blend

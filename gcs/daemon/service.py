@@ -389,13 +389,9 @@ class _Flight:
             task = asyncio.create_task(self._perform(action), name=f"action {action}")
             self._action_task = task
             try:
-                await asyncio.shield(task)
-            except asyncio.CancelledError:
-                if not task.cancelled():
-                    task.cancel()
-                    raise  # the loop itself is being cancelled
-                self.event("vehicle", f"{action} cancelled by the supervisor")
-                continue
+                if not await await_action(task):
+                    self.event("vehicle", f"{action} cancelled by the supervisor")
+                    continue
             except VehicleError as err:
                 self.event("vehicle", f"{action} failed: {err}")
                 self.supervise(ActionFailed(self.clock.now_s(), action, str(err)))
@@ -593,6 +589,22 @@ def _open_sources(cfg: ServiceConfig, stack: AsyncExitStack) -> dict[CameraName,
                 read_timeout_s=video.read_timeout_s,
             )
     return sources
+
+
+async def await_action(task: asyncio.Task[None]) -> bool:
+    """Wait for an action: True when it finished, False when the supervisor cancelled it.
+    When the waiter itself is being cancelled (the flight is over), the action is cancelled
+    too and the cancellation goes on, even if the supervisor cancelled the action in the
+    same step: swallowing it would leave the loop waiting for the next action forever."""
+    try:
+        await asyncio.shield(task)
+    except asyncio.CancelledError:
+        me = asyncio.current_task()
+        if not task.cancelled() or (me is not None and me.cancelling()):
+            task.cancel()
+            raise
+        return False
+    return True
 
 
 async def run_service(cfg: ServiceConfig, opts: ServiceOptions | None = None) -> ServiceResult:

@@ -64,6 +64,16 @@ class Case:
     video_s: float = 0.0
     sitl_rate: float = 1.0  # the SITL's speed as a fraction of what the daemon expects
     restart: bool = False  # the autopilot restarts at the fault moment
+    patient: bool = False  # the autopilot's failsafe waits _PATIENT_S before it lands
+
+    def sitl_args(self, personality: str) -> tuple[str, ...]:
+        if not self.patient:
+            return ()
+        name = "COM_FAIL_ACT_T" if personality == "px4" else "FS_GCS_TIMEOUT"
+        return ("--param", f"{name}={_PATIENT_S:g}")
+
+
+_PATIENT_S = 15.0  # longer than the longest blackout: the outage, not the autopilot, decides
 
 
 CASES: tuple[Case, ...] = (
@@ -78,6 +88,16 @@ CASES: tuple[Case, ...] = (
     *(
         Case(f"blackout-{s:g}", f"MAVLink blackout of {s:g} s, both ways", blackout_s=s)
         for s in (0.5, 1.0, 1.5, 2.0, 3.0, 5.0, 8.0, 10.0)
+    ),
+    *(
+        Case(
+            f"blackout-{s:g}-patient",
+            f"blackout of {s:g} s, the autopilot's failsafe waiting {_PATIENT_S:g} s "
+            "(PX4 COM_FAIL_ACT_T, ArduPilot FS_GCS_TIMEOUT)",
+            blackout_s=s,
+            patient=True,
+        )
+        for s in (5.0, 10.0)
     ),
     Case("video-stall-5", "both cameras stall 5 s", video="stall", video_s=5.0),
     Case("video-cut-5", "both cameras cut 5 s (refused)", video="dead", video_s=5.0),
@@ -179,7 +199,10 @@ async def fly_case(
     started = time.monotonic()
     rng = np.random.default_rng([seed, 7919])
     fault_delay_s = float(rng.uniform(3.0, 15.0))  # simulated seconds into velocity control
-    opts = FlyOptions(personality=personality, seed=seed, speed=speed * c.sitl_rate)
+    opts = FlyOptions(
+        personality=personality, seed=seed, speed=speed * c.sitl_rate,
+        sitl_args=c.sitl_args(personality),
+    )  # fmt: skip
     setup = draw_flight(ScenarioConfig(), seed)
     pad_n, pad_e = ScenarioConfig().pad_center_ne_m
     daemon_port = _free_udp_port()

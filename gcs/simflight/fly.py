@@ -117,7 +117,7 @@ def sitl_command(
     return args
 
 
-def _die_with_parent() -> None:
+def die_with_parent() -> None:
     """In the child, before exec: SIGTERM when the parent dies (Linux ``PR_SET_PDEATHSIG``),
     so a ``helipad fly`` killed from outside leaves no SITL behind."""
     try:
@@ -141,7 +141,7 @@ class SitlProcess:
             *self.command,
             stdout=asyncio.subprocess.PIPE,
             stderr=asyncio.subprocess.PIPE,
-            preexec_fn=_die_with_parent,
+            preexec_fn=die_with_parent,
         )
         try:
             async with asyncio.timeout(30.0):

@@ -49,7 +49,7 @@ class VehicleConfig:
     command_retry_s: float = 0.5
     command_timeout_s: float = 5.0  # deadline for one command (all retries)
     mode_confirm_s: float = 3.0  # how long the HEARTBEAT may take to show a new mode
-    offboard_prestream_s: float = 1.0  # PX4: stream this long before asking for OFFBOARD
+    offboard_prestream_s: float = 1.0  # PX4: stream this long (its clock) before OFFBOARD
     request_streams: bool = True  # ArduPilot: SET_MESSAGE_INTERVAL for the telemetry we use
     safe_action: SafeAction = "hold"  # what an exceptional exit commands
     safe_exit_timeout_s: float = 3.0

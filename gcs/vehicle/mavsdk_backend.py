@@ -433,7 +433,8 @@ class MavsdkVehicle(VehicleBase):
         _, offboard = self._plugins()
         kind = self._kind()
         now = time.monotonic()
-        warm = self._streaming and now - self._stream_started_s >= self.config.offboard_prestream_s
+        prestream_s = self.config.offboard_prestream_s / self.state.rate  # the autopilot's s
+        warm = self._streaming and now - self._stream_started_s >= prestream_s
         if not self._streaming:
             self._stream_started_s = now
         with self._lock:
@@ -441,7 +442,7 @@ class MavsdkVehicle(VehicleBase):
         self._offboard_setpoint(ZERO)
         if self.state.mode != _EXTERNAL[kind]:
             if kind is AutopilotKind.PX4 and not warm:  # a stream already up needs no wait
-                await asyncio.sleep(self.config.offboard_prestream_s)  # MAVSDK streams at 20 Hz
+                await asyncio.sleep(prestream_s)  # MAVSDK streams at 20 Hz
             await self._call("offboard start", mav.MAV_CMD_DO_SET_MODE, offboard.start)
             name = _EXTERNAL[kind]
             await self._confirm(lambda: self.state.mode == name, f"mode {name}")

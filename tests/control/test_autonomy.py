@@ -299,3 +299,24 @@ def test_an_error_in_a_tick_hovers_counts_and_logs_or_raises_when_strict(
         pytest.raises(ZeroDivisionError),
     ):
         strict.step(None, tel(0.0), None, 0.0)
+
+
+def test_frames_seen_while_the_link_is_lost_do_not_move_the_pad_estimate() -> None:
+    """In an outage the position is the last one heard while the vehicle drifts on: a pad
+    placed with it would be off by the drift (1.4 m after a 10 s blackout), and the
+    downward camera would then look for it in the wrong place for the rest of the flight."""
+    a = Autonomy()
+    seen = Observation(CameraName.FORWARD, 0.0, 0.3, 0.01, 0.9, stamp_s=0.0)
+    a.step(seen, _tilted(0.0, 0.0, 0.0), None, 0.0)
+    assert a.estimate is not None
+    before = (a.estimate.north_m, a.estimate.east_m)
+    t = 0.1
+    for _ in range(20):  # the link is lost; the camera still sees the pad, nearer each frame
+        obs = Observation(CameraName.FORWARD, 0.0, 0.5, 0.02, 0.9, stamp_s=t)
+        stale = Telemetry(t, 1.2, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, True, True, link_ok=False)
+        a.step(obs, stale, None, t)
+        t += 0.1
+    assert (a.estimate.north_m, a.estimate.east_m) == before
+    heard = Observation(CameraName.FORWARD, 0.0, 0.5, 0.02, 0.9, stamp_s=t)
+    a.step(heard, _tilted(t, 0.0, 1.0), None, t)  # heard again: frames place the pad again
+    assert (a.estimate.north_m, a.estimate.east_m) != before
