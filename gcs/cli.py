@@ -7,22 +7,12 @@ argparse error) prints one line ``helipad: error: …`` and exits with status 2.
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 from collections.abc import Sequence
 from typing import NoReturn
 
-from gcs.commands import (
-    autonomy_compare,
-    autonomy_evaluate,
-    autonomy_train,
-    config,
-    fly,
-    gridworld,
-    report,
-    run,
-    sitl,
-    vision,
-)
+from gcs.commands import COMMANDS
 from gcs.errors import UsageError
 
 __all__ = ["build_parser", "main"]
@@ -35,7 +25,10 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
+    """The parser; with ``argv``, only the chosen command's module is imported (the others
+    are listed by name and help), so ``helipad config init`` does not load the simulator.
+    Without ``argv``, every command is complete."""
     parser = _Parser(
         prog="helipad",
         description="helipad-gcs: ground-control autonomy for small drones "
@@ -43,23 +36,29 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
-    gridworld.register(sub)
-    sitl.register(sub)
-    vision.register(sub)
-    autonomy_train.register(sub)
-    autonomy_evaluate.register(sub)
-    autonomy_compare.register(sub)
-    config.register(sub)
-    report.register(sub)
-    run.register(sub)
-    fly.register(sub)
-    fly.register_teleop(sub)
+    chosen = list(COMMANDS) if argv is None else [n for n in [_chosen(argv)] if n]
+    for name in chosen:
+        if name not in sub.choices:  # one module may add several commands
+            command = COMMANDS[name]
+            getattr(importlib.import_module(command.module), command.register)(sub)
+    for name, command in COMMANDS.items():
+        if name not in sub.choices:  # listed by name and help, not loaded
+            sub.add_parser(name, help=command.help, add_help=False)
     return parser
 
 
+def _chosen(argv: Sequence[str]) -> str | None:
+    """The command named on the command line (its first word that is not an option)."""
+    for arg in argv:
+        if not arg.startswith("-"):
+            return arg if arg in COMMANDS else None
+    return None
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    words = sys.argv[1:] if argv is None else argv
+    parser = build_parser(words)
+    args = parser.parse_args(words)
     try:
         code: int = args.handler(args)
     except UsageError as exc:

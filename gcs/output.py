@@ -9,13 +9,13 @@ from __future__ import annotations
 import os
 import shutil
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
 from gcs.errors import UsageError
 
-__all__ = ["check_output_dir", "staged_output"]
+__all__ = ["check_output_dir", "staged_output", "write_atomically"]
 
 
 def check_output_dir(path: Path) -> Path:
@@ -48,3 +48,25 @@ def staged_output(path: Path) -> Iterator[Path]:
                 os.replace(item, dest)
     finally:
         shutil.rmtree(stage, ignore_errors=True)
+
+
+def write_atomically(path: Path, write: Callable[[Path], object]) -> Path:
+    """Call ``write`` on a temporary file beside ``path`` (same suffix), then move it into
+    place: ``path`` is either the old file or the whole new one, never half written."""
+    target = path.expanduser()
+    parent = target.parent if str(target.parent) else Path(".")
+    if not parent.is_dir():
+        raise UsageError(f"cannot write {target}: folder {parent} does not exist")
+    if target.is_dir():
+        raise UsageError(f"cannot write {target}: it is a folder; pass a file name")
+    # a hidden name of our own (not mkstemp: the file gets the usual permissions)
+    tmp = parent / f".{target.stem}.{os.getpid()}.partial{target.suffix}"
+    try:
+        write(Path(tmp))
+        os.replace(tmp, target)
+    except OSError as exc:
+        raise UsageError(f"cannot write {target}: {exc.strerror or exc}") from None
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return target

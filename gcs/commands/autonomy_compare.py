@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from gcs.commands import help_of
 from gcs.commands.autonomy_evaluate import add_common, perception_summary, resolve_policy
 from gcs.commands.gridworld import positive_int
 from gcs.output import check_output_dir, staged_output
@@ -37,7 +38,7 @@ __all__ = ["mode_summary", "register"]
 def register(sub: Any) -> None:
     p = sub.add_parser(
         "compare-modes",
-        help="teleoperation vs assistive vs GPFMORL on the same simulated flights",
+        help=help_of("compare-modes"),
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )

@@ -27,6 +27,7 @@ import numpy as np
 from control.drone_policy import DronePolicy
 from control.policies import default_policy_path
 from control.policy_file import PolicyFileError
+from gcs.commands import help_of
 from gcs.commands.gridworld import positive_int
 from gcs.errors import UsageError
 from gcs.output import check_output_dir, staged_output
@@ -41,7 +42,7 @@ __all__ = ["parse_wind", "register", "resolve_policy", "summarise"]
 def register(sub: Any) -> None:
     p = sub.add_parser(
         "evaluate",
-        help="fly seeded landings in closed-loop simulation and measure them",
+        help=help_of("evaluate"),
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )

@@ -21,6 +21,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 
 from control.drone_policy import DronePolicy
 from control.policy_file import PolicyFileError
+from gcs.commands import help_of
 from gcs.commands.gridworld import positive_int
 from gcs.errors import UsageError
 from gcs.plots.autonomy import plot_learning_curve
@@ -38,7 +39,7 @@ __all__ = ["register"]
 def register(sub: Any) -> None:
     p = sub.add_parser(
         "train",
-        help="train the GPFMORL helipad policy in closed-loop simulation",
+        help=help_of("train"),
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )

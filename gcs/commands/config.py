@@ -15,9 +15,10 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from gcs.commands.vision import write_atomically
+from gcs.commands import help_of
 from gcs.config import ConfigError, ServiceConfig, default_toml, resolve_config, to_toml
 from gcs.errors import UsageError
+from gcs.output import write_atomically
 
 __all__ = ["add_config_argument", "config_path", "effective_config", "register"]
 
@@ -52,7 +53,7 @@ def effective_config(
 def register(sub: Any) -> None:
     p = sub.add_parser(
         "config",
-        help="write or show the daemon's TOML configuration",
+        help=help_of("config"),
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )

@@ -20,6 +20,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from gcs.commands import help_of
 from gcs.commands.config import config_path, effective_config
 from gcs.commands.report import write_report
 from gcs.commands.run import add_service_flags, install_stop_handlers, progress, service_overrides
@@ -55,7 +56,7 @@ def _non_negative(text: str) -> float:
 def register(sub: Any) -> None:
     p = sub.add_parser(
         "fly",
-        help="fly the bundled SITL: take off, find the pad, land on it",
+        help=help_of("fly"),
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -66,7 +67,7 @@ def register(sub: Any) -> None:
 def register_teleop(sub: Any) -> None:
     p = sub.add_parser(
         "teleop",
-        help="fly the bundled SITL with a joystick, assisted by the safety field",
+        help=help_of("teleop"),
         description="``helipad teleop``: ``helipad fly --mode assistive --pilot joystick``. "
         "The autonomy takes off and searches; a stick deflection above the override "
         "threshold hands you the vehicle at once, and the potential field keeps the pad in "

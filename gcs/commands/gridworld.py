@@ -21,6 +21,7 @@ import numpy as np
 
 from control.gpfmorl import GpfmorlConfig
 from control.tabular import TabularConfig
+from gcs.commands import help_of
 from gcs.errors import UsageError
 from gcs.output import check_output_dir
 from sim.gridworld.learn import ALGORITHMS, LearnerSpec
@@ -172,7 +173,7 @@ def register(sub: Any) -> None:
 
     gw = sub.add_parser(
         "gridworld",
-        help="grid-world solver, learner comparison and benchmark",
+        help=help_of("gridworld"),
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )

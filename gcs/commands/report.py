@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from gcs.commands import help_of
 from gcs.errors import UsageError
 from gcs.flightlog import FlightLogError, FlightStats, flight_stats, read_flight
 from gcs.output import staged_output
@@ -45,7 +46,7 @@ class ReportResult:
 def register(sub: Any) -> None:
     p = sub.add_parser(
         "report",
-        help="plots and a summary of one flight log",
+        help=help_of("report"),
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )

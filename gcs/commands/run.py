@@ -27,6 +27,7 @@ import sys
 from typing import Any
 
 from control.signals import CameraName, Mode
+from gcs.commands import help_of
 from gcs.commands.config import add_config_argument, config_path, effective_config
 from gcs.config import ConfigError, ServiceConfig
 from gcs.daemon.perception_config import camera_models, describe_perception
@@ -117,7 +118,7 @@ def service_overrides(args: argparse.Namespace) -> dict[str, object]:
 def register(sub: Any) -> None:
     p = sub.add_parser(
         "run",
-        help="the ground-control daemon for a real drone",
+        help=help_of("run"),
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )

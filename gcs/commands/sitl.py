@@ -18,6 +18,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from gcs.commands import help_of
 from gcs.errors import UsageError
 from sim.autopilot import Autopilot, AutopilotConfig, AutopilotConfigError
 from sim.sitl.config import SitlConfig, SitlConfigError
@@ -92,7 +93,7 @@ def _add(p: argparse.ArgumentParser, key: Key) -> None:
 def register(sub: Any) -> None:
     p = sub.add_parser(
         "sitl",
-        help="run the bundled SITL quadcopter (MAVLink + camera streams)",
+        help=help_of("sitl"),
         description=__doc__,
         epilog=_EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,

@@ -11,14 +11,15 @@ from __future__ import annotations
 
 import argparse
 import os
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from gcs.commands import help_of
 from gcs.errors import UsageError
+from gcs.output import write_atomically
 from vision.marker import DEFAULT_DPI, DEFAULT_PAD_SIZE_M, FACES, helipad_layout, write_marker
 
-__all__ = ["positive_float", "quiet_opencv", "register", "write_atomically"]
+__all__ = ["positive_float", "quiet_opencv", "register"]
 
 _INCH_M = 0.0254
 _MAX_MARKER_PX = 20_000  # a side this long is a 400-megapixel image already
@@ -43,35 +44,13 @@ def quiet_opencv() -> None:
     cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)
 
 
-def write_atomically(path: Path, write: Callable[[Path], object]) -> Path:
-    """Call ``write`` on a temporary file beside ``path`` (same suffix), then move it into
-    place: ``path`` is either the old file or the whole new one, never half written."""
-    target = path.expanduser()
-    parent = target.parent if str(target.parent) else Path(".")
-    if not parent.is_dir():
-        raise UsageError(f"cannot write {target}: folder {parent} does not exist")
-    if target.is_dir():
-        raise UsageError(f"cannot write {target}: it is a folder; pass a file name")
-    # a hidden name of our own (not mkstemp: the file gets the usual permissions)
-    tmp = parent / f".{target.stem}.{os.getpid()}.partial{target.suffix}"
-    try:
-        write(Path(tmp))
-        os.replace(tmp, target)
-    except OSError as exc:
-        raise UsageError(f"cannot write {target}: {exc.strerror or exc}") from None
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return target
-
-
 def register(sub: Any) -> None:
     """Add ``helipad marker``, ``detect``, ``calibrate`` and ``vision …`` to the CLI."""
     from gcs.commands import vision_calibrate, vision_detect, vision_eval
 
     marker_p = sub.add_parser(
         "marker",
-        help="printable helipad marker art at true scale (PNG or PDF)",
+        help=help_of("marker"),
         description="Write one face of the helipad marker family (the pad, or a landing-box "
         "wall) at true scale; the resolution is recorded in the file.",
     )
@@ -90,7 +69,7 @@ def register(sub: Any) -> None:
     vision_calibrate.register(sub)
     vis = sub.add_parser(
         "vision",
-        help="helipad vision: evaluation against rendered ground truth",
+        help=help_of("vision"),
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )

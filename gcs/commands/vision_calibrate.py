@@ -18,9 +18,11 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from gcs.commands import help_of
 from gcs.commands.gridworld import positive_int
-from gcs.commands.vision import positive_float, quiet_opencv, write_atomically
+from gcs.commands.vision import positive_float, quiet_opencv
 from gcs.errors import UsageError
+from gcs.output import write_atomically
 from vision.calibrate import (
     BOARDS,
     BoardSpec,
@@ -39,7 +41,7 @@ _OUT_SUFFIXES = (".yaml", ".yml", ".json", ".xml")
 def register(sub: Any) -> None:
     p = sub.add_parser(
         "calibrate",
-        help="camera calibration from chessboard or ChArUco images (real OpenCV)",
+        help=help_of("calibrate"),
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )

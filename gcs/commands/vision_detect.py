@@ -24,6 +24,7 @@ from numpy.typing import NDArray
 from rich.console import Console
 from rich.table import Table
 
+from gcs.commands import help_of
 from gcs.commands.vision import quiet_opencv
 from gcs.errors import UsageError
 from gcs.output import staged_output
@@ -54,7 +55,7 @@ class Source:
 def register(sub: Any) -> None:
     p = sub.add_parser(
         "detect",
-        help="find the helipad in images or videos (one JSON object per frame)",
+        help=help_of("detect"),
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
