@@ -137,6 +137,7 @@ class _Watch:
         self.velocity_since: float | None = None  # monotonic
         self.in_air = False
         self.stamps: list[tuple[float, float]] = []  # (monotonic, the autopilot's clock)
+        self.first_stamp: float | None = None  # the autopilot's clock at the first tick
         self.seen: list[float] = []  # the monotonic time of each daemon event, in order
 
     def on_event(self, kind: str, message: str) -> None:
@@ -152,10 +153,24 @@ class _Watch:
             return math.nan
         return float(result.events[i]["t_s"]) + (mono_s - self.seen[i]) * speed
 
+    async def stop_after(self, limit_s: float, speed: float, stop: asyncio.Event) -> None:
+        """Stop a flight that never ends (someone else's hold) once the autopilot's clock
+        has run ``limit_s`` since the first tick: a wall-clock bound would cut a landing
+        short on a loaded machine, where the SITL runs slower than ``speed``."""
+        wall_limit = time.monotonic() + 4.0 * limit_s / speed  # a SITL that stopped
+        while time.monotonic() < wall_limit:
+            first = self.first_stamp
+            if first is not None and self.stamps and self.stamps[-1][1] - first > limit_s:
+                break
+            await asyncio.sleep(0.5)
+        stop.set()
+
     def on_tick(self, decision: Decision, obs: Observation | None, tel: Telemetry) -> None:
         self.in_air = tel.in_air
         if math.isfinite(tel.stamp_s) and (not self.stamps or tel.stamp_s > self.stamps[-1][1]):
             self.stamps = [*self.stamps[-200:], (time.monotonic(), tel.stamp_s)]
+            if self.first_stamp is None:
+                self.first_stamp = tel.stamp_s
         self.changed.set()
 
     def sitl_rate(self, nominal: float) -> float:
@@ -231,9 +246,7 @@ async def fly_case(
                 async with asyncio.TaskGroup() as tg:
                     daemon = tg.create_task(run_service(flying, service), name="daemon")
                     player = tg.create_task(play.run(), name="faults")
-                    bound = asyncio.get_running_loop().call_later(
-                        (max_flight_s + 60.0) / speed, stop.set
-                    )
+                    bound = tg.create_task(watch.stop_after(max_flight_s + 60.0, speed, stop))
                     result = await daemon
                     bound.cancel()
                     player.cancel()

@@ -6,7 +6,8 @@ to every link, logs ground truth, and renders a camera at 30 Hz of simulated tim
 while somebody watches its stream; each camera's frames then go out when their delivery
 time comes (:mod:`sim.sitl.feeds`: dropped frames never, late ones late with their capture
 timestamp). ``speed`` simulated seconds pass per wall second; the
-loop sleeps to keep pace and never tries to catch up by more than a tick's worth of work.
+loop sleeps to keep pace and never catches up by more than a tick (:func:`pace`): a SITL
+that falls behind on a loaded machine runs slower, never in bursts.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ from sim.sitl.feeds import CameraFeed
 from sim.sitl.links import Link, open_link
 from sim.sitl.mjpeg import MjpegServer
 
-__all__ = ["SitlConfig", "SitlInfo", "run_sitl"]
+__all__ = ["SitlConfig", "SitlInfo", "pace", "run_sitl"]
 
 CAMERAS = ("forward", "downward")
 
@@ -157,8 +158,20 @@ async def _simulate(loop_state: _Loop, inbox: asyncio.Queue[tuple[int, str, byte
             next_cam += 1.0 / cfg.camera_hz
         await loop_state.deliver(t)
         tick += 1
-        delay = wall0 + tick * dt / cfg.speed - clock()
-        await asyncio.sleep(max(0.0, delay))
+        delay, wall0 = pace(wall0, tick, dt / cfg.speed, clock())
+        await asyncio.sleep(delay)
+
+
+def pace(wall0: float, tick: int, tick_wall_s: float, now: float) -> tuple[float, float]:
+    """How long to sleep before tick ``tick`` (due at ``wall0 + tick * tick_wall_s``), and
+    the schedule's start. Behind by more than one tick (a loaded machine), the schedule
+    moves on: the simulation runs slower for a while instead of racing to catch up. A burst
+    of simulated seconds in a fraction of a wall second would be no autopilot's behaviour:
+    its clients could not answer in time, and its setpoint-loss failsafes would fire."""
+    delay = wall0 + tick * tick_wall_s - now
+    if delay < -tick_wall_s:
+        return 0.0, now - tick * tick_wall_s
+    return max(0.0, delay), wall0
 
 
 async def run_sitl(
