@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 from collections.abc import Sequence
 from typing import NoReturn
@@ -67,7 +68,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("helipad: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # ``helipad … | head``: the reader has all it wanted
+        _quiet_stdout()
+        return 141  # 128 + SIGPIPE, as a shell reports a command stopped by the pipe
+    try:
+        sys.stdout.flush()  # a pipe closed after the last write breaks here
+    except BrokenPipeError:
+        _quiet_stdout()
+        return 141
     return code
+
+
+def _quiet_stdout() -> None:
+    """Point stdout at /dev/null so that the interpreter's last flush stays silent."""
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())
 
 
 if __name__ == "__main__":

@@ -22,6 +22,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from control.drone_policy import DronePolicy
 from control.policy_file import PolicyFileError
 from gcs.commands import help_of
+from gcs.commands.args import seed
 from gcs.commands.gridworld import positive_int
 from gcs.errors import UsageError
 from gcs.plots.autonomy import plot_learning_curve
@@ -46,7 +47,7 @@ def register(sub: Any) -> None:
     p.add_argument("--episodes", type=positive_int, default=300)
     p.add_argument("--grid", type=int, choices=(5, 10), default=5)
     p.add_argument("--actions", type=int, choices=(4, 8), default=4)
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=seed, default=0)
     p.add_argument("--transitions", type=positive_int, default=50, help="per episode, at most")
     p.add_argument(
         "--perception",

@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from gcs.commands import help_of
+from gcs.commands.args import seed
 from gcs.commands.config import config_path, effective_config
 from gcs.commands.report import write_report
 from gcs.commands.run import add_service_flags, install_stop_handlers, progress, service_overrides
@@ -84,7 +85,7 @@ def _flags(p: argparse.ArgumentParser) -> None:
         default="px4",
         help="the SITL's autopilot (default px4)",
     )
-    p.add_argument("--seed", type=int, default=0, help="scenario seed: start, wind, noise")
+    p.add_argument("--seed", type=seed, default=0, help="scenario seed: start, wind, noise")
     p.add_argument(
         "--speed", type=_positive, default=1.0, help="simulated seconds per wall second (default 1)"
     )

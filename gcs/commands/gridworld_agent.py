@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from control.policy_file import PolicyFileError
+from gcs.commands.args import seed
 from gcs.commands.gridworld import (
     parse_settings,
     positive_int,
@@ -31,7 +32,7 @@ def register(gsub: Any) -> None:
     world_args(train_p)
     train_p.add_argument("--algorithm", choices=ALGORITHMS, default="gpfmorl")
     train_p.add_argument("--episodes", type=positive_int, default=300)
-    train_p.add_argument("--seed", type=int, default=0)
+    train_p.add_argument("--seed", type=seed, default=0)
     set_arg(train_p)
     train_p.add_argument("--out", required=True, help="policy file to write (atomically)")
     train_p.add_argument("--json", action="store_true", help="print the evaluation as JSON")

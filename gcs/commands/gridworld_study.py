@@ -14,6 +14,7 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
+from gcs.commands.args import seed
 from gcs.commands.gridworld import (
     STUDY_SETTINGS,
     output_dir,
@@ -45,7 +46,7 @@ TERMINAL_COLUMNS = ("learner", "conv.", "med. ep", "steps", "greedy V", "return"
 def add_run_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--runs", type=positive_int, default=100, help="independent runs per learner")
     p.add_argument("--episodes", type=positive_int, default=300, help="episodes per run")
-    p.add_argument("--seed", type=int, default=0, help="root seed (run r uses child seed r)")
+    p.add_argument("--seed", type=seed, default=0, help="root seed (run r uses child seed r)")
     p.add_argument(
         "--engine",
         choices=("threads", "loop"),

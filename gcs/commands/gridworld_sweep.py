@@ -21,6 +21,7 @@ from typing import Any
 from rich.console import Console
 from rich.table import Table
 
+from gcs.commands.args import seed
 from gcs.commands.gridworld import STUDY_SETTINGS, parse_settings, positive_int
 from gcs.commands.gridworld_study import run_configs
 from gcs.errors import UsageError
@@ -49,7 +50,7 @@ def register(gsub: Any) -> None:
     )
     p.add_argument("--runs", type=positive_int, default=20)
     p.add_argument("--episodes", type=positive_int, default=300)
-    p.add_argument("--seed", type=int, default=2000, help="tuning seed (not the reporting one)")
+    p.add_argument("--seed", type=seed, default=2000, help="tuning seed (not the reporting one)")
     p.add_argument("--out", default=None, help="write sweep.json here")
     p.add_argument("--json", action="store_true")
     p.set_defaults(handler=_sweep)

@@ -26,6 +26,7 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
+from gcs.commands.args import seed
 from gcs.commands.gridworld import positive_int
 from gcs.output import check_output_dir, staged_output
 from sim.render.evalset_renderer import SitlEvalRenderer
@@ -57,7 +58,7 @@ def register(vsub: Any) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--frames", type=positive_int, default=DEFAULT_FRAMES, help="frames in the set")
-    p.add_argument("--seed", type=int, default=0, help="the set's root seed")
+    p.add_argument("--seed", type=seed, default=0, help="the set's root seed")
     p.add_argument("--renderer", choices=tuple(RENDERERS), default="sitl",
                    help="who draws the frames: the SITL's scene renderer (default) or "
                    "vision.synth's plane homographies")  # fmt: skip

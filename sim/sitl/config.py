@@ -80,6 +80,8 @@ class SitlConfig:
             raise SitlConfigError(f"--speed must be between 0.01 and 1000, got {self.speed}")
         if not 1 <= self.sysid <= 255:
             raise SitlConfigError(f"--sysid must be 1..255, got {self.sysid}")
+        if self.seed < 0:
+            raise SitlConfigError(f"--seed must be a whole number >= 0, got {self.seed}")
         if self.duration_s is not None and not self.duration_s > 0:
             raise SitlConfigError(f"--duration must be positive, got {self.duration_s}")
         self._check_wind()

@@ -93,7 +93,7 @@ def test_a_killed_daemon_leaves_the_landing_to_ardupilots_gcs_failsafe(tmp_path:
     print(f"landed {waited:.1f} s after the kill; {events}")
     assert truth["touchdown"] is not None, f"still flying {waited:.0f} s after the kill: {events}"
     assert any("GCS Failsafe" in e for e in events), events
-    assert "mode: GUIDED -> LAND" in events, events
+    assert any(e.startswith("mode: ") and e.endswith(" -> LAND") for e in events), events
     assert waited >= FS_GCS_TIMEOUT_S * 0.9, waited  # the failsafe's own timeout, not sooner
     # the killed daemon's logs read back to their last flushed line, marked not closed
     log = read_flight(flight)

@@ -51,3 +51,15 @@ def test_an_unknown_command_is_one_line_and_exit_2() -> None:
                           text=True, timeout=60)  # fmt: skip
     assert done.returncode == 2 and len(done.stderr.strip().splitlines()) == 1, done.stderr
     assert "invalid choice: 'fyl'" in done.stderr
+
+
+@pytest.mark.parametrize("args", [("config", "show"), ("gridworld", "solve", "--json")])
+def test_output_into_a_closed_pipe_ends_quietly(args: tuple[str, ...]) -> None:
+    """``helipad … | head``: the reader went away before the output; no traceback, and the
+    status a shell gives a command stopped by its pipe (141)."""
+    proc = subprocess.Popen([sys.executable, "-m", "gcs.cli", *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)  # fmt: skip
+    assert proc.stdout is not None
+    proc.stdout.close()  # before the command writes anything
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 141 and "Traceback" not in err and "Exception" not in err, err
