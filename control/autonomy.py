@@ -202,6 +202,7 @@ class Autonomy:
         self._down_offset: tuple[float, float, float] | None = None  # (f, r, at_s)
         # a frame is placed with the telemetry of its capture (attitude, height, position)
         self._history = TelemetryHistory()
+        self._pose_stamp, self._pose_heard_s = math.nan, -math.inf  # the newest position's
         self._last_now = 0.0
         self._last_zone: Zone | None = None
         self._policy_step = _PolicyStep()
@@ -347,6 +348,8 @@ class Autonomy:
         events = self._pending
         self._pending = []
         self._history.push(now, tel)
+        if tel.stamp_s != self._pose_stamp:  # a new position report
+            self._pose_stamp, self._pose_heard_s = tel.stamp_s, now
         events.extend(self.arbiter.update(pilot, now))
         camera = self._camera
         marker = self._perceive(obs, tel, now, camera)
@@ -430,8 +433,9 @@ class Autonomy:
             self._down_offset = (offset[0], offset[1], obs.stamp_s)
         if not all(math.isfinite(x) for x in (tel.north_m, tel.east_m, tel.yaw_rad)):
             return
-        if not tel.link_ok:  # the position is the last one heard, not where the frame was
-            return  # taken: placed with it, the pad would move by the vehicle's drift since
+        stale = now - self._pose_heard_s > g.max_pose_age_s
+        if stale or not tel.link_ok:  # the position is the last one heard, not where the
+            return  # frame was taken: placed with it, the pad would move by the drift since
         dn, de = local_from_body(offset[0], offset[1], tel.yaw_rad)
         n, e = tel.north_m + dn, tel.east_m + de
         blend = 1.0 if down else g.estimate_blend

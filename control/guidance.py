@@ -92,6 +92,9 @@ class GuidanceConfig:
     search_turn_gain_per_s: float = 1.5
     field_height_ref_m: float = 1.2  # downward field speeds scale with height / this
     max_observation_age_s: float = 0.5
+    # no new position report for this long (a link going silent, before it counts as lost):
+    # frames no longer move the pad estimate
+    max_pose_age_s: float = 0.5
     pad_height_m: float = 0.3  # the pad's plane above the floor (landing box top)
     estimate_blend: float = 0.3  # weight of a new forward-camera pad estimate
     lost_grace_s: float = 0.25  # a detection gap shorter than this is not "lost"
@@ -113,6 +116,7 @@ class GuidanceConfig:
                 "search_turn_gain_per_s",
                 "field_height_ref_m",
                 "max_observation_age_s",
+                "max_pose_age_s",
             ),
         )
         _check(

@@ -205,7 +205,7 @@ async def fly_case(
     work: Path,
     *,
     speed: float = 2.0,
-    max_flight_s: float = 90.0,
+    max_flight_s: float = FlyOptions.max_flight_s,  # as helipad fly: 180 simulated s
     base: ServiceConfig | None = None,
 ) -> CaseResult:
     """Fly one case (see the module docstring); ``speed``: what the daemon expects."""

@@ -320,3 +320,22 @@ def test_frames_seen_while_the_link_is_lost_do_not_move_the_pad_estimate() -> No
     heard = Observation(CameraName.FORWARD, 0.0, 0.5, 0.02, 0.9, stamp_s=t)
     a.step(heard, _tilted(t, 0.0, 1.0), None, t)  # heard again: frames place the pad again
     assert (a.estimate.north_m, a.estimate.east_m) != before
+
+
+def test_frames_seen_while_no_new_position_arrives_do_not_move_the_pad_estimate() -> None:
+    """The link goes silent before it counts as lost (1.5 s with ArduPilot): once the last
+    position report is older than ``max_pose_age_s``, frames stop placing the pad."""
+    a = Autonomy()
+    a.step(Observation(CameraName.FORWARD, 0.0, 0.3, 0.01, 0.9, stamp_s=0.0),
+           _tilted(0.0, 0.0, 0.0), None, 0.0)  # fmt: skip
+    assert a.estimate is not None
+    frozen = _tilted(0.0, 0.0, 0.0)  # the same report (stamp 0) over and over
+    placed = []
+    for i in range(1, 21):
+        t = 0.05 * i
+        a.step(Observation(CameraName.FORWARD, 0.0, 0.5, 0.02, 0.9, stamp_s=t), frozen, None, t)
+        placed.append((round(t, 2), a.estimate.north_m))
+    moving = [n for t, n in placed if t <= 0.5]
+    still = [n for t, n in placed if t > 0.55]
+    assert len(set(moving)) > 1, placed  # fresh enough: the estimate follows the frames
+    assert len(set(still)) == 1, placed  # stale: it stays where it was
