@@ -3,10 +3,11 @@
 Against a real drone ``speed`` is 1. Against the bundled SITL running ``--speed K`` the
 autonomy and the failsafes must count simulated seconds, and a loaded machine may run the
 SITL slower than K: so the clock follows the autopilot's ``time_boot_ms`` (the newest
-telemetry stamp, plus the wall time since it arrived × ``speed``). Before the first stamp,
-and while no new ones arrive (a lost link), it advances with the wall × ``speed``, so
-timeouts still expire. It never runs backwards; a stamp that jumps back by more than a
-second (an autopilot reboot) re-anchors it.
+telemetry stamp, plus the wall time since it arrived × the autopilot's measured clock rate,
+or ``speed`` until that is known). Before the first stamp, and while no new ones arrive (a
+lost link), it advances with the wall at that rate, so timeouts still expire and the camera
+frames, stamped on the autopilot's clock, stay in step with it. It never runs backwards; a
+stamp that jumps back by more than a second (an autopilot reboot) re-anchors it.
 """
 
 from __future__ import annotations
@@ -18,8 +19,9 @@ from collections.abc import Callable
 
 __all__ = ["ScaledClock", "StampSource"]
 
-# (vehicle time of the newest telemetry, time.monotonic() when it arrived), or None
-StampSource = Callable[[], tuple[float, float] | None]
+# (vehicle time of the newest telemetry, time.monotonic() when it arrived, the vehicle's
+# measured seconds per wall second or NaN), or None
+StampSource = Callable[[], tuple[float, float, float] | None]
 
 
 class ScaledClock:
@@ -43,11 +45,14 @@ class ScaledClock:
         value = self._wall_based(mono)
         ref = self.source() if self.source is not None else None
         if ref is not None and math.isfinite(ref[0]):
-            stamp, received = ref
+            stamp, received, measured = ref
+            # since the newest stamp, the vehicle's own measured pace (a SITL slower than
+            # its --speed stays slower while it is silent), else the nominal one
+            rate = measured if math.isfinite(measured) and measured > 0 else self.speed
             if self._offset is None or stamp < self._last_stamp - 1.0:
-                self._offset = self._last - stamp - (mono - received) * self.speed
+                self._offset = self._last - stamp - (mono - received) * rate
             self._last_stamp = stamp
-            value = self._offset + stamp + (mono - received) * self.speed
+            value = self._offset + stamp + (mono - received) * rate
         self._last = max(self._last, value)
         return self._last
 

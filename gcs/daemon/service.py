@@ -176,11 +176,11 @@ class _Flight:
         self.bridge: MqttBridge | None = None
         self.error: str | None = None  # why the run ended without flying, if it did
 
-    def _vehicle_stamp(self) -> tuple[float, float] | None:
+    def _vehicle_stamp(self) -> tuple[float, float, float] | None:
         snap = self.vehicle.snapshot()
         stamp, received = snap.telemetry.stamp_s, snap.received_s
         if math.isfinite(stamp) and math.isfinite(received):
-            return stamp, received
+            return stamp, received, snap.clock_rate
         return None
 
     @property

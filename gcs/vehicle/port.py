@@ -20,6 +20,7 @@ Errors (all :class:`VehicleError`)::
 
 from __future__ import annotations
 
+import math
 from collections.abc import AsyncIterator
 from dataclasses import dataclass
 from enum import IntEnum, StrEnum
@@ -105,6 +106,7 @@ class VehicleTelemetry:
     relative_altitude_m: float  # above the take-off point
     range_m: float  # downward rangefinder (NaN when none or stale)
     local_ned_m: tuple[float, float, float]  # the autopilot's own LOCAL_POSITION_NED
+    clock_rate: float = math.nan  # the autopilot's seconds per wall second, when measured
 
 
 @dataclass(frozen=True)

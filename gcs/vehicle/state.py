@@ -268,8 +268,9 @@ class TelemetryState:
             armed=self.armed, in_air=in_air, battery_fraction=self.battery, link_ok=self.link_ok,
             roll_rad=self.roll_rad, pitch_rad=self.pitch_rad,
         )  # fmt: skip
+        rate = self.clock_rate if self.clock_rate is not None else _NAN
         return VehicleTelemetry(
-            t, self.received_s, self.mode, self.landed, relative, range_m, self.local_ned
+            t, self.received_s, self.mode, self.landed, relative, range_m, self.local_ned, rate
         )
 
 
