@@ -114,6 +114,7 @@ class MqttBridge:
         self._recent = RecentRequests()
         self._wakeup_events = asyncio.Event()
         self._connected = asyncio.Event()
+        self._stopping = False  # run() was cancelled: no reconnect, whatever the client says
         self._task: asyncio.Task[None] | None = None
         self._rng = random.Random()
         p = config.prefix
@@ -193,6 +194,8 @@ class MqttBridge:
                     self.stats.disconnects += 1
                 self._connected.clear()
                 self.stats.connected = False
+            if self._stopping:  # cancelled, and the client's exit error replaced the
+                raise asyncio.CancelledError  # cancellation: retrying would never end
             lasted_s = time.monotonic() - started
             failures = 1 if lasted_s > self.config.reconnect_max_s else failures + 1
             await asyncio.sleep(self._backoff_s(failures))
@@ -254,6 +257,9 @@ class MqttBridge:
                     tg.create_task(self._serve_commands(client), name="mqtt-commands")
                     tg.create_task(self._publish_telemetry(client), name="mqtt-telemetry")
                     tg.create_task(self._publish_events(client), name="mqtt-events")
+            except asyncio.CancelledError:
+                self._stopping = True  # the flight is over (see run)
+                raise
             finally:
                 await self._say_offline(client)
 

@@ -46,6 +46,9 @@ def clean_setpoint(sp: Setpoint) -> Setpoint:
     return Setpoint(*(v if math.isfinite(v) else 0.0 for v in values))
 
 
+_PRESTREAM_MARGIN_S = 0.25  # wall seconds
+
+
 class Broadcast(Generic[T]):
     """One producer, any number of async-iterating subscribers, each with its own queue.
 
@@ -155,6 +158,13 @@ class VehicleBase:
     @property
     def streaming(self) -> bool:
         return self._streaming
+
+    @property
+    def prestream_s(self) -> float:
+        """Wall seconds to stream before asking PX4 for OFFBOARD: ``offboard_prestream_s`` of
+        the autopilot's time, plus a margin for its count, which begins a link latency and
+        a stream period after ours."""
+        return self.config.offboard_prestream_s / self.state.rate + _PRESTREAM_MARGIN_S
 
     @property
     def link_timeout_s(self) -> float:

@@ -432,8 +432,7 @@ class MavlinkVehicle(VehicleBase):
         self._starting = True  # zero velocity is streamed on purpose: no staleness events
         try:
             if kind is AutopilotKind.PX4 and self.state.mode != "OFFBOARD":
-                prestream_s = self.config.offboard_prestream_s / self.state.rate  # its seconds
-                wait_s = self._stream_started_s + prestream_s - now
+                wait_s = self._stream_started_s + self.prestream_s - now
                 if wait_s > 0:
                     await asyncio.sleep(wait_s)
             await self.set_mode(_EXTERNAL[kind])

@@ -433,7 +433,7 @@ class MavsdkVehicle(VehicleBase):
         _, offboard = self._plugins()
         kind = self._kind()
         now = time.monotonic()
-        prestream_s = self.config.offboard_prestream_s / self.state.rate  # the autopilot's s
+        prestream_s = self.prestream_s
         warm = self._streaming and now - self._stream_started_s >= prestream_s
         if not self._streaming:
             self._stream_started_s = now

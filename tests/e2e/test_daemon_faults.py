@@ -15,6 +15,7 @@ from __future__ import annotations
 import asyncio
 import bisect
 import contextlib
+import math
 import socket
 import time
 from collections.abc import Callable
@@ -78,6 +79,8 @@ class _Script:
         self.streaming = False  # the daemon entered velocity control
         self.tracking = False  # the mission follows the pad (not searching for it)
         self.seen_before_hiding = False  # the pad was in view when the frames went grey
+        self.ticks: list[float] = []  # the monotonic time of each tick (decision record)
+        self.sim_s = 0.0  # the SITL's clock: its newest telemetry stamp
 
     def on_event(self, kind: str, message: str) -> None:
         self.seen.append((time.monotonic(), kind, message))
@@ -86,6 +89,9 @@ class _Script:
         self.changed.set()
 
     def on_tick(self, decision: Decision, obs: Observation | None, tel: Telemetry) -> None:
+        self.ticks.append(time.monotonic())
+        if math.isfinite(tel.stamp_s):
+            self.sim_s = max(self.sim_s, tel.stamp_s)
         self.flying = tel.in_air and decision.phase.value in _FLYING_PHASES
         self.pad_seen = obs is not None
         self.tracking = decision.phase.value in {"approach", "switch", "align", "descend"}
@@ -106,9 +112,15 @@ class _Script:
         mono, _, _ = self.seen[0]
         return mono - float(result.events[0]["t_s"]) / SPEED
 
-    def daemon_s(self, result: ServiceResult, mono_s: float) -> float:
-        """A monotonic instant on the daemon's clock, through the nearest event before it
-        (the daemon's clock follows the SITL's, which a loaded machine slows down)."""
+    def daemon_s(
+        self, result: ServiceResult, mono_s: float, decisions: list[dict[str, Any]]
+    ) -> float:
+        """A monotonic instant on the daemon's clock, through the nearest tick before it
+        (the daemon's clock follows the SITL's, which a loaded machine slows down: only a
+        near reference keeps the window where it was; events can be seconds apart)."""
+        if len(decisions) == len(self.ticks) and decisions:
+            i = max(0, bisect.bisect_right(self.ticks, mono_s) - 1)
+            return float(decisions[i]["t_s"]) + (mono_s - self.ticks[i]) * SPEED
         i = max(0, bisect.bisect_right([m for m, _, _ in self.seen], mono_s) - 1)
         mono, _, _ = self.seen[i]
         return float(result.events[i]["t_s"]) + (mono_s - mono) * SPEED
@@ -121,13 +133,20 @@ async def _sleep_sim(seconds: float) -> None:
     await asyncio.sleep(seconds / SPEED)
 
 
-async def _cameras_for(cams: list[MjpegRelay], mode: str, sim_s: float) -> tuple[float, float]:
-    """Every camera relay in ``mode`` for ``sim_s`` simulated seconds, then passing frames
-    again; returns when (monotonic) the fault began and ended."""
+async def _cameras_for(
+    cams: list[MjpegRelay], mode: str, sim_s: float, script: _Script
+) -> tuple[float, float]:
+    """Every camera relay in ``mode`` for ``sim_s`` simulated seconds (on the SITL's own
+    clock, which a loaded machine slows down), then passing frames again; returns when
+    (monotonic) the fault began and ended."""
     t0 = time.monotonic()
     for cam in cams:
         cam.set_mode(mode)
-    await _sleep_sim(sim_s)
+    start = script.sim_s
+    while time.monotonic() - t0 < 4.0 * sim_s / SPEED:  # bounded: a SITL that stopped
+        if script.sim_s - start >= sim_s:
+            break
+        await asyncio.sleep(0.02)
     for cam in cams:
         cam.set_mode("pass")
     return t0, time.monotonic()
@@ -142,13 +161,13 @@ async def _play(
     """Video death, then the hidden pad, then the link cut (last: PX4 may land on it)."""
     await script.until(lambda: script.flying and script.streaming, 60.0)
     await _sleep_sim(2.0)
-    marks["video_dead"] = await _cameras_for(cams, "dead", VIDEO_DEAD_S)
+    marks["video_dead"] = await _cameras_for(cams, "dead", VIDEO_DEAD_S, script)
     await _sleep_sim(2.0)
     tracked = await script.until(  # the mission follows the pad: now it can lose it
         lambda: script.flying and script.tracking and script.pad_seen, 30.0
     )
     script.seen_before_hiding = tracked
-    marks["pad_hidden"] = await _cameras_for(cams, "blank", PAD_HIDDEN_S)
+    marks["pad_hidden"] = await _cameras_for(cams, "blank", PAD_HIDDEN_S, script)
     await _sleep_sim(2.0)
     await script.until(lambda: script.flying, 15.0)
     t0 = time.monotonic()
@@ -208,14 +227,17 @@ async def _faulted_flight(work: Path) -> Faulted:
     origin = script.clock_s(result)
     unix_minus_mono = time.time() - time.monotonic()
     flight = result.flight_dir
+    decisions = read_jsonl(flight / "decisions.jsonl")
     return Faulted(
         result=result,
         flight=flight,
         truth=read_truth(truth_path),
         events=read_jsonl(flight / "events.jsonl"),
-        decisions=read_jsonl(flight / "decisions.jsonl"),
+        decisions=decisions,
         windows={
-            name: Window(script.daemon_s(result, a), script.daemon_s(result, b))
+            name: Window(
+                script.daemon_s(result, a, decisions), script.daemon_s(result, b, decisions)
+            )
             for name, (a, b) in marks.items()
         },
         clock_origin_unix_s=origin + unix_minus_mono,
