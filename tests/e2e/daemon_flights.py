@@ -10,6 +10,7 @@ import json
 import os
 import subprocess
 import sys
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -24,6 +25,7 @@ __all__ = [
     "policy_args",
     "read_jsonl",
     "read_tlog",
+    "wait_for_line",
 ]
 
 REPO = Path(__file__).resolve().parents[2]
@@ -68,3 +70,22 @@ def read_tlog(path: Path) -> list[Any]:
     finally:
         conn.close()
     return messages
+
+
+def wait_for_line(proc: subprocess.Popen[str], text: str, timeout_s: float) -> list[str]:
+    """stderr lines until one contains ``text`` (the progress lines of ``helipad fly`` and
+    ``helipad run``); a reader thread keeps draining stderr afterwards."""
+    seen: list[str] = []
+    found = threading.Event()
+
+    def read() -> None:
+        assert proc.stderr is not None
+        for line in proc.stderr:
+            seen.append(line)
+            if text in line:
+                found.set()
+        found.set()
+
+    threading.Thread(target=read, daemon=True).start()
+    assert found.wait(timeout_s) and any(text in line for line in seen), "".join(seen[-20:])
+    return seen

@@ -16,7 +16,6 @@ import signal
 import socket
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -26,7 +25,7 @@ import pytest
 from gcs.config import load_config
 from gcs.flightlog import read_flight
 from gcs.simflight.fly import FlyOptions, SitlProcess, read_truth, sitl_command
-from tests.e2e.daemon_flights import REPO, flight_dir, policy_args
+from tests.e2e.daemon_flights import REPO, flight_dir, policy_args, wait_for_line
 
 pytestmark = pytest.mark.slow
 
@@ -38,21 +37,6 @@ def _free_udp_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))
         return int(s.getsockname()[1])
-
-
-def _watch(proc: subprocess.Popen[str], text: str) -> tuple[threading.Event, list[str]]:
-    seen: list[str] = []
-    found = threading.Event()
-
-    def read() -> None:
-        assert proc.stderr is not None
-        for line in proc.stderr:
-            seen.append(line)
-            if text in line:
-                found.set()
-
-    threading.Thread(target=read, daemon=True).start()
-    return found, seen
 
 
 async def _fly_and_kill(tmp: Path) -> tuple[dict[str, Any], float, Path]:
@@ -69,8 +53,8 @@ async def _fly_and_kill(tmp: Path) -> tuple[dict[str, Any], float, Path]:
                                   text=True, cwd=REPO,
                                   env={**os.environ, "PYTHONUNBUFFERED": "1"})  # fmt: skip
         try:
-            flying, seen = _watch(daemon, "velocity control: streaming setpoints")
-            assert await asyncio.to_thread(flying.wait, 120.0), "".join(seen[-20:])
+            text = "velocity control: streaming setpoints"
+            await asyncio.to_thread(wait_for_line, daemon, text, 120.0)
             await asyncio.sleep(2.0)  # well into the flight
             daemon.send_signal(signal.SIGKILL)
             killed = time.monotonic()

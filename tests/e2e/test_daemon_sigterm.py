@@ -10,36 +10,25 @@ import os
 import signal
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
 import pytest
 
-from tests.e2e.daemon_flights import REPO, SPEED, flight_dir, policy_args, read_jsonl, read_tlog
+from tests.e2e.daemon_flights import (
+    REPO,
+    SPEED,
+    flight_dir,
+    policy_args,
+    read_jsonl,
+    read_tlog,
+    wait_for_line,
+)
 
 pytestmark = pytest.mark.slow
 
 SIGNAL_DEADLINE_S = 5.0  # the default failsafe.signal_deadline_s
 PX4_AUTO_LAND = (4 << 16) | (6 << 24)  # custom_mode: main AUTO (4), sub LAND (6)
-
-
-def _wait_for_line(proc: subprocess.Popen[str], text: str, timeout_s: float) -> list[str]:
-    """stderr lines until one contains ``text`` (the progress lines of ``helipad fly``)."""
-    seen: list[str] = []
-    found = threading.Event()
-
-    def read() -> None:
-        assert proc.stderr is not None
-        for line in proc.stderr:
-            seen.append(line)
-            if text in line:
-                found.set()
-        found.set()
-
-    threading.Thread(target=read, daemon=True).start()
-    assert found.wait(timeout_s) and any(text in line for line in seen), "".join(seen[-20:])
-    return seen
 
 
 def test_sigterm_in_flight_lands_closes_the_logs_and_exits_1(tmp_path: Path) -> None:
@@ -49,7 +38,7 @@ def test_sigterm_in_flight_lands_closes_the_logs_and_exits_1(tmp_path: Path) -> 
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             cwd=REPO, env={**os.environ, "PYTHONUNBUFFERED": "1"})  # fmt: skip
     try:
-        _wait_for_line(proc, "velocity control: streaming setpoints", 90.0)
+        wait_for_line(proc, "velocity control: streaming setpoints", 90.0)
         time.sleep(2.0 / SPEED)  # well into the flight
         sent = time.monotonic()
         proc.send_signal(signal.SIGTERM)
