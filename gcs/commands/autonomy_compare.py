@@ -24,8 +24,8 @@ from typing import Any
 import numpy as np
 
 from gcs.commands import help_of
+from gcs.commands.args import positive_int
 from gcs.commands.autonomy_evaluate import add_common, perception_summary, resolve_policy
-from gcs.commands.gridworld import positive_int
 from gcs.output import check_output_dir, staged_output
 from gcs.plots.autonomy import plot_deviation_graph
 from sim.closedloop.flights import FlightRecord, fly_many, hover_flight

@@ -28,7 +28,7 @@ from control.drone_policy import DronePolicy
 from control.policies import default_policy_path
 from control.policy_file import PolicyFileError
 from gcs.commands import help_of
-from gcs.commands.gridworld import positive_int
+from gcs.commands.args import positive_int
 from gcs.errors import UsageError
 from gcs.output import check_output_dir, staged_output
 from gcs.plots.autonomy import plot_deviation_graph, plot_trajectories

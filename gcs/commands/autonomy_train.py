@@ -22,8 +22,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from control.drone_policy import DronePolicy
 from control.policy_file import PolicyFileError
 from gcs.commands import help_of
-from gcs.commands.args import seed
-from gcs.commands.gridworld import positive_int
+from gcs.commands.args import non_negative_int, positive_int, seed
 from gcs.errors import UsageError
 from gcs.plots.autonomy import plot_learning_curve
 from sim.closedloop.training import (
@@ -58,23 +57,13 @@ def register(sub: Any) -> None:
     )
     p.add_argument(
         "--baseline-seeds",
-        type=_non_negative_int,
+        type=non_negative_int,
         default=30,
         help="episodes each for the random and hand-written baselines on the curve (0: none)",
     )
     p.add_argument("--out", default="helipad.policy", help="policy file to write (atomically)")
     p.add_argument("--json", action="store_true", help="print the training record as JSON")
     p.set_defaults(handler=_train)
-
-
-def _non_negative_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a whole number >= 0, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be a whole number >= 0, got {value}")
-    return value
 
 
 def _train(args: argparse.Namespace) -> int:

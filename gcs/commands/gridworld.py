@@ -22,6 +22,7 @@ import numpy as np
 from control.gpfmorl import GpfmorlConfig
 from control.tabular import TabularConfig
 from gcs.commands import help_of
+from gcs.commands.args import positive_int
 from gcs.errors import UsageError
 from gcs.output import check_output_dir
 from sim.gridworld.learn import ALGORITHMS, LearnerSpec
@@ -124,16 +125,6 @@ def make_world(name: str, wind: float | None) -> GridWorldConfig:
             return random_walk(wind_mode="cross", wind_prob=wind)
         return random_walk()
     return windy_hill(0.2 if wind is None else wind)
-
-
-def positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a positive whole number, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be a positive whole number, got {value}")
-    return value
 
 
 def set_arg(p: argparse.ArgumentParser) -> None:

@@ -19,7 +19,7 @@ import numpy as np
 from rich.console import Console
 from rich.table import Table
 
-from gcs.commands.gridworld import positive_int
+from gcs.commands.args import positive_int
 from sim.gridworld.learn import ALGORITHMS, LearnerSpec, run_single, run_threads
 from sim.gridworld.world import build_table, windy_hill
 

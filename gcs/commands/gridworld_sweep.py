@@ -21,8 +21,8 @@ from typing import Any
 from rich.console import Console
 from rich.table import Table
 
-from gcs.commands.args import seed
-from gcs.commands.gridworld import STUDY_SETTINGS, parse_settings, positive_int
+from gcs.commands.args import positive_int, seed
+from gcs.commands.gridworld import STUDY_SETTINGS, parse_settings
 from gcs.commands.gridworld_study import run_configs
 from gcs.errors import UsageError
 from gcs.output import check_output_dir, staged_output

@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gcs.commands import help_of
-from gcs.commands.gridworld import positive_int
+from gcs.commands.args import positive_int
 from gcs.commands.vision import positive_float, quiet_opencv
 from gcs.errors import UsageError
 from gcs.output import write_atomically

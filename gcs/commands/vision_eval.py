@@ -26,8 +26,7 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from gcs.commands.args import seed
-from gcs.commands.gridworld import positive_int
+from gcs.commands.args import positive_int, seed
 from gcs.output import check_output_dir, staged_output
 from sim.render.evalset_renderer import SitlEvalRenderer
 from vision.evalset import DEFAULT_FRAMES, FrameRenderer, FrameSpec, SynthRenderer, eval_specs
