@@ -22,6 +22,7 @@ import json
 import os
 import subprocess
 import sys
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -185,32 +186,48 @@ async def _first(flying: asyncio.Task[Any], waiting: Any, timeout_s: float) -> N
 
 
 @pytest.fixture(scope="module")
-def flights(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Flown]:
-    tmp = tmp_path_factory.mktemp("teleop")
-    broker = MosquittoBroker(tmp / "broker")
-    broker.start()
+def broker(tmp_path_factory: pytest.TempPathFactory) -> Iterator[MosquittoBroker]:
+    running = MosquittoBroker(tmp_path_factory.mktemp("teleop-broker"))
+    running.start()
     try:
-        return {mode: asyncio.run(_flight(tmp, broker, mode)) for mode in ("assistive", "manual")}
+        yield running
     finally:
-        broker.stop()
+        running.stop()
 
 
-def test_a_deflection_takes_authority_in_the_next_tick(flights: dict[str, Flown]) -> None:
-    for flown in flights.values():
-        k = flown.stick.start_tick
-        assert k is not None
-        before, after = flown.decisions[k - 1], flown.decisions[k]
-        assert before["authority"] == "autonomy" and before["mode"] == "autonomous", before
-        assert after["authority"] == "pilot" and after["mode"] == "assistive", after
-        assert any(e.startswith("authority autonomy->pilot: stick") for e in after["events"])
-        logged = [e for e in flown.events if e["message"].startswith("authority autonomy->pilot")]
-        assert logged and 0.0 <= logged[0]["t_s"] - after["t_s"] < 0.05  # logged in that tick
+# one flight per fixture, so that each sets up inside the timeout of the first test that
+# needs it (two flights in one fixture can outlast one test's timeout on a loaded machine)
+@pytest.fixture(scope="module")
+def assistive(tmp_path_factory: pytest.TempPathFactory, broker: MosquittoBroker) -> Flown:
+    return asyncio.run(_flight(tmp_path_factory.mktemp("teleop"), broker, "assistive"))
+
+
+@pytest.fixture(scope="module")
+def manual(tmp_path_factory: pytest.TempPathFactory, broker: MosquittoBroker) -> Flown:
+    return asyncio.run(_flight(tmp_path_factory.mktemp("teleop"), broker, "manual"))
+
+
+MODES = ("assistive", "manual")
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_a_deflection_takes_authority_in_the_next_tick(
+    mode: str, request: pytest.FixtureRequest
+) -> None:
+    flown: Flown = request.getfixturevalue(mode)
+    k = flown.stick.start_tick
+    assert k is not None
+    before, after = flown.decisions[k - 1], flown.decisions[k]
+    assert before["authority"] == "autonomy" and before["mode"] == "autonomous", before
+    assert after["authority"] == "pilot" and after["mode"] == "assistive", after
+    assert any(e.startswith("authority autonomy->pilot: stick") for e in after["events"])
+    logged = [e for e in flown.events if e["message"].startswith("authority autonomy->pilot")]
+    assert logged and 0.0 <= logged[0]["t_s"] - after["t_s"] < 0.05  # logged in that tick
 
 
 def test_assistive_keeps_the_pad_in_view_where_manual_loses_it(
-    flights: dict[str, Flown],
+    assistive: Flown, manual: Flown
 ) -> None:
-    assistive, manual = flights["assistive"], flights["manual"]
     modes = [r["mode"] for r in manual.window()]
     assert modes[0] == "assistive" and set(modes[modes.index("manual") :]) == {"manual"}
     assert {r["mode"] for r in assistive.window()} == {"assistive"}
@@ -225,21 +242,22 @@ def test_assistive_keeps_the_pad_in_view_where_manual_loses_it(
     assert unseen_a < 0.5 * unseen_m
 
 
-def test_released_sticks_hover_after_the_deadman(flights: dict[str, Flown]) -> None:
-    for flown in flights.values():
-        k = flown.stick.unplug_tick
-        assert k is not None
-        unplugged_t = flown.decisions[k - 1]["t_s"]
-        deadman = [e for e in flown.events if e["message"].startswith("deadman: no pilot input")]
-        assert deadman, f"{flown.mode}: no deadman event"
-        fired_t = deadman[0]["t_s"]
-        assert unplugged_t + 0.5 <= fired_t <= unplugged_t + 0.5 + 0.6, (unplugged_t, fired_t)
-        held = [r for r in flown.decisions[k:] if fired_t <= r["t_s"] and r["phase"] != "land"]
-        assert held, "no tick between the deadman and the landing"
-        for r in held:
-            sp = r["setpoint"]
-            assert all(abs(sp[key]) < 1e-9 for key in sp), sp
-            assert "deadman: no pilot input, hover" in r["reasons"]
+@pytest.mark.parametrize("mode", MODES)
+def test_released_sticks_hover_after_the_deadman(mode: str, request: pytest.FixtureRequest) -> None:
+    flown: Flown = request.getfixturevalue(mode)
+    k = flown.stick.unplug_tick
+    assert k is not None
+    unplugged_t = flown.decisions[k - 1]["t_s"]
+    deadman = [e for e in flown.events if e["message"].startswith("deadman: no pilot input")]
+    assert deadman, f"{flown.mode}: no deadman event"
+    fired_t = deadman[0]["t_s"]
+    assert unplugged_t + 0.5 <= fired_t <= unplugged_t + 0.5 + 0.6, (unplugged_t, fired_t)
+    held = [r for r in flown.decisions[k:] if fired_t <= r["t_s"] and r["phase"] != "land"]
+    assert held, "no tick between the deadman and the landing"
+    for r in held:
+        sp = r["setpoint"]
+        assert all(abs(sp[key]) < 1e-9 for key in sp), sp
+        assert "deadman: no pilot input, hover" in r["reasons"]
 
 
 def test_fly_assistive_with_the_simulated_pilot(tmp_path: Path) -> None:
