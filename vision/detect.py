@@ -72,8 +72,12 @@ class DetectorConfig:
     max_scale_change: float = 1.6  # the pad's size may change by this factor per frame
     confirm_frames: int = 3  # frames a gated-out detection must persist to replace the track
     min_fiducial_confidence: float = 0.5  # per fiducial: OpenCV's decoding x context check
-    min_lone_wall_px: float = 12.0  # a wall fiducial seen alone must be this wide: smaller
-    # ones decode by chance in busy textures, and a plain wall round one says little
+    min_lone_wall_px: float = 12.0  # a wall fiducial seen alone must be this wide on its
+    # shortest side: smaller ones decode by chance in busy textures, and foreshortened ones
+    # place the pad badly (the pad lies behind the wall, along the camera's ray)
+    max_lone_wall_aspect: float = 3.0  # ... no more foreshortened than this (longest side
+    # over shortest), and wholly inside the image with a margin: one cut by the image
+    # border can still decode, with a corner pixels off
     tolerance_px: float = 3.0  # layout consistency: allowed corner error ...
     tolerance_fraction: float = 0.15  # ... plus this fraction of the fiducial's side
     quick_max_px: int = 80_000  # update_quick: whole-frame passes of at most this many px
@@ -91,6 +95,8 @@ class DetectorConfig:
             raise ValueError("min_fiducial_confidence must be in [0, 1]")
         if self.min_lone_wall_px < 0.0:
             raise ValueError(f"min_lone_wall_px must be >= 0, got {self.min_lone_wall_px}")
+        if self.max_lone_wall_aspect < 1.0:
+            raise ValueError(f"max_lone_wall_aspect must be >= 1, got {self.max_lone_wall_aspect}")
         if self.quick_max_px < 0:
             raise ValueError(f"quick_max_px must be >= 0, got {self.quick_max_px}")
 
@@ -373,9 +379,20 @@ class PadDetector:
         if est is None:
             return None
         lone = est.inliers[0] if len(est.inliers) == 1 else None
-        if lone is not None and lone.face != "top" and lone.side_px < self.config.min_lone_wall_px:
+        if lone is not None and lone.face != "top" and not self._lone_wall_ok(lone, w, h):
             return None
         return _detection(est, (w, h), camera is not None)
+
+    def _lone_wall_ok(self, fiducial: FiducialObservation, w: int, h: int) -> bool:
+        """Whether a wall fiducial seen alone places the pad well enough to act on."""
+        quad = fiducial.corners
+        sides = np.hypot(*(np.roll(quad, -1, axis=0) - quad).T)
+        shortest, longest = float(sides.min()), float(sides.max())
+        if shortest < self.config.min_lone_wall_px:
+            return False
+        if longest > self.config.max_lone_wall_aspect * shortest:
+            return False
+        return _inside(quad, w, h)
 
     # -- gating ----------------------------------------------------------------------------
 
@@ -529,13 +546,22 @@ def _largest_in_view(
     best: tuple[float, NDArray[np.float64]] | None = None
     for quad in quads.values():
         side = quad_side(quad)
-        margin = 2.0 + 0.1 * side
-        xs, ys = quad[:, 0].tolist(), quad[:, 1].tolist()
-        inside = min(xs) >= margin and min(ys) >= margin and max(xs) <= w - 1 - margin
-        inside = inside and max(ys) <= h - 1 - margin
-        if inside and side >= min_side_px and (best is None or side > best[0]):
+        if side >= min_side_px and (best is None or side > best[0]) and _inside(quad, w, h):
             best = (side, quad)
     return None if best is None else best[1]
+
+
+def _inside(quad: NDArray[np.float64], w: int, h: int) -> bool:
+    """Whether a quad lies wholly inside a ``w`` x ``h`` image, with a margin of 2 px plus
+    a tenth of its side (a quad cut by the border may still decode, its corners off)."""
+    margin = 2.0 + 0.1 * quad_side(quad)
+    xs, ys = quad[:, 0].tolist(), quad[:, 1].tolist()
+    return (
+        min(xs) >= margin
+        and min(ys) >= margin
+        and max(xs) <= w - 1 - margin
+        and max(ys) <= h - 1 - margin
+    )
 
 
 def _close(a: Detection, b: Detection, cfg: DetectorConfig) -> bool:

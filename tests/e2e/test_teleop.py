@@ -59,6 +59,8 @@ UNPLUG_S = 15.0
 # detection that breaks up for a moment at the image border is not a loss)
 LOST_GAP_S = MissionConfig().lost_after_s
 START_U = 0.35  # the script starts with the pad this near the image's vertical midline
+DEADMAN_REASON = "deadman: no pilot input, hover"
+HELD_S = 1.0  # simulated seconds of deadman hover before the test lands (however slow the SITL)
 
 
 @dataclass
@@ -76,6 +78,8 @@ class Stick:
     side: float = 1.0  # +1: the script's first push is to the right (pad on the left)
     took_over: asyncio.Event = field(default_factory=asyncio.Event)  # the tick after it
     released: asyncio.Event = field(default_factory=asyncio.Event)
+    held_stamp_s: float | None = None  # the autopilot's clock at the first deadman hover
+    held: asyncio.Event = field(default_factory=asyncio.Event)  # HELD_S after that hover
 
     def on_tick(self, decision: Decision, obs: Observation | None, tel: Telemetry) -> None:
         self.ticks += 1
@@ -93,6 +97,10 @@ class Stick:
         if self.start_tick is not None and self.ticks == self.start_tick + 1:
             self.took_over.set()
         if self.unplug_tick is not None:
+            if self.held_stamp_s is None and DEADMAN_REASON in decision.reasons:
+                self.held_stamp_s = tel.stamp_s
+            if self.held_stamp_s is not None and tel.stamp_s - self.held_stamp_s >= HELD_S:
+                self.held.set()
             return
         t = tel.stamp_s - self.start_stamp_s  # simulated seconds, however fast the SITL runs
         if t >= UNPLUG_S:
@@ -157,11 +165,11 @@ async def _flight(tmp: Path, broker: MosquittoBroker, mode: str) -> Flown:
         (tmp / f"work-{mode}").mkdir()
         url = parse_mqtt_url(broker.url())
         async with MqttCommander(url, f"teleop-{mode}") as cmd:
-            await _first(flying, stick.took_over.wait(), 90.0)
+            await _first(flying, stick.took_over.wait(), 200.0)
             reply = await cmd.send("set_mode", {"mode": mode})
             assert reply["ok"], reply
-            await _first(flying, stick.released.wait(), 60.0)
-            await asyncio.sleep(2.0 / SPEED)  # the deadman fires and holds
+            await _first(flying, stick.released.wait(), 120.0)
+            await _first(flying, stick.held.wait(), 60.0)  # the deadman fires and holds
             reply = await cmd.send("land")
             assert reply["ok"], reply
             summary, result = await asyncio.wait_for(flying, 120.0)
