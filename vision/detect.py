@@ -555,7 +555,8 @@ def _inside(quad: NDArray[np.float64], w: int, h: int) -> bool:
     """Whether a quad lies wholly inside a ``w`` x ``h`` image, with a margin of 2 px plus
     a tenth of its side (a quad cut by the border may still decode, its corners off)."""
     margin = 2.0 + 0.1 * quad_side(quad)
-    xs, ys = quad[:, 0].tolist(), quad[:, 1].tolist()
+    xs: list[float] = quad[:, 0].tolist()
+    ys: list[float] = quad[:, 1].tolist()
     return (
         min(xs) >= margin
         and min(ys) >= margin
