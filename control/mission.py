@@ -9,6 +9,7 @@
     APPROACH/SWITCH/ALIGN/DESCEND --pad lost > lost_after_s (or a timeout)--> LOST
     LOST --seen again--> APPROACH (forward camera) / ALIGN (downward); --search_after_s--> SEARCH
     LOST (forward camera) / SEARCH --pad estimate within switch_within_m--> SWITCH
+    SEARCH --pad estimate in the forward camera's blind zone at the height flown--> SWITCH
     DESCEND --drifted off centre, or timeout--> ALIGN
     TAKEOFF/SEARCH/LAND timeout --> ABORT;  commands: hold -> HOLD, abort -> ABORT, ...
 
@@ -23,6 +24,7 @@ import math
 from collections import deque
 from dataclasses import dataclass, field
 
+from control.geometry import FORWARD_GEOMETRY
 from control.signals import CameraName, Phase
 
 __all__ = [
@@ -99,6 +101,16 @@ class MissionConfig:
     # The SITL's forward camera (5 deg down, 27 deg half vertical view) at the search
     # altitude (1.5 m, the box top 0.3 m below it) sees the box top from 1.9 m on.
     switch_within_m: float = 2.0
+    # SEARCH also switches when the estimate lies inside the forward camera's blind zone at
+    # the height flown (higher than the search altitude after an outage, say), widened by
+    # this margin (half the pad: the detector needs a fiducial wholly in view; the zone is
+    # measured to the ground, not the box top): a search only turns in place, so it would
+    # face a pad it cannot see until its timeout. forward_view_bottom_deg is the forward
+    # camera's lowest ray below the horizon (control.geometry's mount).
+    search_blind_margin_m: float = 0.25
+    forward_view_bottom_deg: float = FORWARD_GEOMETRY.tilt_down_deg + math.degrees(
+        math.atan(FORWARD_GEOMETRY.tan_half_v)
+    )
     search_yaw_rate_rad_s: float = 0.4
     request_retry_s: float = 2.0
     timeouts: PhaseTimeouts = field(default_factory=PhaseTimeouts)
@@ -123,7 +135,13 @@ class MissionConfig:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"MissionConfig.{name} must be > 0, got {value!r}")
-        names = ("centred_per_m", "centred_hold_s", "search_yaw_rate_rad_s", "land_lookahead_s")
+        names = (
+            "centred_per_m",
+            "centred_hold_s",
+            "search_yaw_rate_rad_s",
+            "land_lookahead_s",
+            "search_blind_margin_m",
+        )
         for name in names:
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
@@ -137,6 +155,18 @@ class MissionConfig:
             raise ValueError("MissionConfig.takeoff_done_fraction must be in (0, 1]")
         if self.touchdown_height_m >= self.search_altitude_m:
             raise ValueError("MissionConfig.touchdown_height_m must be below search_altitude_m")
+        if not 0.0 < self.forward_view_bottom_deg < 90.0:
+            raise ValueError(
+                "MissionConfig.forward_view_bottom_deg must be in (0, 90), "
+                f"got {self.forward_view_bottom_deg!r}"
+            )
+
+    def forward_blind_m(self, height_m: float) -> float:
+        """How far the ground stays below the forward camera's view from ``height_m`` (0
+        for an unknown or negative height)."""
+        if not (math.isfinite(height_m) and height_m > 0.0):
+            return 0.0
+        return height_m / math.tan(math.radians(self.forward_view_bottom_deg))
 
     def centred_radius_m(self, height_m: float) -> float:
         h = height_m if math.isfinite(height_m) else 0.0
@@ -201,6 +231,17 @@ def _below_forward_view(config: MissionConfig, facts: MissionFacts) -> tuple[Pha
     return None
 
 
+def _search_blind(config: MissionConfig, facts: MissionFacts) -> tuple[Phase, str] | None:
+    """SEARCH: the estimate inside the forward view's blind zone at the height flown."""
+    d = facts.estimate_distance_m
+    blind = config.forward_blind_m(facts.altitude_m)
+    if d <= blind + config.search_blind_margin_m:  # False for NaN: no estimate
+        return Phase.SWITCH, (
+            f"pad estimate {d:.1f} m away, below the forward view from {facts.altitude_m:.1f} m"
+        )
+    return None
+
+
 def _timeout(phase: Phase, elapsed_s: float, limit_s: float, to: Phase) -> tuple[Phase, str] | None:
     if elapsed_s > limit_s:
         return to, f"{phase} timeout ({limit_s:.0f} s)"
@@ -220,9 +261,8 @@ def next_phase(
     if phase == Phase.SEARCH:
         if facts.seen_run >= config.seen_frames_to_approach:
             return Phase.APPROACH, f"pad seen for {facts.seen_run} frames"
-        return _below_forward_view(config, facts) or _timeout(
-            phase, elapsed_s, t.search_s, Phase.ABORT
-        )
+        below = _below_forward_view(config, facts) or _search_blind(config, facts)
+        return below or _timeout(phase, elapsed_s, t.search_s, Phase.ABORT)
     if phase == Phase.APPROACH:
         if facts.near_run >= config.near_frames_to_switch:
             return Phase.SWITCH, f"near for {facts.near_run} frames"

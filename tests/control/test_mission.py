@@ -139,9 +139,49 @@ def test_a_search_with_the_pad_estimate_below_the_forward_view_switches_cameras(
     near = facts(lost_for_s=30.0, estimate_distance_m=CFG.switch_within_m - 0.2)
     step = next_phase(CFG, Phase.SEARCH, 10.0, near)
     assert step is not None and step[0] == Phase.SWITCH and "below the forward view" in step[1]
-    far = facts(lost_for_s=30.0, estimate_distance_m=CFG.switch_within_m + 0.5)
+    far = facts(lost_for_s=30.0, estimate_distance_m=CFG.switch_within_m + 1.5)
     assert next_phase(CFG, Phase.SEARCH, 10.0, far) is None
     assert next_phase(CFG, Phase.SEARCH, 10.0, facts(lost_for_s=30.0)) is None  # no estimate
+
+
+@pytest.mark.parametrize(
+    ("height_m", "distance_m", "switches"),
+    [
+        (1.5, 1.9, True),  # within switch_within_m
+        (1.5, 2.5, True),  # blind from 1.5 m: 2.41 m to the ground, plus the margin
+        (1.5, 2.8, False),
+        (3.0, 4.9, True),  # higher after an outage: blind to 4.82 m
+        (3.0, 5.2, False),
+        (math.nan, 1.9, True),  # no height: the fixed distance still holds
+        (math.nan, 2.5, False),
+        (1.5, math.nan, False),  # no estimate
+    ],
+)
+def test_a_search_switches_when_the_estimate_is_in_the_forward_blind_zone(
+    height_m: float, distance_m: float, switches: bool
+) -> None:
+    """The forward camera cannot see the ground nearer than the height over the tangent of
+    its lowest ray; a search facing an estimate there would turn in place until its
+    timeout, so it looks with the downward camera."""
+    seen = facts(lost_for_s=30.0, altitude_m=height_m, estimate_distance_m=distance_m)
+    step = next_phase(CFG, Phase.SEARCH, 10.0, seen)
+    assert (step is not None and step[0] == Phase.SWITCH) == switches, step
+    if switches:
+        assert "below the forward view" in step[1]
+    # LOST keeps its fixed distance: it flies towards the estimate meanwhile
+    lost = next_phase(CFG, Phase.LOST, 0.5, seen)
+    assert (lost is not None) == (distance_m <= CFG.switch_within_m), lost
+
+
+def test_the_forward_blind_zone_follows_the_camera_geometry() -> None:
+    bottom = math.radians(CFG.forward_view_bottom_deg)
+    assert CFG.forward_blind_m(1.5) == pytest.approx(1.5 / math.tan(bottom))
+    assert CFG.forward_blind_m(math.nan) == 0.0 and CFG.forward_blind_m(-1.0) == 0.0
+    assert 31.0 < CFG.forward_view_bottom_deg < 33.0  # 5 deg tilt + 26.9 deg half view
+    with pytest.raises(ValueError, match="forward_view_bottom_deg"):
+        MissionConfig(forward_view_bottom_deg=90.0)
+    with pytest.raises(ValueError, match="search_blind_margin_m"):
+        MissionConfig(search_blind_margin_m=-0.1)
 
 
 def test_the_forward_blind_zone_at_search_altitude_is_within_switch_distance() -> None:
