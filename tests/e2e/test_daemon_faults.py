@@ -31,7 +31,7 @@ from gcs.commands.config import effective_config
 from gcs.daemon.service import ServiceOptions, ServiceResult, run_service
 from gcs.simflight.fly import FlyOptions, SitlProcess, read_truth, service_config_for, sitl_command
 from sim.closedloop.scenario import ScenarioConfig, draw_flight
-from sim.faults import MavlinkRelay, MjpegRelay
+from sim.faults import MavlinkRelay, MjpegRelay, VideoMode
 from tests.e2e.daemon_flights import policy_args, read_jsonl, read_tlog
 from tests.e2e.relays import FuzzStats, fuzz
 
@@ -134,7 +134,7 @@ async def _sleep_sim(seconds: float) -> None:
 
 
 async def _cameras_for(
-    cams: list[MjpegRelay], mode: str, sim_s: float, script: _Script
+    cams: list[MjpegRelay], mode: VideoMode, sim_s: float, script: _Script
 ) -> tuple[float, float]:
     """Every camera relay in ``mode`` for ``sim_s`` simulated seconds (on the SITL's own
     clock, which a loaded machine slows down), then passing frames again; returns when
