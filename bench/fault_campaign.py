@@ -34,8 +34,8 @@ from typing import Any
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
+from gcs.process import die_with_parent  # noqa: E402
 from gcs.simflight.campaign import CASES  # noqa: E402
-from gcs.simflight.fly import die_with_parent  # noqa: E402
 
 _OUTCOMES = ("pad", "failsafe", "elsewhere", "none", "restart")
 

@@ -12,10 +12,8 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
-import ctypes
 import json
 import math
-import signal
 import socket
 import sys
 from collections.abc import AsyncIterator, Sequence
@@ -26,6 +24,7 @@ from typing import Any
 from gcs.config import ServiceConfig
 from gcs.daemon.service import ServiceOptions, ServiceResult, run_service
 from gcs.errors import UsageError
+from gcs.process import die_with_parent
 from sim.closedloop.scenario import ScenarioConfig, draw_flight
 
 __all__ = ["FlyOptions", "FlySummary", "SitlProcess", "fly", "sitl_command"]
@@ -115,16 +114,6 @@ def sitl_command(
     if opts.personality == "ardupilot" and gcs_sysid is not None:
         args += ["--param", "FS_GCS_ENABLE=5", "--param", f"SYSID_MYGCS={gcs_sysid}"]
     return args
-
-
-def die_with_parent() -> None:
-    """In the child, before exec: SIGTERM when the parent dies (Linux ``PR_SET_PDEATHSIG``),
-    so a ``helipad fly`` killed from outside leaves no SITL behind."""
-    try:
-        libc = ctypes.CDLL(None, use_errno=True)
-        libc.prctl(1, signal.SIGTERM, 0, 0, 0)  # PR_SET_PDEATHSIG
-    except (OSError, AttributeError):
-        pass  # not Linux: the parent's own cleanup still stops it
 
 
 class SitlProcess:
