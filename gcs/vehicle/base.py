@@ -21,9 +21,11 @@ from control.signals import Setpoint, Telemetry
 from gcs.vehicle.config import VehicleConfig
 from gcs.vehicle.port import (
     AutopilotKind,
+    CommandRejected,
     ConnectTimeout,
     EventKind,
     ModeChangeTimeout,
+    NotReadyToArm,
     VehicleError,
     VehicleEvent,
     VehicleInfo,
@@ -221,14 +223,44 @@ class VehicleBase:
                 f"(mode {self.state.mode or '?'}, armed {self.state.armed})"
             ) from None
 
+    async def _wait_ready(self, *, position: bool, prearm: bool) -> None:
+        """Never arm before the autopilot says it may (see ``TelemetryState.readiness``):
+        real firmware refuses GUIDED until its EKF uses GPS (ArduPilot, ~45 s after boot)
+        and arming until its pre-arm checks pass; asking earlier only collects refusals.
+        Waits up to ``ready_timeout_s`` of the autopilot's time, then NotReadyToArm."""
+        timeout_s = self.config.ready_timeout_s / self.state.rate
+        deadline = time.monotonic() + timeout_s
+        while (why := self.state.readiness(position=position, prearm=prearm)) is not None:
+            now = time.monotonic()
+            if now > deadline:
+                said = self.state.prearm_failures(now)
+                text = f"not ready to arm after {timeout_s:.1f} s: {why}"
+                raise NotReadyToArm(text + (f"; {'; '.join(said)}" if said else ""))
+            await asyncio.sleep(0.05)
+
+    def _arm_refused(self, exc: CommandRejected) -> CommandRejected:
+        """The refusal, with the autopilot's own reasons (its pre-arm STATUSTEXTs) in the
+        same line."""
+        said = self.state.prearm_failures(time.monotonic())
+        if not said:
+            return exc
+        return CommandRejected(exc.command, exc.result, f"{exc} ({'; '.join(said)})")
+
     async def _wait_connected(self, timeout_s: float) -> VehicleInfo:
         try:
             ready = lambda: self.state.info is not None and self.state.position_updates > 0  # noqa: E731
             await self._wait_until(ready, timeout_s)
         except TimeoutError:
-            raise ConnectTimeout(
-                f"no autopilot heartbeat and telemetry on {self.config.url} in {timeout_s:g} s"
-            ) from None
+            info, url = self.state.info, self.config.url
+            if info is None:
+                what = f"no autopilot heartbeat and telemetry on {url} in {timeout_s:g} s"
+            else:  # ArduPilot sends no local position until its EKF uses GPS
+                what = (
+                    f"{info.autopilot.value} system {info.system_id} heard on {url} but no "
+                    f"LOCAL_POSITION_NED in {timeout_s:g} s (ArduPilot sends none until its "
+                    "EKF has a position, about 45 s after boot)"
+                )
+            raise ConnectTimeout(what) from None
         assert self.state.info is not None
         return self.state.info
 

@@ -50,6 +50,7 @@ class VehicleConfig:
     command_timeout_s: float = 5.0  # deadline for one command (all retries)
     mode_confirm_s: float = 3.0  # how long the HEARTBEAT may take to show a new mode
     offboard_prestream_s: float = 1.0  # PX4: stream this long (its clock) before OFFBOARD
+    ready_timeout_s: float = 90.0  # arm waits this long (its clock) for the autopilot's ready
     request_streams: bool = True  # ArduPilot: SET_MESSAGE_INTERVAL for the telemetry we use
     safe_action: SafeAction = "hold"  # what an exceptional exit commands
     safe_exit_timeout_s: float = 3.0
@@ -81,6 +82,7 @@ class VehicleConfig:
         _positive("mode_confirm_s", self.mode_confirm_s, "3 is usual")
         _positive("offboard_prestream_s", self.offboard_prestream_s, "PX4 wants ~1 s")
         _positive("safe_exit_timeout_s", self.safe_exit_timeout_s, "3 is usual")
+        _positive("ready_timeout_s", self.ready_timeout_s, "ArduPilot's EKF takes ~45 s")
         if self.stale_hold_after_s is not None and not (
             self.stale_hold_after_s > self.setpoint_timeout_s
         ):

@@ -58,6 +58,7 @@ _STREAMS_HZ = {  # asked of ArduPilot, which streams little on a fresh link by d
     mav.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 30.0, mav.MAVLINK_MSG_ID_ATTITUDE: 30.0,
     mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 10.0, mav.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 5.0,
     mav.MAVLINK_MSG_ID_DISTANCE_SENSOR: 10.0, mav.MAVLINK_MSG_ID_BATTERY_STATUS: 1.0,
+    mav.MAVLINK_MSG_ID_SYS_STATUS: 2.0, mav.MAVLINK_MSG_ID_EKF_STATUS_REPORT: 2.0,
 }  # fmt: skip
 
 
@@ -333,10 +334,18 @@ class MavlinkVehicle(VehicleBase):
         await self._confirm(lambda: self.state.mode == name, f"mode {name}")
 
     async def arm(self) -> None:
+        """Once the autopilot reports itself ready (ArduPilot: the EKF's position for
+        GUIDED first, then the pre-arm checks, which depend on the mode)."""
         if self._kind() is AutopilotKind.ARDUPILOT:
+            if not self.state.armed:
+                await self._wait_ready(position=True, prearm=False)
             await self.set_mode("GUIDED")
         if not self.state.armed:
-            await self.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+            await self._wait_ready(position=True, prearm=True)
+            try:
+                await self.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+            except CommandRejected as exc:
+                raise self._arm_refused(exc) from exc
             await self._confirm(lambda: self.state.armed, "arming")
 
     async def disarm(self) -> None:

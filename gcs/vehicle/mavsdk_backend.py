@@ -72,6 +72,7 @@ T = TypeVar("T")
 _WANTED = frozenset({
     "HEARTBEAT", "STATUSTEXT", "LOCAL_POSITION_NED", "ATTITUDE", "GLOBAL_POSITION_INT",
     "EXTENDED_SYS_STATE", "DISTANCE_SENSOR", "BATTERY_STATUS", "SYS_STATUS",
+    "EKF_STATUS_REPORT",
 })  # fmt: skip
 _HOLD_MODES = {AutopilotKind.PX4: {"AUTO.LOITER"},
                AutopilotKind.ARDUPILOT: {"BRAKE", "LOITER", "POSHOLD"}}  # fmt: skip
@@ -380,9 +381,14 @@ class MavsdkVehicle(VehicleBase):
         return self._action, self._offboard
 
     async def arm(self) -> None:
+        """Once the autopilot reports itself ready (see ``VehicleBase._wait_ready``)."""
         action, _ = self._plugins()
         if not self.state.armed:
-            await self._call("arm", mav.MAV_CMD_COMPONENT_ARM_DISARM, action.arm)
+            await self._wait_ready(position=True, prearm=True)
+            try:
+                await self._call("arm", mav.MAV_CMD_COMPONENT_ARM_DISARM, action.arm)
+            except CommandRejected as exc:
+                raise self._arm_refused(exc) from exc
             await self._confirm(lambda: self.state.armed, "arming")
 
     async def disarm(self) -> None:

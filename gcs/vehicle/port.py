@@ -14,7 +14,8 @@ Errors (all :class:`VehicleError`)::
     ├── ConnectTimeout        no autopilot HEARTBEAT within the timeout
     ├── CommandTimeout        no COMMAND_ACK (or confirmation) after the retries, by the deadline
     ├── CommandRejected       COMMAND_ACK with a result other than ACCEPTED (carries MAV_RESULT)
-    └── ModeChangeTimeout     the mode was accepted but the HEARTBEAT never showed it
+    ├── ModeChangeTimeout     the mode was accepted but the HEARTBEAT never showed it
+    └── NotReadyToArm         the autopilot did not report itself ready to arm in time
     VehicleConfigError (also a ValueError): a bad VehicleConfig value, with how to fix it
 """
 
@@ -40,6 +41,7 @@ __all__ = [
     "LinkCounters",
     "ManualControl",
     "ModeChangeTimeout",
+    "NotReadyToArm",
     "Vehicle",
     "VehicleConfigError",
     "VehicleError",
@@ -185,6 +187,11 @@ class CommandRejected(VehicleError):
 
 class ModeChangeTimeout(VehicleError):
     pass
+
+
+class NotReadyToArm(VehicleError):
+    """The autopilot never said it may arm (EKF position, pre-arm checks) by the deadline;
+    the message says what was missing and what the autopilot said (its pre-arm texts)."""
 
 
 class VehicleConfigError(VehicleError, ValueError):

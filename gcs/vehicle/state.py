@@ -50,6 +50,17 @@ ARDUPILOT_MODES: dict[int, str] = {
     26: "AUTOROTATE", 27: "AUTO_RTL",
 }  # fmt: skip
 _FAILSAFE_WORDS = ("failsafe", "offboard lost", "timeout", "link lost", "lost")
+# STATUSTEXT that says why the autopilot will not arm: ArduPilot "PreArm: ..." and
+# "Arm: ...", PX4 "Preflight Fail: ..." and "Arming denied: ...".
+_PREARM_PREFIXES = ("prearm", "arm:", "preflight fail", "arming denied")
+_PREARM_TEXTS_S = 10.0  # how long a pre-arm STATUSTEXT stays part of the reason (wall s)
+# ArduPilot's EKF may give GUIDED its position: attitude, horizontal and vertical velocity,
+# relative and absolute horizontal and absolute vertical position, and not in constant
+# position mode (no GPS yet).
+_EKF_POSITION = (
+    mav.EKF_ATTITUDE | mav.EKF_VELOCITY_HORIZ | mav.EKF_VELOCITY_VERT | mav.EKF_POS_HORIZ_REL
+    | mav.EKF_POS_HORIZ_ABS | mav.EKF_POS_VERT_ABS
+)  # fmt: skip
 _RANGE_FRESH_S = 0.5
 _RATE_WINDOW_S = 2.0  # wall seconds between the samples of the autopilot's clock rate
 _REBOOT_JUMP_S = 1.0  # a boot clock this far back ...
@@ -112,6 +123,9 @@ class TelemetryState:
         self.battery = _NAN
         self.received_s = _NAN
         self.position_updates = 0
+        self.prearm_ok: bool | None = None  # SYS_STATUS health MAV_SYS_STATUS_PREARM_CHECK
+        self.ekf_flags: int | None = None  # EKF_STATUS_REPORT (ArduPilot)
+        self.prearm_texts: list[tuple[float, str]] = []  # (when, STATUSTEXT), newest last
 
     # -- messages ---------------------------------------------------------------------
     def on_message(self, msg: Any, now_s: float) -> list[VehicleEvent]:
@@ -232,9 +246,35 @@ class TelemetryState:
         text = str(msg.text).rstrip("\x00")
         severity = int(msg.severity)
         events = [VehicleEvent(EventKind.STATUSTEXT, text, now_s, severity)]
+        if text.lower().startswith(_PREARM_PREFIXES):
+            self.prearm_texts = [(t, x) for t, x in self.prearm_texts if x != text][-4:]
+            self.prearm_texts.append((now_s, text))
         if any(word in text.lower() for word in _FAILSAFE_WORDS):
             events.append(VehicleEvent(EventKind.FAILSAFE, text, now_s, severity))
         return events
+
+    def readiness(self, *, position: bool, prearm: bool) -> str | None:
+        """None when the autopilot reports itself ready, else why not (one line).
+
+        ``position``: ArduPilot's EKF has a position (GUIDED is refused without one), from
+        EKF_STATUS_REPORT; an autopilot that sends no such report is not held back by it.
+        ``prearm``: SYS_STATUS health carries MAV_SYS_STATUS_PREARM_CHECK (PX4 reports it
+        only there, not in the present or enabled masks; ArduPilot in all three)."""
+        flags = self.ekf_flags
+        no_position = flags is not None and (
+            flags & _EKF_POSITION != _EKF_POSITION or flags & mav.EKF_CONST_POS_MODE
+        )
+        if position and no_position:
+            return f"the EKF has no position yet (EKF_STATUS_REPORT flags {flags:#x})"
+        if prearm and self.prearm_ok is None:
+            return "no SYS_STATUS yet: pre-arm state unknown"
+        if prearm and not self.prearm_ok:
+            return "pre-arm checks failing (SYS_STATUS)"
+        return None
+
+    def prearm_failures(self, now_s: float) -> list[str]:
+        """The autopilot's recent STATUSTEXTs about why it will not arm, oldest first."""
+        return [text for t, text in self.prearm_texts if now_s - t <= _PREARM_TEXTS_S]
 
     def silence_s(self, now_s: float) -> float:
         """How long the autopilot has been silent, in the autopilot's seconds."""
@@ -316,6 +356,15 @@ def _battery(s: TelemetryState, msg: Any, now_s: float) -> None:
         s.battery = msg.battery_remaining / 100.0
 
 
+def _sys_status(s: TelemetryState, msg: Any, now_s: float) -> None:
+    _battery(s, msg, now_s)
+    s.prearm_ok = bool(msg.onboard_control_sensors_health & mav.MAV_SYS_STATUS_PREARM_CHECK)
+
+
+def _ekf_status(s: TelemetryState, msg: Any, now_s: float) -> None:
+    s.ekf_flags = int(msg.flags)
+
+
 _TELEMETRY = {
     "LOCAL_POSITION_NED": _local_position,
     "ATTITUDE": _attitude,
@@ -323,5 +372,6 @@ _TELEMETRY = {
     "EXTENDED_SYS_STATE": _extended,
     "DISTANCE_SENSOR": _distance,
     "BATTERY_STATUS": _battery,
-    "SYS_STATUS": _battery,
+    "SYS_STATUS": _sys_status,
+    "EKF_STATUS_REPORT": _ekf_status,
 }
