@@ -1,13 +1,13 @@
 """The conformance checker every :class:`~gcs.vehicle.port.Vehicle` backend must pass.
 
-``await check_vehicle(vehicle, sitl)`` flies the bundled SITL through the port and checks
-what the port promises, against the SITL's ground truth:
+``await check_vehicle(vehicle, sitl)`` flies a SITL (the bundled one, or real firmware)
+through the port and checks what the port promises, against the SITL's ground truth:
 
 1. connects and identifies the autopilot kind; telemetry flows;
 2. takes off to 1.5 m; a refused command (disarm in flight) raises CommandRejected with
    its MAV_RESULT and changes nothing;
-3. velocity control (OFFBOARD / GUIDED) confirmed; 1 m/s forward for 3 s moves ~3 m (by
-   telemetry and by the SITL's ground truth);
+3. velocity control (OFFBOARD / GUIDED) confirmed; 1 m/s forward for 3 s moves ~3 m along
+   the heading (by telemetry and by the SITL's ground truth);
 4. the setpoint watchdog: a producer that goes silent gets SETPOINT_STALE and the vehicle
    stops;
 5. LANDING_TARGET is sent in the autopilot's frame (``sitl.landing_target_ok`` checks
@@ -16,7 +16,10 @@ what the port promises, against the SITL's ground truth:
    restored (``sitl.resume``) → LINK_BACK and ``link_ok`` True;
 7. lands, on the ground and disarmed.
 
-Times in the checks are simulated seconds, converted with ``sitl.speed``.
+Times in the checks are the autopilot's seconds: durations are waited on its own clock
+(``time_boot_ms``), deadlines converted at the slower of ``sitl.speed`` and the measured
+rate. Ground truth is whatever ``sitl.truth`` returns: the bundled SITL's truth file
+(:func:`truth_file`), or a real firmware's simulator state (``gcs.firmware.truth``).
 """
 
 from __future__ import annotations
@@ -40,7 +43,10 @@ from gcs.vehicle.port import (
     VehicleEvent,
 )
 
-__all__ = ["ConformanceError", "SitlHarness", "check_vehicle"]
+__all__ = [
+    "ConformanceError", "SitlHarness", "TruthPose", "check_vehicle", "read_truth_record",
+    "truth_file",
+]  # fmt: skip
 
 _REFUSALS = (1, 2, 3, 4)  # TEMPORARILY_REJECTED, DENIED, UNSUPPORTED, FAILED
 
@@ -49,29 +55,61 @@ class ConformanceError(AssertionError):
     pass
 
 
+@dataclass(frozen=True)
+class TruthPose:
+    """Where the simulator has the vehicle: metres from a fixed point of its choice (NED)."""
+
+    pos_ned_m: tuple[float, float, float]
+    vel_ned_m_s: tuple[float, float, float]
+
+
+TruthSource = Callable[[], TruthPose]
+"""The newest ground truth; raises ConformanceError when there is none (yet)."""
+
+
+def read_truth_record(path: Path) -> dict[str, object]:
+    """The newest ``pose`` record of the bundled SITL's JSON-lines truth file."""
+    for line in reversed(path.read_text().splitlines()):
+        if line.endswith("}"):
+            record = json.loads(line)
+            if record.get("kind") == "pose":
+                return dict(record)
+    raise ConformanceError("the SITL wrote no pose to its truth file")
+
+
+def truth_file(path: Path) -> TruthSource:
+    """Ground truth from the bundled SITL's truth file (``helipad sitl --truth``)."""
+
+    def pose() -> TruthPose:
+        record = read_truth_record(path)
+        pos, vel = record["pos_ned_m"], record["vel_ned_m_s"]
+        assert isinstance(pos, list) and isinstance(vel, list)
+        n, e, d = (float(v) for v in pos)
+        vn, ve, vd = (float(v) for v in vel)
+        return TruthPose((n, e, d), (vn, ve, vd))
+
+    return pose
+
+
 @dataclass
 class SitlHarness:
     """What the checker may do to and learn from the SITL behind the vehicle."""
 
     personality: AutopilotKind
-    truth_path: Path
+    truth: TruthSource
     speed: float
     pause: Callable[[], None]  # cut the link (e.g. SIGSTOP the SITL)
     resume: Callable[[], None]
     landing_target_ok: Callable[[], bool] | None = None
     link_timeout_s: float = 1.0  # the vehicle's configured link_timeout_s
+    system_id: int = 1  # the autopilot's (PX4 SITL instance N is N + 1)
+    # how far from 3 m the 3 s at 1 m/s may end (PX4 SIH's velocity loop reaches only about
+    # 0.85 m/s on a loaded machine: 1.5-3.1 m measured)
+    move_tolerance_m: float = 0.6
     log: list[str] = field(default_factory=list)
 
     def wall(self, sim_s: float) -> float:
         return sim_s / self.speed
-
-    def truth_pose(self) -> dict[str, object]:
-        for line in reversed(self.truth_path.read_text().splitlines()):
-            if line.endswith("}"):
-                record = json.loads(line)
-                if record.get("kind") == "pose":
-                    return dict(record)
-        raise ConformanceError("the SITL wrote no pose to its truth file")
 
 
 def _check(ok: bool, what: str) -> None:
@@ -109,11 +147,32 @@ async def _wait(pred: Callable[[], bool], timeout_s: float, what: str) -> None:
         await asyncio.sleep(0.02)
 
 
-async def _stream(vehicle: Vehicle, sp: Setpoint, wall_s: float) -> None:
-    end = time.monotonic() + wall_s
-    while time.monotonic() < end:
-        vehicle.set_velocity(sp)
-        await asyncio.sleep(0.03)
+def _wall(vehicle: Vehicle, sitl: SitlHarness, sim_s: float) -> float:
+    """Wall seconds for ``sim_s`` of the autopilot's time, for deadlines: at the measured
+    clock rate when it is slower than the nominal speed (a loaded machine; PX4's lockstep)."""
+    rate = vehicle.snapshot().clock_rate
+    return sim_s / (min(rate, sitl.speed) if math.isfinite(rate) and rate > 0 else sitl.speed)
+
+
+async def _sim_sleep(
+    vehicle: Vehicle, sitl: SitlHarness, sim_s: float, sp: Setpoint | None = None
+) -> None:
+    """Wait ``sim_s`` on the autopilot's own clock (its ``time_boot_ms``), streaming ``sp``
+    meanwhile if given: a firmware that runs slower than its nominal speed gets the time
+    the check promises, not less."""
+    start = vehicle.latest.stamp_s
+    bound = time.monotonic() + 4.0 * sitl.wall(sim_s) + 2.0
+    while True:
+        if sp is not None:
+            vehicle.set_velocity(sp)
+        now = vehicle.latest.stamp_s
+        if not math.isfinite(start):
+            start = now
+        elif now - start >= sim_s:
+            return
+        if time.monotonic() > bound:
+            raise ConformanceError(f"the autopilot's clock did not advance {sim_s:g} s")
+        await asyncio.sleep(0.03 if sp is not None else 0.01)
 
 
 async def check_vehicle(vehicle: Vehicle, sitl: SitlHarness) -> None:
@@ -138,7 +197,8 @@ async def _connect(vehicle: Vehicle, sitl: SitlHarness) -> None:
     _check(
         info.autopilot is sitl.personality, f"autopilot {info.autopilot}, not {sitl.personality}"
     )
-    _check(info.system_id == 1 and info.component_id == 1, f"autopilot ids {info}")
+    ids = (info.system_id, info.component_id)
+    _check(ids == (sitl.system_id, 1), f"autopilot ids {info}, not ({sitl.system_id}, 1)")
     first = await asyncio.wait_for(anext(aiter(vehicle.telemetry())), 2.0)
     t = first.telemetry
     _check(math.isfinite(t.altitude_m) and t.link_ok and not t.armed, f"first telemetry {t}")
@@ -147,13 +207,14 @@ async def _connect(vehicle: Vehicle, sitl: SitlHarness) -> None:
 
 async def _take_off(vehicle: Vehicle, sitl: SitlHarness) -> None:
     await vehicle.take_off(1.5)
-    await _wait(lambda: vehicle.latest.altitude_m > 1.4, sitl.wall(20.0), "1.4 m")
-    await asyncio.sleep(sitl.wall(2.0))
+    await _wait(lambda: vehicle.latest.altitude_m > 1.4, _wall(vehicle, sitl, 20.0), "1.4 m")
+    await _sim_sleep(vehicle, sitl, 2.0)
     t = vehicle.latest
     _check(abs(t.altitude_m - 1.5) < 0.2 and t.armed and t.in_air, f"after take-off {t}")
     try:
         await vehicle.disarm()
     except CommandRejected as exc:
+        sitl.log.append(f"disarm in flight refused: {exc}")
         _check(exc.result in _REFUSALS, f"rejection carries MAV_RESULT {exc.result}")
     else:
         raise ConformanceError("disarming in flight was not refused")
@@ -165,15 +226,22 @@ async def _velocity(vehicle: Vehicle, sitl: SitlHarness) -> None:
     external = "OFFBOARD" if sitl.personality is AutopilotKind.PX4 else "GUIDED"
     _check(vehicle.snapshot().mode == external, f"mode {vehicle.snapshot().mode}")
     _check(vehicle.streaming, "streaming after start_velocity_control")
-    north0, truth0 = vehicle.latest.north_m, sitl.truth_pose()["pos_ned_m"]
-    await _stream(vehicle, Setpoint(forward_m_s=1.0), sitl.wall(3.0))
-    await _stream(vehicle, Setpoint(), sitl.wall(3.0))
-    moved = vehicle.latest.north_m - north0
-    truth1 = sitl.truth_pose()["pos_ned_m"]
-    assert isinstance(truth0, list) and isinstance(truth1, list)
-    truth_moved = float(truth1[0]) - float(truth0[0])
-    sitl.log.append(f"moved {moved:.2f} m (truth {truth_moved:.2f} m)")
-    _check(abs(moved - 3.0) < 0.6, f"1 m/s for 3 s moved {moved:.2f} m by telemetry")
+    start, truth0 = vehicle.latest, sitl.truth()
+    await _sim_sleep(vehicle, sitl, 3.0, Setpoint(forward_m_s=1.0))
+    await _sim_sleep(vehicle, sitl, 3.0, Setpoint())
+    end, truth1 = vehicle.latest, sitl.truth()
+    # along the heading held (the bundled SITL faces north; real firmware where it booted)
+    c, s = math.cos(start.yaw_rad), math.sin(start.yaw_rad)
+    moved = (end.north_m - start.north_m) * c + (end.east_m - start.east_m) * s
+    tn, te = (truth1.pos_ned_m[i] - truth0.pos_ned_m[i] for i in (0, 1))
+    truth_moved = tn * c + te * s
+    sitl.log.append(
+        f"moved {moved:.2f} m (truth {truth_moved:.2f} m) heading "
+        f"{math.degrees(start.yaw_rad):.0f} deg"
+    )
+    _check(
+        abs(moved - 3.0) < sitl.move_tolerance_m, f"1 m/s for 3 s moved {moved:.2f} m by telemetry"
+    )
     _check(
         abs(truth_moved - moved) < 0.3, f"truth moved {truth_moved:.2f} m, telemetry {moved:.2f}"
     )
@@ -183,7 +251,7 @@ async def _watchdog(vehicle: Vehicle, sitl: SitlHarness, events: _Events) -> Non
     start = time.monotonic()
     vehicle.set_velocity(Setpoint(forward_m_s=0.5))
     await events.wait(EventKind.SETPOINT_STALE, start, 2.0)  # the producer went silent
-    await asyncio.sleep(sitl.wall(3.0))
+    await _sim_sleep(vehicle, sitl, 3.0)
     t = vehicle.latest
     _check(math.hypot(t.v_forward_m_s, t.v_right_m_s) < 0.15, f"watchdog did not stop: {t}")
 
@@ -216,7 +284,7 @@ async def _link_loss(vehicle: Vehicle, sitl: SitlHarness, events: _Events) -> No
 async def _land(vehicle: Vehicle, sitl: SitlHarness) -> None:
     await vehicle.land()
     on_ground = lambda: vehicle.snapshot().landed_state is LandedState.ON_GROUND  # noqa: E731
-    await _wait(on_ground, sitl.wall(30.0), "on the ground")
+    await _wait(on_ground, _wall(vehicle, sitl, 30.0), "on the ground")
     await vehicle.disarm()
-    await _wait(lambda: not vehicle.latest.armed, sitl.wall(10.0), "disarmed")
+    await _wait(lambda: not vehicle.latest.armed, _wall(vehicle, sitl, 10.0), "disarmed")
     _check(not vehicle.latest.in_air, "not in air after landing")

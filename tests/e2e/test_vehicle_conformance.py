@@ -31,7 +31,7 @@ from control.signals import Setpoint
 from gcs.mavlink.codec import Codec
 from gcs.mavlink.dialect import mav
 from gcs.vehicle import AutopilotKind, EventKind, Vehicle, VehicleConfig, open_vehicle
-from gcs.vehicle.conformance import SitlHarness, check_vehicle
+from gcs.vehicle.conformance import SitlHarness, check_vehicle, read_truth_record, truth_file
 from gcs.vehicle.mavlink_backend import MavlinkVehicle
 from sim.autopilot.inputs import decode_landing_target
 
@@ -55,7 +55,7 @@ class Sitl:
 
     def harness(self) -> SitlHarness:
         return SitlHarness(
-            AutopilotKind(self.personality), self.truth, SPEED,
+            AutopilotKind(self.personality), truth_file(self.truth), SPEED,
             pause=lambda: os.kill(self.proc.pid, signal.SIGSTOP),
             resume=lambda: os.kill(self.proc.pid, signal.SIGCONT),
             link_timeout_s=LINK_TIMEOUT_S,
@@ -276,12 +276,12 @@ def test_exceptional_exit_commands_hold(backend: Backend, personality: str, tmp_
                     await asyncio.sleep(0.025)
                 if backend == "mavsdk":
                     time.sleep(1.5)  # a stalled event loop
-                    speed = float(harness.truth_pose()["vel_ned_m_s"][0])  # type: ignore[index]
+                    speed = harness.truth().vel_ned_m_s[0]
                     assert abs(speed) < 0.15, f"still moving at {speed:.2f} m/s"
                 raise RuntimeError("daemon bug")
         hold = "AUTO.LOITER" if personality == "px4" else "BRAKE"
         await asyncio.sleep(0.3)
-        assert harness.truth_pose()["mode"] == hold
+        assert read_truth_record(sitl.truth)["mode"] == hold
 
     try:
         asyncio.run(main())

@@ -1,0 +1,109 @@
+"""``check_vehicle`` against real autopilot firmware: ArduCopter and PX4 SIH SITL binaries
+(``gcs.firmware``), sped up, one firmware process per test module fixture, over loopback
+(ArduCopter: TCP to its SERIAL0; PX4: its API link on UDP). Ground truth is the firmware's
+own simulator state (ArduCopter ``SIM_STATE`` on SERIAL1, PX4 SIH ``HIL_STATE_QUATERNION``).
+
+The link is cut as for the bundled SITL, by stopping the firmware process (SIGSTOP) and
+continuing it (SIGCONT): both firmwares keep their simulated clock in the process (PX4
+lockstep, ArduPilot's scheduler), so a stopped firmware's time stops too and it sees no
+outage of its own; the vehicle sees silence and then the link back.
+
+The firmware is found as ``gcs.firmware.find_firmware`` finds it (``$HELIPAD_FIRMWARE``,
+else ``../shared/firmware`` beside the checkout). Without it the tests skip, except in CI
+(``CI=true``), where that is a failure.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import os
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+import pytest
+
+from gcs.firmware import FirmwareNotFound, FirmwareSitl, find_firmware, truth_source
+from gcs.firmware.launch import FirmwareKind
+from gcs.firmware.truth import TruthReader
+from gcs.vehicle import AutopilotKind, VehicleConfig, open_vehicle
+from gcs.vehicle.conformance import SitlHarness, check_vehicle
+
+pytestmark = pytest.mark.slow
+
+SPEED = {"ardupilot": 5.0, "px4": 4.0}
+# 1 m/s for 3 s: ArduCopter flies 3.0-3.1 m; PX4 SIH's velocity loop reaches only about
+# 0.85 m/s on a loaded machine and ends 1.5-3.1 m on (telemetry and truth agree within 0.15 m)
+MOVE_TOLERANCE_M = {"ardupilot": 0.6, "px4": 1.6}
+LINK_TIMEOUT_S = 1.0
+
+
+@dataclass
+class Running:
+    sitl: FirmwareSitl
+    truth: TruthReader
+
+
+def _firmware_or_skip(kind: FirmwareKind) -> FirmwareSitl:
+    try:
+        firmware = find_firmware(kind)
+    except FirmwareNotFound as exc:
+        if os.environ.get("CI") == "true":
+            pytest.fail(f"CI must have the firmware: {exc}")
+        pytest.skip(str(exc))
+    return FirmwareSitl(firmware, speed=SPEED[kind])
+
+
+def _running(kind: FirmwareKind) -> Iterator[Running]:
+    sitl = _firmware_or_skip(kind)
+    with sitl, truth_source(sitl) as truth:
+        yield Running(sitl, truth)
+        code = sitl.stop()
+        assert code == 0, (code, sitl.log_tail())
+
+
+@pytest.fixture(scope="module")
+def ardupilot() -> Iterator[Running]:
+    yield from _running("ardupilot")
+
+
+@pytest.fixture(scope="module")
+def px4() -> Iterator[Running]:
+    yield from _running("px4")
+
+
+def _config(backend: str, run: Running) -> VehicleConfig:
+    speed = run.sitl.speed
+    return VehicleConfig(
+        url=run.sitl.url, backend=backend, link_timeout_s=LINK_TIMEOUT_S,  # type: ignore[arg-type]
+        stale_hold_after_s=None, clock_speed=speed, mode_confirm_s=3.0, command_timeout_s=5.0,
+    )  # fmt: skip
+
+
+def _harness(run: Running) -> SitlHarness:
+    kind = AutopilotKind(run.sitl.kind)
+    return SitlHarness(
+        kind, run.truth, run.sitl.speed, pause=run.sitl.pause, resume=run.sitl.resume,
+        link_timeout_s=LINK_TIMEOUT_S, system_id=run.sitl.system_id,
+        move_tolerance_m=MOVE_TOLERANCE_M[run.sitl.kind],
+    )  # fmt: skip
+
+
+async def _fly(backend: str, run: Running) -> None:
+    harness = _harness(run)
+    start = time.monotonic()
+    try:
+        async with open_vehicle(_config(backend, run)) as vehicle:
+            await check_vehicle(vehicle, harness)
+    finally:
+        print(f"{backend} vs {run.sitl.kind}: {time.monotonic() - start:.1f} s;",
+              "; ".join(harness.log), f"truth samples {run.truth.samples}")  # fmt: skip
+        print("firmware:", run.sitl.log_tail(1500))
+
+
+def test_pymavlink_against_ardupilot(ardupilot: Running) -> None:
+    asyncio.run(_fly("pymavlink", ardupilot))
+
+
+def test_pymavlink_against_px4(px4: Running) -> None:
+    asyncio.run(_fly("pymavlink", px4))
