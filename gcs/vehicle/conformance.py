@@ -9,7 +9,7 @@ through the port and checks what the port promises, against the SITL's ground tr
 3. velocity control (OFFBOARD / GUIDED) confirmed; 1 m/s forward for 3 s moves ~3 m along
    the heading (by telemetry and by the SITL's ground truth);
 4. the setpoint watchdog: a producer that goes silent gets SETPOINT_STALE and the vehicle
-   stops;
+   stops (by the ground truth);
 5. LANDING_TARGET is sent in the autopilot's frame (``sitl.landing_target_ok`` checks
    what arrived, when the harness can see it);
 6. hold is confirmed; the link is cut (``sitl.pause``) → LINK_LOST and ``link_ok`` False;
@@ -106,6 +106,10 @@ class SitlHarness:
     # how far from 3 m the 3 s at 1 m/s may end (PX4 SIH's velocity loop reaches only about
     # 0.85 m/s on a loaded machine: 1.5-3.1 m measured)
     move_tolerance_m: float = 0.6
+    altitude_tolerance_m: float = 0.2  # of the 1.5 m take-off, 2 s after reaching 1.4 m
+    # how fast the vehicle may still move once the watchdog stopped it (PX4 SIH's estimate
+    # wanders by ~0.3 m/s, and it holds its estimate still, not the truth)
+    stop_tolerance_m_s: float = 0.15
     log: list[str] = field(default_factory=list)
 
     def wall(self, sim_s: float) -> float:
@@ -206,11 +210,14 @@ async def _connect(vehicle: Vehicle, sitl: SitlHarness) -> None:
 
 
 async def _take_off(vehicle: Vehicle, sitl: SitlHarness) -> None:
+    ground = sitl.truth().pos_ned_m[2]
     await vehicle.take_off(1.5)
     await _wait(lambda: vehicle.latest.altitude_m > 1.4, _wall(vehicle, sitl, 20.0), "1.4 m")
     await _sim_sleep(vehicle, sitl, 2.0)
-    t = vehicle.latest
-    _check(abs(t.altitude_m - 1.5) < 0.2 and t.armed and t.in_air, f"after take-off {t}")
+    t, up = vehicle.latest, ground - sitl.truth().pos_ned_m[2]
+    sitl.log.append(f"took off: {t.altitude_m:.2f} m (truth {up:.2f} m)")
+    tol = sitl.altitude_tolerance_m
+    _check(abs(t.altitude_m - 1.5) < tol and t.armed and t.in_air, f"after take-off {t}")
     try:
         await vehicle.disarm()
     except CommandRejected as exc:
@@ -249,11 +256,21 @@ async def _velocity(vehicle: Vehicle, sitl: SitlHarness) -> None:
 
 async def _watchdog(vehicle: Vehicle, sitl: SitlHarness, events: _Events) -> None:
     start = time.monotonic()
-    vehicle.set_velocity(Setpoint(forward_m_s=0.5))
+    vehicle.set_velocity(Setpoint(forward_m_s=1.0))
     await events.wait(EventKind.SETPOINT_STALE, start, 2.0)  # the producer went silent
-    await _sim_sleep(vehicle, sitl, 3.0)
-    t = vehicle.latest
-    _check(math.hypot(t.v_forward_m_s, t.v_right_m_s) < 0.15, f"watchdog did not stop: {t}")
+    await _sim_sleep(vehicle, sitl, 2.0)
+    # by telemetry (what the autopilot holds to) and by the truth's position over the next
+    # second (what the vehicle did; one velocity sample would be noisier)
+    before = sitl.truth()
+    await _sim_sleep(vehicle, sitl, 1.0)
+    t, after = vehicle.latest, sitl.truth()
+    drift = math.dist(after.pos_ned_m[:2], before.pos_ned_m[:2])
+    estimate = math.hypot(t.v_forward_m_s, t.v_right_m_s)
+    sitl.log.append(f"stopped: telemetry {estimate:.2f} m/s, truth {drift:.2f} m in 1 s")
+    tol = sitl.stop_tolerance_m_s
+    _check(estimate < tol and drift < tol,
+           f"watchdog did not stop: {estimate:.2f} m/s by telemetry, {drift:.2f} m in 1 s "
+           f"by the truth (tolerance {tol:g}); {t}")  # fmt: skip
 
 
 async def _landing_target(vehicle: Vehicle, sitl: SitlHarness) -> None:

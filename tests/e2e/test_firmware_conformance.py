@@ -1,5 +1,5 @@
 """``check_vehicle`` against real autopilot firmware: ArduCopter and PX4 SIH SITL binaries
-(``gcs.firmware``), sped up, one firmware process per test module fixture, over loopback
+(``gcs.firmware``), sped up, a fresh firmware process for each test, over loopback
 (ArduCopter: TCP to its SERIAL0; PX4: its API link on UDP). Ground truth is the firmware's
 own simulator state (ArduCopter ``SIM_STATE`` on SERIAL1, PX4 SIH ``HIL_STATE_QUATERNION``).
 
@@ -35,6 +35,12 @@ SPEED = {"ardupilot": 5.0, "px4": 4.0}
 # 1 m/s for 3 s: ArduCopter flies 3.0-3.1 m; PX4 SIH's velocity loop reaches only about
 # 0.85 m/s on a loaded machine and ends 1.5-3.1 m on (telemetry and truth agree within 0.15 m)
 MOVE_TOLERANCE_M = {"ardupilot": 0.6, "px4": 1.6}
+# stopped by the watchdog (from 1 m/s; not stopped, PX4 SIH flies on at ~0.85 m/s):
+# ArduCopter < 0.05 m/s; PX4 SIH holds its own estimate, which wanders by ~0.3 m/s, so
+# telemetry reads up to 0.15 m/s and the truth drifts up to 0.4 m in the second measured
+STOP_TOLERANCE_M_S = {"ardupilot": 0.15, "px4": 0.55}
+# the 1.5 m take-off, 2 s after 1.4 m: PX4 SIH hovers at 1.28-1.6 m (truth and telemetry)
+ALTITUDE_TOLERANCE_M = {"ardupilot": 0.2, "px4": 0.35}
 LINK_TIMEOUT_S = 1.0
 
 
@@ -62,14 +68,11 @@ def _running(kind: FirmwareKind) -> Iterator[Running]:
         assert code == 0, (code, sitl.log_tail())
 
 
-@pytest.fixture(scope="module")
-def ardupilot() -> Iterator[Running]:
-    yield from _running("ardupilot")
-
-
-@pytest.fixture(scope="module")
-def px4() -> Iterator[Running]:
-    yield from _running("px4")
+@pytest.fixture
+def firmware(request: pytest.FixtureRequest) -> Iterator[Running]:
+    """A fresh firmware process for each test: a flight that fails leaves nothing behind
+    for the next one (a vehicle in the air, a failsafe latched)."""
+    yield from _running(request.param)
 
 
 def _config(backend: str, run: Running) -> VehicleConfig:
@@ -86,6 +89,8 @@ def _harness(run: Running) -> SitlHarness:
         kind, run.truth, run.sitl.speed, pause=run.sitl.pause, resume=run.sitl.resume,
         link_timeout_s=LINK_TIMEOUT_S, system_id=run.sitl.system_id,
         move_tolerance_m=MOVE_TOLERANCE_M[run.sitl.kind],
+        stop_tolerance_m_s=STOP_TOLERANCE_M_S[run.sitl.kind],
+        altitude_tolerance_m=ALTITUDE_TOLERANCE_M[run.sitl.kind],
     )  # fmt: skip
 
 
@@ -101,9 +106,11 @@ async def _fly(backend: str, run: Running) -> None:
         print("firmware:", run.sitl.log_tail(1500))
 
 
-def test_pymavlink_against_ardupilot(ardupilot: Running) -> None:
-    asyncio.run(_fly("pymavlink", ardupilot))
+CASES = [("pymavlink", "ardupilot"), ("pymavlink", "px4"), ("mavsdk", "px4")]
 
 
-def test_pymavlink_against_px4(px4: Running) -> None:
-    asyncio.run(_fly("pymavlink", px4))
+@pytest.mark.parametrize(
+    ("backend", "firmware"), CASES, ids=["-".join(c) for c in CASES], indirect=["firmware"]
+)
+def test_firmware_conformance(backend: str, firmware: Running) -> None:
+    asyncio.run(_fly(backend, firmware))
