@@ -257,7 +257,7 @@ class VehicleBase:
             else:  # ArduPilot sends no local position until its EKF uses GPS
                 what = (
                     f"{info.autopilot.value} system {info.system_id} heard on {url} but no "
-                    f"LOCAL_POSITION_NED in {timeout_s:g} s (ArduPilot sends none until its "
+                    f"LOCAL_POSITION_NED in {timeout_s:.1f} s (ArduPilot sends none until its "
                     "EKF has a position, about 45 s after boot)"
                 )
             raise ConnectTimeout(what) from None

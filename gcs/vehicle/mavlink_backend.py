@@ -42,7 +42,7 @@ from gcs.vehicle.port import (
 from gcs.vehicle.state import ARDUPILOT_MODES, PX4_MODES
 from gcs.vehicle.transport import Transport, UdpTransport, open_transport
 
-__all__ = ["MavlinkVehicle", "OnManualControl", "OnTraffic"]
+__all__ = ["ARDUPILOT_STREAMS_HZ", "MavlinkVehicle", "OnManualControl", "OnTraffic"]
 
 OnTraffic = Callable[[bytes, bool, float], None]
 OnManualControl = Callable[[ManualControl], None]
@@ -54,7 +54,7 @@ _ARDU_MODES = {name: number for number, name in ARDUPILOT_MODES.items()}
 _EXTERNAL = {AutopilotKind.PX4: "OFFBOARD", AutopilotKind.ARDUPILOT: "GUIDED"}
 _HOLD = {AutopilotKind.PX4: "AUTO.LOITER", AutopilotKind.ARDUPILOT: "BRAKE"}
 _LAND = {AutopilotKind.PX4: "AUTO.LAND", AutopilotKind.ARDUPILOT: "LAND"}
-_STREAMS_HZ = {  # asked of ArduPilot, which streams little on a fresh link by default
+ARDUPILOT_STREAMS_HZ = {  # asked of ArduPilot, which streams little on a fresh link by default
     mav.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 30.0, mav.MAVLINK_MSG_ID_ATTITUDE: 30.0,
     mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 10.0, mav.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 5.0,
     mav.MAVLINK_MSG_ID_DISTANCE_SENSOR: 10.0, mav.MAVLINK_MSG_ID_BATTERY_STATUS: 1.0,
@@ -181,14 +181,14 @@ class MavlinkVehicle(VehicleBase):
             return
         if now - self._streams_asked_s >= 1.0 and self.config.request_streams:
             self._streams_asked_s = now
-            for msg_id, hz in _STREAMS_HZ.items():
+            for msg_id, hz in ARDUPILOT_STREAMS_HZ.items():
                 self._command_send(mav.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, 1e6 / hz)
 
     def _on_connected(self, info: VehicleInfo) -> None:
         log.info("vehicle: %s system %d component %d", info.autopilot.value, info.system_id,
                  info.component_id)  # fmt: skip
         if info.autopilot is AutopilotKind.ARDUPILOT and self.config.request_streams:
-            for msg_id, hz in _STREAMS_HZ.items():
+            for msg_id, hz in ARDUPILOT_STREAMS_HZ.items():
                 self._command_send(mav.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, 1e6 / hz)
 
     # -- output -----------------------------------------------------------------------

@@ -32,6 +32,7 @@ handles it).
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import json
 import math
 import socket
@@ -52,7 +53,7 @@ from gcs.mavlink.dialect import mav
 from gcs.vehicle.base import ZERO, VehicleBase, log
 from gcs.vehicle.config import Endpoint, VehicleConfig, parse_url
 from gcs.vehicle.landing import landing_target_message
-from gcs.vehicle.mavlink_backend import OnTraffic
+from gcs.vehicle.mavlink_backend import ARDUPILOT_STREAMS_HZ, OnTraffic
 from gcs.vehicle.port import (
     AutopilotKind,
     CommandRejected,
@@ -217,6 +218,7 @@ class MavsdkVehicle(VehicleBase):
         self._action: Action | None = None
         self._offboard: Offboard | None = None
         self._direct: MavlinkDirect | None = None
+        self._streams_asked = False
         self._loop: asyncio.AbstractEventLoop | None = None
         self._lock = threading.Lock()  # the watchdog's state, shared with its thread
         self._stop = threading.Event()
@@ -359,8 +361,33 @@ class MavsdkVehicle(VehicleBase):
             self._action, self._offboard = Action(system), Offboard(system)
             self._direct = MavlinkDirect(system)
             self._direct.subscribe_message("", self._on_direct)
+        if self.config.request_streams and not self._streams_asked:
+            with contextlib.suppress(TimeoutError):
+                left_s = max(0.1, timeout_s - (time.monotonic() - started))
+                await self._wait_until(lambda: self.state.info is not None, left_s)
+            if self.state.info is not None and self._kind() is AutopilotKind.ARDUPILOT:
+                await self._ask_ardupilot_streams()
         remaining = max(0.1, timeout_s - (time.monotonic() - started))
         return await self._wait_connected(remaining)
+
+    async def _ask_ardupilot_streams(self) -> None:
+        """SET_MESSAGE_INTERVAL for the telemetry we use, as the pymavlink backend asks: a
+        real ArduCopter streams little but HEARTBEAT on a fresh link, and MavlinkDirect's
+        subscriptions ask for nothing (the bundled SITL streams everything anyway)."""
+        assert self._direct is not None and self.state.info is not None
+        self._streams_asked = True
+        info, send = self.state.info, self._direct.send_message
+        for msg_id, hz in ARDUPILOT_STREAMS_HZ.items():
+            fields = {"target_system": info.system_id, "target_component": info.component_id,
+                      "command": mav.MAV_CMD_SET_MESSAGE_INTERVAL, "confirmation": 0,
+                      "param1": msg_id, "param2": 1e6 / hz, "param3": 0, "param4": 0,
+                      "param5": 0, "param6": 0, "param7": 0}  # fmt: skip
+            msg = MavlinkMessage("COMMAND_LONG", self.config.system_id, self.config.component_id,
+                                 info.system_id, info.component_id, json.dumps(fields))  # fmt: skip
+            try:
+                await asyncio.to_thread(send, msg)
+            except Exception as exc:  # a stream we do not get shows as missing telemetry
+                log.warning("vehicle: asking ArduPilot for message %d failed: %s", msg_id, exc)
 
     async def _call(self, what: str, command: int, fn: Callable[[], T]) -> T:
         try:

@@ -106,7 +106,7 @@ async def _fly(backend: str, run: Running) -> None:
         print("firmware:", run.sitl.log_tail(1500))
 
 
-CASES = [("pymavlink", "ardupilot"), ("pymavlink", "px4"), ("mavsdk", "px4")]
+CASES = [("pymavlink", "ardupilot"), ("pymavlink", "px4"), ("mavsdk", "px4"), ("mavsdk", "ardupilot")]
 
 
 @pytest.mark.parametrize(
