@@ -107,6 +107,7 @@ class SitlHarness:
     # 0.85 m/s on a loaded machine: 1.5-3.1 m measured)
     move_tolerance_m: float = 0.6
     altitude_tolerance_m: float = 0.2  # of the 1.5 m take-off, 2 s after reaching 1.4 m
+    truth_tolerance_m: float = 0.3  # how far telemetry's move may differ from the truth's
     # how fast the vehicle may still move once the watchdog stopped it (PX4 SIH's estimate
     # wanders by ~0.3 m/s, and it holds its estimate still, not the truth)
     stop_tolerance_m_s: float = 0.15
@@ -206,7 +207,11 @@ async def _connect(vehicle: Vehicle, sitl: SitlHarness) -> None:
     first = await asyncio.wait_for(anext(aiter(vehicle.telemetry())), 2.0)
     t = first.telemetry
     _check(math.isfinite(t.altitude_m) and t.link_ok and not t.armed, f"first telemetry {t}")
-    _check(first.landed_state is LandedState.ON_GROUND, f"landed state {first.landed_state}")
+    # EXTENDED_SYS_STATE may come after the first position (PX4 SIH just after boot)
+    known = lambda: vehicle.snapshot().landed_state is not LandedState.UNDEFINED  # noqa: E731
+    await _wait(known, _wall(vehicle, sitl, 2.0) + 1.0, "a landed state")
+    landed = vehicle.snapshot().landed_state
+    _check(landed is LandedState.ON_GROUND, f"landed state {landed}")
 
 
 async def _take_off(vehicle: Vehicle, sitl: SitlHarness) -> None:
@@ -250,7 +255,8 @@ async def _velocity(vehicle: Vehicle, sitl: SitlHarness) -> None:
         abs(moved - 3.0) < sitl.move_tolerance_m, f"1 m/s for 3 s moved {moved:.2f} m by telemetry"
     )
     _check(
-        abs(truth_moved - moved) < 0.3, f"truth moved {truth_moved:.2f} m, telemetry {moved:.2f}"
+        abs(truth_moved - moved) < sitl.truth_tolerance_m,
+        f"truth moved {truth_moved:.2f} m, telemetry {moved:.2f}",
     )
 
 

@@ -32,14 +32,18 @@ from gcs.vehicle.conformance import SitlHarness, check_vehicle
 pytestmark = pytest.mark.slow
 
 SPEED = {"ardupilot": 5.0, "px4": 4.0}
-# 1 m/s for 3 s: ArduCopter flies 3.0-3.1 m; PX4 SIH's velocity loop reaches only about
-# 0.85 m/s on a loaded machine and ends 1.5-3.1 m on (telemetry and truth agree within 0.15 m)
+# PX4 SIH is looser than ArduCopter and the bundled SITL (measured on a loaded 2-core
+# machine; docs/sitl.md, "Real firmware: known differences"):
+# 1 m/s for 3 s: ArduCopter flies 3.1-3.2 m; PX4 SIH's velocity loop reaches only about
+# 0.85 m/s and ends 1.5-3.1 m on
 MOVE_TOLERANCE_M = {"ardupilot": 0.6, "px4": 1.6}
+# its estimate vs the truth after those 6 s: ArduCopter within 0.01 m, PX4 SIH 0.25 m
+TRUTH_TOLERANCE_M = {"ardupilot": 0.3, "px4": 0.5}
 # stopped by the watchdog (from 1 m/s; not stopped, PX4 SIH flies on at ~0.85 m/s):
 # ArduCopter < 0.05 m/s; PX4 SIH holds its own estimate, which wanders by ~0.3 m/s, so
-# telemetry reads up to 0.15 m/s and the truth drifts up to 0.4 m in the second measured
+# telemetry reads up to 0.2 m/s and the truth drifts up to 0.41 m in the second measured
 STOP_TOLERANCE_M_S = {"ardupilot": 0.15, "px4": 0.55}
-# the 1.5 m take-off, 2 s after 1.4 m: PX4 SIH hovers at 1.28-1.6 m (truth and telemetry)
+# the 1.5 m take-off, 2 s after 1.4 m: PX4 SIH hovers at 1.28-1.7 m (truth and telemetry)
 ALTITUDE_TOLERANCE_M = {"ardupilot": 0.2, "px4": 0.35}
 LINK_TIMEOUT_S = 1.0
 
@@ -76,10 +80,15 @@ def firmware(request: pytest.FixtureRequest) -> Iterator[Running]:
 
 
 def _config(backend: str, run: Running) -> VehicleConfig:
+    """The setpoint watchdog's timeout is wall time: at 4x the autopilot would fly 2 s of
+    its own on a stale 1 m/s, and PX4 SIH takes that long to reach it and as long again to
+    stop, so the check's second of stillness came too early. A quarter second of wall is
+    about the 0.5 s the service uses at 1x, in the autopilot's time."""
     speed = run.sitl.speed
     return VehicleConfig(
         url=run.sitl.url, backend=backend, link_timeout_s=LINK_TIMEOUT_S,  # type: ignore[arg-type]
         stale_hold_after_s=None, clock_speed=speed, mode_confirm_s=3.0, command_timeout_s=5.0,
+        setpoint_timeout_s=0.25,
     )  # fmt: skip
 
 
@@ -91,6 +100,7 @@ def _harness(run: Running) -> SitlHarness:
         move_tolerance_m=MOVE_TOLERANCE_M[run.sitl.kind],
         stop_tolerance_m_s=STOP_TOLERANCE_M_S[run.sitl.kind],
         altitude_tolerance_m=ALTITUDE_TOLERANCE_M[run.sitl.kind],
+        truth_tolerance_m=TRUTH_TOLERANCE_M[run.sitl.kind],
     )  # fmt: skip
 
 
@@ -106,7 +116,12 @@ async def _fly(backend: str, run: Running) -> None:
         print("firmware:", run.sitl.log_tail(1500))
 
 
-CASES = [("pymavlink", "ardupilot"), ("pymavlink", "px4"), ("mavsdk", "px4"), ("mavsdk", "ardupilot")]
+CASES = [
+    ("pymavlink", "ardupilot"),
+    ("pymavlink", "px4"),
+    ("mavsdk", "px4"),
+    ("mavsdk", "ardupilot"),
+]
 
 
 @pytest.mark.parametrize(
