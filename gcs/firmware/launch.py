@@ -200,6 +200,11 @@ class FirmwareSitl:
         return 1 if self.kind == "ardupilot" else self.instance + 1
 
     @property
+    def scratch(self) -> Path | None:
+        """The working directory of the running firmware (its files and ``firmware.log``)."""
+        return self._scratch
+
+    @property
     def pid(self) -> int | None:
         return self.proc.pid if self.proc is not None else None
 

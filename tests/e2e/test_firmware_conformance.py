@@ -17,9 +17,14 @@ from __future__ import annotations
 
 import asyncio
 import os
+import shutil
+import signal
+import subprocess
+import sys
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
+from pathlib import Path
 
 import pytest
 
@@ -129,3 +134,46 @@ CASES = [
 )
 def test_firmware_conformance(backend: str, firmware: Running) -> None:
     asyncio.run(_fly(backend, firmware))
+
+
+_PARENT = """
+import sys, time
+from gcs.firmware import FirmwareSitl, find_firmware
+sitl = FirmwareSitl(find_firmware("px4"), speed=1.0).start()
+print(sitl.pid, sitl.scratch, flush=True)
+time.sleep(60)
+"""
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return False
+    return state != "Z"
+
+
+def test_the_firmware_dies_with_its_parent() -> None:
+    """A test run killed from outside (SIGKILL: no cleanup runs) leaves no firmware behind."""
+    _firmware_or_skip("px4")
+    parent = subprocess.Popen([sys.executable, "-c", _PARENT], stdout=subprocess.PIPE, text=True)
+    pid, scratch = None, ""
+    try:
+        assert parent.stdout is not None
+        pid_text, scratch = parent.stdout.readline().split()
+        pid = int(pid_text)
+        assert _alive(pid)
+        parent.kill()
+        parent.wait(10)
+        deadline = time.monotonic() + 10.0
+        while _alive(pid):
+            assert time.monotonic() < deadline, f"firmware {pid} outlived its parent"
+            time.sleep(0.05)
+    finally:
+        if parent.poll() is None:
+            parent.kill()
+            parent.wait(10)
+        if pid is not None and _alive(pid):  # the failure above: stop the orphan ourselves
+            os.kill(pid, signal.SIGKILL)
+        if scratch:  # nobody was left to remove it
+            shutil.rmtree(scratch, ignore_errors=True)
