@@ -256,8 +256,9 @@ class TelemetryState:
     def readiness(self, *, position: bool, prearm: bool) -> str | None:
         """None when the autopilot reports itself ready, else why not (one line).
 
-        ``position``: ArduPilot's EKF has a position (GUIDED is refused without one), from
-        EKF_STATUS_REPORT; an autopilot that sends no such report is not held back by it.
+        ``position``: the autopilot has a position: its EKF_STATUS_REPORT says so when it
+        sends one (ArduPilot), else a LOCAL_POSITION_NED has come (ArduPilot sends none
+        before its EKF uses GPS; the bundled SITL sends no EKF report).
         ``prearm``: SYS_STATUS health carries MAV_SYS_STATUS_PREARM_CHECK (PX4 reports it
         only there, not in the present or enabled masks; ArduPilot in all three)."""
         flags = self.ekf_flags
@@ -266,6 +267,8 @@ class TelemetryState:
         )
         if position and no_position:
             return f"the EKF has no position yet (EKF_STATUS_REPORT flags {flags:#x})"
+        if position and flags is None and self.position_updates == 0:
+            return "no position yet (no LOCAL_POSITION_NED)"
         if prearm and self.prearm_ok is None:
             return "no SYS_STATUS yet: pre-arm state unknown"
         if prearm and not self.prearm_ok:

@@ -23,7 +23,7 @@ import subprocess
 import sys
 import time
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import pytest
@@ -31,7 +31,7 @@ import pytest
 from gcs.firmware import FirmwareNotFound, FirmwareSitl, find_firmware, truth_source
 from gcs.firmware.launch import FirmwareKind
 from gcs.firmware.truth import TruthReader
-from gcs.vehicle import AutopilotKind, VehicleConfig, open_vehicle
+from gcs.vehicle import AutopilotKind, NotReadyToArm, VehicleConfig, open_vehicle
 from gcs.vehicle.conformance import SitlHarness, check_vehicle
 
 pytestmark = pytest.mark.slow
@@ -84,14 +84,14 @@ def firmware(request: pytest.FixtureRequest) -> Iterator[Running]:
     yield from _running(request.param)
 
 
-def _config(backend: str, run: Running) -> VehicleConfig:
+def _config(backend: str, sitl: FirmwareSitl) -> VehicleConfig:
     """The setpoint watchdog's timeout is wall time: at 4x the autopilot would fly 2 s of
     its own on a stale 1 m/s, and PX4 SIH takes that long to reach it and as long again to
     stop, so the check's second of stillness came too early. A quarter second of wall is
     about the 0.5 s the service uses at 1x, in the autopilot's time."""
-    speed = run.sitl.speed
+    speed = sitl.speed
     return VehicleConfig(
-        url=run.sitl.url, backend=backend, link_timeout_s=LINK_TIMEOUT_S,  # type: ignore[arg-type]
+        url=sitl.url, backend=backend, link_timeout_s=LINK_TIMEOUT_S,  # type: ignore[arg-type]
         stale_hold_after_s=None, clock_speed=speed, mode_confirm_s=3.0, command_timeout_s=5.0,
         setpoint_timeout_s=0.25,
     )  # fmt: skip
@@ -113,7 +113,7 @@ async def _fly(backend: str, run: Running) -> None:
     harness = _harness(run)
     start = time.monotonic()
     try:
-        async with open_vehicle(_config(backend, run)) as vehicle:
+        async with open_vehicle(_config(backend, run.sitl)) as vehicle:
             await check_vehicle(vehicle, harness)
     finally:
         print(f"{backend} vs {run.sitl.kind}: {time.monotonic() - start:.1f} s;",
@@ -177,3 +177,27 @@ def test_the_firmware_dies_with_its_parent() -> None:
             os.kill(pid, signal.SIGKILL)
         if scratch:  # nobody was left to remove it
             shutil.rmtree(scratch, ignore_errors=True)
+
+
+def test_ardupilot_is_not_armed_before_its_ekf_is_ready() -> None:
+    """Asked to arm as soon as its HEARTBEAT is heard (ArduCopter accepts GUIDED then, and
+    refuses to arm for ~42 s of its time), the backend waits for the EKF's position; a
+    shorter deadline than that is NotReadyToArm naming it, with nothing armed."""
+    sitl = _firmware_or_skip("ardupilot")
+
+    async def main() -> None:
+        base = replace(_config("pymavlink", sitl), ready_timeout_s=5.0)
+        async with open_vehicle(base) as vehicle:
+            while vehicle.info is None:
+                await asyncio.sleep(0.02)
+            with pytest.raises(NotReadyToArm, match=r"not ready to arm .* no position yet"):
+                await vehicle.arm()
+            assert not vehicle.latest.armed
+        async with open_vehicle(replace(base, ready_timeout_s=90.0)) as vehicle:
+            await vehicle.wait_connected(30.0)
+            await vehicle.arm()  # now ready: arms at the first try
+            assert vehicle.latest.armed
+            await vehicle.disarm()
+
+    with sitl:
+        asyncio.run(main())

@@ -34,14 +34,21 @@ def _ekf(flags: int) -> object:
     return _wire(mav.MAVLink_ekf_status_report_message(flags, 0, 0, 0, 0, 0))
 
 
-def test_unknown_until_a_sys_status_arrives() -> None:
+def _position() -> object:
+    return _wire(mav.MAVLink_local_position_ned_message(1000, 0, 0, 0, 0, 0, 0))
+
+
+def test_unknown_until_a_sys_status_and_a_position_arrive() -> None:
     s = _state()
     assert s.readiness(position=False, prearm=True) == "no SYS_STATUS yet: pre-arm state unknown"
-    assert s.readiness(position=True, prearm=False) is None  # no EKF report: not held back
+    assert s.readiness(position=True, prearm=False) == "no position yet (no LOCAL_POSITION_NED)"
+    s.on_message(_position(), 1.0)  # an autopilot without EKF reports (the bundled SITL)
+    assert s.readiness(position=True, prearm=False) is None
 
 
 def test_px4_reports_prearm_only_in_the_health_mask() -> None:
     s = _state(mav.MAV_AUTOPILOT_PX4)
+    s.on_message(_position(), 1.0)
     s.on_message(_sys_status(health=0, present=0), 1.0)
     assert s.readiness(position=True, prearm=True) == "pre-arm checks failing (SYS_STATUS)"
     s.on_message(_sys_status(health=_PREARM, present=0), 2.0)
