@@ -55,7 +55,7 @@ FirmwareKind = Literal["ardupilot", "px4"]
 ENV = "HELIPAD_FIRMWARE"
 _REPO = Path(__file__).resolve().parents[2]
 _ARDUPILOT_HOME = (-35.363261, 149.165230, 584.0, 353.0)  # lat, lon, alt AMSL, heading
-# PX4 without RC or joystick (the values its run-sih.sh sets): no manual-control-loss
+# PX4 without RC or joystick: stick input off, no manual-control-loss
 # failsafe, and none for a lost ground-station link.
 _PX4_NO_RC = {"COM_RC_IN_MODE": "4", "NAV_RCL_ACT": "0", "COM_RCL_EXCEPT": "7", "NAV_DLL_ACT": "0"}
 

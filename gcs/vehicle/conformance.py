@@ -104,7 +104,7 @@ class SitlHarness:
     link_timeout_s: float = 1.0  # the vehicle's configured link_timeout_s
     system_id: int = 1  # the autopilot's (PX4 SITL instance N is N + 1)
     # how far from 3 m the 3 s at 1 m/s may end (PX4 SIH's velocity loop reaches only about
-    # 0.85 m/s on a loaded machine: 1.5-3.1 m measured)
+    # 0.85 m/s: 1.5-4.3 m measured)
     move_tolerance_m: float = 0.6
     altitude_tolerance_m: float = 0.2  # of the 1.5 m take-off, 2 s after reaching 1.4 m
     truth_tolerance_m: float = 0.3  # how far telemetry's move may differ from the truth's

@@ -40,7 +40,7 @@ SPEED = {"ardupilot": 5.0, "px4": 4.0}
 # PX4 SIH is looser than ArduCopter and the bundled SITL (measured on a loaded 2-core
 # machine; docs/sitl.md, "Real firmware: known differences"):
 # 1 m/s for 3 s: ArduCopter flies 3.1-3.2 m; PX4 SIH's velocity loop reaches only about
-# 0.85 m/s and ends 1.5-3.1 m on
+# 0.85 m/s and ends 1.5-3.1 m on (pymavlink), 2.5-4.3 m (MAVSDK)
 MOVE_TOLERANCE_M = {"ardupilot": 0.6, "px4": 1.6}
 # its estimate vs the truth after those 6 s: ArduCopter within 0.01 m, PX4 SIH 0.25 m
 TRUTH_TOLERANCE_M = {"ardupilot": 0.3, "px4": 0.5}
