@@ -112,7 +112,8 @@ def _px4_clients(binary: Path, into: Path) -> Path:
     the firmware folder that turned those symlinks into small text files (``px4``, not
     executable) fails every one with "Permission denied" and never boots; symlinks of our
     own make either copy work."""
-    into.mkdir(parents=True, exist_ok=True)
+    shutil.rmtree(into, ignore_errors=True)  # a workdir used before
+    into.mkdir(parents=True)
     (into / "px4").symlink_to(binary)
     for entry in binary.parent.iterdir():
         if entry.name.startswith("px4-") and entry.name.endswith(".sh"):
@@ -175,7 +176,6 @@ class FirmwareSitl:
     instance: int = -1
     proc: subprocess.Popen[bytes] | None = None
     _scratch: Path | None = field(default=None, repr=False)
-    _paused: bool = False
 
     # -- ports ------------------------------------------------------------------------
     @property
@@ -269,13 +269,10 @@ class FirmwareSitl:
                 cmd, cwd=self._scratch, env=env, stdin=subprocess.DEVNULL, stdout=out,
                 stderr=subprocess.STDOUT, preexec_fn=die_with_parent,
             )  # fmt: skip
-        port, proto = (
-            (5760 + 10 * self.instance, "tcp")
-            if self.kind == "ardupilot"
-            else (14580 + self.instance, "udp")
-        )
+        proto: Literal["tcp", "udp"] = "tcp" if self.kind == "ardupilot" else "udp"
+        port = 5760 + 10 * self.instance if self.kind == "ardupilot" else 14580 + self.instance
         deadline = time.monotonic() + self.boot_timeout_s
-        while not _bound(port, proto):  # type: ignore[arg-type]
+        while not _bound(port, proto):
             if self.proc.poll() is not None:
                 raise FirmwareError(
                     f"{self.kind} SITL instance {self.instance} exited with "
@@ -301,12 +298,10 @@ class FirmwareSitl:
         """Freeze the firmware (SIGSTOP): its link goes silent, its simulated time stops."""
         if self.proc is not None and self.proc.poll() is None:
             os.kill(self.proc.pid, signal.SIGSTOP)
-            self._paused = True
 
     def resume(self) -> None:
         if self.proc is not None and self.proc.poll() is None:
             os.kill(self.proc.pid, signal.SIGCONT)
-        self._paused = False
 
     def stop(self, timeout_s: float = 10.0) -> int | None:
         """Stop it by PID (SIGCONT, SIGTERM, SIGKILL after ``timeout_s``); its exit status."""
