@@ -24,6 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vision.camera import CalibrationError, CameraModel
+from vision.defaults import BOARDS
 
 __all__ = [
     "BOARDS",
@@ -35,7 +36,6 @@ __all__ = [
     "find_board",
 ]
 
-BOARDS = ("chessboard", "charuco")
 _MIN_CHARUCO_CORNERS = 6
 _SUBPIX_CRITERIA = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 40, 1e-3)
 _CHESS_FLAGS = cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE | cv2.CALIB_CB_FAST_CHECK

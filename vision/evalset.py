@@ -44,6 +44,7 @@ from numpy.typing import NDArray
 
 from vision.camera import SITL_DOWNWARD, SITL_FORWARD, CameraModel
 from vision.corners import quad_area
+from vision.defaults import DEFAULT_FRAMES
 from vision.marker import PadLayout, helipad_layout
 from vision.synth import Appearance, CameraPose, downward_pose, project_points, render_decoys
 from vision.synth import render_pad as _render_pad
@@ -62,7 +63,6 @@ __all__ = [
     "ground_truth",
 ]
 
-DEFAULT_FRAMES = 2000
 SCENARIOS = ("downward", "forward", "no_pad")
 # 9 downward, 6 forward, 5 no-pad, interleaved so that any prefix is balanced.
 _SLOTS = tuple("DFDNDFDNDFDNFDNDFDFN")

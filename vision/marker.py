@@ -43,6 +43,8 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from vision.defaults import DEFAULT_DPI, DEFAULT_PAD_SIZE_M, FACES
+
 __all__ = [
     "BOX_HEIGHT_M",
     "BOX_PAD_SIZE_M",
@@ -65,13 +67,10 @@ __all__ = [
 ]
 
 DICTIONARY_ID = cv2.aruco.DICT_4X4_1000
-DEFAULT_PAD_SIZE_M = 0.8
-DEFAULT_DPI = 150.0
 # The landing box the service expects unless configured otherwise (``[marker]``), and the
 # bundled SITL's: the pad as wide as the box top, the box this tall
 BOX_PAD_SIZE_M = 0.5
 BOX_HEIGHT_M = 0.3
-FACES = ("top", "north", "east", "south", "west")
 LARGE_ID, SMALL_ID, TINY_ID = 269, 45, 228
 WALL_IDS = {"north": 199, "east": 528, "south": 327, "west": 571}
 _WALL_NORMALS = {"north": (0, 1, 0), "east": (1, 0, 0), "south": (0, -1, 0), "west": (-1, 0, 0)}

@@ -19,20 +19,21 @@ import argparse
 import json
 import time
 from pathlib import Path
-from typing import Any
-
-import numpy as np
+from typing import TYPE_CHECKING, Any
 
 from gcs.commands import help_of
 from gcs.commands.args import positive_int
 from gcs.commands.autonomy_evaluate import add_common, perception_summary, resolve_policy
 from gcs.output import check_output_dir, staged_output
-from gcs.plots.autonomy import plot_deviation_graph
-from sim.closedloop.flights import FlightRecord, fly_many, hover_flight
-from sim.closedloop.modes import MODES
-from sim.closedloop.pilot import PilotConfig
 
-__all__ = ["mode_summary", "register"]
+if TYPE_CHECKING:
+    from sim.closedloop.flights import FlightRecord
+
+__all__ = ["REACTION_DELAY_S", "mode_summary", "register"]
+
+# sim.closedloop.pilot.PilotConfig().reaction_delay_s, here so that the parser need not load
+# the simulator; tests/gcs/test_cli_lazy.py checks that the two agree.
+REACTION_DELAY_S = 0.5
 
 
 def register(sub: Any) -> None:
@@ -47,7 +48,7 @@ def register(sub: Any) -> None:
     p.add_argument(
         "--reaction-s",
         type=_reaction,
-        default=PilotConfig().reaction_delay_s,
+        default=REACTION_DELAY_S,
         help="the simulated pilot's reaction delay, s (default %(default)s)",
     )
     p.set_defaults(handler=_compare)
@@ -64,10 +65,14 @@ def _reaction(text: str) -> float:
 
 
 def _median(values: list[float]) -> float:
+    import numpy as np
+
     return float(np.median(values)) if values else float("nan")
 
 
 def mode_summary(records: list[FlightRecord], transitions: int) -> dict[str, Any]:
+    import numpy as np
+
     first = [r.transitions.first_reach for r in records]
     zones = np.zeros(4)
     for r in records:
@@ -100,6 +105,9 @@ def mode_summary(records: list[FlightRecord], transitions: int) -> dict[str, Any
 
 
 def _compare(args: argparse.Namespace) -> int:
+    from sim.closedloop.flights import fly_many, hover_flight
+    from sim.closedloop.modes import MODES
+
     policy = resolve_policy(args.policy)
     out = check_output_dir(Path(args.out)) if args.out else None
     jobs = [
@@ -133,6 +141,9 @@ def _compare(args: argparse.Namespace) -> int:
 
 
 def _plots(by_mode: dict[str, list[FlightRecord]], transitions: int, folder: Path) -> None:
+    from gcs.plots.autonomy import plot_deviation_graph
+    from sim.closedloop.modes import MODES
+
     (folder / "deviation").mkdir()
     seeds = [r.seed for r in by_mode[MODES[0]]]
     for k, seed in enumerate(seeds):

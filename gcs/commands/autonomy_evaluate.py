@@ -20,21 +20,15 @@ import json
 import math
 import time
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
-from control.drone_policy import DronePolicy
-from control.policies import default_policy_path
-from control.policy_file import PolicyFileError
 from gcs.commands import help_of
 from gcs.commands.args import positive_int
 from gcs.errors import UsageError
 from gcs.output import check_output_dir, staged_output
-from gcs.plots.autonomy import plot_deviation_graph, plot_trajectories
-from sim.closedloop.flights import FlightRecord, fly_many, landing_flight
-from sim.closedloop.metrics import evaluate_summary
-from sim.closedloop.scenario import DEFAULT_SCENARIO
+
+if TYPE_CHECKING:
+    from sim.closedloop.flights import FlightRecord
 
 __all__ = ["parse_wind", "register", "resolve_policy", "summarise"]
 
@@ -82,6 +76,8 @@ def _seed_list(text: str) -> list[int]:
 
 
 def parse_wind(text: str) -> tuple[float, float]:
+    from sim.closedloop.scenario import DEFAULT_SCENARIO
+
     parts = text.split(",")
     try:
         values = [float(x) for x in parts]
@@ -99,6 +95,10 @@ def parse_wind(text: str) -> tuple[float, float]:
 
 def resolve_policy(text: str | None) -> str:
     """The policy file to fly (checked now, so a bad file fails before any flight)."""
+    from control.drone_policy import DronePolicy
+    from control.policies import default_policy_path
+    from control.policy_file import PolicyFileError
+
     path = Path(text).expanduser() if text else default_policy_path()
     if not path.is_file():
         raise UsageError(f"policy file {path} does not exist; train one with helipad train")
@@ -132,6 +132,10 @@ def perception_summary(records: list[FlightRecord]) -> dict[str, Any]:
 
 
 def summarise(records: list[FlightRecord], wall_s: float, workers: int) -> dict[str, Any]:
+    import numpy as np
+
+    from sim.closedloop.metrics import evaluate_summary
+
     summary = evaluate_summary(records)
     simulated = sum(r.duration_s for r in records)
     flight_wall = sum(r.wall_s for r in records)
@@ -161,6 +165,8 @@ def summarise(records: list[FlightRecord], wall_s: float, workers: int) -> dict[
 
 
 def _evaluate(args: argparse.Namespace) -> int:
+    from sim.closedloop.flights import fly_many, landing_flight
+
     if args.no_policy and args.policy:
         raise UsageError("give --policy FILE or --no-policy, not both")
     policy = None if args.no_policy else resolve_policy(args.policy)
@@ -184,6 +190,11 @@ def _evaluate(args: argparse.Namespace) -> int:
 
 
 def write_plots(records: list[FlightRecord], folder: Path) -> None:
+    import numpy as np
+
+    from gcs.plots.autonomy import plot_deviation_graph, plot_trajectories
+    from sim.closedloop.scenario import DEFAULT_SCENARIO
+
     (folder / "deviation").mkdir()
     for r in records:
         t = r.transitions

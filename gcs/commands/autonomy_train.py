@@ -16,22 +16,9 @@ import time
 from pathlib import Path
 from typing import Any
 
-from rich.console import Console
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
-from control.drone_policy import DronePolicy
-from control.policy_file import PolicyFileError
 from gcs.commands import help_of
 from gcs.commands.args import non_negative_int, positive_int, seed
 from gcs.errors import UsageError
-from gcs.plots.autonomy import plot_learning_curve
-from sim.closedloop.training import (
-    EpisodeStats,
-    TrainingConfig,
-    baseline_stats,
-    hand_policy,
-    train,
-)
 
 __all__ = ["register"]
 
@@ -67,6 +54,26 @@ def register(sub: Any) -> None:
 
 
 def _train(args: argparse.Namespace) -> int:
+    from rich.console import Console
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+    )
+
+    from control.drone_policy import DronePolicy
+    from control.policy_file import PolicyFileError
+    from gcs.plots.autonomy import plot_learning_curve
+    from sim.closedloop.training import (
+        EpisodeStats,
+        TrainingConfig,
+        baseline_stats,
+        hand_policy,
+        train,
+    )
+
     out = Path(args.out).expanduser()
     if not out.parent.is_dir():
         raise UsageError(f"folder {out.parent} for --out does not exist; create it first")

@@ -13,12 +13,14 @@ import argparse
 import os
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from gcs.commands import help_of
-from gcs.config import ConfigError, ServiceConfig, default_toml, resolve_config, to_toml
 from gcs.errors import UsageError
 from gcs.output import write_atomically
+
+if TYPE_CHECKING:
+    from gcs.config import ServiceConfig
 
 __all__ = ["add_config_argument", "config_path", "effective_config", "register"]
 
@@ -44,6 +46,8 @@ def effective_config(
     path: Path | None, overrides: Mapping[str, object] | None = None
 ) -> ServiceConfig:
     """``load_config`` with ``os.environ``, a bad value turned into a one-line UsageError."""
+    from gcs.config import ConfigError, resolve_config
+
     try:
         return resolve_config(path, os.environ, overrides or {}).config
     except ConfigError as exc:
@@ -70,6 +74,8 @@ def register(sub: Any) -> None:
 
 
 def _init(args: argparse.Namespace) -> int:
+    from gcs.config import default_toml
+
     text = default_toml()
     if args.out is None:
         print(text, end="")
@@ -83,6 +89,8 @@ def _init(args: argparse.Namespace) -> int:
 
 
 def _show(args: argparse.Namespace) -> int:
+    from gcs.config import ConfigError, resolve_config, to_toml
+
     try:
         resolved = resolve_config(config_path(args.config), os.environ, {})
     except ConfigError as exc:

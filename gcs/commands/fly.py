@@ -12,24 +12,22 @@ input). ``--json`` prints the summary as JSON (``landed_on_pad``, ``touchdown_er
 from __future__ import annotations
 
 import argparse
-import asyncio
 import json
 import math
 import tempfile
 from dataclasses import replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from gcs.commands import help_of
 from gcs.commands.args import seed
 from gcs.commands.config import config_path, effective_config
-from gcs.commands.report import write_report
 from gcs.commands.run import add_service_flags, install_stop_handlers, progress, service_overrides
-from gcs.config import ServiceConfig
-from gcs.daemon.service import ServiceOptions
 from gcs.errors import UsageError
-from gcs.simflight.fly import FlyOptions, FlySummary, fly
-from gcs.simflight.pilot import SimulatedPilotSource
+
+if TYPE_CHECKING:
+    from gcs.config import ServiceConfig
+    from gcs.simflight.fly import FlyOptions, FlySummary
 
 __all__ = ["register", "register_teleop"]
 
@@ -141,6 +139,8 @@ def _flags(p: argparse.ArgumentParser) -> None:
 
 
 def _options(args: argparse.Namespace) -> FlyOptions:
+    from gcs.simflight.fly import FlyOptions
+
     return FlyOptions(
         personality=args.personality,
         seed=args.seed,
@@ -170,6 +170,10 @@ def _config(args: argparse.Namespace) -> ServiceConfig:
 
 
 def _run(args: argparse.Namespace) -> int:
+    import asyncio
+
+    from gcs.commands.report import write_report
+
     cfg = _config(args)
     opts = _options(args)
     try:
@@ -191,6 +195,10 @@ def _run(args: argparse.Namespace) -> int:
 async def _fly(
     cfg: ServiceConfig, opts: FlyOptions, *, quiet: bool, simulated_pilot: bool
 ) -> FlySummary:
+    from gcs.daemon.service import ServiceOptions
+    from gcs.simflight.fly import fly
+    from gcs.simflight.pilot import SimulatedPilotSource
+
     service = ServiceOptions(
         stop=install_stop_handlers(), on_event=None if quiet else progress, seed=opts.seed
     )

@@ -15,21 +15,20 @@ import dataclasses
 import json
 import math
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
-from control.gpfmorl import GpfmorlConfig
-from control.tabular import TabularConfig
 from gcs.commands import help_of
 from gcs.commands.args import positive_int
 from gcs.errors import UsageError
 from gcs.output import check_output_dir
-from sim.gridworld.learn import ALGORITHMS, LearnerSpec
-from sim.gridworld.study import StudyConfig
-from sim.gridworld.world import GridWorldConfig, random_walk, windy_hill
+
+if TYPE_CHECKING:
+    from sim.gridworld.learn import LearnerSpec
+    from sim.gridworld.study import StudyConfig
+    from sim.gridworld.world import GridWorldConfig
 
 __all__ = [
+    "ALGORITHMS",
     "STUDY_SETTINGS",
     "make_world",
     "output_dir",
@@ -44,6 +43,9 @@ __all__ = [
 ]
 
 WORLDS = ("random-walk", "windy-hill")
+# The learners of sim.gridworld.learn.ALGORITHMS, in its order: here so that the parsers
+# need not load them (numba); tests/gcs/test_cli_lazy.py checks that the two agree.
+ALGORITHMS = ("gpfmorl", "moq", "mosarsa", "q", "sarsa")
 STUDY_SETTINGS = (
     (0.1, (1.0, 1.0, 1.0)),
     (0.2, (1.0, 1.0, 1.0)),
@@ -88,6 +90,10 @@ def parse_settings(items: list[str] | None) -> dict[str, LearnerSpec]:
 
 
 def _spec_with(algo: str, fields: dict[str, str]) -> LearnerSpec:
+    from control.gpfmorl import GpfmorlConfig
+    from control.tabular import TabularConfig
+    from sim.gridworld.learn import LearnerSpec
+
     base = GpfmorlConfig() if algo == "gpfmorl" else TabularConfig()
     known = {f.name: type(getattr(base, f.name)) for f in dataclasses.fields(base)}
     values: dict[str, object] = {}
@@ -118,6 +124,8 @@ def _parse_value(kind: type, text: str) -> object:
 
 
 def make_world(name: str, wind: float | None) -> GridWorldConfig:
+    from sim.gridworld.world import random_walk, windy_hill
+
     if wind is not None and not (0.0 <= wind <= 1.0):
         raise UsageError(f"--wind must be a probability in [0, 1], got {wind}")
     if name == "random-walk":
@@ -189,6 +197,8 @@ def register(sub: Any) -> None:
 
 
 def _solve(args: argparse.Namespace) -> int:
+    import numpy as np
+
     from sim.gridworld.solver import solve
     from sim.gridworld.world import build_table
 
@@ -223,6 +233,8 @@ def output_dir(args: argparse.Namespace, default: str) -> Path:
 def study_config(
     world: GridWorldConfig, weights: tuple[float, ...], args: argparse.Namespace
 ) -> StudyConfig:
+    from sim.gridworld.study import StudyConfig
+
     try:
         return StudyConfig(
             world,

@@ -5,13 +5,11 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
-from control.policy_file import PolicyFileError
 from gcs.commands.args import seed
 from gcs.commands.gridworld import (
+    ALGORITHMS,
     parse_settings,
     positive_int,
     set_arg,
@@ -19,10 +17,9 @@ from gcs.commands.gridworld import (
     world_args,
 )
 from gcs.errors import UsageError
-from sim.gridworld.agent_file import TrainedAgent, load_agent, save_agent
-from sim.gridworld.learn import ALGORITHMS, LearnerSpec, run_single
-from sim.gridworld.solver import evaluate_policy, greedy_path, solve
-from sim.gridworld.world import build_table
+
+if TYPE_CHECKING:
+    from sim.gridworld.agent_file import TrainedAgent
 
 __all__ = ["register"]
 
@@ -44,6 +41,11 @@ def register(gsub: Any) -> None:
 
 
 def _report(agent: TrainedAgent, as_json: bool, path: Path) -> None:
+    import numpy as np
+
+    from sim.gridworld.solver import evaluate_policy, greedy_path, solve
+    from sim.gridworld.world import build_table
+
     table = build_table(agent.world)
     w = np.asarray(agent.weights)
     policy = agent.greedy_policy()
@@ -73,6 +75,13 @@ def _report(agent: TrainedAgent, as_json: bool, path: Path) -> None:
 
 
 def _train(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from control.policy_file import PolicyFileError
+    from sim.gridworld.agent_file import TrainedAgent, save_agent
+    from sim.gridworld.learn import LearnerSpec, run_single
+    from sim.gridworld.world import build_table
+
     world, weights = setting_from_args(args)
     out = Path(args.out)
     if not out.parent.is_dir():
@@ -98,6 +107,9 @@ def _train(args: argparse.Namespace) -> int:
 
 
 def _evaluate(args: argparse.Namespace) -> int:
+    from control.policy_file import PolicyFileError
+    from sim.gridworld.agent_file import load_agent
+
     path = Path(args.agent)
     try:
         agent = load_agent(path)

@@ -15,13 +15,7 @@ import json
 import time
 from typing import Any
 
-import numpy as np
-from rich.console import Console
-from rich.table import Table
-
 from gcs.commands.args import positive_int
-from sim.gridworld.learn import ALGORITHMS, LearnerSpec, run_single, run_threads
-from sim.gridworld.world import build_table, windy_hill
 
 __all__ = ["add_args", "bench", "measure"]
 
@@ -34,6 +28,11 @@ def add_args(p: argparse.ArgumentParser) -> None:
 
 
 def measure(runs: int, batch: int, episodes: int, seed: int = 0) -> dict[str, dict[str, Any]]:
+    import numpy as np
+
+    from sim.gridworld.learn import ALGORITHMS, LearnerSpec, run_single, run_threads
+    from sim.gridworld.world import build_table, windy_hill
+
     table = build_table(windy_hill(0.2))
     w = np.ones(3)
     out: dict[str, dict[str, Any]] = {}
@@ -60,6 +59,9 @@ def measure(runs: int, batch: int, episodes: int, seed: int = 0) -> dict[str, di
 
 
 def bench(args: argparse.Namespace) -> int:
+    from rich.console import Console
+    from rich.table import Table
+
     result = measure(args.runs, args.batch, args.episodes)
     if args.json:
         print(json.dumps(result, indent=1))

@@ -8,11 +8,7 @@ import time
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
-
-from rich.console import Console
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-from rich.table import Table
+from typing import TYPE_CHECKING, Any
 
 from gcs.commands.args import seed
 from gcs.commands.gridworld import (
@@ -24,8 +20,11 @@ from gcs.commands.gridworld import (
     study_config,
 )
 from gcs.output import staged_output
-from sim.gridworld.study import StudyConfig, run_study
-from sim.gridworld.world import windy_hill
+
+if TYPE_CHECKING:
+    from rich.table import Table
+
+    from sim.gridworld.study import StudyConfig
 
 __all__ = ["add_run_args", "compare", "render_markdown", "run_configs", "study", "verdict"]
 
@@ -67,6 +66,15 @@ def add_run_args(p: argparse.ArgumentParser) -> None:
 @contextmanager
 def _progress(total: int, quiet: bool) -> Iterator[Any]:
     """A rich progress bar on stderr; yields the study's progress callback."""
+    from rich.console import Console
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+    )
+
     console = Console(stderr=True)
     columns = (
         TextColumn("{task.description:<8}"),
@@ -117,6 +125,8 @@ def _title(result: dict[str, Any]) -> str:
 
 
 def _table(result: dict[str, Any]) -> Table:
+    from rich.table import Table
+
     table = Table(title=_title(result))
     for col in TERMINAL_COLUMNS:
         table.add_column(col, justify="left" if col == "learner" else "right", overflow="fold")
@@ -180,12 +190,16 @@ def _write(result: dict[str, Any], folder: Path, plots: bool) -> None:
 
 
 def run_configs(cfgs: Sequence[StudyConfig], quiet: bool) -> list[dict[str, Any]]:
+    from sim.gridworld.study import run_study
+
     total = sum(c.runs * len(c.algorithms) for c in cfgs)
     with _progress(total, quiet) as advance:
         return [run_study(c, time.perf_counter, advance) for c in cfgs]
 
 
 def compare(args: argparse.Namespace) -> int:
+    from rich.console import Console
+
     world, weights = setting_from_args(args)
     cfg = study_config(world, weights, args)
     wtag = ",".join(f"{w:g}" for w in weights)
@@ -208,6 +222,10 @@ def _setting_dir(cfg: StudyConfig) -> str:
 
 
 def study(args: argparse.Namespace) -> int:
+    from rich.console import Console
+
+    from sim.gridworld.world import windy_hill
+
     cfgs = [study_config(windy_hill(wind), weights, args) for wind, weights in STUDY_SETTINGS]
     out = output_dir(args, "study")
     with staged_output(out) as stage:

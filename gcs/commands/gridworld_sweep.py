@@ -18,17 +18,10 @@ import json
 from pathlib import Path
 from typing import Any
 
-from rich.console import Console
-from rich.table import Table
-
 from gcs.commands.args import positive_int, seed
-from gcs.commands.gridworld import STUDY_SETTINGS, parse_settings
-from gcs.commands.gridworld_study import run_configs
+from gcs.commands.gridworld import ALGORITHMS, STUDY_SETTINGS, parse_settings
 from gcs.errors import UsageError
 from gcs.output import check_output_dir, staged_output
-from sim.gridworld.learn import ALGORITHMS
-from sim.gridworld.study import StudyConfig
-from sim.gridworld.world import windy_hill
 
 __all__ = ["grid_points", "register"]
 
@@ -83,6 +76,13 @@ def _score(results: list[dict[str, Any]], algorithm: str) -> dict[str, Any]:
 
 
 def _sweep(args: argparse.Namespace) -> int:
+    from rich.console import Console
+    from rich.table import Table
+
+    from gcs.commands.gridworld_study import run_configs
+    from sim.gridworld.study import StudyConfig
+    from sim.gridworld.world import windy_hill
+
     points = grid_points(args.algorithm, args.grid)
     out = check_output_dir(Path(args.out)) if args.out else None
     cfgs = [

@@ -20,22 +20,22 @@ the logs. Settings: the TOML config
 from __future__ import annotations
 
 import argparse
-import asyncio
 import json
 import signal
 import sys
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from control.signals import CameraName, Mode
+from control.signals import Mode
 from gcs.commands import help_of
 from gcs.commands.config import add_config_argument, config_path, effective_config
-from gcs.config import ConfigError, ServiceConfig
-from gcs.daemon.perception_config import camera_models, describe_perception
-from gcs.daemon.service import ServiceOptions, run_service
-from gcs.daemon.wiring import build_autonomy, vehicle_config
 from gcs.errors import UsageError
-from gcs.vehicle import VehicleError
-from vision.camera import CameraModel
+
+if TYPE_CHECKING:
+    import asyncio
+
+    from gcs.config import ServiceConfig
+    from gcs.daemon.service import ServiceOptions
+    from vision.camera import CameraModel
 
 __all__ = [
     "add_service_flags",
@@ -173,6 +173,9 @@ def register(sub: Any) -> None:
 
 
 def _config(args: argparse.Namespace) -> ServiceConfig:
+    from gcs.config import ConfigError
+    from gcs.daemon.perception_config import camera_models
+
     overrides = service_overrides(args)
     overrides.update({"link.connect": args.connect, "video.forward": args.video,
                       "video.down": args.video_down,
@@ -189,6 +192,11 @@ def _config(args: argparse.Namespace) -> ServiceConfig:
 
 
 def _run(args: argparse.Namespace) -> int:
+    import asyncio
+
+    from gcs.daemon.service import ServiceOptions
+    from gcs.vehicle import VehicleError
+
     cfg = _config(args)
     if args.check:
         return asyncio.run(_check(cfg, args.json))
@@ -202,6 +210,8 @@ def _run(args: argparse.Namespace) -> int:
 
 async def _flights(cfg: ServiceConfig, opts: ServiceOptions, *, once: bool, as_json: bool) -> int:
     """Flight after flight (a new log folder each) until SIGINT/SIGTERM or ``--once``."""
+    from gcs.daemon.service import run_service
+
     stop = install_stop_handlers()
     while True:
         opts.stop = stop
@@ -229,6 +239,8 @@ async def _flights(cfg: ServiceConfig, opts: ServiceOptions, *, once: bool, as_j
 
 def install_stop_handlers() -> asyncio.Event:
     """An event that SIGINT or SIGTERM sets (call inside the running loop)."""
+    import asyncio
+
     stop = asyncio.Event()
     loop = asyncio.get_running_loop()
     for sig in (signal.SIGINT, signal.SIGTERM):
@@ -245,7 +257,12 @@ def _text(summary: dict[str, Any]) -> str:
 
 
 async def _check(cfg: ServiceConfig, as_json: bool) -> int:
-    from gcs.vehicle import open_vehicle
+    import asyncio
+
+    from control.signals import CameraName
+    from gcs.daemon.perception_config import camera_models, describe_perception
+    from gcs.daemon.wiring import build_autonomy, vehicle_config
+    from gcs.vehicle import VehicleError, open_vehicle
     from gcs.video import open_frame_source
 
     results: dict[str, str] = {"config": "ok", **describe_perception(cfg)}

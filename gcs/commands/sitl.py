@@ -11,30 +11,19 @@ win); see the keys below and docs/sitl.md.
 from __future__ import annotations
 
 import argparse
-import asyncio
 import signal
 import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from gcs.commands import help_of
 from gcs.errors import UsageError
-from sim.autopilot import Autopilot, AutopilotConfig, AutopilotConfigError
-from sim.sitl.config import SitlConfig, SitlConfigError
-from sim.sitl.links import LinkError
-from sim.sitl.mjpeg import StreamError
-from sim.sitl.process import SitlInfo, run_sitl
-from sim.sitl.settings import (
-    KEYS,
-    Key,
-    describe_keys,
-    load_settings,
-    parse_lane,
-    parse_param,
-    parse_range,
-)
-from sim.sitl.settings import sitl_config as build_config
+from sim.sitl.keys import KEYS, Key, describe_keys  # the standard library only
+
+if TYPE_CHECKING:
+    from sim.sitl.config import SitlConfig
+    from sim.sitl.process import SitlInfo
 
 __all__ = ["register"]
 
@@ -55,15 +44,21 @@ example FILE.toml:
 """
 
 
-def _argument_type(parse: Callable[[str], Any], flag: str) -> Callable[[str], Any]:
+def _argument_type(name: str, flag: str) -> Callable[[str], Any]:
+    """The argument type ``sim.sitl.settings.<name>``, loaded when a value is parsed."""
+
     def convert(text: str) -> Any:
+        from sim.sitl import settings
+        from sim.sitl.config import SitlConfigError
+
+        parse: Callable[[str], Any] = getattr(settings, name)
         try:
             return parse(text)
         except SitlConfigError as exc:  # argparse names the flag itself
             message = str(exc).removeprefix(flag).removeprefix(":").strip()
             raise argparse.ArgumentTypeError(message) from None
 
-    convert.__name__ = parse.__name__
+    convert.__name__ = name
     return convert
 
 
@@ -75,13 +70,13 @@ def _add(p: argparse.ArgumentParser, key: Key) -> None:
         p.add_argument(key.flag, action="append", metavar="URL", **common)
     elif key.kind == "lanes":
         p.add_argument(key.flag, action="append", metavar="KEY=VALUE,…",
-                       type=_argument_type(parse_lane, key.flag), **common)  # fmt: skip
+                       type=_argument_type("parse_lane", key.flag), **common)  # fmt: skip
     elif key.kind == "params":
         p.add_argument(key.flag, action="append", metavar="NAME=VALUE",
-                       type=_argument_type(parse_param, key.flag), **common)  # fmt: skip
+                       type=_argument_type("parse_param", key.flag), **common)  # fmt: skip
     elif key.kind == "range":
         p.add_argument(
-            key.flag, metavar="LOW,HIGH", type=_argument_type(parse_range, key.flag), **common
+            key.flag, metavar="LOW,HIGH", type=_argument_type("parse_range", key.flag), **common
         )
     elif key.choices:
         p.add_argument(key.flag, choices=key.choices, **common)
@@ -106,6 +101,10 @@ def register(sub: Any) -> None:
 
 
 def _config(args: argparse.Namespace) -> SitlConfig:
+    from sim.sitl.config import SitlConfigError
+    from sim.sitl.settings import load_settings
+    from sim.sitl.settings import sitl_config as build_config
+
     given = {key.name: getattr(args, key.name) for key in KEYS if hasattr(args, key.name)}
     try:
         settings = load_settings(Path(args.config)) if args.config else {}
@@ -124,6 +123,10 @@ def _announce(info: SitlInfo) -> None:
 
 
 async def _main(cfg: SitlConfig) -> None:
+    import asyncio
+
+    from sim.sitl.process import run_sitl
+
     stop = asyncio.Event()
     loop = asyncio.get_running_loop()
     for sig in (signal.SIGINT, signal.SIGTERM):
@@ -132,6 +135,12 @@ async def _main(cfg: SitlConfig) -> None:
 
 
 def _sitl(args: argparse.Namespace) -> int:
+    import asyncio
+
+    from sim.autopilot import Autopilot, AutopilotConfig, AutopilotConfigError
+    from sim.sitl.links import LinkError
+    from sim.sitl.mjpeg import StreamError
+
     cfg = _config(args)
     try:  # a parameter the personality does not have: before anything opens
         Autopilot(cfg.personality, AutopilotConfig(param_overrides=cfg.params))

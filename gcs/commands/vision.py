@@ -17,7 +17,7 @@ from typing import Any
 from gcs.commands import help_of
 from gcs.errors import UsageError
 from gcs.output import write_atomically
-from vision.marker import DEFAULT_DPI, DEFAULT_PAD_SIZE_M, FACES, helipad_layout, write_marker
+from vision.defaults import DEFAULT_DPI, DEFAULT_PAD_SIZE_M, FACES
 
 __all__ = ["positive_float", "quiet_opencv", "register"]
 
@@ -79,6 +79,8 @@ def register(sub: Any) -> None:
 
 
 def _marker(args: argparse.Namespace) -> int:
+    from vision.marker import helipad_layout, write_marker
+
     size, dpi, face = args.size_m, args.dpi, args.face
     out = Path(args.out) if args.out else Path(f"helipad-marker-{face}-{size:g}m.png")
     if out.suffix.lower() not in (".png", ".pdf"):

@@ -12,26 +12,20 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
-from typing import Any
-
-import cv2
-import numpy as np
-from numpy.typing import NDArray
+from typing import TYPE_CHECKING, Any
 
 from gcs.commands import help_of
 from gcs.commands.args import positive_int
 from gcs.commands.vision import positive_float, quiet_opencv
 from gcs.errors import UsageError
 from gcs.output import write_atomically
-from vision.calibrate import (
-    BOARDS,
-    BoardSpec,
-    BoardView,
-    CalibrationResult,
-    calibrate_views,
-    find_board,
-)
-from vision.camera import CalibrationError, write_calibration
+from vision.defaults import BOARDS
+
+if TYPE_CHECKING:
+    import numpy as np
+    from numpy.typing import NDArray
+
+    from vision.calibrate import BoardSpec, BoardView, CalibrationResult
 
 __all__ = ["calibrate", "register"]
 
@@ -59,6 +53,9 @@ def register(sub: Any) -> None:
 
 
 def calibrate(args: argparse.Namespace) -> int:
+    from vision.calibrate import calibrate_views
+    from vision.camera import CalibrationError, write_calibration
+
     quiet_opencv()
     board = _board(args)
     out = Path(args.out)
@@ -80,6 +77,8 @@ def calibrate(args: argparse.Namespace) -> int:
 
 
 def _board(args: argparse.Namespace) -> BoardSpec:
+    from vision.calibrate import BoardSpec
+
     charuco = args.board == "charuco"
     try:
         return BoardSpec(
@@ -104,6 +103,8 @@ def _describe(board: BoardSpec) -> str:
 def _find_boards(
     paths: list[Path], board: BoardSpec
 ) -> tuple[list[BoardView], list[str], tuple[int, int]]:
+    from vision.calibrate import find_board
+
     views: list[BoardView] = []
     unusable: list[str] = []
     size: tuple[int, int] | None = None
@@ -126,6 +127,9 @@ def _find_boards(
 
 
 def _read(path: Path) -> NDArray[np.uint8]:
+    import cv2
+    import numpy as np
+
     if not path.is_file():
         raise UsageError(f"{path}: no such file")
     image = cv2.imread(str(path), cv2.IMREAD_COLOR)

@@ -16,21 +16,19 @@ import json
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
-
-import cv2
-import numpy as np
-from numpy.typing import NDArray
-from rich.console import Console
-from rich.table import Table
+from typing import TYPE_CHECKING, Any
 
 from gcs.commands import help_of
 from gcs.commands.vision import quiet_opencv
 from gcs.errors import UsageError
 from gcs.output import staged_output
-from vision.camera import CalibrationError, CameraModel, read_calibration
-from vision.detect import PadDetector, detection_to_dict, draw_detection
-from vision.marker import helipad_layout
+
+if TYPE_CHECKING:
+    import numpy as np
+    from numpy.typing import NDArray
+    from rich.table import Table
+
+    from vision.camera import CameraModel
 
 __all__ = ["IMAGE_SUFFIXES", "VIDEO_SUFFIXES", "Source", "detect", "open_sources", "register"]
 
@@ -79,6 +77,8 @@ def register(sub: Any) -> None:
 
 
 def detect(args: argparse.Namespace) -> int:
+    from rich.console import Console
+
     quiet_opencv()
     camera = _camera(args.camera)
     sources = open_sources([Path(p) for p in args.inputs], camera)
@@ -97,6 +97,8 @@ def detect(args: argparse.Namespace) -> int:
 
 
 def _camera(path: str | None) -> CameraModel | None:
+    from vision.camera import CalibrationError, read_calibration
+
     if path is None:
         return None
     try:
@@ -124,6 +126,8 @@ def open_sources(paths: list[Path], camera: CameraModel | None) -> list[Source]:
 
 
 def _open(path: Path) -> Source:
+    import cv2
+
     suffix = path.suffix.lower()
     if suffix not in VIDEO_SUFFIXES:
         image = cv2.imread(str(path), cv2.IMREAD_COLOR)
@@ -139,6 +143,9 @@ def _open(path: Path) -> Source:
 
 
 def _video_frames(path: Path) -> Iterator[NDArray[np.uint8]]:
+    import cv2
+    import numpy as np
+
     capture = cv2.VideoCapture(str(path))
     try:
         if not capture.isOpened():
@@ -153,6 +160,9 @@ def _video_frames(path: Path) -> Iterator[NDArray[np.uint8]]:
 
 
 def _frames(source: Source) -> Iterator[NDArray[np.uint8]]:
+    import cv2
+    import numpy as np
+
     if source.video:
         yield from _video_frames(source.path)
         return
@@ -165,6 +175,11 @@ def _frames(source: Source) -> Iterator[NDArray[np.uint8]]:
 def _search(
     source: Source, camera: CameraModel | None, stage: Path | None, track: bool
 ) -> Iterator[dict[str, Any]]:
+    import cv2
+
+    from vision.detect import PadDetector, detection_to_dict, draw_detection
+    from vision.marker import helipad_layout
+
     detector = PadDetector(helipad_layout(), camera)
     for index, frame in enumerate(_frames(source)):
         try:
@@ -212,6 +227,8 @@ def _report(record: dict[str, Any], as_json: bool) -> None:
 
 
 def _summary(records: list[dict[str, Any]]) -> Table:
+    from rich.table import Table
+
     table = Table(title="helipad detection")
     for col in ("input", "frames", "found", "mean confidence"):
         table.add_column(col, justify="left" if col == "input" else "right")

@@ -20,32 +20,39 @@ import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
-from typing import Any
-
-from rich.console import Console
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-from rich.table import Table
+from typing import TYPE_CHECKING, Any
 
 from gcs.commands.args import positive_int, seed
 from gcs.output import check_output_dir, staged_output
-from sim.render.evalset_renderer import SitlEvalRenderer
-from vision.evalset import DEFAULT_FRAMES, FrameRenderer, FrameSpec, SynthRenderer, eval_specs
-from vision.evaluate import (
-    EvalMetrics,
-    Evaluator,
-    FrameResult,
-    GroupMetrics,
-    metrics_to_dict,
-    result_to_dict,
-    summarise,
-)
+from vision.defaults import DEFAULT_FRAMES
+
+if TYPE_CHECKING:
+    from rich.table import Table
+
+    from vision.evalset import FrameRenderer, FrameSpec
+    from vision.evaluate import EvalMetrics, Evaluator, FrameResult, GroupMetrics
 
 __all__ = ["RENDERERS", "default_workers", "evaluate_parallel", "register", "vision_eval"]
 
 _CHUNK = 25
+
+
+def _sitl_renderer() -> FrameRenderer:
+    from sim.render.evalset_renderer import SitlEvalRenderer
+
+    return SitlEvalRenderer()
+
+
+def _synth_renderer() -> FrameRenderer:
+    from vision.evalset import SynthRenderer
+
+    return SynthRenderer()
+
+
+# name -> a new renderer (each loads its libraries when called, not when the CLI starts)
 RENDERERS: dict[str, Callable[[], FrameRenderer]] = {
-    "sitl": SitlEvalRenderer,
-    "synth": SynthRenderer,
+    "sitl": _sitl_renderer,
+    "synth": _synth_renderer,
 }
 
 
@@ -79,6 +86,8 @@ def evaluate_parallel(
     renderer: str = "sitl",
 ) -> list[FrameResult]:
     """Every spec scored, in index order, over ``workers`` processes (1: in this one)."""
+    from vision.evaluate import Evaluator
+
     chunks = [list(specs[i : i + _CHUNK]) for i in range(0, len(specs), _CHUNK)]
     results: list[FrameResult] = []
     if workers == 1:
@@ -107,6 +116,8 @@ _WORKER: dict[str, Evaluator] = {}
 def _init_worker(renderer: str) -> None:
     import cv2
 
+    from vision.evaluate import Evaluator
+
     cv2.setNumThreads(1)
     _WORKER["evaluator"] = Evaluator(RENDERERS[renderer]())
 
@@ -116,6 +127,9 @@ def _evaluate_chunk(chunk: list[FrameSpec]) -> list[FrameResult]:
 
 
 def vision_eval(args: argparse.Namespace) -> int:
+    from vision.evalset import eval_specs
+    from vision.evaluate import metrics_to_dict, result_to_dict, summarise
+
     out = check_output_dir(Path(args.out)) if args.out else None
     workers = args.workers or default_workers()
     specs = eval_specs(args.frames, args.seed)
@@ -148,6 +162,15 @@ class _Progress:
     """A rich progress bar on stderr; yields a callback advancing it by n frames."""
 
     def __init__(self, total: int, quiet: bool) -> None:
+        from rich.console import Console
+        from rich.progress import (
+            BarColumn,
+            MofNCompleteColumn,
+            Progress,
+            TextColumn,
+            TimeElapsedColumn,
+        )
+
         columns = (TextColumn("frames"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
         self._bar = Progress(*columns, console=Console(stderr=True), disable=quiet)
         self._task = self._bar.add_task("frames", total=total)
@@ -161,6 +184,9 @@ class _Progress:
 
 
 def _print(metrics: EvalMetrics, record: dict[str, Any], out: Path | None) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
     console = Console()
     m, g, met = metrics.overall, metrics.goals, metrics.met
     table = Table(title=_title(m, record))
@@ -213,6 +239,8 @@ def _title(m: GroupMetrics, record: dict[str, Any]) -> str:
 
 
 def _scenario_table(groups: dict[str, GroupMetrics]) -> Table:
+    from rich.table import Table
+
     table = Table(title="by scenario (centre error median, p95 in px; pose error median)")
     cols = ("scenario", "frames", "scored", "found", "rate %", "FP", "median", "p95", "pose %")
     for col in cols:

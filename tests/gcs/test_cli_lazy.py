@@ -1,39 +1,122 @@
-"""The CLI loads only the chosen command: ``helipad --help`` and ``helipad config …`` do not
-wait for OpenCV, matplotlib, numba or the simulator."""
+"""The CLI loads only the chosen command: ``helipad --help``, every ``helipad COMMAND
+[ACTION] --help`` and ``helipad config …`` do not wait for OpenCV, matplotlib, numba, the
+vehicle and MQTT links, the joystick or the simulator."""
 
 from __future__ import annotations
 
+import argparse
+import ast
+import importlib.util
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
 from gcs.cli import build_parser
 from gcs.commands import COMMANDS
 
-HEAVY = ("cv2", "matplotlib", "numba", "sim", "mavsdk", "pymavlink", "gymnasium")
+HEAVY = (
+    "cv2",
+    "matplotlib",
+    "numba",
+    "gymnasium",
+    "pymavlink",
+    "mavsdk",
+    "aiomqtt",
+    "pygame",
+    "numpy",
+)
+STDLIB = set(sys.stdlib_module_names) | {"__future__"}
 
 
 def _imported(*args: str) -> set[str]:
-    """The top-level packages a ``helipad`` run imported (``python -X importtime``)."""
+    """The modules a ``helipad`` run imported (``python -X importtime``)."""
     done = subprocess.run([sys.executable, "-X", "importtime", "-m", "gcs.cli", *args],
                           capture_output=True, text=True, timeout=120)  # fmt: skip
     assert done.returncode == 0, done.stderr[-2000:]
-    names = set()
-    for line in done.stderr.splitlines():
-        if line.startswith("import time:") and "|" in line:
-            names.add(line.rsplit("|", 1)[1].strip().split(".")[0])
-    return names
+    return {
+        line.rsplit("|", 1)[1].strip()
+        for line in done.stderr.splitlines()
+        if line.startswith("import time:") and "|" in line
+    }
 
 
-@pytest.mark.parametrize("args", [("--help",), ("config", "show")], ids=["help", "config"])
-def test_a_light_command_imports_no_heavy_library(args: tuple[str, ...]) -> None:
-    heavy = _imported(*args) & set(HEAVY)
-    assert not heavy, f"helipad {' '.join(args)} imported {sorted(heavy)}"
+def _standard_library_only(module: str) -> bool:
+    """Does the module's source import nothing but the standard library?"""
+    spec = importlib.util.find_spec(module)
+    assert spec is not None and spec.origin is not None, module
+    tree = ast.parse(Path(spec.origin).read_text(), filename=spec.origin)
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names = [alias.name for alias in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            names = [node.module or ""] if node.level == 0 else ["."]
+        else:
+            continue
+        if any(name.split(".")[0] not in STDLIB for name in names):
+            return False
+    return True
 
 
-def test_the_command_that_needs_them_still_loads_them() -> None:
-    assert "cv2" in _imported("detect", "--help")  # the check above can fail
+def _heavy(modules: set[str]) -> list[str]:
+    """The heavy libraries among ``modules``, and any module of the simulator beyond the
+    few that import only the standard library (such as ``sim.sitl.keys``)."""
+    tops = {m.split(".")[0] for m in modules}
+    sim = {m for m in modules if m.split(".")[0] == "sim" and not _standard_library_only(m)}
+    return sorted((tops & set(HEAVY)) | sim)
+
+
+def _parser_paths() -> list[tuple[str, ...]]:
+    """The words of every command and action that has a parser of its own, from the full
+    parser: () is ``helipad`` itself, ("gridworld", "solve") one of its actions."""
+    paths: list[tuple[str, ...]] = []
+
+    def walk(parser: argparse.ArgumentParser, words: tuple[str, ...]) -> None:
+        paths.append(words)
+        for action in parser._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                for name, child in action.choices.items():
+                    walk(child, (*words, name))
+
+    walk(build_parser(), ())
+    return paths
+
+
+PATHS = _parser_paths()
+
+
+def test_the_paths_cover_every_command_and_action() -> None:
+    assert {p[0] for p in PATHS if p} == set(COMMANDS)
+    assert {("gridworld", "solve"), ("config", "init"), ("vision", "eval")} <= set(PATHS)
+
+
+@pytest.mark.parametrize("words", PATHS, ids=lambda w: " ".join(w) or "helipad")
+def test_help_imports_no_heavy_library(words: tuple[str, ...]) -> None:
+    heavy = _heavy(_imported(*words, "--help"))
+    assert not heavy, f"helipad {' '.join((*words, '--help'))} imported {heavy}"
+
+
+def test_config_show_imports_no_heavy_library() -> None:
+    heavy = _heavy(_imported("config", "show"))
+    assert not heavy, f"helipad config show imported {heavy}"
+
+
+def test_the_command_that_needs_them_still_loads_them(tmp_path: Path) -> None:
+    out = tmp_path / "m.png"
+    modules = _imported("marker", "--size-m", "0.2", "--dpi", "20", "--out", str(out))
+    assert out.is_file()
+    assert "cv2" in _heavy(modules)  # the checks above can fail
+
+
+def test_the_defaults_copied_for_the_parsers_are_the_simulators() -> None:
+    from gcs.commands.autonomy_compare import REACTION_DELAY_S
+    from gcs.commands.gridworld import ALGORITHMS
+    from sim.closedloop.pilot import PilotConfig
+    from sim.gridworld.learn import ALGORITHMS as LEARNERS
+
+    assert ALGORITHMS == LEARNERS
+    assert PilotConfig().reaction_delay_s == REACTION_DELAY_S
 
 
 def test_every_listed_command_is_the_one_its_module_adds() -> None:
