@@ -16,7 +16,7 @@ from typing import NoReturn
 from gcs.commands import COMMANDS
 from gcs.errors import UsageError
 
-__all__ = ["build_parser", "main"]
+__all__ = ["build_parser", "command_paths", "main"]
 
 
 class _Parser(argparse.ArgumentParser):
@@ -46,6 +46,22 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
         if name not in sub.choices:  # listed by name and help, not loaded
             sub.add_parser(name, help=command.help, add_help=False)
     return parser
+
+
+def command_paths() -> list[tuple[str, ...]]:
+    """The words of every command and action that has a parser of its own, in the order
+    ``--help`` lists them: () is ``helipad`` itself, ("gridworld", "solve") an action."""
+    paths: list[tuple[str, ...]] = []
+
+    def walk(parser: argparse.ArgumentParser, words: tuple[str, ...]) -> None:
+        paths.append(words)
+        for action in parser._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                for name, child in action.choices.items():
+                    walk(child, (*words, name))
+
+    walk(build_parser(), ())
+    return paths
 
 
 def _chosen(argv: Sequence[str]) -> str | None:

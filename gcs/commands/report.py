@@ -14,12 +14,14 @@ import argparse
 import json
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from gcs.commands import help_of
 from gcs.errors import UsageError
-from gcs.flightlog import FlightLogError, FlightStats, flight_stats, read_flight
 from gcs.output import staged_output
+
+if TYPE_CHECKING:
+    from gcs.flightlog import FlightStats
 
 __all__ = ["REPORT_SCHEMA", "ReportResult", "format_summary", "register", "write_report"]
 
@@ -84,6 +86,7 @@ def format_summary(result: ReportResult) -> str:
 
 def write_report(flight_dir: Path, out: Path | None = None) -> ReportResult:
     """Read the flight, write plots and numbers into ``out``; UsageError if unreadable."""
+    from gcs.flightlog import FlightLogError, flight_stats, read_flight
     from gcs.plots.flight import write_flight_plots
 
     try:

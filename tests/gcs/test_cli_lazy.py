@@ -4,7 +4,6 @@ vehicle and MQTT links, the joystick or the simulator."""
 
 from __future__ import annotations
 
-import argparse
 import ast
 import importlib.util
 import subprocess
@@ -13,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from gcs.cli import build_parser
+from gcs.cli import build_parser, command_paths
 from gcs.commands import COMMANDS
 
 HEAVY = (
@@ -67,23 +66,7 @@ def _heavy(modules: set[str]) -> list[str]:
     return sorted((tops & set(HEAVY)) | sim)
 
 
-def _parser_paths() -> list[tuple[str, ...]]:
-    """The words of every command and action that has a parser of its own, from the full
-    parser: () is ``helipad`` itself, ("gridworld", "solve") one of its actions."""
-    paths: list[tuple[str, ...]] = []
-
-    def walk(parser: argparse.ArgumentParser, words: tuple[str, ...]) -> None:
-        paths.append(words)
-        for action in parser._actions:
-            if isinstance(action, argparse._SubParsersAction):
-                for name, child in action.choices.items():
-                    walk(child, (*words, name))
-
-    walk(build_parser(), ())
-    return paths
-
-
-PATHS = _parser_paths()
+PATHS = command_paths()  # every parser of build_parser(): a new command is covered
 
 
 def test_the_paths_cover_every_command_and_action() -> None:
