@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
+import re
 import sys
 from collections.abc import Sequence
 from typing import NoReturn
@@ -16,14 +17,28 @@ from typing import NoReturn
 from gcs.commands import COMMANDS
 from gcs.errors import UsageError
 
-__all__ = ["build_parser", "command_paths", "main"]
+__all__ = ["build_parser", "command_paths", "main", "plain"]
+
+
+# The command modules' docstrings are their help; the markup they carry for the API docs
+# (``literal``, :role:`target`) is not for a terminal.
+_MARKUP = re.compile(r"``(.+?)``|:[a-z]+:`~?(.+?)`", re.S)
+
+
+def plain(text: str) -> str:
+    """``text`` without reStructuredText literals and roles (their contents stay)."""
+    return _MARKUP.sub(lambda m: m.group(1) or m.group(2), text)
 
 
 class _Parser(argparse.ArgumentParser):
-    """An ArgumentParser whose errors are a single line and exit status 2."""
+    """An ArgumentParser whose errors are a single line and exit status 2, and whose help
+    is plain text."""
 
     def error(self, message: str) -> NoReturn:
         self.exit(2, f"{self.prog}: error: {message}\n")
+
+    def format_help(self) -> str:
+        return plain(super().format_help())
 
 
 def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:

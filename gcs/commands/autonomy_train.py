@@ -30,10 +30,20 @@ def register(sub: Any) -> None:
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("--episodes", type=positive_int, default=300)
-    p.add_argument("--grid", type=int, choices=(5, 10), default=5)
-    p.add_argument("--actions", type=int, choices=(4, 8), default=4)
-    p.add_argument("--seed", type=seed, default=0)
+    p.add_argument(
+        "--episodes", type=positive_int, default=300, help="training episodes (default 300)"
+    )
+    p.add_argument(
+        "--grid", type=int, choices=(5, 10), default=5, help="image grid N x N (default 5)"
+    )
+    p.add_argument(
+        "--actions",
+        type=int,
+        choices=(4, 8),
+        default=4,
+        help="moves per cell: 4 (forward, right, back, left) or 8 (and the diagonals; default 4)",
+    )
+    p.add_argument("--seed", type=seed, default=0, help="random seed (default 0)")
     p.add_argument("--transitions", type=positive_int, default=50, help="per episode, at most")
     p.add_argument(
         "--perception",

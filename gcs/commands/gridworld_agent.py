@@ -27,9 +27,13 @@ __all__ = ["register"]
 def register(gsub: Any) -> None:
     train_p = gsub.add_parser("train", help="train one learner and save it to a policy file")
     world_args(train_p)
-    train_p.add_argument("--algorithm", choices=ALGORITHMS, default="gpfmorl")
-    train_p.add_argument("--episodes", type=positive_int, default=300)
-    train_p.add_argument("--seed", type=seed, default=0)
+    train_p.add_argument(
+        "--algorithm", choices=ALGORITHMS, default="gpfmorl", help="learner (default gpfmorl)"
+    )
+    train_p.add_argument(
+        "--episodes", type=positive_int, default=300, help="training episodes (default 300)"
+    )
+    train_p.add_argument("--seed", type=seed, default=0, help="random seed (default 0)")
     set_arg(train_p)
     train_p.add_argument("--out", required=True, help="policy file to write (atomically)")
     train_p.add_argument("--json", action="store_true", help="print the evaluation as JSON")

@@ -33,7 +33,7 @@ def register(gsub: Any) -> None:
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("--algorithm", choices=ALGORITHMS, required=True)
+    p.add_argument("--algorithm", choices=ALGORITHMS, required=True, help="the learner to tune")
     p.add_argument(
         "--grid",
         action="append",
@@ -41,11 +41,13 @@ def register(gsub: Any) -> None:
         metavar="FIELD=V1,V2,…",
         help="values to try for one hyperparameter (repeatable)",
     )
-    p.add_argument("--runs", type=positive_int, default=20)
-    p.add_argument("--episodes", type=positive_int, default=300)
+    p.add_argument("--runs", type=positive_int, default=20, help="runs per setting (default 20)")
+    p.add_argument(
+        "--episodes", type=positive_int, default=300, help="episodes per run (default 300)"
+    )
     p.add_argument("--seed", type=seed, default=2000, help="tuning seed (not the reporting one)")
     p.add_argument("--out", default=None, help="write sweep.json here")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--json", action="store_true", help="print the sweep as JSON")
     p.set_defaults(handler=_sweep)
 
 

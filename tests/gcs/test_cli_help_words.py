@@ -1,0 +1,66 @@
+"""Every ``--help`` reads as plain text a newcomer can use: no reStructuredText markup from
+the docstrings it is made of, and every option says what it does."""
+
+from __future__ import annotations
+
+import argparse
+import re
+import subprocess
+import sys
+
+import pytest
+
+from gcs.cli import build_parser, command_paths, plain
+
+_MARKUP = re.compile(r"``|:[a-z]+:`")
+
+
+def _parsers() -> list[tuple[str, argparse.ArgumentParser]]:
+    found: list[tuple[str, argparse.ArgumentParser]] = []
+
+    def walk(parser: argparse.ArgumentParser, words: tuple[str, ...]) -> None:
+        found.append((" ".join(("helipad", *words)), parser))
+        for action in parser._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                for name, child in action.choices.items():
+                    walk(child, (*words, name))
+
+    walk(build_parser(), ())
+    return found
+
+
+PARSERS = _parsers()
+IDS = [name for name, _ in PARSERS]
+
+
+@pytest.mark.parametrize(("name", "parser"), PARSERS, ids=IDS)
+def test_the_help_has_no_markup(name: str, parser: argparse.ArgumentParser) -> None:
+    text = parser.format_help()
+    assert not _MARKUP.search(text), f"{name} --help: {_MARKUP.findall(text)}"
+
+
+@pytest.mark.parametrize(("name", "parser"), PARSERS, ids=IDS)
+def test_every_option_says_what_it_does(name: str, parser: argparse.ArgumentParser) -> None:
+    silent = [
+        "/".join(a.option_strings) or a.dest
+        for a in parser._actions
+        if not isinstance(a, argparse._SubParsersAction) and not a.help
+    ]
+    assert not silent, f"{name}: options without help: {silent}"
+
+
+def test_plain_keeps_what_the_markup_held() -> None:
+    assert (
+        plain("``helipad fly --json`` and :class:`~control.x.Y`")
+        == "helipad fly --json and control.x.Y"
+    )
+    assert plain("a `single` quote stays") == "a `single` quote stays"
+
+
+def test_a_help_in_a_subprocess_is_plain_too() -> None:
+    """The real command, as a user runs it (the parser above is the same object)."""
+    words = max(command_paths(), key=len)
+    done = subprocess.run([sys.executable, "-m", "gcs.cli", *words, "--help"],
+                          capture_output=True, text=True, timeout=60)  # fmt: skip
+    assert done.returncode == 0 and done.stdout.startswith("usage: helipad"), done.stderr
+    assert "``" not in done.stdout
