@@ -1,7 +1,7 @@
 """The ``helipad`` command: one entry point, one sub-command per capability.
 
 Libraries log; only this module and the command modules print. A ``UsageError`` (or any
-argparse error) prints one line ``helipad: error: …`` and exits with status 2.
+argparse error) prints one line ``helipad COMMAND: error: …`` and exits with status 2.
 """
 
 from __future__ import annotations
@@ -60,23 +60,26 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     for name, command in COMMANDS.items():
         if name not in sub.choices:  # listed by name and help, not loaded
             sub.add_parser(name, help=command.help, add_help=False)
+    for each in _walk(parser, ()):  # errors name the command they are about, as argparse's do
+        each[1].set_defaults(helipad_prog=each[1].prog)
     return parser
 
 
 def command_paths() -> list[tuple[str, ...]]:
     """The words of every command and action that has a parser of its own, in the order
     ``--help`` lists them: () is ``helipad`` itself, ("gridworld", "solve") an action."""
-    paths: list[tuple[str, ...]] = []
+    return [words for words, _ in _walk(build_parser(), ())]
 
-    def walk(parser: argparse.ArgumentParser, words: tuple[str, ...]) -> None:
-        paths.append(words)
-        for action in parser._actions:
-            if isinstance(action, argparse._SubParsersAction):
-                for name, child in action.choices.items():
-                    walk(child, (*words, name))
 
-    walk(build_parser(), ())
-    return paths
+def _walk(
+    parser: argparse.ArgumentParser, words: tuple[str, ...]
+) -> list[tuple[tuple[str, ...], argparse.ArgumentParser]]:
+    found = [(words, parser)]
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for name, child in action.choices.items():
+                found.extend(_walk(child, (*words, name)))
+    return found
 
 
 def _chosen(argv: Sequence[str]) -> str | None:
@@ -90,11 +93,16 @@ def _chosen(argv: Sequence[str]) -> str | None:
 def main(argv: Sequence[str] | None = None) -> int:
     words = sys.argv[1:] if argv is None else argv
     parser = build_parser(words)
+    if words and all(w.startswith("-") for w in words) and not {"-h", "--help"} & set(words):
+        parser.error(  # argparse would only say that a COMMAND is required
+            f"unrecognized arguments: {' '.join(words)} (a COMMAND comes first; "
+            "helipad --help lists them)"
+        )
     args = parser.parse_args(words)
     try:
         code: int = args.handler(args)
     except UsageError as exc:
-        print(f"helipad: error: {exc}", file=sys.stderr)
+        print(f"{getattr(args, 'helipad_prog', 'helipad')}: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("helipad: interrupted", file=sys.stderr)

@@ -60,7 +60,7 @@ def test_show_reports_a_bad_value_in_one_line(tmp_path: Path) -> None:
     done = _helipad("config", "show", "--config", str(cfg))
     assert done.returncode == 2
     assert done.stderr.strip().splitlines() == [
-        f"helipad: error: {cfg}: [failsafe] on_signal = 'panic' is not allowed: "
+        f"helipad config show: error: {cfg}: [failsafe] on_signal = 'panic' is not allowed: "
         "use one of hold, land"
     ]
     env_bad = _helipad("config", "show", env={"HELIPAD_VIDEO_FORWAD": "x"})

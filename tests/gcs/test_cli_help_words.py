@@ -64,3 +64,26 @@ def test_a_help_in_a_subprocess_is_plain_too() -> None:
                           capture_output=True, text=True, timeout=60)  # fmt: skip
     assert done.returncode == 0 and done.stdout.startswith("usage: helipad"), done.stderr
     assert "``" not in done.stdout
+
+
+def _stderr(*words: str) -> str:
+    done = subprocess.run([sys.executable, "-m", "gcs.cli", *words], capture_output=True,
+                          text=True, timeout=60)  # fmt: skip
+    assert done.returncode == 2, done
+    assert len(done.stderr.strip().splitlines()) == 1, done.stderr
+    return done.stderr
+
+
+def test_one_prefix_for_every_usage_error_of_a_command() -> None:
+    """argparse's errors and the command's own checks both name the command."""
+    assert _stderr("report").startswith("helipad report: error: ")  # argparse
+    assert _stderr("report", "/nonexistent-flight").startswith("helipad report: error: ")
+    assert _stderr("gridworld", "solve", "--world", "x").startswith(
+        "helipad gridworld solve: error: "
+    )
+
+
+def test_an_option_without_a_command_says_so() -> None:
+    line = _stderr("--bogus")
+    assert line.startswith("helipad: error: unrecognized arguments: --bogus")
+    assert "COMMAND comes first" in line

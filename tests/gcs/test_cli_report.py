@@ -148,7 +148,7 @@ def test_bad_logs_are_one_line_errors(tmp_path: Path) -> None:
     missing = _helipad("report", str(tmp_path / "nope"))
     assert missing.returncode == 2
     assert missing.stderr.strip().splitlines() == [
-        f"helipad: error: {tmp_path / 'nope'} is not a folder (give a flight folder, "
+        f"helipad report: error: {tmp_path / 'nope'} is not a folder (give a flight folder, "
         "e.g. FLIGHTS/2025…Z-ab12cd)"
     ]
     flight = _write_flight(tmp_path)

@@ -25,7 +25,7 @@ def _one_error_line(done: subprocess.CompletedProcess[str]) -> str:
     assert done.returncode == 2, (done.stdout, done.stderr)
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1, done.stderr
-    assert lines[0].startswith("helipad: error: ")
+    assert lines[0].startswith("helipad run: error: ")
     return lines[0]
 
 

@@ -140,7 +140,7 @@ def test_bad_config_files_are_one_line_errors_with_exit_2(
     path.write_text(toml)
     done = helipad_sitl("--config", str(path), "--no-video", "--duration", "0.1")
     assert done.returncode == 2
-    assert done.stderr.count("\n") == 1 and done.stderr.startswith("helipad: error: ")
+    assert done.stderr.count("\n") == 1 and done.stderr.startswith("helipad sitl: error: ")
     assert message in done.stderr, done.stderr
     assert done.stdout == ""  # nothing started
 
