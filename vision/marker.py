@@ -304,8 +304,11 @@ def write_marker(
     size_m: float = DEFAULT_PAD_SIZE_M,
     dpi: float = DEFAULT_DPI,
     face: str = "top",
+    wall_height_m: float | None = None,
 ) -> Path:
-    """Write printable art of one face at true scale to a .png or .pdf file.
+    """Write printable art of one face at true scale to a .png or .pdf file: of
+    :func:`helipad_layout`, or with ``wall_height_m`` of the pad on a box that tall
+    (:func:`default_box_layout`, the daemon's and the SITL's marker).
 
     PNG files carry the resolution in their pHYs chunk (and a tEXt note); a PDF page is
     exactly the face's size, with the image at ``dpi`` and the DPI in the document info.
@@ -313,7 +316,11 @@ def write_marker(
     out = Path(path)
     if not 10.0 <= dpi <= 2400.0:
         raise ValueError(f"dpi must be in [10, 2400], got {dpi}")
-    layout = helipad_layout(size_m)
+    layout = (
+        helipad_layout(size_m)
+        if wall_height_m is None
+        else default_box_layout(size_m, wall_height_m)
+    )
     art = np.ascontiguousarray(render_face(layout, face, dpi / _INCH_M))
     note = (
         f"helipad-gcs marker, face {face}, pad {size_m:g} m, {dpi:g} dpi, "

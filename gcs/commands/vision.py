@@ -1,7 +1,8 @@
 """``helipad marker``, ``detect``, ``calibrate`` and ``vision eval``: the helipad's vision.
 
-helipad marker    [--size-m S] [--out FILE.png|FILE.pdf] [--dpi N] [--face FACE]
-helipad detect    IMAGE_OR_VIDEO… [--camera FILE] [--json] [--annotate DIR]
+helipad marker    [--size-m S] [--wall-height-m H] [--config FILE] [--out FILE.png|FILE.pdf]
+                  [--dpi N] [--face FACE]
+helipad detect    IMAGE_OR_VIDEO… [--camera FILE] [--config FILE] [--json] [--annotate DIR]
 helipad calibrate IMAGES… --board chessboard|charuco [--rows R --cols C --square-m S]
                   [--out FILE.yaml|.json]
 helipad vision eval [--frames N] [--seed S] [--json] [--out DIR] [--workers N]
@@ -15,11 +16,12 @@ from pathlib import Path
 from typing import Any
 
 from gcs.commands import help_of
+from gcs.commands.config import add_config_argument, config_path, effective_config
 from gcs.errors import UsageError
 from gcs.output import write_atomically
-from vision.defaults import DEFAULT_DPI, DEFAULT_PAD_SIZE_M, FACES
+from vision.defaults import DEFAULT_DPI, FACES
 
-__all__ = ["positive_float", "quiet_opencv", "register"]
+__all__ = ["add_marker_flags", "marker_section", "positive_float", "quiet_opencv", "register"]
 
 _INCH_M = 0.0254
 _MAX_MARKER_PX = 20_000  # a side this long is a 400-megapixel image already
@@ -52,11 +54,11 @@ def register(sub: Any) -> None:
         "marker",
         help=help_of("marker"),
         description="Write one face of the helipad marker family (the pad, or a landing-box "
-        "wall) at true scale; the resolution is recorded in the file.",
+        "wall) at true scale; the resolution is recorded in the file. By default the marker "
+        "the daemon and the SITL look for: the config's [marker] pad_size_m and "
+        "wall_height_m (helipad config show).",
     )
-    marker_p.add_argument(
-        "--size-m", type=positive_float, default=DEFAULT_PAD_SIZE_M, help="pad side in metres"
-    )
+    add_marker_flags(marker_p)
     marker_p.add_argument(
         "--out", default=None, help="FILE.png or FILE.pdf (default: named after the face)"
     )
@@ -78,16 +80,49 @@ def register(sub: Any) -> None:
     vision_eval.register(vsub)
 
 
-def _marker(args: argparse.Namespace) -> int:
-    from vision.marker import helipad_layout, write_marker
+def add_marker_flags(p: argparse.ArgumentParser) -> None:
+    """``--size-m``, ``--wall-height-m`` and ``--config``: the marker, by default the
+    config's (what the daemon and the SITL look for); see :func:`marker_section`."""
+    p.add_argument(
+        "--size-m",
+        type=positive_float,
+        default=None,
+        help="pad side in metres (default: config marker.pad_size_m)",
+    )
+    p.add_argument(
+        "--wall-height-m",
+        type=positive_float,
+        default=None,
+        help="height of the box walls under the pad, m (default: config marker.wall_height_m)",
+    )
+    add_config_argument(p)
 
-    size, dpi, face = args.size_m, args.dpi, args.face
+
+def marker_section(args: argparse.Namespace) -> Any:
+    """The config's [marker] section with ``--size-m`` / ``--wall-height-m`` over it: the
+    marker a command prints or looks for. A ``--size-m`` alone keeps the configured box's
+    proportions (its walls scale with the pad)."""
+    path = config_path(args.config)
+    size, wall = args.size_m, args.wall_height_m
+    if size is not None and wall is None:
+        configured = effective_config(path).marker
+        wall = size * configured.wall_height_m / configured.pad_size_m
+    overrides = {"marker.pad_size_m": size, "marker.wall_height_m": wall}
+    return effective_config(path, overrides).marker
+
+
+def _marker(args: argparse.Namespace) -> int:
+    from vision.marker import default_box_layout, write_marker
+
+    marker = marker_section(args)
+    size, wall = marker.pad_size_m, marker.wall_height_m
+    dpi, face = args.dpi, args.face
     out = Path(args.out) if args.out else Path(f"helipad-marker-{face}-{size:g}m.png")
     if out.suffix.lower() not in (".png", ".pdf"):
         raise UsageError(f"--out must end in .png or .pdf, got {out}")
     if not 10.0 <= dpi <= 2400.0:
         raise UsageError(f"--dpi must be in [10, 2400], got {dpi:g}")
-    layout = helipad_layout(size)
+    layout = default_box_layout(size, wall)
     spec = layout.face(face)
     width_px, height_px = (round(m / _INCH_M * dpi) for m in (spec.width_m, spec.height_m))
     if max(width_px, height_px) > _MAX_MARKER_PX:
@@ -95,7 +130,7 @@ def _marker(args: argparse.Namespace) -> int:
             f"a {spec.width_m:g} m face at {dpi:g} dpi is {width_px} px wide (limit "
             f"{_MAX_MARKER_PX}); lower --dpi"
         )
-    write_atomically(out, lambda tmp: write_marker(tmp, size, dpi, face))
+    write_atomically(out, lambda tmp: write_marker(tmp, size, dpi, face, wall_height_m=wall))
     ids = [f.marker_id for f in layout.fiducials if f.face == face]
     print(
         f"wrote {out}: {face} face of a {size:g} m pad, {spec.width_m:g} x {spec.height_m:g} m, "

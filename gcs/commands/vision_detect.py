@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from gcs.commands import help_of
-from gcs.commands.vision import quiet_opencv
+from gcs.commands.vision import add_marker_flags, marker_section, quiet_opencv
 from gcs.errors import UsageError
 from gcs.output import staged_output
 
@@ -29,6 +29,7 @@ if TYPE_CHECKING:
     from rich.table import Table
 
     from vision.camera import CameraModel
+    from vision.marker import PadLayout
 
 __all__ = ["IMAGE_SUFFIXES", "VIDEO_SUFFIXES", "Source", "detect", "open_sources", "register"]
 
@@ -73,20 +74,25 @@ def register(sub: Any) -> None:
         action="store_true",
         help="search each video frame on its own instead of tracking the pad between frames",
     )
+    add_marker_flags(p)
     p.set_defaults(handler=detect)
 
 
 def detect(args: argparse.Namespace) -> int:
     from rich.console import Console
 
+    from vision.marker import default_box_layout
+
     quiet_opencv()
+    marker = marker_section(args)
+    layout = default_box_layout(marker.pad_size_m, marker.wall_height_m)
     camera = _camera(args.camera)
     sources = open_sources([Path(p) for p in args.inputs], camera)
     annotate = Path(args.annotate) if args.annotate else None
     records: list[dict[str, Any]] = []
     with _annotations(annotate) as stage:
         for source in sources:
-            for record in _search(source, camera, stage, track=not args.no_track):
+            for record in _search(source, camera, layout, stage, track=not args.no_track):
                 records.append(record)
                 _report(record, args.json)
     if not args.json:
@@ -173,14 +179,17 @@ def _frames(source: Source) -> Iterator[NDArray[np.uint8]]:
 
 
 def _search(
-    source: Source, camera: CameraModel | None, stage: Path | None, track: bool
+    source: Source,
+    camera: CameraModel | None,
+    layout: PadLayout,
+    stage: Path | None,
+    track: bool,
 ) -> Iterator[dict[str, Any]]:
     import cv2
 
     from vision.detect import PadDetector, detection_to_dict, draw_detection
-    from vision.marker import helipad_layout
 
-    detector = PadDetector(helipad_layout(), camera)
+    detector = PadDetector(layout, camera)
     for index, frame in enumerate(_frames(source)):
         try:
             det = detector.update(frame) if source.video and track else detector.detect(frame)

@@ -193,8 +193,8 @@ class MarkerSection:
     wall_height_m: float = field(
         default=0.3,
         metadata=_help(
-            "height of the box walls under the pad, m (a flat pad ignores it; the walls "
-            "helipad marker prints are 0.35 x the pad size)"
+            "height of the box walls under the pad, m (a flat pad ignores it; helipad "
+            "marker prints walls this high)"
         ),
     )
 
@@ -205,10 +205,14 @@ class MarkerSection:
         if not 0.1 * pad - 1e-9 <= wall <= pad + 1e-9:
             raise ConfigError(
                 f"[marker] wall_height_m = {wall!r} does not fit a {pad:g} m pad: use "
-                f"{0.1 * pad:g}..{pad:g} m (walls printed by helipad marker --size-m {pad:g} "
-                f"are {0.35 * pad:g} m high)",
+                f"{0.1 * pad:g}..{pad:g} m (the default box's proportion gives "
+                f"{pad * _DEFAULT_WALL_PER_PAD:g} m; helipad marker prints walls this high)",
                 "marker.wall_height_m",
             )
+
+
+# the default box's walls per metre of pad (the SITL's box: 0.3 m under a 0.5 m pad)
+_DEFAULT_WALL_PER_PAD = MarkerSection().wall_height_m / MarkerSection().pad_size_m
 
 
 @dataclass(frozen=True)

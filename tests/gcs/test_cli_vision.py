@@ -13,6 +13,7 @@ import cv2
 import numpy as np
 import pytest
 
+from gcs.config import MarkerSection
 from vision.boards import render_board_views
 from vision.calibrate import BoardSpec
 from vision.camera import (
@@ -26,6 +27,8 @@ from vision.marker import helipad_layout, read_png_dpi
 from vision.synth import Appearance, Truth, downward_pose, render_pad
 
 LAYOUT = helipad_layout()
+# the marker those frames show, told to detect (its default is the configured marker)
+PRINTED = ("--size-m", f"{LAYOUT.size_m:g}", "--wall-height-m", f"{LAYOUT.wall_height_m:g}")
 FIELDS = ("found", "center_px", "corners_px", "ids", "area_px", "offset", "confidence")
 
 
@@ -79,8 +82,29 @@ def test_marker_png_and_pdf_at_true_scale(tmp_path: Path) -> None:
     assert pdf.startswith(b"%PDF") and b"dpi=72" in pdf and b"face east" in pdf
     box = re.search(rb"/MediaBox \[0 0 ([\d.]+) ([\d.]+)\]", pdf)
     assert box is not None  # PDF points: 1/72 inch, so the page is the face's true size
-    assert float(box.group(1)) / 72 * 0.0254 == pytest.approx(0.8, abs=0.002)
-    assert float(box.group(2)) / 72 * 0.0254 == pytest.approx(0.28, abs=0.002)
+    # by default the config's marker (the one the daemon and the SITL look for)
+    marker = MarkerSection()
+    assert float(box.group(1)) / 72 * 0.0254 == pytest.approx(marker.pad_size_m, abs=0.002)
+    assert float(box.group(2)) / 72 * 0.0254 == pytest.approx(marker.wall_height_m, abs=0.002)
+
+
+def test_the_default_marker_is_the_configured_one(tmp_path: Path) -> None:
+    """What helipad marker prints by default is what the daemon looks for, and a config
+    file that says otherwise changes both."""
+    top = helipad("marker", "--dpi", "20", cwd=tmp_path)
+    assert top.returncode == 0, top.stderr
+    size = MarkerSection().pad_size_m
+    assert f"top face of a {size:g} m pad" in top.stdout
+    assert (tmp_path / f"helipad-marker-top-{size:g}m.png").exists()
+    cfg = tmp_path / "helipad.toml"
+    cfg.write_text("[marker]\npad_size_m = 0.7\nwall_height_m = 0.2\n")
+    wall = helipad("marker", "--config", str(cfg), "--face", "west", "--dpi", "20", cwd=tmp_path)
+    assert wall.returncode == 0, wall.stderr
+    assert "west face of a 0.7 m pad, 0.7 x 0.2 m" in wall.stdout
+    scaled = helipad("marker", "--size-m", "1", "--face", "west", "--dpi", "20", cwd=tmp_path)
+    assert scaled.returncode == 0, scaled.stderr  # the configured box's proportions
+    ratio = MarkerSection().wall_height_m / MarkerSection().pad_size_m
+    assert f"west face of a 1 m pad, 1 x {ratio:g} m" in scaled.stdout
 
 
 @pytest.mark.parametrize(
@@ -106,7 +130,7 @@ def test_detect_images_json_pose_and_annotations(tmp_path: Path) -> None:
     camera = write_calibration(tmp_path / "cam.yaml", SITL_DOWNWARD)
     ann = tmp_path / "ann"
     out = helipad(
-        "detect", str(near), str(far), str(empty), "--camera", str(camera),
+        "detect", str(near), str(far), str(empty), "--camera", str(camera), *PRINTED,
         "--json", "--annotate", str(ann),
     )  # fmt: skip
     assert out.returncode == 0, out.stderr
@@ -126,7 +150,7 @@ def test_detect_images_json_pose_and_annotations(tmp_path: Path) -> None:
     assert sorted(p.name for p in ann.iterdir()) == ["empty.png", "far.png", "near.png"]
     drawn = cv2.imread(str(ann / "near.png"))
     assert drawn.shape == (240, 320, 3) and not np.array_equal(drawn, cv2.imread(str(near)))
-    plain = helipad("detect", str(near), "--json")  # no intrinsics, no pose
+    plain = helipad("detect", str(near), "--json", *PRINTED)  # no intrinsics, no pose
     record = json.loads(plain.stdout)
     assert record["found"] and "pose" not in record
     text = helipad("detect", str(near), str(empty))

@@ -80,8 +80,8 @@ def test_the_keys_round_trip_through_toml(tmp_path: Path) -> None:
         ("[marker]\npad_size_m = 'big'\n", r"pad_size_m = 'big': must be a number"),
         (
             "[marker]\npad_size_m = 0.8\nwall_height_m = 1.0\n",
-            r"wall_height_m = 1.0 does not fit a 0.8 m pad: use 0.08\.\.0.8 m \(walls printed "
-            r"by helipad marker --size-m 0.8 are 0.28 m high\)",
+            r"wall_height_m = 1.0 does not fit a 0.8 m pad: use 0.08\.\.0.8 m \(the default "
+            r"box's proportion gives 0.48 m; helipad marker prints walls this high\)",
         ),
         ("[marker]\npad_sise_m = 1\n", r"unknown key 'pad_sise_m' in \[marker\] \(did you mean"),
         ("[markers]\npad_size_m = 1\n", r"unknown section \[markers\] \(did you mean 'marker'\?\)"),
@@ -111,10 +111,8 @@ def test_bad_values_from_env_and_flags_name_their_origin() -> None:
 
 def test_a_small_pad_with_the_default_walls_says_what_to_set() -> None:
     # the default walls (0.3 m, the SITL box) do not fit a 0.25 m pad: the message names
-    # the key to set and the value that matches the printed walls
-    with pytest.raises(
-        ConfigError, match=r"wall_height_m = 0.3 does not fit a 0.25 m pad.*0.0875 m"
-    ):
+    # the key to set and a value in the default box's proportion
+    with pytest.raises(ConfigError, match=r"wall_height_m = 0.3 does not fit a 0.25 m pad.*0.15 m"):
         load_config(None, {"HELIPAD_MARKER_PAD_SIZE_M": "0.25"}, {})
 
 
