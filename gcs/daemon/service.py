@@ -450,6 +450,8 @@ class _Flight:
         now = self.clock.now_s()
         if kind in ("link_lost", "link_back", "garbage"):
             self.event("link", e.text or kind, what=kind)
+        elif e.kind is EventKind.STATUSTEXT:  # the autopilot's own words, said to be its
+            self.event("vehicle", f"autopilot says: {e.text}", what=kind)
         else:
             self.event("vehicle", e.text or kind, what=kind)
         if e.kind is EventKind.MODE:

@@ -98,3 +98,11 @@ def test_the_tlog_reads_back_with_pymavlink(flown: Flown) -> None:
     assert {400, 176} <= commands, commands  # arm, set mode
     assert commands & {21, 22}, commands  # land / take-off
     assert {400, 176} <= acks, acks
+
+
+def test_the_autopilots_own_words_are_said_to_be_its(flown: Flown) -> None:
+    """A STATUSTEXT reaches the terminal as the autopilot's (the SITL's imitation of it),
+    not as the service's own message."""
+    texts = [line for line in flown.stderr.splitlines() if "autopilot says: " in line]
+    assert texts, flown.stderr[-3000:]
+    assert all(line.startswith("helipad: vehicle: autopilot says: ") for line in texts)
