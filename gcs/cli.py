@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import logging
 import os
 import re
 import sys
@@ -92,6 +93,7 @@ def _chosen(argv: Sequence[str]) -> str | None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     words = sys.argv[1:] if argv is None else argv
+    _log_to_stderr()
     parser = build_parser(words)
     if words and all(w.startswith("-") for w in words) and not {"-h", "--help"} & set(words):
         parser.error(  # argparse would only say that a COMMAND is required
@@ -116,6 +118,24 @@ def main(argv: Sequence[str] | None = None) -> int:
         _quiet_stdout()
         return 141
     return code
+
+
+class _Prefixed(logging.Handler):
+    """Library warnings on stderr as one ``helipad: warning: …`` line each (the default
+    last-resort handler would print them bare, as if they were a command's output)."""
+
+    def emit(self, record: logging.LogRecord) -> None:
+        try:
+            text = record.getMessage().replace("\n", " ")
+            print(f"helipad: {record.levelname.lower()}: {text}", file=sys.stderr, flush=True)
+        except Exception:  # a logging error must not end the command
+            self.handleError(record)
+
+
+def _log_to_stderr() -> None:
+    root = logging.getLogger()
+    if not any(isinstance(h, _Prefixed) for h in root.handlers):
+        root.addHandler(_Prefixed(logging.WARNING))
 
 
 def _quiet_stdout() -> None:

@@ -22,7 +22,13 @@ from typing import TYPE_CHECKING, Any
 from gcs.commands import help_of
 from gcs.commands.args import seed
 from gcs.commands.config import config_path, effective_config
-from gcs.commands.run import add_service_flags, install_stop_handlers, progress, service_overrides
+from gcs.commands.run import (
+    add_service_flags,
+    install_stop_handlers,
+    progress,
+    service_overrides,
+    vehicle_events_once,
+)
 from gcs.errors import UsageError
 
 if TYPE_CHECKING:
@@ -199,6 +205,7 @@ async def _fly(
     from gcs.simflight.fly import fly
     from gcs.simflight.pilot import SimulatedPilotSource
 
+    vehicle_events_once()
     service = ServiceOptions(
         stop=install_stop_handlers(), on_event=None if quiet else progress, seed=opts.seed
     )

@@ -43,6 +43,7 @@ __all__ = [
     "progress",
     "register",
     "service_overrides",
+    "vehicle_events_once",
 ]
 
 
@@ -200,6 +201,7 @@ def _run(args: argparse.Namespace) -> int:
     cfg = _config(args)
     if args.check:
         return asyncio.run(_check(cfg, args.json))
+    vehicle_events_once()
     opts = ServiceOptions(autostart=args.start, on_event=None if args.quiet else progress)
     try:
         return asyncio.run(_flights(cfg, opts, once=args.once, as_json=args.json))
@@ -246,6 +248,14 @@ def install_stop_handlers() -> asyncio.Event:
     for sig in (signal.SIGINT, signal.SIGTERM):
         loop.add_signal_handler(sig, stop.set)
     return stop
+
+
+def vehicle_events_once() -> None:
+    """The daemon reports every vehicle event itself (``progress`` and its events log), so
+    the vehicle link's own warnings about them would say each twice."""
+    import logging
+
+    logging.getLogger("gcs.vehicle").setLevel(logging.ERROR)
 
 
 def progress(kind: str, message: str) -> None:

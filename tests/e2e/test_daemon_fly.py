@@ -106,3 +106,10 @@ def test_the_autopilots_own_words_are_said_to_be_its(flown: Flown) -> None:
     texts = [line for line in flown.stderr.splitlines() if "autopilot says: " in line]
     assert texts, flown.stderr[-3000:]
     assert all(line.startswith("helipad: vehicle: autopilot says: ") for line in texts)
+
+
+def test_every_line_on_the_terminal_is_the_services(flown: Flown) -> None:
+    """No bare library warning (e.g. the link's own setpoint-staleness line) among the
+    progress lines: each names the service."""
+    bare = [line for line in flown.stderr.splitlines() if line and not line.startswith("helipad")]
+    assert not bare, bare[:10]
