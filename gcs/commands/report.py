@@ -71,7 +71,7 @@ def format_summary(result: ReportResult) -> str:
     lines = [
         f"flight time      {s.flight_s:.1f} s ({s.ticks} ticks, final phase {s.final_phase})",
         f"landed           {landed}",
-        f"touchdown error  {_fmt(s.touchdown_error_m, 'm')}",
+        f"touchdown error  {_fmt(s.touchdown_error_m, 'm', 3)}",
         f"max altitude     {_fmt(s.max_altitude_m, 'm')}",
         f"deviation        {s.transitions} transitions, first reach "
         f"{'never' if s.first_reach is None else s.first_reach}, reached {s.reached}, "

@@ -100,16 +100,19 @@ def pad_position(flight: FlightFolder) -> tuple[float, float] | None:
 
 
 def deviation_log(decisions: list[dict[str, Any]]) -> DeviationLog:
-    """The deviation entries of a decision log (a tick without a cell counts as lost)."""
+    """The deviation entries of a decision log (a tick without a cell counts as lost), as
+    the autonomy keeps them in flight: from the first sighting on (the ticks before it are
+    no loss, the pad was never seen)."""
     log = DeviationLog()
     for record in decisions:
         cell = record.get("cell")
         deviation = record.get("deviation")
         if not isinstance(cell, int) or isinstance(cell, bool):
-            log.record(None, Zone.LOST)
+            if len(log):
+                log.record(None, Zone.LOST)
         elif isinstance(deviation, int) and deviation in (0, 1, 2):
             log.record(cell, Zone(deviation))
-        else:
+        elif len(log):
             log.record(None, Zone.LOST)
     return log
 

@@ -113,3 +113,15 @@ def test_every_line_on_the_terminal_is_the_services(flown: Flown) -> None:
     progress lines: each names the service."""
     bare = [line for line in flown.stderr.splitlines() if line and not line.startswith("helipad")]
     assert not bare, bare[:10]
+
+
+def test_one_flight_has_one_set_of_numbers(flown: Flown) -> None:
+    """What ``fly`` printed is what its report says: the deviation counts are one
+    computation (the ticks before the pad was first seen are no loss), the touchdown error
+    one rounding (millimetres)."""
+    s = flown.summary
+    report = json.loads((Path(s["report_dir"]) / "report.json").read_text())
+    for key in ("lost", "reached", "first_reach", "flat_ridges"):
+        assert report[key] == s[key], (key, report[key], s[key])
+    text = (Path(s["report_dir"]) / "report.txt").read_text()
+    assert f"touchdown error  {s['touchdown_error_m']:.3f} m" in text, text

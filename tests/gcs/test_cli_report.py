@@ -87,10 +87,11 @@ def test_report_numbers_and_plots(tmp_path: Path) -> None:
     flight = _write_flight(tmp_path)
     result = write_report(flight)
     s = result.stats
-    # entries: lost | 17 18 (safe) | 22 (danger) | 23 (goal) | 24 (danger) | 23 (goal) | lost |
+    # entries (the ticks before the first sighting are none, as the autonomy counts them in
+    # flight): 17 18 (safe) | 22 (danger) | 23 (goal) | 24 (danger) | 23 (goal) | lost |
     #          7 12 (safe) | 13 (goal) | 8 (safe) | 13 (goal)
-    assert s.transitions == 13  # entries, as control.grid counts them
-    assert (s.reached, s.lost, s.flat_ridges, s.first_reach) == (4, 2, 2, 5)
+    assert s.transitions == 12  # entries, as control.grid counts them
+    assert (s.reached, s.lost, s.flat_ridges, s.first_reach) == (4, 1, 2, 4)
     assert s.landed and s.landed_on_pad and s.touchdown_error_m == 0.08
     assert s.failsafes == ("no_frame_zero",) and s.final_phase == "landed"
     assert (s.pad_north_m, s.pad_east_m) == (0.0, 0.0)
@@ -122,8 +123,8 @@ def test_report_through_the_cli(tmp_path: Path) -> None:
     out = tmp_path / "out"
     done = _helipad("report", str(flight), "--out", str(out))
     assert done.returncode == 0, done.stderr
-    assert "reached 4, lost 2, flat ridges 2" in done.stdout
-    assert "touchdown error  0.08 m" in done.stdout and "no_frame_zero" in done.stdout
+    assert "reached 4, lost 1, flat ridges 2" in done.stdout
+    assert "touchdown error  0.080 m" in done.stdout and "no_frame_zero" in done.stdout
     assert (out / "top_view.png").exists()
     as_json = _helipad("report", str(flight), "--json", "--out", str(out))
     assert as_json.returncode == 0, as_json.stderr
