@@ -62,16 +62,34 @@ def _fmt(value: float | None, unit: str, digits: int = 2) -> str:
     return "unknown" if value is None else f"{value:.{digits}f} {unit}"
 
 
+def _ended(s: Any) -> str:
+    """Where the vehicle was at the last tick: height, and distance from the pad."""
+    if s.end_altitude_m is None and s.end_from_pad_m is None:
+        return "unknown"
+    parts = []
+    if s.end_altitude_m is not None:
+        parts.append("on the ground" if s.landed else f"{s.end_altitude_m:.2f} m up")
+    if s.end_from_pad_m is not None:
+        parts.append(f"{s.end_from_pad_m:.2f} m from the pad centre")
+    return ", ".join(parts)
+
+
 def format_summary(result: ReportResult) -> str:
     """The short text summary ``helipad report`` prints."""
     s = result.stats
     landed = "yes" if s.landed else "no"
-    if s.landed_on_pad is not None:
+    if s.landed_on_pad is not None and (s.landed or s.landed_on_pad):
         landed += " (on the pad)" if s.landed_on_pad else " (off the pad)"
     lines = [
         f"flight time      {s.flight_s:.1f} s ({s.ticks} ticks, final phase {s.final_phase})",
+    ]
+    if s.stopped_by is not None:
+        lines.append(f"stopped          by {s.stopped_by}")
+    lines += [
         f"landed           {landed}",
-        f"touchdown error  {_fmt(s.touchdown_error_m, 'm', 3)}",
+        f"touchdown error  {_fmt(s.touchdown_error_m, 'm', 3)}"
+        + ("" if s.touchdown_error_m is not None or s.landed else " (no touchdown)"),
+        f"ended            {_ended(s)}",
         f"max altitude     {_fmt(s.max_altitude_m, 'm')}",
         f"deviation        {s.transitions} transitions, first reach "
         f"{'never' if s.first_reach is None else s.first_reach}, reached {s.reached}, "

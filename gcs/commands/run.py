@@ -31,10 +31,8 @@ from gcs.commands.config import add_config_argument, config_path, effective_conf
 from gcs.errors import UsageError
 
 if TYPE_CHECKING:
-    import asyncio
-
     from gcs.config import ServiceConfig
-    from gcs.daemon.service import ServiceOptions
+    from gcs.daemon.service import ServiceOptions, StopRequest
     from vision.camera import CameraModel
 
 __all__ = [
@@ -239,14 +237,17 @@ async def _flights(cfg: ServiceConfig, opts: ServiceOptions, *, once: bool, as_j
         opts.autostart = False  # the next flight starts on a command, never by itself
 
 
-def install_stop_handlers() -> asyncio.Event:
-    """An event that SIGINT or SIGTERM sets (call inside the running loop)."""
+def install_stop_handlers() -> StopRequest:
+    """A stop request that SIGINT or SIGTERM makes, naming the signal (call inside the
+    running loop)."""
     import asyncio
 
-    stop = asyncio.Event()
+    from gcs.daemon.service import StopRequest
+
+    stop = StopRequest()
     loop = asyncio.get_running_loop()
     for sig in (signal.SIGINT, signal.SIGTERM):
-        loop.add_signal_handler(sig, stop.set)
+        loop.add_signal_handler(sig, stop.request, sig.name)
     return stop
 
 

@@ -97,6 +97,16 @@ _VELOCITY_PHASES = frozenset(
 )
 
 
+class StopRequest(asyncio.Event):
+    """A stop (``ServiceOptions.stop``) that says who asked: a signal's name, say."""
+
+    by = "a stop request"
+
+    def request(self, by: str) -> None:
+        self.by = by
+        self.set()
+
+
 @dataclass
 class ServiceOptions:
     """How this run differs from a plain ``helipad run``."""
@@ -131,6 +141,7 @@ class ServiceResult:
     flat_ridges: int = 0
     first_reach: int | None = None
     stopped_by_signal: bool = False
+    stopped_by: str | None = None  # what asked for the stop (e.g. "SIGTERM")
     link_garbage_bytes: int = 0
     error: str | None = None  # the run ended without flying, or the autopilot restarted: why
     autonomy_errors: int = 0  # ticks that failed and hovered (each logged with its traceback)
@@ -165,6 +176,7 @@ class _Flight:
         self._resume_pressed = False  # the pilot's resume button, last tick
         self.done = asyncio.Event()
         self.stopped_by_signal = False
+        self.stopped_by: str | None = None
         self.last_frame_s: float | None = None  # capture time of the newest frame (clock)
         self.took_off_s: float | None = None  # the frame clock starts at take-off
         self.after_seq: dict[CameraName, int] = dict.fromkeys(CameraName, 0)
@@ -488,8 +500,9 @@ class _Flight:
             return
         await stop.wait()
         self.stopped_by_signal = True
+        self.stopped_by = stop.by if isinstance(stop, StopRequest) else "a stop request"
         action = self.cfg.failsafe.on_signal
-        self.event("signal", f"stop requested: {action}")
+        self.event("signal", f"stop requested: {action}", by=self.stopped_by)
         final, owner = self.supervisor.final, self.supervisor.mode
         flying = self.took_off and self.vehicle.latest.in_air
         self.supervise(Stop(self.clock.now_s(), action))  # it commands nothing from now on
@@ -770,6 +783,7 @@ def _result(flight: _Flight, vehicle: Vehicle) -> ServiceResult:
         flat_ridges=int(dev.flat_ridges),
         first_reach=dev.first_reach,
         stopped_by_signal=flight.stopped_by_signal,
+        stopped_by=flight.stopped_by,
         link_garbage_bytes=int(vehicle.counters.bad_bytes),
         error=flight.error,
         autonomy_errors=flight.autonomy.errors,
@@ -788,6 +802,7 @@ def _result(flight: _Flight, vehicle: Vehicle) -> ServiceResult:
         first_reach=result.first_reach,
         failsafes=result.failsafes,
         stopped_by_signal=result.stopped_by_signal,
+        stopped_by=result.stopped_by,
         slow_searches={
             "run": flight.perception.deep_runs,
             "adopted": flight.perception.deep_adopted,

@@ -54,6 +54,9 @@ class FlightStats:
     failsafes: tuple[str, ...]  # failsafe names in order
     final_phase: str | None
     torn_lines: int
+    stopped_by: str | None = None  # a stop request ended the flight: who asked (SIGTERM…)
+    end_altitude_m: float | None = None  # where the vehicle was at the last tick
+    end_from_pad_m: float | None = None  # ... horizontally from the pad centre (if known)
 
     def as_dict(self) -> dict[str, Any]:
         data = asdict(self)
@@ -127,6 +130,25 @@ def _max_altitude(decisions: list[dict[str, Any]]) -> float | None:
     return max(known) if known else None
 
 
+def _end(
+    decisions: list[dict[str, Any]], pad: tuple[float, float] | None
+) -> tuple[float | None, float | None]:
+    """(altitude, horizontal distance from the pad) at the last tick that knew them."""
+    for record in reversed(decisions):
+        tel = record.get("telemetry")
+        if not isinstance(tel, dict):
+            continue
+        altitude = _num(tel.get("altitude_m"))
+        north, east = _num(tel.get("north_m")), _num(tel.get("east_m"))
+        if altitude is None and north is None:
+            continue
+        away = None
+        if pad is not None and north is not None and east is not None:
+            away = math.hypot(north - pad[0], east - pad[1])
+        return altitude, away
+    return None, None
+
+
 def flight_stats(flight: FlightFolder) -> FlightStats:
     """The numbers of ``flight`` (see the module docstring)."""
     summary = flight.summary or {}
@@ -139,6 +161,7 @@ def flight_stats(flight: FlightFolder) -> FlightStats:
     final_phase = str(decisions[-1].get("phase")) if decisions else None
     landed = summary.get("landed")
     pad = pad_position(flight)
+    end_altitude, end_away = _end(decisions, pad)
     on_pad = summary.get("landed_on_pad")
     return FlightStats(
         flight_s=flight_s,
@@ -162,4 +185,14 @@ def flight_stats(flight: FlightFolder) -> FlightStats:
         ),
         final_phase=final_phase,
         torn_lines=flight.torn_lines,
+        stopped_by=_stopped_by(summary),
+        end_altitude_m=end_altitude,
+        end_from_pad_m=end_away,
     )
+
+
+def _stopped_by(summary: dict[str, Any]) -> str | None:
+    by = summary.get("stopped_by")
+    if isinstance(by, str) and by:
+        return by
+    return "a stop request" if summary.get("stopped_by_signal") is True else None

@@ -57,6 +57,7 @@ def test_sigterm_in_flight_lands_closes_the_logs_and_exits_1(tmp_path: Path) -> 
     flight = flight_dir(logs)
     summary = json.loads((flight / "summary.json").read_text())
     assert summary["complete"] is True and summary["stopped_by_signal"] is True, summary
+    assert summary["stopped_by"] == "SIGTERM", summary
     decisions = read_jsonl(flight / "decisions.jsonl")  # every line whole
     assert len(decisions) == summary["decisions"]
     events = read_jsonl(flight / "events.jsonl")
@@ -69,3 +70,10 @@ def test_sigterm_in_flight_lands_closes_the_logs_and_exits_1(tmp_path: Path) -> 
     assert beats[-1].custom_mode == PX4_AUTO_LAND, beats[-1]
     assert beats[-1].base_mode & 128, "disarmed already: the signal came after the flight"
     assert (flight / "report" / "top_view.png").exists()
+    # the report says it was stopped, by what, and where it ended (still in the air, the
+    # landing under way: no touchdown yet)
+    text = (flight / "report" / "report.txt").read_text()
+    assert "stopped          by SIGTERM" in text, text
+    assert "landed           no\n" in text and "(no touchdown)" in text, text
+    ended = next(line for line in text.splitlines() if line.startswith("ended"))
+    assert " m up, " in ended and "m from the pad centre" in ended, ended
