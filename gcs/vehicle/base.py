@@ -78,27 +78,53 @@ class Broadcast(Generic[T]):
 
 
 class SetpointWatchdog:
-    """Zero velocity once ``set`` has not been called for ``timeout_s``; hold after more."""
+    """Zero velocity once ``set`` has not been called for ``timeout_s``; hold after more.
 
-    def __init__(self, timeout_s: float, hold_after_s: float | None) -> None:
+    The caller passes wall instants (``time.monotonic()``); the timeouts are the
+    autopilot's seconds: each wall interval counts ``rate()`` autopilot seconds (the
+    autopilot's measured clock rate, as for the heartbeat-loss check), so a SITL at 4x
+    flies 0.5 s of its own time on a stale setpoint, not 2 s. Without ``rate`` it is 1."""
+
+    def __init__(
+        self, timeout_s: float, hold_after_s: float | None, rate: Callable[[], float] | None = None
+    ) -> None:
         self.timeout_s = timeout_s
         self.hold_after_s = hold_after_s
+        self.rate = rate
         self.setpoint = ZERO
-        self.set_s = -math.inf
+        self.set_s = -math.inf  # on the watchdog's clock (autopilot seconds)
         self._stale = False
         self._held = False
+        self._wall_s: float | None = None  # the newest wall instant seen
+        self._clock_s = 0.0  # autopilot seconds counted up to it
+
+    def clock(self, now_s: float) -> float:
+        """The wall instant ``now_s`` on the watchdog's clock (never runs backwards)."""
+        if self._wall_s is None:
+            self._wall_s = now_s
+        elif now_s > self._wall_s:
+            rate = self.rate() if self.rate is not None else 1.0
+            if not (math.isfinite(rate) and rate > 0):
+                rate = 1.0
+            self._clock_s += (now_s - self._wall_s) * rate
+            self._wall_s = now_s
+        return self._clock_s
+
+    def age(self, now_s: float) -> float:
+        """Autopilot seconds since the last ``set`` (or ``restart``)."""
+        return self.clock(now_s) - self.set_s
 
     def set(self, sp: Setpoint, now_s: float) -> None:
-        self.setpoint, self.set_s = clean_setpoint(sp), now_s
+        self.setpoint, self.set_s = clean_setpoint(sp), self.clock(now_s)
         self._stale = self._held = False
 
     def restart(self, now_s: float) -> None:
         """The stream starts (again): the current setpoint counts as fresh."""
-        self.set_s, self._stale, self._held = now_s, False, False
+        self.set_s, self._stale, self._held = self.clock(now_s), False, False
 
     def current(self, now_s: float) -> tuple[Setpoint, EventKind | None]:
         """What to send now, and the watchdog event this call causes (at most one)."""
-        age = now_s - self.set_s
+        age = self.age(now_s)
         if age <= self.timeout_s:
             return self.setpoint, None
         if not self._stale:
@@ -116,8 +142,10 @@ class VehicleBase:
     def __init__(self, config: VehicleConfig) -> None:
         self.config = config
         self._events: Broadcast[VehicleEvent] = Broadcast(256)
-        self.watchdog = SetpointWatchdog(config.setpoint_timeout_s, config.stale_hold_after_s)
         self.state = TelemetryState(config.link_timeout_s, config.clock_speed)
+        self.watchdog = SetpointWatchdog(
+            config.setpoint_timeout_s, config.stale_hold_after_s, lambda: self.state.rate
+        )
         self._telemetry: Broadcast[VehicleTelemetry] = Broadcast(1)
         self._streaming = False
         self._stream_started_s = math.inf  # when the autopilot began to hear our stream

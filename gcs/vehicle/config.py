@@ -42,8 +42,8 @@ class VehicleConfig:
     heartbeat_type: HeartbeatType = "onboard"  # MAV_TYPE_ONBOARD_CONTROLLER or MAV_TYPE_GCS
     heartbeat_hz: float = 1.0
     setpoint_rate_hz: float = 50.0
-    setpoint_timeout_s: float = 0.5  # no set_velocity for this long: stream zero velocity
-    stale_hold_after_s: float | None = 3.0  # ... and for this long: command hold (None: never)
+    setpoint_timeout_s: float = 0.5  # no set_velocity for this long (autopilot s): stream zero
+    stale_hold_after_s: float | None = 3.0  # ... and this long: command hold (None: never)
     link_timeout_s: float = 3.0  # no message for this long (the autopilot's time): link lost
     clock_speed: float = 1.0  # the autopilot's seconds per wall second, until measured
     command_retry_s: float = 0.5

@@ -245,7 +245,7 @@ class MavlinkVehicle(VehicleBase):
             return
         sp, event = self.watchdog.current(now)
         if event is not None:
-            age = now - self.watchdog.set_s
+            age = self.watchdog.age(now)
             self._emit(VehicleEvent(event, f"no setpoint for {age:.2f} s", now))
             if event is EventKind.SETPOINT_HOLD:
                 self._streaming = False

@@ -309,7 +309,7 @@ class MavsdkVehicle(VehicleBase):
             now = time.monotonic()
             with self._lock:
                 sp, event = self.watchdog.current(now)
-                age = now - self.watchdog.set_s
+                age = self.watchdog.age(now)
                 if event is not None:
                     self._offboard_setpoint(sp)
             if event is None:

@@ -85,15 +85,12 @@ def firmware(request: pytest.FixtureRequest) -> Iterator[Running]:
 
 
 def _config(backend: str, sitl: FirmwareSitl) -> VehicleConfig:
-    """The setpoint watchdog's timeout is wall time: at 4x the autopilot would fly 2 s of
-    its own on a stale 1 m/s, and PX4 SIH takes that long to reach it and as long again to
-    stop, so the check's second of stillness came too early. A quarter second of wall is
-    about the 0.5 s the service uses at 1x, in the autopilot's time."""
+    """The service's own watchdog timeouts (0.5 s of the autopilot's time, counted at its
+    measured clock rate); no hold, so the checker sees the zero setpoint's effect."""
     speed = sitl.speed
     return VehicleConfig(
         url=sitl.url, backend=backend, link_timeout_s=LINK_TIMEOUT_S,  # type: ignore[arg-type]
         stale_hold_after_s=None, clock_speed=speed, mode_confirm_s=3.0, command_timeout_s=5.0,
-        setpoint_timeout_s=0.25,
     )  # fmt: skip
 
 

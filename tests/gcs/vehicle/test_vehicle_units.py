@@ -111,6 +111,32 @@ def test_watchdog_zero_then_hold() -> None:
     ]
 
 
+def test_watchdog_times_on_the_autopilots_clock() -> None:
+    """At 4x the stale setpoint lasts 0.5 s of the autopilot's time: 0.125 s of wall."""
+    rate = [4.0]
+    w = SetpointWatchdog(timeout_s=0.5, hold_after_s=3.0, rate=lambda: rate[0])
+    w.set(Setpoint(forward_m_s=1.0), now_s=100.0)
+    assert w.current(100.12) == (Setpoint(forward_m_s=1.0), None)
+    assert w.current(100.13) == (Setpoint(), EventKind.SETPOINT_STALE)
+    assert w.age(100.25) == pytest.approx(1.0)
+    rate[0] = 1.0  # the autopilot slows down (a loaded machine): its seconds count
+    assert w.current(102.2) == (Setpoint(), None)  # 2.95 s of its time
+    assert w.current(102.3) == (Setpoint(), EventKind.SETPOINT_HOLD)  # 3.05 s
+    rate[0] = float("nan")  # unknown: one per wall second, never backwards
+    assert w.age(102.0) == pytest.approx(3.05)
+    assert w.age(103.3) == pytest.approx(4.05)
+
+
+def test_vehicle_watchdog_follows_the_measured_clock_rate() -> None:
+    from gcs.vehicle.mavlink_backend import MavlinkVehicle
+
+    vehicle = MavlinkVehicle(VehicleConfig(url="udpin:127.0.0.1:14999", clock_speed=4.0))
+    vehicle.watchdog.set(Setpoint(forward_m_s=1.0), 50.0)
+    assert vehicle.watchdog.age(50.1) == pytest.approx(0.4)  # nominal 4x until measured
+    vehicle.state.clock_rate = 2.0
+    assert vehicle.watchdog.age(50.2) == pytest.approx(0.6)
+
+
 def test_non_finite_setpoints_become_zero() -> None:
     sp = clean_setpoint(Setpoint(math.nan, 1.0, math.inf, -math.inf))
     assert sp == Setpoint(0.0, 1.0, 0.0, 0.0)
