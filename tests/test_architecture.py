@@ -54,6 +54,7 @@ ALLOWED: dict[str, set[str]] = {
         "gcs.config",
         "gcs.daemon",
         "gcs.errors",
+        "gcs.firmware",
         "gcs.process",
         "gcs.supervisor",
         "gcs.vehicle",

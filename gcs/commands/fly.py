@@ -6,7 +6,12 @@ camera realism on), runs the daemon against it over real MAVLink/UDP and the rea
 video streams, takes off, finds the pad, lands on it, writes the flight log and its report,
 and prints a summary. Exit status 0 only for a landing on the pad (1 otherwise, 2 for bad
 input). ``--json`` prints the summary as JSON (``landed_on_pad``, ``touchdown_error_m``,
-``flight_s``, ``lost``, ``reached``, ``report_dir``, ``backend``, …).
+``flight_s``, ``lost``, ``reached``, ``report_dir``, ``backend``, ``autopilot``, ``wind``, …).
+
+``--autopilot arducopter`` or ``--autopilot px4-sih`` flies real firmware instead (from
+``--firmware``, default ``$HELIPAD_FIRMWARE``, else ``../shared/firmware`` beside the
+checkout): the firmware SITL as its own process, the scene process rendering both cameras
+from its simulated state, and the same daemon.
 """
 
 from __future__ import annotations
@@ -28,6 +33,8 @@ from gcs.commands.run import add_service_flags, install_stop_handlers, progress,
 from gcs.config import ServiceConfig
 from gcs.daemon.service import ServiceOptions
 from gcs.errors import UsageError
+from gcs.firmware import Firmware, FirmwareNotFound, find_firmware
+from gcs.simflight.firmware import AUTOPILOTS, fly_firmware
 from gcs.simflight.fly import FlyOptions, FlySummary, fly
 from gcs.simflight.pilot import SimulatedPilotSource
 
@@ -79,6 +86,20 @@ def register_teleop(sub: Any) -> None:
 
 
 def _flags(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--autopilot",
+        choices=("bundled", *AUTOPILOTS),
+        default="bundled",
+        help="bundled: the bundled SITL (its --personality); arducopter, px4-sih: the real "
+        "firmware SITL from --firmware, its cameras rendered from its simulated state",
+    )
+    p.add_argument(
+        "--firmware",
+        default=None,
+        metavar="PATH",
+        help="with a firmware --autopilot: the firmware folder or binary (default "
+        "$HELIPAD_FIRMWARE, else ../shared/firmware beside the checkout)",
+    )
     p.add_argument(
         "--personality",
         choices=("px4", "ardupilot"),
@@ -169,7 +190,22 @@ def _config(args: argparse.Namespace) -> ServiceConfig:
     return effective_config(config_path(args.config), overrides)
 
 
+def _firmware(args: argparse.Namespace) -> Firmware | None:
+    """The firmware ``--autopilot`` names (None: bundled); a missing one is a UsageError."""
+    if args.autopilot == "bundled":
+        if args.firmware is not None:
+            raise UsageError("--firmware needs --autopilot arducopter or px4-sih")
+        return None
+    if args.sitl_arg:
+        raise UsageError("--sitl-arg is for the bundled SITL (--autopilot bundled)")
+    try:
+        return find_firmware(AUTOPILOTS[args.autopilot], args.firmware)  # type: ignore[arg-type]
+    except FirmwareNotFound as exc:
+        raise UsageError(str(exc)) from None
+
+
 def _run(args: argparse.Namespace) -> int:
+    firmware = _firmware(args)
     cfg = _config(args)
     opts = _options(args)
     try:
@@ -177,8 +213,9 @@ def _run(args: argparse.Namespace) -> int:
     except OSError as err:
         raise UsageError(f"cannot create the flight log folder {cfg.logging.root}: {err}") from None
     summary = asyncio.run(
-        _fly(cfg, opts, quiet=args.quiet, simulated_pilot=args.pilot == "simulated")
-    )
+        _fly(cfg, opts, quiet=args.quiet, simulated_pilot=args.pilot == "simulated",
+             firmware=firmware, autopilot=args.autopilot)
+    )  # fmt: skip
     report = write_report(Path(summary.flight_dir))
     summary.report_dir = str(report.out_dir)
     if args.json:  # the link backend too: the summary says what flew
@@ -189,7 +226,13 @@ def _run(args: argparse.Namespace) -> int:
 
 
 async def _fly(
-    cfg: ServiceConfig, opts: FlyOptions, *, quiet: bool, simulated_pilot: bool
+    cfg: ServiceConfig,
+    opts: FlyOptions,
+    *,
+    quiet: bool,
+    simulated_pilot: bool,
+    firmware: Firmware | None = None,
+    autopilot: str = "bundled",
 ) -> FlySummary:
     service = ServiceOptions(
         stop=install_stop_handlers(), on_event=None if quiet else progress, seed=opts.seed
@@ -199,8 +242,19 @@ async def _fly(
         service.pilot_sources = (pilot,)
         service.on_sight = pilot.observe
     with tempfile.TemporaryDirectory(prefix="helipad-fly-") as work:
-        summary, _result = await fly(cfg, opts, replace(service), Path(work))
+        if firmware is None:
+            summary, _result = await fly(cfg, opts, replace(service), Path(work))
+        else:
+            summary, _result = await fly_firmware(
+                cfg, opts, replace(service), Path(work), firmware, autopilot
+            )
     return summary
+
+
+def _flown(s: FlySummary) -> str:
+    if s.autopilot == "bundled":
+        return f"bundled SITL, {s.personality}"
+    return f"{s.autopilot} firmware {s.firmware}"
 
 
 def _text(s: FlySummary, backend: str) -> str:
@@ -211,7 +265,8 @@ def _text(s: FlySummary, backend: str) -> str:
     )
     error = "n/a" if s.touchdown_error_m is None else f"{s.touchdown_error_m:.3f} m"
     return "\n".join([
-        f"helipad fly: {verdict} ({s.personality}, {backend} link, seed {s.seed})",
+        f"helipad fly: {verdict} ({_flown(s)}, {backend} link, seed {s.seed})",
+        f"  wind:            {s.wind}",
         f"  touchdown error: {error} from the pad centre ({s.touchdown_surface or 'no touchdown'})",
         f"  flight time:     {s.flight_s:.1f} s (simulated)",
         f"  deviation:       reached the goal cell {s.reached} times, lost {s.lost} times, "

@@ -25,9 +25,10 @@ __all__ = ["autonomy_config", "build_autonomy", "load_policy", "vehicle_config"]
 
 def vehicle_config(cfg: ServiceConfig, speed: float = 1.0) -> VehicleConfig:
     """``speed``: the daemon's clock scale (a SITL at ``--speed K``); the link's setpoint
-    watchdog counts simulated seconds like the daemon's own failsafes, so it shrinks by it,
-    and our HEARTBEAT rate is per simulated second (ArduPilot's GCS failsafe counts it so);
-    link loss is timed on the autopilot's own clock (``speed`` is its prior rate)."""
+    watchdog counts the autopilot's seconds like the daemon's own failsafes (it follows the
+    autopilot's measured clock rate itself), and our HEARTBEAT rate is per simulated second
+    (ArduPilot's GCS failsafe counts it so); link loss is timed on the autopilot's own
+    clock (``speed`` is its prior rate)."""
     link, fs = cfg.link, cfg.failsafe
     return VehicleConfig(
         url=link.connect,
@@ -37,7 +38,7 @@ def vehicle_config(cfg: ServiceConfig, speed: float = 1.0) -> VehicleConfig:
         heartbeat_hz=link.heartbeat_rate_hz * speed,  # per simulated second, as the
         # autopilot's GCS failsafe counts it (FS_GCS_TIMEOUT)
         setpoint_rate_hz=link.setpoint_rate_hz,
-        setpoint_timeout_s=fs.no_frame_zero_s / speed,
+        setpoint_timeout_s=fs.no_frame_zero_s,
         link_timeout_s=fs.link_loss_s,
         clock_speed=speed,
         command_retry_s=link.command_timeout_s,

@@ -173,6 +173,9 @@ class FirmwareSitl:
     speed: float = 1.0  # simulated seconds per wall second
     boot_timeout_s: float = 20.0
     workdir: Path | None = None  # None: a fresh scratch folder, removed on stop
+    # parameters set at boot: ArduPilot in a second ``--defaults`` file, PX4 through its
+    # ``PX4_PARAM_<NAME>`` environment (e.g. ArduPilot's SIM_WIND_SPD for a windy flight)
+    params: dict[str, float] = field(default_factory=dict)
     instance: int = -1
     proc: subprocess.Popen[bytes] | None = None
     _scratch: Path | None = field(default=None, repr=False)
@@ -230,11 +233,18 @@ class FirmwareSitl:
         fw, env = self.firmware, dict(os.environ)
         if self.kind == "ardupilot":
             home = ",".join(str(v) for v in _ARDUPILOT_HOME)
+            defaults = str(fw.data)
+            if self.params:
+                assert self._scratch is not None
+                extra = self._scratch / "helipad.parm"
+                extra.write_text("".join(f"{k} {v:g}\n" for k, v in self.params.items()))
+                defaults += f",{extra}"
             cmd = [str(fw.binary), "--model", "quad", "--speedup", f"{self.speed:g}",
-                   "--defaults", str(fw.data), f"-I{self.instance}", "--home", home]  # fmt: skip
+                   "--defaults", defaults, f"-I{self.instance}", "--home", home]  # fmt: skip
             return cmd, env
         env |= {"PX4_SIM_MODEL": "sihsim_quadx", "HEADLESS": "1"}
         env |= {f"PX4_PARAM_{name}": value for name, value in _PX4_NO_RC.items()}
+        env |= {f"PX4_PARAM_{name}": f"{value:g}" for name, value in self.params.items()}
         if self.speed != 1.0:
             env["PX4_SIM_SPEED_FACTOR"] = f"{self.speed:g}"
         assert self._scratch is not None

@@ -27,7 +27,16 @@ from gcs.errors import UsageError
 from gcs.process import die_with_parent
 from sim.closedloop.scenario import ScenarioConfig, draw_flight
 
-__all__ = ["FlyOptions", "FlySummary", "SitlProcess", "fly", "sitl_command"]
+__all__ = [
+    "FlyOptions",
+    "FlySummary",
+    "SitlProcess",
+    "flight_scenario",
+    "fly",
+    "read_truth",
+    "sitl_command",
+    "touchdown_error",
+]
 
 
 @dataclass(frozen=True)
@@ -62,6 +71,10 @@ class FlySummary:
     autonomy_errors: int = 0
     detector_errors: int = 0
     error: str | None = None  # the flight never took off: why
+    autopilot: str = "bundled"  # bundled, arducopter or px4-sih (real firmware)
+    wind: str = ""  # what wind the flight had
+    firmware: str | None = None  # the firmware binary that flew, if real firmware
+    scene: str = ""  # the firmware flight's scene process: its closing line (frames, states)
 
     def as_dict(self) -> dict[str, Any]:
         return dict(self.__dict__)
@@ -73,7 +86,7 @@ def _free_udp_port() -> int:
         return int(s.getsockname()[1])
 
 
-def _scenario(opts: FlyOptions) -> ScenarioConfig:
+def flight_scenario(opts: FlyOptions) -> ScenarioConfig:
     scenario = ScenarioConfig()
     if opts.wind_m_s is None and opts.gusts_m_s is None:
         return scenario
@@ -91,7 +104,7 @@ def sitl_command(
     ArduPilot boots with its GCS failsafe on (land after ``FS_GCS_TIMEOUT`` without the
     daemon's heartbeat, ``SYSID_MYGCS`` = ``gcs_sysid``), as a vehicle flown by this
     service should be set up: a dead daemon must not leave it hovering in GUIDED."""
-    setup = draw_flight(_scenario(opts), opts.seed)
+    setup = draw_flight(flight_scenario(opts), opts.seed)
     wind = setup.vehicle.wind
     args = [
         sys.executable, "-m", "gcs.cli", "sitl",
@@ -234,7 +247,7 @@ async def fly(
 ) -> tuple[FlySummary, ServiceResult]:
     """One SITL flight of the default scenario; the daemon flies it."""
     truth_path = work_dir / "sitl-truth.jsonl"
-    setup = draw_flight(_scenario(opts), opts.seed)
+    setup = draw_flight(flight_scenario(opts), opts.seed)
     pad_n, pad_e = ScenarioConfig().pad_center_ne_m
     touchdown: dict[str, Any] = {}
 
@@ -259,6 +272,8 @@ async def fly(
         )
         result = await run_service(flying, service)
     error = touchdown.get("error")
+    wind = setup.vehicle.wind
+    steady = math.hypot(wind.steady_north_m_s, wind.steady_east_m_s)
     summary = FlySummary(
         landed=result.landed,
         landed_on_pad=bool(result.landed and touchdown.get("on_pad")),
@@ -278,5 +293,6 @@ async def fly(
         autonomy_errors=result.autonomy_errors,
         detector_errors=result.detector_errors,
         error=result.error,
+        wind=f"{steady:.2f} m/s, gusts {wind.gust_sigma_m_s:g} m/s (bundled SITL)",
     )
     return summary, result

@@ -27,6 +27,26 @@ __all__ = ["MjpegHttpSource"]
 
 _MAX_HEADER_LINES = 100
 _MAX_PART_BYTES = 32 * 1024 * 1024
+# the kernel's receive buffer for a stream: a few frames, not the megabytes Linux grows it
+# to, so that a reader slowed by a busy machine gets the server's newest frames (it skips
+# the rest) instead of a second of queued video
+RECEIVE_BUFFER_BYTES = 256 * 1024
+
+
+def _connect(host: str, port: int, timeout_s: float) -> socket.socket:
+    """``socket.create_connection`` with the receive buffer set before connecting."""
+    error: OSError | None = None
+    for family, kind, proto, _, address in socket.getaddrinfo(host, port, 0, socket.SOCK_STREAM):
+        sock = socket.socket(family, kind, proto)
+        try:
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, RECEIVE_BUFFER_BYTES)
+            sock.settimeout(timeout_s)
+            sock.connect(address)
+            return sock
+        except OSError as exc:
+            sock.close()
+            error = exc
+    raise error if error is not None else OSError(f"no address for {host}:{port}")
 
 
 @dataclass
@@ -66,7 +86,7 @@ class MjpegHttpSource(ThreadedSource[_Stream]):
         return f"{self.camera} camera ({self.url})"
 
     def _open(self) -> _Stream:
-        sock = socket.create_connection((self._host, self._port), timeout=self._open_s)
+        sock = _connect(self._host, self._port, self._open_s)
         try:
             sock.sendall(
                 f"GET {self._path} HTTP/1.0\r\nHost: {self._host}\r\n"

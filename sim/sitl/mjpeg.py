@@ -17,6 +17,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import errno
+import socket
 from collections import deque
 from collections.abc import Iterable
 from typing import NamedTuple
@@ -31,6 +32,10 @@ __all__ = ["MjpegServer", "StreamError"]
 
 _BOUNDARY = b"helipadframe"
 BACKLOG = 4  # frames a client may be behind before it skips to the newest
+# per client: the kernel's send buffer and our write buffer stay small, so that a slow
+# client's drain() waits (and it then skips to the newest parts) instead of seconds of
+# video queueing in the sockets
+_SEND_BUFFER_BYTES = 64 * 1024
 
 
 class StreamError(Exception):
@@ -123,6 +128,11 @@ class MjpegServer(AsyncResource):
             await _respond(writer, b"404 Not Found", b"text/plain", b"no such camera\n")
 
     async def _stream(self, cam: _Camera, writer: asyncio.StreamWriter) -> None:
+        sock = writer.get_extra_info("socket")
+        if sock is not None:
+            with contextlib.suppress(OSError):
+                sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, _SEND_BUFFER_BYTES)
+        writer.transport.set_write_buffer_limits(high=_SEND_BUFFER_BYTES)
         writer.write(
             b"HTTP/1.0 200 OK\r\nCache-Control: no-cache\r\nConnection: close\r\n"
             b"Content-Type: multipart/x-mixed-replace; boundary=" + _BOUNDARY + b"\r\n\r\n"

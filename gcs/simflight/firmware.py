@@ -1,0 +1,169 @@
+"""``helipad fly --autopilot arducopter|px4-sih``: real firmware, its scene, the daemon.
+
+Three processes beside this one, as a user would run them: the firmware SITL
+(:class:`gcs.firmware.FirmwareSitl`, sped up, its own physics), the scene
+(``python -m sim.sitl.scene``: the bundled world's two cameras rendered from the
+firmware's simulated state and served as MJPEG, as ``helipad sitl`` serves them), and the
+daemon (:func:`gcs.daemon.service.run_service`) flying the firmware over its real MAVLink
+link and the scene's streams. The default scenario of ``--seed`` places the landing box
+3–8 m from the firmware's home (the firmware's home is the scenario's start point); its
+wind is ArduCopter's own (``SIM_WIND_SPD``/``SIM_WIND_DIR``/``SIM_WIND_TURB``), PX4 SIH
+flies calm. The touchdown comes from the scene's ground truth (the firmware's state).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import math
+import shutil
+import sys
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+from gcs.config import ServiceConfig
+from gcs.daemon.service import ServiceOptions, ServiceResult, run_service
+from gcs.errors import UsageError
+from gcs.firmware import Firmware, FirmwareError, FirmwareSitl
+from gcs.simflight.fly import (
+    FlyOptions,
+    FlySummary,
+    SitlProcess,
+    flight_scenario,
+    read_truth,
+    touchdown_error,
+)
+from sim.closedloop.scenario import ScenarioConfig, draw_flight
+
+__all__ = ["AUTOPILOTS", "firmware_params", "fly_firmware", "scene_command"]
+
+# the --autopilot names of the firmware, and the firmware folder each uses
+AUTOPILOTS: dict[str, str] = {"arducopter": "ardupilot", "px4-sih": "px4"}
+# ArduCopter needs ~42 s of its time for its EKF to use GPS before it sends a position:
+# the connect timeout covers that many of the firmware's seconds beyond the configured one
+_FIRMWARE_START_S = 90.0
+
+
+def firmware_params(kind: str, opts: FlyOptions, gcs_sysid: int) -> tuple[dict[str, float], str]:
+    """The boot parameters of a flight and what the summary says of its wind.
+
+    ArduCopter: the scenario's steady wind (``SIM_WIND_DIR`` is where it blows from) and
+    its gusts as ``SIM_WIND_TURB``, and its GCS failsafe watching this daemon (land after
+    ``FS_GCS_TIMEOUT`` without its HEARTBEAT), as for the bundled ArduPilot. PX4 SIH has
+    no wind of its own here: calm."""
+    if kind != "ardupilot":
+        return {}, "calm (PX4 SIH: no wind)"
+    wind = draw_flight(flight_scenario(opts), opts.seed).vehicle.wind
+    north, east = wind.steady_north_m_s, wind.steady_east_m_s
+    speed = math.hypot(north, east)
+    from_deg = math.degrees(math.atan2(-east, -north)) % 360.0
+    params = {
+        "SIM_WIND_SPD": round(speed, 3),
+        "SIM_WIND_DIR": round(from_deg, 1),
+        "SIM_WIND_TURB": round(wind.gust_sigma_m_s, 3),
+        "FS_GCS_ENABLE": 5.0,
+        "SYSID_MYGCS": float(gcs_sysid),
+    }
+    said = (
+        f"{speed:.2f} m/s from {from_deg:.0f} deg, turbulence {wind.gust_sigma_m_s:g} m/s "
+        "(ArduCopter SIM_WIND_*)"
+    )
+    return params, said if speed > 0 or wind.gust_sigma_m_s > 0 else "calm (ArduCopter)"
+
+
+def scene_command(sitl: FirmwareSitl, opts: FlyOptions, truth: Path) -> list[str]:
+    """The scene process's command line: the firmware's state in, both cameras out."""
+    setup = draw_flight(flight_scenario(opts), opts.seed)
+    return [
+        sys.executable, "-m", "sim.sitl.scene",
+        "--firmware", sitl.kind,
+        "--port", str(sitl.truth_port),
+        "--start-north", f"{setup.start_north_m:.4f}",
+        "--start-east", f"{setup.start_east_m:.4f}",
+        "--seed", str(opts.seed),
+        "--realism" if opts.realism else "--no-realism",
+        "--truth", str(truth),
+    ]  # fmt: skip
+
+
+async def fly_firmware(
+    cfg: ServiceConfig,
+    opts: FlyOptions,
+    service: ServiceOptions,
+    work_dir: Path,
+    firmware: Firmware,
+    autopilot: str,
+) -> tuple[FlySummary, ServiceResult]:
+    """One flight of the default scenario against real firmware; the daemon flies it."""
+    truth_path = work_dir / "scene-truth.jsonl"
+    setup = draw_flight(flight_scenario(opts), opts.seed)
+    pad_n, pad_e = ScenarioConfig().pad_center_ne_m
+    params, wind = firmware_params(firmware.kind, opts, cfg.link.sysid)
+    touchdown: dict[str, Any] = {}
+    scene_said = ""
+
+    async def finish() -> dict[str, object]:
+        await asyncio.sleep(0.5 / opts.speed + 0.2)  # the touchdown record reaches the file
+        error, surface, on_pad = touchdown_error(read_truth(truth_path))
+        touchdown.update(error=error, surface=surface, on_pad=on_pad)
+        return {
+            "touchdown_error_m": None if error is None else round(error, 4),
+            "touchdown_surface": surface,
+            "landed_on_pad": on_pad,
+            "autopilot": autopilot,
+            "wind": wind,
+        }
+
+    sitl = FirmwareSitl(firmware, speed=opts.speed, workdir=None, params=params)
+    try:
+        await asyncio.to_thread(sitl.start)
+    except FirmwareError as exc:
+        raise UsageError(f"{autopilot}: {exc}") from None
+    try:
+        async with SitlProcess(scene_command(sitl, opts, truth_path)) as scene:
+            link = replace(cfg.link, connect=sitl.url)
+            video = replace(cfg.video, forward=scene.urls["forward"], down=scene.urls["downward"])
+            flying = replace(cfg, link=link, video=video)
+            service = replace(
+                service,
+                speed=opts.speed,
+                max_flight_s=opts.max_flight_s,
+                connect_timeout_s=cfg.link.connect_timeout_s + _FIRMWARE_START_S / opts.speed,
+                pad_ne_m=(pad_n - setup.start_north_m, pad_e - setup.start_east_m),
+                finish=finish,
+            )
+            result = await run_service(flying, service)
+            await scene.stop()
+            said = scene.stderr_tail.strip().splitlines()
+            scene_said = said[-1] if said else ""
+    finally:
+        await asyncio.to_thread(sitl.stop)
+    with contextlib.suppress(OSError):  # the firmware's truth beside the flight's own logs
+        shutil.copy(truth_path, Path(result.flight_dir) / "scene-truth.jsonl")
+    error = touchdown.get("error")
+    summary = FlySummary(
+        landed=result.landed,
+        landed_on_pad=bool(result.landed and touchdown.get("on_pad")),
+        touchdown_error_m=None if error is None else round(error, 4),
+        touchdown_surface=touchdown.get("surface"),
+        flight_s=result.flight_s,
+        lost=result.lost,
+        reached=result.reached,
+        flat_ridges=result.flat_ridges,
+        first_reach=result.first_reach,
+        failsafes=result.failsafes,
+        report_dir="",
+        flight_dir=str(result.flight_dir),
+        personality=firmware.kind,
+        seed=opts.seed,
+        final_phase=str(result.final_phase),
+        autonomy_errors=result.autonomy_errors,
+        detector_errors=result.detector_errors,
+        error=result.error,
+        autopilot=autopilot,
+        wind=wind,
+        firmware=str(firmware.binary),
+        scene=scene_said,
+    )
+    return summary, result

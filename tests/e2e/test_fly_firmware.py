@@ -1,0 +1,94 @@
+"""``helipad fly --autopilot arducopter|px4-sih`` as a user runs it: the real CLI in a
+subprocess starts the real firmware SITL (from ``$HELIPAD_FIRMWARE`` or
+``../shared/firmware``), the scene process that renders both cameras from the firmware's
+own simulated state, and the daemon, which flies the firmware over its real MAVLink link
+and the scene's MJPEG streams. The touchdown is the firmware's (its simulator's state).
+
+Skipped without the firmware, failed without it under ``CI=true``. Each flight is sped up
+(``SPEED``): ArduCopter spends about 42 s of its time before its EKF uses GPS.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from gcs.firmware import FirmwareNotFound, find_firmware
+from tests.e2e.daemon_flights import REPO, policy_args
+
+pytestmark = pytest.mark.slow
+
+# simulated seconds per wall second: the firmware, the scene's rendering and the daemon's
+# detection share two cores (at 2 the scene drew about half its frames beside PX4 SIH)
+SPEED = {"arducopter": 1.5, "px4-sih": 1.5}
+# PX4 SIH has not found and kept the pad reliably (docs/sitl.md): the daemon lands it
+# after this much of its time, so that the flight stays under a minute
+EXTRA = {"arducopter": (), "px4-sih": ("--max-flight", "45")}
+KIND = {"arducopter": "ardupilot", "px4-sih": "px4"}
+
+
+def _firmware_or_skip(autopilot: str) -> None:
+    try:
+        find_firmware(KIND[autopilot])  # type: ignore[arg-type]
+    except FirmwareNotFound as exc:
+        if os.environ.get("CI") == "true":
+            pytest.fail(f"CI=true and no firmware: {exc}")
+        pytest.skip(str(exc))
+
+
+def _fly(autopilot: str, tmp: Path, *extra: str) -> tuple[subprocess.CompletedProcess[str], float]:
+    cmd = [sys.executable, "-m", "gcs.cli", "fly", "--autopilot", autopilot, "--json",
+           "--speed", f"{SPEED[autopilot]:g}", "--log-dir", str(tmp / "flights"),
+           *policy_args(tmp), *extra]  # fmt: skip
+    print(" ".join(cmd))
+    started = time.monotonic()
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=240, cwd=REPO)
+    return proc, time.monotonic() - started
+
+
+def _summary(proc: subprocess.CompletedProcess[str]) -> dict[str, Any]:
+    lines = proc.stdout.strip().splitlines()
+    assert lines, f"no summary on stdout; stderr:\n{proc.stderr[-3000:]}"
+    summary: dict[str, Any] = json.loads(lines[-1])
+    return summary
+
+
+@pytest.mark.parametrize("autopilot", ["arducopter", "px4-sih"])
+def test_fly_real_firmware_lands(autopilot: str, tmp_path: Path) -> None:
+    _firmware_or_skip(autopilot)
+    proc, wall_s = _fly(autopilot, tmp_path, *EXTRA[autopilot])
+    s = _summary(proc)
+    print(f"{autopilot}: {wall_s:.1f} s wall, touchdown error {s['touchdown_error_m']} m "
+          f"({s['touchdown_surface']}), flight {s['flight_s']} s, {s['scene']}")  # fmt: skip
+    assert s["autopilot"] == autopilot and s["personality"] == KIND[autopilot]
+    assert s["firmware"] and Path(s["firmware"]).is_file()
+    assert s["wind"], s
+    assert s["landed"] is True, (s, proc.stderr[-3000:])
+    assert s["touchdown_error_m"] is not None, s  # the scene saw the firmware come down
+    flight = Path(s["flight_dir"])
+    truth = [json.loads(line) for line in (flight / "scene-truth.jsonl").read_text().splitlines()]
+    assert truth[0]["kind"] == "world" and any(r["kind"] == "touchdown" for r in truth)
+    assert sum(r["kind"] == "pose" for r in truth) > 100  # 10 Hz of the firmware's state
+    if autopilot == "arducopter":  # lands on the pad (PX4 SIH: see docs/sitl.md)
+        assert s["landed_on_pad"] is True and proc.returncode == 0, s
+        assert s["touchdown_error_m"] < 0.5, s
+
+
+def test_missing_firmware_is_one_line_and_exit_2(tmp_path: Path) -> None:
+    missing = tmp_path / "no-such-firmware"
+    proc = subprocess.run(
+        [sys.executable, "-m", "gcs.cli", "fly", "--autopilot", "px4-sih", "--firmware",
+         str(missing), "--log-dir", str(tmp_path / "flights")],
+        capture_output=True, text=True, timeout=60, cwd=REPO,
+    )  # fmt: skip
+    assert proc.returncode == 2, proc
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and str(missing) in lines[0], proc.stderr
+    assert not (tmp_path / "flights").exists() or not any((tmp_path / "flights").iterdir())
