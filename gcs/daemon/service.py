@@ -715,22 +715,35 @@ async def _align_link_timeout(flight: _Flight, kind: AutopilotKind) -> None:
         await _check_gcs_failsafe(flight)
 
 
+_GCS_SYSID_PARAMS = ("SYSID_MYGCS", "MAV_GCS_SYSID")  # before and since ArduPilot 4.7
+
+
 async def _check_gcs_failsafe(flight: _Flight) -> None:
     """ArduPilot keeps GUIDED forever if this daemon dies unless its GCS failsafe watches
-    our HEARTBEAT (``FS_GCS_ENABLE`` and ``SYSID_MYGCS``): say so once, at connect."""
+    our HEARTBEAT (``FS_GCS_ENABLE`` and ``SYSID_MYGCS``, which ArduPilot 4.7 renamed
+    ``MAV_GCS_SYSID``: the old name first, then the new): say so once, at connect."""
     try:
         enabled = await flight.vehicle.get_param("FS_GCS_ENABLE")
-        watched = await flight.vehicle.get_param("SYSID_MYGCS")
     except VehicleError as err:
         flight.event("link", f"ArduPilot's GCS failsafe not read: {err}")
+        return
+    errors: list[str] = []
+    for name in _GCS_SYSID_PARAMS:
+        try:
+            watched = await flight.vehicle.get_param(name)
+            break
+        except VehicleError as err:
+            errors.append(str(err))
+    else:
+        flight.event("link", f"ArduPilot's GCS failsafe not read: {'; '.join(errors)}")
         return
     ours = flight.cfg.link.sysid
     if enabled and int(watched) == ours:
         flight.event("link", f"ArduPilot's GCS failsafe watches this daemon (FS_GCS_ENABLE "
-                     f"{enabled:g}, SYSID_MYGCS {ours})")  # fmt: skip
+                     f"{enabled:g}, {name} {ours})")  # fmt: skip
         return
     why = "is off (FS_GCS_ENABLE 0)" if not enabled else f"watches system {watched:g}, not {ours}"
-    fix = f"set FS_GCS_ENABLE 5 and SYSID_MYGCS {ours}"
+    fix = f"set FS_GCS_ENABLE 5 and {name} {ours}"
     flight.event("link", f"warning: ArduPilot's GCS failsafe {why}: if this daemon dies in "
                  f"GUIDED the vehicle hovers; {fix}")  # fmt: skip
 

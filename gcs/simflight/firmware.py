@@ -50,7 +50,8 @@ def firmware_params(kind: str, opts: FlyOptions, gcs_sysid: int) -> tuple[dict[s
 
     ArduCopter: the scenario's steady wind (``SIM_WIND_DIR`` is where it blows from) and
     its gusts as ``SIM_WIND_TURB``, and its GCS failsafe watching this daemon (land after
-    ``FS_GCS_TIMEOUT`` without its HEARTBEAT), as for the bundled ArduPilot. PX4 SIH has
+    ``FS_GCS_TIMEOUT`` without its HEARTBEAT; ArduCopter 4.7 names the watched system
+    ``MAV_GCS_SYSID``), as for the bundled ArduPilot. PX4 SIH has
     no wind of its own here: calm."""
     if kind != "ardupilot":
         return {}, "calm (PX4 SIH: no wind)"
@@ -63,7 +64,7 @@ def firmware_params(kind: str, opts: FlyOptions, gcs_sysid: int) -> tuple[dict[s
         "SIM_WIND_DIR": round(from_deg, 1),
         "SIM_WIND_TURB": round(wind.gust_sigma_m_s, 3),
         "FS_GCS_ENABLE": 5.0,
-        "SYSID_MYGCS": float(gcs_sysid),
+        "MAV_GCS_SYSID": float(gcs_sysid),  # SYSID_MYGCS before ArduPilot 4.7
     }
     said = (
         f"{speed:.2f} m/s from {from_deg:.0f} deg, turbulence {wind.gust_sigma_m_s:g} m/s "
