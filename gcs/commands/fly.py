@@ -88,11 +88,11 @@ def register_teleop(sub: Any) -> None:
         "threshold hands you the vehicle at once, and the potential field keeps the pad in "
         "view while you fly. Let go for 0.5 s and it hovers; the resume button hands back.",
     )
-    _flags(p)
+    _flags(p, teleop=True)  # no --pilot and --mode: teleop is joystick and assistive
     p.set_defaults(handler=_run, pilot="joystick", mode="assistive")
 
 
-def _flags(p: argparse.ArgumentParser) -> None:
+def _flags(p: argparse.ArgumentParser, *, teleop: bool = False) -> None:
     p.add_argument(
         "--autopilot",
         choices=("bundled", *AUTOPILOTS),
@@ -151,21 +151,23 @@ def _flags(p: argparse.ArgumentParser) -> None:
         metavar="ARG",
         help="extra flag for `helipad sitl` (repeatable), e.g. --sitl-arg=--lane=…",
     )
-    p.add_argument(
-        "--pilot",
-        choices=("none", "simulated", "joystick"),
-        default="none",
-        help="pilot input besides MANUAL_CONTROL/MQTT: the simulated pilot of the "
-        "closed-loop harness, or a local joystick (default none)",
-    )
+    if not teleop:
+        p.add_argument(
+            "--pilot",
+            choices=("none", "simulated", "joystick"),
+            default="none",
+            help="pilot input besides MANUAL_CONTROL/MQTT: the simulated pilot of the "
+            "closed-loop harness, or a local joystick (default none)",
+        )
     p.add_argument(
         "--joystick",
         type=int,
         default=0,
         metavar="INDEX",
-        help="with --pilot joystick: which joystick (config pilot.joystick_index; default 0)",
+        help="which joystick (config pilot.joystick_index; default 0)"
+        + ("" if teleop else ", with --pilot joystick"),
     )
-    add_service_flags(p)
+    add_service_flags(p, mode=not teleop)
 
 
 def _options(args: argparse.Namespace) -> FlyOptions:
@@ -284,6 +286,10 @@ def _text(s: FlySummary, backend: str) -> str:
         if s.landed_on_pad
         else ("landed OFF the pad" if s.landed else "did not land")
     )
+    if s.stopped_by is not None:
+        verdict = f"stopped by {s.stopped_by}, " + (
+            verdict if s.landed else "still in the air at the end"
+        )
     error = "n/a" if s.touchdown_error_m is None else f"{s.touchdown_error_m:.3f} m"
     return "\n".join([
         f"helipad fly: {verdict} ({_flown(s)}, {backend} link, seed {s.seed})",

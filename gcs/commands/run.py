@@ -45,8 +45,9 @@ __all__ = [
 ]
 
 
-def add_service_flags(p: argparse.ArgumentParser) -> None:
-    """Flags ``run`` and ``fly`` share (each overrides its config key)."""
+def add_service_flags(p: argparse.ArgumentParser, *, mode: bool = True) -> None:
+    """Flags ``run`` and ``fly`` share (each overrides its config key); ``mode=False``
+    leaves out ``--mode`` (a command that sets it itself)."""
     add_config_argument(p)
     p.add_argument(
         "--backend",
@@ -54,12 +55,13 @@ def add_service_flags(p: argparse.ArgumentParser) -> None:
         default=None,
         help="vehicle link backend (config link.backend; default pymavlink)",
     )
-    p.add_argument(
-        "--mode",
-        choices=[m.value for m in Mode],
-        default=None,
-        help="who flies: autonomous (default), assistive or manual",
-    )
+    if mode:
+        p.add_argument(
+            "--mode",
+            choices=[m.value for m in Mode],
+            default=None,
+            help="who flies: autonomous (default), assistive or manual",
+        )
     p.add_argument(
         "--policy",
         metavar="FILE",

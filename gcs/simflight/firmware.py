@@ -31,6 +31,7 @@ from gcs.simflight.fly import (
     FlySummary,
     SitlProcess,
     flight_scenario,
+    fly_summary,
     read_truth,
     touchdown_error,
 )
@@ -142,26 +143,11 @@ async def fly_firmware(
         await asyncio.to_thread(sitl.stop)
     with contextlib.suppress(OSError):  # the firmware's truth beside the flight's own logs
         shutil.copy(truth_path, Path(result.flight_dir) / "scene-truth.jsonl")
-    error = touchdown.get("error")
-    summary = FlySummary(
-        landed=result.landed,
-        landed_on_pad=bool(result.landed and touchdown.get("on_pad")),
-        touchdown_error_m=None if error is None else round(error, 4),
-        touchdown_surface=touchdown.get("surface"),
-        flight_s=result.flight_s,
-        lost=result.lost,
-        reached=result.reached,
-        flat_ridges=result.flat_ridges,
-        first_reach=result.first_reach,
-        failsafes=result.failsafes,
-        report_dir="",
-        flight_dir=str(result.flight_dir),
+    summary = fly_summary(
+        result,
+        touchdown,
         personality=firmware.kind,
         seed=opts.seed,
-        final_phase=str(result.final_phase),
-        autonomy_errors=result.autonomy_errors,
-        detector_errors=result.detector_errors,
-        error=result.error,
         autopilot=autopilot,
         wind=wind,
         firmware=str(firmware.binary),

@@ -75,9 +75,37 @@ class FlySummary:
     wind: str = ""  # what wind the flight had
     firmware: str | None = None  # the firmware binary that flew, if real firmware
     scene: str = ""  # the firmware flight's scene process: its closing line (frames, states)
+    stopped_by: str | None = None  # a stop request ended the flight: who asked (SIGTERM…)
 
     def as_dict(self) -> dict[str, Any]:
         return dict(self.__dict__)
+
+
+def fly_summary(result: ServiceResult, touchdown: dict[str, Any], **what: Any) -> FlySummary:
+    """The summary of a flown SITL flight: the daemon's result, the touchdown the SITL's
+    truth saw (``error``, ``surface``, ``on_pad``) and what flew (``personality``, ``seed``,
+    ``wind``, …: the FlySummary fields the flight knows)."""
+    error = touchdown.get("error")
+    return FlySummary(
+        landed=result.landed,
+        landed_on_pad=bool(result.landed and touchdown.get("on_pad")),
+        touchdown_error_m=None if error is None else round(error, 4),
+        touchdown_surface=touchdown.get("surface"),
+        flight_s=result.flight_s,
+        lost=result.lost,
+        reached=result.reached,
+        flat_ridges=result.flat_ridges,
+        first_reach=result.first_reach,
+        failsafes=result.failsafes,
+        report_dir="",
+        flight_dir=str(result.flight_dir),
+        final_phase=str(result.final_phase),
+        autonomy_errors=result.autonomy_errors,
+        detector_errors=result.detector_errors,
+        error=result.error,
+        stopped_by=result.stopped_by,
+        **what,
+    )
 
 
 def _free_udp_port() -> int:
@@ -271,28 +299,13 @@ async def fly(
             finish=finish,
         )
         result = await run_service(flying, service)
-    error = touchdown.get("error")
     wind = setup.vehicle.wind
     steady = math.hypot(wind.steady_north_m_s, wind.steady_east_m_s)
-    summary = FlySummary(
-        landed=result.landed,
-        landed_on_pad=bool(result.landed and touchdown.get("on_pad")),
-        touchdown_error_m=None if error is None else round(error, 4),
-        touchdown_surface=touchdown.get("surface"),
-        flight_s=result.flight_s,
-        lost=result.lost,
-        reached=result.reached,
-        flat_ridges=result.flat_ridges,
-        first_reach=result.first_reach,
-        failsafes=result.failsafes,
-        report_dir="",
-        flight_dir=str(result.flight_dir),
+    summary = fly_summary(
+        result,
+        touchdown,
         personality=opts.personality,
         seed=opts.seed,
-        final_phase=str(result.final_phase),
-        autonomy_errors=result.autonomy_errors,
-        detector_errors=result.detector_errors,
-        error=result.error,
         wind=f"{steady:.2f} m/s, gusts {wind.gust_sigma_m_s:g} m/s (bundled SITL)",
     )
     return summary, result

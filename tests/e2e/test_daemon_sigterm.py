@@ -53,6 +53,7 @@ def test_sigterm_in_flight_lands_closes_the_logs_and_exits_1(tmp_path: Path) -> 
     assert proc.returncode == 1, (proc.returncode, out)
     summary_line = json.loads(out.strip().splitlines()[-1])
     assert summary_line["landed_on_pad"] is False
+    assert summary_line["stopped_by"] == "SIGTERM", summary_line
     assert took < SIGNAL_DEADLINE_S + 15.0, took  # the action's bound, then report and exit
     flight = flight_dir(logs)
     summary = json.loads((flight / "summary.json").read_text())

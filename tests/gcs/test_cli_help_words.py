@@ -87,3 +87,15 @@ def test_an_option_without_a_command_says_so() -> None:
     line = _stderr("--bogus")
     assert line.startswith("helipad: error: unrecognized arguments: --bogus")
     assert "COMMAND comes first" in line
+
+
+def test_teleop_offers_no_flag_it_overrides() -> None:
+    """teleop is fly with a joystick in assistive mode: it shows no --pilot or --mode."""
+    teleop = dict(PARSERS)["helipad teleop"]
+    options = {o for a in teleop._actions for o in a.option_strings}
+    assert "--pilot" not in options and "--mode" not in options
+    assert "--joystick" in options
+    fly = {o for a in dict(PARSERS)["helipad fly"]._actions for o in a.option_strings}
+    assert {"--pilot", "--mode"} <= fly
+    defaults = teleop.parse_args([])
+    assert (defaults.pilot, defaults.mode) == ("joystick", "assistive")
