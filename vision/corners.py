@@ -19,12 +19,24 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["quad_area", "quad_side", "refine_corners"]
+__all__ = ["quad_area", "quad_inside", "quad_side", "refine_corners"]
 
 _EDGE_REFINE_FROM_PX = 16.0  # narrower markers have too few edge pixels for line fitting
 _STEP_PX = 0.25  # sampling step across an edge
 _SUBPIX_CRITERIA = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 30, 0.01)
 _NEXT = [1, 2, 3, 0]
+
+
+def quad_inside(quad: NDArray[np.float64], w: int, h: int, margin: float) -> bool:
+    """Whether a 4x2 quadrilateral lies ``margin`` px inside a ``w`` x ``h`` image."""
+    xs: list[float] = quad[:, 0].tolist()  # a few scalars: no array overhead
+    ys: list[float] = quad[:, 1].tolist()
+    return (
+        min(xs) >= margin
+        and min(ys) >= margin
+        and max(xs) <= w - 1 - margin
+        and max(ys) <= h - 1 - margin
+    )
 
 
 def quad_side(quad: NDArray[np.float64]) -> float:

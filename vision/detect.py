@@ -35,7 +35,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vision.camera import CameraModel
-from vision.corners import quad_area, quad_side
+from vision.corners import quad_area, quad_inside, quad_side
 from vision.fiducials import FiducialObservation, FiducialSearch, OutsideWindow, Rect, as_frame
 from vision.marker import PadLayout, helipad_layout
 from vision.pose import PadFit, PadPose, estimate_pad, top_fiducials_px
@@ -554,15 +554,7 @@ def _largest_in_view(
 def _inside(quad: NDArray[np.float64], w: int, h: int) -> bool:
     """Whether a quad lies wholly inside a ``w`` x ``h`` image, with a margin of 2 px plus
     a tenth of its side (a quad cut by the border may still decode, its corners off)."""
-    margin = 2.0 + 0.1 * quad_side(quad)
-    xs: list[float] = quad[:, 0].tolist()
-    ys: list[float] = quad[:, 1].tolist()
-    return (
-        min(xs) >= margin
-        and min(ys) >= margin
-        and max(xs) <= w - 1 - margin
-        and max(ys) <= h - 1 - margin
-    )
+    return quad_inside(quad, w, h, 2.0 + 0.1 * quad_side(quad))
 
 
 def _close(a: Detection, b: Detection, cfg: DetectorConfig) -> bool:

@@ -32,7 +32,7 @@ from vision.cells import (
     nested_darkness,
     prepare_cells,
 )
-from vision.corners import quad_side, refine_corners
+from vision.corners import quad_inside, quad_side, refine_corners
 from vision.marker import PadLayout, marker_dictionary
 from vision.verify import MAX_CONTEXT_SCORE, context_score, prepare_context
 
@@ -197,7 +197,7 @@ class FiducialSearch:
         ids = np.ravel(idx) if idx is not None else np.zeros(0, np.int32)
         for quad, i, c in zip(corners, ids, np.ravel(conf), strict=True):
             raw = np.asarray(quad, np.float64).reshape(4, 2)
-            if 0 <= int(i) < len(self.ids) and _inside(raw, w, h, _EDGE_PX):  # else cut off
+            if 0 <= int(i) < len(self.ids) and quad_inside(raw, w, h, _EDGE_PX):  # else cut off
                 hits.append((self._to_full(raw, small, grey, scale, int(i)), int(i), float(c)))
         if rescue:
             hits += self._rescue(grey, rejected, {i for _, i, _ in hits}, sharpen)
@@ -261,7 +261,7 @@ class FiducialSearch:
             for q, i, c in zip(corners, ids, np.ravel(conf), strict=True):
                 raw = np.asarray(q, np.float64).reshape(4, 2)
                 full = (refine_corners(up, raw) + 0.5) / factor - 0.5 + (x0, y0)
-                if int(i) not in known and _inside(full, w, h, _EDGE_PX):
+                if int(i) not in known and quad_inside(full, w, h, _EDGE_PX):
                     known.add(int(i))
                     out.append((full, int(i), float(c)))
         return out
@@ -275,7 +275,7 @@ class FiducialSearch:
         corners, idx, _, _ = self._any_size.detectMarkersWithConfidence(crop)
         for quad, i in zip(corners, np.ravel(idx) if idx is not None else [], strict=False):
             raw = np.asarray(quad, np.float64).reshape(4, 2)
-            if self.ids[int(i)] == marker_id and _inside(raw, x1 - x0, y1 - y0, _EDGE_PX):
+            if self.ids[int(i)] == marker_id and quad_inside(raw, x1 - x0, y1 - y0, _EDGE_PX):
                 return refine_corners(crop, raw) + np.array([x0, y0], dtype=np.float64)
         return refine_corners(grey, approx)
 
@@ -301,7 +301,7 @@ class FiducialSearch:
                 seen.add(host)
                 quad = self._host_region(child, host)
                 side = _side(quad) if quad is not None else 0.0
-                if quad is None or not _inside(quad, w, h, margin=2.0 + 0.05 * side):
+                if quad is None or not quad_inside(quad, w, h, margin=2.0 + 0.05 * side):
                     continue  # not wholly in view: it would not decode anyway
                 rect = _rect_around(quad, 0.15 * side + 4.0, w, h)
                 paint = tuple(o.corners for o in found + extra if self._inside_host(o, host))
@@ -452,17 +452,6 @@ def _predict(
 
 
 _side = quad_side
-
-
-def _inside(quad: NDArray[np.float64], w: int, h: int, margin: float) -> bool:
-    xs: list[float] = quad[:, 0].tolist()  # a few scalars: no array overhead
-    ys: list[float] = quad[:, 1].tolist()
-    return (
-        min(xs) >= margin
-        and min(ys) >= margin
-        and max(xs) <= w - 1 - margin
-        and max(ys) <= h - 1 - margin
-    )
 
 
 def _rect_around(quad: NDArray[np.float64], margin: float, w: int, h: int) -> Rect:

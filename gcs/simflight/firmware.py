@@ -32,8 +32,7 @@ from gcs.simflight.fly import (
     SitlProcess,
     flight_scenario,
     fly_summary,
-    read_truth,
-    touchdown_error,
+    touchdown_finish,
 )
 from sim.closedloop.scenario import ScenarioConfig, draw_flight
 
@@ -104,18 +103,10 @@ async def fly_firmware(
     params, wind = firmware_params(firmware.kind, opts, cfg.link.sysid)
     touchdown: dict[str, Any] = {}
     scene_said = ""
-
-    async def finish() -> dict[str, object]:
-        await asyncio.sleep(0.5 / opts.speed + 0.2)  # the touchdown record reaches the file
-        error, surface, on_pad = touchdown_error(read_truth(truth_path))
-        touchdown.update(error=error, surface=surface, on_pad=on_pad)
-        return {
-            "touchdown_error_m": None if error is None else round(error, 4),
-            "touchdown_surface": surface,
-            "landed_on_pad": on_pad,
-            "autopilot": autopilot,
-            "wind": wind,
-        }
+    # the scene process writes the truth file: a little longer to settle than the SITL's
+    finish = touchdown_finish(
+        truth_path, 0.5 / opts.speed + 0.2, touchdown, autopilot=autopilot, wind=wind
+    )
 
     sitl = FirmwareSitl(firmware, speed=opts.speed, workdir=None, params=params)
     try:

@@ -16,7 +16,7 @@ import json
 import math
 import socket
 import sys
-from collections.abc import AsyncIterator, Sequence
+from collections.abc import AsyncIterator, Awaitable, Callable, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -79,6 +79,27 @@ class FlySummary:
 
     def as_dict(self) -> dict[str, Any]:
         return dict(self.__dict__)
+
+
+def touchdown_finish(
+    truth_path: Path, settle_s: float, touchdown: dict[str, Any], **extra: object
+) -> Callable[[], Awaitable[dict[str, object]]]:
+    """The service's ``finish``: after ``settle_s`` (the touchdown record reaches the truth
+    file), the touchdown the SITL saw goes into ``touchdown`` (``error``, ``surface``,
+    ``on_pad``) and, with ``extra``, into the flight's summary."""
+
+    async def finish() -> dict[str, object]:
+        await asyncio.sleep(settle_s)
+        error, surface, on_pad = touchdown_error(read_truth(truth_path))
+        touchdown.update(error=error, surface=surface, on_pad=on_pad)
+        return {
+            "touchdown_error_m": None if error is None else round(error, 4),
+            "touchdown_surface": surface,
+            "landed_on_pad": on_pad,
+            **extra,
+        }
+
+    return finish
 
 
 def fly_summary(result: ServiceResult, touchdown: dict[str, Any], **what: Any) -> FlySummary:
@@ -278,16 +299,7 @@ async def fly(
     setup = draw_flight(flight_scenario(opts), opts.seed)
     pad_n, pad_e = ScenarioConfig().pad_center_ne_m
     touchdown: dict[str, Any] = {}
-
-    async def finish() -> dict[str, object]:
-        await asyncio.sleep(0.5 / opts.speed)  # the touchdown record reaches the file
-        error, surface, on_pad = touchdown_error(read_truth(truth_path))
-        touchdown.update(error=error, surface=surface, on_pad=on_pad)
-        return {
-            "touchdown_error_m": None if error is None else round(error, 4),
-            "touchdown_surface": surface,
-            "landed_on_pad": on_pad,
-        }
+    finish = touchdown_finish(truth_path, 0.5 / opts.speed, touchdown)
 
     async with started_sitl(opts, truth_path, cfg.link.sysid) as (sitl, port):
         flying = service_config_for(cfg, port, sitl.urls)
