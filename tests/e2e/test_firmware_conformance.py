@@ -36,7 +36,10 @@ from gcs.vehicle.conformance import SitlHarness, check_vehicle
 
 pytestmark = pytest.mark.slow
 
-SPEED = {"ardupilot": 5.0, "px4": 4.0}
+# PX4 SIH at 2x, not 4x: its offboard timeout and velocity loop run on its own clock, so at
+# 4x a loaded machine's gaps in our 50 Hz stream were four times as long to it (a 1 m/s
+# command for 3 s moved it only 1.33 m once in CI)
+SPEED = {"ardupilot": 5.0, "px4": 2.0}
 # PX4 SIH is looser than ArduCopter and the bundled SITL (measured on a loaded 2-core
 # machine; docs/sitl.md, "Real firmware: known differences"):
 # 1 m/s for 3 s: ArduCopter flies 3.1-3.2 m; PX4 SIH's velocity loop reaches only about
