@@ -239,7 +239,9 @@ def _check_outage(
     (t0, t1) = (_phase_t(events, "hold command"), _phase_t(events, "land command"))
     assert w0 < script.outage[0] < script.outage[1] < w1 and t0 < t1, (script, t0, t1)
     rate = (t1 - t0) / (w1 - w0)  # daemon seconds per wall second
-    assert 0.4 * SPEED < rate < 1.5 * SPEED, rate  # tolerates a SITL at half speed
+    # a sanity bound on the mapping, not a speed goal: a loaded CI machine ran this SITL at
+    # 0.4 of SPEED once
+    assert 0.1 * SPEED < rate < 1.5 * SPEED, rate
     down, up = (t0 + (w - w0) * rate for w in script.outage)
     window = (down, up + script.reconnect_s * rate + 1.0)
     ticks = [r["t_s"] for r in decisions]
