@@ -165,14 +165,14 @@ async def _flight(tmp: Path, broker: MosquittoBroker, mode: str) -> Flown:
         (tmp / f"work-{mode}").mkdir()
         url = parse_mqtt_url(broker.url())
         async with MqttCommander(url, f"teleop-{mode}") as cmd:
-            await _first(flying, stick.took_over.wait(), 200.0)
+            await _first(flying, stick.took_over.wait(), 120.0)
             reply = await cmd.send("set_mode", {"mode": mode})
             assert reply["ok"], reply
-            await _first(flying, stick.released.wait(), 120.0)
-            await _first(flying, stick.held.wait(), 60.0)  # the deadman fires and holds
+            await _first(flying, stick.released.wait(), 60.0)
+            await _first(flying, stick.held.wait(), 30.0)  # the deadman fires and holds
             reply = await cmd.send("land")
             assert reply["ok"], reply
-            summary, result = await asyncio.wait_for(flying, 120.0)
+            summary, result = await asyncio.wait_for(flying, 60.0)
     flight = result.flight_dir
     return Flown(
         mode,
