@@ -100,7 +100,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             f"unrecognized arguments: {' '.join(words)} (a COMMAND comes first; "
             "helipad --help lists them)"
         )
-    args = parser.parse_args(words)
+    args, extra = parser.parse_known_args(words)
+    if extra:  # said by the command they were given to, as its own errors are
+        owner = {each.prog: each for _, each in _walk(parser, ())}
+        owner.get(args.helipad_prog, parser).error(f"unrecognized arguments: {' '.join(extra)}")
     try:
         code: int = args.handler(args)
     except UsageError as exc:

@@ -18,16 +18,17 @@ from gcs.errors import UsageError
 __all__ = ["check_output_dir", "staged_output", "write_atomically"]
 
 
-def check_output_dir(path: Path) -> Path:
-    """Fail early, with a fix, if ``path`` cannot become a writable folder."""
+def check_output_dir(path: Path, flag: str = "--out", what: str = "output folder") -> Path:
+    """Fail early, with a fix, if ``path`` cannot become a writable folder (nothing is
+    created: a command that fails later leaves no empty folder behind)."""
     path = path.expanduser()
     if path.exists() and not path.is_dir():
-        raise UsageError(f"output folder {path} exists and is not a folder; pass another --out")
+        raise UsageError(f"{what} {path} exists and is not a folder; pass another {flag}")
     parent = path if path.exists() else path.parent
     while not parent.exists() and parent != parent.parent:
         parent = parent.parent
     if not os.access(parent, os.W_OK | os.X_OK):
-        raise UsageError(f"cannot write to {parent} (for output folder {path}); pass another --out")
+        raise UsageError(f"cannot write to {parent} (for {what} {path}); pass another {flag}")
     return path
 
 

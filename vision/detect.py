@@ -106,8 +106,9 @@ class Detection:
     """The pad in one frame.
 
     ``confidence`` is the fiducials' mean decoding confidence (OpenCV's, capped by how well
-    their surroundings match the art), divided by 1 + the layout fit's RMS residual in px,
-    scaled down for fiducials under 24 px, and halved when only walls placed the pad
+    their surroundings match the art), divided by 1 + the layout fit's RMS residual in
+    units of 1/24 of the largest fiducial's side (px for codes of 24 px and less), scaled
+    down for fiducials under 24 px, and halved when only walls placed the pad
     through a nominal camera. ``pose`` is the pad frame in the camera frame
     (x_cam = R(rvec) x_pad + tvec, metres); its ``distance_m`` is camera to pad centre.
     """
@@ -521,7 +522,10 @@ def _detection(est: PadFit, image_size: tuple[int, int], with_pose: bool) -> Det
     inliers = est.inliers
     decode = sum(o.confidence for o in inliers) / len(inliers)
     largest = max(o.side_px for o in inliers)
-    confidence = decode / (1.0 + est.fit_error_px) * min(1.0, largest / 24.0)
+    # the fit's residual counts against the fiducials' size (1 px on a 24 px code is as bad
+    # as 10 px on a 240 px one): a sharp marker scores the same at every resolution
+    confidence = decode / (1.0 + est.fit_error_px * 24.0 / max(largest, 24.0))
+    confidence *= min(1.0, largest / 24.0)
     if not any(o.face == "top" for o in inliers) and not with_pose:
         confidence *= 0.5  # placed through a nominal camera
     faces = tuple(dict.fromkeys(o.face for o in sorted(inliers, key=lambda o: o.face != "top")))

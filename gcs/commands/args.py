@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import math
 
-__all__ = ["non_negative_int", "positive_int", "seed"]
+__all__ = ["add_wind_flags", "non_negative_int", "positive_int", "seed", "wind_speed"]
+
+MAX_WIND_M_S = 20.0  # far above what a small drone flies in; a typo's guard
 
 
 def _whole(text: str, least: int, what: str) -> int:
@@ -28,3 +31,34 @@ def non_negative_int(text: str) -> int:
 def seed(text: str) -> int:
     """A random seed: a whole number >= 0 (what numpy's ``SeedSequence`` accepts)."""
     return _whole(text, 0, "a seed is a whole number >= 0")
+
+
+def wind_speed(text: str) -> float:
+    """A wind or gust speed in m/s: a number from 0 to ``MAX_WIND_M_S``."""
+    what = f"must be a speed in m/s from 0 to {MAX_WIND_M_S:g}"
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{what}, got {text!r}") from None
+    if not (math.isfinite(value) and 0.0 <= value <= MAX_WIND_M_S):
+        raise argparse.ArgumentTypeError(f"{what}, got {text}")
+    return value
+
+
+def add_wind_flags(p: argparse.ArgumentParser, where: str = "the scenario's") -> None:
+    """``--wind M_S`` and ``--gusts M_S``: how every command that flies says wind (the
+    direction is the scenario's, drawn per seed; ``helipad sitl`` adds ``--wind-from``)."""
+    p.add_argument(
+        "--wind",
+        type=wind_speed,
+        default=None,
+        metavar="M_S",
+        help=f"steady wind speed, m/s (default: {where} 1 m/s)",
+    )
+    p.add_argument(
+        "--gusts",
+        type=wind_speed,
+        default=None,
+        metavar="M_S",
+        help=f"gust sigma, m/s (default: {where} 0.4 m/s)",
+    )

@@ -23,7 +23,12 @@ from typing import TYPE_CHECKING, Any
 
 from gcs.commands import help_of
 from gcs.commands.args import positive_int
-from gcs.commands.autonomy_evaluate import add_common, perception_summary, resolve_policy
+from gcs.commands.autonomy_evaluate import (
+    add_common,
+    perception_summary,
+    resolve_policy,
+    wind_of,
+)
 from gcs.output import check_output_dir, staged_output
 
 if TYPE_CHECKING:
@@ -111,7 +116,7 @@ def _compare(args: argparse.Namespace) -> int:
     policy = resolve_policy(args.policy)
     out = check_output_dir(Path(args.out)) if args.out else None
     jobs = [
-        (m, seed, policy, args.transitions, args.wind, args.reaction_s)
+        (m, seed, policy, args.transitions, wind_of(args), args.reaction_s)
         for m in MODES
         for seed in range(args.seeds)
     ]
@@ -160,10 +165,16 @@ def _plots(by_mode: dict[str, list[FlightRecord]], transitions: int, folder: Pat
 
 
 def _table(summary: dict[str, Any]) -> None:
+    seeds, n = summary["seeds"], summary["transitions"]
     print(
-        f"{summary['seeds']} seeds x {summary['transitions']} transitions (medians); "
-        f"pilot reaction {summary['pilot_reaction_s']:g} s; false detections "
-        f"{summary['false_detections']}"
+        f"{seeds} seed{'s' if seeds != 1 else ''} x {n} transitions of the image grid "
+        f"(medians over seeds); pilot reaction {summary['pilot_reaction_s']:g} s; false "
+        f"detections {summary['false_detections']}"
+    )
+    print(
+        f"first reach: the transition that first entered the goal cell ({n}: never); "
+        "reached, lost: entries into the goal zone and into lost; flat ridges: runs of 2 or "
+        "more entries in one zone (the marker held steady)"
     )
     print(f"{'mode':<14}{'first reach':>12}{'reached':>9}{'lost':>6}{'flat ridges':>13}")
     for m, s in summary["modes"].items():

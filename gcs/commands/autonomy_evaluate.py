@@ -17,20 +17,19 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from gcs.commands import help_of
-from gcs.commands.args import positive_int
+from gcs.commands.args import add_wind_flags, positive_int
 from gcs.errors import UsageError
 from gcs.output import check_output_dir, staged_output
 
 if TYPE_CHECKING:
     from sim.closedloop.flights import FlightRecord
 
-__all__ = ["parse_wind", "register", "resolve_policy", "summarise"]
+__all__ = ["register", "resolve_policy", "summarise", "wind_of"]
 
 
 def register(sub: Any) -> None:
@@ -53,13 +52,7 @@ def register(sub: Any) -> None:
 def add_common(p: argparse.ArgumentParser, seeds_default: int) -> None:
     p.add_argument("--policy", help="policy file (default: the shipped default policy)")
     p.add_argument("--seeds", type=positive_int, default=seeds_default, help="flights 0..N-1")
-    p.add_argument(
-        "--wind",
-        type=parse_wind,
-        default=None,
-        metavar="SPEED[,GUSTS]",
-        help="steady wind m/s and gust sigma m/s (default 1,0.4)",
-    )
+    add_wind_flags(p, "the default scenario's")
     p.add_argument("--workers", type=positive_int, default=2, help="processes (default 2)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--out", help="folder for summary.json and the plots")
@@ -75,22 +68,15 @@ def _seed_list(text: str) -> list[int]:
     return seeds
 
 
-def parse_wind(text: str) -> tuple[float, float]:
+def wind_of(args: argparse.Namespace) -> tuple[float, float] | None:
+    """``--wind`` and ``--gusts`` as (steady m/s, gust sigma m/s); None: the scenario's."""
     from sim.closedloop.scenario import DEFAULT_SCENARIO
 
-    parts = text.split(",")
-    try:
-        values = [float(x) for x in parts]
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"must be SPEED or SPEED,GUSTS in m/s (e.g. 1 or 1,0.4), got {text!r}"
-        ) from None
-    if len(values) not in (1, 2) or not all(math.isfinite(v) and 0.0 <= v <= 10.0 for v in values):
-        raise argparse.ArgumentTypeError(
-            f"must be SPEED or SPEED,GUSTS, each 0-10 m/s (e.g. 1,0.4), got {text!r}"
-        )
-    gusts = values[1] if len(values) == 2 else DEFAULT_SCENARIO.gust_sigma_m_s
-    return values[0], gusts
+    if args.wind is None and args.gusts is None:
+        return None
+    speed = DEFAULT_SCENARIO.wind_speed_m_s if args.wind is None else args.wind
+    gusts = DEFAULT_SCENARIO.gust_sigma_m_s if args.gusts is None else args.gusts
+    return speed, gusts
 
 
 def resolve_policy(text: str | None) -> str:
@@ -100,12 +86,10 @@ def resolve_policy(text: str | None) -> str:
     from control.policy_file import PolicyFileError
 
     path = Path(text).expanduser() if text else default_policy_path()
-    if not path.is_file():
-        raise UsageError(f"policy file {path} does not exist; train one with helipad train")
     try:
         policy, _ = DronePolicy.load(path)
     except PolicyFileError as exc:
-        raise UsageError(str(exc)) from exc
+        raise UsageError(f"policy {exc}") from exc
     if policy.config.grid.n not in (5, 10):
         raise UsageError(f"policy {path} has a {policy.config.grid.n}x grid; need 5 or 10")
     return str(path)
@@ -172,7 +156,7 @@ def _evaluate(args: argparse.Namespace) -> int:
     policy = None if args.no_policy else resolve_policy(args.policy)
     out = check_output_dir(Path(args.out)) if args.out else None
     seeds = args.only if args.only else list(range(args.seeds))
-    jobs = [(seed, policy, args.wind) for seed in seeds]
+    jobs = [(seed, policy, wind_of(args)) for seed in seeds]
     start = time.perf_counter()
     records = fly_many(landing_flight, jobs, args.workers)
     wall = time.perf_counter() - start
@@ -214,8 +198,8 @@ def write_plots(records: list[FlightRecord], folder: Path) -> None:
     )
 
 
-def _fmt(x: object, unit: str = "") -> str:
-    return "-" if x is None else f"{x:.3f}{unit}" if isinstance(x, float) else f"{x}{unit}"
+def _fmt(x: object, unit: str = "", digits: int = 3) -> str:
+    return "-" if x is None else f"{x:.{digits}f}{unit}" if isinstance(x, float) else f"{x}{unit}"
 
 
 def _print(s: dict[str, Any]) -> None:
@@ -228,13 +212,15 @@ def _print(s: dict[str, Any]) -> None:
     print(
         f"touchdown error median {_fmt(s['touchdown_error_median_m'], ' m')}, p95 "
         f"{_fmt(s['touchdown_error_p95_m'], ' m')}; time to land median "
-        f"{_fmt(s['time_to_land_median_s'], ' s')}"
+        f"{_fmt(s['time_to_land_median_s'], ' s', 1)}"
     )
     print(
         f"lost {s['lost_mean']:.2f} times per flight; flat ridges {s['flat_ridges_mean']:.1f}; "
         f"transitions per zone: {share}"
     )
-    print(f"outcomes {s['outcomes']}; not on the pad: seeds {s['not_on_pad_seeds']}")
+    outcomes = ", ".join(f"{k.replace('_', ' ')} {n}" for k, n in s["outcomes"].items())
+    missed = ", ".join(str(seed) for seed in s["not_on_pad_seeds"]) or "none"
+    print(f"outcomes: {outcomes or 'none'}; seeds not on the pad: {missed}")
     lo, hi = s["frame_latency_s"]
     print(
         f"perception {s['perception']}: {s['frames_searched']} frames searched, false "

@@ -22,7 +22,13 @@ from gcs.output import write_atomically
 if TYPE_CHECKING:
     from gcs.config import ServiceConfig
 
-__all__ = ["add_config_argument", "config_path", "effective_config", "register"]
+__all__ = [
+    "add_config_argument",
+    "config_path",
+    "effective_config",
+    "flag_overrides",
+    "register",
+]
 
 
 def add_config_argument(parser: argparse.ArgumentParser) -> None:
@@ -42,14 +48,24 @@ def config_path(arg: str | None, env: Mapping[str, str] | None = None) -> Path |
     return None if text is None else Path(text).expanduser()
 
 
+def flag_overrides(args: argparse.Namespace, flags: Mapping[str, str]) -> dict[str, object]:
+    """The config overrides given by flags (config key -> flag; None: flag not given)."""
+    return {
+        key: getattr(args, flag.lstrip("-").replace("-", "_"), None) for key, flag in flags.items()
+    }
+
+
 def effective_config(
-    path: Path | None, overrides: Mapping[str, object] | None = None
+    path: Path | None,
+    overrides: Mapping[str, object] | None = None,
+    flags: Mapping[str, str] | None = None,
 ) -> ServiceConfig:
-    """``load_config`` with ``os.environ``, a bad value turned into a one-line UsageError."""
+    """``load_config`` with ``os.environ``, a bad value turned into a one-line UsageError
+    (naming the flag from ``flags``, config key -> flag, when a flag gave it)."""
     from gcs.config import ConfigError, resolve_config
 
     try:
-        return resolve_config(path, os.environ, overrides or {}).config
+        return resolve_config(path, os.environ, overrides or {}, flags).config
     except ConfigError as exc:
         raise UsageError(str(exc)) from None
 

@@ -6,7 +6,11 @@ camera realism on), runs the daemon against it over real MAVLink/UDP and the rea
 video streams, takes off, finds the pad, lands on it, writes the flight log and its report,
 and prints a summary. Exit status 0 only for a landing on the pad (1 otherwise, 2 for bad
 input). ``--json`` prints the summary as JSON (``landed_on_pad``, ``touchdown_error_m``,
-``flight_s``, ``lost``, ``reached``, ``report_dir``, ``backend``, ``autopilot``, ``wind``, …).
+``flight_s``, ``lost``, ``reached``, ``flight_dir``, ``report_dir``, ``backend``,
+``autopilot``, ``wind``, …). The flight log goes where ``helipad run`` writes its flights: a
+folder per flight under the config's ``[logging] root`` (default
+``~/.local/share/helipad/flights``; ``--log-dir DIR``); ``helipad report`` with no folder
+reports the newest. A flight that cannot start writes nothing.
 
 ``--autopilot arducopter`` or ``--autopilot px4-sih`` flies real firmware instead (from
 ``--firmware``, default ``$HELIPAD_FIRMWARE``, else ``../shared/firmware`` beside the
@@ -20,18 +24,20 @@ import argparse
 import json
 import math
 import tempfile
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from gcs.commands import help_of
-from gcs.commands.args import seed
-from gcs.commands.config import config_path, effective_config
+from gcs.commands.args import add_wind_flags, seed
+from gcs.commands.config import config_path, effective_config, flag_overrides
 from gcs.commands.run import (
+    SERVICE_FLAGS,
     add_service_flags,
     install_stop_handlers,
+    preflight,
     progress,
-    service_overrides,
     vehicle_events_once,
 )
 from gcs.errors import UsageError
@@ -117,20 +123,7 @@ def _flags(p: argparse.ArgumentParser, *, teleop: bool = False) -> None:
     p.add_argument(
         "--speed", type=_positive, default=1.0, help="simulated seconds per wall second (default 1)"
     )
-    p.add_argument(
-        "--wind",
-        type=_non_negative,
-        default=None,
-        metavar="M_S",
-        help="steady wind speed (default: the scenario's 1 m/s)",
-    )
-    p.add_argument(
-        "--gusts",
-        type=_non_negative,
-        default=None,
-        metavar="M_S",
-        help="gust sigma (default: the scenario's 0.4 m/s)",
-    )
+    add_wind_flags(p)
     p.add_argument("--calm", action="store_true", help="no wind and no gusts")
     p.add_argument(
         "--no-realism",
@@ -186,19 +179,19 @@ def _options(args: argparse.Namespace) -> FlyOptions:
 
 
 def _config(args: argparse.Namespace) -> ServiceConfig:
-    overrides = service_overrides(args)
+    flags = {**SERVICE_FLAGS, "pilot.joystick_index": "--joystick"}
+    overrides = flag_overrides(args, flags)
     if args.pilot == "joystick":
         overrides["pilot.joystick"] = True
-        overrides["pilot.joystick_index"] = args.joystick
+    else:
+        overrides["pilot.joystick_index"] = None  # used with --pilot joystick only
     if args.pilot != "none" and args.mode == "assistive":
         # Assistive from the ground would freeze the mission in its take-off phase (the
         # phases advance only under the autonomy's authority) and nobody would search:
         # the autonomy takes off and searches, the pilot's first deflection takes over,
         # and the arbiter makes that assistive.
         overrides["autonomy.mode"] = "autonomous"
-    if args.log_dir is None:
-        overrides["logging.root"] = "flights"
-    return effective_config(config_path(args.config), overrides)
+    return effective_config(config_path(args.config), overrides, flags)
 
 
 def _firmware(args: argparse.Namespace) -> Firmware | None:
@@ -225,10 +218,7 @@ def _run(args: argparse.Namespace) -> int:
     firmware = _firmware(args)
     cfg = _config(args)
     opts = _options(args)
-    try:
-        cfg.logging.root.mkdir(parents=True, exist_ok=True)
-    except OSError as err:
-        raise UsageError(f"cannot create the flight log folder {cfg.logging.root}: {err}") from None
+    preflight(cfg)
     summary = asyncio.run(
         _fly(cfg, opts, quiet=args.quiet, simulated_pilot=args.pilot == "simulated",
              firmware=firmware, autopilot=args.autopilot)
@@ -258,7 +248,9 @@ async def _fly(
 
     vehicle_events_once()
     service = ServiceOptions(
-        stop=install_stop_handlers(), on_event=None if quiet else progress, seed=opts.seed
+        stop=install_stop_handlers(),
+        on_event=None if quiet else _progress(opts.personality if firmware is None else None),
+        seed=opts.seed,
     )
     if simulated_pilot:
         pilot = SimulatedPilotSource(seed=opts.seed)
@@ -272,6 +264,27 @@ async def _fly(
                 cfg, opts, replace(service), Path(work), firmware, autopilot
             )
     return summary
+
+
+_SAYS = "autopilot says: "
+
+
+def _progress(personality: str | None) -> Callable[[str, str], None]:
+    """Progress lines; with the bundled SITL (``personality``) its words are said to be its
+    own: it imitates the firmware's messages (e.g. "Switching to Offboard not available"
+    while setpoints have not streamed long enough), it is not the firmware."""
+    if personality is None:
+        return progress
+    speaker = (
+        f"the bundled SITL (imitating {'PX4' if personality == 'px4' else 'ArduPilot'}) says: "
+    )
+
+    def show(kind: str, message: str) -> None:
+        progress(
+            kind, speaker + message.removeprefix(_SAYS) if message.startswith(_SAYS) else message
+        )
+
+    return show
 
 
 def _flown(s: FlySummary) -> str:

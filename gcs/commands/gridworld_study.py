@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import time
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
@@ -36,10 +37,20 @@ COLUMNS = (
     "final greedy V",
     "final return (per objective)",
     "boundary hits",
-    "wall s",
+    "training s",
 )
 # The same columns, short enough for an 80-column terminal.
-TERMINAL_COLUMNS = ("learner", "conv.", "med. ep", "steps", "greedy V", "return", "bnd", "s")
+TERMINAL_COLUMNS = (
+    "learner", "conv.", "med. ep", "steps", "greedy V", "return", "edge hits", "time s",
+)  # fmt: skip
+# What the short columns mean, under the terminal's table.
+TERMINAL_CAPTION = (
+    "conv.: runs whose greedy policy came within the tolerance of V* (2 %) and stayed; "
+    "med. ep: median episodes until it did; steps, return: means over the last tenth of "
+    "the episodes; "
+    "greedy V: the final greedy policy's exact value; edge hits: pushes into the world's "
+    "edge per run; time s: wall-clock seconds of training"
+)
 
 
 def add_run_args(p: argparse.ArgumentParser) -> None:
@@ -104,7 +115,7 @@ def _fmt(x: Any) -> str:
 def _row(name: str, rec: dict[str, Any]) -> list[str]:
     return [
         name,
-        f"{100 * rec['converged_fraction']:.0f} %",
+        _pct(rec["converged_fraction"]),
         _fmt(rec["median_episodes_to_converge"]),
         _fmt(rec["final_steps_mean"]),
         _fmt(rec["final_greedy_value_mean"]),
@@ -127,7 +138,7 @@ def _title(result: dict[str, Any]) -> str:
 def _table(result: dict[str, Any]) -> Table:
     from rich.table import Table
 
-    table = Table(title=_title(result))
+    table = Table(title=_title(result), caption=TERMINAL_CAPTION)
     for col in TERMINAL_COLUMNS:
         table.add_column(col, justify="left" if col == "learner" else "right", overflow="fold")
     for name, rec in result["algorithms"].items():
@@ -135,23 +146,54 @@ def _table(result: dict[str, Any]) -> Table:
     return table
 
 
+def _wilson(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    """The 95 % Wilson score interval of a fraction ``successes / n``."""
+    if n <= 0:
+        return 0.0, 1.0
+    p = successes / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def _pct(x: float) -> str:
+    return f"{100 * x:.0f} %"
+
+
+def _how_often(g: float, o: float, runs: int) -> str:
+    (gl, gh), (ol, oh) = _wilson(round(g * runs), runs), _wilson(round(o * runs), runs)
+    if gl > oh:
+        word = "converges more often"
+    elif gh < ol:
+        word = "converges less often"
+    else:
+        word = "no clear difference in how often it converges"
+    return (
+        f"{word} ({_pct(g)} vs {_pct(o)} of {runs} runs; 95 % intervals "
+        f"{_pct(gl)}–{_pct(gh)} and {_pct(ol)}–{_pct(oh)})"
+    )
+
+
 def verdict(result: dict[str, Any]) -> str:
-    """Does GPFMORL converge more strongly and faster than MOQ and MOSARSA here?"""
+    """How GPFMORL compares with MOQ and MOSARSA here: how often each converges, with the
+    fractions' 95 % intervals (a difference is claimed only when they do not overlap), and
+    the median episodes to converge (of the runs that did)."""
     algs = result["algorithms"]
     if not {"gpfmorl", "moq", "mosarsa"} <= algs.keys():
         return "needs gpfmorl, moq and mosarsa"
     g = algs["gpfmorl"]
-    inf = float("inf")
+    runs = int(result["runs"])
     parts = []
     for other in ("moq", "mosarsa"):
         o = algs[other]
-        stronger = g["converged_fraction"] > o["converged_fraction"]
         g_med, o_med = g["median_episodes_to_converge"], o["median_episodes_to_converge"]
-        faster = (g_med if g_med is not None else inf) < (o_med if o_med is not None else inf)
-        parts.append(
-            f"vs {other}: {'stronger' if stronger else 'not stronger'}, "
-            f"{'faster' if faster else 'not faster'}"
+        speed = (
+            f"median episodes to converge {_fmt(g_med)} vs {_fmt(o_med)}"
+            if g_med is not None and o_med is not None
+            else "no median episodes to compare (a learner never converged)"
         )
+        often = _how_often(g["converged_fraction"], o["converged_fraction"], runs)
+        parts.append(f"vs {other}: {often}, {speed}")
     return "; ".join(parts)
 
 

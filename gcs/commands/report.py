@@ -1,11 +1,13 @@
-"""``helipad report FLIGHT_DIR``: plots and a short summary of one flight's log.
+"""``helipad report [FLIGHT_DIR]``: plots and a short summary of one flight's log.
 
-helipad report FLIGHT_DIR [--out DIR] [--json]
+helipad report [FLIGHT_DIR] [--out DIR] [--json]
 
 Writes ``deviation.png``, ``top_view.png``, ``altitude_velocity.png``, ``phases.png``,
 ``report.json`` (the numbers) and ``report.txt`` into ``DIR`` (default
 ``FLIGHT_DIR/report``), all at once, and prints the summary (``--json``: the numbers as
-JSON). A missing or corrupt log is a one-line error with exit status 2.
+JSON). Without ``FLIGHT_DIR``: the newest flight under the config's ``[logging] root``
+(where ``helipad run`` and ``helipad fly`` write them). A missing or corrupt log is a
+one-line error with exit status 2.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from gcs.commands import help_of
+from gcs.commands.config import add_config_argument, config_path, effective_config
 from gcs.errors import UsageError
 from gcs.output import staged_output
 
@@ -52,10 +55,27 @@ def register(sub: Any) -> None:
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("flight_dir", metavar="FLIGHT_DIR", help="a flight folder (helipad run/fly)")
+    p.add_argument(
+        "flight_dir",
+        metavar="FLIGHT_DIR",
+        nargs="?",
+        default=None,
+        help="a flight folder (default: the newest under [logging] root)",
+    )
     p.add_argument("--out", default=None, metavar="DIR", help="default FLIGHT_DIR/report")
     p.add_argument("--json", action="store_true", help="print the numbers as JSON")
+    add_config_argument(p)  # its [logging] root holds the flights
     p.set_defaults(handler=_report)
+
+
+def newest_flight(root: Path) -> Path:
+    """The newest flight folder under ``root`` (folder names start with their UTC start
+    time, so the greatest name is the newest); UsageError when there is none."""
+    root = root.expanduser()
+    flights = sorted(p for p in root.glob("*/summary.json") if p.parent.is_dir())
+    if not flights:
+        raise UsageError(f"no flight logs under {root}; fly one (helipad fly) or give a FLIGHT_DIR")
+    return flights[-1].parent
 
 
 def _fmt(value: float | None, unit: str, digits: int = 2) -> str:
@@ -130,7 +150,11 @@ def write_report(flight_dir: Path, out: Path | None = None) -> ReportResult:
 
 
 def _report(args: argparse.Namespace) -> int:
-    result = write_report(Path(args.flight_dir), Path(args.out) if args.out else None)
+    if args.flight_dir is None:
+        flight_dir = newest_flight(effective_config(config_path(args.config), {}).logging.root)
+    else:
+        flight_dir = Path(args.flight_dir)
+    result = write_report(flight_dir, Path(args.out) if args.out else None)
     if args.json:
         print(json.dumps(result.as_dict(), indent=2))
     else:

@@ -27,7 +27,12 @@ from typing import TYPE_CHECKING, Any
 
 from control.signals import Mode
 from gcs.commands import help_of
-from gcs.commands.config import add_config_argument, config_path, effective_config
+from gcs.commands.config import (
+    add_config_argument,
+    config_path,
+    effective_config,
+    flag_overrides,
+)
 from gcs.errors import UsageError
 
 if TYPE_CHECKING:
@@ -36,11 +41,12 @@ if TYPE_CHECKING:
     from vision.camera import CameraModel
 
 __all__ = [
+    "SERVICE_FLAGS",
     "add_service_flags",
     "install_stop_handlers",
+    "preflight",
     "progress",
     "register",
-    "service_overrides",
     "vehicle_events_once",
 ]
 
@@ -72,7 +78,8 @@ def add_service_flags(p: argparse.ArgumentParser, *, mode: bool = True) -> None:
         "--log-dir",
         metavar="DIR",
         default=None,
-        help="flight logs go into DIR/<flight>/ (config logging.root)",
+        help="flight logs go into DIR/<flight>/ (config logging.root; default "
+        "~/.local/share/helipad/flights)",
     )
     p.add_argument(
         "--mqtt",
@@ -103,17 +110,28 @@ def add_service_flags(p: argparse.ArgumentParser, *, mode: bool = True) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")  # fmt: skip
 
 
-def service_overrides(args: argparse.Namespace) -> dict[str, object]:
-    return {
-        "link.backend": args.backend,
-        "autonomy.mode": args.mode,
-        "autonomy.policy": args.policy,
-        "logging.root": args.log_dir,
-        "mqtt.url": args.mqtt,
-        "mqtt.vehicle_id": args.vehicle_id,
-        "mqtt.accept_commands": args.mqtt_commands,
-        "link.precision_landing": args.precision_landing,
-    }
+# config key -> the flag (add_service_flags) that overrides it
+SERVICE_FLAGS = {
+    "link.backend": "--backend",
+    "autonomy.mode": "--mode",
+    "autonomy.policy": "--policy",
+    "logging.root": "--log-dir",
+    "mqtt.url": "--mqtt",
+    "mqtt.vehicle_id": "--vehicle-id",
+    "mqtt.accept_commands": "--mqtt-commands",
+    "link.precision_landing": "--precision-landing",
+}
+# and the ones only run has
+_RUN_FLAGS = {
+    **SERVICE_FLAGS,
+    "link.connect": "--connect",
+    "video.forward": "--video",
+    "video.down": "--video-down",
+    "video.forward_calibration": "--calibration",
+    "video.down_calibration": "--calibration-down",
+    "marker.pad_size_m": "--pad-size",
+    "marker.wall_height_m": "--wall-height",
+}
 
 
 def register(sub: Any) -> None:
@@ -177,14 +195,7 @@ def _config(args: argparse.Namespace) -> ServiceConfig:
     from gcs.config import ConfigError
     from gcs.daemon.perception_config import camera_models
 
-    overrides = service_overrides(args)
-    overrides.update({"link.connect": args.connect, "video.forward": args.video,
-                      "video.down": args.video_down,
-                      "video.forward_calibration": args.calibration,
-                      "video.down_calibration": args.calibration_down,
-                      "marker.pad_size_m": args.pad_size,
-                      "marker.wall_height_m": args.wall_height})  # fmt: skip
-    cfg = effective_config(config_path(args.config), overrides)
+    cfg = effective_config(config_path(args.config), flag_overrides(args, _RUN_FLAGS), _RUN_FLAGS)
     try:  # the calibration files are read now: a bad one stops us before anything opens
         camera_models(cfg.video)
     except ConfigError as err:
@@ -201,6 +212,7 @@ def _run(args: argparse.Namespace) -> int:
     cfg = _config(args)
     if args.check:
         return asyncio.run(_check(cfg, args.json))
+    preflight(cfg)
     vehicle_events_once()
     opts = ServiceOptions(autostart=args.start, on_event=None if args.quiet else progress)
     try:
@@ -208,6 +220,16 @@ def _run(args: argparse.Namespace) -> int:
     except VehicleError as err:  # e.g. no autopilot: exit 1 so a supervisor restarts us
         print(f"helipad: vehicle link: {err}", file=sys.stderr)
         return 1
+
+
+def preflight(cfg: ServiceConfig) -> None:
+    """What a flight needs and can be checked before anything starts or is written: the
+    policy file and a writable flight log folder (a UsageError names what is wrong)."""
+    from gcs.daemon.wiring import load_policy
+    from gcs.output import check_output_dir
+
+    check_output_dir(cfg.logging.root, "--log-dir", "flight log folder")
+    load_policy(cfg.autonomy.policy)
 
 
 async def _flights(cfg: ServiceConfig, opts: ServiceOptions, *, once: bool, as_json: bool) -> int:
@@ -275,6 +297,7 @@ async def _check(cfg: ServiceConfig, as_json: bool) -> int:
     from control.signals import CameraName
     from gcs.daemon.perception_config import camera_models, describe_perception
     from gcs.daemon.wiring import build_autonomy, vehicle_config
+    from gcs.output import check_output_dir
     from gcs.vehicle import VehicleError, open_vehicle
     from gcs.video import open_frame_source
 
@@ -285,6 +308,11 @@ async def _check(cfg: ServiceConfig, as_json: bool) -> int:
         results["policy"] = "ok"
     except UsageError as err:
         results["policy"] = f"FAIL: {err}"
+    try:
+        check_output_dir(cfg.logging.root, "--log-dir", "flight log folder")
+        results["logs"] = f"ok: {cfg.logging.root}"
+    except UsageError as err:
+        results["logs"] = f"FAIL: {err}"
     try:
         async with open_vehicle(vehicle_config(cfg)) as vehicle:
             info = await vehicle.wait_connected(10.0)

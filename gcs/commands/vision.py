@@ -108,7 +108,8 @@ def marker_section(args: argparse.Namespace) -> Any:
         configured = effective_config(path).marker
         wall = size * configured.wall_height_m / configured.pad_size_m
     overrides = {"marker.pad_size_m": size, "marker.wall_height_m": wall}
-    return effective_config(path, overrides).marker
+    flags = {"marker.pad_size_m": "--size-m", "marker.wall_height_m": "--wall-height-m"}
+    return effective_config(path, overrides, flags).marker
 
 
 def _marker(args: argparse.Namespace) -> int:

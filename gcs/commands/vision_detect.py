@@ -6,6 +6,14 @@ checked before any is searched, so a missing, unreadable or corrupt file, or a c
 file that does not fit the frames, stops the command with one line and exit status 2
 before anything is printed; annotated frames are written to their folder only when every
 input has been searched.
+
+confidence (0 to 1) says how cleanly the pad was seen; it is not a probability. It is
+the found fiducials' mean decoding score (OpenCV's ArUco certainty of the bits, capped by
+how well each code's surroundings match the printed art), divided by 1 + the layout fit's
+RMS error (in 1/24 of a fiducial's side, so resolution does not matter), scaled down for
+fiducials under 24 px across, and halved when only walls placed the pad without a camera
+calibration. A sharp print seen straight on scores about 0.9; below 0.3 the fit or the decoding is
+poor. Each fiducial must score 0.5 to count.
 """
 
 from __future__ import annotations
@@ -239,7 +247,7 @@ def _summary(records: list[dict[str, Any]]) -> Table:
     from rich.table import Table
 
     table = Table(title="helipad detection")
-    for col in ("input", "frames", "found", "mean confidence"):
+    for col in ("input", "frames", "found", "mean confidence (0-1, see --help)"):
         table.add_column(col, justify="left" if col == "input" else "right")
     by_source: dict[str, list[dict[str, Any]]] = {}
     for record in records:

@@ -61,16 +61,21 @@ def load_config(
 
 
 def resolve_config(
-    path: Path | None, env: Mapping[str, str], overrides: Mapping[str, object]
+    path: Path | None,
+    env: Mapping[str, str],
+    overrides: Mapping[str, object],
+    flags: Mapping[str, str] | None = None,
 ) -> ResolvedConfig:
-    """Like :func:`load_config`, also telling where each value came from."""
+    """Like :func:`load_config`, also telling where each value came from. ``flags`` names
+    the command-line flag of an override (``{"marker.pad_size_m": "--pad-size"}``), so that
+    an error about its value names the flag the user typed."""
     values: dict[str, dict[str, Any]] = {name: {} for name in SECTIONS}
     origins = {key: "default" for key in _all_keys()}
     if path is not None:
         _apply_file(path, values, origins)
     _apply_env(env, values, origins)
-    _apply_overrides(overrides, values, origins)
-    return ResolvedConfig(_build(values, origins), origins)
+    _apply_overrides(overrides, values, origins, flags or {})
+    return ResolvedConfig(_build(values, origins, flags or {}), origins)
 
 
 def _all_keys() -> list[str]:
@@ -140,20 +145,25 @@ def _apply_env(
 
 
 def _apply_overrides(
-    overrides: Mapping[str, object], values: dict[str, dict[str, Any]], origins: dict[str, str]
+    overrides: Mapping[str, object],
+    values: dict[str, dict[str, Any]],
+    origins: dict[str, str],
+    flags: Mapping[str, str],
 ) -> None:
     for dotted, raw in overrides.items():
         if raw is None:
             continue
         section, _, key = dotted.partition(".")
-        where = f"flag for {dotted}"
+        where = flags.get(dotted) or f"flag for {dotted}"
         _check_key(section, key, where)
         hint = _field_hint(section, key)
         values[section][key] = _convert(raw, hint, where, text=isinstance(raw, str))
         origins[dotted] = "flag"
 
 
-def _build(values: dict[str, dict[str, Any]], origins: Mapping[str, str]) -> ServiceConfig:
+def _build(
+    values: dict[str, dict[str, Any]], origins: Mapping[str, str], flags: Mapping[str, str]
+) -> ServiceConfig:
     sections: dict[str, Any] = {}
     try:
         for name, cls in SECTIONS.items():
@@ -163,7 +173,8 @@ def _build(values: dict[str, dict[str, Any]], origins: Mapping[str, str]) -> Ser
         origin = origins.get(exc.key or "", "default")
         if origin == "default":
             raise
-        raise ConfigError(f"{_origin_text(origin)}: {exc}", exc.key) from None
+        where = flags.get(exc.key or "") if origin == "flag" else None
+        raise ConfigError(f"{where or _origin_text(origin)}: {exc}", exc.key) from None
 
 
 def _origin_text(origin: str) -> str:
@@ -191,6 +202,8 @@ def _convert(raw: object, hint: Any, where: str, *, text: bool) -> Any:
     if hint is Path:
         if not isinstance(raw, str | Path):
             raise ConfigError(f"{where}: must be a path (text), got {raw!r}")
+        if not str(raw).strip():  # Path("") would be the current folder
+            raise ConfigError(f"{where}: empty: give a path")
         return Path(raw)
     if isinstance(hint, type) and issubclass(hint, Enum):
         allowed = [m.value for m in hint]

@@ -648,19 +648,19 @@ async def run_service(cfg: ServiceConfig, opts: ServiceOptions | None = None) ->
         stack.enter_context(flight_log)
         try:
             vehicle = await _connect(cfg, opts, stack, flight_log, on_manual)
-        except VehicleError:
-            flight_log.discard = True  # nothing flew: no flight folder is left behind
+            cameras = _open_sources(cfg, stack)
+            for source in cameras.values():
+                await stack.enter_async_context(source)
+            flight = _Flight(cfg, opts, flight_log, vehicle, cameras, merger)
+            clock_holder.append(flight.clock)
+            if bridge_cfg is not None:
+                flight.bridge = await stack.enter_async_context(
+                    MqttBridge(bridge_cfg, flight, pilot_sink=mqtt_pilot.push,
+                               clock=flight.clock.now_s, background=False)
+                )  # fmt: skip
+        except BaseException:  # no autopilot, a bad policy, a stop: nothing flew
+            flight_log.discard = True  # so no flight folder is left behind
             raise
-        cameras = _open_sources(cfg, stack)
-        for source in cameras.values():
-            await stack.enter_async_context(source)
-        flight = _Flight(cfg, opts, flight_log, vehicle, cameras, merger)
-        clock_holder.append(flight.clock)
-        if bridge_cfg is not None:
-            flight.bridge = await stack.enter_async_context(
-                MqttBridge(bridge_cfg, flight, pilot_sink=mqtt_pilot.push,
-                           clock=flight.clock.now_s, background=False)
-            )  # fmt: skip
         info = vehicle.info
         assert info is not None
         flight.event("link", f"connected to {info.autopilot} system {info.system_id}")

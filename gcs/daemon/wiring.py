@@ -89,7 +89,7 @@ def load_policy(path: Path | None) -> DronePolicy:
         policy, _meta = DronePolicy.load(target)
         return policy
     except PolicyFileError as err:
-        raise UsageError(f"policy {target}: {err}") from err
+        raise UsageError(f"policy {err}") from err  # the error names the file
 
 
 def build_autonomy(cfg: ServiceConfig, seed: int = 0) -> Autonomy:

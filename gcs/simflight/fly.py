@@ -166,8 +166,8 @@ def sitl_command(
         "--start-north", f"{setup.start_north_m:.4f}",
         "--start-east", f"{setup.start_east_m:.4f}",
         "--start-yaw", f"{math.degrees(setup.start_yaw_rad):.3f}",
-        "--wind-north", f"{wind.steady_north_m_s:.4f}",
-        "--wind-east", f"{wind.steady_east_m_s:.4f}",
+        "--wind", f"{math.hypot(wind.steady_north_m_s, wind.steady_east_m_s):.4f}",
+        "--wind-from", f"{math.degrees(setup.wind_from_rad) % 360:.3f}",
         "--gusts", f"{wind.gust_sigma_m_s:g}",
         "--gust-correlation", f"{wind.gust_correlation_s:g}",
         "--realism" if opts.realism else "--no-realism",
@@ -210,6 +210,9 @@ class SitlProcess:
                 err = b""
                 if self.proc.stderr is not None:
                     err = await self.proc.stderr.read()
+                # reaped by asyncio, not by _stop's terminate (Popen.send_signal polls, and
+                # asyncio's child watcher then warns of an unknown child)
+                await self.proc.wait()
                 raise UsageError(f"the SITL did not start: {err.decode(errors='replace').strip()}")
             for camera in ("forward", "downward"):
                 if line.strip().startswith(f"{camera} camera:"):

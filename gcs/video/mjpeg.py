@@ -95,7 +95,12 @@ class MjpegHttpSource(ThreadedSource[_Stream]):
             file = sock.makefile("rb")
             status = file.readline().decode("latin-1").split()
             if len(status) < 2 or status[1] != "200":
-                raise VideoError(f"HTTP answer {' '.join(status) or '(none)'}")
+                said = " ".join(status[1:]) if status[:1] and status[0].startswith("HTTP/") else ""
+                raise VideoError(
+                    f"the server answered HTTP {said} for {self._path}"
+                    if said
+                    else f"not an HTTP answer: {' '.join(status) or '(nothing)'}"
+                )
             headers = _headers(file)
             boundary = _boundary(headers.get("content-type", ""))
             sock.settimeout(self._read_s)

@@ -167,15 +167,21 @@ class ThreadedSource(Generic[H]):
                 self._last_yielded = max(self._last_yielded, frame.seq)
                 return frame
             if self._slot.ended:
-                raise EndOfStream(f"{self._describe()} has ended")
+                raise self._ended()
             self._changed.clear()
             frame = self._slot.take(after_seq)
             if frame is not None:
                 self._last_yielded = max(self._last_yielded, frame.seq)
                 return frame
             if self._slot.ended:
-                raise EndOfStream(f"{self._describe()} has ended")
+                raise self._ended()
             await self._changed.wait()
+
+    def _ended(self) -> EndOfStream:
+        """Why the stream ended, in its words: a refused port, an HTTP 404, a stream cut."""
+        with self._slot.lock:
+            why = self._slot.last_error
+        return EndOfStream(f"{self._describe()} has ended" + (f": {why}" if why else ""))
 
     def latest(self) -> Frame | None:
         with self._slot.lock:

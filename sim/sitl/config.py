@@ -88,8 +88,8 @@ class SitlConfig:
         self._check_video()
 
     def _check_wind(self) -> None:
-        for value, flag in ((self.wind_north_m_s, "--wind-north"),
-                            (self.wind_east_m_s, "--wind-east"),
+        for value, flag in ((self.wind_north_m_s, "wind_north_m_s"),
+                            (self.wind_east_m_s, "wind_east_m_s"),
                             (self.start_north_m, "--start-north"),
                             (self.start_east_m, "--start-east"),
                             (self.start_yaw_rad, "--start-yaw")):  # fmt: skip

@@ -38,9 +38,10 @@ KEYS: tuple[Key, ...] = (
     Key("sysid", "int", "MAVLink system id, 1..255 (default 1)", "sysid"),
     Key("speed", "float", "simulated seconds per wall second (default 1)", "speed"),
     Key("seed", "int", "seed of every random draw: same seed, same flight (default 0)", "seed"),
-    Key("wind_north", "float", "steady wind towards north, m/s", "wind_north_m_s"),
-    Key("wind_east", "float", "steady wind towards east, m/s", "wind_east_m_s"),
-    Key("gusts", "float", "horizontal gust sigma, m/s (0: no gusts)", "gust_sigma_m_s"),
+    Key("wind", "float", "steady wind speed, m/s (default 0)", "wind_m_s"),
+    Key("wind_from", "float", "where the steady wind blows from, degrees clockwise from "
+        "north (0: a north wind, blowing south; default 0)", "wind_from_deg"),
+    Key("gusts", "float", "gust sigma, m/s (0: no gusts)", "gust_sigma_m_s"),
     Key("gusts_down", "float", "vertical gust sigma, m/s", "gust_sigma_down_m_s"),
     Key("gust_model", "str", "gust process: gauss_markov (default) or dryden", "gust_model",
         ("gauss_markov", "dryden")),

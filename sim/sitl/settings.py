@@ -222,6 +222,22 @@ def load_settings(path: Path) -> dict[str, object]:
     return settings
 
 
+def _wind(speed: object, from_deg: object) -> dict[str, float]:
+    """``wind`` (m/s) from ``wind_from`` (degrees, the way wind is reported) as the steady
+    north and east components of the air's motion."""
+    speed_m_s = _number(speed, "--wind")
+    bearing = _number(from_deg, "--wind-from")
+    if not (math.isfinite(speed_m_s) and speed_m_s >= 0):
+        raise SitlConfigError(f"--wind must be a speed >= 0 m/s, got {speed_m_s}")
+    if not math.isfinite(bearing):
+        raise SitlConfigError(f"--wind-from must be a finite number of degrees, got {bearing}")
+    towards = math.radians(bearing) + math.pi
+    return {
+        "wind_north_m_s": speed_m_s * math.cos(towards),
+        "wind_east_m_s": speed_m_s * math.sin(towards),
+    }
+
+
 def sitl_config(settings: Mapping[str, object]) -> SitlConfig:
     """A :class:`SitlConfig` from checked settings (file first, then command line)."""
     fields: dict[str, Any] = {}
@@ -232,6 +248,8 @@ def sitl_config(settings: Mapping[str, object]) -> SitlConfig:
         fields[key.field] = value
     if "start_yaw_rad" in fields:
         fields["start_yaw_rad"] = math.radians(_number(fields["start_yaw_rad"], "--start-yaw"))
+    if "wind_m_s" in fields or "wind_from_deg" in fields:
+        fields.update(_wind(fields.pop("wind_m_s", 0.0), fields.pop("wind_from_deg", 0.0)))
     for name in ("mavlink", "lanes", "params"):
         if name in fields:
             fields[name] = tuple(fields[name])

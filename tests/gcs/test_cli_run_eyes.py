@@ -65,7 +65,9 @@ def test_run_with_a_missing_calibration_from_the_environment_is_exit_2(tmp_path:
 
 def test_run_check_rejects_a_bad_marker_size_flag() -> None:
     line = _one_error_line(_helipad("run", "--check", "--pad-size", "0.02"))
-    assert "flag: [marker] pad_size_m = 0.02 is out of range: use 0.05..10 m" in line
+    assert line == (
+        "helipad run: error: --pad-size: [marker] pad_size_m = 0.02 is out of range: use 0.05..10 m"
+    )
     line = _one_error_line(_helipad("run", "--check", "--calibration", "front.png"))
     assert "forward_calibration = 'front.png': give a calibration file ending in .yaml" in line
 

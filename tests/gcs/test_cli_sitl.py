@@ -45,7 +45,8 @@ speed = 20
 duration = 0.5
 video = false
 truth = "truth.jsonl"
-wind_north = 1.25
+wind = 1.25
+wind_from = 180
 gusts = 0.4
 gust_model = "dryden"
 gust_correlation = 0.8
@@ -75,7 +76,9 @@ def test_the_config_file_sets_every_kind_of_value_and_flags_override_it(tmp_path
     s = world["settings"]
     assert s["speed"] == 20 and s["sysid"] == 1  # file, default
     wind = s["wind"]
-    assert wind["north_m_s"] == 1.25 and wind["gust_model"] == "dryden"
+    # from the south, so blowing north
+    assert wind["north_m_s"] == pytest.approx(1.25) and wind["east_m_s"] == pytest.approx(0.0)
+    assert wind["gust_model"] == "dryden"
     assert wind["gust_sigma_m_s"] == 0.4 and wind["gust_sigma_down_m_s"] == 0.1
     assert wind["gust_correlation_s"] == 0.8
     assert wind["lanes"] == [{"north_min_m": -1.0, "north_max_m": 1.0, "east_min_m": None,
@@ -179,7 +182,10 @@ def test_help_documents_every_config_key() -> None:
 
 def test_every_key_sets_a_config_field() -> None:
     fields = set(SitlConfig.__dataclass_fields__)
-    assert all(key.field in fields for key in KEYS)
+    # wind and wind_from become the steady wind's north and east components
+    derived = {"wind_m_s", "wind_from_deg"}
+    assert all(key.field in fields or key.field in derived for key in KEYS)
+    assert {key.field for key in KEYS} >= derived
     lane = parse_lane("north_min=-1, north_max=1, push_east=2.5, random_sign=false")
     assert (lane.north_min_m, lane.push_east_m_s, lane.random_sign) == (-1.0, 2.5, False)
     assert math.isinf(lane.east_max_m)

@@ -432,3 +432,20 @@ def test_config_validation_says_how_to_fix() -> None:
         DetectorConfig(max_scale_change=1.0)
     with pytest.raises(ValueError, match="confirm_frames"):
         DetectorConfig(confirm_frames=0)
+
+
+@pytest.mark.quick
+def test_a_sharp_print_scores_the_same_confidence_at_every_resolution() -> None:
+    """confidence says how cleanly the pad was seen, not how many pixels it covers: the
+    printed top face at 20, 60 and 200 dpi scores alike (and high)."""
+    from vision.marker import render_face
+
+    scores = []
+    for dpi in (20, 60, 200):
+        art = render_face(LAYOUT, "top", dpi / 0.0254)
+        frame = cv2.copyMakeBorder(art, 40, 40, 40, 40, cv2.BORDER_CONSTANT, value=255)
+        det = detect_pad(cv2.cvtColor(frame, cv2.COLOR_GRAY2BGR), layout=LAYOUT)
+        assert det is not None, dpi
+        scores.append(det.confidence)
+    assert min(scores) >= 0.8, scores
+    assert max(scores) - min(scores) <= 0.1, scores

@@ -234,3 +234,36 @@ def test_a_dead_address_is_retried_not_raised() -> None:
         assert stats.staleness_s == float("inf")
 
     asyncio.run(main())
+
+
+@pytest.mark.parametrize("answer", ["refused", "404"])
+def test_a_stream_that_will_not_open_says_why_it_ended(answer: str) -> None:
+    """What run --check prints: the camera's end names its cause (a closed port, an HTTP
+    error), not only that it has ended."""
+
+    async def not_found(_r: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
+        writer.write(b"HTTP/1.0 404 Not Found\r\nContent-Length: 0\r\n\r\n")
+        await writer.drain()
+        writer.close()
+
+    async def main() -> str:
+        server = None
+        port = free_tcp_port()
+        if answer == "404":
+            server = await asyncio.start_server(not_found, "127.0.0.1", 0)
+            port = server.sockets[0].getsockname()[1]
+        url = f"http://127.0.0.1:{port}/forward.mjpg"
+        try:
+            async with MjpegHttpSource(url, CameraName.FORWARD, reconnect=False) as source:
+                with pytest.raises(EndOfStream) as ended:
+                    async with asyncio.timeout(10.0):
+                        await source.next_frame()
+            return str(ended.value)
+        finally:
+            if server is not None:
+                server.close()
+
+    message = asyncio.run(main())
+    assert "has ended: cannot open: " in message
+    said = "the server answered HTTP 404 Not Found for /forward.mjpg"
+    assert ("Connection refused" if answer == "refused" else said) in message

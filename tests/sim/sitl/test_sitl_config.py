@@ -5,6 +5,7 @@ from __future__ import annotations
 import pytest
 
 from sim.sitl.config import SitlConfig, SitlConfigError
+from sim.sitl.settings import sitl_config
 from sim.vehicle import CrossWindLane
 
 
@@ -38,9 +39,31 @@ def test_realism_and_frame_timing_are_separate_switches() -> None:
         ({"camera_hz": 0.0}, "--camera-hz must be above 0"),
         ({"video_port": 70000}, "--video-port must be 0..65535"),
         ({"personality": "inav"}, "--personality must be px4 or ardupilot"),
-        ({"wind_east_m_s": float("nan")}, "--wind-east must be a finite number"),
+        ({"wind_east_m_s": float("nan")}, "wind_east_m_s must be a finite number"),
     ],
 )
 def test_bad_values_name_the_flag(kwargs: dict[str, object], message: str) -> None:
     with pytest.raises(SitlConfigError, match=message):
         SitlConfig(**kwargs)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    ("speed", "from_deg", "north", "east"),
+    [(2.0, 0.0, -2.0, 0.0), (2.0, 90.0, 0.0, -2.0), (1.0, 180.0, 1.0, 0.0), (1.0, 270.0, 0.0, 1.0)],
+)
+def test_wind_is_said_as_a_speed_and_where_it_blows_from(
+    speed: float, from_deg: float, north: float, east: float
+) -> None:
+    cfg = sitl_config({"wind": speed, "wind_from": from_deg})
+    assert cfg.wind_north_m_s == pytest.approx(north, abs=1e-12)
+    assert cfg.wind_east_m_s == pytest.approx(east, abs=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("settings", "message"),
+    [({"wind": -1.0}, "--wind must be a speed >= 0"),
+     ({"wind": 1.0, "wind_from": float("inf")}, "--wind-from must be a finite number")],
+)  # fmt: skip
+def test_bad_wind_names_its_flag(settings: dict[str, object], message: str) -> None:
+    with pytest.raises(SitlConfigError, match=message):
+        sitl_config(settings)
