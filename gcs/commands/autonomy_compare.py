@@ -29,7 +29,7 @@ from gcs.output import check_output_dir, staged_output
 if TYPE_CHECKING:
     from sim.closedloop.flights import FlightRecord
 
-__all__ = ["REACTION_DELAY_S", "mode_summary", "register"]
+__all__ = ["REACTION_DELAY_S", "mode_summary", "register", "why_ended"]
 
 # sim.closedloop.pilot.PilotConfig().reaction_delay_s, here so that the parser need not load
 # the simulator; tests/gcs/test_cli_lazy.py checks that the two agree.
@@ -148,15 +148,22 @@ def _plots(by_mode: dict[str, list[FlightRecord]], transitions: int, folder: Pat
     seeds = [r.seed for r in by_mode[MODES[0]]]
     for k, seed in enumerate(seeds):
         lines = {m: rs[k].transitions.zones for m, rs in by_mode.items()}
-        name = "deviation.png" if k == 0 else f"deviation/seed_{seed:04d}.png"
-        plot_deviation_graph(lines, folder / name, f"helipad deviation, seed {seed}", transitions)
-        if k == 0:
-            plot_deviation_graph(
-                lines,
-                folder / "deviation" / f"seed_{seed:04d}.png",
-                f"helipad deviation, seed {seed}",
-                transitions,
-            )
+        ends = {m: why_ended(rs[k], transitions) for m, rs in by_mode.items()}
+        title = f"helipad deviation, seed {seed}"
+        names = ["deviation.png", f"deviation/seed_{seed:04d}.png"] if k == 0 else []
+        for name in names or [f"deviation/seed_{seed:04d}.png"]:
+            plot_deviation_graph(lines, folder / name, title, transitions, ends)
+
+
+def why_ended(record: FlightRecord, transitions: int) -> str:
+    """Why a hover flight stopped (said where its deviation line ends early)."""
+    if record.outcome == "timeout":
+        return f"flight time up ({record.duration_s:.0f} s) before {transitions} transitions"
+    if record.outcome == "geofence":
+        return f"left the geofence after {record.duration_s:.0f} s"
+    if record.outcome == "transitions":
+        return f"reached the {transitions} transitions"
+    return f"flight ended: {record.outcome} after {record.duration_s:.0f} s"
 
 
 def _table(summary: dict[str, Any]) -> None:

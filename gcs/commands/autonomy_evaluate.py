@@ -190,9 +190,7 @@ def _evaluate(args: argparse.Namespace) -> int:
 
 
 def write_plots(records: list[FlightRecord], folder: Path) -> None:
-    import numpy as np
-
-    from gcs.plots.autonomy import plot_deviation_graph, plot_trajectories
+    from gcs.plots.autonomy import Track, plot_deviation_graph, plot_trajectories
     from sim.closedloop.scenario import DEFAULT_SCENARIO
 
     (folder / "deviation").mkdir()
@@ -203,14 +201,24 @@ def write_plots(records: list[FlightRecord], folder: Path) -> None:
             folder / "deviation" / f"seed_{r.seed:04d}.png",
             f"seed {r.seed}: {r.outcome}, reached {t.reached}, lost {t.lost}",
         )
-    tracks = [(np.array(r.track_north_m), np.array(r.track_east_m)) for r in records]
-    touchdowns = [(r.touchdown_north_m, r.touchdown_east_m) for r in records if r.landed]
+    tracks = [
+        Track(
+            label=f"seed {r.seed}: {r.outcome}"
+            + (f", {100 * r.touchdown_error_m:.1f} cm" if r.landed else ""),
+            north_m=r.track_north_m,
+            east_m=r.track_east_m,
+            touchdown=(r.touchdown_north_m, r.touchdown_east_m) if r.landed else None,
+            tag=str(r.seed),
+        )
+        for r in records
+    ]
     plot_trajectories(
         tracks,
-        touchdowns,
         DEFAULT_SCENARIO.pad_half_size_m,
         folder / "trajectories.png",
-        f"{len(records)} flights",
+        f"{len(records)} flights (seeds {records[0].seed}-{records[-1].seed})"
+        if records
+        else "no flights",
     )
 
 

@@ -306,7 +306,8 @@ class _Flight:
         obs = None if sight is None else sight.observation
         if sight is not None:
             self.last_frame_s = max(sight.stamp_s, self.last_frame_s or -math.inf)
-        tel = self.vehicle.latest
+        snap = self.vehicle.snapshot()
+        tel = snap.telemetry
         if self.opts.on_sight is not None:
             self.opts.on_sight(self.autonomy.camera, obs, tel, now)
         pilot = self.pilot.sample(now)
@@ -339,6 +340,7 @@ class _Flight:
                 sent_setpoint=sent,
                 frame_s=None if sight is None else sight.stamp_s,
                 supervisor=str(self.supervisor.state),
+                altitude_home_m=snap.relative_altitude_m,
             )
         )
         if self.bridge is not None:

@@ -17,12 +17,19 @@ from control.grid import DeviationLog, Zone
 from gcs.flightlog.reader import FlightFolder
 
 __all__ = [
+    "CameraSwitch",
     "FlightStats",
     "PhaseSpan",
+    "camera_switches",
+    "deviation_entries",
     "deviation_log",
+    "first_sighting",
     "flight_stats",
+    "pad_corners",
     "pad_position",
     "phase_spans",
+    "touchdown_point",
+    "wind_vector",
 ]
 
 
@@ -31,6 +38,13 @@ class PhaseSpan:
     phase: str
     start_s: float
     end_s: float
+
+
+@dataclass(frozen=True)
+class CameraSwitch:
+    t_s: float
+    from_camera: str
+    to_camera: str
 
 
 @dataclass(frozen=True)
@@ -89,35 +103,95 @@ def phase_spans(decisions: list[dict[str, Any]]) -> list[PhaseSpan]:
 
 def pad_position(flight: FlightFolder) -> tuple[float, float] | None:
     """The pad's north/east (m from take-off) if the log records it (summary or event)."""
-    pad = (flight.summary or {}).get("pad")
-    if isinstance(pad, dict):
-        north, east = _num(pad.get("north_m")), _num(pad.get("east_m"))
-        if north is not None and east is not None:
-            return north, east
+    pad = _point((flight.summary or {}).get("pad"))
+    if pad is not None:
+        return pad
     for event in reversed(flight.events):
-        if event.get("kind") == "pad":
-            north, east = _num(event.get("north_m")), _num(event.get("east_m"))
-            if north is not None and east is not None:
-                return north, east
+        if event.get("kind") == "pad" and (pad := _point(event)) is not None:
+            return pad
     return None
 
 
-def deviation_log(decisions: list[dict[str, Any]]) -> DeviationLog:
+def deviation_entries(decisions: list[dict[str, Any]]) -> tuple[DeviationLog, list[int]]:
     """The deviation entries of a decision log (a tick without a cell counts as lost), as
     the autonomy keeps them in flight: from the first sighting on (the ticks before it are
-    no loss, the pad was never seen)."""
+    no loss, the pad was never seen); and for each entry the index of the tick that made
+    it."""
     log = DeviationLog()
-    for record in decisions:
+    ticks: list[int] = []
+    for i, record in enumerate(decisions):
         cell = record.get("cell")
         deviation = record.get("deviation")
-        if not isinstance(cell, int) or isinstance(cell, bool):
-            if len(log):
-                log.record(None, Zone.LOST)
-        elif isinstance(deviation, int) and deviation in (0, 1, 2):
-            log.record(cell, Zone(deviation))
-        elif len(log):
-            log.record(None, Zone.LOST)
-    return log
+        seen = isinstance(cell, int) and not isinstance(cell, bool)
+        if seen and isinstance(deviation, int) and deviation in (0, 1, 2):
+            appended = log.record(cell, Zone(deviation))
+        else:
+            appended = bool(len(log)) and log.record(None, Zone.LOST)
+        if appended:
+            ticks.append(i)
+    return log, ticks
+
+
+def deviation_log(decisions: list[dict[str, Any]]) -> DeviationLog:
+    """The deviation entries of a decision log (see :func:`deviation_entries`)."""
+    return deviation_entries(decisions)[0]
+
+
+def first_sighting(decisions: list[dict[str, Any]]) -> int | None:
+    """The index of the first tick that saw the pad (had a cell), if any."""
+    _, ticks = deviation_entries(decisions)
+    return ticks[0] if ticks else None
+
+
+def camera_switches(decisions: list[dict[str, Any]]) -> list[CameraSwitch]:
+    """Every change of the camera in use, in order (the first tick sets no switch)."""
+    switches: list[CameraSwitch] = []
+    previous: str | None = None
+    for record in decisions:
+        t, camera = _num(record.get("t_s")), record.get("camera")
+        if t is None or not isinstance(camera, str):
+            continue
+        if previous is not None and camera != previous:
+            switches.append(CameraSwitch(t, previous, camera))
+        previous = camera
+    return switches
+
+
+def _point(value: object) -> tuple[float, float] | None:
+    if isinstance(value, dict):
+        north, east = _num(value.get("north_m")), _num(value.get("east_m"))
+    elif isinstance(value, list | tuple) and len(value) == 2:
+        north, east = _num(value[0]), _num(value[1])
+    else:
+        return None
+    return None if north is None or east is None else (north, east)
+
+
+def pad_corners(flight: FlightFolder) -> list[tuple[float, float]] | None:
+    """The pad's corners (north, east from take-off) if the summary records them."""
+    corners = (flight.summary or {}).get("pad_corners_m")
+    if not isinstance(corners, list) or len(corners) < 3:
+        return None
+    points = [_point(c) for c in corners]
+    return None if any(p is None for p in points) else [p for p in points if p is not None]
+
+
+def touchdown_point(flight: FlightFolder) -> tuple[float, float] | None:
+    """Where the vehicle touched down (north, east from take-off) by the simulator's
+    truth, if the summary records it."""
+    return _point((flight.summary or {}).get("touchdown"))
+
+
+def wind_vector(flight: FlightFolder) -> tuple[float, float, float | None] | None:
+    """The steady wind (north, east m/s: where the air moves) and the gusts' sigma, if the
+    summary records them."""
+    wind = (flight.summary or {}).get("wind_m_s")
+    if not isinstance(wind, dict):
+        return None
+    north, east = _num(wind.get("north")), _num(wind.get("east"))
+    if north is None or east is None:
+        return None
+    return north, east, _num(wind.get("gusts"))
 
 
 def _max_altitude(decisions: list[dict[str, Any]]) -> float | None:

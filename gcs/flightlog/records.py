@@ -11,7 +11,11 @@
      "telemetry": {"stamp_s": …, "altitude_m": …, "north_m": …, "east_m": …, …} | null}
 
 ``t_s`` is the shell's flight clock (seconds; simulated time against the SITL). Values
-that are NaN or infinite are written as ``null``.
+that are NaN or infinite are written as ``null``. ``telemetry.altitude_m`` is the height
+above the surface under the vehicle (the downward rangefinder when it has a fresh reading:
+over the landing box, above the box's top), else above the take-off point; the daemon adds
+``altitude_home_m``, always above the take-off point (home), so the two tell a step in the
+surface below from a climb or a drop.
 
 ``events.jsonl`` — ``helipad.event/1``: ``{"schema", "t_s", "kind", "message", …fields}``
 with ``kind`` one of :data:`EVENT_KINDS` (others are allowed; readers must ignore kinds
@@ -21,6 +25,11 @@ when it is known (e.g. the SITL's truth); the report draws it.
 ``summary.json`` — ``helipad.flight/1``: written when the log opens (``complete: false``)
 and again at close, with the counts, the times and whatever the daemon adds
 (``landed``, ``landed_on_pad``, ``touchdown_error_m``, ``pad``: {north_m, east_m}, …).
+A simulated flight adds what its truth knows, in the log's north/east frame:
+``pad_corners_m`` ([north, east] of the pad's four corners), ``pad_height_m`` (the box
+top above the floor), ``touchdown`` ({north_m, east_m}), and its scenario: ``seed`` and
+``wind_m_s`` ({north, east, gusts}: the steady wind as the air's velocity, where it blows
+to, and the gusts' sigma).
 """
 
 from __future__ import annotations

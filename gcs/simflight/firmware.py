@@ -32,6 +32,7 @@ from gcs.simflight.fly import (
     SitlProcess,
     flight_scenario,
     fly_summary,
+    scenario_fields,
     touchdown_finish,
 )
 from sim.closedloop.scenario import ScenarioConfig, draw_flight
@@ -105,7 +106,13 @@ async def fly_firmware(
     scene_said = ""
     # the scene process writes the truth file: a little longer to settle than the SITL's
     finish = touchdown_finish(
-        truth_path, 0.5 / opts.speed + 0.2, touchdown, autopilot=autopilot, wind=wind
+        truth_path,
+        0.5 / opts.speed + 0.2,
+        touchdown,
+        (setup.start_north_m, setup.start_east_m),
+        autopilot=autopilot,
+        wind=wind,
+        **scenario_fields(opts.seed, setup.vehicle.wind if firmware.kind == "ardupilot" else None),
     )
 
     sitl = FirmwareSitl(firmware, speed=opts.speed, workdir=None, params=params)

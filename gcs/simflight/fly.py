@@ -34,8 +34,10 @@ __all__ = [
     "flight_scenario",
     "fly",
     "read_truth",
+    "scenario_fields",
     "sitl_command",
     "touchdown_error",
+    "truth_in_flight_frame",
 ]
 
 
@@ -82,24 +84,66 @@ class FlySummary:
 
 
 def touchdown_finish(
-    truth_path: Path, settle_s: float, touchdown: dict[str, Any], **extra: object
+    truth_path: Path,
+    settle_s: float,
+    touchdown: dict[str, Any],
+    origin_ne_m: tuple[float, float] | None = None,
+    **extra: object,
 ) -> Callable[[], Awaitable[dict[str, object]]]:
     """The service's ``finish``: after ``settle_s`` (the touchdown record reaches the truth
     file), the touchdown the SITL saw goes into ``touchdown`` (``error``, ``surface``,
-    ``on_pad``) and, with ``extra``, into the flight's summary."""
+    ``on_pad``) and, with ``extra``, into the flight's summary. With ``origin_ne_m`` (the
+    take-off point in the SITL's world) the summary also gets the pad's corners and the
+    touchdown point in the flight's frame (``truth_in_flight_frame``), which the report's
+    top view draws to scale."""
 
     async def finish() -> dict[str, object]:
         await asyncio.sleep(settle_s)
-        error, surface, on_pad = touchdown_error(read_truth(truth_path))
+        truth = read_truth(truth_path)
+        error, surface, on_pad = touchdown_error(truth)
         touchdown.update(error=error, surface=surface, on_pad=on_pad)
+        frame = {} if origin_ne_m is None else truth_in_flight_frame(truth, origin_ne_m)
         return {
             "touchdown_error_m": None if error is None else round(error, 4),
             "touchdown_surface": surface,
             "landed_on_pad": on_pad,
+            **frame,
             **extra,
         }
 
     return finish
+
+
+def truth_in_flight_frame(
+    truth: dict[str, Any], origin_ne_m: tuple[float, float]
+) -> dict[str, Any]:
+    """The SITL truth's pad corners (``pad_corners_m``: [north, east] each), the box top's
+    height (``pad_height_m``) and the last touchdown (``touchdown``: north_m, east_m), in
+    metres from the take-off point ``origin_ne_m`` (the flight log's north/east)."""
+    on, oe = origin_ne_m
+    out: dict[str, Any] = {}
+    corners = truth.get("world", {}).get("pad_corners_ned_m")
+    if corners:
+        out["pad_corners_m"] = [[round(c[0] - on, 4), round(c[1] - oe, 4)] for c in corners]
+        out["pad_height_m"] = round(-sum(c[2] for c in corners) / len(corners), 4)
+    td = truth.get("touchdown")
+    if td is not None:
+        north, east = td["point_ned_m"][0], td["point_ned_m"][1]
+        out["touchdown"] = {"north_m": round(north - on, 4), "east_m": round(east - oe, 4)}
+    return out
+
+
+def scenario_fields(seed: int, wind: Any | None) -> dict[str, object]:
+    """What the flight's summary says of its scenario: the seed and, given the SITL's
+    ``WindConfig``, the steady wind (the air's velocity: where it blows to) and gusts."""
+    fields: dict[str, object] = {"seed": seed}
+    if wind is not None:
+        fields["wind_m_s"] = {
+            "north": round(wind.steady_north_m_s, 4),
+            "east": round(wind.steady_east_m_s, 4),
+            "gusts": round(wind.gust_sigma_m_s, 4),
+        }
+    return fields
 
 
 def fly_summary(result: ServiceResult, touchdown: dict[str, Any], **what: Any) -> FlySummary:
@@ -299,7 +343,13 @@ async def fly(
     setup = draw_flight(flight_scenario(opts), opts.seed)
     pad_n, pad_e = ScenarioConfig().pad_center_ne_m
     touchdown: dict[str, Any] = {}
-    finish = touchdown_finish(truth_path, 0.5 / opts.speed, touchdown)
+    finish = touchdown_finish(
+        truth_path,
+        0.5 / opts.speed,
+        touchdown,
+        (setup.start_north_m, setup.start_east_m),
+        **scenario_fields(opts.seed, setup.vehicle.wind),
+    )
 
     async with started_sitl(opts, truth_path, cfg.link.sysid) as (sitl, port):
         flying = service_config_for(cfg, port, sitl.urls)

@@ -4,7 +4,6 @@ through the API and through the real CLI in a subprocess; bad logs exit 2 in one
 from __future__ import annotations
 
 import json
-import math
 import os
 import subprocess
 import sys
@@ -12,64 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
-from control.signals import Authority, CameraName, Decision, Mode, Phase, Setpoint, Telemetry
 from gcs.commands.report import write_report
-from gcs.flightlog import FlightLog, decision_record
-
-# (phase, ticks, deviation per tick): search lost, approach safe/danger, align reaching goal
-_SCRIPT: list[tuple[Phase, list[tuple[int | None, int]]]] = [
-    (Phase.TAKEOFF, [(None, 3)] * 10),
-    (Phase.SEARCH, [(None, 3)] * 10),
-    (Phase.APPROACH, [(17, 1), (18, 1), (22, 2), (23, 0), (23, 0), (24, 2), (23, 0)]),
-    (Phase.LOST, [(None, 3)] * 3),
-    (Phase.ALIGN, [(7, 1), (12, 1), (13, 0), (13, 0), (8, 1), (13, 0)]),
-    (Phase.DESCEND, [(13, 0)] * 10),
-    (Phase.LANDED, [(13, 0)] * 2),
-]
-
-
-def _write_flight(root: Path) -> Path:
-    t = 0.0
-    with FlightLog(root, config_toml="[link]\n", flight_id="test01") as log:
-        log.write_event("pad", 0.0, north_m=0.0, east_m=0.0)
-        previous = None
-        for phase, ticks in _SCRIPT:
-            if previous is not None:
-                log.write_event(
-                    "phase", t, f"{previous} -> {phase}", **{"from": previous, "to": phase}
-                )
-            previous = phase
-            for cell, deviation in ticks:
-                progress = min(t / 10.0, 1.0)
-                tel = Telemetry(
-                    stamp_s=t,
-                    altitude_m=1.5 * math.sin(math.pi * progress) + 0.05,
-                    north_m=-5.0 + 5.0 * progress,
-                    east_m=0.3 * math.sin(t),
-                    yaw_rad=0.0,
-                    v_forward_m_s=0.5,
-                    v_right_m_s=0.0,
-                    v_down_m_s=-0.1,
-                    armed=True,
-                    in_air=True,
-                )
-                camera = (
-                    CameraName.DOWN if phase in (Phase.ALIGN, Phase.DESCEND) else CameraName.FORWARD
-                )
-                decision = Decision(
-                    Setpoint(0.5, 0.0, -0.1, 0.0),
-                    phase,
-                    Mode.AUTONOMOUS,
-                    Authority.AUTONOMY,
-                    camera,
-                    cell=cell,
-                    deviation=deviation,
-                )
-                log.write_decision(decision_record(decision, None, tel, t))
-                t += 0.2
-        log.write_event("failsafe", 3.0, "no frame for 0.5 s", name="no_frame_zero")
-        log.update_summary(landed=True, landed_on_pad=True, touchdown_error_m=0.08)
-    return log.path
+from tests.gcs.flight_script import write_flight as _write_flight
 
 
 def _helipad(*args: str) -> subprocess.CompletedProcess[str]:
