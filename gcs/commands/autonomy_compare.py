@@ -9,8 +9,9 @@ noisy perception, proportional corrections), assistive (that pilot plus the pote
 field) and GPFMORL (the policy, greedy, with the safety layer). Per mode, median over the
 seeds: transitions to first reach the pad (a flight that never reaches it counts as
 ``--transitions``), times reached, times lost, flat ridges. ``--out`` gets
-``summary.json``, the deviation graph of seed 0 (``deviation.png``, one line per mode) and
-one per seed (``deviation/``).
+``summary.json``, the deviation graph of seed 0 (``deviation.png``, one row per mode; a
+line that ends early says why, e.g. the flight time ran out) and one per seed
+(``deviation/``).
 """
 
 from __future__ import annotations

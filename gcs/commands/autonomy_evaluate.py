@@ -10,7 +10,8 @@ Flights run in ``--workers`` processes. Reports the landed-on-pad fraction, the 
 error (median, p95), the time to land, times lost, the share of image-grid transitions per
 zone, flat ridges, geofence breaches and false detections (a find while no fiducial is in
 view, or more than a pad width from the true centre); ``--out`` gets ``summary.json``, a
-deviation graph per flight (``deviation/seed_NNNN.png``) and the trajectories over the pad.
+deviation graph per flight (``deviation/seed_NNNN.png``) and the trajectories over the pad
+(``trajectories.png``: one colour per seed, its start, touchdown and outcome in the legend).
 """
 
 from __future__ import annotations

@@ -2,7 +2,10 @@
 
 helipad report FLIGHT_DIR [--out DIR] [--json]
 
-Writes ``deviation.png``, ``top_view.png``, ``altitude_velocity.png``, ``phases.png``,
+Writes ``deviation.png`` (per tick and per transition; blank before the pad is first seen),
+``top_view.png`` (the pad to scale, a zoom on the touchdown, wind, seed and flight id),
+``altitude_velocity.png`` (height above the surface below and above the take-off point),
+``phases.png`` (phases, failsafes and camera switches against time),
 ``report.json`` (the numbers) and ``report.txt`` into ``DIR`` (default
 ``FLIGHT_DIR/report``), all at once, and prints the summary (``--json``: the numbers as
 JSON). A missing or corrupt log is a one-line error with exit status 2.

@@ -173,16 +173,14 @@ def _legend_outside(ax: Axes, fontsize: str = "small", phases: bool = True) -> N
     )
 
 
-def _tick_zones(decisions: list[dict[str, Any]]) -> tuple[FloatArray, FloatArray]:
-    """Per tick: its time and its zone (0..3), NaN before the pad was first seen (no
-    deviation yet: take-off and search are not "lost")."""
-    t = _column(decisions, "t_s")
+def _tick_zones(decisions: list[dict[str, Any]], first: int | None) -> FloatArray:
+    """Per tick its zone (0..3; no cell is lost), NaN before ``first``, the tick that first
+    saw the pad (no deviation yet: take-off and search are not "lost")."""
     zone = _column(decisions, "deviation")
-    seen = np.array([isinstance(r.get("cell"), int) for r in decisions], dtype=bool)
+    seen = np.array([type(r.get("cell")) is int for r in decisions], dtype=bool)
     zone[~seen | ~np.isin(zone, (0, 1, 2))] = 3.0
-    _, ticks = deviation_entries(decisions)
-    zone[: ticks[0] if ticks else len(zone)] = np.nan
-    return t, zone
+    zone[: len(zone) if first is None else first] = np.nan
+    return zone
 
 
 def plot_deviation(flight: FlightFolder) -> Figure:
@@ -193,8 +191,9 @@ def plot_deviation(flight: FlightFolder) -> Figure:
     fig = Figure(figsize=(9.5, 6.0), dpi=DPI)
     by_time, by_entry = fig.subplots(2, 1)
     d = flight.decisions
-    t, zone = _tick_zones(d)
     log, ticks = deviation_entries(d)
+    t = _column(d, "t_s")
+    zone = _tick_zones(d, ticks[0] if ticks else None)
     entries = np.asarray(log.zones, dtype=float)
     index = np.arange(1, len(entries) + 1, dtype=float)
     if not np.isfinite(t).any():
@@ -250,14 +249,10 @@ def _not_seen_note(ax: Axes, t: FloatArray, zone: FloatArray) -> None:
 
 def _entry_spans(decisions: list[dict[str, Any]], ticks: list[int]) -> list[PhaseSpan]:
     """The phases over the transition axis: entry k (1-based) spans k ± 0.5."""
-    spans: list[PhaseSpan] = []
-    for k, tick in enumerate(ticks, start=1):
-        phase = str(decisions[tick].get("phase"))
-        if spans and spans[-1].phase == phase:
-            spans[-1] = PhaseSpan(phase, spans[-1].start_s, k + 0.5)
-        else:
-            spans.append(PhaseSpan(phase, k - 0.5, k + 0.5))
-    return spans
+    marks = [{"t_s": k - 0.5, "phase": decisions[i].get("phase")} for k, i in enumerate(ticks, 1)]
+    if marks:
+        marks.append({"t_s": len(ticks) + 0.5, "phase": marks[-1]["phase"]})
+    return phase_spans(marks)
 
 
 def plot_top_view(flight: FlightFolder) -> Figure:
@@ -295,7 +290,7 @@ def plot_top_view(flight: FlightFolder) -> Figure:
         axes.set_ylabel("north of take-off, m")
     if not ok.any():
         _empty(ax, "positions")
-    _zoom_on_touchdown(ax, zoom, pad, corners, touchdown or end)
+    _zoom_on_touchdown(ax, zoom, pad, corners, touchdown, end)
     _info_panel(info, flight)
     ax.set_title(flight_title(flight, "top view"))
     if ok.any() or pad is not None:
@@ -328,26 +323,31 @@ def _zoom_on_touchdown(
     pad: tuple[float, float] | None,
     corners: list[tuple[float, float]] | None,
     touchdown: tuple[float, float] | None,
+    end: tuple[float, float] | None,
 ) -> None:
-    """Limit ``zoom`` to the pad and the touchdown (both inside, a few cm of margin) and
-    draw the error from the pad centre; mark the zoomed area on ``ax``."""
-    centre = pad or touchdown
+    """Limit ``zoom`` to the pad, the touchdown (else the telemetry's end) and the end if
+    it is near (all inside, a few cm of margin), draw the error from the pad centre and
+    mark the zoomed area on ``ax``."""
+    mark, what = (touchdown, "touchdown") if touchdown is not None else (end, "end (telemetry)")
+    centre = pad or mark
     if centre is None:
         _empty(zoom, "pad or touchdown")
         zoom.set_title("touchdown")
         return
-    points = [*(corners or []), *([touchdown] if touchdown else [])]
+    points = [*(corners or []), *([mark] if mark else [])]
+    if end is not None and math.dist(end, centre) < 0.5:
+        points.append(end)
     reach = max((max(abs(n - centre[0]), abs(e - centre[1])) for n, e in points), default=0.0)
     half = max(reach + 0.04, 0.1)
     zoom.set_xlim(centre[1] - half, centre[1] + half)
     zoom.set_ylim(centre[0] - half, centre[0] + half)
     zoom.set_aspect("equal", adjustable="box")
-    title = "touchdown"
-    if pad is not None and touchdown is not None:
-        error = math.hypot(touchdown[0] - pad[0], touchdown[1] - pad[1])
-        zoom.plot([pad[1], touchdown[1]], [pad[0], touchdown[0]], color="tab:red", lw=0.9,
-                  ls="--", zorder=6)  # fmt: skip
-        title = f"touchdown: {100 * error:.1f} cm from the pad centre"
+    title = what
+    if pad is not None and mark is not None:
+        error = math.dist(mark, pad)
+        zoom.plot([pad[1], mark[1]], [pad[0], mark[0]], color="tab:red", lw=0.9, ls="--",
+                  zorder=6)  # fmt: skip
+        title = f"{what}: {100 * error:.1f} cm from the pad centre"
     zoom.set_title(title, fontsize="medium")
     ax.indicate_inset(
         (centre[1] - half, centre[0] - half, 2 * half, 2 * half), zoom, edgecolor="0.3"

@@ -73,6 +73,17 @@ def test_the_flight_folder_has_its_logs_and_report(flown: Flown) -> None:
     assert {d["schema"] for d in decisions} == {"helipad.decision/1"}
     phases = [d["phase"] for d in decisions]
     assert "descend" in phases and phases[-1] == "landed", phases[-5:]
+    # what the report draws: the pad to scale and the touchdown in the log's north/east,
+    # the scenario, and the height above the take-off point beside the rangefinder's
+    corners = summary["pad_corners_m"]
+    centre = [sum(c[i] for c in corners) / len(corners) for i in (0, 1)]
+    pad = [summary["pad"]["north_m"], summary["pad"]["east_m"]]
+    assert len(corners) == 4 and math.dist(centre, pad) < 1e-3
+    touchdown = [summary["touchdown"]["north_m"], summary["touchdown"]["east_m"]]
+    assert abs(math.dist(centre, touchdown) - summary["touchdown_error_m"]) < 1e-3
+    assert 0.2 < summary["pad_height_m"] < 0.5 and summary["seed"] == 0
+    assert set(summary["wind_m_s"]) == {"north", "east", "gusts"}
+    assert sum(d.get("altitude_home_m") is not None for d in decisions) > 0.9 * len(decisions)
 
 
 def test_the_tlog_reads_back_with_pymavlink(flown: Flown) -> None:

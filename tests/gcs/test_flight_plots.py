@@ -7,6 +7,8 @@ from __future__ import annotations
 
 from dataclasses import replace
 from pathlib import Path
+from types import SimpleNamespace
+from typing import Any
 
 import numpy as np
 import pytest
@@ -15,6 +17,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Polygon, Rectangle
 
+from gcs.commands.autonomy_compare import why_ended
 from gcs.flightlog import FlightLog, phase_spans, read_flight
 from gcs.flightlog.analysis import camera_switches, first_sighting
 from gcs.plots.autonomy import Track, deviation_graph_figure, trajectories_figure
@@ -53,7 +56,8 @@ def test_top_view_zooms_on_the_touchdown(simulated) -> None:  # type: ignore[no-
     zoom = _axes(fig, "touchdown")
     (x0, x1), (y0, y1) = zoom.get_xlim(), zoom.get_ylim()
     north, east = TOUCHDOWN
-    for n, e in ((0.0, 0.0), (north, east)):  # the pad centre and the touchdown, inside
+    end = simulated.decisions[-1]["telemetry"]  # 0.3 m short of the pad centre: shown too
+    for n, e in ((0.0, 0.0), (north, east), (end["north_m"], end["east_m"])):
         assert x0 + 0.03 < e < x1 - 0.03 and y0 + 0.03 < n < y1 - 0.03
     # a 0.5 m pad with a few cm of margin: 2 cm is more than 2 % of the zoom's width
     assert 0.5 <= x1 - x0 < 0.8 and abs((x1 - x0) - (y1 - y0)) < 1e-9
@@ -80,6 +84,7 @@ def test_top_view_without_truth_zooms_on_the_end(tmp_path: Path) -> None:
     zoom = _axes(fig, "touchdown")
     north = flight.decisions[-1]["telemetry"]["north_m"]
     assert zoom.get_ylim()[0] < north < zoom.get_ylim()[1]
+    assert zoom.get_title().startswith("end (telemetry): ")  # not called a touchdown
     assert "wind not in the log" in _texts(_axes(fig, "wind"))
 
 
@@ -103,6 +108,12 @@ def test_deviation_shades_phases_marks_the_switch_and_leaves_search_blank(
     for (name, start, end), span in zip(_phase_bands(by_time), spans, strict=True):
         assert name == span.phase and start == pytest.approx(span.start_s)
         assert end == pytest.approx(span.end_s)
+    # per transition: approach's six entries, the loss, align's five (descend adds none)
+    assert _phase_bands(by_entry) == [
+        ("approach", 0.5, 6.5),
+        ("lost", 6.5, 7.5),
+        ("align", 7.5, 12.5),
+    ]
     (switch,) = camera_switches(simulated.decisions)
     assert (switch.from_camera, switch.to_camera) == ("forward", "down")
     (line,) = _lines(by_time, "camera forward → down")
@@ -193,3 +204,12 @@ def test_deviation_graph_rows_and_early_ends() -> None:
     )
     assert not full.texts
     assert short.get_xlim() == full.get_xlim() == (-0.5, 8.5)
+
+
+def test_why_a_hover_flight_ended() -> None:
+    def record(outcome: str) -> Any:
+        return SimpleNamespace(outcome=outcome, duration_s=60.2)
+
+    assert why_ended(record("timeout"), 50) == "flight time up (60 s) before 50 transitions"
+    assert why_ended(record("geofence"), 50) == "left the geofence after 60 s"
+    assert why_ended(record("transitions"), 50) == "reached the 50 transitions"
