@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.gcs.test_cli_report import _write_flight
+from tests.gcs.flight_script import write_flight as _write_flight
 
 REPO = Path(__file__).resolve().parents[2]
 
