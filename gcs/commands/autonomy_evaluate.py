@@ -184,11 +184,11 @@ def write_plots(records: list[FlightRecord], folder: Path) -> None:
         plot_deviation_graph(
             {f"seed {r.seed}": t.zones},
             folder / "deviation" / f"seed_{r.seed:04d}.png",
-            f"seed {r.seed}: {r.outcome}, reached {t.reached}, lost {t.lost}",
+            f"seed {r.seed}: {r.outcome.replace('_', ' ')}, reached {t.reached}, lost {t.lost}",
         )
     tracks = [
         Track(
-            label=f"seed {r.seed}: {r.outcome}"
+            label=f"seed {r.seed}: {r.outcome.replace('_', ' ')}"
             + (f", {100 * r.touchdown_error_m:.1f} cm" if r.landed else ""),
             north_m=r.track_north_m,
             east_m=r.track_east_m,
