@@ -111,6 +111,7 @@ def mode_summary(records: list[FlightRecord], transitions: int) -> dict[str, Any
 
 
 def _compare(args: argparse.Namespace) -> int:
+    from gcs.commands.progress import progress_bar
     from sim.closedloop.flights import fly_many, hover_flight
     from sim.closedloop.modes import MODES
 
@@ -122,7 +123,10 @@ def _compare(args: argparse.Namespace) -> int:
         for seed in range(args.seeds)
     ]
     start = time.perf_counter()
-    records = fly_many(hover_flight, jobs, args.workers)
+    with progress_bar(len(jobs), "flights", quiet=args.json) as bar:
+        records = fly_many(
+            hover_flight, jobs, args.workers, lambda r: bar(status=f"{r.label} seed {r.seed}")
+        )
     wall = time.perf_counter() - start
     by_mode = {m: [r for r in records if r.label == m] for m in MODES}
     summary: dict[str, Any] = {

@@ -150,6 +150,7 @@ def summarise(records: list[FlightRecord], wall_s: float, workers: int) -> dict[
 
 
 def _evaluate(args: argparse.Namespace) -> int:
+    from gcs.commands.progress import progress_bar
     from sim.closedloop.flights import fly_many, landing_flight
 
     if args.no_policy and args.policy:
@@ -159,7 +160,13 @@ def _evaluate(args: argparse.Namespace) -> int:
     seeds = args.only if args.only else list(range(args.seeds))
     jobs = [(seed, policy, wind_of(args)) for seed in seeds]
     start = time.perf_counter()
-    records = fly_many(landing_flight, jobs, args.workers)
+    with progress_bar(len(jobs), "flights", quiet=args.json) as bar:
+        records = fly_many(
+            landing_flight,
+            jobs,
+            args.workers,
+            lambda r: bar(status=f"seed {r.seed}: {r.outcome.replace('_', ' ')}"),
+        )
     wall = time.perf_counter() - start
     summary = summarise(records, wall, args.workers) | {"policy": policy}
     if out is not None:
@@ -213,8 +220,9 @@ def _fmt(x: object, unit: str = "", digits: int = 3) -> str:
 
 def _print(s: dict[str, Any]) -> None:
     share = ", ".join(f"{k} {v:.0%}" for k, v in s["zone_share"].items())
+    n = s["flights"]
     print(
-        f"{s['flights']} flights: landed on the pad {s['landed_fraction']:.1%} "
+        f"{n} flight{'s' if n != 1 else ''}: landed on the pad {s['landed_fraction']:.1%} "
         f"(anywhere {s['landed_anywhere_fraction']:.1%}), geofence breaches "
         f"{s['geofence_breaches']}"
     )
@@ -236,6 +244,7 @@ def _print(s: dict[str, Any]) -> None:
         f"detections {s['false_detections']} ({s['false_detection_rate']:.2%}); latency "
         f"frame {lo * 1e3:.0f}-{hi * 1e3:.0f} ms, link {s['link_latency_s'] * 1e3:.0f} ms"
     )
-    print(f"{s['simulated_s']:.0f} s simulated in {s['wall_s']:.0f} s on {s['workers']} workers")
+    workers = f"{s['workers']} worker{'s' if s['workers'] != 1 else ''}"
+    print(f"{s['simulated_s']:.0f} s simulated in {s['wall_s']:.0f} s on {workers}")
     if "out" in s:
         print(f"plots and summary.json in {s['out']}")

@@ -64,17 +64,9 @@ def register(sub: Any) -> None:
 
 
 def _train(args: argparse.Namespace) -> int:
-    from rich.console import Console
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress,
-        TextColumn,
-        TimeElapsedColumn,
-    )
-
     from control.drone_policy import DronePolicy
     from control.policy_file import PolicyFileError
+    from gcs.commands.progress import progress_bar
     from gcs.plots.autonomy import plot_learning_curve
     from sim.closedloop.training import (
         EpisodeStats,
@@ -97,21 +89,12 @@ def _train(args: argparse.Namespace) -> int:
         transitions=args.transitions,
         perception=args.perception,
     )
-    columns = (
-        TextColumn("episodes"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-        TextColumn("{task.fields[status]}"),
-    )
-    bar = Progress(*columns, console=Console(stderr=True), disable=args.json)
-    task = bar.add_task("train", total=config.episodes, status="")
     start = time.perf_counter()
+    with progress_bar(config.episodes, "episodes", quiet=args.json) as bar:
 
-    def advance(stats: EpisodeStats) -> None:
-        bar.update(task, advance=1, status=f"return {stats.scalar_return:+.2f}")
+        def advance(stats: EpisodeStats) -> None:
+            bar(status=f"return {stats.scalar_return:+.2f}")
 
-    with bar:
         result = train(config, advance)
     wall_s = time.perf_counter() - start
     record = result.record(config) | {

@@ -6,8 +6,7 @@ import argparse
 import json
 import math
 import time
-from collections.abc import Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -72,34 +71,6 @@ def add_run_args(p: argparse.ArgumentParser) -> None:
         help="print the summary as JSON (the file in --out also has the curves)",
     )
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
-
-
-@contextmanager
-def _progress(total: int, quiet: bool) -> Iterator[Any]:
-    """A rich progress bar on stderr; yields the study's progress callback."""
-    from rich.console import Console
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress,
-        TextColumn,
-        TimeElapsedColumn,
-    )
-
-    console = Console(stderr=True)
-    columns = (
-        TextColumn("{task.description:<8}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-    )
-    with Progress(*columns, console=console, disable=quiet, transient=False) as bar:
-        task = bar.add_task("training", total=total)
-
-        def advance(algorithm: str, runs: int) -> None:
-            bar.update(task, advance=runs, description=algorithm)
-
-        yield advance
 
 
 def _fmt(x: Any) -> str:
@@ -232,10 +203,15 @@ def _write(result: dict[str, Any], folder: Path, plots: bool) -> None:
 
 
 def run_configs(cfgs: Sequence[StudyConfig], quiet: bool) -> list[dict[str, Any]]:
+    from gcs.commands.progress import progress_bar
     from sim.gridworld.study import run_study
 
     total = sum(c.runs * len(c.algorithms) for c in cfgs)
-    with _progress(total, quiet) as advance:
+    with progress_bar(total, "training", quiet=quiet) as bar:
+
+        def advance(algorithm: str, runs: int) -> None:
+            bar(runs, description=algorithm)
+
         return [run_study(c, time.perf_counter, advance) for c in cfgs]
 
 

@@ -112,11 +112,14 @@ def test_the_tlog_reads_back_with_pymavlink(flown: Flown) -> None:
 
 
 def test_the_autopilots_own_words_are_said_to_be_its(flown: Flown) -> None:
-    """A STATUSTEXT reaches the terminal as the autopilot's (the SITL's imitation of it),
-    not as the service's own message."""
-    texts = [line for line in flown.stderr.splitlines() if "autopilot says: " in line]
+    """A STATUSTEXT reaches the terminal as the autopilot's, here said to be the bundled
+    SITL's imitation of it (not the firmware's, and not the service's own message)."""
+    firmware = "PX4" if flown.personality == "px4" else "ArduPilot"
+    speaker = f"helipad: vehicle: the bundled SITL (imitating {firmware}) says: "
+    texts = [line for line in flown.stderr.splitlines() if " says: " in line]
     assert texts, flown.stderr[-3000:]
-    assert all(line.startswith("helipad: vehicle: autopilot says: ") for line in texts)
+    assert all(line.startswith(speaker) for line in texts), texts
+    assert "autopilot says" not in flown.stderr
 
 
 def test_every_line_on_the_terminal_is_the_services(flown: Flown) -> None:

@@ -72,6 +72,7 @@ def test_evaluate_two_seeds_json_and_plots(tmp_path: Path) -> None:
     # two short flights (seeds 3 and 7 land in 34 and 29 simulated seconds)
     run = _helipad("evaluate", "--only", "3,7", "--json", "--out", str(out))
     assert run.returncode == 0, run.stderr
+    assert run.stderr == ""  # no progress bar off a terminal
     s = json.loads(run.stdout)
     for key in (
         "landed_fraction",
@@ -129,3 +130,37 @@ def test_bad_input_is_one_line_and_exit_2(args: list[str]) -> None:
     run = _helipad(*args, timeout=60)
     assert run.returncode == 2, (args, run.stderr)
     assert len(run.stderr.strip().splitlines()) == 1 and "error" in run.stderr
+
+
+def test_evaluate_on_a_terminal_shows_progress_with_an_eta() -> None:
+    """On a terminal (a pseudo-terminal here) stderr gets rich's bar: flights done of all,
+    elapsed, an ETA and the last flight's outcome; stdout still gets the summary."""
+    import os
+    import pty
+
+    parent, child = pty.openpty()
+    try:
+        run = subprocess.run(
+            [sys.executable, "-m", "gcs.cli", "evaluate", "--only", "7", "--workers", "1"],
+            stdout=subprocess.PIPE, stderr=child, text=True, timeout=300, check=False,
+        )  # fmt: skip
+        os.close(child)
+        child = -1
+        seen = b""
+        while True:
+            try:
+                chunk = os.read(parent, 65536)
+            except OSError:  # the terminal's writer has gone
+                break
+            if not chunk:
+                break
+            seen += chunk
+    finally:
+        if child >= 0:
+            os.close(child)
+        os.close(parent)
+    assert run.returncode == 0
+    text = seen.decode(errors="replace")
+    assert "flights" in text and "1/1" in text and "eta" in text, text[-500:]
+    assert "seed 7: landed on pad" in text
+    assert run.stdout.startswith("1 flight: landed on the pad")
