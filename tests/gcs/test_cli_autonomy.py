@@ -137,30 +137,35 @@ def test_evaluate_on_a_terminal_shows_progress_with_an_eta() -> None:
     elapsed, an ETA and the last flight's outcome; stdout still gets the summary."""
     import os
     import pty
+    import threading
 
     parent, child = pty.openpty()
-    try:
-        run = subprocess.run(
-            [sys.executable, "-m", "gcs.cli", "evaluate", "--only", "7", "--workers", "1"],
-            stdout=subprocess.PIPE, stderr=child, text=True, timeout=300, check=False,
-        )  # fmt: skip
-        os.close(child)
-        child = -1
-        seen = b""
+    seen: list[bytes] = []
+
+    def drain() -> None:  # read as it is written: a full terminal buffer would block it
         while True:
             try:
                 chunk = os.read(parent, 65536)
-            except OSError:  # the terminal's writer has gone
-                break
+            except OSError:  # the writer has gone
+                return
             if not chunk:
-                break
-            seen += chunk
+                return
+            seen.append(chunk)
+
+    reader = threading.Thread(target=drain, daemon=True)
+    reader.start()
+    try:
+        run = subprocess.run(
+            [sys.executable, "-m", "gcs.cli", "evaluate", "--only", "7", "--workers", "1"],
+            stdout=subprocess.PIPE, stderr=child, stdin=subprocess.DEVNULL, text=True,
+            timeout=240, check=False,
+        )  # fmt: skip
     finally:
-        if child >= 0:
-            os.close(child)
+        os.close(child)
+        reader.join(10.0)
         os.close(parent)
     assert run.returncode == 0
-    text = seen.decode(errors="replace")
+    text = b"".join(seen).decode(errors="replace")
     assert "flights" in text and "1/1" in text and "eta" in text, text[-500:]
     assert "seed 7: landed on pad" in text
     assert run.stdout.startswith("1 flight: landed on the pad")
