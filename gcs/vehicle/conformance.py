@@ -14,7 +14,9 @@ through the port and checks what the port promises, against the SITL's ground tr
    what arrived, when the harness can see it);
 6. hold is confirmed; the link is cut (``sitl.pause``) → LINK_LOST and ``link_ok`` False;
    restored (``sitl.resume``) → LINK_BACK and ``link_ok`` True;
-7. lands, on the ground and disarmed.
+7. lands, on the ground and disarmed;
+8. the autopilot said something in words meanwhile (STATUSTEXT, or PX4's EVENTs decoded
+   against its metadata), and no event was missing from the metadata.
 
 Times in the checks are the autopilot's seconds: durations are waited on its own clock
 (``time_boot_ms``), deadlines converted at the slower of ``sitl.speed`` and the measured
@@ -193,8 +195,20 @@ async def check_vehicle(vehicle: Vehicle, sitl: SitlHarness) -> None:
             await _landing_target(vehicle, sitl)
             await _link_loss(vehicle, sitl, events)
             await _land(vehicle, sitl)
+            _said_in_words(events, sitl)
         finally:
             collector.cancel()
+
+
+def _said_in_words(events: _Events, sitl: SitlHarness) -> None:
+    """The autopilot told the pilot something in words during the flight (arming, take-off,
+    landing), as STATUSTEXT or as PX4 events decoded against its metadata, and every event
+    was in the metadata."""
+    said = [e.text for e in events.seen if e.kind is EventKind.STATUSTEXT]
+    _check(bool(said), "the autopilot said nothing in words (no STATUSTEXT, no decoded EVENT)")
+    sitl.log.append(f"said: {' | '.join(dict.fromkeys(said))}")
+    unknown = [text for text in said if text.endswith("(not in the metadata)")]
+    _check(not unknown, f"events not in the metadata: {unknown[:3]}")
 
 
 async def _connect(vehicle: Vehicle, sitl: SitlHarness) -> None:

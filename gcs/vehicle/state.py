@@ -147,6 +147,8 @@ class TelemetryState:
         events = self._back(now_s, kind) + events if self.last_message_s == now_s else events
         if kind == "STATUSTEXT":
             return events + self._statustext(msg, now_s)
+        if kind == "EVENT":
+            return events + self._event(msg, now_s)
         handler = _TELEMETRY.get(kind)
         if handler is not None:
             handler(self, msg, now_s)
@@ -251,6 +253,24 @@ class TelemetryState:
             self.prearm_texts.append((now_s, text))
         if any(word in text.lower() for word in _FAILSAFE_WORDS):
             events.append(VehicleEvent(EventKind.FAILSAFE, text, now_s, severity))
+        return events
+
+    def _event(self, msg: Any, now_s: float) -> list[VehicleEvent]:
+        """A PX4 event, in the words of its metadata: said as a STATUSTEXT would be, and
+        an arming check's failure kept as a pre-arm reason."""
+        from gcs.mavlink.px4_events import default_catalog, severity_of
+
+        decoded = default_catalog().decode(int(msg.id), bytes(bytearray(msg.arguments)))
+        if decoded.summary:
+            return []  # the checks' bookkeeping: each failing check comes as its own event
+        severity = severity_of(int(msg.log_levels))
+        events = [VehicleEvent(EventKind.STATUSTEXT, decoded.message, now_s, severity)]
+        if decoded.group == "arming_check":
+            text = f"Preflight Fail: {decoded.message}"
+            self.prearm_texts = [(t, x) for t, x in self.prearm_texts if x != text][-4:]
+            self.prearm_texts.append((now_s, text))
+        if decoded.name.startswith("commander_failsafe_enter"):
+            events.append(VehicleEvent(EventKind.FAILSAFE, decoded.message, now_s, severity))
         return events
 
     def readiness(self, *, position: bool, prearm: bool) -> str | None:
