@@ -278,7 +278,7 @@ class TelemetryState:
 
         ``position``: the autopilot has a position: its EKF_STATUS_REPORT says so when it
         sends one (ArduPilot), else a LOCAL_POSITION_NED has come (ArduPilot sends none
-        before its EKF uses GPS; the bundled SITL sends no EKF report).
+        before its EKF uses GPS; PX4 sends no EKF report).
         ``prearm``: SYS_STATUS health carries MAV_SYS_STATUS_PREARM_CHECK (PX4 reports it
         only there, not in the present or enabled masks; ArduPilot in all three)."""
         flags = self.ekf_flags

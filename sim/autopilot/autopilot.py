@@ -145,7 +145,7 @@ class Autopilot:
                 raise AutopilotConfigError(
                     f"stream_rates_hz: unknown message {name!r} (known: {', '.join(STREAMS)})"
                 )
-            rates[name] = rate
+            rates[name] = 0.0 if name in self.firmware.missing_streams else rate
         return StreamScheduler(rates, self.config.control_dt_s, first_s)
 
     def _boot_mode(self) -> ModeSpec:

@@ -129,9 +129,15 @@ def _message_id(value: float) -> int | None:
     return None
 
 
+def _stream_name(ap: Autopilot, msg_id: int | None) -> str | None:
+    """The streamable message of ``msg_id`` that this firmware has (None: none)."""
+    name = _STREAM_NAMES.get(msg_id) if msg_id is not None else None
+    return None if name in ap.firmware.missing_streams else name
+
+
 def _set_interval(ap: Autopilot, req: CommandArgs) -> Reply:
     msg_id, interval = _message_id(req.params[0]), req.params[1]
-    name = _STREAM_NAMES.get(msg_id) if msg_id is not None else None
+    name = _stream_name(ap, msg_id)
     if name is None:
         return _invalid(ap, f"cannot stream message {req.params[0]:g}")
     if not (math.isfinite(interval) and (interval >= 0.0 or interval == -1.0)):
@@ -144,7 +150,7 @@ def _get_interval(ap: Autopilot, req: CommandArgs) -> Reply:
     msg_id = _message_id(req.params[0])
     if msg_id is None:
         return _invalid(ap, "bad message id")
-    name = _STREAM_NAMES.get(msg_id)
+    name = _stream_name(ap, msg_id)
     interval_us = 0  # not available
     if name is not None:
         interval = ap.streams.interval_s(name)
@@ -159,7 +165,7 @@ def _request_message(ap: Autopilot, req: CommandArgs) -> Reply:
         return CommandVerdict(_ACCEPTED), [autopilot_version(snapshot)]
     if msg_id == mav.MAVLINK_MSG_ID_HOME_POSITION:
         return CommandVerdict(_ACCEPTED), [home_position(snapshot)]
-    name = _STREAM_NAMES.get(msg_id) if msg_id is not None else None
+    name = _stream_name(ap, msg_id)
     if name is None:
         return CommandVerdict(_DENIED, "message not available"), []
     return CommandVerdict(_ACCEPTED), [STREAMS[name][1](snapshot)]

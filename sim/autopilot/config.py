@@ -30,6 +30,7 @@ DEFAULT_STREAM_RATES_HZ: tuple[tuple[str, float], ...] = (
     ("DISTANCE_SENSOR", 10.0),
     ("SYSTEM_TIME", 1.0),
     ("VFR_HUD", 4.0),
+    ("EKF_STATUS_REPORT", 2.0),  # ArduPilot only (a firmware's missing_streams stay off)
 )
 """Default telemetry rates by message name (0 = off until SET_MESSAGE_INTERVAL)."""
 

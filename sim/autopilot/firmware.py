@@ -57,6 +57,8 @@ class Firmware(ABC):
     takeoff_mode: ClassVar[str | None]  # PX4 AUTO.TAKEOFF; None: take off within the mode
     hold_mode: ClassVar[str]  # where PX4 goes after take-off and on a failsafe
     texts: ClassVar[Mapping[str, str]]  # STATUSTEXT wording, by reason
+    # telemetry the firmware does not have (never streamed, refused when asked for)
+    missing_streams: ClassVar[frozenset[str]] = frozenset()
 
     def mode(self, name: str) -> ModeSpec:
         for spec in self.modes:

@@ -120,6 +120,7 @@ class Px4(Firmware):
     takeoff_mode = "AUTO.TAKEOFF"
     hold_mode = "AUTO.LOITER"
     texts = _TEXTS
+    missing_streams = frozenset({"EKF_STATUS_REPORT"})  # ArduPilot's dialect only
 
     def mode_for_command(self, param2: float, param3: float) -> ModeSpec | None:
         main, sub = int(param2), int(param3)

@@ -200,6 +200,22 @@ def vfr_hud(s: Snapshot) -> Message:
     )
 
 
+# ArduPilot's EKF_STATUS_REPORT flags once its EKF uses GPS (what ArduCopter SITL reports):
+# attitude, velocities, relative and absolute horizontal and absolute vertical position,
+# and the predicted positions; never constant-position mode (the bundled EKF is ready from
+# boot)
+_EKF_READY = (
+    mav.EKF_ATTITUDE | mav.EKF_VELOCITY_HORIZ | mav.EKF_VELOCITY_VERT | mav.EKF_POS_HORIZ_REL
+    | mav.EKF_POS_HORIZ_ABS | mav.EKF_POS_VERT_ABS | mav.EKF_PRED_POS_HORIZ_REL
+    | mav.EKF_PRED_POS_HORIZ_ABS
+)  # fmt: skip
+
+
+def ekf_status_report(s: Snapshot) -> Message:
+    """ArduPilot's EKF health: ready, with small variances (ratios of their limits)."""
+    return mav.MAVLink_ekf_status_report_message(_EKF_READY, 0.05, 0.05, 0.05, 0.02, 0.0)
+
+
 def autopilot_version(s: Snapshot) -> Message:
     fw = s.firmware
     uid = 0x4845_4C49_0000_0000 | s.system_id  # "HELI" + system id
@@ -225,5 +241,6 @@ STREAMS: dict[str, tuple[int, Builder]] = {
     "DISTANCE_SENSOR": (mav.MAVLINK_MSG_ID_DISTANCE_SENSOR, distance_sensor),
     "SYSTEM_TIME": (mav.MAVLINK_MSG_ID_SYSTEM_TIME, system_time),
     "VFR_HUD": (mav.MAVLINK_MSG_ID_VFR_HUD, vfr_hud),
+    "EKF_STATUS_REPORT": (mav.MAVLINK_MSG_ID_EKF_STATUS_REPORT, ekf_status_report),
 }
 """Streamable telemetry: name -> (message id, builder)."""

@@ -32,6 +32,25 @@ def test_default_rates(personality: Personality) -> None:
     assert count(gcs, "HOME_POSITION", 0.0) >= 5
 
 
+def test_only_ardupilot_reports_its_ekf_and_it_is_ready() -> None:
+    """EKF_STATUS_REPORT is ArduPilot's (its dialect): the bundled ArduPilot streams it
+    with the flags ArduCopter reports once its EKF uses GPS; the bundled PX4 has none and
+    refuses to stream or send it, as PX4 does."""
+    ardupilot = Gcs("ardupilot")
+    ardupilot.run(5.0)
+    reports = [m for _, m in ardupilot.received if m.get_type() == "EKF_STATUS_REPORT"]
+    assert len(reports) == pytest.approx(10, abs=1)
+    assert {m.flags for m in reports} == {0x33F}
+    px4 = Gcs("px4")
+    px4.run(5.0)
+    assert count(px4, "EKF_STATUS_REPORT", 0.0) == 0
+    ekf = mav.MAVLINK_MSG_ID_EKF_STATUS_REPORT
+    assert px4.command(mav.MAV_CMD_SET_MESSAGE_INTERVAL, ekf, 1e5).result == mav.MAV_RESULT_DENIED
+    assert px4.command(mav.MAV_CMD_REQUEST_MESSAGE, ekf).result == mav.MAV_RESULT_DENIED
+    px4.run(1.0)
+    assert count(px4, "EKF_STATUS_REPORT", 0.0) == 0
+
+
 def test_set_message_interval_changes_disables_and_restores_a_rate() -> None:
     gcs = Gcs("px4")
     set_interval = mav.MAV_CMD_SET_MESSAGE_INTERVAL
