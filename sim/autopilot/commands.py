@@ -32,7 +32,7 @@ from sim.autopilot.telemetry import STREAMS, autopilot_version, home_position
 if TYPE_CHECKING:
     from sim.autopilot.autopilot import Autopilot
 
-__all__ = ["BROADCAST_COMMANDS", "CommandArgs", "handle_command"]
+__all__ = ["CommandArgs", "handle_command"]
 
 _FORCE_MAGIC = 21196
 _ACCEPTED, _DENIED = mav.MAV_RESULT_ACCEPTED, mav.MAV_RESULT_DENIED
@@ -44,14 +44,6 @@ _RELATIVE_FRAMES = frozenset(
         mav.MAV_FRAME_GLOBAL_TERRAIN_ALT, mav.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT,
     }
 )  # fmt: skip
-
-BROADCAST_COMMANDS = frozenset(
-    {
-        mav.MAV_CMD_REQUEST_MESSAGE, mav.MAV_CMD_SET_MESSAGE_INTERVAL,
-        mav.MAV_CMD_GET_MESSAGE_INTERVAL, mav.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES,
-    }
-)  # fmt: skip
-"""Commands also answered when sent to target system 0 (they change nothing)."""
 
 
 class CommandArgs(NamedTuple):

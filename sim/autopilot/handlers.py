@@ -2,10 +2,10 @@
 
 Addressing: a message that names a target system other than the autopilot's is ignored,
 as is one for another component (0 and the autopilot's own component are both accepted).
-Target system 0 (broadcast) is honoured only by requests that change nothing: the
-parameter reads, the informational commands and PING; anything that can move the vehicle
-must name it. Messages with no target (TIMESYNC, LANDING_TARGET, HEARTBEAT) are taken from
-anyone. Messages of types the autopilot does not handle are ignored.
+Target system 0 (broadcast) is for every vehicle, as real ArduPilot and PX4 take it:
+DroneKit, for one, addresses its take-off, velocity and goto commands to system 0.
+Messages with no target (TIMESYNC, LANDING_TARGET, HEARTBEAT) are taken from anyone.
+Messages of types the autopilot does not handle are ignored.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 from gcs.mavlink.dialect import Message, mav, source_component, source_system
-from sim.autopilot.commands import BROADCAST_COMMANDS, CommandArgs, handle_command
+from sim.autopilot.commands import CommandArgs, handle_command
 from sim.autopilot.inputs import decode_landing_target, decode_sticks
 from sim.autopilot.setpoints import decode_setpoint
 
@@ -23,31 +23,16 @@ if TYPE_CHECKING:
 
 __all__ = ["addressed", "handle_message"]
 
-_BROADCAST_MESSAGES = frozenset(
-    {
-        mav.MAVLINK_MSG_ID_PARAM_REQUEST_READ, mav.MAVLINK_MSG_ID_PARAM_REQUEST_LIST,
-        mav.MAVLINK_MSG_ID_PING,
-    }
-)  # fmt: skip
-_COMMANDS = frozenset({mav.MAVLINK_MSG_ID_COMMAND_LONG, mav.MAVLINK_MSG_ID_COMMAND_INT})
-
 
 def addressed(msg: Message, system_id: int, component_id: int) -> bool:
     """Whether a message is for this autopilot (see the module docstring)."""
-    msg_id = msg.get_msgId()
     target = getattr(msg, "target_system", getattr(msg, "target", None))
     if target is None:
         return True
     component = getattr(msg, "target_component", 0)
     if component not in (0, component_id):
         return False
-    if target == system_id:
-        return True
-    if target != 0:
-        return False
-    if msg_id in _COMMANDS:
-        return int(msg.command) in BROADCAST_COMMANDS
-    return msg_id in _BROADCAST_MESSAGES
+    return target in (0, system_id)
 
 
 def _sender(msg: Message) -> tuple[int, int]:

@@ -32,6 +32,7 @@ _SENSORS = (
     | mav.MAV_SYS_STATUS_SENSOR_Z_ALTITUDE_CONTROL
     | mav.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL | mav.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
     | mav.MAV_SYS_STATUS_SENSOR_BATTERY | mav.MAV_SYS_STATUS_AHRS
+    | mav.MAV_SYS_STATUS_GEOFENCE  # no fence of its own, so never breached: healthy
 )  # fmt: skip
 
 

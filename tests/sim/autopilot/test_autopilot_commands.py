@@ -221,19 +221,26 @@ def test_bad_arm_parameter_is_denied(personality: Personality) -> None:
     assert not gcs.ap.armed
 
 
-def test_commands_for_another_system_are_ignored(personality: Personality) -> None:
+def test_commands_for_another_system_are_ignored_and_broadcast_ones_obeyed(
+    personality: Personality,
+) -> None:
+    """As real ArduPilot and PX4: another system's or component's command is not ours;
+    one sent to system 0 (DroneKit's take-off and velocity commands) is everyone's."""
     gcs = Gcs(personality)
     replies = gcs.exchange(command_long(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1, target=2))
     assert not gcs.of_type("COMMAND_ACK", replies)
-    replies = gcs.exchange(command_long(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1, target=0))
-    assert not gcs.of_type("COMMAND_ACK", replies)  # broadcast may not arm
     other_component = mav.MAVLink_command_long_message(1, 42, 400, 0, 1, 0, 0, 0, 0, 0, 0)
     assert not gcs.of_type("COMMAND_ACK", gcs.exchange(other_component))
     assert not gcs.ap.armed
     broadcast = command_long(
         mav.MAV_CMD_REQUEST_MESSAGE, mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION, target=0
     )
-    assert gcs.of_type("AUTOPILOT_VERSION", gcs.exchange(broadcast))  # requests may
+    assert gcs.of_type("AUTOPILOT_VERSION", gcs.exchange(broadcast))
+    if personality == "ardupilot":  # arms in GUIDED (PX4 arms in its boot mode)
+        gcs.exchange(command_long(mav.MAV_CMD_DO_SET_MODE, 1, 4, target=0))
+    replies = gcs.exchange(command_long(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1, target=0))
+    (ack,) = gcs.of_type("COMMAND_ACK", replies)
+    assert ack.result == mav.MAV_RESULT_ACCEPTED and gcs.ap.armed
 
 
 def test_land_and_return_are_accepted_on_the_ground(personality: Personality) -> None:

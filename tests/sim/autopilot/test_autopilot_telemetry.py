@@ -205,3 +205,17 @@ def test_battery_drains_in_flight() -> None:
     assert battery.current_consumed > 0
     assert battery.voltages[0] == pytest.approx(gcs.ap.state.battery.voltage_v * 1000, abs=2)
     assert battery.current_battery > 300  # more than 3 A hovering
+
+
+def test_sys_status_says_the_fence_is_healthy(personality: Personality) -> None:
+    """A client that reads the geofence bit (MAVProxy's "fence breach" on connect) finds
+    the fence present, enabled and healthy: the bundled SITL has none to breach."""
+    gcs = Gcs(personality)
+    gcs.run(1.0)
+    status = [m for _, m in gcs.received if m.get_type() == "SYS_STATUS"][-1]
+    fence = mav.MAV_SYS_STATUS_GEOFENCE
+    present, enabled = (
+        status.onboard_control_sensors_present,
+        status.onboard_control_sensors_enabled,
+    )
+    assert present & fence and enabled & fence and status.onboard_control_sensors_health & fence
