@@ -39,6 +39,7 @@ from sim.autopilot.geo import GeoOrigin
 from sim.autopilot.guidance import Gains, Pose
 from sim.autopilot.handlers import handle_message
 from sim.autopilot.inputs import LandingTarget
+from sim.autopilot.missions import MissionStore
 from sim.autopilot.modes import ModeSpec
 from sim.autopilot.params import ParamStore
 from sim.autopilot.px4 import Px4
@@ -94,6 +95,7 @@ class Autopilot:
         initial_state: VehicleState | None = None,
     ) -> None:
         self.firmware = firmware_for(personality)
+        self.missions = MissionStore()  # mission, fence, rally: kept, not flown
         self.config = config if config is not None else AutopilotConfig()
         self.model = model if model is not None else VehicleModel()
         self.rng = rng

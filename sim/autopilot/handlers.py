@@ -139,6 +139,23 @@ _HANDLERS: dict[int, Callable[[Autopilot, Message], list[Message]]] = {
 }
 
 
+def _mission(ap: Autopilot, msg: Message) -> list[Message]:
+    return ap.missions.handle(msg, _sender(msg))
+
+
+_HANDLERS.update(
+    dict.fromkeys(
+        (
+            mav.MAVLINK_MSG_ID_MISSION_REQUEST_LIST, mav.MAVLINK_MSG_ID_MISSION_REQUEST_INT,
+            mav.MAVLINK_MSG_ID_MISSION_REQUEST, mav.MAVLINK_MSG_ID_MISSION_COUNT,
+            mav.MAVLINK_MSG_ID_MISSION_ITEM_INT, mav.MAVLINK_MSG_ID_MISSION_ITEM,
+            mav.MAVLINK_MSG_ID_MISSION_ACK, mav.MAVLINK_MSG_ID_MISSION_CLEAR_ALL,
+        ),
+        _mission,
+    )
+)  # fmt: skip
+
+
 def handle_message(ap: Autopilot, msg: Message) -> list[Message]:
     """The autopilot's replies to one message (empty when it is ignored)."""
     handler = _HANDLERS.get(msg.get_msgId())

@@ -198,3 +198,51 @@ def test_setpoint_loss_failsafe_over_the_network(gcs: tuple[str, Gcs]) -> None:
     assert "offboard" in said or "guided" in said or "timeout" in said or "lost" in said, texts
     speed = math.hypot(g.latest["LOCAL_POSITION_NED"].vx, g.latest["LOCAL_POSITION_NED"].vy)
     assert speed < 0.2  # each firmware stops the vehicle
+
+
+def _reply(g: Gcs, kinds: list[str], timeout_s: float = 3.0) -> Any:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        g.beat()
+        msg = g.conn.recv_match(type=kinds, blocking=True, timeout=0.05)
+        if msg is not None:
+            return msg
+    raise AssertionError(f"no {kinds} in {timeout_s} s")
+
+
+def test_a_mission_as_mavproxy_sends_it_and_broadcast_commands(gcs: tuple[str, Gcs]) -> None:
+    """What a ground station does on connect and after: pymavlink's own waypoint loader
+    (MAVProxy's) uploads a mission, reads it back, lists the fence; a DroneKit-style
+    command addressed to system 0 is obeyed."""
+    from pymavlink import mavwp
+
+    personality, g = gcs
+    loader = mavwp.MAVWPLoader(target_system=1, target_component=1)
+    for i in range(3):
+        loader.add(MAV.MAVLink_mission_item_int_message(
+            1, 1, i, MAV.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, MAV.MAV_CMD_NAV_WAYPOINT, 0, 1,
+            0, 0, 0, 0, 473977420 + 100 * i, 85455940, 5.0 + i,
+        ))  # fmt: skip
+    g.conn.waypoint_count_send(loader.count())
+    while True:
+        asked = _reply(g, ["MISSION_REQUEST", "MISSION_REQUEST_INT", "MISSION_ACK"])
+        if asked.get_type() == "MISSION_ACK":
+            assert asked.type == MAV.MAV_MISSION_ACCEPTED
+            break
+        g.conn.mav.send(loader.wp(asked.seq))
+    g.conn.waypoint_request_list_send()
+    assert _reply(g, ["MISSION_COUNT"]).count == 3
+    for seq in range(3):
+        g.conn.mav.mission_request_int_send(1, 1, seq)
+        item = _reply(g, ["MISSION_ITEM_INT"])
+        assert (item.seq, item.x, item.z) == (seq, 473977420 + 100 * seq, 5.0 + seq)
+    g.conn.mav.mission_ack_send(1, 1, MAV.MAV_MISSION_ACCEPTED)
+    g.conn.mav.mission_request_list_send(1, 1, MAV.MAV_MISSION_TYPE_FENCE)
+    assert _reply(g, ["MISSION_COUNT"]).count == 0
+    if personality == "ardupilot":  # DroneKit: GUIDED, arm, take off, each to system 0
+        g.conn.mav.command_long_send(0, 0, MAV.MAV_CMD_DO_SET_MODE, 0, 1, 4, 0, 0, 0, 0, 0)
+        _reply(g, ["COMMAND_ACK"])
+    g.conn.mav.command_long_send(0, 0, MAV.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0)
+    ack = _reply(g, ["COMMAND_ACK"])
+    assert (ack.command, ack.result) == (MAV.MAV_CMD_COMPONENT_ARM_DISARM, MAV.MAV_RESULT_ACCEPTED)
+    g.wait("HEARTBEAT", lambda m: m.base_mode & MAV.MAV_MODE_FLAG_SAFETY_ARMED, 5.0)

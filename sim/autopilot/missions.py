@@ -1,0 +1,122 @@
+"""The MAVLink mission protocol: mission, fence and rally lists kept, uploaded and read back.
+
+What QGroundControl and MAVProxy do on every connect (``MISSION_REQUEST_LIST`` for the
+mission, the fence and the rally points) is answered with the list's ``MISSION_COUNT``
+and then, item by item, ``MISSION_ITEM_INT``; an upload (``MISSION_COUNT`` from the
+ground, then the autopilot asking each item with ``MISSION_REQUEST_INT``) is stored and
+acknowledged with ``MISSION_ACK``; ``MISSION_CLEAR_ALL`` empties a list. Items sent as the
+older float ``MISSION_ITEM`` are stored as ``MISSION_ITEM_INT`` (degrees x 1e7).
+
+The lists are kept, not flown: the bundled SITL's AUTO modes are its take-off, land and
+return, not a mission's waypoints (``docs/sitl.md`` says so).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from gcs.mavlink.dialect import Message, mav
+
+__all__ = ["MissionStore"]
+
+_TYPES = (mav.MAV_MISSION_TYPE_MISSION, mav.MAV_MISSION_TYPE_FENCE, mav.MAV_MISSION_TYPE_RALLY)
+_MAX_ITEMS = 1000  # more is refused as "no space", as a firmware's storage would
+
+
+@dataclass
+class _Upload:
+    partner: tuple[int, int]
+    count: int
+    items: list[Message] = field(default_factory=list)
+
+
+@dataclass
+class MissionStore:
+    """The three lists and the upload in progress (one at a time, per list)."""
+
+    lists: dict[int, list[Message]] = field(default_factory=lambda: {t: [] for t in _TYPES})
+    uploads: dict[int, _Upload] = field(default_factory=dict)
+
+    def handle(self, msg: Message, sender: tuple[int, int]) -> list[Message]:
+        """The replies to one mission-protocol message from ``sender`` (system, component)."""
+        kind = msg.get_type()
+        mission_type = int(getattr(msg, "mission_type", 0))
+        if kind == "MISSION_ACK":
+            return []  # the end of a download: nothing to answer
+        if mission_type not in self.lists and mission_type != mav.MAV_MISSION_TYPE_ALL:
+            return [_ack(sender, mav.MAV_MISSION_UNSUPPORTED, mission_type)]
+        if kind == "MISSION_CLEAR_ALL":
+            for t in _TYPES if mission_type == mav.MAV_MISSION_TYPE_ALL else (mission_type,):
+                self.lists[t] = []
+                self.uploads.pop(t, None)
+            return [_ack(sender, mav.MAV_MISSION_ACCEPTED, mission_type)]
+        if mission_type == mav.MAV_MISSION_TYPE_ALL:
+            return [_ack(sender, mav.MAV_MISSION_UNSUPPORTED, mission_type)]
+        if kind == "MISSION_REQUEST_LIST":
+            count = len(self.lists[mission_type])
+            return [mav.MAVLink_mission_count_message(*sender, count, mission_type)]
+        if kind in ("MISSION_REQUEST_INT", "MISSION_REQUEST"):
+            return [self._item(sender, int(msg.seq), mission_type)]
+        if kind == "MISSION_COUNT":
+            return self._start_upload(sender, int(msg.count), mission_type)
+        if kind in ("MISSION_ITEM_INT", "MISSION_ITEM"):
+            return self._take_item(sender, msg, mission_type)
+        return []
+
+    def _item(self, sender: tuple[int, int], seq: int, mission_type: int) -> Message:
+        items = self.lists[mission_type]
+        if not 0 <= seq < len(items):
+            return _ack(sender, mav.MAV_MISSION_INVALID_SEQUENCE, mission_type)
+        item = items[seq]
+        return mav.MAVLink_mission_item_int_message(
+            *sender, seq, item.frame, item.command, int(seq == 0), item.autocontinue,
+            item.param1, item.param2, item.param3, item.param4, item.x, item.y, item.z,
+            mission_type,
+        )  # fmt: skip
+
+    def _start_upload(
+        self, sender: tuple[int, int], count: int, mission_type: int
+    ) -> list[Message]:
+        if count > _MAX_ITEMS:
+            return [_ack(sender, mav.MAV_MISSION_NO_SPACE, mission_type)]
+        if count <= 0:
+            self.lists[mission_type] = []
+            self.uploads.pop(mission_type, None)
+            return [_ack(sender, mav.MAV_MISSION_ACCEPTED, mission_type)]
+        self.uploads[mission_type] = _Upload(sender, count)
+        return [mav.MAVLink_mission_request_int_message(*sender, 0, mission_type)]
+
+    def _take_item(self, sender: tuple[int, int], msg: Message, mission_type: int) -> list[Message]:
+        upload = self.uploads.get(mission_type)
+        if upload is None or upload.partner != sender:
+            return [_ack(sender, mav.MAV_MISSION_DENIED, mission_type)]  # no upload of theirs
+        expected = len(upload.items)
+        if int(msg.seq) != expected:  # a repeat or a gap: ask again for the one we need
+            return [mav.MAVLink_mission_request_int_message(*sender, expected, mission_type)]
+        upload.items.append(_as_int(msg))
+        if len(upload.items) < upload.count:
+            return [mav.MAVLink_mission_request_int_message(*sender, expected + 1, mission_type)]
+        self.lists[mission_type] = upload.items
+        del self.uploads[mission_type]
+        return [_ack(sender, mav.MAV_MISSION_ACCEPTED, mission_type)]
+
+
+def _ack(sender: tuple[int, int], result: int, mission_type: int) -> Message:
+    return mav.MAVLink_mission_ack_message(*sender, result, mission_type)
+
+
+def _as_int(msg: Message) -> Message:
+    """A MISSION_ITEM's coordinates as MISSION_ITEM_INT's (degrees x 1e7 in a global frame)."""
+    if msg.get_type() == "MISSION_ITEM_INT":
+        return msg
+    x, y = msg.x, msg.y
+    if msg.frame in (mav.MAV_FRAME_GLOBAL, mav.MAV_FRAME_GLOBAL_RELATIVE_ALT,
+                     mav.MAV_FRAME_GLOBAL_TERRAIN_ALT):  # fmt: skip
+        x, y = round(x * 1e7), round(y * 1e7)
+    else:
+        x, y = round(x * 1e4), round(y * 1e4)  # local frames: metres x 1e4
+    return mav.MAVLink_mission_item_int_message(
+        msg.target_system, msg.target_component, msg.seq, msg.frame, msg.command, msg.current,
+        msg.autocontinue, msg.param1, msg.param2, msg.param3, msg.param4, x, y, msg.z,
+        msg.mission_type,
+    )  # fmt: skip

@@ -1,0 +1,112 @@
+"""The mission protocol as QGroundControl and MAVProxy speak it: the lists read on connect
+(mission, fence, rally: MISSION_COUNT 0 at first), an upload item by item and its read-back,
+repeats and gaps, another ground station's items, clear-all, unsupported types."""
+
+from __future__ import annotations
+
+import pytest
+from autopilot_harness import GCS_COMPONENT, GCS_SYSTEM, Gcs
+
+from sim.autopilot import mav
+from sim.autopilot.firmware import Personality
+
+MISSION, FENCE, RALLY = (mav.MAV_MISSION_TYPE_MISSION, mav.MAV_MISSION_TYPE_FENCE,
+                         mav.MAV_MISSION_TYPE_RALLY)  # fmt: skip
+ME = (1, 1)  # the autopilot
+GLOBAL = mav.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
+
+
+def _item(seq: int, mission_type: int = MISSION, lat: int = 473977420) -> object:
+    return mav.MAVLink_mission_item_int_message(
+        *ME, seq, GLOBAL, mav.MAV_CMD_NAV_WAYPOINT, 0, 1, 0, 0, 0, 0, lat + seq, 85455940,
+        10.0 + seq, mission_type,
+    )  # fmt: skip
+
+
+def _one(gcs: Gcs, name: str, *messages: object) -> object:
+    replies = gcs.of_type(name, gcs.exchange(*messages))
+    assert len(replies) == 1, (name, replies)
+    return replies[0]
+
+
+def _upload(gcs: Gcs, count: int, mission_type: int = MISSION) -> None:
+    asked = _one(gcs, "MISSION_REQUEST_INT",
+                 mav.MAVLink_mission_count_message(*ME, count, mission_type))  # fmt: skip
+    for seq in range(count):
+        assert (asked.seq, asked.mission_type) == (seq, mission_type)
+        assert (asked.target_system, asked.target_component) == (GCS_SYSTEM, GCS_COMPONENT)
+        name = "MISSION_ACK" if seq == count - 1 else "MISSION_REQUEST_INT"
+        asked = _one(gcs, name, _item(seq, mission_type))
+    assert asked.type == mav.MAV_MISSION_ACCEPTED
+
+
+@pytest.mark.quick
+def test_every_list_is_empty_at_boot(personality: Personality) -> None:
+    gcs = Gcs(personality)
+    for mission_type in (MISSION, FENCE, RALLY):
+        count = _one(gcs, "MISSION_COUNT",
+                     mav.MAVLink_mission_request_list_message(*ME, mission_type))  # fmt: skip
+        assert (count.count, count.mission_type) == (0, mission_type)
+        assert (count.target_system, count.target_component) == (GCS_SYSTEM, GCS_COMPONENT)
+
+
+@pytest.mark.quick
+def test_an_uploaded_mission_reads_back_item_by_item(personality: Personality) -> None:
+    gcs = Gcs(personality)
+    _upload(gcs, 3)
+    count = _one(gcs, "MISSION_COUNT", mav.MAVLink_mission_request_list_message(*ME, MISSION))
+    assert count.count == 3
+    for seq in range(3):
+        item = _one(gcs, "MISSION_ITEM_INT",
+                    mav.MAVLink_mission_request_int_message(*ME, seq, MISSION))  # fmt: skip
+        assert (item.seq, item.x, item.z, item.current) == (seq, 473977420 + seq, 10.0 + seq,
+                                                            int(seq == 0))  # fmt: skip
+    bad = _one(gcs, "MISSION_ACK", mav.MAVLink_mission_request_int_message(*ME, 3, MISSION))
+    assert bad.type == mav.MAV_MISSION_INVALID_SEQUENCE
+    fence = _one(gcs, "MISSION_COUNT", mav.MAVLink_mission_request_list_message(*ME, FENCE))
+    assert fence.count == 0  # the lists are separate
+
+
+@pytest.mark.quick
+def test_a_repeated_or_skipped_item_is_asked_for_again() -> None:
+    gcs = Gcs("px4")
+    _one(gcs, "MISSION_REQUEST_INT", mav.MAVLink_mission_count_message(*ME, 3, MISSION))
+    assert _one(gcs, "MISSION_REQUEST_INT", _item(0)).seq == 1
+    assert _one(gcs, "MISSION_REQUEST_INT", _item(0)).seq == 1  # a repeat
+    assert _one(gcs, "MISSION_REQUEST_INT", _item(2)).seq == 1  # a gap
+    assert _one(gcs, "MISSION_REQUEST_INT", _item(1)).seq == 2
+    assert _one(gcs, "MISSION_ACK", _item(2)).type == mav.MAV_MISSION_ACCEPTED
+
+
+@pytest.mark.quick
+def test_items_without_an_upload_clear_all_and_unsupported_types() -> None:
+    gcs = Gcs("ardupilot")
+    assert _one(gcs, "MISSION_ACK", _item(0)).type == mav.MAV_MISSION_DENIED
+    _upload(gcs, 2)
+    _upload(gcs, 1, RALLY)
+    clear = _one(gcs, "MISSION_ACK",
+                 mav.MAVLink_mission_clear_all_message(*ME, mav.MAV_MISSION_TYPE_ALL))  # fmt: skip
+    assert clear.type == mav.MAV_MISSION_ACCEPTED
+    for mission_type in (MISSION, RALLY):
+        request = mav.MAVLink_mission_request_list_message(*ME, mission_type)
+        assert _one(gcs, "MISSION_COUNT", request).count == 0
+    odd = _one(gcs, "MISSION_ACK", mav.MAVLink_mission_request_list_message(*ME, 7))
+    assert odd.type == mav.MAV_MISSION_UNSUPPORTED
+    empty = _one(gcs, "MISSION_ACK", mav.MAVLink_mission_count_message(*ME, 0, MISSION))
+    assert empty.type == mav.MAV_MISSION_ACCEPTED
+    too_many = _one(gcs, "MISSION_ACK", mav.MAVLink_mission_count_message(*ME, 5000, MISSION))
+    assert too_many.type == mav.MAV_MISSION_NO_SPACE
+
+
+@pytest.mark.quick
+def test_float_items_are_kept_as_int_items() -> None:
+    gcs = Gcs("px4")
+    _one(gcs, "MISSION_REQUEST_INT", mav.MAVLink_mission_count_message(*ME, 1, MISSION))
+    legacy = mav.MAVLink_mission_item_message(
+        *ME, 0, mav.MAV_FRAME_GLOBAL_RELATIVE_ALT, mav.MAV_CMD_NAV_WAYPOINT, 0, 1, 0, 0, 0, 0,
+        47.397742, 8.545594, 12.0, MISSION,
+    )  # fmt: skip
+    assert _one(gcs, "MISSION_ACK", legacy).type == mav.MAV_MISSION_ACCEPTED
+    item = _one(gcs, "MISSION_ITEM_INT", mav.MAVLink_mission_request_int_message(*ME, 0, MISSION))
+    # MISSION_ITEM's float32 degrees carry about 2 mm (20 units of 1e-7 degrees)
+    assert abs(item.x - 473977420) <= 20 and abs(item.y - 85455940) <= 20 and item.z == 12.0
