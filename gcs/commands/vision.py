@@ -132,7 +132,7 @@ def _marker(args: argparse.Namespace) -> int:
             f"{_MAX_MARKER_PX}); lower --dpi"
         )
     write_atomically(out, lambda tmp: write_marker(tmp, size, dpi, face, wall_height_m=wall))
-    ids = [f.marker_id for f in layout.fiducials if f.face == face]
+    ids = ", ".join(str(f.marker_id) for f in layout.fiducials if f.face == face)
     print(
         f"wrote {out}: {face} face of a {size:g} m pad, {spec.width_m:g} x {spec.height_m:g} m, "
         f"{width_px} x {height_px} px at {dpi:g} dpi; ArUco DICT_4X4_1000 ids {ids}. "

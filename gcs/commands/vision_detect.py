@@ -234,7 +234,7 @@ def _report(record: dict[str, Any], as_json: bool) -> None:
         return
     cx, cy = record["center_px"]
     line = (
-        f"{where}: pad at ({cx:.1f}, {cy:.1f}) px, ids {record['ids']}, "
+        f"{where}: pad at ({cx:.1f}, {cy:.1f}) px, ids {', '.join(map(str, record['ids']))}, "
         f"offset ({record['offset'][0]:+.3f}, {record['offset'][1]:+.3f}), "
         f"confidence {record['confidence']:.2f}"
     )
