@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING
 
 from gcs.mavlink.dialect import Message, mav, source_component, source_system
 from sim.autopilot.commands import CommandArgs, handle_command
+from sim.autopilot.geo import geodetic_to_ned
 from sim.autopilot.inputs import decode_landing_target, decode_sticks
 from sim.autopilot.setpoints import decode_setpoint
 
@@ -65,6 +66,31 @@ def _setpoint(ap: Autopilot, msg: Message) -> list[Message]:
     )  # fmt: skip
     ap.flight.on_setpoint(ap.time_s, sp)
     return []
+
+
+_RELATIVE_ALT = frozenset(
+    {mav.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, mav.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT}
+)
+
+
+def _global_setpoint(ap: Autopilot, msg: Message) -> list[Message]:
+    """SET_POSITION_TARGET_GLOBAL_INT (DroneKit's ``simple_goto``): the same setpoint in
+    the local NED frame (altitude AMSL, or above home for the relative and terrain
+    frames: the SITL's floor is flat), then handled as SET_POSITION_TARGET_LOCAL_NED."""
+    frame = int(msg.coordinate_frame)
+    if frame not in (mav.MAV_FRAME_GLOBAL_INT, *_RELATIVE_ALT):
+        ap.flight.on_setpoint(ap.time_s, f"frame {frame} unsupported")
+        return []
+    alt = float(msg.alt) + (
+        ap.origin.alt_m - ap.flight.home.down_m if frame in _RELATIVE_ALT else 0.0
+    )
+    north, east, down = geodetic_to_ned(ap.origin, msg.lat_int / 1e7, msg.lon_int / 1e7, alt)
+    local = mav.MAVLink_set_position_target_local_ned_message(
+        msg.time_boot_ms, msg.target_system, msg.target_component, mav.MAV_FRAME_LOCAL_NED,
+        msg.type_mask, north, east, down, msg.vx, msg.vy, msg.vz, msg.afx, msg.afy, msg.afz,
+        msg.yaw, msg.yaw_rate,
+    )  # fmt: skip
+    return _setpoint(ap, local)
 
 
 def _manual(ap: Autopilot, msg: Message) -> list[Message]:
@@ -129,6 +155,7 @@ _HANDLERS: dict[int, Callable[[Autopilot, Message], list[Message]]] = {
     mav.MAVLINK_MSG_ID_COMMAND_INT: _command,
     mav.MAVLINK_MSG_ID_SET_MODE: _set_mode,
     mav.MAVLINK_MSG_ID_SET_POSITION_TARGET_LOCAL_NED: _setpoint,
+    mav.MAVLINK_MSG_ID_SET_POSITION_TARGET_GLOBAL_INT: _global_setpoint,
     mav.MAVLINK_MSG_ID_MANUAL_CONTROL: _manual,
     mav.MAVLINK_MSG_ID_LANDING_TARGET: _landing_target,
     mav.MAVLINK_MSG_ID_PARAM_REQUEST_READ: _param_read,

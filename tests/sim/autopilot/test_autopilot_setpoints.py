@@ -166,3 +166,43 @@ def test_px4_keeps_the_stream_but_flies_it_only_in_offboard() -> None:
     gcs.run(2.0)
     assert gcs.ap.flight.setpoint is not None
     assert gcs.ap.state.north_m == pytest.approx(north, abs=0.02)  # still in AUTO.LOITER
+
+
+def test_geodetic_and_local_points_convert_both_ways() -> None:
+    from sim.autopilot.geo import GeoOrigin, geodetic_to_ned, ned_to_geodetic
+
+    origin = GeoOrigin(47.397742, 8.545594, 488.0)
+    for point in ((0.0, 0.0, 0.0), (12.5, -7.25, -3.0), (-250.0, 400.0, 1.5)):
+        back = geodetic_to_ned(origin, *ned_to_geodetic(origin, *point))
+        assert back == pytest.approx(point, abs=1e-6)
+
+
+def test_a_global_position_target_flies_there(personality: Personality) -> None:
+    """SET_POSITION_TARGET_GLOBAL_INT, as DroneKit's ``simple_goto`` sends it (to system 0,
+    altitude above home): the vehicle flies to that point; a frame it does not take is
+    refused and the vehicle holds."""
+    from sim.autopilot.geo import ned_to_geodetic
+
+    gcs = Gcs(personality)
+    gcs.take_off(1.5)
+    gcs.start_external()
+    gcs.stream = None
+    lat, lon, _ = ned_to_geodetic(gcs.ap.origin, 4.0, -2.0, 0.0)
+    goto = mav.MAVLink_set_position_target_global_int_message(
+        0, 0, 0, mav.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, 0x0FF8, round(lat * 1e7),
+        round(lon * 1e7), 2.5, 0, 0, 0, 0, 0, 0, 0, 0,
+    )  # fmt: skip
+    for _ in range(20):  # resent at 2 Hz, as DroneKit's users do
+        gcs.exchange(goto, seconds=0.5)
+    state = gcs.ap.state
+    home = gcs.ap.flight.home
+    assert (state.north_m - home.north_m, state.east_m - home.east_m) == pytest.approx(
+        (4.0, -2.0), abs=0.2
+    )
+    assert home.down_m - state.down_m == pytest.approx(2.5, abs=0.2)
+    local = mav.MAV_FRAME_LOCAL_NED
+    bad = mav.MAVLink_set_position_target_global_int_message(
+        0, 1, 1, local, 0x0FF8, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0
+    )
+    replies = gcs.exchange(bad, seconds=0.2)
+    assert any("rejected: frame 1 unsupported" in t for t in gcs.texts(replies))
