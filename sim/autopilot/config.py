@@ -31,6 +31,10 @@ DEFAULT_STREAM_RATES_HZ: tuple[tuple[str, float], ...] = (
     ("SYSTEM_TIME", 1.0),
     ("VFR_HUD", 4.0),
     ("EKF_STATUS_REPORT", 2.0),  # ArduPilot only (a firmware's missing_streams stay off)
+    ("RC_CHANNELS", 2.0),
+    ("SERVO_OUTPUT_RAW", 2.0),
+    ("NAV_CONTROLLER_OUTPUT", 2.0),
+    ("SCALED_IMU", 2.0),
 )
 """Default telemetry rates by message name (0 = off until SET_MESSAGE_INTERVAL)."""
 

@@ -193,12 +193,61 @@ def system_time(s: Snapshot) -> Message:
 def vfr_hud(s: Snapshot) -> Message:
     v = s.state
     air = math.hypot(v.v_north_m_s - v.wind_north_m_s, v.v_east_m_s - v.wind_east_m_s)
-    throttle = _clip(50.0 * v.thrust_n / (s.weight_n * v.ground_effect), 0, 100)
+    throttle = round(100.0 * _throttle(s))
     heading = _heading_cdeg(v.yaw_rad) // 100
     alt = s.origin.alt_m - v.down_m
     return mav.MAVLink_vfr_hud_message(
         air, v.horizontal_speed_m_s, heading, throttle, alt, -v.v_down_m_s
     )
+
+
+def _throttle(s: Snapshot) -> float:
+    """Collective thrust as a fraction of full (hover at about a half, as VFR_HUD says)."""
+    v = s.state
+    return min(max(0.5 * v.thrust_n / (s.weight_n * v.ground_effect), 0.0), 1.0)
+
+
+def rc_channels(s: Snapshot) -> Message:
+    """No RC receiver: no channels (unused ones are UINT16_MAX), RSSI unknown."""
+    return mav.MAVLink_rc_channels_message(s.boot_ms, 0, *[_U16_MAX] * 18, 255)
+
+
+def servo_output_raw(s: Snapshot) -> Message:
+    """The four motors' PWM: 1000 µs stopped (disarmed), up to 2000 µs at full thrust."""
+    pwm = 1000 + round(1000.0 * _throttle(s)) if s.armed else 1000
+    return mav.MAVLink_servo_output_raw_message(s.boot_us & 0xFFFFFFFF, 0, *[pwm] * 4, *[0] * 12)
+
+
+def nav_controller_output(s: Snapshot) -> Message:
+    """Attitude and heading as the controller's demand (the bundled SITL tracks them
+    closely); no waypoint: distance, altitude, airspeed and cross-track errors 0."""
+    v = s.state
+    heading = round(math.degrees(v.yaw_rad)) % 360
+    return mav.MAVLink_nav_controller_output_message(
+        math.degrees(v.roll_rad), math.degrees(v.pitch_rad), heading, heading, 0, 0.0, 0.0, 0.0
+    )
+
+
+_EARTH_FIELD_MGAUSS = (200.0, 0.0, 430.0)  # north, east, down: mid-latitude, no declination
+
+
+def scaled_imu(s: Snapshot) -> Message:
+    """Accelerometer (the thrust's specific force; mG), gyros (body rates; mrad/s) and
+    magnetometer (the earth's field in the body frame; mGauss), from the true state."""
+    v = s.state
+    accel_z = -1000.0 * v.thrust_n / s.weight_n if not v.on_ground else -1000.0
+    cr, sr = math.cos(v.roll_rad), math.sin(v.roll_rad)
+    cp, sp = math.cos(v.pitch_rad), math.sin(v.pitch_rad)
+    cy, sy = math.cos(v.yaw_rad), math.sin(v.yaw_rad)
+    n, e, d = _EARTH_FIELD_MGAUSS
+    x1, y1 = cy * n + sy * e, -sy * n + cy * e  # yaw
+    x2, z2 = cp * x1 - sp * d, sp * x1 + cp * d  # pitch
+    y3, z3 = cr * y1 + sr * z2, -sr * y1 + cr * z2  # roll
+    ints = [_clip(x, -_I16_MAX, _I16_MAX) for x in (
+        0.0, 0.0, accel_z, 1000.0 * v.roll_rate_rad_s, 1000.0 * v.pitch_rate_rad_s,
+        1000.0 * v.yaw_rate_rad_s, x2, y3, z3,
+    )]  # fmt: skip
+    return mav.MAVLink_scaled_imu_message(s.boot_ms, *ints, 2500)
 
 
 # ArduPilot's EKF_STATUS_REPORT flags once its EKF uses GPS (what ArduCopter SITL reports):
@@ -243,5 +292,9 @@ STREAMS: dict[str, tuple[int, Builder]] = {
     "SYSTEM_TIME": (mav.MAVLINK_MSG_ID_SYSTEM_TIME, system_time),
     "VFR_HUD": (mav.MAVLINK_MSG_ID_VFR_HUD, vfr_hud),
     "EKF_STATUS_REPORT": (mav.MAVLINK_MSG_ID_EKF_STATUS_REPORT, ekf_status_report),
+    "RC_CHANNELS": (mav.MAVLINK_MSG_ID_RC_CHANNELS, rc_channels),
+    "SERVO_OUTPUT_RAW": (mav.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW, servo_output_raw),
+    "NAV_CONTROLLER_OUTPUT": (mav.MAVLINK_MSG_ID_NAV_CONTROLLER_OUTPUT, nav_controller_output),
+    "SCALED_IMU": (mav.MAVLINK_MSG_ID_SCALED_IMU, scaled_imu),
 }
 """Streamable telemetry: name -> (message id, builder)."""

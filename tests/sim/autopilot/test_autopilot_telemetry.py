@@ -219,3 +219,25 @@ def test_sys_status_says_the_fence_is_healthy(personality: Personality) -> None:
         status.onboard_control_sensors_enabled,
     )
     assert present & fence and enabled & fence and status.onboard_control_sensors_health & fence
+
+
+def test_imu_servos_rc_and_nav_output_follow_the_state(personality: Personality) -> None:
+    """What ground stations draw besides position: an IMU that reads 1 g and the heading's
+    magnetic field, motors at about mid PWM in a hover and stopped when disarmed, no RC
+    receiver, the controller's attitude."""
+    gcs = Gcs(personality)
+    gcs.run(1.0)
+    servo = gcs.of_type("SERVO_OUTPUT_RAW")[-1]
+    assert servo.servo1_raw == servo.servo4_raw == 1000  # disarmed
+    rc = gcs.of_type("RC_CHANNELS")[-1]
+    assert rc.chancount == 0 and rc.chan1_raw == 65535
+    gcs.take_off(1.5)
+    gcs.run(3.0)
+    imu = gcs.of_type("SCALED_IMU")[-1]
+    assert imu.zacc == pytest.approx(-1000, abs=80)  # hovering: 1 g of thrust
+    yaw = gcs.ap.state.yaw_rad
+    assert math.atan2(-imu.ymag, imu.xmag) == pytest.approx(yaw, abs=0.05)
+    servo = gcs.of_type("SERVO_OUTPUT_RAW")[-1]
+    assert 1400 <= servo.servo1_raw <= 1600
+    nav = gcs.of_type("NAV_CONTROLLER_OUTPUT")[-1]
+    assert nav.nav_bearing == round(math.degrees(yaw)) % 360 and abs(nav.nav_roll) < 5
