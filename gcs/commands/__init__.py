@@ -42,7 +42,7 @@ COMMANDS: dict[str, Command] = {
     ),
     "evaluate": Command(
         "gcs.commands.autonomy_evaluate",
-        "fly seeded landings in closed-loop simulation and measure them",
+        "fly seeded landings (closed-loop simulation or real firmware) and measure them",
     ),
     "compare-modes": Command(
         "gcs.commands.autonomy_compare",

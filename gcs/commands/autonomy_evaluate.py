@@ -12,6 +12,19 @@ zone, flat ridges, geofence breaches and false detections (a find while no fiduc
 view, or more than a pad width from the true centre); ``--out`` gets ``summary.json``, a
 deviation graph per flight (``deviation/seed_NNNN.png``) and the trajectories over the pad
 (``trajectories.png``: one colour per seed, its start, touchdown and outcome in the legend).
+
+``--autopilot arducopter`` or ``--autopilot px4-sih`` flies real firmware instead (from
+``--firmware``, as ``helipad fly`` finds it): each seed is one ``helipad fly --autopilot``
+flight, one after another, the firmware SITL at ``--speed`` (default 1.5), the scene
+process rendering both cameras from its simulated state as MJPEG and the daemon flying
+it over real MAVLink (``--backend``) with the detector on every frame. The summary has the
+same keys where they apply (the deviation entries from each flight's decision log, the
+touchdown from the scene's truth) plus ``autopilot``, ``firmware``, ``backend``,
+``speed``, ``wind`` (ArduCopter: its ``SIM_WIND_*`` from the scenario; PX4 SIH: calm) and
+``per_seed``; false detections and the simulated latencies need the simulator's truth and
+are null. A flight that fails (the firmware does not boot, no link) counts as failed, its
+error in its record, and the next seed flies. The flight logs go into a temporary folder,
+or under ``--out``'s ``flights/``.
 """
 
 from __future__ import annotations
@@ -24,13 +37,22 @@ from typing import TYPE_CHECKING, Any
 
 from gcs.commands import help_of
 from gcs.commands.args import add_wind_flags, positive_int
+from gcs.commands.autopilot import (
+    AUTOPILOTS,
+    add_firmware_flag,
+    add_max_flight_flag,
+    positive_number,
+)
 from gcs.errors import UsageError
 from gcs.output import check_output_dir, staged_output
 
 if TYPE_CHECKING:
+    from collections.abc import Sequence
+
+    from gcs.commands.evaluate_firmware import FirmwareFlight
     from sim.closedloop.flights import FlightRecord
 
-__all__ = ["register", "resolve_policy", "summarise", "wind_of"]
+__all__ = ["print_summary", "register", "resolve_policy", "summarise", "wind_of", "write_plots"]
 
 
 def register(sub: Any) -> None:
@@ -47,7 +69,31 @@ def register(sub: Any) -> None:
         action="store_true",
         help="fly without the GPFMORL policy (the centring law everywhere)",
     )
-    p.set_defaults(handler=_evaluate)
+    p.add_argument(
+        "--autopilot",
+        choices=tuple(AUTOPILOTS),
+        default=None,
+        help="fly real firmware instead of the closed-loop simulator: the arducopter or "
+        "px4-sih SITL from --firmware, each seed one helipad fly flight, one after another",
+    )
+    add_firmware_flag(p)
+    p.add_argument(
+        "--backend",
+        choices=("pymavlink", "mavsdk"),
+        default=None,
+        help="with --autopilot: the daemon's vehicle link backend (config link.backend; "
+        "default pymavlink)",
+    )
+    p.add_argument(
+        "--speed",
+        type=positive_number,
+        default=None,
+        metavar="K",
+        help="with --autopilot: simulated seconds per wall second (default 1.5)",
+    )
+    add_max_flight_flag(p, "with --autopilot: ")
+    # None: not given (2 processes for the closed loop; firmware flights refuse it)
+    p.set_defaults(handler=_evaluate, workers=None, max_flight=None)
 
 
 def add_common(p: argparse.ArgumentParser, seeds_default: int) -> None:
@@ -150,6 +196,19 @@ def summarise(records: list[FlightRecord], wall_s: float, workers: int) -> dict[
 
 
 def _evaluate(args: argparse.Namespace) -> int:
+    if args.autopilot is not None:
+        from gcs.commands.evaluate_firmware import evaluate_firmware
+
+        return evaluate_firmware(args)
+    given = {"--firmware": args.firmware, "--backend": args.backend, "--speed": args.speed,
+             "--max-flight": args.max_flight}  # fmt: skip
+    for flag, value in given.items():
+        if value is not None:
+            raise UsageError(f"{flag} needs --autopilot arducopter or px4-sih")
+    return _evaluate_closed_loop(args, 2 if args.workers is None else args.workers)
+
+
+def _evaluate_closed_loop(args: argparse.Namespace, workers: int) -> int:
     from gcs.commands.progress import progress_bar
     from sim.closedloop.flights import fly_many, landing_flight
 
@@ -164,11 +223,11 @@ def _evaluate(args: argparse.Namespace) -> int:
         records = fly_many(
             landing_flight,
             jobs,
-            args.workers,
+            workers,
             lambda r: bar(status=f"seed {r.seed}: {r.outcome.replace('_', ' ')}"),
         )
     wall = time.perf_counter() - start
-    summary = summarise(records, wall, args.workers) | {"policy": policy}
+    summary = summarise(records, wall, workers) | {"policy": policy}
     if out is not None:
         with staged_output(out) as stage:
             write_plots(records, stage)
@@ -177,11 +236,11 @@ def _evaluate(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(summary, indent=1))
     else:
-        _print(summary)
+        print_summary(summary)
     return 0
 
 
-def write_plots(records: list[FlightRecord], folder: Path) -> None:
+def write_plots(records: Sequence[FlightRecord | FirmwareFlight], folder: Path) -> None:
     from gcs.plots.autonomy import Track, plot_deviation_graph, plot_trajectories
     from sim.closedloop.scenario import DEFAULT_SCENARIO
 
@@ -203,6 +262,7 @@ def write_plots(records: list[FlightRecord], folder: Path) -> None:
             tag=str(r.seed),
         )
         for r in records
+        if len(r.track_north_m)  # a firmware flight that never flew has no track
     ]
     plot_trajectories(
         tracks,
@@ -218,13 +278,15 @@ def _fmt(x: object, unit: str = "", digits: int = 3) -> str:
     return "-" if x is None else f"{x:.{digits}f}{unit}" if isinstance(x, float) else f"{x}{unit}"
 
 
-def _print(s: dict[str, Any]) -> None:
+def print_summary(s: dict[str, Any]) -> None:
+    """The summary in words (the closed loop's, or with ``autopilot`` real firmware's)."""
+    firmware = "autopilot" in s
     share = ", ".join(f"{k} {v:.0%}" for k, v in s["zone_share"].items())
     n = s["flights"]
+    fence = "geofence failsafes" if firmware else "geofence breaches"
     print(
         f"{n} flight{'s' if n != 1 else ''}: landed on the pad {s['landed_fraction']:.1%} "
-        f"(anywhere {s['landed_anywhere_fraction']:.1%}), geofence breaches "
-        f"{s['geofence_breaches']}"
+        f"(anywhere {s['landed_anywhere_fraction']:.1%}), {fence} {s['geofence_breaches']}"
     )
     print(
         f"touchdown error median {_fmt(s['touchdown_error_median_m'], ' m')}, p95 "
@@ -238,13 +300,37 @@ def _print(s: dict[str, Any]) -> None:
     outcomes = ", ".join(f"{k.replace('_', ' ')} {n}" for k, n in s["outcomes"].items())
     missed = ", ".join(str(seed) for seed in s["not_on_pad_seeds"]) or "none"
     print(f"outcomes: {outcomes or 'none'}; seeds not on the pad: {missed}")
-    lo, hi = s["frame_latency_s"]
-    print(
-        f"perception {s['perception']}: {s['frames_searched']} frames searched, false "
-        f"detections {s['false_detections']} ({s['false_detection_rate']:.2%}); latency "
-        f"frame {lo * 1e3:.0f}-{hi * 1e3:.0f} ms, link {s['link_latency_s'] * 1e3:.0f} ms"
-    )
-    workers = f"{s['workers']} worker{'s' if s['workers'] != 1 else ''}"
-    print(f"{s['simulated_s']:.0f} s simulated in {s['wall_s']:.0f} s on {workers}")
+    if firmware:
+        for f in s["not_on_pad"]:
+            print(
+                f"  seed {f['seed']}: {f['outcome'].replace('_', ' ')}, touchdown error "
+                f"{_fmt(f['touchdown_error_m'], ' m')} ({f['touchdown_surface'] or 'none'}), "
+                f"final phase {f['final_phase'] or '-'}"
+                + (", after the time limit" if f["time_limit"] else "")
+                + (f"; {f['error']}" if f["error"] else "")
+            )
+        print(
+            f"perception {s['perception']} (the scene's MJPEG streams, the detector on every "
+            f"frame): false detections not measured (no truth of which fiducials are in "
+            f"view); detector errors {s['detector_errors']}, autonomy errors "
+            f"{s['autonomy_errors']}"
+        )
+        print(
+            f"{s['autopilot']} firmware {s['firmware']}, {s['backend']} link, "
+            f"{s['speed']:g}x; wind {s['wind']}"
+        )
+        print(
+            f"{s['simulated_s']:.0f} s flown (simulated) in {s['wall_s']:.0f} s, one flight "
+            "after another" + (f"; stopped by {s['stopped_by']}" if s["stopped_by"] else "")
+        )
+    else:
+        lo, hi = s["frame_latency_s"]
+        print(
+            f"perception {s['perception']}: {s['frames_searched']} frames searched, false "
+            f"detections {s['false_detections']} ({s['false_detection_rate']:.2%}); latency "
+            f"frame {lo * 1e3:.0f}-{hi * 1e3:.0f} ms, link {s['link_latency_s'] * 1e3:.0f} ms"
+        )
+        workers = f"{s['workers']} worker{'s' if s['workers'] != 1 else ''}"
+        print(f"{s['simulated_s']:.0f} s simulated in {s['wall_s']:.0f} s on {workers}")
     if "out" in s:
         print(f"plots and summary.json in {s['out']}")

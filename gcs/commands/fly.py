@@ -31,6 +31,13 @@ from typing import TYPE_CHECKING, Any
 
 from gcs.commands import help_of
 from gcs.commands.args import add_wind_flags, seed
+from gcs.commands.autopilot import (
+    AUTOPILOTS,
+    add_firmware_flag,
+    add_max_flight_flag,
+    find_autopilot_firmware,
+    positive_number,
+)
 from gcs.commands.config import config_path, effective_config, flag_overrides
 from gcs.commands.run import (
     SERVICE_FLAGS,
@@ -44,24 +51,11 @@ from gcs.errors import UsageError
 
 if TYPE_CHECKING:
     from gcs.config import ServiceConfig
+    from gcs.daemon.service import StopRequest
     from gcs.firmware import Firmware
     from gcs.simflight.fly import FlyOptions, FlySummary
 
-# gcs.simflight.firmware.AUTOPILOTS (the --autopilot names and their firmware folders), here
-# so that the parser need not load the daemon; tests/gcs/test_cli_lazy.py checks the two agree.
-AUTOPILOTS: dict[str, str] = {"arducopter": "ardupilot", "px4-sih": "px4"}
-
-__all__ = ["register", "register_teleop"]
-
-
-def _positive(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"must be a positive number, got {text}")
-    return value
+__all__ = ["fly_one", "register", "register_teleop"]
 
 
 def _non_negative(text: str) -> float:
@@ -106,13 +100,7 @@ def _flags(p: argparse.ArgumentParser, *, teleop: bool = False) -> None:
         help="bundled: the bundled SITL (its --personality); arducopter, px4-sih: the real "
         "firmware SITL from --firmware, its cameras rendered from its simulated state",
     )
-    p.add_argument(
-        "--firmware",
-        default=None,
-        metavar="PATH",
-        help="with a firmware --autopilot: the firmware folder or binary (default "
-        "$HELIPAD_FIRMWARE, else ../shared/firmware beside the checkout)",
-    )
+    add_firmware_flag(p)
     p.add_argument(
         "--personality",
         choices=("px4", "ardupilot"),
@@ -121,7 +109,10 @@ def _flags(p: argparse.ArgumentParser, *, teleop: bool = False) -> None:
     )
     p.add_argument("--seed", type=seed, default=0, help="scenario seed: start, wind, noise")
     p.add_argument(
-        "--speed", type=_positive, default=1.0, help="simulated seconds per wall second (default 1)"
+        "--speed",
+        type=positive_number,
+        default=1.0,
+        help="simulated seconds per wall second (default 1)",
     )
     add_wind_flags(p)
     p.add_argument("--calm", action="store_true", help="no wind and no gusts")
@@ -130,13 +121,7 @@ def _flags(p: argparse.ArgumentParser, *, teleop: bool = False) -> None:
         action="store_true",
         help="clean camera images (default: noise, blur, light changes)",
     )
-    p.add_argument(
-        "--max-flight",
-        type=_positive,
-        default=180.0,
-        metavar="S",
-        help="land anyway after this many simulated seconds (default 180)",
-    )
+    add_max_flight_flag(p)
     p.add_argument(
         "--sitl-arg",
         action="append",
@@ -202,12 +187,7 @@ def _firmware(args: argparse.Namespace) -> Firmware | None:
         return None
     if args.sitl_arg:
         raise UsageError("--sitl-arg is for the bundled SITL (--autopilot bundled)")
-    from gcs.firmware import FirmwareNotFound, find_firmware
-
-    try:
-        return find_firmware(AUTOPILOTS[args.autopilot], args.firmware)  # type: ignore[arg-type]
-    except FirmwareNotFound as exc:
-        raise UsageError(str(exc)) from None
+    return find_autopilot_firmware(args.autopilot, args.firmware)
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -220,7 +200,7 @@ def _run(args: argparse.Namespace) -> int:
     opts = _options(args)
     preflight(cfg)
     summary = asyncio.run(
-        _fly(cfg, opts, quiet=args.quiet, simulated_pilot=args.pilot == "simulated",
+        fly_one(cfg, opts, quiet=args.quiet, simulated_pilot=args.pilot == "simulated",
              firmware=firmware, autopilot=args.autopilot)
     )  # fmt: skip
     report = write_report(Path(summary.flight_dir))
@@ -232,7 +212,7 @@ def _run(args: argparse.Namespace) -> int:
     return 0 if summary.landed_on_pad else 1
 
 
-async def _fly(
+async def fly_one(
     cfg: ServiceConfig,
     opts: FlyOptions,
     *,
@@ -240,7 +220,10 @@ async def _fly(
     simulated_pilot: bool,
     firmware: Firmware | None = None,
     autopilot: str = "bundled",
+    stop: StopRequest | None = None,
 ) -> FlySummary:
+    """One flight as ``helipad fly`` flies it (the bundled SITL, or ``firmware``); ``stop``
+    (None: SIGINT and SIGTERM, handlers installed now) ends it safely when set."""
     from gcs.daemon.service import ServiceOptions
     from gcs.simflight.firmware import fly_firmware
     from gcs.simflight.fly import fly
@@ -248,7 +231,7 @@ async def _fly(
 
     vehicle_events_once()
     service = ServiceOptions(
-        stop=install_stop_handlers(),
+        stop=install_stop_handlers() if stop is None else stop,
         on_event=None if quiet else _progress(opts.personality if firmware is None else None),
         seed=opts.seed,
     )

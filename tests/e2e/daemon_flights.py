@@ -21,6 +21,7 @@ from pymavlink import mavutil
 __all__ = [
     "REPO",
     "SPEED",
+    "firmware_or_skip",
     "flight_dir",
     "policy_args",
     "read_jsonl",
@@ -45,6 +46,22 @@ def policy_args(tmp: Path) -> list[str]:
             check=True, capture_output=True, timeout=120, cwd=REPO,
         )  # fmt: skip
     return ["--policy", str(out)]
+
+
+def firmware_or_skip(autopilot: str) -> None:
+    """Skip without the ``--autopilot`` firmware (``arducopter``, ``px4-sih``); under
+    ``CI=true`` that is a failure."""
+    import pytest
+
+    from gcs.commands.autopilot import find_autopilot_firmware
+    from gcs.errors import UsageError
+
+    try:
+        find_autopilot_firmware(autopilot, None)
+    except UsageError as exc:
+        if os.environ.get("CI") == "true":
+            pytest.fail(f"CI=true and no firmware: {exc}")
+        pytest.skip(str(exc))
 
 
 def flight_dir(log_root: Path) -> Path:

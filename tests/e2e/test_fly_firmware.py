@@ -11,7 +11,6 @@ Skipped without the firmware, failed without it under ``CI=true``. Each flight i
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 import time
@@ -20,27 +19,19 @@ from typing import Any
 
 import pytest
 
-from gcs.firmware import FirmwareNotFound, find_firmware
-from tests.e2e.daemon_flights import REPO, policy_args
+from gcs.commands.autopilot import AUTOPILOT_SPEED
+from tests.e2e.daemon_flights import REPO, firmware_or_skip, policy_args
 
 pytestmark = pytest.mark.slow
 
-# simulated seconds per wall second: the firmware, the scene's rendering and the daemon's
-# detection share two cores (at 2 the scene drew about half its frames beside PX4 SIH)
-SPEED = {"arducopter": 1.5, "px4-sih": 1.5}
+# simulated seconds per wall second, helipad evaluate's defaults: the firmware, the scene's
+# rendering and the daemon's detection share two cores (at 2 the scene drew about half its
+# frames beside PX4 SIH)
+SPEED = AUTOPILOT_SPEED
 # PX4 SIH has not found and kept the pad reliably (docs/sitl.md): the daemon lands it
 # after this much of its time, so that the flight stays under a minute
 EXTRA = {"arducopter": (), "px4-sih": ("--max-flight", "45")}
 KIND = {"arducopter": "ardupilot", "px4-sih": "px4"}
-
-
-def _firmware_or_skip(autopilot: str) -> None:
-    try:
-        find_firmware(KIND[autopilot])  # type: ignore[arg-type]
-    except FirmwareNotFound as exc:
-        if os.environ.get("CI") == "true":
-            pytest.fail(f"CI=true and no firmware: {exc}")
-        pytest.skip(str(exc))
 
 
 def _fly(autopilot: str, tmp: Path, *extra: str) -> tuple[subprocess.CompletedProcess[str], float]:
@@ -62,7 +53,7 @@ def _summary(proc: subprocess.CompletedProcess[str]) -> dict[str, Any]:
 
 @pytest.mark.parametrize("autopilot", ["arducopter", "px4-sih"])
 def test_fly_real_firmware_lands(autopilot: str, tmp_path: Path) -> None:
-    _firmware_or_skip(autopilot)
+    firmware_or_skip(autopilot)
     proc, wall_s = _fly(autopilot, tmp_path, *EXTRA[autopilot])
     s = _summary(proc)
     print(f"{autopilot}: {wall_s:.1f} s wall, touchdown error {s['touchdown_error_m']} m "

@@ -122,6 +122,12 @@ def test_compare_modes_small(tmp_path: Path) -> None:
         ["evaluate", "--wind", "1,0.4"],
         ["evaluate", "--gusts", "-1"],
         ["evaluate", "--policy", "/nonexistent.policy"],
+        ["evaluate", "--autopilot", "px4-sih", "--firmware", "/nonexistent"],
+        ["evaluate", "--autopilot", "kitten"],
+        ["evaluate", "--speed", "2"],
+        ["evaluate", "--backend", "mavsdk"],
+        ["evaluate", "--firmware", "/nonexistent"],
+        ["evaluate", "--max-flight", "60"],
         ["compare-modes", "--transitions", "-3"],
         ["compare-modes", "--policy", "/etc/hostname"],
     ],
@@ -130,6 +136,57 @@ def test_bad_input_is_one_line_and_exit_2(args: list[str]) -> None:
     run = _helipad(*args, timeout=60)
     assert run.returncode == 2, (args, run.stderr)
     assert len(run.stderr.strip().splitlines()) == 1 and "error" in run.stderr
+
+
+def _broken_arducopter(tmp: Path) -> Path:
+    """A firmware folder whose ``arducopter`` says one line and exits 1 (never boots)."""
+    folder = tmp / "firmware" / "ardupilot"
+    folder.mkdir(parents=True)
+    binary = folder / "arducopter"
+    binary.write_text("#!/bin/sh\necho 'no physics here' >&2\nexit 1\n")
+    binary.chmod(0o755)
+    (folder / "copter.parm").write_text("")
+    return folder
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["--workers", "3"],
+        ["--no-policy"],
+        ["--wind", "2", "--autopilot", "px4-sih"],
+    ],
+)
+def test_evaluate_on_firmware_refuses_what_only_the_closed_loop_has(
+    args: list[str], tmp_path: Path
+) -> None:
+    firmware = _broken_arducopter(tmp_path).parent  # holds ardupilot/ (and no px4/)
+    (firmware / "px4" / "bin").mkdir(parents=True)
+    (firmware / "px4" / "bin" / "px4").symlink_to("/bin/true")
+    (firmware / "px4" / "etc").mkdir()
+    autopilot = [] if "--autopilot" in args else ["--autopilot", "arducopter"]
+    run = _helipad("evaluate", *autopilot, "--firmware", str(firmware), *args, timeout=60)
+    assert run.returncode == 2, (args, run.stderr)
+    assert len(run.stderr.strip().splitlines()) == 1 and "error" in run.stderr, run.stderr
+
+
+def test_evaluate_on_firmware_that_does_not_boot_counts_failed_flights(tmp_path: Path) -> None:
+    """Each seed's flight fails as its firmware exits at once: two failed flights, each with
+    the firmware's words in its record, and the summary still comes (exit 0)."""
+    firmware = _broken_arducopter(tmp_path)
+    run = _helipad("evaluate", "--autopilot", "arducopter", "--firmware", str(firmware),
+                   "--only", "0,1", "--json", timeout=120)  # fmt: skip
+    assert run.returncode == 0, run.stderr
+    s = json.loads(run.stdout)
+    assert s["flights"] == 2 and s["landed_fraction"] == 0.0 and s["errors"] == 2
+    assert s["outcomes"] == {"error": 2} and s["not_on_pad_seeds"] == [0, 1]
+    assert [r["seed"] for r in s["per_seed"]] == [0, 1]
+    for record in s["per_seed"]:
+        assert record["outcome"] == "error" and record["landed"] is False
+        assert "exited with 1" in record["error"] and "no physics here" in record["error"]
+    assert s["autopilot"] == "arducopter" and s["firmware"] == str(firmware / "arducopter")
+    assert s["backend"] == "pymavlink" and s["speed"] == 1.5 and s["perception"] == "rendered"
+    assert s["touchdown_error_median_m"] is None and s["false_detections"] is None
 
 
 def test_evaluate_on_a_terminal_shows_progress_with_an_eta() -> None:

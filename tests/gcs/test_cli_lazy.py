@@ -100,7 +100,7 @@ def test_the_defaults_copied_for_the_parsers_are_the_simulators() -> None:
 
     assert ALGORITHMS == LEARNERS
     assert PilotConfig().reaction_delay_s == REACTION_DELAY_S
-    from gcs.commands.fly import AUTOPILOTS
+    from gcs.commands.autopilot import AUTOPILOTS
     from gcs.simflight.firmware import AUTOPILOTS as FLOWN
 
     assert AUTOPILOTS == FLOWN
