@@ -33,6 +33,7 @@ __all__ = [
     "CameraGeometry",
     "body_from_image",
     "image_from_body",
+    "level_from_body",
     "pad_offset_level",
 ]
 
@@ -93,12 +94,22 @@ def _ray_level(
     bf, br, bd = ct - y * st, x, st + y * ct
     if not (math.isfinite(roll_rad) and math.isfinite(pitch_rad)):
         return bf, br, bd
-    cr, sr = math.cos(roll_rad), math.sin(roll_rad)
-    cp, sp = math.cos(pitch_rad), math.sin(pitch_rad)
+    return level_from_body(bf, br, bd, roll_rad, pitch_rad)
+
+
+def level_from_body(
+    f: float, r: float, d: float, roll_rad: float, pitch_rad: float
+) -> tuple[float, float, float]:
+    """A body-frame (forward, right, down) vector in the level frame (roll and pitch
+    removed; the yaw-pitch-roll rotation without its yaw). NaN angles count as level."""
+    roll = roll_rad if math.isfinite(roll_rad) else 0.0
+    pitch = pitch_rad if math.isfinite(pitch_rad) else 0.0
+    cr, sr = math.cos(roll), math.sin(roll)
+    cp, sp = math.cos(pitch), math.sin(pitch)
     return (
-        cp * bf + sp * sr * br + sp * cr * bd,
-        cr * br - sr * bd,
-        -sp * bf + cp * sr * br + cp * cr * bd,
+        cp * f + sp * sr * r + sp * cr * d,
+        cr * r - sr * d,
+        -sp * f + cp * sr * r + cp * cr * d,
     )
 
 

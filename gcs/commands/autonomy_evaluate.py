@@ -92,6 +92,13 @@ def register(sub: Any) -> None:
         help="with --autopilot: simulated seconds per wall second (default 1.5)",
     )
     add_max_flight_flag(p, "with --autopilot: ")
+    p.add_argument(
+        "--precision-landing",
+        action="store_true",
+        default=None,
+        help="with --autopilot: the firmware's own precision landing on the daemon's "
+        "LANDING_TARGET flies the last of the descent (config link.precision_landing)",
+    )
     # None: not given (2 processes for the closed loop; firmware flights refuse it)
     p.set_defaults(handler=_evaluate, workers=None, max_flight=None)
 
@@ -201,7 +208,8 @@ def _evaluate(args: argparse.Namespace) -> int:
 
         return evaluate_firmware(args)
     given = {"--firmware": args.firmware, "--backend": args.backend, "--speed": args.speed,
-             "--max-flight": args.max_flight}  # fmt: skip
+             "--max-flight": args.max_flight,
+             "--precision-landing": args.precision_landing}  # fmt: skip
     for flag, value in given.items():
         if value is not None:
             raise UsageError(f"{flag} needs --autopilot arducopter or px4-sih")

@@ -94,8 +94,10 @@ def evaluate_firmware(args: argparse.Namespace) -> int:
         else:
             work = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="helipad-eval-")))
         logs = work / "flights"
-        flags = {"link.backend": "--backend", "autonomy.policy": "--policy"}
-        overrides = {"link.backend": args.backend, "autonomy.policy": policy}
+        flags = {"link.backend": "--backend", "autonomy.policy": "--policy",
+                 "link.precision_landing": "--precision-landing"}  # fmt: skip
+        overrides = {"link.backend": args.backend, "autonomy.policy": policy,
+                     "link.precision_landing": args.precision_landing}  # fmt: skip
         cfg = effective_config(config_path(None), overrides | {"logging.root": str(logs)}, flags)
         preflight(cfg)
         start = time.perf_counter()
@@ -113,6 +115,7 @@ def evaluate_firmware(args: argparse.Namespace) -> int:
             "autopilot": args.autopilot,
             "firmware": str(firmware.binary),
             "backend": cfg.link.backend,
+            "precision_landing": cfg.link.precision_landing,
             "speed": speed,
             "max_flight_s": max_flight,
             "policy": policy,

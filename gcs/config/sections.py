@@ -102,7 +102,14 @@ class LinkSection:
     )
     precision_landing: bool = field(
         default=False,
-        metadata=_help("also send LANDING_TARGET for the autopilot's precision landing"),
+        metadata=_help(
+            "send LANDING_TARGET and let the autopilot's precision landing (PX4 "
+            "AUTO.PRECLAND, ArduPilot LAND with PLND_ENABLED) fly the last of the descent"
+        ),
+    )
+    precision_landing_from_m: float = field(
+        default=1.0,
+        metadata=_help("with precision_landing: hand the landing over at this height, m"),
     )
 
     def __post_init__(self) -> None:
@@ -120,6 +127,7 @@ class LinkSection:
         _range("link", self, "command_timeout_s", 0.05, 30, " s")
         _range("link", self, "command_retries", 0, 20)
         _range("link", self, "connect_timeout_s", 0.5, 600, " s")
+        _range("link", self, "precision_landing_from_m", 0.3, 10, " m")
 
 
 @dataclass(frozen=True)

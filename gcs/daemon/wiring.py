@@ -45,6 +45,7 @@ def vehicle_config(cfg: ServiceConfig, speed: float = 1.0) -> VehicleConfig:
         command_timeout_s=link.command_timeout_s * (link.command_retries + 1),
         safe_action=fs.on_signal,
         safe_exit_timeout_s=fs.signal_deadline_s,
+        precision_landing=link.precision_landing,
     )
 
 
@@ -68,6 +69,8 @@ def autonomy_config(cfg: ServiceConfig, grid_n: int | None = None) -> AutonomyCo
         takeover_threshold=cfg.pilot.override_threshold,
     )
     mission = replace(base.mission, search_altitude_m=cfg.autonomy.takeoff_altitude_m)
+    if cfg.link.precision_landing:  # the autopilot's precision landing descends the rest
+        mission = replace(mission, touchdown_height_m=cfg.link.precision_landing_from_m)
     grid = replace(base.grid, n=grid_n if grid_n is not None else cfg.autonomy.grid)
     return replace(
         base,

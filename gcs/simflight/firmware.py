@@ -14,9 +14,7 @@ flies calm. The touchdown comes from the scene's ground truth (the firmware's st
 from __future__ import annotations
 
 import asyncio
-import contextlib
 import math
-import shutil
 import sys
 from dataclasses import replace
 from pathlib import Path
@@ -32,6 +30,7 @@ from gcs.simflight.fly import (
     SitlProcess,
     flight_scenario,
     fly_summary,
+    keep_truth,
     scenario_fields,
     touchdown_finish,
 )
@@ -46,14 +45,19 @@ AUTOPILOTS: dict[str, str] = {"arducopter": "ardupilot", "px4-sih": "px4"}
 _FIRMWARE_START_S = 90.0
 
 
-def firmware_params(kind: str, opts: FlyOptions, gcs_sysid: int) -> tuple[dict[str, float], str]:
+def firmware_params(
+    kind: str, opts: FlyOptions, gcs_sysid: int, precision_landing: bool = False
+) -> tuple[dict[str, float], str]:
     """The boot parameters of a flight and what the summary says of its wind.
 
     ArduCopter: the scenario's steady wind (``SIM_WIND_DIR`` is where it blows from) and
     its gusts as ``SIM_WIND_TURB``, and its GCS failsafe watching this daemon (land after
     ``FS_GCS_TIMEOUT`` without its HEARTBEAT; ArduCopter 4.7 names the watched system
-    ``MAV_GCS_SYSID``), as for the bundled ArduPilot. PX4 SIH has
-    no wind of its own here: calm."""
+    ``MAV_GCS_SYSID``), as for the bundled ArduPilot; with ``precision_landing`` its
+    precision landing on LANDING_TARGET from a companion computer (``PLND_ENABLED`` 1,
+    ``PLND_TYPE`` 1; read at boot). PX4 SIH has no wind of its own here: calm; its
+    AUTO.PRECLAND needs no parameter (its MAVLink receiver hands a LOCAL_NED target to it).
+    """
     if kind != "ardupilot":
         return {}, "calm (PX4 SIH: no wind)"
     wind = draw_flight(flight_scenario(opts), opts.seed).vehicle.wind
@@ -67,6 +71,8 @@ def firmware_params(kind: str, opts: FlyOptions, gcs_sysid: int) -> tuple[dict[s
         "FS_GCS_ENABLE": 5.0,
         "MAV_GCS_SYSID": float(gcs_sysid),  # SYSID_MYGCS before ArduPilot 4.7
     }
+    if precision_landing:
+        params |= {"PLND_ENABLED": 1.0, "PLND_TYPE": 1.0}
     said = (
         f"{speed:.2f} m/s from {from_deg:.0f} deg, turbulence {wind.gust_sigma_m_s:g} m/s "
         "(ArduCopter SIM_WIND_*)"
@@ -101,7 +107,7 @@ async def fly_firmware(
     truth_path = work_dir / "scene-truth.jsonl"
     setup = draw_flight(flight_scenario(opts), opts.seed)
     pad_n, pad_e = ScenarioConfig().pad_center_ne_m
-    params, wind = firmware_params(firmware.kind, opts, cfg.link.sysid)
+    params, wind = firmware_params(firmware.kind, opts, cfg.link.sysid, cfg.link.precision_landing)
     touchdown: dict[str, Any] = {}
     scene_said = ""
     # the scene process writes the truth file: a little longer to settle than the SITL's
@@ -139,8 +145,7 @@ async def fly_firmware(
             scene_said = said[-1] if said else ""
     finally:
         await asyncio.to_thread(sitl.stop)
-    with contextlib.suppress(OSError):  # the firmware's truth beside the flight's own logs
-        shutil.copy(truth_path, Path(result.flight_dir) / "scene-truth.jsonl")
+    keep_truth(truth_path, result)  # the firmware's truth beside the flight's own logs
     summary = fly_summary(
         result,
         touchdown,
@@ -150,5 +155,6 @@ async def fly_firmware(
         wind=wind,
         firmware=str(firmware.binary),
         scene=scene_said,
+        precision_landing=cfg.link.precision_landing,
     )
     return summary, result

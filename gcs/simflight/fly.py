@@ -14,6 +14,7 @@ import asyncio
 import contextlib
 import json
 import math
+import shutil
 import socket
 import sys
 from collections.abc import AsyncIterator, Awaitable, Callable, Sequence
@@ -78,6 +79,7 @@ class FlySummary:
     firmware: str | None = None  # the firmware binary that flew, if real firmware
     scene: str = ""  # the firmware flight's scene process: its closing line (frames, states)
     stopped_by: str | None = None  # a stop request ended the flight: who asked (SIGTERM…)
+    precision_landing: bool = False  # the autopilot's precision landing flew the last of it
 
     def as_dict(self) -> dict[str, Any]:
         return dict(self.__dict__)
@@ -146,6 +148,12 @@ def scenario_fields(seed: int, wind: Any | None) -> dict[str, object]:
     return fields
 
 
+def keep_truth(truth_path: Path, result: ServiceResult) -> None:
+    """The simulator's truth file beside the flight's own logs (when both exist)."""
+    with contextlib.suppress(OSError):
+        shutil.copy(truth_path, Path(result.flight_dir) / truth_path.name)
+
+
 def fly_summary(result: ServiceResult, touchdown: dict[str, Any], **what: Any) -> FlySummary:
     """The summary of a flown SITL flight: the daemon's result, the touchdown the SITL's
     truth saw (``error``, ``surface``, ``on_pad``) and what flew (``personality``, ``seed``,
@@ -190,13 +198,19 @@ def flight_scenario(opts: FlyOptions) -> ScenarioConfig:
 
 
 def sitl_command(
-    opts: FlyOptions, mavlink_port: int, truth: Path, gcs_sysid: int | None = None
+    opts: FlyOptions,
+    mavlink_port: int,
+    truth: Path,
+    gcs_sysid: int | None = None,
+    precision_landing: bool = False,
 ) -> list[str]:
     """The ``helipad sitl`` command line of one flight of the default scenario.
 
     ArduPilot boots with its GCS failsafe on (land after ``FS_GCS_TIMEOUT`` without the
     daemon's heartbeat, ``SYSID_MYGCS`` = ``gcs_sysid``), as a vehicle flown by this
-    service should be set up: a dead daemon must not leave it hovering in GUIDED."""
+    service should be set up: a dead daemon must not leave it hovering in GUIDED; with
+    ``precision_landing`` also its precision landing on the daemon's LANDING_TARGET
+    (``PLND_ENABLED`` 1, ``PLND_TYPE`` 1 companion), as the real firmware wants it."""
     setup = draw_flight(flight_scenario(opts), opts.seed)
     wind = setup.vehicle.wind
     args = [
@@ -219,6 +233,8 @@ def sitl_command(
     ]  # fmt: skip
     if opts.personality == "ardupilot" and gcs_sysid is not None:
         args += ["--param", "FS_GCS_ENABLE=5", "--param", f"SYSID_MYGCS={gcs_sysid}"]
+    if opts.personality == "ardupilot" and precision_landing:
+        args += ["--param", "PLND_ENABLED=1", "--param", "PLND_TYPE=1"]
     return args
 
 
@@ -325,10 +341,10 @@ def touchdown_error(truth: dict[str, Any]) -> tuple[float | None, str | None, bo
 
 @contextlib.asynccontextmanager
 async def started_sitl(
-    opts: FlyOptions, truth: Path, gcs_sysid: int | None = None
+    opts: FlyOptions, truth: Path, gcs_sysid: int | None = None, precision_landing: bool = False
 ) -> AsyncIterator[tuple[SitlProcess, int]]:
     port = _free_udp_port()
-    async with SitlProcess(sitl_command(opts, port, truth, gcs_sysid)) as sitl:
+    async with SitlProcess(sitl_command(opts, port, truth, gcs_sysid, precision_landing)) as sitl:
         yield sitl, port
 
 
@@ -354,7 +370,8 @@ async def fly(
         **scenario_fields(opts.seed, setup.vehicle.wind),
     )
 
-    async with started_sitl(opts, truth_path, cfg.link.sysid) as (sitl, port):
+    precise = cfg.link.precision_landing
+    async with started_sitl(opts, truth_path, cfg.link.sysid, precise) as (sitl, port):
         flying = service_config_for(cfg, port, sitl.urls)
         service = replace(
             service,
@@ -364,6 +381,7 @@ async def fly(
             finish=finish,
         )
         result = await run_service(flying, service)
+    keep_truth(truth_path, result)
     wind = setup.vehicle.wind
     steady = math.hypot(wind.steady_north_m_s, wind.steady_east_m_s)
     summary = fly_summary(
@@ -372,5 +390,6 @@ async def fly(
         personality=opts.personality,
         seed=opts.seed,
         wind=f"{steady:.2f} m/s, gusts {wind.gust_sigma_m_s:g} m/s (bundled SITL)",
+        precision_landing=precise,
     )
     return summary, result

@@ -54,6 +54,9 @@ class VehicleConfig:
     request_streams: bool = True  # ArduPilot: SET_MESSAGE_INTERVAL for the telemetry we use
     safe_action: SafeAction = "hold"  # what an exceptional exit commands
     safe_exit_timeout_s: float = 3.0
+    # land() asks for the autopilot's precision landing on LANDING_TARGET: PX4's
+    # AUTO.PRECLAND; ArduPilot's LAND uses it by itself when PLND_ENABLED is set
+    precision_landing: bool = False
 
     def __post_init__(self) -> None:
         parse_url(self.url)

@@ -1,7 +1,10 @@
 """LANDING_TARGET (#149) in each autopilot's expected frame (pure: values in, message out).
 
-- PX4 (landing_target_estimator): MAV_FRAME_LOCAL_NED, ``position_valid`` 1, ``x y z`` the
-  pad's position in the autopilot's own local frame.
+- PX4: MAV_FRAME_LOCAL_NED, ``position_valid`` 1, ``x y z`` the pad's position in the
+  autopilot's own local frame (its receiver publishes that as the landing target's pose,
+  which AUTO.PRECLAND flies to; no landing-target estimator is needed). The body-frame
+  offset is turned into the local frame with the vehicle's whole attitude: ignoring a
+  0.1 rad tilt would put the pad 0.1 m off at 1 m.
 - ArduPilot (AC_PrecLand companion backend): MAV_FRAME_BODY_FRD, ``position_valid`` 1 with
   ``x y z`` the body-frame offset and ``distance`` its length (> 0); the angles are filled
   in too, as ArduPilot reads them without a position: its line of sight is
@@ -16,12 +19,23 @@ import math
 import time
 from typing import Any
 
+from control.geometry import level_from_body
 from gcs.mavlink.dialect import mav
 from gcs.vehicle.port import AutopilotKind, LandingTargetBody, VehicleTelemetry
 
-__all__ = ["landing_target_message"]
+__all__ = ["PRECLAND", "land_mode", "landing_target_message"]
+
+PRECLAND = "AUTO.PRECLAND"
 
 _VISION_FIDUCIAL = mav.LANDING_TARGET_TYPE_VISION_FIDUCIAL
+
+
+def land_mode(kind: AutopilotKind, precision: bool) -> str:
+    """The mode a landing asks for: PX4's AUTO.PRECLAND for a precision landing, else
+    AUTO.LAND; ArduPilot's LAND either way (its precision landing is PLND_ENABLED's)."""
+    if kind is AutopilotKind.PX4:
+        return PRECLAND if precision else "AUTO.LAND"
+    return "LAND"
 
 
 def landing_target_message(
@@ -38,8 +52,9 @@ def landing_target_message(
         n0, e0, d0 = snap.local_ned_m
         if not all(math.isfinite(v) for v in (n0, e0, d0, yaw_rad)):
             raise ValueError("landing target for PX4: no local position or heading yet")
+        lf, lr, ld = level_from_body(f, r, d, snap.telemetry.roll_rad, snap.telemetry.pitch_rad)
         c, s = math.cos(yaw_rad), math.sin(yaw_rad)
-        x, y, z = n0 + f * c - r * s, e0 + f * s + r * c, d0 + d
+        x, y, z = n0 + lf * c - lr * s, e0 + lf * s + lr * c, d0 + ld
         frame = mav.MAV_FRAME_LOCAL_NED
     else:
         x, y, z = f, r, d

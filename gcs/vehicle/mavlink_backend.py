@@ -27,7 +27,8 @@ from gcs.mavlink.codec import Codec
 from gcs.mavlink.dialect import mav
 from gcs.vehicle.base import ZERO, VehicleBase, log
 from gcs.vehicle.config import VehicleConfig, parse_url
-from gcs.vehicle.landing import landing_target_message
+from gcs.vehicle.landing import PRECLAND as _PRECLAND
+from gcs.vehicle.landing import land_mode, landing_target_message
 from gcs.vehicle.port import (
     AutopilotKind,
     CommandRejected,
@@ -53,7 +54,6 @@ _PX4_MODES = {name: key for key, name in PX4_MODES.items()}  # (main, sub)
 _ARDU_MODES = {name: number for number, name in ARDUPILOT_MODES.items()}
 _EXTERNAL = {AutopilotKind.PX4: "OFFBOARD", AutopilotKind.ARDUPILOT: "GUIDED"}
 _HOLD = {AutopilotKind.PX4: "AUTO.LOITER", AutopilotKind.ARDUPILOT: "BRAKE"}
-_LAND = {AutopilotKind.PX4: "AUTO.LAND", AutopilotKind.ARDUPILOT: "LAND"}
 ARDUPILOT_STREAMS_HZ = {  # asked of ArduPilot, which streams little on a fresh link by default
     mav.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 30.0, mav.MAVLINK_MSG_ID_ATTITUDE: 30.0,
     mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 10.0, mav.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 5.0,
@@ -406,12 +406,16 @@ class MavlinkVehicle(VehicleBase):
         """NAV_LAND, confirmed from the HEARTBEAT. Zero velocity keeps streaming until then:
         a stream that stopped first would let PX4's offboard-loss hold come before the
         landing (a lossy link can take a few tries to carry the command)."""
-        name = _LAND[self._kind()]
+        name = land_mode(self._kind(), self.config.precision_landing)
         try:
             if self.state.mode != name:
                 self._zero_on_purpose()
-                nan = math.nan
-                await self.command(mav.MAV_CMD_NAV_LAND, 0, 0, 0, nan, nan, nan, nan)
+                if name == _PRECLAND:
+                    main, sub = _PX4_MODES[name]
+                    await self.command(mav.MAV_CMD_DO_SET_MODE, 1, main, sub)
+                else:
+                    nan = math.nan
+                    await self.command(mav.MAV_CMD_NAV_LAND, 0, 0, 0, nan, nan, nan, nan)
                 await self._confirm(lambda: self.state.mode == name, f"mode {name}")
         finally:
             self._streaming = self._starting = False

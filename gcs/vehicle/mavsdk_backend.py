@@ -52,7 +52,7 @@ from control.signals import Setpoint
 from gcs.mavlink.dialect import mav
 from gcs.vehicle.base import ZERO, VehicleBase, log
 from gcs.vehicle.config import Endpoint, VehicleConfig, parse_url
-from gcs.vehicle.landing import landing_target_message
+from gcs.vehicle.landing import PRECLAND, land_mode, landing_target_message
 from gcs.vehicle.mavlink_backend import ARDUPILOT_STREAMS_HZ, OnTraffic
 from gcs.vehicle.port import (
     AutopilotKind,
@@ -77,10 +77,16 @@ _WANTED = frozenset({
 })  # fmt: skip
 _HOLD_MODES = {AutopilotKind.PX4: {"AUTO.LOITER"},
                AutopilotKind.ARDUPILOT: {"BRAKE", "LOITER", "POSHOLD"}}  # fmt: skip
-_LAND_MODES = {AutopilotKind.PX4: {"AUTO.LAND"}, AutopilotKind.ARDUPILOT: {"LAND"}}
 _EXTERNAL = {AutopilotKind.PX4: "OFFBOARD", AutopilotKind.ARDUPILOT: "GUIDED"}
 _TIMEOUTS = {"TIMEOUT", "NO_SYSTEM", "CONNECTION_ERROR"}
 _WATCHDOG_PERIOD_S = 0.05
+
+
+def _precland_command() -> dict[str, Any]:
+    """COMMAND_LONG DO_SET_MODE to PX4's AUTO.PRECLAND (custom main 4, sub 9)."""
+    params = (1.0, 4.0, 9.0, 0.0, 0.0, 0.0, 0.0)  # MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+    return {"command": mav.MAV_CMD_DO_SET_MODE, "confirmation": 0,
+            **{f"param{i}": v for i, v in enumerate(params, 1)}}  # fmt: skip
 
 
 def mavsdk_url(url: str) -> str:
@@ -440,11 +446,16 @@ class MavsdkVehicle(VehicleBase):
         zero-velocity resend, ignored in LAND, keeps PX4's offboard-loss hold away until
         the landing shows."""
         action, _ = self._plugins()
-        modes = _LAND_MODES[self._kind()]
+        name = land_mode(self._kind(), self.config.precision_landing)
         self._quiet_stream()
-        if self.state.mode not in modes:
-            await self._call("land", mav.MAV_CMD_NAV_LAND, action.land)
-            await self._confirm(lambda: self.state.mode in modes, f"mode {'/'.join(modes)}")
+        if self.state.mode != name:
+            if name == PRECLAND:  # MAVSDK's Action has no precision landing: PX4's mode
+                command = _precland_command()
+                await self._call("precision land", mav.MAV_CMD_DO_SET_MODE,
+                                 lambda: self._send_direct("COMMAND_LONG", command))  # fmt: skip
+            else:
+                await self._call("land", mav.MAV_CMD_NAV_LAND, action.land)
+            await self._confirm(lambda: self.state.mode == name, f"mode {name}")
 
     async def hold(self) -> None:
         action, _ = self._plugins()
@@ -518,8 +529,17 @@ class MavsdkVehicle(VehicleBase):
             raise ConnectTimeout("no autopilot yet: call wait_connected first")
         msg = landing_target_message(self._kind(), target, self.snapshot(), self.state.yaw_rad)
         fields = {name: getattr(msg, name) for name in msg.get_fieldnames()}
+        await self._call("landing target", mav.MAVLINK_MSG_ID_LANDING_TARGET,
+                         lambda: self._send_direct("LANDING_TARGET", fields))  # fmt: skip
+
+    def _send_direct(self, name: str, fields: dict[str, Any]) -> None:
+        """One message through MavlinkDirect (blocking: call it off the event loop)."""
         info = self.state.info
-        direct = MavlinkMessage("LANDING_TARGET", self.config.system_id, self.config.component_id,
+        if self._direct is None or info is None:
+            raise ConnectTimeout("no autopilot yet: call wait_connected first")
+        if name == "COMMAND_LONG":
+            fields = {"target_system": info.system_id, "target_component": info.component_id,
+                      **fields}  # fmt: skip
+        direct = MavlinkMessage(name, self.config.system_id, self.config.component_id,
                                 info.system_id, info.component_id, json.dumps(fields))  # fmt: skip
-        send = self._direct.send_message
-        await self._call("landing target", mav.MAVLINK_MSG_ID_LANDING_TARGET, lambda: send(direct))
+        self._direct.send_message(direct)

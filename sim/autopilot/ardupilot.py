@@ -11,6 +11,8 @@
 - GCS failsafe (``FS_GCS_ENABLE``, off by default as in the firmware): armed and flying,
   once a HEARTBEAT from ``SYSID_MYGCS`` has been heard and then not for ``FS_GCS_TIMEOUT``,
   the vehicle switches to RTL (1, 3) or LAND (4, 5, 7; RTL for 2 and 6).
+- Precision landing: with PLND_ENABLED 1 and PLND_TYPE 1 (companion), LAND descends over
+  the newest LANDING_TARGET (MAV_FRAME_BODY_FRD) while it is younger than 2 s.
 - Auto-disarm: at once on landing in LAND / RTL, otherwise after DISARM_DELAY on the ground.
 - Speeds are in cm/s as the firmware has them; integer parameters are C-cast to float.
 """
@@ -23,6 +25,7 @@ from typing import ClassVar
 
 from gcs.mavlink.dialect import mav
 from sim.autopilot.firmware import AltitudeFrame, Firmware, ManualLimits, SpeedLimits
+from sim.autopilot.inputs import LANDING_TARGET_STALE_S
 from sim.autopilot.modes import Behaviour, ModeSpec
 from sim.autopilot.params import ParamSpec, ParamStore
 
@@ -49,6 +52,8 @@ _PARAMS = (
     ParamSpec("WPNAV_SPEED_UP", 250.0, _F, 10.0, 1000.0, "climb rate, cm/s"),
     ParamSpec("WPNAV_SPEED_DN", 150.0, _F, 10.0, 500.0, "descent rate, cm/s"),
     ParamSpec("LAND_SPEED", 50, _I16, 30, 200, "final landing descent rate, cm/s"),
+    ParamSpec("PLND_ENABLED", 0, _I8, 0, 1, "precision landing on (1)"),
+    ParamSpec("PLND_TYPE", 0, _I8, 0, 5, "precision landing sensor: 1 companion (LANDING_TARGET)"),
     ParamSpec("PILOT_SPEED_UP", 250, _I16, 50, 500, "full-stick climb rate, cm/s"),
     ParamSpec("PILOT_SPEED_DN", 0, _I16, 0, 500, "full-stick descent rate, cm/s (0: as up)"),
     ParamSpec("PILOT_Y_RATE", 202.5, _F, 1.0, 500.0, "full-stick yaw rate, deg/s"),
@@ -143,6 +148,10 @@ class ArduPilot(Firmware):
 
     def land_speed_m_s(self, params: ParamStore) -> float:
         return params.get("LAND_SPEED") * _CM
+
+    def precision_landing_s(self, mode: str, params: ParamStore) -> float | None:
+        on = params.get("PLND_ENABLED") == 1 and params.get("PLND_TYPE") == 1
+        return LANDING_TARGET_STALE_S if on and mode == "LAND" else None
 
     def takeoff_speed_m_s(self, params: ParamStore) -> float:
         return params.get("WPNAV_SPEED_UP") * _CM

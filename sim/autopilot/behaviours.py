@@ -7,7 +7,9 @@ a return); :func:`vehicle_command` turns the flight state into the one
 - disarmed: motors idle;
 - a take-off in progress: climb at the take-off speed to the target above the spot;
 - HOLD: the hold pose (stopping point, captured when the hold began);
-- LAND: straight down at the land speed;
+- LAND: straight down at the land speed; a precision landing (PX4 AUTO.PRECLAND,
+  ArduPilot LAND with PLND_ENABLED and PLND_TYPE 1) over the newest landing target while
+  it is fresh;
 - RTL: climb, return at the cruise speed, hover, land;
 - EXTERNAL: the offboard / guided setpoint, or a hold without one;
 - MANUAL: the sticks as a velocity in the heading frame, a hold when centred.
@@ -143,6 +145,22 @@ def _manual(flight: FlightState, now_s: float) -> VehicleCommand:
     return dataclasses.replace(command, v_down_m_s=vd)
 
 
+def _precision_over(flight: FlightState, now_s: float) -> Pose | None:
+    """A precision landing's point: over the newest landing target while it is fresh."""
+    keep_s = flight.fw.precision_landing_s(flight.mode.name, flight.params)
+    target = flight.landing_target
+    if keep_s is None or target is None or target.ground_ne is None:
+        return None
+    if not now_s - target.time_s <= keep_s:
+        return None
+    if not flight.precision_over:
+        flight.precision_over = True
+        north, east = target.ground_ne
+        flight.event(now_s, "precland", f"over the landing target at {north:.2f}, {east:.2f} m")
+    yaw = flight.land_over.yaw_rad if flight.land_over is not None else flight.state.yaw_rad
+    return Pose(target.ground_ne[0], target.ground_ne[1], flight.state.down_m, yaw)
+
+
 def vehicle_command(flight: FlightState, now_s: float) -> VehicleCommand:
     """The command for the vehicle until the next tick (may capture a hold pose)."""
     if not flight.armed:
@@ -153,7 +171,8 @@ def vehicle_command(flight: FlightState, now_s: float) -> VehicleCommand:
     ):  # fmt: skip
         return _takeoff(flight, flight.takeoff)
     if behaviour is Behaviour.LAND:
-        over = flight.land_over or stopping_pose(flight.state, flight.gains)
+        over = _precision_over(flight, now_s) or flight.land_over
+        over = over or stopping_pose(flight.state, flight.gains)
         return descend_at(flight.state, over, flight.fw.land_speed_m_s(flight.params), flight.gains)
     if behaviour is Behaviour.RTL:
         return _rtl(flight)

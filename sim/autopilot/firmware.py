@@ -108,6 +108,11 @@ class Firmware(ABC):
     def rtl_loiter_s(self, params: ParamStore) -> float:
         """Hover above home this long before the final descent."""
 
+    def precision_landing_s(self, mode: str, params: ParamStore) -> float | None:
+        """Landing in ``mode``: how long a LANDING_TARGET steers the descent after it
+        came (None: this landing is not a precision landing)."""
+        return None
+
     @abstractmethod
     def takeoff_height(
         self, params: ParamStore, altitude_m: float, frame: AltitudeFrame, now_amsl_m: float,

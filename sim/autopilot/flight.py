@@ -109,6 +109,7 @@ class FlightState:
         self.sticks: Sticks | None = None
         self.manual_down_m: float | None = None  # altitude held while the throttle is centred
         self.landing_target: LandingTarget | None = None
+        self.precision_over = False  # this landing descends over a landing target
         self.command: VehicleCommand = Idle()
         self.notices: list[Notice] = []
         self.events: list[AutopilotEvent] = []
@@ -265,6 +266,7 @@ class FlightState:
             self.event(now_s, "mode", f"{self.mode.name} -> {spec.name}")
         self.mode = spec
         self.hold, self.land_over, self.rtl, self.manual_down_m = hold, None, None, None
+        self.precision_over = False
         if spec.behaviour is not Behaviour.TAKEOFF:
             self.takeoff = None
         if spec.behaviour is Behaviour.EXTERNAL and self.fw.personality == "ardupilot":

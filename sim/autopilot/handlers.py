@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 from gcs.mavlink.dialect import Message, mav, source_component, source_system
 from sim.autopilot.commands import CommandArgs, handle_command
 from sim.autopilot.geo import geodetic_to_ned
-from sim.autopilot.inputs import decode_landing_target, decode_sticks
+from sim.autopilot.inputs import decode_landing_target, decode_sticks, target_ground_ne
 from sim.autopilot.setpoints import decode_setpoint
 
 if TYPE_CHECKING:
@@ -101,7 +101,9 @@ def _manual(ap: Autopilot, msg: Message) -> list[Message]:
 def _landing_target(ap: Autopilot, msg: Message) -> list[Message]:
     target = decode_landing_target(msg, ap.time_s)
     if target is not None:
-        ap.flight.landing_target = target
+        flight = ap.flight
+        ground = target_ground_ne(target, flight.fw.personality, flight.state)
+        flight.landing_target = target._replace(ground_ne=ground)
     return []
 
 

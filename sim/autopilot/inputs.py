@@ -6,9 +6,11 @@ position-hold manual modes full stick is the personality's manual speed; inside 
 dead zone an axis reads zero, and all axes at zero hold position. A pilot who goes silent
 for longer than the manual timeout has centred sticks.
 
-LANDING_TARGET is recorded as received (for the daemon's precision landing): PX4 wants a
-LOCAL_NED position (``position_valid`` 1), ArduPilot a body-frame offset (angles, or a
-position with ``position_valid`` 1); a target older than about 2 s is stale.
+LANDING_TARGET is recorded as received, with where it puts the target on the ground
+(:func:`target_ground_ne`, for the precision landing): PX4 takes a LOCAL_NED position
+(``position_valid`` 1), ArduPilot a body-frame offset (MAV_FRAME_BODY_FRD: a position with
+``position_valid`` 1, else the angles and distance), turned with the vehicle's attitude as
+it was received; a target older than about 2 s is stale.
 """
 
 from __future__ import annotations
@@ -16,9 +18,10 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-from gcs.mavlink.dialect import Message
+from control.geometry import level_from_body
+from gcs.mavlink.dialect import Message, mav
 from sim.autopilot.firmware import ManualLimits
-from sim.vehicle import VelocityBody
+from sim.vehicle import VehicleState, VelocityBody
 
 __all__ = [
     "LANDING_TARGET_STALE_S",
@@ -27,6 +30,7 @@ __all__ = [
     "decode_landing_target",
     "decode_sticks",
     "stick_command",
+    "target_ground_ne",
 ]
 
 LANDING_TARGET_STALE_S = 2.0
@@ -51,6 +55,7 @@ class LandingTarget(NamedTuple):
     angle_y_rad: float
     distance_m: float
     position: tuple[float, float, float] | None  # when position_valid
+    ground_ne: tuple[float, float] | None = None  # local north, east (target_ground_ne)
 
     def is_fresh(self, now_s: float) -> bool:
         return now_s - self.time_s <= LANDING_TARGET_STALE_S
@@ -96,3 +101,28 @@ def decode_landing_target(msg: Message, now_s: float) -> LandingTarget | None:
     elif not all(math.isfinite(v) for v in angles):
         return None
     return LandingTarget(now_s, int(msg.target_num), int(msg.frame), *angles, position)
+
+
+def target_ground_ne(
+    target: LandingTarget, personality: str, state: VehicleState
+) -> tuple[float, float] | None:
+    """Where ``target`` lies (local north, east) as each firmware reads it: PX4 a LOCAL_NED
+    position only, ArduPilot a MAV_FRAME_BODY_FRD offset from the vehicle in ``state``
+    (its position, else its line of sight ``(-tan(angle_y), tan(angle_x), 1)`` scaled to
+    the distance). None for what the firmware would not use."""
+    if personality == "px4":
+        if target.frame != mav.MAV_FRAME_LOCAL_NED or target.position is None:
+            return None
+        return target.position[0], target.position[1]
+    if target.frame != mav.MAV_FRAME_BODY_FRD:
+        return None
+    if target.position is not None:
+        f, r, d = target.position
+    else:
+        los = (-math.tan(target.angle_y_rad), math.tan(target.angle_x_rad), 1.0)
+        norm = math.sqrt(sum(v * v for v in los))
+        f, r, d = (v * target.distance_m / norm for v in los)
+    lf, lr, _ = level_from_body(f, r, d, state.roll_rad, state.pitch_rad)
+    c, s = math.cos(state.yaw_rad), math.sin(state.yaw_rad)
+    north, east = state.north_m + lf * c - lr * s, state.east_m + lf * s + lr * c
+    return (north, east) if math.isfinite(north) and math.isfinite(east) else None

@@ -2,8 +2,11 @@
 
 - HEARTBEAT ``autopilot`` MAV_AUTOPILOT_PX4 (12); ``custom_mode`` carries the main mode in
   bits 16–23 and the sub mode in bits 24–31 (``px4_custom_mode``).
-- Modes: MANUAL 1, ALTCTL 2, POSCTL 3, AUTO 4 (sub TAKEOFF 2, LOITER 3, RTL 5, LAND 6),
-  OFFBOARD 6, STABILIZED 7. Boots in AUTO.LOITER ("Hold"), as PX4 SITL does without RC.
+- Modes: MANUAL 1, ALTCTL 2, POSCTL 3, AUTO 4 (sub TAKEOFF 2, LOITER 3, RTL 5, LAND 6,
+  PRECLAND 9), OFFBOARD 6, STABILIZED 7. AUTO.PRECLAND descends over the newest
+  LANDING_TARGET (LOCAL_NED position) while it is younger than PLD_BTOUT, else where it
+  is, as AUTO.LAND (real PX4 would first climb and search for it). Boots in AUTO.LOITER
+  ("Hold"), as PX4 SITL does without RC.
 - Take-off (MAV_CMD_NAV_TAKEOFF): switches to AUTO.TAKEOFF whether armed or not; the
   target is COMMAND_LONG param7 as AMSL, or MIS_TAKEOFF_ALT above the vehicle when it is
   NaN or lower; when reached, AUTO.LOITER.
@@ -43,6 +46,7 @@ _MODES = (
     ModeSpec("AUTO.LOITER", px4_custom_mode(4, 3), Behaviour.HOLD, armable=True),
     ModeSpec("AUTO.RTL", px4_custom_mode(4, 5), Behaviour.RTL, armable=False),
     ModeSpec("AUTO.LAND", px4_custom_mode(4, 6), Behaviour.LAND, armable=False),
+    ModeSpec("AUTO.PRECLAND", px4_custom_mode(4, 9), Behaviour.LAND, armable=False),
     ModeSpec("OFFBOARD", px4_custom_mode(6), Behaviour.EXTERNAL, armable=True),
     ModeSpec("STABILIZED", px4_custom_mode(7), Behaviour.MANUAL, armable=True),
 )
@@ -60,6 +64,7 @@ _PARAMS = (
     ParamSpec("MPC_Z_VEL_MAX_DN", 1.5, _F, 0.5, 4.0, "max descent rate, m/s"),
     ParamSpec("MPC_TKO_SPEED", 1.5, _F, 1.0, 5.0, "take-off climb rate, m/s"),
     ParamSpec("MPC_LAND_SPEED", 0.7, _F, 0.6, 10.0, "landing descent rate, m/s"),
+    ParamSpec("PLD_BTOUT", 5.0, _F, 0.0, 10.0, "precision landing: target lost after, s"),
     ParamSpec("MPC_VEL_MANUAL", 10.0, _F, 3.0, 20.0, "full-stick horizontal speed, m/s"),
     ParamSpec("MPC_MAN_Y_MAX", 150.0, _F, 0.0, 400.0, "full-stick yaw rate, deg/s"),
     ParamSpec("RTL_RETURN_ALT", 60.0, _F, 0.0, 150.0, "return altitude above home, m"),
@@ -141,6 +146,9 @@ class Px4(Firmware):
 
     def land_speed_m_s(self, params: ParamStore) -> float:
         return params.get("MPC_LAND_SPEED")
+
+    def precision_landing_s(self, mode: str, params: ParamStore) -> float | None:
+        return params.get("PLD_BTOUT") if mode == "AUTO.PRECLAND" else None
 
     def takeoff_speed_m_s(self, params: ParamStore) -> float:
         return params.get("MPC_TKO_SPEED")

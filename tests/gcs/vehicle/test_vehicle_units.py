@@ -169,6 +169,18 @@ def test_landing_target_px4_local_ned() -> None:
     assert got.position == pytest.approx((10.0 - 0.5, 5.0 + 1.0, 0.0), abs=1e-5)  # facing east
 
 
+def test_landing_target_px4_turns_the_offset_with_the_whole_attitude() -> None:
+    # nose up by 0.1 rad: the belly (and the camera) looks ahead, so a pad straight below
+    # the camera's axis lies 2 sin(0.1) m ahead of the vehicle, not under it
+    t = Telemetry(0.0, 1.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, True, True, pitch_rad=0.1)
+    snap = VehicleTelemetry(t, 0.0, "AUTO.PRECLAND", LandedState.IN_AIR, 2.0, 2.0, (0.0, 0.0, -2.0))
+    msg = landing_target_message(AutopilotKind.PX4, LandingTargetBody(0.0, 0.0, 2.0), snap, 0.0)
+    got = decode_landing_target(_through_the_wire(msg), now_s=1.0)
+    assert got is not None and got.position is not None
+    assert got.position[:2] == pytest.approx((2.0 * math.sin(0.1), 0.0), abs=1e-5)
+    assert got.position[2] == pytest.approx(-2.0 + 2.0 * math.cos(0.1), abs=1e-5)
+
+
 def test_landing_target_ardupilot_body_frd() -> None:
     target = LandingTargetBody(forward_m=1.0, right_m=0.5, down_m=2.0)
     msg = landing_target_message(AutopilotKind.ARDUPILOT, target, _snap((0.0, 0.0, 0.0)), 0.0)

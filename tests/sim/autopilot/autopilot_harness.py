@@ -27,6 +27,7 @@ PX4_MODES = {  # name -> (main, sub)
     "AUTO.LOITER": (4, 3),
     "AUTO.RTL": (4, 5),
     "AUTO.LAND": (4, 6),
+    "AUTO.PRECLAND": (4, 9),
     "OFFBOARD": (6, 0),
     "STABILIZED": (7, 0),
 }
