@@ -50,6 +50,8 @@ ARDUPILOT_MODES: dict[int, str] = {
     26: "AUTOROTATE", 27: "AUTO_RTL",
 }  # fmt: skip
 _FAILSAFE_WORDS = ("failsafe", "offboard lost", "timeout", "link lost", "lost")
+# ... but not the precision landing's word of its target (ArduPilot "PrecLand: Target Lost")
+_NOT_FAILSAFE = ("precland", "target lost")
 # STATUSTEXT that says why the autopilot will not arm: ArduPilot "PreArm: ..." and
 # "Arm: ...", PX4 "Preflight Fail: ..." and "Arming denied: ...".
 _PREARM_PREFIXES = ("prearm", "arm:", "preflight fail", "arming denied")
@@ -251,7 +253,8 @@ class TelemetryState:
         if text.lower().startswith(_PREARM_PREFIXES):
             self.prearm_texts = [(t, x) for t, x in self.prearm_texts if x != text][-4:]
             self.prearm_texts.append((now_s, text))
-        if any(word in text.lower() for word in _FAILSAFE_WORDS):
+        lower = text.lower()
+        if any(w in lower for w in _FAILSAFE_WORDS) and not any(w in lower for w in _NOT_FAILSAFE):
             events.append(VehicleEvent(EventKind.FAILSAFE, text, now_s, severity))
         return events
 

@@ -4,6 +4,8 @@ bit (PX4 sets it only in the health mask), and the pre-arm STATUSTEXTs that say 
 
 from __future__ import annotations
 
+import pytest
+
 from gcs.mavlink.codec import Codec
 from gcs.mavlink.dialect import mav
 from gcs.vehicle.state import TelemetryState
@@ -77,3 +79,27 @@ def test_prearm_texts_are_the_recent_distinct_reasons() -> None:
         s.on_message(_wire(mav.MAVLink_statustext_message(3, text.encode())), t)  # fmt: skip
     assert s.prearm_failures(5.0) == ["PreArm: Compass not calibrated", "Preflight Fail: baro"]
     assert s.prearm_failures(13.5) == ["Preflight Fail: baro"]  # older ones have lapsed
+
+
+@pytest.mark.parametrize(
+    ("text", "failsafe"),
+    [
+        ("GCS Failsafe", True),  # ArduPilot
+        ("Radio Failsafe - Disarming", True),
+        ("Failsafe activated", True),  # PX4
+        ("Connection to ground station lost", True),
+        ("Offboard control lost", True),
+        ("PrecLand: Target Lost", False),  # ArduPilot's precision landing, informational
+        ("PrecLand: Target Found", False),
+        ("EKF3 IMU0 is using GPS", False),
+        ("Land complete", False),
+    ],
+)
+def test_which_statustexts_read_as_a_failsafe(text: str, failsafe: bool) -> None:
+    from gcs.vehicle.port import EventKind
+
+    s = _state()
+    msg = _wire(mav.MAVLink_statustext_message(mav.MAV_SEVERITY_WARNING, text.encode()))
+    kinds = {e.kind for e in s.on_message(msg, 1.0)}
+    assert EventKind.STATUSTEXT in kinds
+    assert (EventKind.FAILSAFE in kinds) is failsafe
