@@ -21,6 +21,7 @@ __all__ = [
     "add_max_flight_flag",
     "find_autopilot_firmware",
     "positive_number",
+    "refuse_px4_gusts",
 ]
 
 # gcs.simflight.firmware.AUTOPILOTS (the --autopilot names and their firmware folders), here
@@ -71,3 +72,11 @@ def find_autopilot_firmware(autopilot: str, location: str | None) -> Firmware:
         return find_firmware(AUTOPILOTS[autopilot], location)  # type: ignore[arg-type]
     except FirmwareNotFound as exc:
         raise UsageError(str(exc)) from None
+
+
+def refuse_px4_gusts(autopilot: str, gusts_m_s: float | None) -> None:
+    """PX4 SIH's wind is steady (``SIH_WIND_N``/``SIH_WIND_E``): gusts are a UsageError."""
+    if autopilot == "px4-sih" and gusts_m_s:
+        raise UsageError(
+            "PX4 SIH has steady wind only (SIH_WIND_N/E): --gusts needs --autopilot arducopter"
+        )

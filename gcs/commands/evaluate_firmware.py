@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from gcs.commands.autopilot import AUTOPILOT_SPEED, find_autopilot_firmware
+from gcs.commands.autopilot import AUTOPILOT_SPEED, find_autopilot_firmware, refuse_px4_gusts
 from gcs.errors import UsageError
 
 if TYPE_CHECKING:
@@ -81,8 +81,7 @@ def evaluate_firmware(args: argparse.Namespace) -> int:
         raise UsageError(
             "--workers is for the closed-loop simulator: firmware flights fly one after another"
         )
-    if firmware.kind == "px4" and (args.wind is not None or args.gusts is not None):
-        raise UsageError("PX4 SIH flies calm here: --wind and --gusts need --autopilot arducopter")
+    refuse_px4_gusts(args.autopilot, args.gusts)
     policy = resolve_policy(args.policy)
     out = check_output_dir(Path(args.out)) if args.out else None
     seeds = args.only if args.only else list(range(args.seeds))
@@ -319,13 +318,15 @@ def firmware_summary(
         "workers": 1,
         "real_time_factor_per_process": round(simulated / wall_s, 2) if wall_s else None,
         "autonomy_step_ms_median": None,
-        "wind": "calm (PX4 SIH: no wind)"
+        "wind": f"PX4 SIH_WIND_N/E: {scenario.wind_speed_m_s:g} m/s steady from each seed's "
+        "direction, no gusts (SIH has none)"
         if px4
         else f"ArduCopter SIM_WIND_*: {scenario.wind_speed_m_s:g} m/s steady from each seed's "
         f"direction, turbulence {scenario.gust_sigma_m_s:g} m/s",
-        "wind_m_s": None
-        if px4
-        else {"steady": scenario.wind_speed_m_s, "gusts": scenario.gust_sigma_m_s},
+        "wind_m_s": {
+            "steady": scenario.wind_speed_m_s,
+            "gusts": 0.0 if px4 else scenario.gust_sigma_m_s,
+        },
         "perception": "rendered",
         "frame_latency_s": None,  # the real streams' own, not a simulated one
         "link_latency_s": None,

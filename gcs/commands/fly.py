@@ -37,6 +37,7 @@ from gcs.commands.autopilot import (
     add_max_flight_flag,
     find_autopilot_firmware,
     positive_number,
+    refuse_px4_gusts,
 )
 from gcs.commands.config import config_path, effective_config, flag_overrides
 from gcs.commands.run import (
@@ -187,6 +188,7 @@ def _firmware(args: argparse.Namespace) -> Firmware | None:
         return None
     if args.sitl_arg:
         raise UsageError("--sitl-arg is for the bundled SITL (--autopilot bundled)")
+    refuse_px4_gusts(args.autopilot, 0.0 if args.calm else args.gusts)
     return find_autopilot_firmware(args.autopilot, args.firmware)
 
 

@@ -7,8 +7,9 @@ firmware's simulated state and served as MJPEG, as ``helipad sitl`` serves them)
 daemon (:func:`gcs.daemon.service.run_service`) flying the firmware over its real MAVLink
 link and the scene's streams. The default scenario of ``--seed`` places the landing box
 3–8 m from the firmware's home (the firmware's home is the scenario's start point); its
-wind is ArduCopter's own (``SIM_WIND_SPD``/``SIM_WIND_DIR``/``SIM_WIND_TURB``), PX4 SIH
-flies calm. The touchdown comes from the scene's ground truth (the firmware's state).
+wind is the firmware's own (ArduCopter ``SIM_WIND_SPD``/``SIM_WIND_DIR``/``SIM_WIND_TURB``,
+PX4 SIH ``SIH_WIND_N``/``SIH_WIND_E``, steady only). The touchdown comes from the scene's
+ground truth (the firmware's state).
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ from gcs.simflight.fly import (
     touchdown_finish,
 )
 from sim.closedloop.scenario import ScenarioConfig, draw_flight
+from sim.vehicle.wind import WindConfig
 
 __all__ = ["AUTOPILOTS", "firmware_params", "fly_firmware", "scene_command"]
 
@@ -55,15 +57,19 @@ def firmware_params(
     ``FS_GCS_TIMEOUT`` without its HEARTBEAT; ArduCopter 4.7 names the watched system
     ``MAV_GCS_SYSID``), as for the bundled ArduPilot; with ``precision_landing`` its
     precision landing on LANDING_TARGET from a companion computer (``PLND_ENABLED`` 1,
-    ``PLND_TYPE`` 1; read at boot). PX4 SIH has no wind of its own here: calm; its
-    AUTO.PRECLAND needs no parameter (its MAVLink receiver hands a LOCAL_NED target to it).
+    ``PLND_TYPE`` 1; read at boot). PX4 SIH: the steady wind as ``SIH_WIND_N``/``SIH_WIND_E``,
+    which name where the wind comes from (measured: +3 north tilts the hovering vehicle
+    0.29 rad towards the north); SIH has no gusts. Its AUTO.PRECLAND needs no parameter
+    (its MAVLink receiver hands a LOCAL_NED target to it).
     """
-    if kind != "ardupilot":
-        return {}, "calm (PX4 SIH: no wind)"
     wind = draw_flight(flight_scenario(opts), opts.seed).vehicle.wind
     north, east = wind.steady_north_m_s, wind.steady_east_m_s
     speed = math.hypot(north, east)
     from_deg = math.degrees(math.atan2(-east, -north)) % 360.0
+    if kind != "ardupilot":
+        said = f"{speed:.2f} m/s from {from_deg:.0f} deg, steady (PX4 SIH_WIND_N/E; no gusts)"
+        px4 = {"SIH_WIND_N": round(-north, 3), "SIH_WIND_E": round(-east, 3)}
+        return px4, said if speed > 0 else "calm (PX4 SIH)"
     params = {
         "SIM_WIND_SPD": round(speed, 3),
         "SIM_WIND_DIR": round(from_deg, 1),
@@ -78,6 +84,11 @@ def firmware_params(
         "(ArduCopter SIM_WIND_*)"
     )
     return params, said if speed > 0 or wind.gust_sigma_m_s > 0 else "calm (ArduCopter)"
+
+
+def _flown_wind(kind: str, wind: WindConfig) -> WindConfig:
+    """The wind the firmware flies: PX4 SIH the steady part only."""
+    return wind if kind == "ardupilot" else replace(wind, gust_sigma_m_s=0.0)
 
 
 def scene_command(sitl: FirmwareSitl, opts: FlyOptions, truth: Path) -> list[str]:
@@ -118,7 +129,7 @@ async def fly_firmware(
         (setup.start_north_m, setup.start_east_m),
         autopilot=autopilot,
         wind=wind,
-        **scenario_fields(opts.seed, setup.vehicle.wind if firmware.kind == "ardupilot" else None),
+        **scenario_fields(opts.seed, _flown_wind(firmware.kind, setup.vehicle.wind)),
     )
 
     sitl = FirmwareSitl(firmware, speed=opts.speed, workdir=None, params=params)

@@ -154,7 +154,7 @@ def _broken_arducopter(tmp: Path) -> Path:
     [
         ["--workers", "3"],
         ["--no-policy"],
-        ["--wind", "2", "--autopilot", "px4-sih"],
+        ["--gusts", "0.5", "--autopilot", "px4-sih"],
     ],
 )
 def test_evaluate_on_firmware_refuses_what_only_the_closed_loop_has(
