@@ -169,7 +169,43 @@ _HANDLERS: dict[int, Callable[[Autopilot, Message], list[Message]]] = {
 
 
 def _mission(ap: Autopilot, msg: Message) -> list[Message]:
+    if ap.personality == "ardupilot" and _is_guided_goto(msg):
+        return _guided_goto(ap, msg)
     return ap.missions.handle(msg, _sender(msg))
+
+
+def _is_guided_goto(msg: Message) -> bool:
+    kind = msg.get_type()
+    return kind in ("MISSION_ITEM_INT", "MISSION_ITEM") and int(msg.current) == 2
+
+
+# a guided goto's frame -> SET_POSITION_TARGET_GLOBAL_INT's
+_GOTO_FRAMES = {
+    mav.MAV_FRAME_GLOBAL: mav.MAV_FRAME_GLOBAL_INT,
+    mav.MAV_FRAME_GLOBAL_INT: mav.MAV_FRAME_GLOBAL_INT,
+    mav.MAV_FRAME_GLOBAL_RELATIVE_ALT: mav.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+    mav.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT: mav.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+    mav.MAV_FRAME_GLOBAL_TERRAIN_ALT: mav.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT,
+    mav.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT: mav.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT,
+}
+_POSITION_ONLY = 0x0DF8  # position bits used; velocity, acceleration, yaw, yaw rate ignored
+
+
+def _guided_goto(ap: Autopilot, msg: Message) -> list[Message]:
+    """ArduPilot's guided goto: a MISSION_ITEM(_INT) with ``current`` 2 (DroneKit's
+    ``simple_goto`` on ArduPilot, MAVProxy's ``guided``) flies to the item in GUIDED,
+    answered by MISSION_ACK (ACCEPTED; outside GUIDED or in another frame, ERROR)."""
+    sender, mission_type = _sender(msg), int(getattr(msg, "mission_type", 0))
+    frame = _GOTO_FRAMES.get(int(msg.frame))
+    if ap.mode != "GUIDED" or frame is None:
+        return [mav.MAVLink_mission_ack_message(*sender, mav.MAV_MISSION_ERROR, mission_type)]
+    scale = 1 if msg.get_type() == "MISSION_ITEM_INT" else 1e7
+    target = mav.MAVLink_set_position_target_global_int_message(
+        int(ap.time_s * 1000), msg.target_system, msg.target_component, frame, _POSITION_ONLY,
+        round(msg.x * scale), round(msg.y * scale), float(msg.z), 0, 0, 0, 0, 0, 0, 0, 0,
+    )  # fmt: skip
+    _global_setpoint(ap, target)
+    return [mav.MAVLink_mission_ack_message(*sender, mav.MAV_MISSION_ACCEPTED, mission_type)]
 
 
 _HANDLERS.update(

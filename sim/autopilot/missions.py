@@ -8,7 +8,8 @@ acknowledged with ``MISSION_ACK``; ``MISSION_CLEAR_ALL`` empties a list. Items s
 older float ``MISSION_ITEM`` are stored as ``MISSION_ITEM_INT`` (degrees x 1e7).
 
 The lists are kept, not flown: the bundled SITL's AUTO modes are its take-off, land and
-return, not a mission's waypoints (``docs/sitl.md`` says so).
+return, not a mission's waypoints (``docs/sitl.md`` says so). ArduPilot's guided goto (an
+item with ``current`` 2) never reaches the store: ``handlers`` flies it.
 """
 
 from __future__ import annotations

@@ -110,3 +110,43 @@ def test_float_items_are_kept_as_int_items() -> None:
     item = _one(gcs, "MISSION_ITEM_INT", mav.MAVLink_mission_request_int_message(*ME, 0, MISSION))
     # MISSION_ITEM's float32 degrees carry about 2 mm (20 units of 1e-7 degrees)
     assert abs(item.x - 473977420) <= 20 and abs(item.y - 85455940) <= 20 and item.z == 12.0
+
+
+def _goto(gcs: Gcs, north: float, east: float, height: float, int_item: bool = True) -> object:
+    """A guided goto (``current`` 2) to a point of the local frame, ``height`` above home."""
+    from sim.autopilot.geo import ned_to_geodetic
+
+    lat, lon, _ = ned_to_geodetic(gcs.ap.origin, north, east, 0.0)
+    if int_item:
+        item = mav.MAVLink_mission_item_int_message(
+            *ME, 0, GLOBAL, mav.MAV_CMD_NAV_WAYPOINT, 2, 1, 0, 0, 0, 0,
+            round(lat * 1e7), round(lon * 1e7), height, MISSION,
+        )  # fmt: skip
+    else:
+        item = mav.MAVLink_mission_item_message(
+            *ME, 0, mav.MAV_FRAME_GLOBAL_RELATIVE_ALT, mav.MAV_CMD_NAV_WAYPOINT, 2, 1,
+            0, 0, 0, 0, lat, lon, height, MISSION,
+        )  # fmt: skip
+    return _one(gcs, "MISSION_ACK", item)
+
+
+@pytest.mark.parametrize("int_item", [True, False])
+def test_ardupilot_flies_a_guided_goto_item_in_guided(int_item: bool) -> None:
+    gcs = Gcs("ardupilot")
+    gcs.take_off(1.5)
+    home = gcs.ap.flight.home
+    north, east = home.north_m + 4.0, home.east_m - 2.0
+    assert _goto(gcs, north, east, 3.0, int_item).type == mav.MAV_MISSION_ACCEPTED
+    gcs.run(12.0)
+    s = gcs.ap.state
+    assert (s.north_m, s.east_m) == pytest.approx((north, east), abs=0.1)
+    assert home.down_m - s.down_m == pytest.approx(3.0, abs=0.1)
+    assert gcs.ap.mode == "GUIDED"
+    assert gcs.ap.missions.lists[MISSION] == []  # a goto is not a mission item
+
+
+def test_a_guided_goto_outside_guided_is_an_error() -> None:
+    gcs = Gcs("ardupilot")
+    assert gcs.set_mode("LOITER").result == mav.MAV_RESULT_ACCEPTED
+    assert _goto(gcs, 5.0, 0.0, 3.0).type == mav.MAV_MISSION_ERROR
+    assert gcs.ap.state.north_m == pytest.approx(0.0, abs=0.01)
