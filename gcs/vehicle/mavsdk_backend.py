@@ -41,7 +41,7 @@ import time
 from collections.abc import Callable
 from typing import Any, TypeVar
 
-from mavsdk import Configuration, Mavsdk
+from mavsdk import Configuration, LogLevel, Mavsdk, log_subscribe
 from mavsdk.plugins.action import Action
 from mavsdk.plugins.mavlink_direct import MavlinkDirect, MavlinkMessage
 from mavsdk.plugins.offboard import Offboard, VelocityBodyYawspeed
@@ -80,6 +80,21 @@ _HOLD_MODES = {AutopilotKind.PX4: {"AUTO.LOITER"},
 _EXTERNAL = {AutopilotKind.PX4: "OFFBOARD", AutopilotKind.ARDUPILOT: "GUIDED"}
 _TIMEOUTS = {"TIMEOUT", "NO_SYSTEM", "CONNECTION_ERROR"}
 _WATCHDOG_PERIOD_S = 0.05
+
+
+def _mavsdk_said(level: LogLevel, message: str, _file: str | None, _line: int) -> bool:
+    """MAVSDK's own log, into ours: its debug and info (the autopilot's texts again, which
+    the vehicle events already say) at debug, its warnings and errors as warnings. True:
+    MAVSDK prints nothing itself (its coloured lines on stderr)."""
+    if level >= LogLevel.WARN:
+        log.warning("mavsdk: %s", message)
+    else:
+        log.debug("mavsdk: %s", message)
+    return True
+
+
+def _route_mavsdk_log() -> None:
+    log_subscribe(_mavsdk_said)  # once per process is enough; again replaces it
 
 
 def _precland_command() -> dict[str, Any]:
@@ -236,6 +251,7 @@ class MavsdkVehicle(VehicleBase):
     async def _open(self) -> None:
         self._loop = asyncio.get_running_loop()
         cfg = self.config
+        _route_mavsdk_log()
         drone = Mavsdk(Configuration.create_manual(cfg.system_id, cfg.component_id, True))
         self._mavsdk = drone
         try:
