@@ -6,6 +6,9 @@ Neither side is changed: the relays sit between them on loopback.
   relay's port) and the daemon (``udpin`` on its own port), with the faults of a
   :class:`LinkFaults` in each direction: loss, delay with jitter, duplication, reordering,
   and blackout windows (:meth:`MavlinkRelay.blackout`) that drop everything both ways.
+- :class:`MavlinkTcpRelay` does the blackouts for a MAVLink TCP link (ArduPilot SITL's
+  SERIAL0): the daemon connects to the relay, the relay to the autopilot, and in a blackout
+  every byte read either way is dropped while both connections stay up, as a radio's would.
 - :class:`MjpegRelay` is an HTTP proxy for one MJPEG camera stream: ``pass`` forwards the
   frames, ``blank`` replaces each JPEG with a grey one of the same size (the pad is hidden,
   the stream is alive), ``stall`` keeps the connection open and sends nothing, ``dead``
@@ -20,16 +23,19 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal, cast
 
 import cv2
 import numpy as np
 
-__all__ = ["Direction", "LinkFaults", "MavlinkRelay", "MjpegRelay", "VideoMode"]
+__all__ = ["Direction", "LinkFaults", "MavlinkRelay", "MavlinkTcpRelay", "MjpegRelay", "VideoMode"]
 
 Address = tuple[str, int]
 Direction = Literal["up", "down"]  # up: daemon -> autopilot; down: autopilot -> daemon
+# what got through, as it went: (direction, the bytes); a test's witness of the wire
+OnForward = Callable[[Direction, bytes], None]
 VideoMode = Literal["pass", "blank", "stall", "dead"]
 
 
@@ -59,7 +65,9 @@ class LinkFaults:
 
 class MavlinkRelay(asyncio.DatagramProtocol):
     """``await MavlinkRelay.start(daemon_port, faults, rng)``; the SITL's ``--mavlink
-    udpout:`` goes to ``relay.port``."""
+    udpout:`` goes to ``relay.port`` (``port``: a fixed one, e.g. the port PX4 sends its API
+    link to). The SITL's address is learnt from its first datagram. ``on_forward`` sees
+    every datagram that got through."""
 
     def __init__(self, daemon: Address, faults: LinkFaults, rng: np.random.Generator) -> None:
         self.daemon = daemon
@@ -73,6 +81,7 @@ class MavlinkRelay(asyncio.DatagramProtocol):
         self.dropped = 0
         self.duplicated = 0
         self.recent: list[bytes] = []  # the last SITL datagrams (material for mutation)
+        self.on_forward: OnForward | None = None
         self.transport: asyncio.DatagramTransport | None = None
 
     @classmethod
@@ -81,13 +90,15 @@ class MavlinkRelay(asyncio.DatagramProtocol):
         daemon_port: int,
         faults: LinkFaults | None = None,
         rng: np.random.Generator | None = None,
+        *,
+        port: int = 0,
     ) -> MavlinkRelay:
         loop = asyncio.get_running_loop()
         _, relay = await loop.create_datagram_endpoint(
             lambda: cls(
                 ("127.0.0.1", daemon_port), faults or LinkFaults(), rng or np.random.default_rng(0)
             ),
-            local_addr=("127.0.0.1", 0),
+            local_addr=("127.0.0.1", port),
         )
         return relay
 
@@ -147,10 +158,91 @@ class MavlinkRelay(asyncio.DatagramProtocol):
         if self.transport is not None and not self.transport.is_closing():
             self.transport.sendto(data, target)
             self.forwarded += 1
+            if self.on_forward is not None:
+                self.on_forward("up" if target != self.daemon else "down", data)
 
     def close(self) -> None:
         if self.transport is not None:
             self.transport.close()
+
+
+class MavlinkTcpRelay:
+    """``await MavlinkTcpRelay(autopilot_port).start()``; the daemon connects to
+    ``tcp:127.0.0.1:<relay.port>``. Each connection to the relay gets its own to the
+    autopilot (ArduPilot SITL accepts the next one after a close). ``cut`` and
+    :meth:`blackout` drop every byte read either way (counted in ``dropped``, bytes) while
+    both connections stay open: TCP neither notices nor retransmits what a blackout ate,
+    and the MAVLink parsers on both sides resynchronise on the next frame."""
+
+    def __init__(self, autopilot_port: int, host: str = "127.0.0.1") -> None:
+        self.upstream = (host, autopilot_port)
+        self.cut = False
+        self._blackout_until = -1.0
+        self.blackouts: list[tuple[float, float]] = []  # (monotonic start, end)
+        self.forwarded = 0  # bytes
+        self.dropped = 0  # bytes
+        self.connections = 0
+        self.on_forward: OnForward | None = None
+        self._server: asyncio.Server | None = None
+        self._writers: set[asyncio.StreamWriter] = set()
+
+    async def start(self) -> MavlinkTcpRelay:
+        self._server = await asyncio.start_server(self._client, "127.0.0.1", 0)
+        return self
+
+    @property
+    def port(self) -> int:
+        assert self._server is not None
+        return int(self._server.sockets[0].getsockname()[1])
+
+    @property
+    def blacked_out(self) -> bool:
+        return self.cut or time.monotonic() < self._blackout_until
+
+    def blackout(self, seconds: float) -> None:
+        """Drop everything, both ways, for ``seconds`` (wall) from now."""
+        now = time.monotonic()
+        self._blackout_until = now + seconds
+        self.blackouts.append((now, now + seconds))
+
+    async def aclose(self) -> None:
+        if self._server is not None:
+            self._server.close()
+        for writer in list(self._writers):
+            writer.close()
+
+    async def _client(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
+        self.connections += 1
+        self._writers.add(writer)
+        up_writer: asyncio.StreamWriter | None = None
+        try:
+            up_reader, up_writer = await asyncio.open_connection(*self.upstream)
+            self._writers.add(up_writer)
+            async with asyncio.TaskGroup() as tg:
+                tg.create_task(self._pump(reader, up_writer, "up"))
+                tg.create_task(self._pump(up_reader, writer, "down"))
+        except* (OSError, asyncio.IncompleteReadError):
+            pass
+        finally:
+            for w in (writer, up_writer):
+                if w is not None:
+                    self._writers.discard(w)
+                    w.close()
+
+    async def _pump(
+        self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter, direction: Direction
+    ) -> None:
+        """Until either side closes: bytes from ``reader`` to ``writer``, none in a blackout."""
+        while data := await reader.read(65536):
+            if self.blacked_out:
+                self.dropped += len(data)
+                continue
+            writer.write(data)
+            await writer.drain()
+            self.forwarded += len(data)
+            if self.on_forward is not None:
+                self.on_forward(direction, data)
+        writer.close()  # one side closed: so does the other, and the TaskGroup ends
 
 
 class MjpegRelay:

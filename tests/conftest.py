@@ -18,6 +18,7 @@ QUICK = (
     "gcs/pilot",
     "sim/closedloop/test_closedloop_perception.py",
     "sim/closedloop/test_closedloop_pilot.py",
+    "sim/test_faults.py",
     "sim/sitl/test_sitl_scene.py",
     "sim/gridworld/test_world.py",
     "sim/vehicle",
