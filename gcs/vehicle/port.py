@@ -69,12 +69,12 @@ class LandedState(IntEnum):
 
 class EventKind(StrEnum):
     STATUSTEXT = "statustext"  # the autopilot said something (text, severity)
-    MODE = "mode"  # the HEARTBEAT's mode changed (text = new mode name)
+    MODE = "mode"  # the HEARTBEAT's mode changed, or its first after LINK_BACK (text = the mode)
     ARMED = "armed"
     DISARMED = "disarmed"
     FAILSAFE = "failsafe"  # a STATUSTEXT/mode change that reads as a failsafe
     LINK_LOST = "link_lost"  # no message for link_timeout_s of the autopilot's time
-    LINK_BACK = "link_back"  # a HEARTBEAT again (after its MODE event, if the mode changed)
+    LINK_BACK = "link_back"  # the autopilot heard again; a MODE event follows, changed or not
     REBOOTED = "rebooted"  # the autopilot's boot clock went back: it restarted
     SETPOINT_STALE = "setpoint_stale"  # the service stopped calling set_velocity: zero sent
     SETPOINT_HOLD = "setpoint_hold"  # ... for stale_hold_after_s: hold commanded

@@ -110,6 +110,7 @@ class TelemetryState:
         self.armed = False
         self.landed = LandedState.UNDEFINED
         self.link_ok = False
+        self._mode_due = False  # heard again: the next HEARTBEAT reports its mode, even unchanged
         self.last_heartbeat_s = -math.inf
         self.heartbeats = 0
         self.boot_s = _NAN
@@ -193,6 +194,7 @@ class TelemetryState:
         if self.link_ok or self.heartbeats == 0 or self.info is None:
             return []
         self.link_ok = True
+        self._mode_due = True
         return [VehicleEvent(EventKind.LINK_BACK, f"the autopilot heard again ({what})", now_s)]
 
     def _rate_sample(self, stamp: float, now_s: float) -> None:
@@ -229,19 +231,21 @@ class TelemetryState:
         if unstamped:
             self.last_message_s = now_s
         custom = int(msg.custom_mode)
-        if custom != self.custom_mode:
+        name = mode_name(self.info.autopilot, custom)
+        if self.heartbeats == 1:
+            self.link_ok = True
+        elif unstamped:  # liveness is the HEARTBEAT's: "back" first, its mode just after
+            events += self._back(now_s, f"HEARTBEAT, {name}")
+        if custom != self.custom_mode or self._mode_due:  # after an outage: said again
+            self._mode_due = False
             self.custom_mode = custom
-            self.mode = mode_name(self.info.autopilot, custom)
+            self.mode = name
             events.append(VehicleEvent(EventKind.MODE, self.mode, now_s))
         armed = bool(msg.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED)
         if armed != self.armed:
             self.armed = armed
             kind_ = EventKind.ARMED if armed else EventKind.DISARMED
             events.append(VehicleEvent(kind_, self.mode, now_s))
-        if self.heartbeats == 1:
-            self.link_ok = True
-        elif unstamped:  # after the mode: "back" comes with what the autopilot does
-            events += self._back(now_s, f"HEARTBEAT, {self.mode}")
         return events
 
     def _statustext(self, msg: Any, now_s: float) -> list[VehicleEvent]:

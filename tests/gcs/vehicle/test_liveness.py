@@ -85,6 +85,35 @@ def test_an_outage_is_lost_then_back_with_the_first_new_message() -> None:
     assert feed.events.count(EventKind.LINK_BACK) == 1 and feed.state.link_ok
 
 
+def test_after_an_outage_the_next_heartbeat_says_its_mode_even_unchanged() -> None:
+    """The link is back with the first telemetry; the supervisor decides on the mode, which
+    the next HEARTBEAT reports again (the one before the outage may be stale)."""
+    state = TelemetryState(link_timeout_s=0.5)
+    feed = Feed(state)
+    feed.run(3.0)
+    feed.events.clear()
+    feed.run(1.5, deliver=False)
+    feed.take(_position(5.0))
+    assert feed.events == [EventKind.LINK_LOST, EventKind.LINK_BACK]
+    feed.take(_heartbeat())  # the same mode as before the outage
+    assert feed.events[-1] is EventKind.MODE
+    feed.take(_heartbeat())
+    assert feed.events.count(EventKind.MODE) == 1  # only once
+
+
+def test_unstamped_liveness_says_back_then_the_mode() -> None:
+    state = TelemetryState(link_timeout_s=0.5)
+    feed = Feed(state)
+    for _ in range(3):
+        feed.wall += 0.2
+        feed.take(_heartbeat())
+    feed.wall += 2.0
+    feed.events += [e.kind for e in state.check_link(feed.wall)]
+    feed.events.clear()
+    feed.take(_heartbeat(main=4))  # AUTO: its mode changed in the outage
+    assert feed.events == [EventKind.LINK_BACK, EventKind.MODE]
+
+
 def test_replayed_and_duplicated_messages_do_not_count_as_news() -> None:
     state = TelemetryState(link_timeout_s=0.5)
     feed = Feed(state)
