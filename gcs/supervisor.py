@@ -17,7 +17,7 @@ States (:class:`State`):
                    and the autopilot answered with a hold)
 ``velocity``       the autopilot is in our mode (OFFBOARD / GUIDED); setpoints stream
 ``link_lost``      the daemon hears nothing; zero velocity streams in case the autopilot
-                   still hears us
+                   still hears us, until just before its own setpoint timeout runs out
 ``failsafe``       the autopilot's own failsafe (LAND, RTL, or a hold after its own
                    setpoint-loss message) has the vehicle
 ``foreign``        someone else changed the mode (a pilot's switch, another ground station)
@@ -32,6 +32,11 @@ Rules that matter most:
 - The daemon resumes by itself only from an outage it detected (``link_lost``) that the
   autopilot answered with a hold, or whose hold shows within ``outage_grace_s`` of the link
   coming back; never from the autopilot's LAND or RTL.
+- An outage longer than the autopilot's own setpoint timeout is the autopilot's: our
+  stream stops before that timeout runs out, so that no setpoint reaches it after it has
+  acted (PX4 leaves its offboard-loss landing for OFFBOARD again as soon as setpoints come
+  back), and after the outage the mode seen before it is not trusted: what follows is
+  decided by the mode its next HEARTBEAT reports (the vehicle reports it, changed or not).
 - A mode change during our own action is judged against what that action produces; any
   other change is recorded at once, even while an action is in flight (which is cancelled).
 """
@@ -168,7 +173,8 @@ class LinkLost:
 
 @dataclass(frozen=True)
 class LinkBack:
-    """The autopilot's HEARTBEAT again (its mode has been reported just before)."""
+    """The autopilot heard again; its mode comes next (a :class:`ModeSeen` from its next
+    HEARTBEAT, whether the mode changed or not)."""
 
     now_s: float
 
@@ -232,7 +238,12 @@ class Supervisor:
     """See the module docstring. ``outage_grace_s``: how long after the link comes back a
     hold still counts as the autopilot's answer to the outage; ``retry_s``: how long to wait
     before entering velocity control again after a failed attempt; ``failsafe_text_s``: how
-    recent an autopilot failsafe message must be to explain a hold."""
+    recent an autopilot failsafe message must be to explain a hold; ``setpoint_loss_s``: the
+    autopilot's own timeout on our setpoints (PX4 ``COM_OF_LOSS_T``, ArduPilot
+    ``GUID_TIMEOUT``; its seconds) and ``link_timeout_s`` how long the daemon takes to see
+    an outage: an outage's zero stream stops at ``stream_share`` of the autopilot's timeout
+    from the outage's start (a little before it runs out: detection runs late on a loaded
+    machine)."""
 
     outage_grace_s: float = 3.0
     retry_s: float = 1.0
@@ -241,6 +252,9 @@ class Supervisor:
     # autopilot restart (which first shows as a vehicle disarmed on the ground, its mode
     # changed) is told from a landing
     ground_settle_s: float = 2.0
+    setpoint_loss_s: float = math.inf
+    link_timeout_s: float = 0.0
+    stream_share: float = 0.8
     state: State = State.GROUNDED
     mode: str = ""
     pending: Action | None = None  # our action in flight
@@ -258,6 +272,9 @@ class Supervisor:
     _takeoff_tried: bool = False
     _held_in_outage: bool = False
     _link_back_s: float = -math.inf
+    _lost_s: float = -math.inf
+    _cold: bool = False  # the outage outlasted our zero stream: it has stopped
+    _awaiting_mode: bool = False  # heard again, the autopilot's mode not reported yet
     _retry_at_s: float = -math.inf
     _failsafe_text: str = ""
     _failsafe_s: float = -math.inf
@@ -302,8 +319,9 @@ class Supervisor:
         """What the tick sends now."""
         if self.state is State.VELOCITY and self.pending is None:
             return Stream.SETPOINT
-        if self.state is State.LINK_LOST and self._before_outage is State.VELOCITY:
-            return Stream.ZERO
+        if self.state is State.LINK_LOST:
+            warm = self._before_outage is State.VELOCITY and not self._cold
+            return Stream.ZERO if warm else Stream.NONE
         if self.state is State.HOLDING and self._warm:
             return Stream.ZERO  # back from an outage: the stream stays up for the re-entry
         return Stream.NONE
@@ -318,6 +336,8 @@ class Supervisor:
     def _go(self, now_s: float, to: State, reason: str, actions: list[Action]) -> list[Action]:
         if to is not State.HOLDING:
             self._warm = False
+        if to is not State.LINK_LOST:
+            self._cold = self._awaiting_mode = False
         if to is not self.state:
             self.notes.append(f"{self.state} -> {to}: {reason}")
             self.history.append((now_s, to, reason))
@@ -390,6 +410,13 @@ class Supervisor:
             return []
         if s in _FINAL or s is State.TAKING_OFF:
             return []
+        if s is State.LINK_LOST and not self._cold and t.now_s >= self._stream_until_s():
+            self._cold = True
+            self.notes.append(
+                f"no link for most of the autopilot's own setpoint timeout "
+                f"({self.setpoint_loss_s:g} s): the zero stream stops, the outage is its to answer"
+            )
+            return [Action.STOP_STREAM]
         if t.request is Request.LAND:
             actions = [Action.CANCEL] if self.pending else []
             self._go(t.now_s, State.LANDING, "landing requested", actions)
@@ -410,9 +437,15 @@ class Supervisor:
     def _mode(self, m: ModeSeen) -> list[Action]:
         previous, self.mode = self.mode, m.name
         kind = m.kind
+        s = self.state
+        if s is State.LINK_LOST and self._awaiting_mode:  # its mode after the outage
+            self._awaiting_mode = False
+            self._held_in_outage = self._held_in_outage or (
+                kind is ModeKind.HOLD and m.name != previous
+            )
+            return self._after_outage(m.now_s)
         if m.name == previous:
             return []
-        s = self.state
         expected = self.pending is not None and kind in _EXPECTS.get(self.pending, frozenset())
         if expected or s is State.GROUNDED:
             return []
@@ -467,8 +500,12 @@ class Supervisor:
                         actions)  # fmt: skip
 
     def _link_lost(self, e: LinkLost) -> list[Action]:
+        if self.state is State.LINK_LOST:  # lost again before its mode was reported
+            self._awaiting_mode = False
+            return []
         if self.state not in _FLYING and self.state is not State.TAKING_OFF:
             return []
+        self._lost_s, self._cold = e.now_s, False
         if self.state is not State.TAKING_OFF:
             self._before_outage = self.state
         else:
@@ -481,17 +518,33 @@ class Supervisor:
         self._link_back_s = e.now_s
         if self.state is not State.LINK_LOST:
             return []
+        self._awaiting_mode = True
+        self.notes.append("the autopilot heard again: waiting for its HEARTBEAT's mode")
+        return []
+
+    def _stream_until_s(self) -> float:
+        """When an outage's zero stream stops (the daemon's clock)."""
+        share = self.stream_share * self.setpoint_loss_s - self.link_timeout_s
+        return self._lost_s + max(0.0, share)
+
+    def _after_outage(self, now_s: float) -> list[Action]:
+        """The outage is over and the autopilot's mode is known (``self.mode``)."""
         kind = mode_kind(self.mode)
         if kind is ModeKind.OURS and self._before_outage is State.VELOCITY:
-            return self._go(e.now_s, State.VELOCITY, "link back, still in velocity control", [])
+            if self._cold:  # our stream stopped: entered again, as after a hold
+                self._warm = True
+                return self._go(now_s, State.HOLDING,
+                                f"link back, still in {self.mode}: entering velocity control "
+                                "again", [])  # fmt: skip
+            return self._go(now_s, State.VELOCITY, "link back, still in velocity control", [])
         was_holding = self._before_outage is State.HOLDING
         if kind is ModeKind.HOLD or (kind is ModeKind.OURS and was_holding):
             why = "the autopilot held during the outage" if self._held_in_outage else "link back"
             self._warm = self._before_outage is State.VELOCITY
-            return self._go(e.now_s, State.HOLDING, f"{why}: resuming", [])
+            return self._go(now_s, State.HOLDING, f"{why}: resuming", [])
         if kind is ModeKind.TAKEOFF:
-            return self._go(e.now_s, State.HOLDING, "link back during the take-off", [])
-        return self._final_for(ModeSeen(e.now_s, self.mode), [])
+            return self._go(now_s, State.HOLDING, "link back during the take-off", [])
+        return self._final_for(ModeSeen(now_s, self.mode), [])
 
     def _done(self, e: ActionDone) -> list[Action]:
         if e.action is not self.pending:

@@ -723,6 +723,8 @@ async def _align_link_timeout(flight: _Flight, kind: AutopilotKind) -> None:
     if math.isfinite(value) and value > 0:
         timeout = min(configured, max(_MIN_LINK_TIMEOUT_S, value / 2.0))
     flight.vehicle.set_link_timeout(timeout)
+    if math.isfinite(value) and value > 0:  # an outage's zero stream ends before its own
+        flight.supervisor.setpoint_loss_s, flight.supervisor.link_timeout_s = value, timeout
     flight.event(
         "link",
         f"link loss after {timeout:g} s of silence on the autopilot's clock ({name} {value:g} s)",

@@ -167,7 +167,7 @@ TABLE: list[tuple[str, Event, State, list[Action]]] = [
     ("link_lost", ModeSeen(T, "AUTO.LOITER"), S.LINK_LOST, []),
     ("link_lost", ModeSeen(T, "AUTO.LAND"), S.FAILSAFE, [A.STOP_STREAM]),
     ("link_lost", ModeSeen(T, "POSCTL"), S.FOREIGN, [A.STOP_STREAM]),
-    ("link_lost", LinkBack(T), S.VELOCITY, []),  # still OFFBOARD
+    ("link_lost", LinkBack(T), S.LINK_LOST, []),  # until the HEARTBEAT says the mode
     ("link_lost", FailsafeText(T, "Failsafe: landing"), S.FAILSAFE, [A.STOP_STREAM]),
     ("velocity", FailsafeText(T, "Failsafe: returning"), S.FAILSAFE, [A.STOP_STREAM]),
     ("entering", FailsafeText(T, "Failsafe: landing"), S.FAILSAFE, [A.CANCEL, A.STOP_STREAM]),
@@ -225,14 +225,17 @@ def test_an_outage_the_autopilot_answered_with_a_hold_is_resumed() -> None:
     assert s.stream is Stream.ZERO  # hover, in case the autopilot still hears us
     s.on(ModeSeen(8.7, "AUTO.LOITER"))
     assert s.on(LinkBack(9.5)) == []
-    assert s.state is S.HOLDING
+    assert s.state is S.LINK_LOST  # until its HEARTBEAT says the mode
+    assert s.on(ModeSeen(9.6, "AUTO.LOITER")) == []  # the first HEARTBEAT after, unchanged
+    assert s.state is S.HOLDING and "held during the outage" in s.history[-1][2]
     assert s.stream is Stream.ZERO  # the stream stays up: PX4 takes OFFBOARD back at once
-    assert s.on(fly(now_s=9.6)) == [A.ENTER_VELOCITY]
+    assert s.on(fly(now_s=9.7)) == [A.ENTER_VELOCITY]
 
 
 def test_a_hold_reported_just_after_the_link_returns_counts_as_the_outage() -> None:
     s = _link_lost()
     s.on(LinkBack(9.0))  # messages again, the HEARTBEAT with the hold comes later
+    s.on(ModeSeen(9.1, "OFFBOARD"))  # its first HEARTBEAT: still ours
     assert s.state is S.VELOCITY
     s.on(ModeSeen(9.8, "AUTO.LOITER"))
     assert s.state is S.HOLDING
@@ -242,8 +245,73 @@ def test_a_hold_reported_just_after_the_link_returns_counts_as_the_outage() -> N
 def test_a_hold_long_after_the_outage_is_someone_elses() -> None:
     s = _link_lost()
     s.on(LinkBack(9.0))
+    s.on(ModeSeen(9.1, "OFFBOARD"))
     s.on(ModeSeen(9.0 + s.outage_grace_s + 0.5, "AUTO.LOITER"))
     assert s.state is S.FOREIGN
+
+
+def test_the_mode_from_before_an_outage_is_not_trusted_when_the_link_returns() -> None:
+    """A blackout longer than the autopilot's own timeout: it went to its failsafe landing
+    in the blackout, and the first message back is telemetry, not its HEARTBEAT."""
+    s = _link_lost()
+    assert s.on(LinkBack(12.0)) == []
+    assert s.state is S.LINK_LOST
+    assert s.on(fly(now_s=12.05)) == []
+    assert s.on(ModeSeen(12.1, "AUTO.LAND")) == [A.STOP_STREAM]
+    assert s.state is S.FAILSAFE and "AUTO.LAND" in s.reason and "not resuming" in s.reason
+    assert s.on(fly(now_s=12.2)) == [] and s.stream is Stream.NONE
+
+
+def test_still_ours_after_the_outage_streams_again() -> None:
+    s = _link_lost()
+    s.on(LinkBack(9.0))
+    assert s.on(ModeSeen(9.1, "OFFBOARD")) == []  # unchanged, said again after the outage
+    assert s.state is S.VELOCITY and s.stream is Stream.SETPOINT
+
+
+def test_lost_again_before_the_mode_came() -> None:
+    s = _link_lost()
+    s.on(LinkBack(9.0))
+    assert s.on(LinkLost(9.5)) == [] and s.state is S.LINK_LOST
+    s.on(LinkBack(10.0))
+    s.on(ModeSeen(10.1, "OFFBOARD"))
+    assert s.state is S.VELOCITY  # the outage began in velocity control
+
+
+def _cold_outage() -> Supervisor:
+    """PX4's 1 s offboard timeout, the outage seen 0.5 s after it began (at 8.0): the zero
+    stream stops at 80 % of the timeout from the outage's start, 8.3."""
+    s = _velocity()
+    s.setpoint_loss_s, s.link_timeout_s = 1.0, 0.5
+    s.on(LinkLost(8.0))
+    assert s.on(fly(now_s=8.25)) == [] and s.stream is Stream.ZERO
+    assert s.on(fly(now_s=8.3)) == [A.STOP_STREAM]
+    assert s.stream is Stream.NONE and "the zero stream stops" in s.notes[0]
+    assert s.on(fly(now_s=8.4)) == []  # once
+    return s
+
+
+def test_the_zero_stream_stops_before_the_autopilots_own_timeout() -> None:
+    """Past its setpoint timeout the autopilot has acted on the outage if it heard nothing,
+    and a setpoint arriving when the link returns would undo its failsafe (PX4 goes back to
+    OFFBOARD from its offboard-loss landing): none is sent after it."""
+    s = _cold_outage()
+    s.on(LinkBack(12.0))
+    assert s.stream is Stream.NONE
+    assert s.on(ModeSeen(12.1, "AUTO.LAND")) == [A.STOP_STREAM]
+    assert s.state is S.FAILSAFE
+
+
+def test_still_ours_after_a_long_outage_is_entered_again() -> None:
+    """It heard us after all (the outage was one way) or it keeps GUIDED (ArduCopter after
+    GUID_TIMEOUT): our stream stopped, so velocity control is entered again."""
+    s = _cold_outage()
+    s.on(LinkBack(12.0))
+    assert s.on(ModeSeen(12.1, "OFFBOARD")) == []
+    assert s.state is S.HOLDING and "entering velocity control again" in s.history[-1][2]
+    assert s.on(fly(now_s=12.2)) == [A.ENTER_VELOCITY]
+    s.on(ActionDone(12.4, A.ENTER_VELOCITY))
+    assert s.state is S.VELOCITY and s.stream is Stream.SETPOINT
 
 
 def test_the_autopilots_own_hold_after_its_failsafe_message_is_a_failsafe() -> None:
@@ -261,6 +329,7 @@ def test_the_autopilots_landing_message_is_final_before_its_mode_shows() -> None
     s = _link_lost()
     s.on(ModeSeen(9.0, "AUTO.LOITER"))
     s.on(LinkBack(12.0))
+    s.on(ModeSeen(12.05, "AUTO.LOITER"))
     assert s.on(fly(now_s=12.1)) == [A.ENTER_VELOCITY]
     assert s.on(FailsafeText(12.5, "Failsafe: landing")) == [A.CANCEL, A.STOP_STREAM]
     assert s.state is S.FAILSAFE and s.stream is Stream.NONE
