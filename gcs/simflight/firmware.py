@@ -18,6 +18,8 @@ import contextlib
 import math
 import shutil
 import sys
+from collections.abc import Callable
+from contextlib import AbstractAsyncContextManager
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -37,7 +39,11 @@ from gcs.simflight.fly import (
 )
 from sim.closedloop.scenario import ScenarioConfig, draw_flight
 
-__all__ = ["AUTOPILOTS", "firmware_params", "fly_firmware", "scene_command"]
+__all__ = ["AUTOPILOTS", "LinkVia", "firmware_params", "fly_firmware", "scene_command"]
+
+# what sits on the wire between the daemon and the running firmware (a fault relay): entered
+# once the firmware runs, it gives the URL the daemon connects to
+LinkVia = Callable[[FirmwareSitl], AbstractAsyncContextManager[str]]
 
 # the --autopilot names of the firmware, and the firmware folder each uses
 AUTOPILOTS: dict[str, str] = {"arducopter": "ardupilot", "px4-sih": "px4"}
@@ -96,12 +102,18 @@ async def fly_firmware(
     work_dir: Path,
     firmware: Firmware,
     autopilot: str,
+    *,
+    params: dict[str, float] | None = None,
+    link_via: LinkVia | None = None,
 ) -> tuple[FlySummary, ServiceResult]:
-    """One flight of the default scenario against real firmware; the daemon flies it."""
+    """One flight of the default scenario against real firmware; the daemon flies it.
+    ``params``: boot parameters besides the flight's own (they win); ``link_via``: the
+    daemon's link goes through it instead of straight to the firmware."""
     truth_path = work_dir / "scene-truth.jsonl"
     setup = draw_flight(flight_scenario(opts), opts.seed)
     pad_n, pad_e = ScenarioConfig().pad_center_ne_m
-    params, wind = firmware_params(firmware.kind, opts, cfg.link.sysid)
+    own, wind = firmware_params(firmware.kind, opts, cfg.link.sysid)
+    params = own | (params or {})
     touchdown: dict[str, Any] = {}
     scene_said = ""
     # the scene process writes the truth file: a little longer to settle than the SITL's
@@ -121,8 +133,12 @@ async def fly_firmware(
     except FirmwareError as exc:
         raise UsageError(f"{autopilot}: {exc}") from None
     try:
-        async with SitlProcess(scene_command(sitl, opts, truth_path)) as scene:
-            link = replace(cfg.link, connect=sitl.url)
+        async with contextlib.AsyncExitStack() as wire:
+            url = sitl.url if link_via is None else await wire.enter_async_context(link_via(sitl))
+            scene = await wire.enter_async_context(
+                SitlProcess(scene_command(sitl, opts, truth_path))
+            )
+            link = replace(cfg.link, connect=url)
             video = replace(cfg.video, forward=scene.urls["forward"], down=scene.urls["downward"])
             flying = replace(cfg, link=link, video=video)
             service = replace(
