@@ -414,7 +414,8 @@ class Supervisor:
             self._cold = True
             self.notes.append(
                 f"no link for most of the autopilot's own setpoint timeout "
-                f"({self.setpoint_loss_s:g} s): the zero stream stops, the outage is its to answer"
+                f"({self.setpoint_loss_s:g} s): the zero stream stops, the autopilot "
+                "answers the outage"
             )
             return [Action.STOP_STREAM]
         if t.request is Request.LAND:
