@@ -491,15 +491,16 @@ class MavsdkVehicle(VehicleBase):
 
     def stop_streaming(self) -> None:
         """Stops our setpoints. MAVSDK's offboard stop also commands a hold, so it is used
-        only while the autopilot is still in our mode: it never takes the vehicle out of a
-        mode someone else chose (it then keeps re-sending zero velocity, which that mode
-        ignores)."""
+        only while the autopilot is heard and still in our mode: it never takes the
+        vehicle out of a mode someone else chose, nor commands a mode in an outage, when
+        the mode known is from before it (MAVSDK then keeps re-sending zero velocity,
+        which most modes ignore; PX4's offboard-loss landing does not: docs/sitl.md)."""
         if not self._streaming:
             return
         self._streaming = False
         if self._offboard is None:
             return
-        if self.in_external_mode():
+        if self.in_external_mode() and self.state.link_ok:
             self._offboard.stop_async(lambda result, _ud: None)  # MAVSDK then holds
         else:
             with self._lock:

@@ -185,3 +185,38 @@ def test_landing_target_needs_the_pad_below() -> None:
     with pytest.raises(ValueError, match="down_m > 0"):
         landing_target_message(AutopilotKind.ARDUPILOT, LandingTargetBody(0.0, 0.0, -1.0),
                                _snap((0.0, 0.0, 0.0)), 0.0)  # fmt: skip
+
+
+class _Offboard:
+    """MAVSDK's offboard plugin as the backend uses it: what was asked of it."""
+
+    def __init__(self) -> None:
+        self.stopped = 0
+        self.sent: list[object] = []
+
+    def stop_async(self, _callback: object) -> None:
+        self.stopped += 1  # MAVSDK commands a hold here
+
+    def set_velocity_body(self, sp: object) -> None:
+        self.sent.append(sp)
+
+
+@pytest.mark.parametrize(("mode", "link_ok", "stops"), [
+    ("OFFBOARD", True, True),  # ours, heard: MAVSDK's stop (and its hold) is right
+    ("OFFBOARD", False, False),  # an outage: the mode known is from before it
+    ("AUTO.LAND", True, False),  # the autopilot's own: no hold into it
+])  # fmt: skip
+def test_mavsdk_stops_its_stream_with_a_hold_only_when_heard_in_our_mode(
+    mode: str, link_ok: bool, stops: bool
+) -> None:
+    from gcs.vehicle.mavsdk_backend import MavsdkVehicle
+
+    vehicle = MavsdkVehicle(VehicleConfig(url="udpin:127.0.0.1:14999", backend="mavsdk"))
+    offboard = _Offboard()
+    vehicle._offboard = offboard  # type: ignore[assignment]
+    vehicle._streaming = True
+    vehicle.state.mode, vehicle.state.link_ok = mode, link_ok
+    vehicle.stop_streaming()
+    assert not vehicle.streaming
+    assert offboard.stopped == (1 if stops else 0)
+    assert len(offboard.sent) == (0 if stops else 1)  # else MAVSDK re-sends zero velocity
