@@ -30,7 +30,7 @@ import socket
 import threading
 import time
 from collections.abc import AsyncIterator, Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -51,7 +51,7 @@ from gcs.supervisor import ModeKind, mode_kind
 from gcs.vehicle import AutopilotKind
 from gcs.vehicle.state import mode_name
 from sim.faults import Direction, MavlinkRelay, MavlinkTcpRelay
-from tests.e2e.daemon_flights import firmware_or_skip, policy_args, read_jsonl
+from tests.e2e.daemon_flights import firmware_or_skip, policy_args, read_jsonl, read_tlog
 
 pytestmark = pytest.mark.slow
 
@@ -232,8 +232,9 @@ class Flight:
     truth: dict[str, Any]
     wall_s: float
     dropped: int
+    tlog: list[Any]
+    unix_minus_mono: float  # time.time() - time.monotonic(): the .tlog's stamps are Unix
     observer_error: str | None = None
-    notes: list[str] = field(default_factory=list)
 
 
 def _free_udp_port() -> int:
@@ -306,7 +307,8 @@ async def _fly(autopilot: str, tmp: Path) -> Flight:
         events=read_jsonl(flight_dir / "events.jsonl"),
         saved=json.loads((flight_dir / "summary.json").read_text()),
         truth=read_truth(flight_dir / "scene-truth.jsonl"), wall_s=wall_s,
-        dropped=relay.dropped, observer_error=observer.error,
+        dropped=relay.dropped, tlog=read_tlog(flight_dir / "mavlink.tlog"),
+        unix_minus_mono=time.time() - time.monotonic(), observer_error=observer.error,
     )  # fmt: skip
 
 
@@ -379,6 +381,23 @@ def test_the_daemon_never_takes_the_vehicle_back(flight: Flight) -> None:
     setpoints = [s[:2] for s in sent if s[1] == "SET_POSITION_TARGET_LOCAL_NED"]
     assert not setpoints, f"setpoints after the link came back: {setpoints[:5]} ({len(setpoints)})"
     assert any(s[1] == "HEARTBEAT" for s in sent)  # the daemon's link is alive, it only stays out
+
+
+def test_the_daemons_own_log_shows_no_command_from_the_cut_on(flight: Flight) -> None:
+    """Its ``.tlog`` (what it sent, the blackout's dropped traffic included): no mode
+    command, no arming, no take-off from the cut on; its zero stream ends in the blackout."""
+    f = flight
+    cut_unix = f.cut_at[0] + f.unix_minus_mono
+    back_unix = f.restored_at[0] + f.unix_minus_mono
+    ours = [m for m in f.tlog if m.get_srcComponent() != 1]  # the autopilots' component is 1
+    assert ours, "the .tlog holds nothing the daemon sent"
+    later = [m for m in ours if m._timestamp >= cut_unix]
+    commands = [m for m in later if m.get_type() in ("COMMAND_LONG", "COMMAND_INT")]
+    assert not [m for m in commands if m.command in _MODE_COMMANDS], commands
+    assert not [m for m in commands if m.command == apm.MAV_CMD_COMPONENT_ARM_DISARM], commands
+    assert not [m for m in later if m.get_type() == "SET_MODE"]
+    setpoints = [m._timestamp for m in later if m.get_type() == "SET_POSITION_TARGET_LOCAL_NED"]
+    assert setpoints and max(setpoints) < back_unix, (len(setpoints), max(setpoints) - back_unix)
 
 
 def test_the_daemon_says_what_happened(flight: Flight) -> None:
