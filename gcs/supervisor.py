@@ -331,6 +331,14 @@ class Supervisor:
         """The autopilot or someone else has the vehicle until a person resumes."""
         return self.state in _FINAL
 
+    @property
+    def taken_over(self) -> str | None:
+        """Why the autopilot's failsafe or someone else last had the vehicle this flight
+        (the transition's words), even when the flight went on to end on the ground or a
+        person resumed; None: never."""
+        reasons = [why for _, to, why in self.history if to in _FINAL]
+        return reasons[-1] if reasons else None
+
     # --- handlers ---------------------------------------------------------------------
 
     def _go(self, now_s: float, to: State, reason: str, actions: list[Action]) -> list[Action]:

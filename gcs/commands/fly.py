@@ -295,6 +295,7 @@ def _text(s: FlySummary, backend: str) -> str:
         f"  deviation:       reached the goal cell {s.reached} times, lost {s.lost} times, "
         f"{s.flat_ridges} flat ridges",
         f"  failsafes:       {', '.join(s.failsafes) or 'none'}",
+        f"  taken over:      {s.taken_over or 'no'}",
         f"  errors:          autonomy {s.autonomy_errors}, detector {s.detector_errors}"
         + (f"; {s.error}" if s.error else ""),
         f"  flight log:      {s.flight_dir}",

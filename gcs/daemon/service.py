@@ -149,6 +149,7 @@ class ServiceResult:
     supervisor: str = "grounded"  # the supervisor's last state, and why
     supervisor_reason: str = ""
     resumes: int = 0  # times a person gave the vehicle back
+    taken_over: str | None = None  # the autopilot's failsafe or someone else had it: why
 
 
 class _Flight:
@@ -808,6 +809,7 @@ def _result(flight: _Flight, vehicle: Vehicle) -> ServiceResult:
         supervisor=str(flight.supervisor.state),
         supervisor_reason=flight.supervisor.reason,
         resumes=flight.supervisor.resumes,
+        taken_over=flight.supervisor.taken_over,
     )
     flight.log.update_summary(
         landed=result.landed,
@@ -827,6 +829,7 @@ def _result(flight: _Flight, vehicle: Vehicle) -> ServiceResult:
         detector_errors=result.detector_errors,
         autonomy_errors=result.autonomy_errors,
         error=flight.error,
+        taken_over=result.taken_over,
         supervisor={
             "state": result.supervisor,
             "reason": result.supervisor_reason,

@@ -78,6 +78,8 @@ class FlySummary:
     firmware: str | None = None  # the firmware binary that flew, if real firmware
     scene: str = ""  # the firmware flight's scene process: its closing line (frames, states)
     stopped_by: str | None = None  # a stop request ended the flight: who asked (SIGTERM…)
+    # the autopilot's failsafe or someone else had the vehicle: the daemon's words for it
+    taken_over: str | None = None
 
     def as_dict(self) -> dict[str, Any]:
         return dict(self.__dict__)
@@ -169,6 +171,7 @@ def fly_summary(result: ServiceResult, touchdown: dict[str, Any], **what: Any) -
         detector_errors=result.detector_errors,
         error=result.error,
         stopped_by=result.stopped_by,
+        taken_over=result.taken_over,
         **what,
     )
 

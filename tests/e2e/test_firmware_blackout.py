@@ -430,3 +430,5 @@ def test_the_summary_is_honest(flight: Flight) -> None:
     assert s.landed_on_pad is on_pad, (s, error, surface)
     assert s.touchdown_error_m is not None and abs(s.touchdown_error_m - error) < 1e-3
     assert "link_lost" in s.failsafes, s.failsafes
+    mode = "LAND" if flight.autopilot == "arducopter" else "AUTO.LAND"
+    assert s.taken_over == f"the autopilot is in {mode}: not resuming (its landing stands)", s

@@ -406,6 +406,15 @@ def test_the_autopilots_landing_ends_the_flight_once_settled() -> None:
         s.on(fly(now_s=20.0, in_air=False, armed=False))
         s.on(fly(now_s=20.0 + s.ground_settle_s, in_air=False, armed=False))
         assert s.state is S.DONE and s.reason == "on the ground", start
+        assert s.taken_over is not None and "not resuming" in s.taken_over, start
+
+
+def test_taken_over_says_who_had_the_vehicle() -> None:
+    assert _done().taken_over is None  # our own landing
+    s = _failsafe()
+    assert s.taken_over == "the autopilot is in AUTO.LAND: not resuming (its landing stands)"
+    s.on(Resume(9.0, "a person"))
+    assert s.state is S.HOLDING and s.taken_over is not None  # it happened, all the same
 
 
 def test_a_restart_that_first_looks_like_a_landing_is_a_restart() -> None:
