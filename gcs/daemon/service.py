@@ -149,6 +149,7 @@ class ServiceResult:
     supervisor: str = "grounded"  # the supervisor's last state, and why
     supervisor_reason: str = ""
     resumes: int = 0  # times a person gave the vehicle back
+    taken_over: str | None = None  # the autopilot's failsafe or someone else had it: why
 
 
 class _Flight:
@@ -723,6 +724,8 @@ async def _align_link_timeout(flight: _Flight, kind: AutopilotKind) -> None:
     if math.isfinite(value) and value > 0:
         timeout = min(configured, max(_MIN_LINK_TIMEOUT_S, value / 2.0))
     flight.vehicle.set_link_timeout(timeout)
+    if math.isfinite(value) and value > 0:  # an outage's zero stream ends before its own
+        flight.supervisor.setpoint_loss_s, flight.supervisor.link_timeout_s = value, timeout
     flight.event(
         "link",
         f"link loss after {timeout:g} s of silence on the autopilot's clock ({name} {value:g} s)",
@@ -806,6 +809,7 @@ def _result(flight: _Flight, vehicle: Vehicle) -> ServiceResult:
         supervisor=str(flight.supervisor.state),
         supervisor_reason=flight.supervisor.reason,
         resumes=flight.supervisor.resumes,
+        taken_over=flight.supervisor.taken_over,
     )
     flight.log.update_summary(
         landed=result.landed,
@@ -825,6 +829,7 @@ def _result(flight: _Flight, vehicle: Vehicle) -> ServiceResult:
         detector_errors=result.detector_errors,
         autonomy_errors=result.autonomy_errors,
         error=flight.error,
+        taken_over=result.taken_over,
         supervisor={
             "state": result.supervisor,
             "reason": result.supervisor_reason,
