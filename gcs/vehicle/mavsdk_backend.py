@@ -520,8 +520,9 @@ class MavsdkVehicle(VehicleBase):
         """Stops our setpoints. MAVSDK's offboard stop also commands a hold, so it is used
         only while the autopilot is heard and still in our mode: it never takes the
         vehicle out of a mode someone else chose, nor commands a mode in an outage, when
-        the mode known is from before it (MAVSDK then keeps re-sending zero velocity,
-        which most modes ignore; PX4's offboard-loss landing does not: docs/sitl.md)."""
+        the mode known is from before it. Otherwise MAVSDK's resend of the last setpoint
+        is ended by replacing the plugin (a resent zero would end PX4's offboard-loss
+        landing as the link comes back: docs/sitl.md)."""
         if not self._streaming:
             return
         self._streaming = False
@@ -530,9 +531,17 @@ class MavsdkVehicle(VehicleBase):
         if self.in_external_mode() and self.state.link_ok:
             self._offboard.stop_async(lambda result, _ud: None)  # MAVSDK then holds
         else:
-            with self._lock:
-                self.watchdog.set(ZERO, time.monotonic())
-            self._offboard_setpoint(ZERO)
+            self._silence_offboard()
+
+    def _silence_offboard(self) -> None:
+        """Ends MAVSDK's resend of the last setpoint without its stop's hold: the offboard
+        plugin goes, and its resend with it; a fresh one waits for the next stream."""
+        if self._system is None or self._offboard is None:
+            return
+        with self._lock:
+            self.watchdog.set(ZERO, time.monotonic())
+            old, self._offboard = self._offboard, Offboard(self._system)
+        old.destroy()
 
     async def get_param(self, name: str) -> float:
         if self._system is None:

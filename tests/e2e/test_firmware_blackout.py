@@ -243,7 +243,7 @@ def _free_udp_port() -> int:
         return int(s.getsockname()[1])
 
 
-async def _fly(autopilot: str, tmp: Path) -> Flight:
+async def _fly(autopilot: str, tmp: Path, backend: str = "pymavlink") -> Flight:
     firmware = find_autopilot_firmware(autopilot, None)
     kind = KIND[autopilot]
     wire = Wire()
@@ -275,7 +275,7 @@ async def _fly(autopilot: str, tmp: Path) -> Flight:
             else:
                 relay.close()
 
-    overrides: dict[str, object] = {"logging.root": str(tmp / "flights")}
+    overrides: dict[str, object] = {"logging.root": str(tmp / "flights"), "link.backend": backend}
     policy = policy_args(tmp)
     if policy:
         overrides["autonomy.policy"] = policy[1]
@@ -312,11 +312,17 @@ async def _fly(autopilot: str, tmp: Path) -> Flight:
     )  # fmt: skip
 
 
-@pytest.fixture(scope="module", params=["arducopter", "px4-sih"])
+# MAVSDK against PX4 too: its own resend of the last setpoint would end PX4's offboard-loss
+# landing as the link comes back, unless the backend silences it without a hold
+@pytest.fixture(
+    scope="module",
+    params=[("arducopter", "pymavlink"), ("px4-sih", "pymavlink"), ("px4-sih", "mavsdk")],
+    ids=["arducopter", "px4-sih", "px4-sih-mavsdk"],
+)
 def flight(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> Flight:
-    autopilot = str(request.param)
+    autopilot, backend = request.param
     firmware_or_skip(autopilot)
-    f = asyncio.run(_fly(autopilot, tmp_path_factory.mktemp(autopilot)))
+    f = asyncio.run(_fly(autopilot, tmp_path_factory.mktemp(autopilot), backend))
     cut_mono, cut_fw = f.cut_at
     back_mono, back_fw = f.restored_at
     modes = [

@@ -202,8 +202,8 @@ def test_landing_target_needs_the_pad_below() -> None:
 class _Offboard:
     """MAVSDK's offboard plugin as the backend uses it: what was asked of it."""
 
-    def __init__(self) -> None:
-        self.stopped = 0
+    def __init__(self, _system: object = None) -> None:
+        self.stopped = self.destroyed = 0
         self.sent: list[object] = []
 
     def stop_async(self, _callback: object) -> None:
@@ -212,6 +212,9 @@ class _Offboard:
     def set_velocity_body(self, sp: object) -> None:
         self.sent.append(sp)
 
+    def destroy(self) -> None:
+        self.destroyed += 1  # MAVSDK's resend of the last setpoint ends with the plugin
+
 
 @pytest.mark.parametrize(("mode", "link_ok", "stops"), [
     ("OFFBOARD", True, True),  # ours, heard: MAVSDK's stop (and its hold) is right
@@ -219,16 +222,23 @@ class _Offboard:
     ("AUTO.LAND", True, False),  # the autopilot's own: no hold into it
 ])  # fmt: skip
 def test_mavsdk_stops_its_stream_with_a_hold_only_when_heard_in_our_mode(
-    mode: str, link_ok: bool, stops: bool
+    mode: str, link_ok: bool, stops: bool, monkeypatch: pytest.MonkeyPatch
 ) -> None:
+    from gcs.vehicle import mavsdk_backend
     from gcs.vehicle.mavsdk_backend import MavsdkVehicle
 
+    monkeypatch.setattr(mavsdk_backend, "Offboard", _Offboard)
     vehicle = MavsdkVehicle(VehicleConfig(url="udpin:127.0.0.1:14999", backend="mavsdk"))
     offboard = _Offboard()
     vehicle._offboard = offboard  # type: ignore[assignment]
+    vehicle._system = object()  # type: ignore[assignment]
     vehicle._streaming = True
     vehicle.state.mode, vehicle.state.link_ok = mode, link_ok
     vehicle.stop_streaming()
     assert not vehicle.streaming
     assert offboard.stopped == (1 if stops else 0)
-    assert len(offboard.sent) == (0 if stops else 1)  # else MAVSDK re-sends zero velocity
+    # else no hold and no resent zero (it would end PX4's offboard-loss landing): the
+    # plugin, and MAVSDK's resend with it, is replaced by a fresh one that sends nothing
+    assert offboard.sent == [] and offboard.destroyed == (0 if stops else 1)
+    assert (vehicle._offboard is offboard) is stops
+    assert vehicle._offboard.sent == []  # type: ignore[attr-defined]
