@@ -56,7 +56,7 @@ from control.guidance import (
     search_yaw_rate,
     toward_move,
 )
-from control.history import TelemetryHistory
+from control.history import OffsetRate, TelemetryHistory
 from control.mission import (
     FLYING_PHASES,
     MissionConfig,
@@ -200,6 +200,7 @@ class Autonomy:
         self._low_since: float | None = None
         self._approach_integral = 0.0
         self._down_offset: tuple[float, float, float] | None = None  # (f, r, at_s)
+        self._pad_rate = OffsetRate()  # how wrong the velocity estimate is over the pad
         # a frame is placed with the telemetry of its capture (attitude, height, position)
         self._history = TelemetryHistory()
         self._pose_stamp, self._pose_heard_s = math.nan, -math.inf  # the newest position's
@@ -431,6 +432,8 @@ class Autonomy:
             return
         if down:
             self._down_offset = (offset[0], offset[1], obs.stamp_s)
+            told = (_finite_or(tel.v_forward_m_s, 0.0), _finite_or(tel.v_right_m_s, 0.0))
+            self._pad_rate.update(offset[0], offset[1], tel.yaw_rad, obs.stamp_s, told)
         if not all(math.isfinite(x) for x in (tel.north_m, tel.east_m, tel.yaw_rad)):
             return
         stale = now - self._pose_heard_s > g.max_pose_age_s
@@ -468,9 +471,15 @@ class Autonomy:
         if now - at > self.config.mission.lost_after_s:
             return None
         dt = min(max(now - at, 0.0), 0.5)
-        f -= _finite_or(tel.v_forward_m_s, 0.0) * dt
-        r -= _finite_or(tel.v_right_m_s, 0.0) * dt
-        return f, r
+        vf, vr = self._velocity_over_pad(tel, now)
+        return f - vf * dt, r - vr * dt
+
+    def _velocity_over_pad(self, tel: Telemetry, now: float) -> tuple[float, float]:
+        """The vehicle's velocity over the pad: the autopilot's estimate (NaN as 0), and
+        while the downward camera sees the pad, corrected by what the camera says of it."""
+        vf, vr = _finite_or(tel.v_forward_m_s, 0.0), _finite_or(tel.v_right_m_s, 0.0)
+        fix = self._pad_rate.correction(now)
+        return (vf, vr) if fix is None else (vf + fix[0], vr + fix[1])
 
     def _facts(self, tel: Telemetry, now: float, camera: CameraName) -> MissionFacts:
         phase = self.phase
@@ -479,7 +488,9 @@ class Autonomy:
         offset = self._offset_now(tel, now) if wanted == CameraName.DOWN else None
         off = math.hypot(*offset) if offset is not None else math.nan
         m = self.config.mission
-        speed = math.hypot(tel.v_forward_m_s, tel.v_right_m_s)
+        speed = math.hypot(tel.v_forward_m_s, tel.v_right_m_s)  # NaN: not known to be slow
+        if wanted == CameraName.DOWN and math.isfinite(speed):
+            speed = math.hypot(*self._velocity_over_pad(tel, now))
         radius = m.centred_radius_m(tel.altitude_m)
         centred = off <= radius and speed <= m.slow_m_s
         if not centred:
@@ -489,10 +500,8 @@ class Autonomy:
         stop = math.nan
         if offset is not None:
             la = m.land_lookahead_s
-            stop = math.hypot(
-                offset[0] - _finite_or(tel.v_forward_m_s, 0.0) * la,
-                offset[1] - _finite_or(tel.v_right_m_s, 0.0) * la,
-            )
+            vf, vr = self._velocity_over_pad(tel, now)
+            stop = math.hypot(offset[0] - vf * la, offset[1] - vr * la)
         low = phase == Phase.DESCEND and tel.altitude_m <= m.touchdown_height_m
         if not low:
             self._low_since = None

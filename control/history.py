@@ -1,14 +1,17 @@
 """What the vehicle reported a moment ago: frames reach a tick late (a camera pipeline takes
 60-120 ms), so a frame must be placed with the attitude, height and position the vehicle
-had when it was captured, not with the newest telemetry. Pure: times are arguments."""
+had when it was captured, not with the newest telemetry. And how the pad moved under the
+vehicle from frame to frame (:class:`OffsetRate`): the vehicle's velocity over the pad, as
+the camera sees it. Pure: times are arguments."""
 
 from __future__ import annotations
 
+import math
 from collections import deque
 
 from control.signals import Telemetry
 
-__all__ = ["TelemetryHistory"]
+__all__ = ["OffsetRate", "TelemetryHistory"]
 
 
 class TelemetryHistory:
@@ -31,3 +34,92 @@ class TelemetryHistory:
             if at <= stamp_s + 1e-9:
                 break
         return best
+
+
+class OffsetRate:
+    """How wrong the autopilot's velocity estimate is over the pad, from the downward
+    camera: the vehicle's velocity over the pad (level frame: forward, right) from how the
+    pad offset changes between frames, against the estimate smoothed the same way at the
+    same frames, their difference smoothed again over ``bias_tau_s``.
+
+    The camera's velocity is relative to the pad, so it holds where the estimate wanders
+    (PX4 SIH's by about 0.3 m/s for seconds at a time), but it lags (frame latency, the
+    smoothing). The estimate plus this correction keeps the estimate's quickness and the
+    camera's truth: the mission judges "slow" and the stopping point with it. Against an
+    autopilot whose estimate is good the correction stays near zero. Offsets are in the
+    body's level axes, so what was kept is turned by the heading change first. A gap of
+    more than ``max_gap_s`` between frames starts afresh; :meth:`correction` is None until
+    two frames close enough have come, and ``2 * max_gap_s`` after the newest."""
+
+    def __init__(
+        self, tau_s: float = 0.25, bias_tau_s: float = 0.8, max_gap_s: float = 0.3
+    ) -> None:
+        if not (tau_s > 0.0 and bias_tau_s > 0.0 and max_gap_s > 0.0):
+            got = f"{tau_s}, {bias_tau_s}, {max_gap_s}"
+            raise ValueError(f"tau_s, bias_tau_s and max_gap_s must be > 0, got {got}")
+        self.tau_s, self.bias_tau_s, self.max_gap_s = tau_s, bias_tau_s, max_gap_s
+        self._last: tuple[float, float, float, float] | None = None  # f, r, yaw, stamp
+        self._seen: tuple[float, float] | None = None  # the camera's velocity, smoothed
+        self._told: tuple[float, float] = (0.0, 0.0)  # the estimate, smoothed alike
+        self._bias: tuple[float, float] | None = None
+        self._at_s = -math.inf
+
+    def update(
+        self,
+        forward_m: float,
+        right_m: float,
+        yaw_rad: float,
+        stamp_s: float,
+        estimate_m_s: tuple[float, float] = (0.0, 0.0),
+    ) -> None:
+        """One frame's pad offset (metres, level frame), the heading and the capture time,
+        and the autopilot's velocity estimate (forward, right) at that time."""
+        est_f, est_r = estimate_m_s
+        if not all(math.isfinite(x) for x in (forward_m, right_m, yaw_rad, stamp_s, est_f, est_r)):
+            return
+        last, self._last = self._last, (forward_m, right_m, yaw_rad, stamp_s)
+        if last is None:
+            return
+        f0, r0, yaw0, t0 = last
+        dt = stamp_s - t0
+        if not 0.0 < dt <= self.max_gap_s:
+            if dt > self.max_gap_s:  # too long apart: no rate across the gap
+                self._seen, self._bias = None, None
+            return
+        turn = yaw_rad - yaw0
+        c, s = math.cos(turn), math.sin(turn)
+
+        def turned(v: tuple[float, float]) -> tuple[float, float]:  # into today's axes
+            return v[0] * c + v[1] * s, -v[0] * s + v[1] * c
+
+        f0, r0 = turned((f0, r0))
+        vf, vr = -(forward_m - f0) / dt, -(right_m - r0) / dt  # the pad moves back as we go
+        a = dt / (self.tau_s + dt)
+        if self._seen is None:
+            self._seen, self._told = (vf, vr), (est_f, est_r)
+        else:
+            pf, pr = turned(self._seen)
+            ef, er = turned(self._told)
+            self._seen = (pf + a * (vf - pf), pr + a * (vr - pr))
+            self._told = (ef + a * (est_f - ef), er + a * (est_r - er))
+        error = (self._seen[0] - self._told[0], self._seen[1] - self._told[1])
+        if self._bias is None:
+            self._bias = error
+        else:
+            b = dt / (self.bias_tau_s + dt)
+            bf, br = turned(self._bias)
+            self._bias = (bf + b * (error[0] - bf), br + b * (error[1] - br))
+        self._at_s = stamp_s
+
+    def velocity(self, now_s: float) -> tuple[float, float] | None:
+        """The camera's own (forward, right) m/s over the pad, smoothed; None when not
+        known or its newest frame is older than ``2 * max_gap_s`` at ``now_s``."""
+        return None if self._stale(now_s) else self._seen
+
+    def correction(self, now_s: float) -> tuple[float, float] | None:
+        """What to add to the autopilot's velocity estimate (forward, right) m/s for the
+        velocity over the pad; None as for :meth:`velocity`."""
+        return None if self._stale(now_s) else self._bias
+
+    def _stale(self, now_s: float) -> bool:
+        return self._seen is None or now_s - self._at_s > 2.0 * self.max_gap_s

@@ -1,0 +1,98 @@
+"""``OffsetRate``: how wrong the autopilot's velocity estimate is over the pad, from how
+the downward camera's pad offset changes between frames."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from control.guidance import body_from_local
+from control.history import OffsetRate
+
+pytestmark = pytest.mark.quick
+
+
+def _fly(
+    rate: OffsetRate,
+    vn: float,
+    ve: float,
+    yaw0: float,
+    yaw_rate: float,
+    seconds: float,
+    told_error_ne: tuple[float, float] = (0.0, 0.0),
+) -> float:
+    """Frames at 30 Hz of a vehicle flying (vn, ve) over a pad at the origin, turning,
+    whose autopilot reports its velocity off by ``told_error_ne`` (north, east)."""
+    t = 0.0
+    for i in range(round(seconds * 30)):
+        t = i / 30.0
+        north, east, yaw = 1.0 + vn * t, -0.5 + ve * t, yaw0 + yaw_rate * t
+        f, r = body_from_local(-north, -east, yaw)  # the pad from the vehicle, body axes
+        told = body_from_local(vn + told_error_ne[0], ve + told_error_ne[1], yaw)
+        rate.update(f, r, yaw, t, told)
+    return yaw0 + yaw_rate * t
+
+
+@given(
+    vn=st.floats(-1.0, 1.0),
+    ve=st.floats(-1.0, 1.0),
+    yaw0=st.floats(-math.pi, math.pi),
+    yaw_rate=st.floats(-0.5, 0.5),
+    en=st.floats(-0.4, 0.4),
+    ee=st.floats(-0.4, 0.4),
+)
+def test_the_camera_finds_the_estimates_error_in_a_steady_flight(
+    vn: float, ve: float, yaw0: float, yaw_rate: float, en: float, ee: float
+) -> None:
+    rate = OffsetRate()
+    yaw = _fly(rate, vn, ve, yaw0, yaw_rate, 4.0, (en, ee))
+    seen, fix = rate.velocity(4.0), rate.correction(4.0)
+    assert seen is not None and fix is not None
+    assert seen == pytest.approx(body_from_local(vn, ve, yaw), abs=0.03)
+    assert fix == pytest.approx(body_from_local(-en, -ee, yaw), abs=0.03)  # undoes it
+
+
+def test_a_good_estimate_needs_no_correction_even_while_the_camera_lags() -> None:
+    rate = OffsetRate()
+    for i in range(60):  # accelerating at 0.5 m/s2: the smoothed camera lags behind
+        t = i / 30.0
+        f = 2.0 - 0.25 * t * t
+        rate.update(f, 0.0, 0.0, t, (0.5 * t, 0.0))
+    seen, fix = rate.velocity(2.0), rate.correction(2.0)
+    assert seen is not None and fix is not None
+    assert seen[0] < 0.9  # the camera's own velocity is late (truly 1.0 m/s)
+    assert math.hypot(*fix) < 0.02  # but lags as the estimate smoothed alike does
+
+
+def test_noise_is_smoothed_and_a_still_vehicle_needs_little_correction() -> None:
+    rate = OffsetRate()
+    jitter = [0.005, -0.004, 0.003, -0.005, 0.004, -0.003]  # 5 mm of detector noise
+    for i in range(90):
+        rate.update(0.2 + jitter[i % 6], -0.1 - jitter[(i + 2) % 6], 0.3, i / 30.0)
+    fix = rate.correction(3.0)
+    assert fix is not None and math.hypot(*fix) < 0.05  # frame to frame: up to 0.27 m/s
+
+
+def test_nothing_before_two_frames_after_a_gap_or_once_stale() -> None:
+    rate = OffsetRate(tau_s=0.25, max_gap_s=0.3)
+    assert rate.correction(0.0) is None
+    rate.update(0.5, 0.0, 0.0, 0.0)
+    assert rate.correction(0.0) is None  # one frame: no rate yet
+    rate.update(0.49, 0.0, 0.0, 0.1)
+    assert rate.velocity(0.1) == pytest.approx((0.1, 0.0))
+    assert rate.correction(0.1) == pytest.approx((0.1, 0.0))  # told 0, seen 0.1
+    assert rate.correction(0.1 + 0.61) is None  # the newest frame too old
+    rate.update(0.0, 0.0, 0.0, 1.0)  # 0.9 s later: no rate across the gap
+    assert rate.correction(1.0) is None
+    rate.update(0.01, 0.0, 0.0, 1.1)
+    assert rate.velocity(1.1) == pytest.approx((-0.1, 0.0))
+    rate.update(math.nan, 0.0, 0.0, 1.2)  # a broken offset is ignored
+    assert rate.velocity(1.2) == pytest.approx((-0.1, 0.0))
+
+
+def test_bad_settings_are_refused() -> None:
+    with pytest.raises(ValueError):
+        OffsetRate(tau_s=0.0)
