@@ -25,7 +25,7 @@ import contextlib
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Literal, cast
+from typing import Literal, Self, cast
 
 import cv2
 import numpy as np
@@ -166,7 +166,34 @@ class MavlinkRelay(asyncio.DatagramProtocol):
             self.transport.close()
 
 
-class MavlinkTcpRelay:
+class _LoopbackProxy:
+    """A TCP server on a free loopback port whose clients each get ``_client``; closing
+    it closes every client's connection too."""
+
+    def __init__(self) -> None:
+        self._server: asyncio.Server | None = None
+        self._writers: set[asyncio.StreamWriter] = set()
+
+    async def start(self) -> Self:
+        self._server = await asyncio.start_server(self._client, "127.0.0.1", 0)
+        return self
+
+    @property
+    def port(self) -> int:
+        assert self._server is not None
+        return int(self._server.sockets[0].getsockname()[1])
+
+    async def aclose(self) -> None:
+        if self._server is not None:
+            self._server.close()
+        for writer in list(self._writers):
+            writer.close()
+
+    async def _client(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
+        raise NotImplementedError
+
+
+class MavlinkTcpRelay(_LoopbackProxy):
     """``await MavlinkTcpRelay(autopilot_port).start()``; the daemon connects to
     ``tcp:127.0.0.1:<relay.port>``. Each connection to the relay gets its own to the
     autopilot (ArduPilot SITL accepts the next one after a close). ``cut`` and
@@ -175,6 +202,7 @@ class MavlinkTcpRelay:
     and the MAVLink parsers on both sides resynchronise on the next frame."""
 
     def __init__(self, autopilot_port: int, host: str = "127.0.0.1") -> None:
+        super().__init__()
         self.upstream = (host, autopilot_port)
         self.cut = False
         self._blackout_until = -1.0
@@ -183,17 +211,6 @@ class MavlinkTcpRelay:
         self.dropped = 0  # bytes
         self.connections = 0
         self.on_forward: OnForward | None = None
-        self._server: asyncio.Server | None = None
-        self._writers: set[asyncio.StreamWriter] = set()
-
-    async def start(self) -> MavlinkTcpRelay:
-        self._server = await asyncio.start_server(self._client, "127.0.0.1", 0)
-        return self
-
-    @property
-    def port(self) -> int:
-        assert self._server is not None
-        return int(self._server.sockets[0].getsockname()[1])
 
     @property
     def blacked_out(self) -> bool:
@@ -204,12 +221,6 @@ class MavlinkTcpRelay:
         now = time.monotonic()
         self._blackout_until = now + seconds
         self.blackouts.append((now, now + seconds))
-
-    async def aclose(self) -> None:
-        if self._server is not None:
-            self._server.close()
-        for writer in list(self._writers):
-            writer.close()
 
     async def _client(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
         self.connections += 1
@@ -245,10 +256,11 @@ class MavlinkTcpRelay:
         writer.close()  # one side closed: so does the other, and the TaskGroup ends
 
 
-class MjpegRelay:
+class MjpegRelay(_LoopbackProxy):
     """An HTTP proxy in front of one MJPEG URL ``http://host:port/path``; see the module doc."""
 
     def __init__(self, upstream_url: str) -> None:
+        super().__init__()
         rest = upstream_url.removeprefix("http://")
         hostport, _, path = rest.partition("/")
         host, _, port = hostport.partition(":")
@@ -261,19 +273,11 @@ class MjpegRelay:
         self.frames_held = 0
         self.connections = 0
         self.refused = 0
-        self._server: asyncio.Server | None = None
-        self._writers: set[asyncio.StreamWriter] = set()
         self._blank: bytes | None = None
-
-    async def start(self) -> MjpegRelay:
-        self._server = await asyncio.start_server(self._client, "127.0.0.1", 0)
-        return self
 
     @property
     def url(self) -> str:
-        assert self._server is not None
-        port = self._server.sockets[0].getsockname()[1]
-        return f"http://127.0.0.1:{port}{self.path}"
+        return f"http://127.0.0.1:{self.port}{self.path}"
 
     def set_mode(self, mode: VideoMode) -> None:
         assert mode in ("pass", "blank", "stall", "dead"), mode
@@ -281,12 +285,6 @@ class MjpegRelay:
         if mode == "dead":
             for writer in list(self._writers):
                 writer.close()
-
-    async def aclose(self) -> None:
-        if self._server is not None:
-            self._server.close()
-        for writer in list(self._writers):
-            writer.close()
 
     async def _client(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
         if self.mode == "dead":
