@@ -1,7 +1,7 @@
 """The fault campaign: the bundled SITL and the daemon, with faults on the wire between them.
 
 Each :class:`Case` is a fault played once per flight (its length in the SITL's own
-seconds, measured from its telemetry just before), at a seeded moment 3–15 simulated
+seconds, on the clock of its ground truth), at a seeded moment 3–15 simulated
 seconds after the daemon first has the vehicle under velocity control (or, for the link
 faults that last the whole flight, from the start): a MAVLink blackout, packet loss, delay
 and jitter, duplication, reordering (``sim.faults.MavlinkRelay``), a camera stall or cut
@@ -49,7 +49,7 @@ from gcs.vehicle.state import mode_name
 from sim.closedloop.scenario import ScenarioConfig, draw_flight
 from sim.faults import LinkFaults, MavlinkRelay, MjpegRelay, VideoMode
 
-__all__ = ["CASES", "Case", "CaseResult", "fly_case"]
+__all__ = ["CASES", "Case", "CaseResult", "fly_case", "sitl_clock_s"]
 
 os.environ.setdefault("MAVLINK20", "1")
 
@@ -241,7 +241,8 @@ async def fly_case(
                 on_tick=watch.on_tick, stop=stop,
                 pad_ne_m=(pad_n - setup.start_north_m, pad_e - setup.start_east_m),
             )  # fmt: skip
-            play = _Player(c, relay, cams, sitl, watch, speed, fault_delay_s, fault_at)
+            play = _Player(c, relay, cams, sitl, watch, speed, fault_delay_s, fault_at,
+                           truth_path)  # fmt: skip
             try:
                 async with asyncio.TaskGroup() as tg:
                     daemon = tg.create_task(run_service(flying, service), name="daemon")
@@ -279,9 +280,11 @@ class _Player:
         speed: float,
         delay_s: float,
         fault_at: list[float],
+        truth_path: Path,
     ) -> None:
         self.case, self.relay, self.cams, self.sitl = case, relay, cams, sitl
         self.watch, self.speed, self.delay_s, self.fault_at = watch, speed, delay_s, fault_at
+        self.truth_path = truth_path
         self.restarted: SitlProcess | None = None
 
     async def run(self) -> None:
@@ -294,17 +297,40 @@ class _Player:
         self.fault_at.append(time.monotonic())
         rate = self.watch.sitl_rate(self.speed * c.sitl_rate)
         if c.blackout_s:
-            self.relay.blackout(c.blackout_s / rate)
+            self.relay.cut = True
+            try:
+                await self._sitl_sleep(c.blackout_s, rate)
+            finally:
+                self.relay.cut = False
         if c.video:
             for cam in self.cams:
                 cam.set_mode(c.video)
-            await asyncio.sleep(c.video_s / rate)
-            for cam in self.cams:
-                cam.set_mode("pass")
+            try:
+                await self._sitl_sleep(c.video_s, rate)
+            finally:
+                for cam in self.cams:
+                    cam.set_mode("pass")
         if c.restart:
             await self.sitl.stop()
             again = SitlProcess(self.sitl.command)
             self.restarted = await again.__aenter__()
+
+    async def _sitl_sleep(self, seconds: float, rate: float) -> None:
+        """Until the SITL's own clock (its ground truth's) has run ``seconds``: a fault
+        timed on the wall at the rate measured before it lasts longer in the SITL's time
+        when the SITL slows down during it (a loaded machine; a 3 s blackout was 4.7 s of
+        PX4's time, and its failsafe landing came before the link). Bounded by four
+        times the wall time the rate before it gives, for a SITL that stopped."""
+        start = sitl_clock_s(self.truth_path)
+        bound = time.monotonic() + 4.0 * seconds / rate
+        if start is None:  # no ground truth yet: the wall at the rate measured
+            await asyncio.sleep(seconds / rate)
+            return
+        while time.monotonic() < bound:
+            now = sitl_clock_s(self.truth_path)
+            if now is not None and now - start >= seconds:
+                return
+            await asyncio.sleep(0.02)
 
     async def close(self) -> None:
         if self.restarted is not None:
@@ -354,6 +380,26 @@ def _judge(
         supervisor_reason=result.supervisor_reason,
         fault_at_s=None if fault_s is None else round(fault_s, 2), wall_s=round(wall_s, 1),
     )  # fmt: skip
+
+
+def sitl_clock_s(truth_path: Path, tail_bytes: int = 4096) -> float | None:
+    """The SITL's clock: the time of the last complete pose in its ground-truth log
+    (written at 10 Hz of its time, one flushed line each); None before the first."""
+    try:
+        with truth_path.open("rb") as f:
+            size = f.seek(0, os.SEEK_END)
+            f.seek(max(0, size - tail_bytes))
+            tail = f.read()
+    except FileNotFoundError:
+        return None
+    for line in reversed(tail.split(b"\n")):
+        try:
+            record = json.loads(line)
+        except (json.JSONDecodeError, UnicodeDecodeError):
+            continue  # the line being written, or a cut first one
+        if isinstance(record, dict) and record.get("kind") == "pose":
+            return float(record["t"])
+    return None
 
 
 def _failsafe_landing(event: str) -> bool:
