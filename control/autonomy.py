@@ -488,7 +488,7 @@ class Autonomy:
             self._centred_since = now
         stop = math.nan
         if offset is not None:
-            la = m.land_lookahead_s
+            la = m.stop_lookahead_s(tel.link_delay_s)
             stop = math.hypot(
                 offset[0] - _finite_or(tel.v_forward_m_s, 0.0) * la,
                 offset[1] - _finite_or(tel.v_right_m_s, 0.0) * la,

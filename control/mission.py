@@ -94,6 +94,7 @@ class MissionConfig:
     land_offset_m: float = 0.05  # ... when the stopping point is this close to the pad centre
     land_speed_m_s: float = 0.15  # ... and the vehicle this slow
     land_lookahead_s: float = 0.7  # the autopilot's stopping point: position + v * this
+    # (plus twice the link's one-way delay: stop_lookahead_s)
     land_relax_s: float = 8.0  # the land tolerance doubles over this long at touchdown height
     off_centre_m: float = 0.3  # DESCEND -> ALIGN beyond this offset
     # LOST on the forward camera, or SEARCH, with the pad estimate closer than this: the pad
@@ -171,6 +172,14 @@ class MissionConfig:
     def centred_radius_m(self, height_m: float) -> float:
         h = height_m if math.isfinite(height_m) else 0.0
         return self.centred_m + self.centred_per_m * max(h, 0.0)
+
+    def stop_lookahead_s(self, link_delay_s: float) -> float:
+        """How far ahead (s) the stopping point lies for LAND: the autopilot's own stop
+        (``land_lookahead_s``) plus twice the link's one-way delay, for the velocity is as
+        old as that and the command takes as long again to arrive, the vehicle flying on
+        meanwhile (an unknown or negative delay: none)."""
+        d = link_delay_s if math.isfinite(link_delay_s) and link_delay_s > 0.0 else 0.0
+        return self.land_lookahead_s + 2.0 * d
 
     def land_tolerance_m(self, low_for_s: float) -> float:
         """The stopping point's largest offset for LAND after ``low_for_s`` at the height."""

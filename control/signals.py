@@ -114,6 +114,9 @@ class Telemetry:
     # tilt (a 4 degree tilt at 1.2 m moves the pad 8 cm in the image).
     roll_rad: float = float("nan")  # right side down positive
     pitch_rad: float = float("nan")  # nose up positive
+    # The link's one-way delay in the autopilot's seconds (half the TIMESYNC round trip; 0:
+    # not measured): a command takes this long to act, the telemetry is this old.
+    link_delay_s: float = 0.0
 
 
 @dataclass(frozen=True)

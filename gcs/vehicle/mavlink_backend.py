@@ -1,7 +1,8 @@
 """The pymavlink backend (default): pymavlink's dialect as the codec, our own asyncio I/O.
 
 One task group per open link runs: the transport (TCP reader/reconnect), housekeeping
-(our HEARTBEAT at ``heartbeat_hz``, link-loss checks at 10 Hz) and the setpoint stream
+(our HEARTBEAT and a TIMESYNC request at ``heartbeat_hz``, link-loss checks at 10 Hz;
+the TIMESYNC answers time the link's round trip) and the setpoint stream
 owner (SET_POSITION_TARGET_LOCAL_NED, MAV_FRAME_BODY_NED, type mask 0x5C7, at
 ``setpoint_rate_hz`` on absolute deadlines). Incoming bytes are decoded in the transport's
 callback; garbage and malformed frames are dropped, counted and logged (at most once a
@@ -83,6 +84,7 @@ class MavlinkVehicle(VehicleBase):
         self.codec = Codec(config.system_id, config.component_id)
         self._transport: Transport | None = None
         self._acks: dict[int, asyncio.Future[tuple[int, int]]] = {}
+        self._timesyncs: dict[int, float] = {}  # our TIMESYNC requests: ts1 -> when sent
         self._params: dict[str, asyncio.Future[float]] = {}
         self._command_lock = asyncio.Lock()
         self._streaming = False
@@ -146,6 +148,10 @@ class MavlinkVehicle(VehicleBase):
             self._heartbeat_in_outage(now)
         if kind == "COMMAND_ACK" and from_autopilot:
             self._on_ack(msg)
+        elif kind == "TIMESYNC" and from_autopilot and msg.tc1 != 0:
+            sent = self._timesyncs.pop(int(msg.ts1), None)  # an answer to one of ours
+            if sent is not None:
+                self.state.round_trip(now - sent)
         elif kind == "PARAM_VALUE" and from_autopilot:
             future = self._params.get(str(msg.param_id).rstrip("\x00"))
             if future is not None and not future.done():
@@ -217,12 +223,21 @@ class MavlinkVehicle(VehicleBase):
         self._send(mav.MAVLink_heartbeat_message(kind, mav.MAV_AUTOPILOT_INVALID, 0, 0,
                                                  mav.MAV_STATE_ACTIVE, 3))  # fmt: skip
 
+    def _timesync(self, now: float) -> None:
+        """A TIMESYNC request (tc1 0, ts1 our clock in ns); PX4 and ArduPilot answer with
+        ts1 echoed. Requests unanswered for a few seconds are forgotten (a lost one)."""
+        stamp = time.monotonic_ns()
+        self._timesyncs = {k: t for k, t in self._timesyncs.items() if now - t < 5.0}
+        self._timesyncs[stamp] = now
+        self._send(mav.MAVLink_timesync_message(0, stamp))
+
     async def _housekeeping(self) -> None:
         next_beat = 0.0
         while True:
             now = time.monotonic()
             if now >= next_beat:
                 self._heartbeat()
+                self._timesync(now)
                 next_beat = now + 1.0 / self.config.heartbeat_hz
             self._check_link(now)
             await asyncio.sleep(0.1)

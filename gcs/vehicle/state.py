@@ -15,12 +15,14 @@ speed counts half). It is back with the next message (a HEARTBEAT reports its mo
 Only a message whose ``time_boot_ms`` is newer than any before of its kind counts (a
 duplicate, a reordered or a replayed one is dropped, telemetry and all); a run of messages
 far behind the newest, each newer than the last, is an autopilot restart: the REBOOTED
-event.
+event. The link's one-way delay (``link_delay_s``, in the telemetry) is half the median of
+the last TIMESYNC round trips the backend measures.
 """
 
 from __future__ import annotations
 
 import math
+import statistics
 from typing import Any
 
 from control.signals import Telemetry
@@ -64,6 +66,7 @@ _EKF_POSITION = (
     | mav.EKF_POS_HORIZ_ABS | mav.EKF_POS_VERT_ABS
 )  # fmt: skip
 _RANGE_FRESH_S = 0.5
+_ROUND_TRIPS = 8  # TIMESYNC round trips kept for the link's delay
 _RATE_WINDOW_S = 2.0  # wall seconds between the samples of the autopilot's clock rate
 _REBOOT_JUMP_S = 1.0  # a boot clock this far back ...
 _REBOOT_RUN = 5  # ... in this many messages in a row, each newer than the last: a restart
@@ -129,6 +132,7 @@ class TelemetryState:
         self.prearm_ok: bool | None = None  # SYS_STATUS health MAV_SYS_STATUS_PREARM_CHECK
         self.ekf_flags: int | None = None  # EKF_STATUS_REPORT (ArduPilot)
         self.prearm_texts: list[tuple[float, str]] = []  # (when, STATUSTEXT), newest last
+        self.round_trips_s: list[float] = []  # the last TIMESYNC round trips (wall s)
 
     # -- messages ---------------------------------------------------------------------
     def on_message(self, msg: Any, now_s: float) -> list[VehicleEvent]:
@@ -214,6 +218,19 @@ class TelemetryState:
     def rate(self) -> float:
         """Autopilot seconds per wall second (measured, else the nominal speed)."""
         return self.clock_rate if self.clock_rate is not None else self.clock_speed
+
+    def round_trip(self, seconds: float) -> None:
+        """One TIMESYNC round trip (wall seconds, from our request to its answer)."""
+        if math.isfinite(seconds) and seconds >= 0.0:
+            self.round_trips_s = [*self.round_trips_s[-(_ROUND_TRIPS - 1) :], seconds]
+
+    @property
+    def link_delay_s(self) -> float:
+        """The link's one-way delay in the autopilot's seconds: half the median of the last
+        round trips (a late answer on a busy loop moves it little), 0 before the first."""
+        if not self.round_trips_s:
+            return 0.0
+        return 0.5 * statistics.median(self.round_trips_s) * self.rate
 
     def _heartbeat(self, msg: Any, now_s: float) -> list[VehicleEvent]:
         kind = _kind_of(int(msg.autopilot))
@@ -336,7 +353,7 @@ class TelemetryState:
             stamp_s=self.boot_s, altitude_m=altitude, north_m=n - o[0], east_m=e - o[1],
             yaw_rad=self.yaw_rad, v_forward_m_s=forward, v_right_m_s=right, v_down_m_s=vd,
             armed=self.armed, in_air=in_air, battery_fraction=self.battery, link_ok=self.link_ok,
-            roll_rad=self.roll_rad, pitch_rad=self.pitch_rad,
+            roll_rad=self.roll_rad, pitch_rad=self.pitch_rad, link_delay_s=self.link_delay_s,
         )  # fmt: skip
         rate = self.clock_rate if self.clock_rate is not None else _NAN
         return VehicleTelemetry(

@@ -256,6 +256,25 @@ def test_the_centring_law_not_the_policy_holds_the_pad_at_touchdown_height(
     assert any(r.startswith("descend: centring") for r in d.reasons) != policy_moves
 
 
+@pytest.mark.parametrize(("delay_s", "lands"), [(0.0, True), (0.4, False)])
+def test_land_waits_while_the_links_delay_carries_the_stop_off_centre(
+    delay_s: float, lands: bool
+) -> None:
+    """Over the centre at touchdown height, drifting at 0.05 m/s: the autopilot would stop
+    0.035 m on (centred enough for LAND). With the link 0.4 s each way (200 ms at twice the
+    speed) the command lands 0.4 s later and the velocity is 0.4 s old: it would stop
+    0.075 m on, beyond the tolerance, so the centring goes on."""
+    a = in_phase(Phase.DESCEND)
+    t = 0.1
+    for _ in range(4):
+        obs = Observation(CameraName.DOWN, 0.0, 0.0, 0.05, 0.9, t)
+        drifting = Telemetry(t, 0.4, 0.0, 0.0, 0.0, 0.05, 0.0, 0.0, True, True,
+                             link_delay_s=delay_s)  # fmt: skip
+        a.step(obs, drifting, None, t)
+        t += 0.05
+    assert (a.phase == Phase.LAND) == lands, [str(c) for c in a.machine.history]
+
+
 def _tilted(now: float, roll: float, north: float) -> Telemetry:
     return Telemetry(
         now, 1.2, north, 0.0, 0.0, 0.0, 0.0, 0.0, True, True, roll_rad=roll, pitch_rad=0.0

@@ -207,3 +207,12 @@ def test_new_config_fields_are_validated() -> None:
         MissionConfig(land_speed_m_s=0.0)
     with pytest.raises(ValueError, match="switch_within_m"):
         MissionConfig(switch_within_m=math.nan)
+
+
+def test_the_stopping_point_lies_a_link_round_trip_further_ahead() -> None:
+    """The velocity is a link delay old and the LAND command a link delay late: the
+    look-ahead grows by both; an unknown delay adds nothing."""
+    assert CFG.stop_lookahead_s(0.0) == CFG.land_lookahead_s
+    assert CFG.stop_lookahead_s(0.4) == pytest.approx(CFG.land_lookahead_s + 0.8)
+    for unknown in (math.nan, math.inf, -0.2):
+        assert CFG.stop_lookahead_s(unknown) == CFG.land_lookahead_s

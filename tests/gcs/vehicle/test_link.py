@@ -37,6 +37,7 @@ class Peer(asyncio.DatagramProtocol):
         self.vehicle_addr: tuple[str, int] | None = None
         self.received: list[str] = []
         self.boot_ms = 1000
+        self.timesync_delay_s: float | None = None  # answer TIMESYNC this late (None: never)
 
     def connection_made(self, transport: asyncio.BaseTransport) -> None:
         self.transport = cast(asyncio.DatagramTransport, transport)
@@ -44,6 +45,10 @@ class Peer(asyncio.DatagramProtocol):
     def datagram_received(self, data: bytes, addr: tuple[str, int]) -> None:
         for msg in self.parser.feed_datagram(data):
             self.received.append(msg.get_type())
+            if msg.get_type() == "TIMESYNC" and msg.tc1 == 0 and self.timesync_delay_s:
+                answer = mav.MAVLink_timesync_message(self.boot_ms * 1_000_000, msg.ts1)
+                loop = asyncio.get_running_loop()
+                loop.call_later(self.timesync_delay_s, self.send, answer)
             if msg.get_type() == "COMMAND_LONG":
                 n = self.attempts[msg.command] = self.attempts.get(msg.command, 0) + 1
                 result = self.answer(int(msg.command), n)
@@ -130,6 +135,31 @@ def test_retries_deadline_and_refusals() -> None:
             with pytest.raises(CommandTimeout, match="no COMMAND_ACK"):
                 await vehicle.command(mav.MAV_CMD_NAV_TAKEOFF)
             assert 4 <= peer.attempts[mav.MAV_CMD_NAV_TAKEOFF] <= 7
+        transport.close()
+
+    asyncio.run(main())
+
+
+def test_the_links_delay_is_half_the_timesync_round_trip_on_the_autopilots_clock() -> None:
+    """Our TIMESYNC requests, answered 0.2 s late: the telemetry carries a one-way delay
+    of 0.1 s, times the autopilot's pace (nominal 2: 0.2 s of its time); before the
+    first answer, 0 (not measured)."""
+
+    async def main() -> None:
+        peer, transport = await _setup(lambda command, attempt: None)
+        port = _free_port()
+        config = VehicleConfig(url=f"udpin:127.0.0.1:{port}", heartbeat_hz=10.0,
+                               clock_speed=2.0, link_timeout_s=0.3)  # fmt: skip
+        async with open_vehicle(config) as vehicle:
+            assert isinstance(vehicle, MavlinkVehicle)
+            await _connected(peer, vehicle, port)
+            assert vehicle.latest.link_delay_s == 0.0
+            peer.timesync_delay_s = 0.2
+            for _ in range(100):
+                peer.beat()
+                await asyncio.sleep(0.01)
+            assert "TIMESYNC" in peer.received
+            assert vehicle.latest.link_delay_s == pytest.approx(0.2, abs=0.04)
         transport.close()
 
     asyncio.run(main())

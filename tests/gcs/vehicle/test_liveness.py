@@ -179,3 +179,17 @@ def test_a_restarted_autopilot_is_not_read_as_landed_before_the_restart_is_known
     assert EventKind.REBOOTED in feed.events
     feed.take(disarmed)
     assert not state.armed
+
+
+def test_the_links_delay_is_half_the_median_round_trip_at_the_autopilots_pace() -> None:
+    state = TelemetryState(link_timeout_s=0.5, clock_speed=2.0)
+    assert state.link_delay_s == 0.0  # nothing measured
+    for rtt in (0.4, 0.4, 2.0, 0.38, 0.42):  # one answer late on a busy loop
+        state.round_trip(rtt)
+    assert state.link_delay_s == pytest.approx(0.5 * 0.4 * 2.0)
+    state.round_trip(float("nan"))  # not a round trip
+    state.round_trip(-0.1)
+    assert len(state.round_trips_s) == 5
+    for _ in range(20):  # the link got faster: only the last ones count
+        state.round_trip(0.02)
+    assert state.link_delay_s == pytest.approx(0.02)
