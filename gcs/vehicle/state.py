@@ -168,13 +168,14 @@ class TelemetryState:
         newest = self._newest.get(kind, -math.inf)
         behind = self._behind.setdefault(kind, [])
         if stamp > newest:
+            unseen = self._unseen_outage(kind, stamp, now_s)
             self._newest[kind] = stamp
             self.newest_stamp_s = max(self.newest_stamp_s, stamp)
             self.last_message_s = now_s
             behind.clear()
             if kind == "LOCAL_POSITION_NED":
                 self._rate_sample(stamp, now_s)
-            return "fresh", []
+            return "fresh", unseen
         if stamp >= newest - _REBOOT_JUMP_S or (behind and stamp <= behind[-1]):
             return "stale", []
         behind.append(stamp)
@@ -188,6 +189,21 @@ class TelemetryState:
         self._rate_anchor = (stamp, now_s)
         text = f"the autopilot restarted (boot clock {newest:.1f} s -> {stamp:.1f} s)"
         return "fresh", [VehicleEvent(EventKind.REBOOTED, text, now_s)]
+
+    def _unseen_outage(self, kind: str, stamp: float, now_s: float) -> list[VehicleEvent]:
+        """LINK_LOST and LINK_BACK at once when the autopilot's own clock ran more than
+        ``link_timeout_s`` since the last message heard, the link still counted up: a silence
+        measured at the pace from before it, by an autopilot that sped up during it (a SITL
+        on a loaded machine: 4.7 wall s of silence at a pace of 0.1 read 0.47 s, while it ran
+        1.5 s of its time and its offboard-loss hold came in it)."""
+        gap = stamp - self.newest_stamp_s
+        if not (self.link_ok and math.isfinite(gap) and gap > self.link_timeout_s):
+            return []
+        text = (f"no message from the autopilot for {gap:.2f} s of its clock (seen from its "
+                "next message)")  # fmt: skip
+        lost = VehicleEvent(EventKind.LINK_LOST, text, now_s)
+        self.link_ok = False
+        return [lost, *self._back(now_s, kind)]
 
     def _confirming(self) -> bool:
         """Stamps far behind the newest have arrived and no fresh one since: a restart, or

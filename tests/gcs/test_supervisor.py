@@ -232,6 +232,18 @@ def test_an_outage_the_autopilot_answered_with_a_hold_is_resumed() -> None:
     assert s.on(fly(now_s=9.7)) == [A.ENTER_VELOCITY]
 
 
+def test_an_outage_seen_only_when_it_is_over_is_resumed_from_its_hold() -> None:
+    """The link reports lost and back at once (the autopilot's clock showed the silence
+    only with its next message) and the next HEARTBEAT shows PX4's offboard-loss hold: the
+    outage's, not someone else's."""
+    s = _velocity()
+    s.on(LinkLost(9.0))
+    assert s.on(LinkBack(9.0)) == [] and s.history[-1][1] is S.LINK_LOST  # awaiting its mode
+    assert s.on(ModeSeen(9.4, "AUTO.LOITER")) == []
+    assert s.state is S.HOLDING and "held during the outage" in s.history[-1][2]
+    assert s.on(fly(now_s=9.5)) == [A.ENTER_VELOCITY]
+
+
 def test_a_hold_reported_just_after_the_link_returns_counts_as_the_outage() -> None:
     s = _link_lost()
     s.on(LinkBack(9.0))  # messages again, the HEARTBEAT with the hold comes later

@@ -193,3 +193,26 @@ def test_the_links_delay_is_half_the_median_round_trip_at_the_autopilots_pace() 
     for _ in range(20):  # the link got faster: only the last ones count
         state.round_trip(0.02)
     assert state.link_delay_s == pytest.approx(0.02)
+
+
+def test_an_outage_missed_at_the_old_pace_shows_on_the_autopilots_clock() -> None:
+    """A SITL crawling at a tenth of its pace, then a blackout in which it runs 1.5 s of
+    its time in 4.65 wall s: at the pace measured before, the silence reads 0.47 s, under
+    the 0.5 s threshold. Its next message's clock shows the outage: lost and back at once,
+    then the mode its next HEARTBEAT reports."""
+    state = TelemetryState(link_timeout_s=0.5)
+    feed = Feed(state, rate=0.1)
+    feed.run(5.0)
+    assert state.rate == pytest.approx(0.1, rel=0.05)
+    feed.events.clear()
+    boot = feed.wall * feed.rate
+    for _ in range(465):  # the blackout, checked as the daemon does
+        feed.wall += 0.01
+        feed.events += [e.kind for e in state.check_link(feed.wall)]
+    assert feed.events == []  # missed as it happened
+    feed.take(_position(boot + 1.5))
+    assert feed.events == [EventKind.LINK_LOST, EventKind.LINK_BACK]
+    feed.take(_heartbeat())
+    assert feed.events[-1] is EventKind.MODE
+    feed.take(_position(boot + 1.52))
+    assert feed.events.count(EventKind.LINK_LOST) == 1
