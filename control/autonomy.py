@@ -499,7 +499,7 @@ class Autonomy:
             self._centred_since = now
         stop = math.nan
         if offset is not None:
-            la = m.land_lookahead_s
+            la = m.stop_lookahead_s(tel.link_delay_s)
             vf, vr = self._velocity_over_pad(tel, now)
             stop = math.hypot(offset[0] - vf * la, offset[1] - vr * la)
         low = phase == Phase.DESCEND and tel.altitude_m <= m.touchdown_height_m
