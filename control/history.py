@@ -13,6 +13,8 @@ from control.signals import Telemetry
 
 __all__ = ["OffsetRate", "TelemetryHistory"]
 
+_JUMP_M_S = 3.0  # faster than the vehicle flies near the pad: a jump of the offset, not motion
+
 
 class TelemetryHistory:
     """The telemetry of the last ``ticks`` ticks, by tick time (2 s at 30 Hz by default)."""
@@ -94,6 +96,8 @@ class OffsetRate:
 
         f0, r0 = turned((f0, r0))
         vf, vr = -(forward_m - f0) / dt, -(right_m - r0) / dt  # the pad moves back as we go
+        if math.hypot(vf, vr) > _JUMP_M_S:  # the detector jumped (another fiducial): no rate
+            return
         a = dt / (self.tau_s + dt)
         if self._seen is None:
             self._seen, self._told = (vf, vr), (est_f, est_r)

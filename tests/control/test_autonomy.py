@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from control.autonomy import Autonomy, AutonomyConfig
 from control.drone_policy import DronePolicy, DronePolicyConfig
-from control.geometry import image_from_body
+from control.geometry import DOWN_GEOMETRY, image_from_body
 from control.grid import GridConfig, Zone
 from control.safety import BORDERS, near_borders
 from control.signals import (
@@ -265,9 +265,12 @@ def test_land_waits_while_the_links_delay_carries_the_stop_off_centre(
     speed) the command lands 0.4 s later and the velocity is 0.4 s old: it would stop
     0.075 m on, beyond the tolerance, so the centring goes on."""
     a = in_phase(Phase.DESCEND)
-    t = 0.1
+    t = 0.5  # apart from in_phase's own frame: the camera's rate starts afresh
+    # the camera sees the drift too: the pad slides back under the vehicle at 0.05 m/s
+    depth = 0.4 - DOWN_GEOMETRY.position_body_m[2]  # the camera's height over the pad
     for _ in range(4):
-        obs = Observation(CameraName.DOWN, 0.0, 0.0, 0.05, 0.9, t)
+        v = 0.05 * (t - 0.5) / (depth * DOWN_GEOMETRY.tan_half_v)
+        obs = Observation(CameraName.DOWN, 0.0, v, 0.05, 0.9, t)
         drifting = Telemetry(t, 0.4, 0.0, 0.0, 0.0, 0.05, 0.0, 0.0, True, True,
                              link_delay_s=delay_s)  # fmt: skip
         a.step(obs, drifting, None, t)

@@ -93,6 +93,15 @@ def test_nothing_before_two_frames_after_a_gap_or_once_stale() -> None:
     assert rate.velocity(1.2) == pytest.approx((-0.1, 0.0))
 
 
+def test_a_jump_of_the_offset_is_no_velocity() -> None:
+    rate = OffsetRate()
+    rate.update(0.10, 0.0, 0.0, 0.0)
+    rate.update(0.099, 0.0, 0.0, 1 / 30)
+    rate.update(0.45, 0.0, 0.0, 2 / 30)  # 0.35 m in a frame: another fiducial, not flight
+    seen = rate.velocity(2 / 30)
+    assert seen is not None and seen == pytest.approx((0.03, 0.0), abs=1e-6)
+
+
 def test_bad_settings_are_refused() -> None:
     with pytest.raises(ValueError):
         OffsetRate(tau_s=0.0)
