@@ -172,16 +172,12 @@ def perception_summary(records: list[FlightRecord]) -> dict[str, Any]:
 def summarise(records: list[FlightRecord], wall_s: float, workers: int) -> dict[str, Any]:
     import numpy as np
 
-    from sim.closedloop.metrics import evaluate_summary
+    from sim.closedloop.metrics import evaluate_summary, outcome_counts
 
     summary = evaluate_summary(records)
     simulated = sum(r.duration_s for r in records)
     flight_wall = sum(r.wall_s for r in records)
-    summary |= {
-        "outcomes": {
-            o: sum(r.outcome == o for r in records) for o in sorted({r.outcome for r in records})
-        },
-        "not_on_pad_seeds": [r.seed for r in records if not r.on_pad],
+    summary |= outcome_counts(records) | {
         "not_on_pad": [
             {
                 "seed": r.seed,

@@ -287,17 +287,13 @@ def firmware_summary(
     """``helipad evaluate``'s summary keys where a firmware flight gives them; those that
     need the simulator's own truth (false detections, the latencies it adds) are None."""
     from gcs.simflight.fly import flight_scenario
-    from sim.closedloop.metrics import evaluate_summary
+    from sim.closedloop.metrics import evaluate_summary, outcome_counts
 
     summary = evaluate_summary(flights)
     simulated = sum(float(f.flown.get("flight_s", 0.0)) for f in flights)
     scenario = flight_scenario(opts)
     px4 = opts.personality == "px4"
-    summary |= {
-        "outcomes": {
-            o: sum(f.outcome == o for f in flights) for o in sorted({f.outcome for f in flights})
-        },
-        "not_on_pad_seeds": [f.seed for f in flights if not f.on_pad],
+    summary |= outcome_counts(flights) | {
         "not_on_pad": [
             {
                 "seed": f.seed,

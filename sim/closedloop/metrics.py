@@ -18,7 +18,7 @@ import numpy as np
 
 from control.grid import DeviationSummary, Zone, summarise_zones
 
-__all__ = ["FlightLike", "Transitions", "evaluate_summary", "transitions_of"]
+__all__ = ["FlightLike", "Transitions", "evaluate_summary", "outcome_counts", "transitions_of"]
 
 
 @dataclass(frozen=True)
@@ -97,6 +97,25 @@ class FlightLike(Protocol):
 def _quantile(values: Sequence[float], q: float) -> float | None:
     finite = [v for v in values if math.isfinite(v)]
     return float(np.quantile(finite, q)) if finite else None
+
+
+class _Outcome(Protocol):
+    @property
+    def seed(self) -> int: ...
+    @property
+    def outcome(self) -> str: ...
+    @property
+    def on_pad(self) -> bool: ...
+
+
+def outcome_counts(flights: Sequence[_Outcome]) -> dict[str, Any]:
+    """``helipad evaluate``'s ``outcomes`` (flights per outcome) and ``not_on_pad_seeds``."""
+    return {
+        "outcomes": {
+            o: sum(f.outcome == o for f in flights) for o in sorted({f.outcome for f in flights})
+        },
+        "not_on_pad_seeds": [f.seed for f in flights if not f.on_pad],
+    }
 
 
 def evaluate_summary(flights: Sequence[FlightLike]) -> dict[str, Any]:
