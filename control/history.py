@@ -115,14 +115,10 @@ class OffsetRate:
             self._bias = (bf + b * (error[0] - bf), br + b * (error[1] - br))
         self._at_s = stamp_s
 
-    def velocity(self, now_s: float) -> tuple[float, float] | None:
-        """The camera's own (forward, right) m/s over the pad, smoothed; None when not
-        known or its newest frame is older than ``2 * max_gap_s`` at ``now_s``."""
-        return None if self._stale(now_s) else self._seen
-
     def correction(self, now_s: float) -> tuple[float, float] | None:
         """What to add to the autopilot's velocity estimate (forward, right) m/s for the
-        velocity over the pad; None as for :meth:`velocity`."""
+        velocity over the pad; None when not known or its newest frame is older than
+        ``2 * max_gap_s`` at ``now_s``."""
         return None if self._stale(now_s) else self._bias
 
     def _stale(self, now_s: float) -> bool:

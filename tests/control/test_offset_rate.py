@@ -49,9 +49,8 @@ def test_the_camera_finds_the_estimates_error_in_a_steady_flight(
 ) -> None:
     rate = OffsetRate()
     yaw = _fly(rate, vn, ve, yaw0, yaw_rate, 4.0, (en, ee))
-    seen, fix = rate.velocity(4.0), rate.correction(4.0)
-    assert seen is not None and fix is not None
-    assert seen == pytest.approx(body_from_local(vn, ve, yaw), abs=0.03)
+    fix = rate.correction(4.0)
+    assert fix is not None
     assert fix == pytest.approx(body_from_local(-en, -ee, yaw), abs=0.03)  # undoes it
 
 
@@ -61,10 +60,11 @@ def test_a_good_estimate_needs_no_correction_even_while_the_camera_lags() -> Non
         t = i / 30.0
         f = 2.0 - 0.25 * t * t
         rate.update(f, 0.0, 0.0, t, (0.5 * t, 0.0))
-    seen, fix = rate.velocity(2.0), rate.correction(2.0)
-    assert seen is not None and fix is not None
-    assert seen[0] < 0.9  # the camera's own velocity is late (truly 1.0 m/s)
-    assert math.hypot(*fix) < 0.02  # but lags as the estimate smoothed alike does
+    fix = rate.correction(2.0)
+    assert fix is not None
+    # the smoothed camera velocity is late (0.1 m/s behind at 1.0 m/s), but so is the
+    # estimate smoothed alike: no correction comes of the lag
+    assert math.hypot(*fix) < 0.02
 
 
 def test_noise_is_smoothed_and_a_still_vehicle_needs_little_correction() -> None:
@@ -82,15 +82,15 @@ def test_nothing_before_two_frames_after_a_gap_or_once_stale() -> None:
     rate.update(0.5, 0.0, 0.0, 0.0)
     assert rate.correction(0.0) is None  # one frame: no rate yet
     rate.update(0.49, 0.0, 0.0, 0.1)
-    assert rate.velocity(0.1) == pytest.approx((0.1, 0.0))
+    assert rate.correction(0.1) == pytest.approx((0.1, 0.0))
     assert rate.correction(0.1) == pytest.approx((0.1, 0.0))  # told 0, seen 0.1
     assert rate.correction(0.1 + 0.61) is None  # the newest frame too old
     rate.update(0.0, 0.0, 0.0, 1.0)  # 0.9 s later: no rate across the gap
     assert rate.correction(1.0) is None
     rate.update(0.01, 0.0, 0.0, 1.1)
-    assert rate.velocity(1.1) == pytest.approx((-0.1, 0.0))
+    assert rate.correction(1.1) == pytest.approx((-0.1, 0.0))
     rate.update(math.nan, 0.0, 0.0, 1.2)  # a broken offset is ignored
-    assert rate.velocity(1.2) == pytest.approx((-0.1, 0.0))
+    assert rate.correction(1.2) == pytest.approx((-0.1, 0.0))
 
 
 def test_a_jump_of_the_offset_is_no_velocity() -> None:
@@ -98,8 +98,8 @@ def test_a_jump_of_the_offset_is_no_velocity() -> None:
     rate.update(0.10, 0.0, 0.0, 0.0)
     rate.update(0.099, 0.0, 0.0, 1 / 30)
     rate.update(0.45, 0.0, 0.0, 2 / 30)  # 0.35 m in a frame: another fiducial, not flight
-    seen = rate.velocity(2 / 30)
-    assert seen is not None and seen == pytest.approx((0.03, 0.0), abs=1e-6)
+    fix = rate.correction(2 / 30)  # told nothing: the correction is the camera's velocity
+    assert fix is not None and fix == pytest.approx((0.03, 0.0), abs=1e-6)
 
 
 def test_bad_settings_are_refused() -> None:
