@@ -534,8 +534,27 @@ class Autonomy:
             return
         facts = self._facts(tel, now, camera)
         step = next_phase(self.config.mission, phase, self.machine.elapsed_s(now), facts)
-        if step is not None:
-            self._go(step[0], step[1], now)
+        if step is None:
+            return
+        if phase == Phase.SWITCH and step[0] == Phase.LOST:
+            self._drop_unseen_estimate(facts)
+        self._go(step[0], step[1], now)
+
+    def _drop_unseen_estimate(self, facts: MissionFacts) -> None:
+        """A SWITCH that hovered over the pad estimate without the downward camera seeing
+        the pad: the estimate is wrong (placed by a stale pose, a wall code, a drift), so
+        forget it. Kept, it would send every later SEARCH straight back to the same empty
+        spot (SEARCH -> SWITCH -> LOST -> SEARCH until the flight's limit); without it the
+        search turns and looks with the forward camera again."""
+        d, h = facts.estimate_distance_m, facts.altitude_m
+        down = self.config.down_camera
+        seen_radius = h * min(down.tan_half_u, down.tan_half_v)
+        if math.isfinite(h) and d <= seen_radius:  # False for NaN: no estimate
+            self.estimate = None
+            self._pending.append(
+                f"pad estimate dropped: the downward camera did not find the pad {d:.2f} m "
+                f"from it at {h:.1f} m"
+            )
 
     def _take_request(self, tel: Telemetry, now: float) -> VehicleRequest | None:
         if self._request is None:

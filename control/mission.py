@@ -15,7 +15,10 @@
 
 :func:`next_phase` is the pure rule: given the phase, the time spent in it and this
 tick's :class:`MissionFacts`, the next phase and the reason, or None. :class:`PhaseMachine`
-keeps the current phase and a log of every :class:`PhaseChange` with its reason.
+keeps the current phase and a log of every :class:`PhaseChange` with its reason. The
+pad estimate belongs to :mod:`control.autonomy`: a SWITCH that times out over it with
+nothing in the downward view drops it, so the next SEARCH looks again instead of
+switching straight back to the same empty spot.
 """
 
 from __future__ import annotations

@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from control.autonomy import Autonomy, AutonomyConfig
+from control.autonomy import Autonomy, AutonomyConfig, PadEstimate
 from control.drone_policy import DronePolicy, DronePolicyConfig
 from control.geometry import DOWN_GEOMETRY, image_from_body
 from control.grid import GridConfig, Zone
@@ -361,3 +361,30 @@ def test_frames_seen_while_no_new_position_arrives_do_not_move_the_pad_estimate(
     still = [n for t, n in placed if t > 0.55]
     assert len(set(moving)) > 1, placed  # fresh enough: the estimate follows the frames
     assert len(set(still)) == 1, placed  # stale: it stays where it was
+
+
+@pytest.mark.parametrize(
+    ("north_m", "dropped"),
+    [(0.2, True), (0.35, True), (1.5, False)],  # the downward view at 1 m reaches 0.375 m
+)
+def test_a_switch_that_finds_nothing_over_the_estimate_drops_it(
+    north_m: float, dropped: bool
+) -> None:
+    """After a long outage a wrong pad estimate sent every SEARCH back to the same empty
+    spot (SEARCH -> SWITCH -> LOST -> SEARCH until the flight's limit). A SWITCH that
+    hovered over the estimate with nothing in the downward view forgets it; one that had
+    not got there keeps it."""
+    a = Autonomy()
+    a.start(0.0)
+    a.machine.go(Phase.SWITCH, "test", 0.0)
+    a.estimate = PadEstimate(north_m, 0.0, 0.0, CameraName.FORWARD)
+    timeout = a.config.mission.timeouts.switch_s
+    d = a.step(None, tel(timeout + 0.5, alt=1.0), None, timeout + 0.5)
+    assert d.phase == Phase.LOST
+    assert (a.estimate is None) == dropped
+    t = timeout + 0.5 + a.config.mission.search_after_s + 0.5
+    d = a.step(None, tel(t, alt=1.5), None, t)  # carries the last tick's events
+    assert any("estimate dropped" in e for e in d.events) == dropped, d.events
+    assert d.phase == Phase.SEARCH
+    d = a.step(None, tel(t + 0.1, alt=1.5), None, t + 0.1)
+    assert d.phase == (Phase.SEARCH if dropped else Phase.SWITCH)
