@@ -292,8 +292,8 @@ class Autonomy:
         self._pending.append(str(change))
         if to == Phase.LOST:
             self._lost_camera = CameraName.DOWN if previous in _DOWN_PHASES else CameraName.FORWARD
-        if to in (Phase.ALIGN, Phase.SWITCH, Phase.SEARCH):
-            self._integral = (0.0, 0.0)
+        if to in (Phase.ALIGN, Phase.SWITCH, Phase.SEARCH) and previous != Phase.DESCEND:
+            self._integral = (0.0, 0.0)  # DESCEND -> ALIGN keeps it: the same wind blows
         if to == Phase.APPROACH or to == Phase.SEARCH:
             self.near_far.reset()
             self._approach_integral = 0.0
@@ -540,6 +540,12 @@ class Autonomy:
             self._drop_unseen_estimate(facts)
         self._go(step[0], step[1], now)
 
+    def _down_view_radius_m(self, height_m: float) -> float:
+        """How far from the foot point the downward camera sees the pad centre (NaN
+        height: NaN)."""
+        down = self.config.down_camera
+        return height_m * min(down.tan_half_u, down.tan_half_v)
+
     def _drop_unseen_estimate(self, facts: MissionFacts) -> None:
         """A SWITCH that hovered over the pad estimate without the downward camera seeing
         the pad: the estimate is wrong (placed by a stale pose, a wall code, a drift), so
@@ -547,9 +553,7 @@ class Autonomy:
         spot (SEARCH -> SWITCH -> LOST -> SEARCH until the flight's limit); without it the
         search turns and looks with the forward camera again."""
         d, h = facts.estimate_distance_m, facts.altitude_m
-        down = self.config.down_camera
-        seen_radius = h * min(down.tan_half_u, down.tan_half_v)
-        if math.isfinite(h) and d <= seen_radius:  # False for NaN: no estimate
+        if d <= self._down_view_radius_m(h):  # False for NaN: no estimate or height
             self.estimate = None
             self._pending.append(
                 f"pad estimate dropped: the downward camera did not find the pad {d:.2f} m "
@@ -595,6 +599,7 @@ class Autonomy:
         if phase in (Phase.TAKEOFF, Phase.SEARCH):
             climb = self._climb(tel, ((alt.cruise, 1.0),))
             yaw = 0.0
+            back = 0.0
             if phase == Phase.SEARCH:
                 yaw = search_yaw_rate(g, m.search_yaw_rate_rad_s, self._bearing_error(tel))
                 reasons.append(
@@ -602,13 +607,20 @@ class Autonomy:
                     if yaw == m.search_yaw_rate_rad_s
                     else "search: turning to the pad estimate"
                 )
-            return Setpoint(0.0, 0.0, -climb, yaw)
+                if self.estimate is None and m.search_backing(self.machine.elapsed_s(now)):
+                    yaw, back = 0.0, m.search_back_m_s
+                    reasons[-1] = "search: a full turn saw nothing, backing off"
+            return Setpoint(-back, 0.0, -climb, yaw)
         if phase == Phase.APPROACH:
             return self._approach(marker, tel, now, reasons)
         if phase == Phase.SWITCH:
             move = self._toward_estimate(tel, g.switch_max_m_s, reasons, blind=True)
+            target = alt.align
+            if self._estimate_distance(tel) <= self._down_view_radius_m(tel.altitude_m):
+                target = alt.look  # over the estimate and still nothing: look wider
+                reasons.append("switch: over the pad estimate, climbing to see wider")
             return Setpoint(
-                move.forward_m_s, move.right_m_s, -self._climb(tel, ((alt.align, 1.0),)), 0.0
+                move.forward_m_s, move.right_m_s, -self._climb(tel, ((target, 1.0),)), 0.0
             )
         if phase == Phase.LOST:
             move = self._toward_estimate(tel, g.lost_max_m_s, reasons, blind=False)
@@ -687,7 +699,7 @@ class Autonomy:
         move, self._integral = centring_move(
             cfg.centring,
             offset,
-            (tel.v_forward_m_s, tel.v_right_m_s),
+            self._velocity_over_pad(tel, now),
             self._integral,
             dt,
             tel.altitude_m,
@@ -708,12 +720,34 @@ class Autonomy:
         scale = min(
             max(_finite_or(tel.altitude_m, 1.0) / cfg.guidance.field_height_ref_m, 0.2), 1.5
         )
+        ff, fr = self._through_estimate_error(now, reasons)  # shaped too: the field has the
+        move = Move(move.forward_m_s + ff, move.right_m_s + fr, move.yaw_rate_rad_s)  # last say
         verdict = shape(cfg.safety, CameraName.DOWN, Mode.AUTONOMOUS, move, marker, goal, scale)
         reasons.extend(verdict.reasons)
         mv = verdict.move
-        return Setpoint(mv.forward_m_s, mv.right_m_s, self._down_rate(offset, tel, reasons), 0.0)
+        return Setpoint(
+            mv.forward_m_s, mv.right_m_s, self._down_rate(offset, tel, now, reasons), 0.0
+        )
 
-    def _down_rate(self, offset: tuple[float, float], tel: Telemetry, reasons: list[str]) -> float:
+    def _through_estimate_error(self, now: float, reasons: list[str]) -> tuple[float, float]:
+        """What to add to a velocity setpoint so the vehicle flies it over the pad: the
+        autopilot's velocity loop holds its own estimate at the setpoint, so an estimate
+        wrong by ``c`` (truth = estimate + c, from the downward camera) flies setpoint + c;
+        asking for setpoint - c flies the setpoint. Capped at
+        ``centring.estimate_feedforward_max_m_s``; zero without a correction."""
+        fix = self._pad_rate.correction(now)
+        cap = self.config.centring.estimate_feedforward_max_m_s
+        if fix is None or cap <= 0.0:
+            return 0.0, 0.0
+        size = math.hypot(*fix)
+        k = min(1.0, cap / size) if size > 0.0 else 0.0
+        if size >= 0.05:
+            reasons.append(f"centring: through the autopilot's velocity error ({size:.2f} m/s)")
+        return -fix[0] * k, -fix[1] * k
+
+    def _down_rate(
+        self, offset: tuple[float, float], tel: Telemetry, now: float, reasons: list[str]
+    ) -> float:
         cfg = self.config
         phase = self.phase
         if phase == Phase.ALIGN:
@@ -728,7 +762,9 @@ class Autonomy:
             reasons.append("descend: at touchdown height, waiting until centred and slow")
             return -min(max(1.0 * (target - alt), -0.1), 0.1)
         radius = m.centred_radius_m(alt)
-        speed = math.hypot(tel.v_forward_m_s, tel.v_right_m_s)
+        speed = math.hypot(*self._velocity_over_pad(tel, now))
+        if not math.isfinite(tel.v_forward_m_s + tel.v_right_m_s):
+            speed = math.nan  # not known to be slow
         off = math.hypot(*offset)
         descent = -self._climb(tel, ((cfg.altitude.descent, 1.0),))
         if off <= radius and speed <= m.slow_m_s:

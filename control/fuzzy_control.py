@@ -170,6 +170,10 @@ class AltitudeConfig:
     descent: AltitudeModeConfig = AltitudeModeConfig(
         0.1, error_scale_m=0.3, rate_scale_m_s=0.25, levels_m_s=(-0.3, -0.15, 0.0, 0.1, 0.3)
     )
+    # SWITCH over the pad estimate with the pad not in the downward view: climb to see
+    # wider (the view's half-width is 0.375 x the height), as an estimate placed from far
+    # off by the forward camera can be a metre out
+    look: AltitudeModeConfig = AltitudeModeConfig(2.5)
 
     def __post_init__(self) -> None:
         if not self.descent.target_m < self.align.target_m:

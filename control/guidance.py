@@ -64,10 +64,18 @@ class CentringConfig:
     max_speed_m_s: float = 0.8
     near_pad_height_m: float = 0.7
     min_speed_scale: float = 0.6
+    # the setpoint minus the downward camera's measure of how wrong the autopilot's velocity
+    # estimate is (control.history.OffsetRate), at most this much; 0: off
+    estimate_feedforward_max_m_s: float = 0.5
 
     def __post_init__(self) -> None:
         _check("CentringConfig", self, ("kp_per_s", "max_speed_m_s", "near_pad_height_m"))
-        _check("CentringConfig", self, ("ki_per_s2", "kd", "integral_limit_m_s"), True)
+        _check(
+            "CentringConfig",
+            self,
+            ("ki_per_s2", "kd", "integral_limit_m_s", "estimate_feedforward_max_m_s"),
+            True,
+        )
         if not 0.0 < self.min_speed_scale <= 1.0:
             raise ValueError("CentringConfig.min_speed_scale must be in (0, 1]")
 

@@ -64,7 +64,7 @@ class PhaseTimeouts:
     takeoff_s: float = 20.0
     search_s: float = 120.0
     approach_s: float = 60.0
-    switch_s: float = 10.0
+    switch_s: float = 15.0  # time to fly to the estimate, and climb to look wider there
     align_s: float = 40.0
     descend_s: float = 40.0
     land_s: float = 20.0
@@ -116,6 +116,11 @@ class MissionConfig:
         math.atan(FORWARD_GEOMETRY.tan_half_v)
     )
     search_yaw_rate_rad_s: float = 0.4
+    # SEARCH with no pad estimate: after a full turn with nothing seen, back off this fast
+    # for this long (the pad may lie in the forward view's blind zone, too near to see),
+    # then turn again; and so on until the search timeout
+    search_back_m_s: float = 0.4
+    search_back_s: float = 5.0
     request_retry_s: float = 2.0
     timeouts: PhaseTimeouts = field(default_factory=PhaseTimeouts)
 
@@ -145,6 +150,8 @@ class MissionConfig:
             "search_yaw_rate_rad_s",
             "land_lookahead_s",
             "search_blind_margin_m",
+            "search_back_m_s",
+            "search_back_s",
         )
         for name in names:
             value = getattr(self, name)
@@ -164,6 +171,13 @@ class MissionConfig:
                 "MissionConfig.forward_view_bottom_deg must be in (0, 90), "
                 f"got {self.forward_view_bottom_deg!r}"
             )
+
+    def search_backing(self, elapsed_s: float) -> bool:
+        """Whether a SEARCH without an estimate, ``elapsed_s`` in, is on a back-off leg."""
+        if min(self.search_back_s, self.search_back_m_s, self.search_yaw_rate_rad_s) <= 0.0:
+            return False
+        turn_s = 2.0 * math.pi / abs(self.search_yaw_rate_rad_s)
+        return math.fmod(max(elapsed_s, 0.0), turn_s + self.search_back_s) >= turn_s
 
     def forward_blind_m(self, height_m: float) -> float:
         """How far the ground stays below the forward camera's view from ``height_m`` (0

@@ -4,7 +4,10 @@ Not the simulator (``sim/closedloop`` is): a point vehicle whose body velocity f
 setpoint with a first-order lag, a steady wind disturbance the velocity loop rejects with
 its own lag, level attitude, and pinhole views of the pad computed from
 ``control.geometry``'s camera descriptions (the inverse of ``pad_offset_level``), with
-optional pixel noise and dropped frames. Enough to check the mission logic end to end.
+optional pixel noise and dropped frames, and optionally a velocity estimate that wanders
+off the truth (the autopilot's loop holds its estimate at the setpoint, so the vehicle flies
+the setpoint minus the estimate's error, as PX4 SIH's does). Enough to check the mission
+logic end to end.
 """
 
 from __future__ import annotations
@@ -58,6 +61,13 @@ class World:
     tau_s: float = 0.5
     noise_px: float = 0.0
     drop_fraction: float = 0.0
+    # the velocity estimate's error (body axes): a Gauss-Markov process per axis with this
+    # standard deviation and correlation time (PX4 SIH's: about 0.2 m/s per axis, 2 s)
+    v_error_m_s: float = 0.0
+    v_error_correlation_s: float = 2.0
+    v_error_seed: int = 0
+    _v_err: tuple[float, float] = (0.0, 0.0)
+    _v_rng: np.random.Generator | None = None
     history: list[tuple[float, float, float]] = field(default_factory=list)
 
     def over_box(self) -> bool:
@@ -68,6 +78,17 @@ class World:
 
     def altitude(self) -> float:
         return self.alt_floor_m - (BOX_HEIGHT_M if self.over_box() else 0.0)
+
+    def _step_v_error(self, dt: float) -> tuple[float, float]:
+        if self.v_error_m_s <= 0.0:
+            return 0.0, 0.0
+        if self._v_rng is None:
+            self._v_rng = np.random.default_rng(self.v_error_seed)
+        a = math.exp(-dt / self.v_error_correlation_s)
+        kick = self.v_error_m_s * math.sqrt(1.0 - a * a)
+        f, r = self._v_err
+        self._v_err = a * f + kick * self._v_rng.normal(), a * r + kick * self._v_rng.normal()
+        return self._v_err
 
     def telemetry(self, now: float) -> Telemetry:
         return Telemetry(
@@ -117,8 +138,10 @@ class World:
         c, s = math.cos(self.yaw_rad), math.sin(self.yaw_rad)
         # an autopilot's LAND holds its stopping point against the wind (as the SITL's do)
         wind_n, wind_e = (0.0, 0.0) if self.landing else (self.wind_n_m_s, self.wind_e_m_s)
-        self.north_m += (c * self.vf - s * self.vr + wind_n) * dt
-        self.east_m += (s * self.vf + c * self.vr + wind_e) * dt
+        ef, er = self._step_v_error(dt)  # vf, vr are the estimate; the truth is off by it
+        tf, tr = self.vf - ef, self.vr - er
+        self.north_m += (c * tf - s * tr + wind_n) * dt
+        self.east_m += (s * tf + c * tr + wind_e) * dt
         self.alt_floor_m -= self.vd * dt
         ground = BOX_HEIGHT_M if self.over_box() else 0.0
         if self.alt_floor_m <= ground:

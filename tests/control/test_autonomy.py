@@ -388,3 +388,57 @@ def test_a_switch_that_finds_nothing_over_the_estimate_drops_it(
     assert d.phase == Phase.SEARCH
     d = a.step(None, tel(t + 0.1, alt=1.5), None, t + 0.1)
     assert d.phase == (Phase.SEARCH if dropped else Phase.SWITCH)
+
+
+def _fly_with_a_wandering_estimate(feedforward_max_m_s: float, seed: int) -> tuple[float, int]:
+    """Seconds to land and DESCEND -> ALIGN drifts, with PX4 SIH's wandering estimate."""
+    from control.guidance import CentringConfig
+
+    rng = np.random.default_rng(SEED + seed)
+    world = World(pad_north_m=4.0, noise_px=0.5, v_error_m_s=0.2, v_error_seed=seed)
+    centring = CentringConfig(estimate_feedforward_max_m_s=feedforward_max_m_s)
+    a = Autonomy(AutonomyConfig(centring=centring))
+    decisions = fly(a, world, 150.0, rng)
+    assert decisions[-1].phase == Phase.LANDED, [str(c) for c in a.machine.history]
+    drifts = sum("drifted off centre" in c.reason for c in a.machine.history)
+    return len(decisions) / 30.0, drifts
+
+
+def test_setpoints_fly_through_a_velocity_estimate_that_wanders() -> None:
+    """PX4 SIH's velocity estimate wanders about 0.3 m/s off the truth (2 s correlation),
+    and its velocity loop holds the estimate, not the truth, at the setpoint: over the pad
+    the vehicle drifted, and DESCEND went back to ALIGN again and again. The downward camera
+    measures the error (``OffsetRate``) and the setpoint subtracts it."""
+    seeds = range(4)
+    with_ff = [_fly_with_a_wandering_estimate(0.5, s) for s in seeds]
+    without = [_fly_with_a_wandering_estimate(0.0, s) for s in seeds]
+    print("with:", with_ff, "without:", without)
+    assert sum(d for _, d in with_ff) < sum(d for _, d in without)
+    assert np.median([t for t, _ in with_ff]) < np.median([t for t, _ in without])
+
+
+def test_a_switch_over_the_estimate_with_nothing_in_view_climbs_to_see_wider() -> None:
+    a = Autonomy()
+    a.start(0.0)
+    a.machine.go(Phase.SWITCH, "test", 0.0)
+    a.estimate = PadEstimate(1.5, 0.0, 0.0, CameraName.FORWARD)
+    far = a.step(None, tel(0.1, alt=1.2), None, 0.1)  # not there yet: the align height
+    assert far.setpoint.forward_m_s > 0.0 and far.setpoint.down_m_s == pytest.approx(0.0)
+    a.estimate = PadEstimate(0.1, 0.0, 0.0, CameraName.FORWARD)
+    over = a.step(None, tel(0.2, alt=1.2), None, 0.2)
+    assert over.setpoint.down_m_s < -0.3, over.reasons  # climbing towards 2.5 m
+    assert any("see wider" in r for r in over.reasons)
+
+
+def test_a_search_with_no_estimate_backs_off_after_a_full_turn() -> None:
+    a = Autonomy()
+    a.start(0.0)
+    a.machine.go(Phase.SEARCH, "test", 0.0)
+    turning = a.step(None, tel(1.0, alt=1.5), None, 1.0)
+    assert turning.setpoint.yaw_rate_rad_s > 0.0 and turning.setpoint.forward_m_s == 0.0
+    backing = a.step(None, tel(17.0, alt=1.5), None, 17.0)
+    assert backing.phase == Phase.SEARCH
+    assert backing.setpoint.forward_m_s < 0.0 and backing.setpoint.yaw_rate_rad_s == 0.0
+    a.estimate = PadEstimate(3.0, 3.0, 17.0, CameraName.FORWARD)
+    towards = a.step(None, tel(17.1, alt=1.5), None, 17.1)  # with an estimate: no backing
+    assert towards.setpoint.forward_m_s == 0.0 and towards.setpoint.yaw_rate_rad_s != 0.0

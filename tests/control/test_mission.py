@@ -55,7 +55,7 @@ def test_transitions(phase: Phase, kw: dict[str, object], to: Phase | None) -> N
         (Phase.TAKEOFF, 21.0, Phase.ABORT),
         (Phase.SEARCH, 121.0, Phase.ABORT),
         (Phase.APPROACH, 61.0, Phase.LOST),
-        (Phase.SWITCH, 11.0, Phase.LOST),
+        (Phase.SWITCH, 16.0, Phase.LOST),
         (Phase.ALIGN, 41.0, Phase.LOST),
         (Phase.DESCEND, 41.0, Phase.ALIGN),
         (Phase.LAND, 21.0, Phase.ABORT),
@@ -216,3 +216,27 @@ def test_the_stopping_point_lies_a_link_round_trip_further_ahead() -> None:
     assert CFG.stop_lookahead_s(0.4) == pytest.approx(CFG.land_lookahead_s + 0.8)
     for unknown in (math.nan, math.inf, -0.2):
         assert CFG.stop_lookahead_s(unknown) == CFG.land_lookahead_s
+
+
+@pytest.mark.parametrize(
+    ("elapsed_s", "backing"),
+    [  # a full turn at 0.4 rad/s takes 15.71 s, then 5 s of backing off, and again
+        (0.0, False),
+        (15.6, False),
+        (15.8, True),
+        (20.6, True),
+        (20.8, False),
+        (36.3, False),
+        (36.5, True),
+        (-1.0, False),
+    ],
+)
+def test_a_search_without_an_estimate_backs_off_after_each_full_turn(
+    elapsed_s: float, backing: bool
+) -> None:
+    assert CFG.search_backing(elapsed_s) == backing
+
+
+@pytest.mark.parametrize("off", ["search_back_s", "search_back_m_s", "search_yaw_rate_rad_s"])
+def test_no_back_off_when_it_is_switched_off(off: str) -> None:
+    assert not MissionConfig(**{off: 0.0}).search_backing(18.0)
