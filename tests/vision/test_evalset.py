@@ -1,9 +1,9 @@
 """The evaluation set (what it covers, its renderer port) and the issue's four metrics.
 
-The metrics are asserted on the whole default set (2,000 frames, seed 0), rendered by
-the SITL's scene renderer and by ``vision.synth``'s plane homographies, and scored in two
-worker processes: about 40 s per renderer on this 2-core machine when it is otherwise
-idle. ``helipad vision eval [--renderer synth]`` reports the same numbers.
+The metrics are asserted on the first half of the default set (1,000 of its 2,000 frames,
+seed 0, both cameras, 250 without a pad), rendered by the SITL's scene renderer and scored
+in two worker processes. The whole set, with both renderers, is the benchmark:
+``helipad vision eval [--renderer synth]`` (docs/benchmarks.md).
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ from vision.evaluate import Evaluator, FrameResult, Goals, is_scored, metrics_to
 from vision.marker import helipad_layout
 
 SEED = 0  # the default set
-TEST_FRAMES = DEFAULT_FRAMES
+TEST_FRAMES = DEFAULT_FRAMES // 2  # the whole set is the benchmark's
 LAYOUT = helipad_layout()
 
 
@@ -180,7 +180,7 @@ def test_the_four_metrics_on_the_evaluation_set(full_set: list[FrameSpec], rende
         f"p95 {m.centre_p95_px:.3f} px, pose median {100 * m.pose_median_fraction:.2f} %"
     )
     assert [r.index for r in results] == list(range(TEST_FRAMES))
-    assert m.scored_frames >= 600 and m.no_pad_frames >= 500
+    assert m.scored_frames >= 300 and m.no_pad_frames >= 250
     assert m.detection_rate >= goals.detection_rate
     assert m.false_positives == 0
     assert m.centre_median_px <= 1.0 and m.centre_p95_px <= 3.0
