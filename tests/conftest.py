@@ -21,6 +21,8 @@ QUICK = (
     "sim/test_faults.py",
     "sim/sitl/test_sitl_scene.py",
     "sim/gridworld/test_world.py",
+    "sim/gridworld/test_front.py",
+    "sim/gridworld/test_mo_env.py",
     "sim/vehicle",
     "vision/test_boundaries.py",
     "vision/test_camera.py",

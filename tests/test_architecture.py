@@ -70,6 +70,7 @@ ALLOWED: dict[str, set[str]] = {
         "cv2",
         "numba",
         "gymnasium",
+        "scipy",
         "threadpoolctl",
     },
     # the shells: the commands compose everything

@@ -7,7 +7,10 @@ Observations are 0-based state indices (``Discrete(N²)``); ``info["state_id"]``
 1-based id of the thesis. ``env.unwrapped.table`` is the exact transition table.
 
 Registered ids: ``helipad/RandomWalk-v0`` and ``helipad/WindyHill-v0`` (keyword arguments
-override the config fields, e.g. ``gymnasium.make("helipad/WindyHill-v0", wind_prob=0.1)``).
+override the config fields, e.g. ``gymnasium.make("helipad/WindyHill-v0", wind_prob=0.1)``);
+``mo_gymnasium.make`` takes the same ids once ``sim.gridworld`` is imported. As MO-Gymnasium's
+environments do, each has ``reward_dim`` and ``pareto_front(gamma)``: here the exact convex
+coverage set of the start state (``sim.gridworld.front``), computed from the transition table.
 """
 
 from __future__ import annotations
@@ -47,6 +50,8 @@ class GridWorldEnv(gym.Env[np.int64, np.int64]):
         low = np.minimum(self.table.reward.min(axis=0), 0.0).astype(np.float32)
         high = np.maximum(self.table.reward.max(axis=0), 0.0).astype(np.float32)
         self.reward_space = spaces.Box(low=low, high=high, dtype=np.float32)
+        self.reward_dim = self.config.n_objectives
+        self._fronts: dict[float, list[npt.NDArray[np.float64]]] = {}
         self.render_mode = render_mode
         self._state = self.table.start
         self._steps = 0
@@ -73,6 +78,20 @@ class GridWorldEnv(gym.Env[np.int64, np.int64]):
         truncated = not terminated and self._steps >= self.config.step_cap
         info = {"state_id": s2 + 1, "boundary": bool(self.table.boundary[s2])}
         return np.int64(s2), reward, terminated, truncated, info
+
+    def pareto_front(self, gamma: float) -> list[npt.NDArray[np.float64]]:
+        """The discounted front at ``gamma`` as MO-Gymnasium returns it: a list of vectors.
+
+        It is the exact convex coverage set (every point optimal for some linear weights,
+        each Pareto-optimal), not the concave parts of the Pareto front: see
+        :mod:`sim.gridworld.front`. Computed once per ``gamma`` (a few seconds with wind).
+        """
+        from sim.gridworld.front import pareto_front
+
+        key = float(gamma)
+        if key not in self._fronts:
+            self._fronts[key] = [p.value.copy() for p in pareto_front(self.config, key).points]
+        return [v.copy() for v in self._fronts[key]]
 
     def render(self) -> str | None:
         size, rows = self.config.size, []

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
-from threadpoolctl import threadpool_limits
+from threadpoolctl import ThreadpoolController
 
 from sim.gridworld.world import TransitionTable
 
@@ -19,6 +19,8 @@ __all__ = [
     "Solution",
     "evaluate_policies",
     "evaluate_policy",
+    "evaluate_vectors",
+    "expected_reward_vectors",
     "expected_rewards",
     "greedy_path",
     "solve",
@@ -26,6 +28,13 @@ __all__ = [
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
+_BLAS: list[ThreadpoolController] = []  # found once: each search of the loaded libraries costs ms
+
+
+def _blas() -> ThreadpoolController:
+    if not _BLAS:
+        _BLAS.append(ThreadpoolController())
+    return _BLAS[0]
 
 
 @dataclass(frozen=True)
@@ -55,29 +64,49 @@ def expected_rewards(table: TransitionTable, weights: FloatArray) -> FloatArray:
     return out
 
 
-def _bellman_q(table: TransitionTable, r_sa: FloatArray, v: FloatArray) -> FloatArray:
+def expected_reward_vectors(table: TransitionTable) -> FloatArray:
+    """E[r | s, a] per objective as an (S, A, K) array (zero out of terminal states)."""
+    out: FloatArray = np.einsum("sak,sakj->saj", table.prob, table.reward[table.next_state])
+    out[table.terminal] = 0.0
+    return out
+
+
+def _bellman_q(
+    table: TransitionTable, r_sa: FloatArray, v: FloatArray, barred: FloatArray | None = None
+) -> FloatArray:
     gamma = table.config.discount
     v_next = np.where(table.terminal, 0.0, v)[table.next_state]  # (S, A, K)
     q: FloatArray = r_sa + gamma * np.einsum("sak,sak->sa", table.prob, v_next)
+    if barred is not None:
+        q = q + barred  # -inf on the actions not allowed
     q[table.terminal] = 0.0
     return q
 
 
 def solve(
-    table: TransitionTable, weights: FloatArray, tol: float = 1e-12, max_iter: int = 100_000
+    table: TransitionTable,
+    weights: FloatArray,
+    tol: float = 1e-12,
+    max_iter: int = 100_000,
+    allowed: npt.NDArray[np.bool_] | None = None,
 ) -> Solution:
-    """Value iteration to ``tol`` (sup norm), then the exact value of its greedy policy."""
+    """Value iteration to ``tol`` (sup norm), then the exact value of its greedy policy.
+
+    ``allowed`` (S, A), if given, restricts every state to its True actions (each state
+    needs one): the optimum over the policies that use only those actions.
+    """
     w = np.asarray(weights, dtype=np.float64)
     r_sa = expected_rewards(table, w)
+    barred = None if allowed is None else np.where(allowed, 0.0, -np.inf)
     v = np.zeros(table.n_states)
     for _ in range(max_iter):
-        q = _bellman_q(table, r_sa, v)
+        q = _bellman_q(table, r_sa, v, barred)
         v_new = q.max(axis=1)
         if np.max(np.abs(v_new - v)) < tol:
             v = v_new
             break
         v = v_new
-    q = _bellman_q(table, r_sa, v)
+    q = _bellman_q(table, r_sa, v, barred)
     best = q.max(axis=1, keepdims=True)
     policy = np.argmax(q >= best - 1e-9, axis=1).astype(np.int64)
     v_exact = evaluate_policy(table, w, policy)
@@ -116,14 +145,30 @@ def evaluate_policies(
 
     Duplicate policies are solved once.
     """
+    r_sa = expected_rewards(table, np.asarray(weights, dtype=np.float64))
+    return _evaluate(table, r_sa, policies)
+
+
+def evaluate_vectors(table: TransitionTable, policies: npt.NDArray[np.integer]) -> FloatArray:
+    """Exact per-objective values V^π_k for a batch of deterministic policies: (B, S, K).
+
+    One linear solve per policy with one right-hand side per objective; the scalarised
+    value for weights w is ``evaluate_vectors(…) @ w`` (linearity).
+    """
+    return _evaluate(table, expected_reward_vectors(table), policies)
+
+
+def _evaluate(
+    table: TransitionTable, r_sa: FloatArray, policies: npt.NDArray[np.integer]
+) -> FloatArray:
+    """Solve (I - γ P_π) V = r_π for every distinct policy; ``r_sa`` is (S, A) or (S, A, K)."""
     pol = np.asarray(policies, dtype=np.int64)
     uniq, inverse = np.unique(pol, axis=0, return_inverse=True)
-    r_sa = expected_rewards(table, np.asarray(weights, dtype=np.float64))
     live = ~table.terminal
-    out = np.empty((uniq.shape[0], table.n_states))
+    out = np.empty((uniq.shape[0], table.n_states, *r_sa.shape[2:]))
     chunk = 512
     # Many small systems: BLAS threads only contend (100× slower on a loaded machine).
-    with threadpool_limits(limits=1, user_api="blas"):
+    with _blas().limit(limits=1, user_api="blas"):
         for lo in range(0, uniq.shape[0], chunk):
             _solve_block(table, uniq[lo : lo + chunk], r_sa, live, out[lo : lo + chunk])
     result: FloatArray = out[inverse.reshape(-1)]
@@ -151,5 +196,8 @@ def _solve_block(
         p_mat[rows_b, states[None, :], nxt[:, :, k]] = prb[:, :, k]
     p_mat[:, ~live, :] = 0.0
     a_mat = np.eye(n)[None] - gamma * p_mat
-    rhs = r_sa[states[None, :], block]
-    out[:] = np.linalg.solve(a_mat, rhs[..., None])[..., 0]
+    rhs = r_sa[states[None, :], block]  # (b, S) or (b, S, K)
+    if rhs.ndim == 2:
+        out[:] = np.linalg.solve(a_mat, rhs[..., None])[..., 0]
+    else:
+        out[:] = np.linalg.solve(a_mat, rhs)
