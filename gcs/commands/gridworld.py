@@ -6,6 +6,7 @@ helipad gridworld study    [--out DIR]   (the four settings of the thesis compar
 helipad gridworld sweep    --algorithm A --grid FIELD=V1,V2 …   (tuning on other seeds)
 helipad gridworld train    --algorithm A --out FILE ; helipad gridworld evaluate FILE
 helipad gridworld bench    [--json]
+helipad gridworld mo-gym   --env deep-sea-treasure-v0 --weights 0.5,0.5   (MO-Gymnasium)
 """
 
 from __future__ import annotations
@@ -168,7 +169,13 @@ def setting_from_args(args: argparse.Namespace) -> tuple[GridWorldConfig, tuple[
 
 def register(sub: Any) -> None:
     """Add ``helipad gridworld …`` to the CLI's sub-parsers."""
-    from gcs.commands import gridworld_agent, gridworld_bench, gridworld_study, gridworld_sweep
+    from gcs.commands import (
+        gridworld_agent,
+        gridworld_bench,
+        gridworld_mo,
+        gridworld_study,
+        gridworld_sweep,
+    )
 
     gw = sub.add_parser(
         "gridworld",
@@ -194,6 +201,7 @@ def register(sub: Any) -> None:
     bench_p.set_defaults(handler=gridworld_bench.bench)
     gridworld_agent.register(gsub)
     gridworld_sweep.register(gsub)
+    gridworld_mo.register(gsub)
 
 
 def _solve(args: argparse.Namespace) -> int:

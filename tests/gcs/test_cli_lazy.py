@@ -20,6 +20,8 @@ HEAVY = (
     "matplotlib",
     "numba",
     "gymnasium",
+    "mo_gymnasium",
+    "scipy",
     "pymavlink",
     "mavsdk",
     "aiomqtt",

@@ -1,0 +1,51 @@
+"""``helipad gridworld mo-gym`` in a subprocess, on MO-Gymnasium's deep-sea-treasure."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+
+def helipad(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "gcs.cli", "gridworld", "mo-gym", *args],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+
+
+def test_gpfmorl_on_deep_sea_treasure_reports_against_the_front() -> None:
+    tuned = ["--set", "gpfmorl.actor_rate=0.2", "--set", "gpfmorl.critic_rate=0.05",
+             "--set", "gpfmorl.loss_aversion=1", "--set", "gpfmorl.critic_init=1"]  # fmt: skip
+    out = helipad("--env", "deep-sea-treasure-v0", "--weights", "0.5,0.5", "--episodes",
+                  "400", "--eval-episodes", "2", *tuned, "--json")  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    record = json.loads(out.stdout)
+    assert record["gamma"] == 0.99 and record["hyperparameters"]["actor_rate"] == 0.2
+    assert record["on_front"] is True and record["greedy_value_stderr"] == [0.0, 0.0]
+    assert record["regret"] == pytest.approx(
+        record["front_best_scalarised"] - record["greedy_scalarised"]
+    )
+    assert record["regret"] >= -1e-9  # nothing beats the front
+    human = helipad("--env", "deep-sea-treasure-v0", "--episodes", "20")
+    assert human.returncode == 0 and "best on the front" in human.stdout
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--env", "no-such-env-v0"], "doesn't exist"),
+        (["--weights", "1,2,3"], "needs 2 values"),
+        (["--env", "CartPole-v1"], "not a multi-objective"),
+        (["--set", "gpfmorl.actor_rate=7"], "actor_rate"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(args: list[str], message: str) -> None:
+    out = helipad(*args)
+    assert out.returncode == 2
+    lines = [line for line in out.stderr.splitlines() if "error" in line]
+    assert len(lines) == 1 and message in lines[0], out.stderr

@@ -1,0 +1,85 @@
+"""GPFMORL through the standard MO-Gymnasium API, on MO-Gymnasium's own environments."""
+
+from __future__ import annotations
+
+import itertools
+
+import gymnasium as gym
+import mo_gymnasium as mo_gym
+import numpy as np
+import pytest
+from gymnasium import spaces
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import sim.gridworld  # noqa: F401  (registers the helipad ids)
+from control.gpfmorl import GpfmorlConfig
+from sim.gridworld.mo_learn import StateIndex, evaluate_greedy, train_gpfmorl
+
+TUNED = GpfmorlConfig(
+    gamma=0.99, actor_rate=0.2, critic_rate=0.05, loss_aversion=1.0, critic_init=1.0
+)
+
+pytestmark = pytest.mark.filterwarnings("ignore:.*precision lowered by casting")
+
+
+def test_state_index_of_a_discrete_space() -> None:
+    index = StateIndex(spaces.Discrete(5, start=2))
+    assert index.n == 5 and [index(x) for x in range(2, 7)] == [0, 1, 2, 3, 4]
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.tuples(st.integers(-3, 3), st.integers(0, 3)), min_size=1, max_size=3))
+def test_state_index_of_an_integer_box_is_a_bijection(bounds: list[tuple[int, int]]) -> None:
+    low = np.array([b[0] for b in bounds])
+    high = low + np.array([b[1] for b in bounds])
+    index = StateIndex(spaces.Box(low, high, dtype=np.int32))
+    cells = itertools.product(*[range(lo, hi + 1) for lo, hi in zip(low, high, strict=True)])
+    rows = [index(np.array(c, dtype=np.int32)) for c in cells]
+    assert sorted(rows) == list(range(index.n))
+
+
+def test_state_index_refuses_continuous_spaces() -> None:
+    with pytest.raises(ValueError, match="Discrete or integer Box"):
+        StateIndex(spaces.Box(0.0, 1.0, shape=(2,)))
+
+
+def _dst_front_hit(config: GpfmorlConfig, weights: tuple[float, float], seed: int) -> bool:
+    env = mo_gym.make("deep-sea-treasure-v0")
+    run = train_gpfmorl(env, np.array(weights), config, 400, seed)
+    value, spread = evaluate_greedy(lambda: mo_gym.make("deep-sea-treasure-v0"), run, 0.99, 2, 0)
+    assert spread.tolist() == [0.0, 0.0]  # deterministic world, deterministic policy
+    front = np.array(env.unwrapped.pareto_front(0.99))
+    return bool(np.min(np.abs(front - value).max(axis=1)) < 1e-5)  # float32 rewards
+
+
+def test_gpfmorl_reaches_a_treasure_of_the_front_on_deep_sea_treasure() -> None:
+    # Tuned GPFMORL ends on a front point (a treasure by its shortest route), seed 0.
+    assert _dst_front_hit(TUNED, (0.5, 0.5), seed=0)
+    # The per-action structure runs through the same API.
+    per_action = GpfmorlConfig(gamma=0.99, structure="per-action", exploration="sample")
+    env = mo_gym.make("deep-sea-treasure-v0")
+    run = train_gpfmorl(env, np.array([0.5, 0.5]), per_action, 50, 1)
+    assert run.w.shape == (144, 4) and run.returns.shape == (50, 2)
+    assert np.all(run.returns[:, 1] <= -1)  # every step costs a unit of time
+
+
+def test_resource_gathering_runs_and_warm_starting_rescalarises_the_critic() -> None:
+    env = mo_gym.make("resource-gathering-v0")
+    w1, w2 = np.array([0.2, 0.4, 0.4]), np.array([0.0, 1.0, 0.0])
+    first = train_gpfmorl(env, w1, TUNED, 30, 0)
+    assert first.w.shape == (6**4, 4) and first.vk.shape == (6**4, 3)
+    assert np.all(first.steps <= 100)  # the env's time limit truncates
+    second = train_gpfmorl(env, w2, TUNED, 0, 1, start=first)
+    np.testing.assert_allclose(second.v, first.vk @ w2)
+    np.testing.assert_array_equal(second.w, first.w)
+
+
+def test_same_seed_same_run_and_reward_shape_is_checked() -> None:
+    runs = [
+        train_gpfmorl(gym.make("helipad/WindyHill-v0"), np.ones(3), TUNED, 5, 3) for _ in range(2)
+    ]
+    np.testing.assert_array_equal(runs[0].w, runs[1].w)
+    np.testing.assert_array_equal(runs[0].returns, runs[1].returns)
+    with pytest.raises(ValueError, match="reward has shape"):
+        train_gpfmorl(gym.make("helipad/WindyHill-v0"), np.ones(2), TUNED, 1, 0)
