@@ -24,6 +24,7 @@ QUICK = (
     "sim/gridworld/test_front.py",
     "sim/gridworld/test_mo_env.py",
     "sim/gridworld/test_mo_learn.py",
+    "sim/gridworld/test_front_learn.py",
     "sim/vehicle",
     "vision/test_boundaries.py",
     "vision/test_camera.py",

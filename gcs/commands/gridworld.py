@@ -7,6 +7,7 @@ helipad gridworld sweep    --algorithm A --grid FIELD=V1,V2 …   (tuning on oth
 helipad gridworld train    --algorithm A --out FILE ; helipad gridworld evaluate FILE
 helipad gridworld bench    [--json]
 helipad gridworld mo-gym   --env deep-sea-treasure-v0 --weights 0.5,0.5   (MO-Gymnasium)
+helipad gridworld front    --wind 0.1 [--exact]   (exact front; the front a weight loop learns)
 """
 
 from __future__ import annotations
@@ -172,6 +173,7 @@ def register(sub: Any) -> None:
     from gcs.commands import (
         gridworld_agent,
         gridworld_bench,
+        gridworld_front,
         gridworld_mo,
         gridworld_study,
         gridworld_sweep,
@@ -202,6 +204,7 @@ def register(sub: Any) -> None:
     gridworld_agent.register(gsub)
     gridworld_sweep.register(gsub)
     gridworld_mo.register(gsub)
+    gridworld_front.register(gsub)
 
 
 def _solve(args: argparse.Namespace) -> int:

@@ -1,21 +1,30 @@
-"""``helipad gridworld mo-gym`` in a subprocess, on MO-Gymnasium's deep-sea-treasure."""
+"""``helipad gridworld mo-gym`` and ``front`` in a subprocess."""
 
 from __future__ import annotations
 
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
 
-def helipad(*args: str) -> subprocess.CompletedProcess[str]:
+def gridworld(action: str, *args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
-        [sys.executable, "-m", "gcs.cli", "gridworld", "mo-gym", *args],
+        [sys.executable, "-m", "gcs.cli", "gridworld", action, *args],
         capture_output=True,
         text=True,
         timeout=300,
     )
+
+
+def helipad(*args: str) -> subprocess.CompletedProcess[str]:
+    return gridworld("mo-gym", *args)
+
+
+def front(*args: str) -> subprocess.CompletedProcess[str]:
+    return gridworld("front", *args)
 
 
 def test_gpfmorl_on_deep_sea_treasure_reports_against_the_front() -> None:
@@ -49,3 +58,30 @@ def test_bad_input_is_one_line_and_exit_2(args: list[str], message: str) -> None
     assert out.returncode == 2
     lines = [line for line in out.stderr.splitlines() if "error" in line]
     assert len(lines) == 1 and message in lines[0], out.stderr
+
+
+def test_front_exact_and_learned(tmp_path: Path) -> None:
+    exact = front("--wind", "0", "--exact", "--json")
+    assert exact.returncode == 0, exact.stderr
+    points = json.loads(exact.stdout)["points"]
+    assert [p["family"] for p in points] == ["over 43", "around the hills"]
+    assert "convex coverage set" in front("--wind", "0", "--exact").stdout
+    out = tmp_path / "front"
+    learned = front("--wind", "0.1", "--algorithm", "mosarsa", "--divisions", "2", "--runs",
+                    "2", "--episodes", "40", "--out", str(out), "--json")  # fmt: skip
+    assert learned.returncode == 0, learned.stderr
+    summary = json.loads(learned.stdout)
+    assert summary["weights"] == 6 and summary["exact_points"] > 50
+    record = json.loads((out / "front.json").read_text())
+    assert record["schema"] == "helipad.gridworld.front/1" and record["warm"] == "critic"
+    for name in ("front.png", "front_paths.png"):
+        assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [(["--gamma", "1"], "--gamma"), (["--warm", "tepid"], "--warm"), (["--runs", "0"], "--runs")],
+)
+def test_front_bad_input(args: list[str], message: str) -> None:
+    out = front(*args)
+    assert out.returncode == 2 and message in out.stderr
