@@ -46,6 +46,7 @@ __all__ = [
     "actor_step",
     "box_muller",
     "exploration_sigma",
+    "floor_probability",
     "objective_critics_step",
     "policy_fuzzy",
     "prospect_value",
@@ -83,8 +84,17 @@ class GpfmorlConfig:
     # Initial critic value: 0 by default; an optimistic value (the largest return, 1 in the
     # grid worlds) makes early TD errors negative for untried routes: directed exploration.
     critic_init: float = 0.0
+    # Beyond the thesis (0 = off, the thesis): the probability of a uniform action in a
+    # state never visited, decaying with the state's visits n as floor · N / (N + n), N =
+    # floor_visits (the visits at which it has halved). Keeps trying what the actor dropped.
+    exploration_floor: float = 0.0
+    floor_visits: float = 100.0
 
     def __post_init__(self) -> None:
+        if not 0.0 <= self.exploration_floor <= 1.0:
+            raise ValueError(f"exploration_floor must be in [0, 1], got {self.exploration_floor}")
+        if not (self.floor_visits > 0.0 and math.isfinite(self.floor_visits)):
+            raise ValueError(f"floor_visits must be a positive number, got {self.floor_visits}")
         if not math.isfinite(self.critic_init):
             raise ValueError(f"critic_init must be a finite number, got {self.critic_init}")
         if self.structure not in STRUCTURES:
@@ -128,6 +138,11 @@ def prospect_value(delta: float, loss_aversion: float, power: int) -> float:
     if delta >= 0.0:
         return mag
     return -loss_aversion * mag
+
+
+def floor_probability(floor: float, floor_visits: float, visits: float) -> float:
+    """The exploration floor's chance of a uniform action after ``visits`` visits."""
+    return floor * floor_visits / (floor_visits + visits)
 
 
 def exploration_sigma(value: float) -> float:

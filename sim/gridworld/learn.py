@@ -61,6 +61,7 @@ _scalarised_into = _pure.scalarised_into
 _gp_act = _pure.act_crisp_into
 _gp_update = _pure.update_crisp_into
 _gp_update_per_action = _pure.update_per_action_crisp
+_floor_probability = _pure.floor_probability
 
 
 @dataclass(frozen=True)
@@ -98,6 +99,8 @@ class LearnerSpec:
                 float(g.value_function_code),
                 g.tie_tol,
                 float(g.structure_code),
+                g.exploration_floor,
+                g.floor_visits,
             ]
         )
 
@@ -114,6 +117,8 @@ class LearnerSpec:
                 "score_threshold": g.score_threshold,
                 "structure": g.structure,
                 "critic_init": g.critic_init,
+                "exploration_floor": g.exploration_floor,
+                "floor_visits": g.floor_visits,
             }
         t = self.tabular
         return {"alpha": t.alpha, "gamma": t.gamma, "epsilon": t.epsilon, "tie_tol": t.tie_tol}
@@ -134,10 +139,12 @@ def init_arrays(
 ) -> dict[str, FloatArray]:
     """Initial tables for every learner (the unused ones cost nothing).
 
-    Everything starts at zero except GPFMORL's critic, which starts at ``critic_init``.
+    Everything starts at zero except GPFMORL's critic, which starts at ``critic_init``;
+    ``visits`` counts each state's actions (GPFMORL's exploration floor reads it).
     """
     critic = spec.gpfmorl.critic_init if spec is not None else 0.0
     return {
+        "visits": np.zeros(n_states),
         "q": np.zeros((n_states, n_actions)),
         "qk": np.zeros((n_states, n_actions, n_obj)),
         "w": np.zeros((n_states, n_actions)),
@@ -156,12 +163,14 @@ def agent_arrays(spec: LearnerSpec, arrays: dict[str, FloatArray]) -> dict[str, 
 
 
 @numba.njit(cache=True)
-def _act(algo, s, row, q, qk, weights, w, v, p, buf1, buf2):  # type: ignore[no-untyped-def]
+def _act(algo, s, row, q, qk, weights, w, v, p, buf1, buf2, visits):  # type: ignore[no-untyped-def]
     if algo <= 1:
         return _epsilon_greedy(q[s], row[1], row[2], p[2], p[3])
     if algo <= 3:
         sq = _scalarised_into(qk[s], weights, buf1)
         return _epsilon_greedy(sq, row[1], row[2], p[2], p[3])
+    if p[13] > 0.0 and row[1] < _floor_probability(p[13], p[14], visits[s]):
+        return min(int(row[2] * w.shape[1]), w.shape[1] - 1)
     return _gp_act(w, v, s, row[2], row[3:], int(p[8]), p[9], p[11], buf1, buf2)
 
 
@@ -195,6 +204,7 @@ def _run(  # type: ignore[no-untyped-def]
     w,
     v,
     vk,
+    visits,
     out_steps,
     out_returns,
     out_greedy,
@@ -213,7 +223,8 @@ def _run(  # type: ignore[no-untyped-def]
         while True:
             for j in range(7):
                 row[j] = rng.random()
-            a = _act(algo, s, row, q, qk, weights, w, v, p, buf1, buf2)
+            a = _act(algo, s, row, q, qk, weights, w, v, p, buf1, buf2, visits)
+            visits[s] += 1.0
             if pending:  # SARSA-style: (ps, pa) → s, now that a' = a is known
                 if algo == 1:
                     _sarsa_update(q, ps, pa, _dot(reward[s], weights), s, a, False, p[0], p[1])
@@ -292,6 +303,7 @@ def run_single(
         tabs["w"],
         tabs["v"],
         tabs["vk"],
+        tabs.setdefault("visits", np.zeros(n_s)),
         steps,
         returns,
         greedy,

@@ -118,6 +118,7 @@ def train_gpfmorl(
         v = np.full(index.n, config.critic_init)
         vk = np.zeros((index.n, k))
     qa = np.zeros((index.n, n_a))  # per-action critics (structure "per-action")
+    visits = np.zeros(index.n)  # for the exploration floor
     rng = np.random.default_rng(seed)
     per_action = config.structure == "per-action"
     power = config.value_function_code
@@ -131,10 +132,15 @@ def train_gpfmorl(
         s = index(obs)
         while True:
             row = rng.random(3 + n_a + n_a % 2)
-            a = gp.act_crisp_into(
-                w, v, s, row[2], row[3:], config.exploration_code,
-                config.score_threshold, config.tie_tol, probs, scores,
-            )  # fmt: skip
+            floor = gp.floor_probability(config.exploration_floor, config.floor_visits, visits[s])
+            if row[1] < floor:
+                a = min(int(row[2] * n_a), n_a - 1)
+            else:
+                a = gp.act_crisp_into(
+                    w, v, s, row[2], row[3:], config.exploration_code,
+                    config.score_threshold, config.tie_tol, probs, scores,
+                )  # fmt: skip
+            visits[s] += 1.0
             obs, reward, terminated, truncated, _ = env.step(a)
             r = np.asarray(reward, dtype=np.float64)
             if r.shape != (k,):

@@ -65,6 +65,7 @@ def test_threaded_runs_equal_single_runs(table, algorithm: str) -> None:  # type
         GpfmorlConfig(value_function="power"),
         GpfmorlConfig(structure="per-action", actor_rate=0.003, critic_rate=0.005),
         GpfmorlConfig(loss_aversion=1.0, actor_rate=0.2, critic_rate=0.05, critic_init=1.0),
+        GpfmorlConfig(exploration_floor=0.3, floor_visits=20.0),
     ],
 )
 def test_threaded_gpfmorl_options_equal_single(table, gp: GpfmorlConfig) -> None:  # type: ignore[no-untyped-def]
@@ -137,3 +138,22 @@ def test_wrong_weights_and_unknown_algorithm(table) -> None:  # type: ignore[no-
         run_single(table, np.ones(2), LearnerSpec("q"), 1, np.random.default_rng(0))
     with pytest.raises(ValueError, match="unknown algorithm"):
         LearnerSpec("dqn")
+
+
+def test_exploration_floor_takes_uniform_actions_that_fade_with_visits(table) -> None:  # type: ignore[no-untyped-def]
+    from control.gpfmorl import floor_probability
+
+    assert floor_probability(0.3, 50.0, 0.0) == pytest.approx(0.3)
+    assert floor_probability(0.3, 50.0, 50.0) == pytest.approx(0.15)  # halved at N visits
+    # A floor of 1 that never fades: every action is uniform, so what the actor learns
+    # cannot change the trajectory; without the floor it does.
+    def steps(rate: float, floor: float) -> list[int]:
+        gp = GpfmorlConfig(actor_rate=rate, exploration_floor=floor, floor_visits=1e12)
+        spec = LearnerSpec("gpfmorl", gpfmorl=gp)
+        return run_single(table, WEIGHTS, spec, 30, np.random.default_rng(2)).steps.tolist()
+
+    assert steps(0.05, 1.0) == steps(0.5, 1.0)
+    assert steps(0.05, 0.0) != steps(0.5, 0.0)
+    for bad in ({"exploration_floor": 1.5}, {"floor_visits": 0.0}):
+        with pytest.raises(ValueError, match=next(iter(bad))):
+            GpfmorlConfig(**bad)  # type: ignore[arg-type]

@@ -83,3 +83,23 @@ def test_same_seed_same_run_and_reward_shape_is_checked() -> None:
     np.testing.assert_array_equal(runs[0].returns, runs[1].returns)
     with pytest.raises(ValueError, match="reward has shape"):
         train_gpfmorl(gym.make("helipad/WindyHill-v0"), np.ones(2), TUNED, 1, 0)
+
+
+def test_resource_gatherings_own_front_misses_the_safe_route_to_both_resources() -> None:
+    """Why GPFMORL's regret on resource-gathering can be negative: MO-Gymnasium 1.3.2's
+    hard-coded front has no point for the 18-step route that fetches gold and gem without
+    stepping on an enemy, and that route strictly dominates one of its points."""
+    env = mo_gym.make("resource-gathering-v0")
+    env.reset(seed=0)
+    up, down, left, right = range(4)
+    route = [up, up, left, up, up, right, left, down, down, right, right, up, right,
+             down, down, left, left, down]  # fmt: skip
+    total, discount = np.zeros(3), 1.0
+    for a in route:
+        _, reward, terminated, _, _ = env.step(a)
+        total += discount * reward
+        discount *= 0.99
+    assert terminated
+    np.testing.assert_allclose(total, [0.0, 0.99**17, 0.99**17], rtol=1e-6)
+    front = np.array(env.unwrapped.pareto_front(0.99))
+    assert any(np.all(total >= p) and np.any(total > p) for p in front)
