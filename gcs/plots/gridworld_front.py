@@ -65,7 +65,7 @@ def plot_front(record: Mapping[str, Any], out_dir: Path) -> Path:
     lo, hi = exact.min(axis=0) - margin, exact.max(axis=0) + margin
     outside = int(np.sum(np.any((learned < lo) | (learned > hi), axis=1)))
     pairs = list(itertools.combinations(range(len(names)), 2))
-    fig, axes = _new_figure(1, len(pairs), (4.6 * len(pairs), 4.8))
+    fig, axes = _new_figure(1, len(pairs), (max(4.6 * len(pairs), 10.0), 4.8))  # room for the title
     for ax, (i, j) in zip(axes, pairs, strict=True):
         for fam in colours:
             e = [k for k, f in enumerate(exact_fam) if f == fam]
@@ -89,7 +89,7 @@ def plot_front(record: Mapping[str, Any], out_dir: Path) -> Path:
     fig.suptitle(
         f"{record['world']['name']}, wind {record['world']['wind_prob']:g}, γ {record['gamma']:g}: "
         f"exact CCS ({s['exact_points']} points) and {record['algorithm']}'s mean greedy value "
-        f"per weight ({s['weights']} weights, {record['runs']} runs, warm start "
+        f"per weight\n({s['weights']} weights, {record['runs']} runs, warm start "
         f"{record['warm']}; {100 * s['solved_fraction']:.0f} % within "
         f"{100 * record['tolerance']:g} %)"
         + (f"\n{outside} learned value(s) lie outside the exact front's range shown" if outside

@@ -69,6 +69,8 @@ def family(path: Sequence[int], hills: Sequence[tuple[int, float]], goal: int) -
     """A route's family by the hills its path crosses: 'around', 'over 43', …"""
     if not path or path[-1] != goal:
         return "never arrives"
+    if not hills:
+        return "reaches the helipad"
     crossed = sorted({s for s in path} & {h for h, _ in hills})
     return "around the hills" if not crossed else "over " + ", ".join(map(str, crossed))
 

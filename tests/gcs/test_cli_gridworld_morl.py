@@ -67,11 +67,13 @@ def test_front_exact_and_learned(tmp_path: Path) -> None:
     assert [p["family"] for p in points] == ["over 43", "around the hills"]
     assert "convex coverage set" in front("--wind", "0", "--exact").stdout
     out = tmp_path / "front"
-    learned = front("--wind", "0.1", "--algorithm", "mosarsa", "--divisions", "2", "--runs",
-                    "2", "--episodes", "40", "--out", str(out), "--json")  # fmt: skip
+    learned = front("--world", "random-walk", "--wind", "0.1", "--algorithm", "mosarsa",
+                    "--divisions", "2", "--runs", "2", "--episodes", "40", "--out", str(out),
+                    "--json")  # fmt: skip
     assert learned.returncode == 0, learned.stderr
     summary = json.loads(learned.stdout)
-    assert summary["weights"] == 6 and summary["exact_points"] > 50
+    assert summary["weights"] == 3 and summary["exact_points"] == 4
+    assert set(summary["exact_families"]) == {"reaches the helipad"}
     record = json.loads((out / "front.json").read_text())
     assert record["schema"] == "helipad.gridworld.front/1" and record["warm"] == "critic"
     for name in ("front.png", "front_paths.png"):

@@ -37,6 +37,7 @@ def test_families_by_the_hills_crossed() -> None:
     assert family([12, 13, 14, 15, 16, 26, 36, 46], THESIS_HILLS, 46) == "over 36"
     assert family([12, 13, 14, 15, 16, 17, 27, 37, 47, 46], THESIS_HILLS, 46) == "around the hills"
     assert family([12, 2, 2], THESIS_HILLS, 46) == "never arrives"
+    assert family([12, 13, 23], (), 23) == "reaches the helipad"
 
 
 @pytest.fixture(scope="module")

@@ -145,6 +145,7 @@ def test_exploration_floor_takes_uniform_actions_that_fade_with_visits(table) ->
 
     assert floor_probability(0.3, 50.0, 0.0) == pytest.approx(0.3)
     assert floor_probability(0.3, 50.0, 50.0) == pytest.approx(0.15)  # halved at N visits
+
     # A floor of 1 that never fades: every action is uniform, so what the actor learns
     # cannot change the trajectory; without the floor it does.
     def steps(rate: float, floor: float) -> list[int]:
