@@ -56,6 +56,7 @@ __all__ = [
     "update_crisp_into",
     "update_fuzzy",
     "update_per_action_crisp",
+    "update_traces_into",
 ]
 
 FloatArray = npt.NDArray[np.float64]
@@ -89,8 +90,15 @@ class GpfmorlConfig:
     # floor_visits (the visits at which it has halved). Keeps trying what the actor dropped.
     exploration_floor: float = 0.0
     floor_visits: float = 100.0
+    # Beyond the thesis (0 = off): λ of replacing eligibility traces for the critic and the
+    # actor, so that one TD error updates every recently visited state (decay γλ a step).
+    trace_decay: float = 0.0
 
     def __post_init__(self) -> None:
+        if not 0.0 <= self.trace_decay <= 1.0:
+            raise ValueError(f"trace_decay λ must be in [0, 1], got {self.trace_decay}")
+        if self.trace_decay > 0.0 and self.structure != "canonical":
+            raise ValueError("trace_decay needs the canonical structure")
         if not 0.0 <= self.exploration_floor <= 1.0:
             raise ValueError(f"exploration_floor must be in [0, 1], got {self.exploration_floor}")
         if not (self.floor_visits > 0.0 and math.isfinite(self.floor_visits)):
@@ -309,6 +317,55 @@ def update_crisp_into(
     u = prospect_value(delta, loss_aversion, power)
     actor_step(w, s, a, actor_rate * u, softmax_into(w[s], probs))
     v[s] += critic_rate * u
+    objective_critics_step(vk, s, r, s2, cont, critic_rate)
+    return float(delta)
+
+
+def update_traces_into(
+    w: FloatArray,
+    v: FloatArray,
+    vk: FloatArray,
+    ev: FloatArray,
+    ew: FloatArray,
+    weights: FloatArray,
+    s: int,
+    a: int,
+    r: FloatArray,
+    s2: int,
+    terminal: bool,
+    gamma: float,
+    actor_rate: float,
+    critic_rate: float,
+    loss_aversion: float,
+    power: int,
+    lam: float,
+    probs: FloatArray,
+) -> float:
+    """One GPFMORL(λ) step on crisp states with replacing traces; returns δ.
+
+    The traces decay by γλ each step; the visited state's critic trace becomes 1 and its
+    actor trace row the policy gradient ``1[j = a] - π_j``; then every state moves by its
+    trace times the step: ``v += β_c u(δ) e_v`` and ``W += α u(δ) e_W``. The caller zeroes
+    the traces at the start of an episode. With λ = 0 this is :func:`update_crisp_into`.
+    """
+    cont = 0.0 if terminal else gamma
+    delta = dot(weights, r) + cont * v[s2] - v[s]
+    u = prospect_value(delta, loss_aversion, power)
+    softmax_into(w[s], probs)
+    decay = gamma * lam
+    n_s, n_a = w.shape
+    for i in range(n_s):
+        ev[i] *= decay
+        for j in range(n_a):
+            ew[i, j] *= decay
+    ev[s] = 1.0
+    for j in range(n_a):
+        ew[s, j] = (1.0 if j == a else 0.0) - probs[j]
+    for i in range(n_s):
+        if ev[i] != 0.0:
+            v[i] += critic_rate * u * ev[i]
+            for j in range(n_a):
+                w[i, j] += actor_rate * u * ew[i, j]
     objective_critics_step(vk, s, r, s2, cont, critic_rate)
     return float(delta)
 

@@ -62,6 +62,7 @@ _gp_act = _pure.act_crisp_into
 _gp_update = _pure.update_crisp_into
 _gp_update_per_action = _pure.update_per_action_crisp
 _floor_probability = _pure.floor_probability
+_gp_update_traces = _pure.update_traces_into
 
 
 @dataclass(frozen=True)
@@ -101,6 +102,7 @@ class LearnerSpec:
                 float(g.structure_code),
                 g.exploration_floor,
                 g.floor_visits,
+                g.trace_decay,
             ]
         )
 
@@ -119,6 +121,7 @@ class LearnerSpec:
                 "critic_init": g.critic_init,
                 "exploration_floor": g.exploration_floor,
                 "floor_visits": g.floor_visits,
+                "trace_decay": g.trace_decay,
             }
         t = self.tabular
         return {"alpha": t.alpha, "gamma": t.gamma, "epsilon": t.epsilon, "tie_tol": t.tie_tol}
@@ -214,7 +217,11 @@ def _run(  # type: ignore[no-untyped-def]
     row = np.empty(7)
     buf1 = np.empty(q.shape[1])
     buf2 = np.empty(q.shape[1])
+    ev = np.zeros(w.shape[0])  # GPFMORL(λ)'s traces, zeroed each episode
+    ew = np.zeros(w.shape)
     for ep in range(episodes):
+        ev[:] = 0.0
+        ew[:] = 0.0
         s = start
         steps = 0
         pending = False
@@ -248,6 +255,11 @@ def _run(  # type: ignore[no-untyped-def]
                 _gp_update_per_action(
                     w, q, v, vk, weights, s, a, r, s2, term, p[4], p[5], p[6], p[7], int(p[10])
                 )
+            elif algo == 4 and p[15] > 0.0:
+                _gp_update_traces(
+                    w, v, vk, ev, ew, weights, s, a, r, s2, term,
+                    p[4], p[5], p[6], p[7], int(p[10]), p[15], buf1,
+                )  # fmt: skip
             elif algo == 4:
                 _gp_update(
                     w, v, vk, weights, s, a, r, s2, term, p[4], p[5], p[6], p[7], int(p[10]), buf1

@@ -119,6 +119,7 @@ def train_gpfmorl(
         vk = np.zeros((index.n, k))
     qa = np.zeros((index.n, n_a))  # per-action critics (structure "per-action")
     visits = np.zeros(index.n)  # for the exploration floor
+    ev, ew = np.zeros(index.n), np.zeros((index.n, n_a))  # GPFMORL(λ)'s traces
     rng = np.random.default_rng(seed)
     per_action = config.structure == "per-action"
     power = config.value_function_code
@@ -130,6 +131,7 @@ def train_gpfmorl(
         if ep > 0:
             obs, _ = env.reset()
         s = index(obs)
+        ev[:], ew[:] = 0.0, 0.0
         while True:
             row = rng.random(3 + n_a + n_a % 2)
             floor = gp.floor_probability(config.exploration_floor, config.floor_visits, visits[s])
@@ -152,6 +154,8 @@ def train_gpfmorl(
             )  # fmt: skip
             if per_action:
                 gp.update_per_action_crisp(w, qa, v, vk, *args)
+            elif config.trace_decay > 0.0:
+                gp.update_traces_into(w, v, vk, ev, ew, *args, config.trace_decay, probs)
             else:
                 gp.update_crisp_into(w, v, vk, *args, probs)
             returns[ep] += r

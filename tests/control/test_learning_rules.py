@@ -135,3 +135,43 @@ def test_config_validation_messages() -> None:
         gp.GpfmorlConfig(loss_aversion=0.5)
     with pytest.raises(ValueError, match="exploration"):
         gp.GpfmorlConfig(exploration="boltzmann")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="trace_decay"):
+        gp.GpfmorlConfig(trace_decay=1.5)
+    with pytest.raises(ValueError, match="canonical"):
+        gp.GpfmorlConfig(trace_decay=0.5, structure="per-action")
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 7), st.integers(0, 3), st.integers(0, 7), st.booleans(),
+       st.lists(st.floats(-1, 1), min_size=3, max_size=3), st.integers(0, 2**31))  # fmt: skip
+def test_traces_with_lambda_zero_are_the_one_step_update(
+    s: int, a: int, s2: int, terminal: bool, r: list[float], seed: int
+) -> None:
+    rng = np.random.default_rng(seed)
+    w0, v0, vk0 = rng.normal(size=(8, 4)), rng.normal(size=8), rng.normal(size=(8, 3))
+    weights, reward, args = np.array([1.0, 1.0, 0.1]), np.array(r), (0.95, 0.2, 0.05, 2.25, 0)
+    one = (w0.copy(), v0.copy(), vk0.copy())
+    traced = (w0.copy(), v0.copy(), vk0.copy())
+    ev, ew = rng.random(8), rng.random((8, 4))  # old traces vanish under λ = 0
+    d1 = gp.update_crisp(*one, weights, s, a, reward, s2, terminal, *args)
+    d2 = gp.update_traces_into(*traced, ev, ew, weights, s, a, reward, s2, terminal, *args,
+                               0.0, np.empty(4))  # fmt: skip
+    assert d1 == d2
+    for x, y in zip(one, traced, strict=True):
+        np.testing.assert_allclose(x, y, atol=1e-12)
+
+
+def test_a_trace_carries_the_td_error_back_along_the_episode() -> None:
+    # A chain 0 → 1 → 2 (terminal reward 1): with λ = 1 the final TD error also moves the
+    # critic of state 0 by β_c γ δ, and the actor at state 0 towards the action taken there.
+    w, v, vk = np.zeros((3, 2)), np.zeros(3), np.zeros((3, 1))
+    ev, ew, probs = np.zeros(3), np.zeros((3, 2)), np.empty(2)
+    one = np.ones(1)
+    gp.update_traces_into(w, v, vk, ev, ew, one, 0, 1, np.zeros(1), 1, False,
+                          0.9, 0.1, 0.5, 1.0, 0, 1.0, probs)  # fmt: skip
+    assert v[0] == 0.0 and np.all(w == 0.0)  # nothing to learn yet
+    delta = gp.update_traces_into(w, v, vk, ev, ew, one, 1, 1, np.ones(1), 2, True,
+                                  0.9, 0.1, 0.5, 1.0, 0, 1.0, probs)  # fmt: skip
+    assert delta == 1.0
+    assert v[1] == pytest.approx(0.5) and v[0] == pytest.approx(0.5 * 0.9)
+    assert w[0, 1] > 0 > w[0, 0] and w[1, 1] > 0 > w[1, 0]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+from dataclasses import replace
 
 import gymnasium as gym
 import mo_gymnasium as mo_gym
@@ -62,6 +63,11 @@ def test_gpfmorl_reaches_a_treasure_of_the_front_on_deep_sea_treasure() -> None:
     run = train_gpfmorl(env, np.array([0.5, 0.5]), per_action, 50, 1)
     assert run.w.shape == (144, 4) and run.returns.shape == (50, 2)
     assert np.all(run.returns[:, 1] <= -1)  # every step costs a unit of time
+    # So do the options beyond the thesis; traces change what is learned.
+    plain = train_gpfmorl(env, np.array([0.5, 0.5]), TUNED, 40, 2)
+    for extra in ({"trace_decay": 0.5}, {"exploration_floor": 0.3}):
+        other = train_gpfmorl(env, np.array([0.5, 0.5]), replace(TUNED, **extra), 40, 2)
+        assert not np.array_equal(other.w, plain.w)
 
 
 def test_resource_gathering_runs_and_warm_starting_rescalarises_the_critic() -> None:
