@@ -38,6 +38,7 @@ from control.tabular import argmax_ties, dot
 __all__ = [
     "EXPLORATION_MODES",
     "STRUCTURES",
+    "TD_TARGETS",
     "VALUE_FUNCTIONS",
     "GpfmorlConfig",
     "act_crisp",
@@ -55,6 +56,7 @@ __all__ = [
     "update_crisp",
     "update_crisp_into",
     "update_fuzzy",
+    "update_model_into",
     "update_per_action_crisp",
     "update_traces_into",
 ]
@@ -62,6 +64,7 @@ __all__ = [
 FloatArray = npt.NDArray[np.float64]
 EXPLORATION_MODES = ("modifier", "sample")
 STRUCTURES = ("canonical", "per-action")
+TD_TARGETS = ("sample", "model")
 VALUE_FUNCTIONS = ("linear", "power")
 _POWER = 0.88
 _POWER_LINEAR_BELOW = 0.01
@@ -93,8 +96,15 @@ class GpfmorlConfig:
     # Beyond the thesis (0 = off): λ of replacing eligibility traces for the critic and the
     # actor, so that one TD error updates every recently visited state (decay γλ a step).
     trace_decay: float = 0.0
+    # Beyond the thesis: "model" replaces the sampled TD target by its expectation under
+    # the learned transition counts of (s, a) (no sampling noise from the wind once learned).
+    td_target: Literal["sample", "model"] = "sample"
 
     def __post_init__(self) -> None:
+        if self.td_target not in TD_TARGETS:
+            raise ValueError(f"td_target must be one of {TD_TARGETS}, got {self.td_target!r}")
+        if self.td_target == "model" and (self.trace_decay > 0.0 or self.structure != "canonical"):
+            raise ValueError("td_target 'model' needs the canonical structure and no traces")
         if not 0.0 <= self.trace_decay <= 1.0:
             raise ValueError(f"trace_decay λ must be in [0, 1], got {self.trace_decay}")
         if self.trace_decay > 0.0 and self.structure != "canonical":
@@ -367,6 +377,55 @@ def update_traces_into(
             for j in range(n_a):
                 w[i, j] += actor_rate * u * ew[i, j]
     objective_critics_step(vk, s, r, s2, cont, critic_rate)
+    return float(delta)
+
+
+def update_model_into(
+    w: FloatArray,
+    v: FloatArray,
+    vk: FloatArray,
+    counts: FloatArray,
+    reward_sums: FloatArray,
+    ended: FloatArray,
+    weights: FloatArray,
+    s: int,
+    a: int,
+    r: FloatArray,
+    s2: int,
+    terminal: bool,
+    gamma: float,
+    actor_rate: float,
+    critic_rate: float,
+    loss_aversion: float,
+    power: int,
+    probs: FloatArray,
+) -> float:
+    """One GPFMORL step whose TD target is the expectation under the learned model; δ.
+
+    The transition is counted first (``counts[s, a, s']``, ``reward_sums[s, a, s']``,
+    ``ended[s'] = 1`` for a terminal s'); then ``δ = Σ_{s'} p̂(s' | s, a) (w · r̄ + γ (1 -
+    ended(s')) V(s')) - V(s)`` drives the same critic and actor steps as
+    :func:`update_crisp_into`. After one visit of (s, a) the two are the same update.
+    """
+    counts[s, a, s2] += 1.0
+    for k in range(r.shape[0]):
+        reward_sums[s, a, s2, k] += r[k]
+    if terminal:
+        ended[s2] = 1.0
+    total = 0.0
+    target = 0.0
+    for j in range(counts.shape[2]):
+        c = counts[s, a, j]
+        if c > 0.0:
+            total += c
+            target += dot(weights, reward_sums[s, a, j])
+            if ended[j] == 0.0:
+                target += c * gamma * v[j]
+    delta = target / total - v[s]
+    u = prospect_value(delta, loss_aversion, power)
+    actor_step(w, s, a, actor_rate * u, softmax_into(w[s], probs))
+    v[s] += critic_rate * u
+    objective_critics_step(vk, s, r, s2, 0.0 if terminal else gamma, critic_rate)
     return float(delta)
 
 

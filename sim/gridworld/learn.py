@@ -63,6 +63,7 @@ _gp_update = _pure.update_crisp_into
 _gp_update_per_action = _pure.update_per_action_crisp
 _floor_probability = _pure.floor_probability
 _gp_update_traces = _pure.update_traces_into
+_gp_update_model = _pure.update_model_into
 
 
 @dataclass(frozen=True)
@@ -103,6 +104,7 @@ class LearnerSpec:
                 g.exploration_floor,
                 g.floor_visits,
                 g.trace_decay,
+                1.0 if g.td_target == "model" else 0.0,
             ]
         )
 
@@ -122,6 +124,7 @@ class LearnerSpec:
                 "exploration_floor": g.exploration_floor,
                 "floor_visits": g.floor_visits,
                 "trace_decay": g.trace_decay,
+                "td_target": g.td_target,
             }
         t = self.tabular
         return {"alpha": t.alpha, "gamma": t.gamma, "epsilon": t.epsilon, "tie_tol": t.tie_tol}
@@ -219,6 +222,10 @@ def _run(  # type: ignore[no-untyped-def]
     buf2 = np.empty(q.shape[1])
     ev = np.zeros(w.shape[0])  # GPFMORL(λ)'s traces, zeroed each episode
     ew = np.zeros(w.shape)
+    n_model = w.shape[0] if p[16] > 0.0 else 1  # the learned model, only when it is used
+    counts = np.zeros((n_model, w.shape[1], n_model))
+    reward_sums = np.zeros((n_model, w.shape[1], n_model, n_obj))
+    ended = np.zeros(n_model)
     for ep in range(episodes):
         ev[:] = 0.0
         ew[:] = 0.0
@@ -255,6 +262,11 @@ def _run(  # type: ignore[no-untyped-def]
                 _gp_update_per_action(
                     w, q, v, vk, weights, s, a, r, s2, term, p[4], p[5], p[6], p[7], int(p[10])
                 )
+            elif algo == 4 and p[16] > 0.0:
+                _gp_update_model(
+                    w, v, vk, counts, reward_sums, ended, weights, s, a, r, s2, term,
+                    p[4], p[5], p[6], p[7], int(p[10]), buf1,
+                )  # fmt: skip
             elif algo == 4 and p[15] > 0.0:
                 _gp_update_traces(
                     w, v, vk, ev, ew, weights, s, a, r, s2, term,

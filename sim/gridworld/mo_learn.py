@@ -105,6 +105,8 @@ def train_gpfmorl(
     from ``numpy.random.default_rng(seed)``, one row per step.
     """
     index = start.index if start is not None else StateIndex(env.observation_space)
+    if config.td_target != "sample":
+        raise ValueError("td_target 'model' is in the compiled grid-world loop only")
     if not isinstance(env.action_space, spaces.Discrete):
         raise ValueError(f"GPFMORL needs a Discrete action space, got {env.action_space}")
     n_a = int(env.action_space.n)

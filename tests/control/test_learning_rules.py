@@ -175,3 +175,40 @@ def test_a_trace_carries_the_td_error_back_along_the_episode() -> None:
     assert delta == 1.0
     assert v[1] == pytest.approx(0.5) and v[0] == pytest.approx(0.5 * 0.9)
     assert w[0, 1] > 0 > w[0, 0] and w[1, 1] > 0 > w[1, 0]
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 7), st.integers(0, 3), st.integers(0, 7), st.booleans(),
+       st.lists(st.floats(-1, 1), min_size=3, max_size=3), st.integers(0, 2**31))  # fmt: skip
+def test_model_target_after_one_visit_is_the_sampled_update(
+    s: int, a: int, s2: int, terminal: bool, r: list[float], seed: int
+) -> None:
+    rng = np.random.default_rng(seed)
+    w0, v0, vk0 = rng.normal(size=(8, 4)), rng.normal(size=8), rng.normal(size=(8, 3))
+    weights, reward, args = np.array([1.0, 1.0, 0.1]), np.array(r), (0.95, 0.2, 0.05, 2.25, 0)
+    one = (w0.copy(), v0.copy(), vk0.copy())
+    model = (w0.copy(), v0.copy(), vk0.copy())
+    counts, sums, ended = np.zeros((8, 4, 8)), np.zeros((8, 4, 8, 3)), np.zeros(8)
+    d1 = gp.update_crisp(*one, weights, s, a, reward, s2, terminal, *args)
+    d2 = gp.update_model_into(*model, counts, sums, ended, weights, s, a, reward, s2,
+                              terminal, *args, np.empty(4))  # fmt: skip
+    assert d2 == pytest.approx(d1, abs=1e-12)
+    for x, y in zip(one, model, strict=True):
+        np.testing.assert_allclose(x, y, atol=1e-12)
+    assert counts.sum() == 1.0 and counts[s, a, s2] == 1.0
+
+
+def test_model_target_is_the_mean_over_the_outcomes_seen() -> None:
+    # (0, a=0) led to state 1 (reward 0) three times and to the terminal state 2 (reward 1)
+    # once: the target is ¾ γ V(1) + ¼ · 1, whatever this step's outcome.
+    w, v, vk = np.zeros((3, 1)), np.array([0.0, 2.0, 5.0]), np.zeros((3, 1))
+    counts, sums, ended = np.zeros((3, 1, 3)), np.zeros((3, 1, 3, 1)), np.zeros(3)
+    counts[0, 0, 1], counts[0, 0, 2], sums[0, 0, 2, 0], ended[2] = 2.0, 1.0, 1.0, 1.0
+    delta = gp.update_model_into(w, v, vk, counts, sums, ended, np.ones(1), 0, 0,
+                                 np.zeros(1), 1, False, 0.9, 0.1, 0.5, 1.0, 0,
+                                 np.empty(1))  # fmt: skip
+    assert delta == pytest.approx(0.75 * 0.9 * 2.0 + 0.25 * 1.0)
+    with pytest.raises(ValueError, match="td_target"):
+        gp.GpfmorlConfig(td_target="mean")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="canonical"):
+        gp.GpfmorlConfig(td_target="model", trace_decay=0.5)

@@ -51,6 +51,7 @@ def test_gpfmorl_on_deep_sea_treasure_reports_against_the_front() -> None:
         (["--weights", "1,2,3"], "needs 2 values"),
         (["--env", "CartPole-v1"], "not a multi-objective"),
         (["--set", "gpfmorl.actor_rate=7"], "actor_rate"),
+        (["--set", "gpfmorl.td_target=model"], "compiled grid-world loop only"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(args: list[str], message: str) -> None:

@@ -67,6 +67,7 @@ def test_threaded_runs_equal_single_runs(table, algorithm: str) -> None:  # type
         GpfmorlConfig(loss_aversion=1.0, actor_rate=0.2, critic_rate=0.05, critic_init=1.0),
         GpfmorlConfig(exploration_floor=0.3, floor_visits=20.0),
         GpfmorlConfig(trace_decay=0.7, actor_rate=0.2, critic_rate=0.05),
+        GpfmorlConfig(td_target="model", actor_rate=0.2, critic_rate=0.05),
     ],
 )
 def test_threaded_gpfmorl_options_equal_single(table, gp: GpfmorlConfig) -> None:  # type: ignore[no-untyped-def]
