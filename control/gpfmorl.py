@@ -46,6 +46,7 @@ __all__ = [
     "act_fuzzy",
     "actor_step",
     "box_muller",
+    "entropy_step",
     "exploration_sigma",
     "floor_probability",
     "objective_critics_step",
@@ -99,8 +100,15 @@ class GpfmorlConfig:
     # Beyond the thesis: "model" replaces the sampled TD target by its expectation under
     # the learned transition counts of (s, a) (no sampling noise from the wind once learned).
     td_target: Literal["sample", "model"] = "sample"
+    # Beyond the thesis (0 = off): weight η of an entropy bonus on the actor, a step of
+    # actor_rate · η up the policy entropy's gradient after each update (slows lock-in).
+    actor_entropy: float = 0.0
 
     def __post_init__(self) -> None:
+        if not (0.0 <= self.actor_entropy <= 10.0):
+            raise ValueError(f"actor_entropy η must be in [0, 10], got {self.actor_entropy}")
+        if self.actor_entropy > 0.0 and self.structure != "canonical":
+            raise ValueError("actor_entropy needs the canonical structure")
         if self.td_target not in TD_TARGETS:
             raise ValueError(f"td_target must be one of {TD_TARGETS}, got {self.td_target!r}")
         if self.td_target == "model" and (self.trace_decay > 0.0 or self.structure != "canonical"):
@@ -433,6 +441,19 @@ def actor_step(w: FloatArray, s: int, a: int, step: float, probs: FloatArray) ->
     """W[s, j] += step · (1[j = a] - π_j): the softmax policy gradient of a crisp state."""
     for j in range(w.shape[1]):
         w[s, j] += step * ((1.0 if j == a else 0.0) - probs[j])
+
+
+def entropy_step(w: FloatArray, s: int, step: float, probs: FloatArray) -> None:
+    """W[s, j] += step · ∂H/∂W[s, j] = -step · π_j (ln π_j + H), H = -Σ π ln π; ``probs``
+    is π(· | s) before the step. Zero at the uniform policy; raises H for a small step."""
+    n = w.shape[1]
+    h = 0.0
+    for j in range(n):
+        if probs[j] > 0.0:
+            h -= probs[j] * math.log(probs[j])
+    for j in range(n):
+        if probs[j] > 0.0:
+            w[s, j] -= step * probs[j] * (math.log(probs[j]) + h)
 
 
 def objective_critics_step(

@@ -64,6 +64,7 @@ _gp_update_per_action = _pure.update_per_action_crisp
 _floor_probability = _pure.floor_probability
 _gp_update_traces = _pure.update_traces_into
 _gp_update_model = _pure.update_model_into
+_gp_entropy = _pure.entropy_step
 
 
 @dataclass(frozen=True)
@@ -105,6 +106,7 @@ class LearnerSpec:
                 g.floor_visits,
                 g.trace_decay,
                 1.0 if g.td_target == "model" else 0.0,
+                g.actor_entropy,
             ]
         )
 
@@ -125,6 +127,7 @@ class LearnerSpec:
                 "floor_visits": g.floor_visits,
                 "trace_decay": g.trace_decay,
                 "td_target": g.td_target,
+                "actor_entropy": g.actor_entropy,
             }
         t = self.tabular
         return {"alpha": t.alpha, "gamma": t.gamma, "epsilon": t.epsilon, "tie_tol": t.tie_tol}
@@ -276,6 +279,8 @@ def _run(  # type: ignore[no-untyped-def]
                 _gp_update(
                     w, v, vk, weights, s, a, r, s2, term, p[4], p[5], p[6], p[7], int(p[10]), buf1
                 )
+                if p[17] > 0.0:  # buf1 still holds π(· | s) from before the update
+                    _gp_entropy(w, s, p[5] * p[17], buf1)
             elif term:
                 if algo == 1:
                     _sarsa_update(q, s, a, _dot(r, weights), s2, 0, True, p[0], p[1])

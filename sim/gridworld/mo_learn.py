@@ -160,6 +160,8 @@ def train_gpfmorl(
                 gp.update_traces_into(w, v, vk, ev, ew, *args, config.trace_decay, probs)
             else:
                 gp.update_crisp_into(w, v, vk, *args, probs)
+                if config.actor_entropy > 0.0:  # probs: π(· | s) from before the update
+                    gp.entropy_step(w, s, config.actor_rate * config.actor_entropy, probs)
             returns[ep] += r
             steps[ep] += 1
             s = s2

@@ -212,3 +212,21 @@ def test_model_target_is_the_mean_over_the_outcomes_seen() -> None:
         gp.GpfmorlConfig(td_target="mean")  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="canonical"):
         gp.GpfmorlConfig(td_target="model", trace_decay=0.5)
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.lists(st.floats(-4, 4), min_size=4, max_size=4))
+def test_entropy_step_raises_the_policy_entropy(row: list[float]) -> None:
+    def entropy(x: np.ndarray) -> float:
+        p = gp.softmax(x)
+        return float(-(p * np.log(p)).sum())
+
+    w = np.array([row])
+    before = entropy(w[0])
+    gp.entropy_step(w, 0, 1e-3, gp.softmax(w[0].copy()))
+    assert entropy(w[0]) >= before - 1e-12
+    uniform = np.zeros((1, 4))
+    gp.entropy_step(uniform, 0, 0.5, gp.softmax(uniform[0]))
+    np.testing.assert_allclose(uniform, 0.0, atol=1e-15)
+    with pytest.raises(ValueError, match="actor_entropy"):
+        gp.GpfmorlConfig(actor_entropy=-1.0)

@@ -68,6 +68,7 @@ def test_threaded_runs_equal_single_runs(table, algorithm: str) -> None:  # type
         GpfmorlConfig(exploration_floor=0.3, floor_visits=20.0),
         GpfmorlConfig(trace_decay=0.7, actor_rate=0.2, critic_rate=0.05),
         GpfmorlConfig(td_target="model", actor_rate=0.2, critic_rate=0.05),
+        GpfmorlConfig(actor_entropy=0.1, actor_rate=0.2, critic_rate=0.05),
     ],
 )
 def test_threaded_gpfmorl_options_equal_single(table, gp: GpfmorlConfig) -> None:  # type: ignore[no-untyped-def]

@@ -65,7 +65,7 @@ def test_gpfmorl_reaches_a_treasure_of_the_front_on_deep_sea_treasure() -> None:
     assert np.all(run.returns[:, 1] <= -1)  # every step costs a unit of time
     # So do the options beyond the thesis; traces change what is learned.
     plain = train_gpfmorl(env, np.array([0.5, 0.5]), TUNED, 40, 2)
-    for extra in ({"trace_decay": 0.5}, {"exploration_floor": 0.3}):
+    for extra in ({"trace_decay": 0.5}, {"exploration_floor": 0.3}, {"actor_entropy": 0.3}):
         other = train_gpfmorl(env, np.array([0.5, 0.5]), replace(TUNED, **extra), 40, 2)
         assert not np.array_equal(other.w, plain.w)
 
