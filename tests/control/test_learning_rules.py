@@ -141,17 +141,24 @@ def test_config_validation_messages() -> None:
         gp.GpfmorlConfig(trace_decay=0.5, structure="per-action")
 
 
+Tables = tuple[np.ndarray, np.ndarray, np.ndarray]
+
+
+def _two_copies(seed: int) -> tuple[np.random.Generator, Tables, Tables]:
+    """Random actor, critic and objective critics of 8 states × 4 actions, twice."""
+    rng = np.random.default_rng(seed)
+    w0, v0, vk0 = rng.normal(size=(8, 4)), rng.normal(size=8), rng.normal(size=(8, 3))
+    return rng, (w0.copy(), v0.copy(), vk0.copy()), (w0.copy(), v0.copy(), vk0.copy())
+
+
 @settings(max_examples=60, deadline=None)
 @given(st.integers(0, 7), st.integers(0, 3), st.integers(0, 7), st.booleans(),
        st.lists(st.floats(-1, 1), min_size=3, max_size=3), st.integers(0, 2**31))  # fmt: skip
 def test_traces_with_lambda_zero_are_the_one_step_update(
     s: int, a: int, s2: int, terminal: bool, r: list[float], seed: int
 ) -> None:
-    rng = np.random.default_rng(seed)
-    w0, v0, vk0 = rng.normal(size=(8, 4)), rng.normal(size=8), rng.normal(size=(8, 3))
+    rng, one, traced = _two_copies(seed)
     weights, reward, args = np.array([1.0, 1.0, 0.1]), np.array(r), (0.95, 0.2, 0.05, 2.25, 0)
-    one = (w0.copy(), v0.copy(), vk0.copy())
-    traced = (w0.copy(), v0.copy(), vk0.copy())
     ev, ew = rng.random(8), rng.random((8, 4))  # old traces vanish under λ = 0
     d1 = gp.update_crisp(*one, weights, s, a, reward, s2, terminal, *args)
     d2 = gp.update_traces_into(*traced, ev, ew, weights, s, a, reward, s2, terminal, *args,
@@ -183,11 +190,8 @@ def test_a_trace_carries_the_td_error_back_along_the_episode() -> None:
 def test_model_target_after_one_visit_is_the_sampled_update(
     s: int, a: int, s2: int, terminal: bool, r: list[float], seed: int
 ) -> None:
-    rng = np.random.default_rng(seed)
-    w0, v0, vk0 = rng.normal(size=(8, 4)), rng.normal(size=8), rng.normal(size=(8, 3))
+    _, one, model = _two_copies(seed)
     weights, reward, args = np.array([1.0, 1.0, 0.1]), np.array(r), (0.95, 0.2, 0.05, 2.25, 0)
-    one = (w0.copy(), v0.copy(), vk0.copy())
-    model = (w0.copy(), v0.copy(), vk0.copy())
     counts, sums, ended = np.zeros((8, 4, 8)), np.zeros((8, 4, 8, 3)), np.zeros(8)
     d1 = gp.update_crisp(*one, weights, s, a, reward, s2, terminal, *args)
     d2 = gp.update_model_into(*model, counts, sums, ended, weights, s, a, reward, s2,
