@@ -38,6 +38,7 @@ from control.tabular import argmax_ties, dot
 __all__ = [
     "EXPLORATION_MODES",
     "STRUCTURES",
+    "TD_TARGETS",
     "VALUE_FUNCTIONS",
     "GpfmorlConfig",
     "act_crisp",
@@ -45,7 +46,9 @@ __all__ = [
     "act_fuzzy",
     "actor_step",
     "box_muller",
+    "entropy_step",
     "exploration_sigma",
+    "floor_probability",
     "objective_critics_step",
     "policy_fuzzy",
     "prospect_value",
@@ -54,12 +57,15 @@ __all__ = [
     "update_crisp",
     "update_crisp_into",
     "update_fuzzy",
+    "update_model_into",
     "update_per_action_crisp",
+    "update_traces_into",
 ]
 
 FloatArray = npt.NDArray[np.float64]
 EXPLORATION_MODES = ("modifier", "sample")
 STRUCTURES = ("canonical", "per-action")
+TD_TARGETS = ("sample", "model")
 VALUE_FUNCTIONS = ("linear", "power")
 _POWER = 0.88
 _POWER_LINEAR_BELOW = 0.01
@@ -83,8 +89,38 @@ class GpfmorlConfig:
     # Initial critic value: 0 by default; an optimistic value (the largest return, 1 in the
     # grid worlds) makes early TD errors negative for untried routes: directed exploration.
     critic_init: float = 0.0
+    # Beyond the thesis (0 = off, the thesis): the probability of a uniform action in a
+    # state never visited, decaying with the state's visits n as floor · N / (N + n), N =
+    # floor_visits (the visits at which it has halved). Keeps trying what the actor dropped.
+    exploration_floor: float = 0.0
+    floor_visits: float = 100.0
+    # Beyond the thesis (0 = off): λ of replacing eligibility traces for the critic and the
+    # actor, so that one TD error updates every recently visited state (decay γλ a step).
+    trace_decay: float = 0.0
+    # Beyond the thesis: "model" replaces the sampled TD target by its expectation under
+    # the learned transition counts of (s, a) (no sampling noise from the wind once learned).
+    td_target: Literal["sample", "model"] = "sample"
+    # Beyond the thesis (0 = off): weight η of an entropy bonus on the actor, a step of
+    # actor_rate · η up the policy entropy's gradient after each update (slows lock-in).
+    actor_entropy: float = 0.0
 
     def __post_init__(self) -> None:
+        if not (0.0 <= self.actor_entropy <= 10.0):
+            raise ValueError(f"actor_entropy η must be in [0, 10], got {self.actor_entropy}")
+        if self.actor_entropy > 0.0 and self.structure != "canonical":
+            raise ValueError("actor_entropy needs the canonical structure")
+        if self.td_target not in TD_TARGETS:
+            raise ValueError(f"td_target must be one of {TD_TARGETS}, got {self.td_target!r}")
+        if self.td_target == "model" and (self.trace_decay > 0.0 or self.structure != "canonical"):
+            raise ValueError("td_target 'model' needs the canonical structure and no traces")
+        if not 0.0 <= self.trace_decay <= 1.0:
+            raise ValueError(f"trace_decay λ must be in [0, 1], got {self.trace_decay}")
+        if self.trace_decay > 0.0 and self.structure != "canonical":
+            raise ValueError("trace_decay needs the canonical structure")
+        if not 0.0 <= self.exploration_floor <= 1.0:
+            raise ValueError(f"exploration_floor must be in [0, 1], got {self.exploration_floor}")
+        if not (self.floor_visits > 0.0 and math.isfinite(self.floor_visits)):
+            raise ValueError(f"floor_visits must be a positive number, got {self.floor_visits}")
         if not math.isfinite(self.critic_init):
             raise ValueError(f"critic_init must be a finite number, got {self.critic_init}")
         if self.structure not in STRUCTURES:
@@ -128,6 +164,11 @@ def prospect_value(delta: float, loss_aversion: float, power: int) -> float:
     if delta >= 0.0:
         return mag
     return -loss_aversion * mag
+
+
+def floor_probability(floor: float, floor_visits: float, visits: float) -> float:
+    """The exploration floor's chance of a uniform action after ``visits`` visits."""
+    return floor * floor_visits / (floor_visits + visits)
 
 
 def exploration_sigma(value: float) -> float:
@@ -298,10 +339,121 @@ def update_crisp_into(
     return float(delta)
 
 
+def update_traces_into(
+    w: FloatArray,
+    v: FloatArray,
+    vk: FloatArray,
+    ev: FloatArray,
+    ew: FloatArray,
+    weights: FloatArray,
+    s: int,
+    a: int,
+    r: FloatArray,
+    s2: int,
+    terminal: bool,
+    gamma: float,
+    actor_rate: float,
+    critic_rate: float,
+    loss_aversion: float,
+    power: int,
+    lam: float,
+    probs: FloatArray,
+) -> float:
+    """One GPFMORL(λ) step on crisp states with replacing traces; returns δ.
+
+    The traces decay by γλ each step; the visited state's critic trace becomes 1 and its
+    actor trace row the policy gradient ``1[j = a] - π_j``; then every state moves by its
+    trace times the step: ``v += β_c u(δ) e_v`` and ``W += α u(δ) e_W``. The caller zeroes
+    the traces at the start of an episode. With λ = 0 this is :func:`update_crisp_into`.
+    """
+    cont = 0.0 if terminal else gamma
+    delta = dot(weights, r) + cont * v[s2] - v[s]
+    u = prospect_value(delta, loss_aversion, power)
+    softmax_into(w[s], probs)
+    decay = gamma * lam
+    n_s, n_a = w.shape
+    for i in range(n_s):
+        ev[i] *= decay
+        for j in range(n_a):
+            ew[i, j] *= decay
+    ev[s] = 1.0
+    for j in range(n_a):
+        ew[s, j] = (1.0 if j == a else 0.0) - probs[j]
+    for i in range(n_s):
+        if ev[i] != 0.0:
+            v[i] += critic_rate * u * ev[i]
+            for j in range(n_a):
+                w[i, j] += actor_rate * u * ew[i, j]
+    objective_critics_step(vk, s, r, s2, cont, critic_rate)
+    return float(delta)
+
+
+def update_model_into(
+    w: FloatArray,
+    v: FloatArray,
+    vk: FloatArray,
+    counts: FloatArray,
+    reward_sums: FloatArray,
+    ended: FloatArray,
+    weights: FloatArray,
+    s: int,
+    a: int,
+    r: FloatArray,
+    s2: int,
+    terminal: bool,
+    gamma: float,
+    actor_rate: float,
+    critic_rate: float,
+    loss_aversion: float,
+    power: int,
+    probs: FloatArray,
+) -> float:
+    """One GPFMORL step whose TD target is the expectation under the learned model; δ.
+
+    The transition is counted first (``counts[s, a, s']``, ``reward_sums[s, a, s']``,
+    ``ended[s'] = 1`` for a terminal s'); then ``δ = Σ_{s'} p̂(s' | s, a) (w · r̄ + γ (1 -
+    ended(s')) V(s')) - V(s)`` drives the same critic and actor steps as
+    :func:`update_crisp_into`. After one visit of (s, a) the two are the same update.
+    """
+    counts[s, a, s2] += 1.0
+    for k in range(r.shape[0]):
+        reward_sums[s, a, s2, k] += r[k]
+    if terminal:
+        ended[s2] = 1.0
+    total = 0.0
+    target = 0.0
+    for j in range(counts.shape[2]):
+        c = counts[s, a, j]
+        if c > 0.0:
+            total += c
+            target += dot(weights, reward_sums[s, a, j])
+            if ended[j] == 0.0:
+                target += c * gamma * v[j]
+    delta = target / total - v[s]
+    u = prospect_value(delta, loss_aversion, power)
+    actor_step(w, s, a, actor_rate * u, softmax_into(w[s], probs))
+    v[s] += critic_rate * u
+    objective_critics_step(vk, s, r, s2, 0.0 if terminal else gamma, critic_rate)
+    return float(delta)
+
+
 def actor_step(w: FloatArray, s: int, a: int, step: float, probs: FloatArray) -> None:
     """W[s, j] += step · (1[j = a] - π_j): the softmax policy gradient of a crisp state."""
     for j in range(w.shape[1]):
         w[s, j] += step * ((1.0 if j == a else 0.0) - probs[j])
+
+
+def entropy_step(w: FloatArray, s: int, step: float, probs: FloatArray) -> None:
+    """W[s, j] += step · ∂H/∂W[s, j] = -step · π_j (ln π_j + H), H = -Σ π ln π; ``probs``
+    is π(· | s) before the step. Zero at the uniform policy; raises H for a small step."""
+    n = w.shape[1]
+    h = 0.0
+    for j in range(n):
+        if probs[j] > 0.0:
+            h -= probs[j] * math.log(probs[j])
+    for j in range(n):
+        if probs[j] > 0.0:
+            w[s, j] -= step * probs[j] * (math.log(probs[j]) + h)
 
 
 def objective_critics_step(

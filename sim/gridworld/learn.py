@@ -61,6 +61,10 @@ _scalarised_into = _pure.scalarised_into
 _gp_act = _pure.act_crisp_into
 _gp_update = _pure.update_crisp_into
 _gp_update_per_action = _pure.update_per_action_crisp
+_floor_probability = _pure.floor_probability
+_gp_update_traces = _pure.update_traces_into
+_gp_update_model = _pure.update_model_into
+_gp_entropy = _pure.entropy_step
 
 
 @dataclass(frozen=True)
@@ -98,6 +102,11 @@ class LearnerSpec:
                 float(g.value_function_code),
                 g.tie_tol,
                 float(g.structure_code),
+                g.exploration_floor,
+                g.floor_visits,
+                g.trace_decay,
+                1.0 if g.td_target == "model" else 0.0,
+                g.actor_entropy,
             ]
         )
 
@@ -114,6 +123,11 @@ class LearnerSpec:
                 "score_threshold": g.score_threshold,
                 "structure": g.structure,
                 "critic_init": g.critic_init,
+                "exploration_floor": g.exploration_floor,
+                "floor_visits": g.floor_visits,
+                "trace_decay": g.trace_decay,
+                "td_target": g.td_target,
+                "actor_entropy": g.actor_entropy,
             }
         t = self.tabular
         return {"alpha": t.alpha, "gamma": t.gamma, "epsilon": t.epsilon, "tie_tol": t.tie_tol}
@@ -134,10 +148,12 @@ def init_arrays(
 ) -> dict[str, FloatArray]:
     """Initial tables for every learner (the unused ones cost nothing).
 
-    Everything starts at zero except GPFMORL's critic, which starts at ``critic_init``.
+    Everything starts at zero except GPFMORL's critic, which starts at ``critic_init``;
+    ``visits`` counts each state's actions (GPFMORL's exploration floor reads it).
     """
     critic = spec.gpfmorl.critic_init if spec is not None else 0.0
     return {
+        "visits": np.zeros(n_states),
         "q": np.zeros((n_states, n_actions)),
         "qk": np.zeros((n_states, n_actions, n_obj)),
         "w": np.zeros((n_states, n_actions)),
@@ -156,12 +172,14 @@ def agent_arrays(spec: LearnerSpec, arrays: dict[str, FloatArray]) -> dict[str, 
 
 
 @numba.njit(cache=True)
-def _act(algo, s, row, q, qk, weights, w, v, p, buf1, buf2):  # type: ignore[no-untyped-def]
+def _act(algo, s, row, q, qk, weights, w, v, p, buf1, buf2, visits):  # type: ignore[no-untyped-def]
     if algo <= 1:
         return _epsilon_greedy(q[s], row[1], row[2], p[2], p[3])
     if algo <= 3:
         sq = _scalarised_into(qk[s], weights, buf1)
         return _epsilon_greedy(sq, row[1], row[2], p[2], p[3])
+    if p[13] > 0.0 and row[1] < _floor_probability(p[13], p[14], visits[s]):
+        return min(int(row[2] * w.shape[1]), w.shape[1] - 1)
     return _gp_act(w, v, s, row[2], row[3:], int(p[8]), p[9], p[11], buf1, buf2)
 
 
@@ -195,6 +213,7 @@ def _run(  # type: ignore[no-untyped-def]
     w,
     v,
     vk,
+    visits,
     out_steps,
     out_returns,
     out_greedy,
@@ -204,7 +223,15 @@ def _run(  # type: ignore[no-untyped-def]
     row = np.empty(7)
     buf1 = np.empty(q.shape[1])
     buf2 = np.empty(q.shape[1])
+    ev = np.zeros(w.shape[0])  # GPFMORL(λ)'s traces, zeroed each episode
+    ew = np.zeros(w.shape)
+    n_model = w.shape[0] if p[16] > 0.0 else 1  # the learned model, only when it is used
+    counts = np.zeros((n_model, w.shape[1], n_model))
+    reward_sums = np.zeros((n_model, w.shape[1], n_model, n_obj))
+    ended = np.zeros(n_model)
     for ep in range(episodes):
+        ev[:] = 0.0
+        ew[:] = 0.0
         s = start
         steps = 0
         pending = False
@@ -213,7 +240,8 @@ def _run(  # type: ignore[no-untyped-def]
         while True:
             for j in range(7):
                 row[j] = rng.random()
-            a = _act(algo, s, row, q, qk, weights, w, v, p, buf1, buf2)
+            a = _act(algo, s, row, q, qk, weights, w, v, p, buf1, buf2, visits)
+            visits[s] += 1.0
             if pending:  # SARSA-style: (ps, pa) → s, now that a' = a is known
                 if algo == 1:
                     _sarsa_update(q, ps, pa, _dot(reward[s], weights), s, a, False, p[0], p[1])
@@ -237,10 +265,22 @@ def _run(  # type: ignore[no-untyped-def]
                 _gp_update_per_action(
                     w, q, v, vk, weights, s, a, r, s2, term, p[4], p[5], p[6], p[7], int(p[10])
                 )
+            elif algo == 4 and p[16] > 0.0:
+                _gp_update_model(
+                    w, v, vk, counts, reward_sums, ended, weights, s, a, r, s2, term,
+                    p[4], p[5], p[6], p[7], int(p[10]), buf1,
+                )  # fmt: skip
+            elif algo == 4 and p[15] > 0.0:
+                _gp_update_traces(
+                    w, v, vk, ev, ew, weights, s, a, r, s2, term,
+                    p[4], p[5], p[6], p[7], int(p[10]), p[15], buf1,
+                )  # fmt: skip
             elif algo == 4:
                 _gp_update(
                     w, v, vk, weights, s, a, r, s2, term, p[4], p[5], p[6], p[7], int(p[10]), buf1
                 )
+                if p[17] > 0.0:  # buf1 still holds π(· | s) from before the update
+                    _gp_entropy(w, s, p[5] * p[17], buf1)
             elif term:
                 if algo == 1:
                     _sarsa_update(q, s, a, _dot(r, weights), s2, 0, True, p[0], p[1])
@@ -292,6 +332,7 @@ def run_single(
         tabs["w"],
         tabs["v"],
         tabs["vk"],
+        tabs.setdefault("visits", np.zeros(n_s)),
         steps,
         returns,
         greedy,

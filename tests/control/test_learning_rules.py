@@ -135,3 +135,102 @@ def test_config_validation_messages() -> None:
         gp.GpfmorlConfig(loss_aversion=0.5)
     with pytest.raises(ValueError, match="exploration"):
         gp.GpfmorlConfig(exploration="boltzmann")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="trace_decay"):
+        gp.GpfmorlConfig(trace_decay=1.5)
+    with pytest.raises(ValueError, match="canonical"):
+        gp.GpfmorlConfig(trace_decay=0.5, structure="per-action")
+
+
+Tables = tuple[np.ndarray, np.ndarray, np.ndarray]
+
+
+def _two_copies(seed: int) -> tuple[np.random.Generator, Tables, Tables]:
+    """Random actor, critic and objective critics of 8 states × 4 actions, twice."""
+    rng = np.random.default_rng(seed)
+    w0, v0, vk0 = rng.normal(size=(8, 4)), rng.normal(size=8), rng.normal(size=(8, 3))
+    return rng, (w0.copy(), v0.copy(), vk0.copy()), (w0.copy(), v0.copy(), vk0.copy())
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 7), st.integers(0, 3), st.integers(0, 7), st.booleans(),
+       st.lists(st.floats(-1, 1), min_size=3, max_size=3), st.integers(0, 2**31))  # fmt: skip
+def test_traces_with_lambda_zero_are_the_one_step_update(
+    s: int, a: int, s2: int, terminal: bool, r: list[float], seed: int
+) -> None:
+    rng, one, traced = _two_copies(seed)
+    weights, reward, args = np.array([1.0, 1.0, 0.1]), np.array(r), (0.95, 0.2, 0.05, 2.25, 0)
+    ev, ew = rng.random(8), rng.random((8, 4))  # old traces vanish under λ = 0
+    d1 = gp.update_crisp(*one, weights, s, a, reward, s2, terminal, *args)
+    d2 = gp.update_traces_into(*traced, ev, ew, weights, s, a, reward, s2, terminal, *args,
+                               0.0, np.empty(4))  # fmt: skip
+    assert d1 == d2
+    for x, y in zip(one, traced, strict=True):
+        np.testing.assert_allclose(x, y, atol=1e-12)
+
+
+def test_a_trace_carries_the_td_error_back_along_the_episode() -> None:
+    # A chain 0 → 1 → 2 (terminal reward 1): with λ = 1 the final TD error also moves the
+    # critic of state 0 by β_c γ δ, and the actor at state 0 towards the action taken there.
+    w, v, vk = np.zeros((3, 2)), np.zeros(3), np.zeros((3, 1))
+    ev, ew, probs = np.zeros(3), np.zeros((3, 2)), np.empty(2)
+    one = np.ones(1)
+    gp.update_traces_into(w, v, vk, ev, ew, one, 0, 1, np.zeros(1), 1, False,
+                          0.9, 0.1, 0.5, 1.0, 0, 1.0, probs)  # fmt: skip
+    assert v[0] == 0.0 and np.all(w == 0.0)  # nothing to learn yet
+    delta = gp.update_traces_into(w, v, vk, ev, ew, one, 1, 1, np.ones(1), 2, True,
+                                  0.9, 0.1, 0.5, 1.0, 0, 1.0, probs)  # fmt: skip
+    assert delta == 1.0
+    assert v[1] == pytest.approx(0.5) and v[0] == pytest.approx(0.5 * 0.9)
+    assert w[0, 1] > 0 > w[0, 0] and w[1, 1] > 0 > w[1, 0]
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 7), st.integers(0, 3), st.integers(0, 7), st.booleans(),
+       st.lists(st.floats(-1, 1), min_size=3, max_size=3), st.integers(0, 2**31))  # fmt: skip
+def test_model_target_after_one_visit_is_the_sampled_update(
+    s: int, a: int, s2: int, terminal: bool, r: list[float], seed: int
+) -> None:
+    _, one, model = _two_copies(seed)
+    weights, reward, args = np.array([1.0, 1.0, 0.1]), np.array(r), (0.95, 0.2, 0.05, 2.25, 0)
+    counts, sums, ended = np.zeros((8, 4, 8)), np.zeros((8, 4, 8, 3)), np.zeros(8)
+    d1 = gp.update_crisp(*one, weights, s, a, reward, s2, terminal, *args)
+    d2 = gp.update_model_into(*model, counts, sums, ended, weights, s, a, reward, s2,
+                              terminal, *args, np.empty(4))  # fmt: skip
+    assert d2 == pytest.approx(d1, abs=1e-12)
+    for x, y in zip(one, model, strict=True):
+        np.testing.assert_allclose(x, y, atol=1e-12)
+    assert counts.sum() == 1.0 and counts[s, a, s2] == 1.0
+
+
+def test_model_target_is_the_mean_over_the_outcomes_seen() -> None:
+    # (0, a=0) led to state 1 (reward 0) three times and to the terminal state 2 (reward 1)
+    # once: the target is ¾ γ V(1) + ¼ · 1, whatever this step's outcome.
+    w, v, vk = np.zeros((3, 1)), np.array([0.0, 2.0, 5.0]), np.zeros((3, 1))
+    counts, sums, ended = np.zeros((3, 1, 3)), np.zeros((3, 1, 3, 1)), np.zeros(3)
+    counts[0, 0, 1], counts[0, 0, 2], sums[0, 0, 2, 0], ended[2] = 2.0, 1.0, 1.0, 1.0
+    delta = gp.update_model_into(w, v, vk, counts, sums, ended, np.ones(1), 0, 0,
+                                 np.zeros(1), 1, False, 0.9, 0.1, 0.5, 1.0, 0,
+                                 np.empty(1))  # fmt: skip
+    assert delta == pytest.approx(0.75 * 0.9 * 2.0 + 0.25 * 1.0)
+    with pytest.raises(ValueError, match="td_target"):
+        gp.GpfmorlConfig(td_target="mean")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="canonical"):
+        gp.GpfmorlConfig(td_target="model", trace_decay=0.5)
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.lists(st.floats(-4, 4), min_size=4, max_size=4))
+def test_entropy_step_raises_the_policy_entropy(row: list[float]) -> None:
+    def entropy(x: np.ndarray) -> float:
+        p = gp.softmax(x)
+        return float(-(p * np.log(p)).sum())
+
+    w = np.array([row])
+    before = entropy(w[0])
+    gp.entropy_step(w, 0, 1e-3, gp.softmax(w[0].copy()))
+    assert entropy(w[0]) >= before - 1e-12
+    uniform = np.zeros((1, 4))
+    gp.entropy_step(uniform, 0, 0.5, gp.softmax(uniform[0]))
+    np.testing.assert_allclose(uniform, 0.0, atol=1e-15)
+    with pytest.raises(ValueError, match="actor_entropy"):
+        gp.GpfmorlConfig(actor_entropy=-1.0)
