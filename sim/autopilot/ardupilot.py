@@ -38,6 +38,7 @@ _CM = 0.01
 _MODES = (
     ModeSpec("STABILIZE", 0, Behaviour.MANUAL, armable=True),
     ModeSpec("ALT_HOLD", 2, Behaviour.MANUAL, armable=True),
+    ModeSpec("AUTO", 3, Behaviour.MISSION, armable=False),
     ModeSpec("GUIDED", 4, Behaviour.EXTERNAL, armable=True, user_takeoff=True),
     ModeSpec("LOITER", 5, Behaviour.MANUAL, armable=True, user_takeoff=True),
     ModeSpec("RTL", 6, Behaviour.RTL, armable=False),
@@ -50,6 +51,7 @@ _PARAMS = (
     ParamSpec("GUID_TIMEOUT", 3.0, _F, 0.1, 5.0, "guided velocity target timeout, s"),
     ParamSpec("WPNAV_SPEED", 1000.0, _F, 20.0, 2000.0, "horizontal speed, cm/s"),
     ParamSpec("WPNAV_SPEED_UP", 250.0, _F, 10.0, 1000.0, "climb rate, cm/s"),
+    ParamSpec("WPNAV_RADIUS", 200.0, _F, 5.0, 1000.0, "waypoint acceptance radius, cm"),
     ParamSpec("WPNAV_SPEED_DN", 150.0, _F, 10.0, 500.0, "descent rate, cm/s"),
     ParamSpec("LAND_SPEED", 50, _I16, 30, 200, "final landing descent rate, cm/s"),
     ParamSpec("PLND_ENABLED", 0, _I8, 0, 1, "precision landing on (1)"),
@@ -87,6 +89,7 @@ _TEXTS = MappingProxyType(
         "arm_no_offboard": "Arm: no guided target",
         "disarm_in_air": "Disarm: vehicle is flying",
         "mode_unknown": "Flight mode change failed",
+        "no_mission": "Flight mode change failed",
         "mode_custom_only": "Flight mode change failed",
         "offboard_unavailable": "Flight mode change failed",
         "takeoff_not_armed": "Takeoff: motors not armed",
@@ -112,6 +115,9 @@ class ArduPilot(Firmware):
         | mav.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
         | mav.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
         | mav.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+        | mav.MAV_PROTOCOL_CAPABILITY_MISSION_INT  # MAVSDK's mission plugin needs it
+        | mav.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
+        | mav.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
     )
     flight_sw_version = (4 << 24) | (5 << 16) | (0 << 8) | 255  # 4.5.0 official
     param_specs = _PARAMS
@@ -129,6 +135,9 @@ class ArduPilot(Firmware):
     rtl_mode = "RTL"
     takeoff_mode = None
     hold_mode = "BRAKE"
+    mission_mode = "AUTO"
+    mission_home_item = True
+    mission_end_mode = None  # stays in AUTO, holding at the last point, as ArduCopter does
     texts = _TEXTS
 
     def mode_for_command(self, param2: float, param3: float) -> ModeSpec | None:
@@ -161,6 +170,9 @@ class ArduPilot(Firmware):
 
     def rtl_height_m(self, params: ParamStore) -> float:
         return params.get("RTL_ALT") * _CM
+
+    def mission_radius_m(self, params: ParamStore) -> float:
+        return params.get("WPNAV_RADIUS") * _CM
 
     def rtl_loiter_s(self, params: ParamStore) -> float:
         return params.get("RTL_LOIT_TIME") / 1000.0

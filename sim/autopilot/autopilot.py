@@ -39,6 +39,7 @@ from sim.autopilot.geo import GeoOrigin
 from sim.autopilot.guidance import Gains, Pose
 from sim.autopilot.handlers import handle_message
 from sim.autopilot.inputs import LandingTarget
+from sim.autopilot.mission_flight import mission_status
 from sim.autopilot.missions import MissionStore
 from sim.autopilot.modes import ModeSpec
 from sim.autopilot.params import ParamStore
@@ -95,7 +96,6 @@ class Autopilot:
         initial_state: VehicleState | None = None,
     ) -> None:
         self.firmware = firmware_for(personality)
-        self.missions = MissionStore()  # mission, fence, rally: kept, not flown
         self.config = config if config is not None else AutopilotConfig()
         self.model = model if model is not None else VehicleModel()
         self.rng = rng
@@ -109,6 +109,7 @@ class Autopilot:
         self.flight = FlightState(
             self.firmware, self.params, self.config, gains, state, self._boot_mode()
         )
+        self.missions: MissionStore = self.flight.missions  # flown in AUTO / AUTO.MISSION
         c = self.config
         self.setpoint_bounds = SetpointBounds(
             c.setpoint_max_speed_m_s, c.setpoint_max_yaw_rate_rad_s, c.setpoint_max_distance_m
@@ -209,6 +210,7 @@ class Autopilot:
             self.origin, self.config.unix_time_at_boot_s,
             self.model.ground.surface_down_m(s.north_m, s.east_m),
             vehicle.battery.capacity_mah, vehicle.airframe.weight_n, self.config.system_id,
+            mission_status(f),
         )  # fmt: skip
 
     # -- the step ------------------------------------------------------------------------
@@ -256,6 +258,8 @@ class Autopilot:
         for severity, text in f.notices:
             self._statustext(severity, text, out)
         f.notices.clear()
+        out.extend(f.mission_out)
+        f.mission_out.clear()
         snapshot = None
         if f.home_changed:
             f.home_changed = False

@@ -11,6 +11,7 @@ a return); :func:`vehicle_command` turns the flight state into the one
   ArduPilot LAND with PLND_ENABLED and PLND_TYPE 1) over the newest landing target while
   it is fresh;
 - RTL: climb, return at the cruise speed, hover, land;
+- MISSION: the current leg of the uploaded mission (:mod:`sim.autopilot.mission_flight`);
 - EXTERNAL: the offboard / guided setpoint, or a hold without one;
 - MANUAL: the sticks as a velocity in the heading frame, a hold when centred.
 """
@@ -20,6 +21,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
+from sim.autopilot import mission_flight
 from sim.autopilot.flight import FlightState
 from sim.autopilot.guidance import (
     Gains,
@@ -51,6 +53,8 @@ def progress(flight: FlightState, now_s: float) -> None:
         _takeoff_progress(flight, now_s, flight.takeoff)
     if flight.behaviour is Behaviour.RTL:
         _rtl_progress(flight, now_s)
+    if flight.behaviour is Behaviour.MISSION:
+        mission_flight.mission_progress(flight, now_s, _rtl_progress)
 
 
 def _takeoff_progress(flight: FlightState, now_s: float, target: Pose) -> None:
@@ -180,4 +184,9 @@ def vehicle_command(flight: FlightState, now_s: float) -> VehicleCommand:
         return _external(flight)
     if behaviour is Behaviour.MANUAL:
         return _manual(flight, now_s)
+    if behaviour is Behaviour.MISSION:
+        command = mission_flight.mission_command(flight, _rtl)
+        if command is not None:
+            flight.hold = None
+            return command
     return _hold(flight)

@@ -5,6 +5,8 @@ Supported commands and their results:
 - COMPONENT_ARM_DISARM (400): param1 1 arm / 0 disarm, param2 21196 forces.
 - DO_SET_MODE (176): param1 must have MAV_MODE_FLAG_CUSTOM_MODE_ENABLED; param2 (and for
   PX4 param3) select the mode; modes the SITL lacks are DENIED.
+- MISSION_START (300): the mission mode (ArduPilot AUTO, PX4 AUTO.MISSION), from item
+  param1 when > 0; DO_SET_MISSION_CURRENT (224): the current mission item.
 - NAV_TAKEOFF (22): COMMAND_LONG param7 in the firmware's default frame (PX4 AMSL,
   ArduPilot above home); COMMAND_INT ``z`` in its frame (global = AMSL, relative = above
   home). NAV_LAND (21), NAV_RETURN_TO_LAUNCH (20).
@@ -27,6 +29,7 @@ from typing import TYPE_CHECKING, NamedTuple
 from gcs.mavlink.dialect import Message, mav
 from sim.autopilot.firmware import AltitudeFrame
 from sim.autopilot.flight import CommandVerdict
+from sim.autopilot.mission_flight import set_current
 from sim.autopilot.telemetry import STREAMS, autopilot_version, home_position
 
 if TYPE_CHECKING:
@@ -115,6 +118,24 @@ def _rtl(ap: Autopilot, req: CommandArgs) -> Reply:
     return ap.flight.request_rtl(ap.time_s), []
 
 
+def _mission_start(ap: Autopilot, req: CommandArgs) -> Reply:
+    """MISSION_START (300): the mission mode, from item param1 when it is given (> 0)."""
+    first = req.params[0]
+    if math.isfinite(first) and first > 0 and set_current(ap.flight, ap.time_s, int(first)):
+        return _invalid(ap, f"no mission item {first:g}")
+    mode = ap.firmware.mode(ap.firmware.mission_mode)
+    return ap.flight.request_mode(ap.time_s, mode), []
+
+
+def _set_mission_current(ap: Autopilot, req: CommandArgs) -> Reply:
+    """DO_SET_MISSION_CURRENT (224): as MISSION_SET_CURRENT, acknowledged."""
+    seq = req.params[0]
+    refusal = set_current(ap.flight, ap.time_s, int(seq)) if math.isfinite(seq) else "bad seq"
+    if refusal is not None:
+        return ap.flight.refuse(ap.time_s, refusal), []
+    return CommandVerdict(_ACCEPTED), []
+
+
 def _message_id(value: float) -> int | None:
     if math.isfinite(value) and 0.0 <= value < 2.0**24 and value == int(value):
         return int(value)
@@ -175,6 +196,8 @@ _HANDLERS: dict[int, Callable[[Autopilot, CommandArgs], Reply]] = {
     mav.MAV_CMD_NAV_TAKEOFF: _takeoff,
     mav.MAV_CMD_NAV_LAND: _land,
     mav.MAV_CMD_NAV_RETURN_TO_LAUNCH: _rtl,
+    mav.MAV_CMD_MISSION_START: _mission_start,
+    mav.MAV_CMD_DO_SET_MISSION_CURRENT: _set_mission_current,
     mav.MAV_CMD_SET_MESSAGE_INTERVAL: _set_interval,
     mav.MAV_CMD_GET_MESSAGE_INTERVAL: _get_interval,
     mav.MAV_CMD_REQUEST_MESSAGE: _request_message,

@@ -35,6 +35,7 @@ DEFAULT_STREAM_RATES_HZ: tuple[tuple[str, float], ...] = (
     ("SERVO_OUTPUT_RAW", 2.0),
     ("NAV_CONTROLLER_OUTPUT", 2.0),
     ("SCALED_IMU", 2.0),
+    ("MISSION_CURRENT", 1.0),  # and at once when the current item changes
 )
 """Default telemetry rates by message name (0 = off until SET_MESSAGE_INTERVAL)."""
 

@@ -56,6 +56,9 @@ class Firmware(ABC):
     rtl_mode: ClassVar[str]
     takeoff_mode: ClassVar[str | None]  # PX4 AUTO.TAKEOFF; None: take off within the mode
     hold_mode: ClassVar[str]  # where PX4 goes after take-off and on a failsafe
+    mission_mode: ClassVar[str]  # AUTO / AUTO.MISSION
+    mission_home_item: ClassVar[bool]  # ArduPilot: mission seq 0 is home, never flown
+    mission_end_mode: ClassVar[str | None]  # where a finished mission goes (None: stays)
     texts: ClassVar[Mapping[str, str]]  # STATUSTEXT wording, by reason
     # telemetry the firmware does not have (never streamed, refused when asked for)
     missing_streams: ClassVar[frozenset[str]] = frozenset()
@@ -99,6 +102,10 @@ class Firmware(ABC):
     @abstractmethod
     def cruise_speed_m_s(self, params: ParamStore) -> float:
         """Horizontal speed of the return-to-launch leg."""
+
+    @abstractmethod
+    def mission_radius_m(self, params: ParamStore) -> float:
+        """Default acceptance radius of a mission waypoint."""
 
     @abstractmethod
     def rtl_height_m(self, params: ParamStore) -> float:

@@ -20,13 +20,16 @@ import math
 from dataclasses import dataclass
 from typing import Literal, NamedTuple
 
-from gcs.mavlink.dialect import mav
+from gcs.mavlink.dialect import Message, mav
+from sim.autopilot import mission_flight
 from sim.autopilot.config import AutopilotConfig
 from sim.autopilot.firmware import AltitudeFrame, Firmware
 from sim.autopilot.guidance import Gains, Pose, stopping_pose
 from sim.autopilot.inputs import LandingTarget, Sticks
+from sim.autopilot.missions import MissionStore, px4_item_check
 from sim.autopilot.modes import Behaviour, ModeSpec
 from sim.autopilot.params import ParamStore
+from sim.autopilot.sequencer import MissionRun
 from sim.autopilot.setpoints import ResolvedSetpoint
 from sim.vehicle import Idle, VehicleCommand, VehicleState
 
@@ -110,6 +113,14 @@ class FlightState:
         self.manual_down_m: float | None = None  # altitude held while the throttle is centred
         self.landing_target: LandingTarget | None = None
         self.precision_over = False  # this landing descends over a landing target
+        self.missions = (  # mission, fence, rally as uploaded
+            MissionStore(item_check=px4_item_check, keep_partial=False)
+            if firmware.personality == "px4"
+            else MissionStore()
+        )
+        self.mission: MissionRun | None = None  # the mission being flown (or paused)
+        self.mission_restarted = False  # ArduPilot: a landed mission back at its start
+        self.mission_out: list[Message] = []  # MISSION_ITEM_REACHED, MISSION_CURRENT
         self.command: VehicleCommand = Idle()
         self.notices: list[Notice] = []
         self.events: list[AutopilotEvent] = []
@@ -141,7 +152,11 @@ class FlightState:
         """Descending to land (LAND, or the last leg of a return)."""
         if self.behaviour is Behaviour.LAND:
             return True
-        return self.behaviour is Behaviour.RTL and self.rtl is not None and self.rtl.phase == "land"
+        mission = self.mission if self.behaviour is Behaviour.MISSION else None
+        if mission is not None and mission.phase == "land":
+            return True
+        returning = self.behaviour in (Behaviour.RTL, Behaviour.MISSION)
+        return returning and self.rtl is not None and self.rtl.phase == "land"
 
     def landed_state(self) -> int:
         """EXTENDED_SYS_STATE ``landed_state``."""
@@ -246,12 +261,15 @@ class FlightState:
         self.command = Idle()
         self.notice(_INFO if self.landed else _CRITICAL, text)
         self.event(now_s, "disarmed", text)
+        mission_flight.on_disarmed(self)
 
     # -- modes -------------------------------------------------------------------------
 
     def request_mode(self, now_s: float, spec: ModeSpec) -> CommandVerdict:
         """A mode change asked for from the ground (the mode it is in already: a no-op)."""
         external = spec.behaviour is Behaviour.EXTERNAL
+        if spec.behaviour is Behaviour.MISSION and not mission_flight.has_mission(self):
+            return self.refuse(now_s, self.fw.text("no_mission"))
         if external and self.fw.personality == "px4" and not self.stream_ok(now_s):
             reason = self.fw.text("offboard_unavailable")
             return self.refuse(now_s, reason, mav.MAV_RESULT_TEMPORARILY_REJECTED)
@@ -274,11 +292,13 @@ class FlightState:
         if spec.behaviour is Behaviour.LAND:
             self.land_over = stopping_pose(self.state, self.gains)
         elif spec.behaviour is Behaviour.RTL:
-            self.rtl = self._rtl_plan()
+            self.rtl = self.rtl_plan()
+        elif spec.behaviour is Behaviour.MISSION:
+            mission_flight.resume_mission(self, now_s)
         elif spec.behaviour is Behaviour.TAKEOFF and self.takeoff is None:
             self.takeoff = self._takeoff_pose(math.nan, "default", notify=True)
 
-    def _rtl_plan(self) -> RtlPlan:
+    def rtl_plan(self) -> RtlPlan:
         start = stopping_pose(self.state, self.gains)
         if self.landed:
             return RtlPlan("land", start, start.down_m)

@@ -17,6 +17,7 @@ from gcs.mavlink.dialect import Message, mav, source_component, source_system
 from sim.autopilot.commands import CommandArgs, handle_command
 from sim.autopilot.geo import geodetic_to_ned
 from sim.autopilot.inputs import decode_landing_target, decode_sticks, target_ground_ne
+from sim.autopilot.mission_flight import mission_current, mission_status, set_current
 from sim.autopilot.setpoints import decode_setpoint
 
 if TYPE_CHECKING:
@@ -168,6 +169,15 @@ _HANDLERS: dict[int, Callable[[Autopilot, Message], list[Message]]] = {
 }
 
 
+def _set_current(ap: Autopilot, msg: Message) -> list[Message]:
+    """MISSION_SET_CURRENT (#41): the current item, answered with MISSION_CURRENT."""
+    refusal = set_current(ap.flight, ap.time_s, int(msg.seq))
+    if refusal is not None:
+        ap.flight.refuse(ap.time_s, refusal)
+        return [mission_current(mission_status(ap.flight))]
+    return []
+
+
 def _mission(ap: Autopilot, msg: Message) -> list[Message]:
     if ap.personality == "ardupilot" and _is_guided_goto(msg):
         return _guided_goto(ap, msg)
@@ -219,6 +229,7 @@ _HANDLERS.update(
         _mission,
     )
 )  # fmt: skip
+_HANDLERS[mav.MAVLINK_MSG_ID_MISSION_SET_CURRENT] = _set_current
 
 
 def handle_message(ap: Autopilot, msg: Message) -> list[Message]:

@@ -7,21 +7,49 @@ ground, then the autopilot asking each item with ``MISSION_REQUEST_INT``) is sto
 acknowledged with ``MISSION_ACK``; ``MISSION_CLEAR_ALL`` empties a list. Items sent as the
 older float ``MISSION_ITEM`` are stored as ``MISSION_ITEM_INT`` (degrees x 1e7).
 
-The lists are kept, not flown: the bundled SITL's AUTO modes are its take-off, land and
-return, not a mission's waypoints (``docs/sitl.md`` says so). ArduPilot's guided goto (an
-item with ``current`` 2) never reaches the store: ``handlers`` flies it.
+The mission list is flown in ArduPilot AUTO and PX4 AUTO.MISSION (``mission_flight``);
+``current`` is its current item (MISSION_SET_CURRENT moves it). An item of a command the
+firmware does not know is refused with MAV_MISSION_UNSUPPORTED at that item, as both
+firmwares do (ArduCopter 4.7 keeps the items before it as the new mission, PX4 keeps the
+old mission: ``keep_partial``); PX4 also refuses a DO or CONDITION command in a global
+frame (it wants MAV_FRAME_MISSION). ArduPilot's guided goto (an item with ``current`` 2)
+never reaches the store: ``handlers`` flies it.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from gcs.mavlink.dialect import Message, mav
 
-__all__ = ["MissionStore"]
+__all__ = ["MissionStore", "ardupilot_item_check", "known_command", "px4_item_check"]
 
 _TYPES = (mav.MAV_MISSION_TYPE_MISSION, mav.MAV_MISSION_TYPE_FENCE, mav.MAV_MISSION_TYPE_RALLY)
 _MAX_ITEMS = 1000  # more is refused as "no space", as a firmware's storage would
+# what a firmware's mission storage knows: NAV 16-95, CONDITION 112-159, DO 176-252 and the
+# camera/gimbal range 2000-2600 (ArduCopter refuses USER_1 31000 as UNSUPPORTED, measured)
+_KNOWN_RANGES = ((16, 95), (112, 159), (176, 252), (2000, 2600))
+_MISSION_FRAME_ONLY_FROM = 112  # PX4: CONDITION and DO items must be in MAV_FRAME_MISSION
+
+
+def known_command(command: int) -> bool:
+    return any(low <= command <= high for low, high in _KNOWN_RANGES)
+
+
+def px4_item_check(item: Message) -> int:
+    """PX4's refusal of one uploaded item (MAV_MISSION_ACCEPTED: taken)."""
+    command = int(item.command)
+    if not known_command(command):
+        return int(mav.MAV_MISSION_UNSUPPORTED)
+    if command >= _MISSION_FRAME_ONLY_FROM and int(item.frame) != mav.MAV_FRAME_MISSION:
+        return int(mav.MAV_MISSION_UNSUPPORTED)
+    return int(mav.MAV_MISSION_ACCEPTED)
+
+
+def ardupilot_item_check(item: Message) -> int:
+    return int(mav.MAV_MISSION_ACCEPTED if known_command(int(item.command))
+               else mav.MAV_MISSION_UNSUPPORTED)  # fmt: skip
 
 
 @dataclass
@@ -37,6 +65,9 @@ class MissionStore:
 
     lists: dict[int, list[Message]] = field(default_factory=lambda: {t: [] for t in _TYPES})
     uploads: dict[int, _Upload] = field(default_factory=dict)
+    current: int = 0  # the mission's current item
+    item_check: Callable[[Message], int] = ardupilot_item_check
+    keep_partial: bool = True  # a refused item leaves the items before it as the mission
 
     def handle(self, msg: Message, sender: tuple[int, int]) -> list[Message]:
         """The replies to one mission-protocol message from ``sender`` (system, component)."""
@@ -50,6 +81,7 @@ class MissionStore:
             for t in _TYPES if mission_type == mav.MAV_MISSION_TYPE_ALL else (mission_type,):
                 self.lists[t] = []
                 self.uploads.pop(t, None)
+            self.current = 0
             return [_ack(sender, mav.MAV_MISSION_ACCEPTED, mission_type)]
         if mission_type == mav.MAV_MISSION_TYPE_ALL:
             return [_ack(sender, mav.MAV_MISSION_UNSUPPORTED, mission_type)]
@@ -65,12 +97,13 @@ class MissionStore:
         return []
 
     def _item(self, sender: tuple[int, int], seq: int, mission_type: int) -> Message:
+        current = self.current if mission_type == mav.MAV_MISSION_TYPE_MISSION else 0
         items = self.lists[mission_type]
         if not 0 <= seq < len(items):
             return _ack(sender, mav.MAV_MISSION_INVALID_SEQUENCE, mission_type)
         item = items[seq]
         return mav.MAVLink_mission_item_int_message(
-            *sender, seq, item.frame, item.command, int(seq == 0), item.autocontinue,
+            *sender, seq, item.frame, item.command, int(seq == current), item.autocontinue,
             item.param1, item.param2, item.param3, item.param4, item.x, item.y, item.z,
             mission_type,
         )  # fmt: skip
@@ -94,11 +127,20 @@ class MissionStore:
         expected = len(upload.items)
         if int(msg.seq) != expected:  # a repeat or a gap: ask again for the one we need
             return [mav.MAVLink_mission_request_int_message(*sender, expected, mission_type)]
-        upload.items.append(_as_int(msg))
+        item = _as_int(msg)
+        verdict = self.item_check(item) if mission_type == mav.MAV_MISSION_TYPE_MISSION else 0
+        if verdict != mav.MAV_MISSION_ACCEPTED:
+            del self.uploads[mission_type]
+            if self.keep_partial:
+                self.lists[mission_type], self.current = upload.items, 0
+            return [_ack(sender, verdict, mission_type)]
+        upload.items.append(item)
         if len(upload.items) < upload.count:
             return [mav.MAVLink_mission_request_int_message(*sender, expected + 1, mission_type)]
         self.lists[mission_type] = upload.items
         del self.uploads[mission_type]
+        if mission_type == mav.MAV_MISSION_TYPE_MISSION:
+            self.current = 0
         return [_ack(sender, mav.MAV_MISSION_ACCEPTED, mission_type)]
 
 

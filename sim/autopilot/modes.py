@@ -12,6 +12,7 @@ HEARTBEAT ``custom_mode``) and what the SITL does in it, a :class:`Behaviour`:
 - ``TAKEOFF`` — climb to the take-off altitude, then hold (PX4 AUTO.TAKEOFF).
 - ``LAND`` — descend at the land speed where the mode began, touch down, disarm.
 - ``RTL`` — climb to the return altitude, fly home, land.
+- ``MISSION`` — fly the uploaded mission (ArduPilot AUTO, PX4 AUTO.MISSION).
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ class Behaviour(enum.Enum):
     TAKEOFF = "takeoff"
     LAND = "land"
     RTL = "rtl"
+    MISSION = "mission"
 
 
 @dataclass(frozen=True)
@@ -44,7 +46,9 @@ class ModeSpec:
     user_takeoff: bool = False  # ArduPilot: MAV_CMD_NAV_TAKEOFF is allowed in this mode
 
 
-_AUTO_BEHAVIOURS = frozenset({Behaviour.HOLD, Behaviour.TAKEOFF, Behaviour.LAND, Behaviour.RTL})
+_AUTO_BEHAVIOURS = frozenset(
+    {Behaviour.HOLD, Behaviour.TAKEOFF, Behaviour.LAND, Behaviour.RTL, Behaviour.MISSION}
+)
 
 
 def base_mode(mode: ModeSpec, armed: bool) -> int:

@@ -44,6 +44,7 @@ _MODES = (
     ModeSpec("POSCTL", px4_custom_mode(3), Behaviour.MANUAL, armable=True),
     ModeSpec("AUTO.TAKEOFF", px4_custom_mode(4, 2), Behaviour.TAKEOFF, armable=True),
     ModeSpec("AUTO.LOITER", px4_custom_mode(4, 3), Behaviour.HOLD, armable=True),
+    ModeSpec("AUTO.MISSION", px4_custom_mode(4, 4), Behaviour.MISSION, armable=True),
     ModeSpec("AUTO.RTL", px4_custom_mode(4, 5), Behaviour.RTL, armable=False),
     ModeSpec("AUTO.LAND", px4_custom_mode(4, 6), Behaviour.LAND, armable=False),
     ModeSpec("AUTO.PRECLAND", px4_custom_mode(4, 9), Behaviour.LAND, armable=False),
@@ -64,6 +65,7 @@ _PARAMS = (
     ParamSpec("MPC_Z_VEL_MAX_DN", 1.5, _F, 0.5, 4.0, "max descent rate, m/s"),
     ParamSpec("MPC_TKO_SPEED", 1.5, _F, 1.0, 5.0, "take-off climb rate, m/s"),
     ParamSpec("MPC_LAND_SPEED", 0.7, _F, 0.6, 10.0, "landing descent rate, m/s"),
+    ParamSpec("NAV_ACC_RAD", 2.0, _F, 0.05, 200.0, "mission waypoint acceptance radius, m"),
     ParamSpec("PLD_BTOUT", 5.0, _F, 0.0, 10.0, "precision landing: target lost after, s"),
     ParamSpec("MPC_VEL_MANUAL", 10.0, _F, 3.0, 20.0, "full-stick horizontal speed, m/s"),
     ParamSpec("MPC_MAN_Y_MAX", 150.0, _F, 0.0, 400.0, "full-stick yaw rate, deg/s"),
@@ -86,6 +88,7 @@ _TEXTS = MappingProxyType(
         "arm_no_offboard": "Arming denied: no offboard signal",
         "disarm_in_air": "Disarming denied: not landed",
         "mode_unknown": "Flight mode not supported",
+        "no_mission": "Switching to Mission is currently not available",
         "mode_custom_only": "Only custom flight modes supported",
         "offboard_unavailable": "Switching to Offboard not available",
         "takeoff_not_armed": "Takeoff denied: not armed",
@@ -110,6 +113,9 @@ class Px4(Firmware):
         | mav.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
         | mav.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
         | mav.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+        | mav.MAV_PROTOCOL_CAPABILITY_MISSION_INT  # MAVSDK's mission plugin needs it
+        | mav.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
+        | mav.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
     )
     flight_sw_version = (1 << 24) | (14 << 16) | (0 << 8) | 255  # v1.14.0 official
     param_specs = _PARAMS
@@ -124,6 +130,9 @@ class Px4(Firmware):
     rtl_mode = "AUTO.RTL"
     takeoff_mode = "AUTO.TAKEOFF"
     hold_mode = "AUTO.LOITER"
+    mission_mode = "AUTO.MISSION"
+    mission_home_item = False
+    mission_end_mode = "AUTO.LOITER"  # over the last point, as PX4 SIH does
     texts = _TEXTS
     missing_streams = frozenset({"EKF_STATUS_REPORT"})  # ArduPilot's dialect only
 
@@ -158,6 +167,9 @@ class Px4(Firmware):
 
     def rtl_height_m(self, params: ParamStore) -> float:
         return params.get("RTL_RETURN_ALT")
+
+    def mission_radius_m(self, params: ParamStore) -> float:
+        return params.get("NAV_ACC_RAD")
 
     def rtl_loiter_s(self, params: ParamStore) -> float:
         return max(0.0, params.get("RTL_LAND_DELAY"))

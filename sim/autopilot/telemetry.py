@@ -16,6 +16,7 @@ from gcs.mavlink.dialect import Message, mav
 from sim.autopilot.firmware import Firmware
 from sim.autopilot.geo import GeoOrigin, euler_to_quaternion, ned_to_geodetic
 from sim.autopilot.guidance import Pose
+from sim.autopilot.mission_flight import MissionStatus, mission_current
 from sim.autopilot.modes import ModeSpec, base_mode
 from sim.vehicle import VehicleState
 
@@ -54,6 +55,7 @@ class Snapshot(NamedTuple):
     battery_capacity_mah: float
     weight_n: float
     system_id: int
+    mission: MissionStatus
 
     @property
     def boot_ms(self) -> int:
@@ -296,5 +298,6 @@ STREAMS: dict[str, tuple[int, Builder]] = {
     "SERVO_OUTPUT_RAW": (mav.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW, servo_output_raw),
     "NAV_CONTROLLER_OUTPUT": (mav.MAVLINK_MSG_ID_NAV_CONTROLLER_OUTPUT, nav_controller_output),
     "SCALED_IMU": (mav.MAVLINK_MSG_ID_SCALED_IMU, scaled_imu),
+    "MISSION_CURRENT": (mav.MAVLINK_MSG_ID_MISSION_CURRENT, lambda s: mission_current(s.mission)),
 }
 """Streamable telemetry: name -> (message id, builder)."""

@@ -25,6 +25,7 @@ PX4_MODES = {  # name -> (main, sub)
     "POSCTL": (3, 0),
     "AUTO.TAKEOFF": (4, 2),
     "AUTO.LOITER": (4, 3),
+    "AUTO.MISSION": (4, 4),
     "AUTO.RTL": (4, 5),
     "AUTO.LAND": (4, 6),
     "AUTO.PRECLAND": (4, 9),
@@ -34,6 +35,7 @@ PX4_MODES = {  # name -> (main, sub)
 ARDUPILOT_MODES = {
     "STABILIZE": 0,
     "ALT_HOLD": 2,
+    "AUTO": 3,
     "GUIDED": 4,
     "LOITER": 5,
     "RTL": 6,
@@ -151,6 +153,21 @@ class Gcs:
             main, sub = PX4_MODES[name]
             return self.command(mav.MAV_CMD_DO_SET_MODE, base, main, sub)
         return self.command(mav.MAV_CMD_DO_SET_MODE, base, ARDUPILOT_MODES[name])
+
+    def upload_waypoint(self, height_m: float = 3.0) -> None:
+        """A one-waypoint mission above the origin (after ArduPilot's home item)."""
+        frame = mav.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
+        lat, lon = round(self.ap.origin.lat_deg * 1e7), round(self.ap.origin.lon_deg * 1e7)
+        count = 2 if self.personality == "ardupilot" else 1
+        self.send(mav.MAVLink_mission_count_message(1, 1, count, 0))
+        for seq in range(count):
+            item = mav.MAVLink_mission_item_int_message(
+                1, 1, seq, frame, mav.MAV_CMD_NAV_WAYPOINT, 0, 1, 0, 0, 0, 0, lat, lon,
+                height_m, 0,
+            )  # fmt: skip
+            replies = self.exchange(item)
+        acks = self.of_type("MISSION_ACK", replies)
+        assert acks and acks[-1].type == mav.MAV_MISSION_ACCEPTED, acks
 
     def arm(self, force: bool = False) -> Message:
         return self.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1, 21196 if force else 0)

@@ -177,10 +177,10 @@ def test_ardupilot_accepts_guided_without_a_stream() -> None:
     ("personality", "params", "words"),
     [
         ("px4", (1, 5, 0), "not supported"),  # ACRO: a real mode the SITL lacks
-        ("px4", (1, 4, 4), "not supported"),  # AUTO.MISSION
+        ("px4", (1, 4, 4), "not available"),  # AUTO.MISSION without a mission
         ("px4", (1, NAN, 0), "not supported"),
         ("px4", (0, 6, 0), "custom"),  # no custom-mode flag
-        ("ardupilot", (1, 3, 0), "failed"),  # AUTO
+        ("ardupilot", (1, 3, 0), "failed"),  # AUTO without a mission
         ("ardupilot", (1, 99, 0), "failed"),
         ("ardupilot", (1, -1, 0), "failed"),
         ("ardupilot", (NAN, 4, 0), "failed"),
@@ -282,7 +282,7 @@ def test_every_personality_words_every_reason() -> None:
         "armed", "disarmed", "disarmed_landing", "disarmed_preflight", "arm_in_air", "arm_mode",
         "arm_battery", "arm_no_offboard", "disarm_in_air", "mode_unknown", "mode_custom_only",
         "offboard_unavailable", "takeoff_not_armed", "takeoff_in_air", "takeoff_mode",
-        "takeoff_detected", "landing_detected", "forced_disarm",
+        "takeoff_detected", "landing_detected", "forced_disarm", "no_mission",
     }  # fmt: skip
     assert shared | {"takeoff_min", "offboard_lost", "failsafe_land", "failsafe_rtl"} == set(
         Px4.texts

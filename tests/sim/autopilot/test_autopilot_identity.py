@@ -50,6 +50,8 @@ def test_px4_custom_mode_puts_main_mode_in_bits_16_23_and_sub_mode_in_24_31(name
     if name == "OFFBOARD":
         gcs.stream = velocity_ned(0.0)
         gcs.run(1.2)
+    if name == "AUTO.MISSION":
+        gcs.upload_waypoint()
     ack = gcs.set_mode(name)
     assert ack.result == mav.MAV_RESULT_ACCEPTED
     gcs.run(1.1)
@@ -61,6 +63,8 @@ def test_px4_custom_mode_puts_main_mode_in_bits_16_23_and_sub_mode_in_24_31(name
 @pytest.mark.parametrize("name", sorted(ARDUPILOT_MODES))
 def test_ardupilot_custom_mode_is_the_copter_mode_number(name: str) -> None:
     gcs = Gcs("ardupilot")
+    if name == "AUTO":
+        gcs.upload_waypoint()
     assert gcs.set_mode(name).result == mav.MAV_RESULT_ACCEPTED
     gcs.run(1.1)
     assert gcs.heartbeat().custom_mode == ARDUPILOT_MODES[name]
@@ -104,7 +108,7 @@ def test_autopilot_version_capabilities(personality: Personality, encoding: int)
     ):
         assert caps & bit, f"capability bit {bit} missing"
     assert not caps & mav.MAV_PROTOCOL_CAPABILITY_FTP  # not implemented, not claimed
-    assert not caps & mav.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+    assert caps & mav.MAV_PROTOCOL_CAPABILITY_MISSION_INT  # the mission protocol, flown in AUTO
     assert version.flight_sw_version != 0 and version.uid != 0
 
 

@@ -4,6 +4,10 @@ repeats and gaps, another ground station's items, clear-all, unsupported types."
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
+from typing import Any
+
 import pytest
 from autopilot_harness import GCS_COMPONENT, GCS_SYSTEM, Gcs
 
@@ -150,3 +154,81 @@ def test_a_guided_goto_outside_guided_is_an_error() -> None:
     assert gcs.set_mode("LOITER").result == mav.MAV_RESULT_ACCEPTED
     assert _goto(gcs, 5.0, 0.0, 3.0).type == mav.MAV_MISSION_ERROR
     assert gcs.ap.state.north_m == pytest.approx(0.0, abs=0.01)
+
+
+def _upload_items(gcs: Gcs, items: Sequence[tuple[Any, ...]]) -> Any:
+    """Upload (frame, command, param1, north, east / height) items; the last reply."""
+    from sim.autopilot.geo import ned_to_geodetic
+
+    reply = _one(gcs, "MISSION_REQUEST_INT", mav.MAVLink_mission_count_message(*ME, len(items)))
+    for seq, (frame, command, p1, north, east) in enumerate(items):
+        lat, lon, _ = ned_to_geodetic(gcs.ap.origin, north, east, 0.0)
+        x, y = (round(lat * 1e7), round(lon * 1e7)) if north or east else (0, 0)
+        item = mav.MAVLink_mission_item_int_message(
+            *ME, seq, frame, command, 0, 1, p1, 0, 0, 0, x, y, 3.0, MISSION
+        )
+        reply = gcs.exchange(item)
+        kinds = [m for m in reply if m.get_type() in ("MISSION_REQUEST_INT", "MISSION_ACK")]
+        reply = kinds[-1]
+        if reply.get_type() == "MISSION_ACK":
+            return reply
+    return reply
+
+
+WP, TAKEOFF, RTL = (
+    mav.MAV_CMD_NAV_WAYPOINT,
+    mav.MAV_CMD_NAV_TAKEOFF,
+    mav.MAV_CMD_NAV_RETURN_TO_LAUNCH,
+)
+SPEED, MISSION_FRAME = mav.MAV_CMD_DO_CHANGE_SPEED, mav.MAV_FRAME_MISSION
+
+
+@pytest.mark.quick
+def test_px4_refuses_do_items_in_a_global_frame_and_unknown_commands() -> None:
+    gcs = Gcs("px4")
+    bad = _upload_items(gcs, [(GLOBAL, TAKEOFF, 0, 0, 0), (GLOBAL, SPEED, 0, 0, 0)])
+    assert bad.type == mav.MAV_MISSION_UNSUPPORTED
+    unknown = _upload_items(gcs, [(GLOBAL, TAKEOFF, 0, 0, 0), (MISSION_FRAME, 31000, 0, 0, 0)])
+    assert unknown.type == mav.MAV_MISSION_UNSUPPORTED
+    assert gcs.ap.missions.lists[MISSION] == []  # PX4 keeps the mission it had
+    assert gcs.set_mode("AUTO.MISSION").result == mav.MAV_RESULT_DENIED  # nothing to fly
+    ok = _upload_items(gcs, [(GLOBAL, TAKEOFF, 0, 0, 0), (MISSION_FRAME, SPEED, 0, 0, 0)])
+    assert ok.type == mav.MAV_MISSION_ACCEPTED
+
+
+@pytest.mark.quick
+def test_ardupilot_keeps_the_items_before_an_unknown_one() -> None:
+    gcs = Gcs("ardupilot")
+    assert gcs.set_mode("AUTO").result == mav.MAV_RESULT_DENIED  # no mission yet
+    items = [(GLOBAL, WP, 0, 0, 0), (GLOBAL, TAKEOFF, 0, 0, 0), (MISSION_FRAME, 31000, 0, 0, 0)]
+    assert _upload_items(gcs, items).type == mav.MAV_MISSION_UNSUPPORTED
+    assert len(gcs.ap.missions.lists[MISSION]) == 2
+    assert gcs.set_mode("AUTO").result == mav.MAV_RESULT_ACCEPTED
+
+
+def test_mission_set_current_jumps_and_an_rtl_item_lands_at_home(personality: Personality) -> None:
+    gcs = Gcs(personality)
+    home = [(GLOBAL, WP, 0, 0, 0)] if personality == "ardupilot" else []
+    first = len(home)
+    items = [*home, (GLOBAL, TAKEOFF, 0, 0, 0), (GLOBAL, WP, 0, 30.0, 0.0),
+             (GLOBAL, WP, 0, 0.0, 3.0), (GLOBAL, RTL, 0, 0, 0)]  # fmt: skip
+    assert _upload_items(gcs, items).type == mav.MAV_MISSION_ACCEPTED
+    if personality == "ardupilot":
+        gcs.set_param("RTL_ALT", 500, mav.MAV_PARAM_TYPE_INT32)  # return at 5 m
+        gcs.set_mode("GUIDED")
+    else:
+        gcs.set_param("RTL_RETURN_ALT", 5.0)
+    gcs.arm()
+    assert gcs.command(mav.MAV_CMD_MISSION_START).result == mav.MAV_RESULT_ACCEPTED
+    gcs.run(8.0)
+    assert gcs.ap.missions.current == first + 1  # on its way to the far waypoint
+    gcs.send(mav.MAVLink_mission_set_current_message(*ME, first + 2))
+    current = gcs.run(0.1)
+    assert any(m.get_type() == "MISSION_CURRENT" and m.seq == first + 2 for m in current)
+    gcs.run(60.0, until=lambda g: not g.ap.armed)
+    reached = [m.seq for m in gcs.of_type("MISSION_ITEM_REACHED")]
+    assert reached[:2] == [first, first + 2]  # the far waypoint was skipped
+    s = gcs.ap.state
+    assert not gcs.ap.armed and s.on_ground
+    assert math.hypot(s.north_m - gcs.ap.flight.home.north_m, s.east_m) < 0.5
+    assert gcs.ap.state.north_m < 5.0
