@@ -25,9 +25,10 @@ from typing import ClassVar
 
 from gcs.mavlink.dialect import mav
 from sim.autopilot.firmware import AltitudeFrame, Firmware, ManualLimits, SpeedLimits
+from sim.autopilot.firmware_params import ARDUPILOT_SERVED
 from sim.autopilot.inputs import LANDING_TARGET_STALE_S
 from sim.autopilot.modes import Behaviour, ModeSpec
-from sim.autopilot.params import ParamSpec, ParamStore
+from sim.autopilot.params import ParamSpec, ParamStore, served_specs
 
 __all__ = ["ArduPilot"]
 
@@ -121,6 +122,8 @@ class ArduPilot(Firmware):
     )
     flight_sw_version = (4 << 24) | (5 << 16) | (0 << 8) | 255  # 4.5.0 official
     param_specs = _PARAMS
+    served_params = served_specs(ARDUPILOT_SERVED)
+    system_id_param = "SYSID_THISMAV"  # 4.5's name (MAV_SYSID since 4.7)
     bytewise_params = False
     modes = _MODES
     setpoint_frames: ClassVar[frozenset[int]] = frozenset(

@@ -133,7 +133,7 @@ class Autopilot:
         return steps
 
     def _boot_params(self) -> ParamStore:
-        params = self.firmware.new_params()
+        params = self.firmware.new_params(self.config.system_id)
         for name, value in self.config.param_overrides:
             refusal = params.set(name, value)
             if refusal is not None:

@@ -14,6 +14,7 @@ from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from typing import ClassVar, Literal, NamedTuple
 
+from gcs.mavlink.dialect import mav
 from sim.autopilot.modes import ModeSpec
 from sim.autopilot.params import ParamSpec, ParamStore
 
@@ -79,8 +80,16 @@ class Firmware(ABC):
     def text(self, reason: str, **values: object) -> str:
         return self.texts[reason].format(**values)
 
-    def new_params(self) -> ParamStore:
-        return ParamStore(self.param_specs, self.bytewise_params)
+    served_params: ClassVar[tuple[ParamSpec, ...]] = ()  # served, not flown with
+    system_id_param: ClassVar[str]  # the parameter that holds the MAVLink system id
+
+    def new_params(self, system_id: int = 1) -> ParamStore:
+        """The parameters the SITL flies with, then the ones it serves, by name."""
+        identity = ParamSpec(self.system_id_param, system_id, mav.MAV_PARAM_TYPE_INT32
+                             if self.bytewise_params else mav.MAV_PARAM_TYPE_INT16, 1, 255,
+                             "this vehicle's MAVLink system id (from the config)")  # fmt: skip
+        served = sorted((identity, *self.served_params), key=lambda spec: spec.name)
+        return ParamStore((*self.param_specs, *served), self.bytewise_params)
 
     @abstractmethod
     def mode_for_command(self, param2: float, param3: float) -> ModeSpec | None:

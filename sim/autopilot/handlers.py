@@ -125,6 +125,11 @@ def _param_list(ap: Autopilot, msg: Message) -> list[Message]:
 def _param_set(ap: Autopilot, msg: Message) -> list[Message]:
     name, value = ap.params.decode_set(msg)
     index = ap.params.index_of(name)
+    spec = ap.params.spec(name)
+    if ap.personality == "px4" and spec is not None and int(msg.param_type) != spec.param_type:
+        # PX4 ignores a set of the wrong type and answers the value it has (measured)
+        ap.flight.event(ap.time_s, "rejected", f"Param {name}: type {msg.param_type} ignored")
+        return [ap.params.value_message(index)] if index is not None else []
     refusal = ap.params.set(name, value)
     if refusal is not None:
         ap.flight.refuse(ap.time_s, refusal)

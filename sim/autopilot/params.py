@@ -6,9 +6,13 @@ PARAM_VALUE's float field the firmware's way: PX4 copies the int32's bytes into 
 ("bytewise", MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE), ArduPilot converts the value
 ("C cast", MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST).
 
-A set outside the parameter's range, non-finite, or for an unknown name is refused; the
-reply to a refused set is the PARAM_VALUE of the unchanged value (what clients check) and a
-reason the caller reports in STATUSTEXT.
+Two kinds of parameter: the ones the SITL flies with (their ranges are the SITL's own
+limits: a set outside the range, non-finite, or for an unknown name is refused; the reply
+to a refused set is the PARAM_VALUE of the unchanged value, what clients check, and a reason
+the caller reports in STATUSTEXT) and the ones it only serves (``clamp``: stored as the
+real firmware stores them, measured: ArduPilot clamps an integer to its type's range, 300
+in an INT8 becomes 127; PX4 takes any int32). An integer set from a float is truncated
+toward zero (ArduPilot: 12.7 becomes 12).
 """
 
 from __future__ import annotations
@@ -19,7 +23,7 @@ from dataclasses import dataclass
 
 from gcs.mavlink.dialect import Message, mav
 
-__all__ = ["ParamSpec", "ParamStore"]
+__all__ = ["ParamSpec", "ParamStore", "served_specs"]
 
 _INT_TYPES = frozenset(
     {
@@ -39,10 +43,27 @@ class ParamSpec:
     minimum: float = -math.inf
     maximum: float = math.inf
     doc: str = ""
+    clamp: bool = False  # served only: clamp to the range instead of refusing
 
     @property
     def is_int(self) -> bool:
         return self.param_type in _INT_TYPES
+
+
+_TYPE_RANGE = {
+    mav.MAV_PARAM_TYPE_UINT8: (0, 255), mav.MAV_PARAM_TYPE_INT8: (-128, 127),
+    mav.MAV_PARAM_TYPE_UINT16: (0, 65535), mav.MAV_PARAM_TYPE_INT16: (-32768, 32767),
+    mav.MAV_PARAM_TYPE_UINT32: (0, 2**32 - 1), mav.MAV_PARAM_TYPE_INT32: (-(2**31), 2**31 - 1),
+}  # fmt: skip
+
+
+def served_specs(table: tuple[tuple[str, float, int], ...]) -> tuple[ParamSpec, ...]:
+    """Parameters only served (name, default, type): the whole range of their type."""
+    specs = []
+    for name, default, param_type in table:
+        low, high = _TYPE_RANGE.get(param_type, (-math.inf, math.inf))
+        specs.append(ParamSpec(name, default, param_type, low, high, "served", clamp=True))
+    return tuple(specs)
 
 
 def _int_to_float_bits(value: int) -> float:
@@ -82,7 +103,9 @@ class ParamStore:
         if not math.isfinite(value):
             return f"Param {name} refused: not finite"
         if spec.is_int:
-            value = float(round(value))
+            value = float(math.trunc(value))
+        if spec.clamp:
+            value = min(max(value, spec.minimum), spec.maximum)
         if not spec.minimum <= value <= spec.maximum:
             return f"Param {name} refused: out of range"
         self._values[self._index[name]] = value
@@ -97,6 +120,10 @@ class ParamStore:
         if self.bytewise and int_on_wire and msg.param_type != mav.MAV_PARAM_TYPE_REAL32:
             value = float(_float_bits_to_int(value))
         return name, value
+
+    def spec(self, name: str) -> ParamSpec | None:
+        index = self._index.get(name)
+        return None if index is None else self.specs[index]
 
     def index_of(self, name: str) -> int | None:
         return self._index.get(name)

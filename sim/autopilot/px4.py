@@ -25,8 +25,9 @@ from typing import ClassVar
 
 from gcs.mavlink.dialect import mav
 from sim.autopilot.firmware import AltitudeFrame, Firmware, ManualLimits, SpeedLimits
+from sim.autopilot.firmware_params import PX4_SERVED
 from sim.autopilot.modes import Behaviour, ModeSpec
-from sim.autopilot.params import ParamSpec, ParamStore
+from sim.autopilot.params import ParamSpec, ParamStore, served_specs
 
 __all__ = ["Px4", "px4_custom_mode"]
 
@@ -119,6 +120,8 @@ class Px4(Firmware):
     )
     flight_sw_version = (1 << 24) | (14 << 16) | (0 << 8) | 255  # v1.14.0 official
     param_specs = _PARAMS
+    served_params = served_specs(PX4_SERVED)
+    system_id_param = "MAV_SYS_ID"
     bytewise_params = True
     modes = _MODES
     setpoint_frames: ClassVar[frozenset[int]] = frozenset(

@@ -59,8 +59,11 @@ class Seen:
 class Station:
     """A pymavlink ground station on ``url`` for autopilot ``system``."""
 
-    def __init__(self, url: str, timeout_s: float = 30.0) -> None:
-        self.conn = mavutil.mavlink_connection(url, source_system=255, source_component=190)
+    def __init__(self, url: str | Any, timeout_s: float = 30.0) -> None:
+        """On a URL, or on an open pymavlink connection."""
+        if isinstance(url, str):
+            url = mavutil.mavlink_connection(url, source_system=255, source_component=190)
+        self.conn = url
         self.seen = Seen()
         self.system = 0
         deadline = time.monotonic() + timeout_s

@@ -5,12 +5,11 @@ AUTO.LOITER, both over the last point at 3 m). Missing firmware skips, except in
 
 from __future__ import annotations
 
-import os
-
 import pytest
 
-from gcs.firmware import FirmwareNotFound, FirmwareSitl, find_firmware
+from gcs.firmware import FirmwareSitl, find_firmware
 from gcs.firmware.launch import FirmwareKind
+from tests.e2e.daemon_flights import firmware_or_skip
 from tests.e2e.mission_flights import Station, check_observed
 
 pytestmark = pytest.mark.slow
@@ -20,14 +19,9 @@ SPEED = {"ardupilot": 5.0, "px4": 2.0}  # as test_firmware_conformance runs them
 
 @pytest.mark.parametrize("kind", ["ardupilot", "px4"])
 def test_real_firmware_flies_the_mission(kind: FirmwareKind) -> None:
-    try:
-        firmware = find_firmware(kind)
-    except FirmwareNotFound as exc:
-        if os.environ.get("CI") == "true":
-            pytest.fail(f"CI must have the firmware: {exc}")
-        pytest.skip(str(exc))
+    firmware_or_skip("arducopter" if kind == "ardupilot" else "px4-sih")
     speed = SPEED[kind]
-    with FirmwareSitl(firmware, speed=speed) as sitl:
+    with FirmwareSitl(find_firmware(kind), speed=speed) as sitl:
         station = Station(sitl.url)
         if kind == "ardupilot":  # about 42 s of its time before its EKF uses GPS
             station.conn.mav.request_data_stream_send(station.system, 1, 0, 4, 1)

@@ -1,16 +1,12 @@
-"""Users' mission clients against the bundled SITL (``helipad sitl`` over UDP, sped up):
+"""Users' mission clients against the bundled SITL (``helipad sitl`` on udpin, sped up):
 pymavlink uploads and flies the small mission of ``mission_flights`` in both
 personalities and sees what real ArduCopter and PX4 show (the same checks as
-``test_firmware_missions``); MAVSDK's mission plugin uploads, starts, follows the
-progress and reads the mission back from the PX4 personality."""
+``test_firmware_missions``); MAVSDK's mission plugin uploads, reads back, starts and
+follows a mission on the PX4 personality to its end in AUTO.LOITER ("Hold")."""
 
 from __future__ import annotations
 
-import socket
-import subprocess
-import sys
 import time
-from collections.abc import Iterator
 
 import pytest
 from mavsdk import ComponentType, Configuration, Mavsdk
@@ -18,50 +14,27 @@ from mavsdk.plugins.action import Action
 from mavsdk.plugins.mission import Mission, MissionItem, MissionPlan
 from mavsdk.plugins.telemetry import FlightMode, Telemetry
 
+from tests.e2e import test_sitl_pymavlink
 from tests.e2e.mission_flights import Station, check_observed
 
-SPEED = 4.0
-
-
-def _free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-def _sitl(personality: str, port: int) -> Iterator[None]:
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "gcs.cli", "sitl", "--personality", personality,
-         "--mavlink", f"udpout:127.0.0.1:{port}", "--no-video", "--speed", str(SPEED)],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-    )  # fmt: skip
-    try:
-        assert proc.stdout is not None
-        line = proc.stdout.readline()
-        assert line.startswith("SITL up"), line
-        yield
-    finally:
-        proc.terminate()
-        _, err = proc.communicate(timeout=20)
-        assert proc.returncode == 0, err
+SPEED = test_sitl_pymavlink.SPEED  # the SITL that module starts runs at this speed
 
 
 @pytest.mark.parametrize("personality", ["px4", "ardupilot"])
 def test_pymavlink_flies_an_uploaded_mission(personality: str) -> None:
-    port = _free_udp_port()
-    for _ in _sitl(personality, port):
-        station = Station(f"udpin:127.0.0.1:{port}")
+    with test_sitl_pymavlink._sitl(personality, "udp") as gcs:
+        station = Station(gcs.conn)
         seen = station.fly_mission(personality, wall_s=40.0 / SPEED, after_wall_s=2.0 / SPEED)
         check_observed(personality, seen, station.start)
-        station.conn.close()
 
 
 def test_mavsdk_mission_plugin_flies_the_px4_personality() -> None:
-    port = _free_udp_port()
-    for _ in _sitl("px4", port):
+    with test_sitl_pymavlink._sitl("px4", "udp") as gcs:
+        port = gcs.conn.destination_addr[1]
+        gcs.conn.close()  # MAVSDK takes over the SITL's link
         drone = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
         try:
-            assert drone.add_any_connection(f"udpin://127.0.0.1:{port}") == 0
+            assert drone.add_any_connection(f"udpout://127.0.0.1:{port}") == 0
             system = drone.first_autopilot(10.0)
             assert system is not None
             telemetry, action, mission = Telemetry(system), Action(system), Mission(system)

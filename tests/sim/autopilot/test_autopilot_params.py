@@ -103,3 +103,45 @@ def test_param_overrides_at_boot_are_validated() -> None:
         Autopilot("px4", AutopilotConfig(param_overrides=(("GUID_TIMEOUT", 1.0),)))
     with pytest.raises(AutopilotConfigError, match="out of range"):
         Autopilot("ardupilot", AutopilotConfig(param_overrides=(("GUID_TIMEOUT", 99.0),)))
+
+
+@pytest.mark.quick
+@pytest.mark.parametrize(
+    ("personality", "name", "value", "param_type"),
+    [
+        ("ardupilot", "BATT_CAPACITY", 3300, mav.MAV_PARAM_TYPE_INT32),
+        ("ardupilot", "FENCE_ENABLE", 0, mav.MAV_PARAM_TYPE_INT8),
+        ("ardupilot", "SYSID_THISMAV", 7, mav.MAV_PARAM_TYPE_INT16),
+        ("px4", "SYS_AUTOSTART", 10040, mav.MAV_PARAM_TYPE_INT32),
+        ("px4", "COM_FLTMODE1", -1, mav.MAV_PARAM_TYPE_INT32),
+        ("px4", "MAV_SYS_ID", 7, mav.MAV_PARAM_TYPE_INT32),
+    ],
+)
+def test_served_parameters_have_the_real_defaults_and_types(
+    personality: Personality, name: str, value: int, param_type: int
+) -> None:
+    gcs = Gcs(personality, AutopilotConfig(system_id=7))
+    gcs.codec = type(gcs.codec)(255, 190)
+    msg = mav.MAVLink_param_request_read_message(7, 1, name.encode(), -1)
+    (got,) = gcs.of_type("PARAM_VALUE", gcs.exchange(msg))
+    wire = float(got.param_value)
+    if personality == "px4":
+        wire = struct.unpack("<i", struct.pack("<f", wire))[0]
+    assert (wire, got.param_type) == (value, param_type)
+
+
+@pytest.mark.quick
+def test_ardupilot_clamps_and_truncates_a_served_integer_as_the_firmware_does() -> None:
+    gcs = Gcs("ardupilot")
+    (clamped,) = gcs.set_param("FLTMODE1", 300, mav.MAV_PARAM_TYPE_INT8)
+    assert clamped.param_value == 127.0  # ArduCopter: 300 in an INT8 reads back 127
+    (cut,) = gcs.set_param("FLTMODE1", 12.7, mav.MAV_PARAM_TYPE_REAL32)
+    assert cut.param_value == 12.0 and cut.param_type == mav.MAV_PARAM_TYPE_INT8
+
+
+@pytest.mark.quick
+def test_px4_ignores_a_set_of_the_wrong_type() -> None:
+    gcs = Gcs("px4")
+    (reply,) = gcs.set_param("COM_OBL_RC_ACT", 3.0, mav.MAV_PARAM_TYPE_REAL32)
+    assert gcs.ap.params.get("COM_OBL_RC_ACT") == 4  # unchanged, and said so
+    assert struct.unpack("<i", struct.pack("<f", reply.param_value))[0] == 4
