@@ -54,6 +54,9 @@ _NAMES = {
 }  # fmt: skip
 
 
+_SAID_REACHED = frozenset({mav.MAV_CMD_NAV_WAYPOINT, mav.MAV_CMD_NAV_LOITER_TIME})
+
+
 class MissionStatus(NamedTuple):
     """MISSION_CURRENT's fields."""
 
@@ -115,12 +118,19 @@ def set_current(flight: FlightState, now_s: float, seq: int) -> str | None:
 
 
 def _report(flight: FlightState, now_s: float, progress: sequencer.Progress) -> None:
-    fw = flight.fw
+    fw, run = flight.fw, flight.mission
+    commands = {step.seq: step.command for step in run.steps} if run is not None else {}
     if progress.reached is not None:
         flight.mission_out.append(mav.MAVLink_mission_item_reached_message(progress.reached))
-        if fw.personality == "ardupilot" and progress.completed is not None:
+        # ArduCopter says so for waypoints and loiters only (not take-off, measured)
+        said = commands.get(progress.completed or -1) in _SAID_REACHED
+        if fw.personality == "ardupilot" and said:
             flight.notice(mav.MAV_SEVERITY_INFO, f"Reached command #{progress.completed}")
         flight.event(now_s, "mission", f"reached item {progress.reached}")
+    if fw.personality == "ardupilot":
+        for seq in progress.ran:  # ArduCopter names each DO item as it runs it
+            name = _NAMES.get(commands[seq], str(commands[seq]))
+            flight.notice(mav.MAV_SEVERITY_INFO, f"Mission: {seq} {name}")
     if progress.current is not None:
         flight.missions.current = progress.current
         run = flight.mission

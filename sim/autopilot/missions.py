@@ -11,9 +11,10 @@ The mission list is flown in ArduPilot AUTO and PX4 AUTO.MISSION (``mission_flig
 ``current`` is its current item (MISSION_SET_CURRENT moves it). An item of a command the
 firmware does not know is refused with MAV_MISSION_UNSUPPORTED at that item, as both
 firmwares do (ArduCopter 4.7 keeps the items before it as the new mission, PX4 keeps the
-old mission: ``keep_partial``); PX4 also refuses a DO or CONDITION command in a global
-frame (it wants MAV_FRAME_MISSION). ArduPilot's guided goto (an item with ``current`` 2)
-never reaches the store: ``handlers`` flies it.
+old mission: ``keep_partial``); PX4 also refuses an item without a position (DO,
+CONDITION, NAV_DELAY) in a global frame (it wants MAV_FRAME_MISSION); local frames are
+refused by both (MAV_MISSION_UNSUPPORTED_FRAME). ArduPilot's guided goto (an item with
+``current`` 2) never reaches the store: ``handlers`` flies it.
 """
 
 from __future__ import annotations
@@ -30,7 +31,27 @@ _MAX_ITEMS = 1000  # more is refused as "no space", as a firmware's storage woul
 # what a firmware's mission storage knows: NAV 16-95, CONDITION 112-159, DO 176-252 and the
 # camera/gimbal range 2000-2600 (ArduCopter refuses USER_1 31000 as UNSUPPORTED, measured)
 _KNOWN_RANGES = ((16, 95), (112, 159), (176, 252), (2000, 2600))
-_MISSION_FRAME_ONLY_FROM = 112  # PX4: CONDITION and DO items must be in MAV_FRAME_MISSION
+# the frames each takes (measured: both refuse LOCAL_NED, LOCAL_OFFSET_NED and BODY_FRD
+# items with MAV_MISSION_UNSUPPORTED_FRAME; PX4 refuses the terrain frame too)
+_PX4_FRAMES = frozenset(
+    {
+        mav.MAV_FRAME_GLOBAL, mav.MAV_FRAME_GLOBAL_INT, mav.MAV_FRAME_GLOBAL_RELATIVE_ALT,
+        mav.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, mav.MAV_FRAME_MISSION,
+    }
+)  # fmt: skip
+_ARDUPILOT_FRAMES = _PX4_FRAMES | {
+    mav.MAV_FRAME_GLOBAL_TERRAIN_ALT, mav.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT,
+}  # fmt: skip
+# PX4 takes only these in a global frame, every other item in MAV_FRAME_MISSION (measured:
+# DO_CHANGE_SPEED and NAV_DELAY in GLOBAL_RELATIVE_ALT_INT are UNSUPPORTED)
+_PX4_POSITIONED = frozenset(
+    {
+        mav.MAV_CMD_NAV_WAYPOINT, mav.MAV_CMD_NAV_LOITER_UNLIM, mav.MAV_CMD_NAV_LOITER_TURNS,
+        mav.MAV_CMD_NAV_LOITER_TIME, mav.MAV_CMD_NAV_RETURN_TO_LAUNCH, mav.MAV_CMD_NAV_LAND,
+        mav.MAV_CMD_NAV_TAKEOFF, mav.MAV_CMD_NAV_LOITER_TO_ALT, mav.MAV_CMD_NAV_VTOL_TAKEOFF,
+        mav.MAV_CMD_NAV_VTOL_LAND,
+    }
+)  # fmt: skip
 
 
 def known_command(command: int) -> bool:
@@ -39,15 +60,20 @@ def known_command(command: int) -> bool:
 
 def px4_item_check(item: Message) -> int:
     """PX4's refusal of one uploaded item (MAV_MISSION_ACCEPTED: taken)."""
-    command = int(item.command)
+    command, frame = int(item.command), int(item.frame)
+    if frame not in _PX4_FRAMES:
+        return int(mav.MAV_MISSION_UNSUPPORTED_FRAME)
     if not known_command(command):
         return int(mav.MAV_MISSION_UNSUPPORTED)
-    if command >= _MISSION_FRAME_ONLY_FROM and int(item.frame) != mav.MAV_FRAME_MISSION:
+    if command not in _PX4_POSITIONED and frame != mav.MAV_FRAME_MISSION:
         return int(mav.MAV_MISSION_UNSUPPORTED)
     return int(mav.MAV_MISSION_ACCEPTED)
 
 
 def ardupilot_item_check(item: Message) -> int:
+    """ArduCopter's refusal of one uploaded item (MAV_MISSION_ACCEPTED: taken)."""
+    if int(item.frame) not in _ARDUPILOT_FRAMES:
+        return int(mav.MAV_MISSION_UNSUPPORTED_FRAME)
     return int(mav.MAV_MISSION_ACCEPTED if known_command(int(item.command))
                else mav.MAV_MISSION_UNSUPPORTED)  # fmt: skip
 

@@ -61,7 +61,6 @@ _GLOBAL_FRAMES = frozenset(
     }
 )  # fmt: skip
 _AMSL_FRAMES = frozenset({mav.MAV_FRAME_GLOBAL, mav.MAV_FRAME_GLOBAL_INT})
-_LOCAL_FRAMES = frozenset({mav.MAV_FRAME_LOCAL_NED})
 NAN = math.nan
 _LOITER_ARRIVAL_M = 0.3
 
@@ -106,6 +105,7 @@ class Progress(NamedTuple):
     completed: int | None = None  # the NAV item that ended (ArduPilot's "Reached command")
     current: int | None = None  # the new current item
     finished: bool = False  # the last item is done
+    ran: tuple[int, ...] = ()  # the DO (and skipped) items run on the way, in order
 
 
 @dataclass(frozen=True)
@@ -134,8 +134,6 @@ class MissionRun:
 def _local(item: Message, origin: GeoOrigin, home_amsl_m: float) -> tuple[float, float, float]:
     """(north, east, down) of an item; NaN where it says "here"."""
     frame, x, y, z = int(item.frame), int(item.x), int(item.y), float(item.z)
-    if frame in _LOCAL_FRAMES:
-        return x / 1e4, y / 1e4, -z
     if x == 0 and y == 0:
         north = east = NAN
     else:
@@ -152,7 +150,7 @@ def plan(items: Sequence[Message], origin: GeoOrigin, home_amsl_m: float) -> tup
         if command == CHANGE_SPEED:
             steps.append(Step(int(item.seq), command, speed_m_s=float(item.param2)))
             continue
-        if command not in NAV_COMMANDS or frame not in _GLOBAL_FRAMES | _LOCAL_FRAMES:
+        if command not in NAV_COMMANDS or frame not in _GLOBAL_FRAMES:
             steps.append(Step(int(item.seq), command))  # skipped when its turn comes
             continue
         north, east, down = _local(item, origin, home_amsl_m)
@@ -187,18 +185,19 @@ def _resolve(step: Step, at: Observed) -> Pose:
 def _begin(run: MissionRun, at: Observed) -> tuple[MissionRun, Progress]:
     """Begin the item at ``run.index``, first running the DO items due before it; the
     seq of the last DO item run (None: none ran)."""
-    last_do: int | None = None
+    ran: list[int] = []
     index, speed = run.index, run.speed_m_s
     while index < len(run.steps) and run.steps[index].command not in NAV_COMMANDS:
         step = run.steps[index]
         if step.command == CHANGE_SPEED and step.speed_m_s > 0.0:
             speed = step.speed_m_s
-        last_do = step.seq
+        ran.append(step.seq)
         index += 1
+    last_do = ran[-1] if ran else None
     if index >= len(run.steps):
         end = replace(run, index=len(run.steps), phase="done", speed_m_s=speed,
                       hold_until_s=math.inf)  # fmt: skip
-        return end, Progress(reached=last_do, finished=True)
+        return end, Progress(reached=last_do, finished=True, ran=tuple(ran))
     step = run.steps[index]
     target = _resolve(step, at)
     if step.command == TAKEOFF:
@@ -210,7 +209,7 @@ def _begin(run: MissionRun, at: Observed) -> tuple[MissionRun, Progress]:
         phase = "rtl"
     nxt = replace(run, index=index, phase=phase, target=target, speed_m_s=speed,
                   hold_until_s=math.inf)  # fmt: skip
-    return nxt, Progress(reached=last_do, current=step.seq)
+    return nxt, Progress(reached=last_do, current=step.seq, ran=tuple(ran))
 
 
 def _arrived(run: MissionRun, step: Step, at: Observed, vertical_m: float) -> bool:

@@ -22,6 +22,11 @@ COMPLETE = 5  # MAV_MISSION_STATE_COMPLETE
 # what both real firmwares report for this mission (ArduCopter 4.7, PX4 SIH, measured):
 # the waypoint's MISSION_ITEM_REACHED carries the seq of the speed change after it
 EXPECTED_REACHED = {"ardupilot": [1, 3, 4], "px4": [0, 2, 3]}
+# ArduCopter's words for it, in this order (among others)
+ARDUPILOT_TEXTS = [
+    "Mission: 1 Takeoff", "Mission: 2 WP", "Reached command #2", "Mission: 3 ChangeSpeed",
+    "Mission: 4 LoitTime", "Reached command #4",
+]  # fmt: skip
 END_MODE = {"ardupilot": 3, "px4": (4 << 16) | (3 << 24)}  # AUTO stays; PX4 AUTO.LOITER
 
 
@@ -152,9 +157,17 @@ class Station:
 def check_observed(kind: str, seen: Seen, start: tuple[int, int]) -> None:
     """The sequence both real firmwares show, and their ending over the last point."""
     assert seen.reached == EXPECTED_REACHED[kind], seen
+    if kind == "ardupilot":
+        said = [t for t in seen.texts if t.startswith(("Mission:", "Reached command"))]
+        assert _deduplicated(said) == ARDUPILOT_TEXTS, said
     assert seen.current[-1][2] == COMPLETE
     assert seen.custom_mode == END_MODE[kind] and seen.armed, seen
     assert abs(seen.relative_alt_m - 3.0) < 0.5, seen
     north = (seen.lat - start[0]) * 111_319.5 / 1e7
     east = (seen.lon - start[1]) * 111_319.5 * math.cos(math.radians(start[0] / 1e7)) / 1e7
     assert math.hypot(north - 4.0, east - 4.0) < 1.0, (north, east)
+
+
+def _deduplicated(texts: list[str]) -> list[str]:
+    """Without a text repeated at once (ArduCopter says "Mission: 1 Takeoff" twice)."""
+    return [t for i, t in enumerate(texts) if i == 0 or texts[i - 1] != t]

@@ -232,3 +232,45 @@ def test_mission_set_current_jumps_and_an_rtl_item_lands_at_home(personality: Pe
     assert not gcs.ap.armed and s.on_ground
     assert math.hypot(s.north_m - gcs.ap.flight.home.north_m, s.east_m) < 0.5
     assert gcs.ap.state.north_m < 5.0
+
+
+@pytest.mark.quick
+@pytest.mark.parametrize(
+    ("personality", "frame", "result"),
+    [
+        ("px4", mav.MAV_FRAME_LOCAL_NED, mav.MAV_MISSION_UNSUPPORTED_FRAME),
+        ("ardupilot", mav.MAV_FRAME_LOCAL_NED, mav.MAV_MISSION_UNSUPPORTED_FRAME),
+        ("px4", mav.MAV_FRAME_BODY_FRD, mav.MAV_MISSION_UNSUPPORTED_FRAME),
+        ("px4", mav.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT, mav.MAV_MISSION_UNSUPPORTED_FRAME),
+        ("ardupilot", mav.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT, mav.MAV_MISSION_ACCEPTED),
+    ],
+)
+def test_mission_frames_each_firmware_takes(
+    personality: Personality, frame: int, result: int
+) -> None:
+    gcs = Gcs(personality)
+    home = [(GLOBAL, WP, 0, 0, 0)] if personality == "ardupilot" else []
+    assert _upload_items(gcs, [*home, (frame, WP, 0, 4.0, 0.0)]).type == result
+
+
+def test_set_mode_enters_the_mission(personality: Personality) -> None:
+    """SET_MODE (pymavlink's ``set_mode``): ArduPilot into AUTO in the air flies on from the
+    first item; PX4 in AUTO.MISSION on the ground takes off once armed."""
+    gcs = Gcs(personality)
+    home = [(GLOBAL, WP, 0, 0, 0)] if personality == "ardupilot" else []
+    items = [*home, (GLOBAL, TAKEOFF, 0, 0, 0), (GLOBAL, WP, 0, 3.0, 0.0)]
+    assert _upload_items(gcs, items).type == mav.MAV_MISSION_ACCEPTED
+    if personality == "ardupilot":
+        gcs.take_off(1.5)
+        custom = 3
+    else:
+        custom = (4 << 16) | (4 << 24)
+    base = mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+    acks = gcs.of_type("COMMAND_ACK", gcs.exchange(mav.MAVLink_set_mode_message(1, base, custom)))
+    assert [a.result for a in acks] == [mav.MAV_RESULT_ACCEPTED]
+    if personality == "px4":
+        assert gcs.arm().result == mav.MAV_RESULT_ACCEPTED  # PX4 arms in AUTO.MISSION
+    gcs.run(15.0)
+    assert [m.seq for m in gcs.of_type("MISSION_ITEM_REACHED")] == [len(home), len(home) + 1]
+    assert gcs.ap.state.north_m == pytest.approx(3.0, abs=0.3)
+    assert gcs.height_m == pytest.approx(3.0, abs=0.2)
