@@ -17,19 +17,19 @@ from mavsdk.plugins.telemetry import FlightMode, Telemetry
 from tests.e2e import test_sitl_pymavlink
 from tests.e2e.mission_flights import Station, check_observed
 
-SPEED = test_sitl_pymavlink.SPEED  # the SITL that module starts runs at this speed
+SPEED = 4.0
 
 
 @pytest.mark.parametrize("personality", ["px4", "ardupilot"])
 def test_pymavlink_flies_an_uploaded_mission(personality: str) -> None:
-    with test_sitl_pymavlink._sitl(personality, "udp") as gcs:
+    with test_sitl_pymavlink._sitl(personality, "udp", SPEED) as gcs:
         station = Station(gcs.conn)
         seen = station.fly_mission(personality, wall_s=40.0 / SPEED, after_wall_s=2.0 / SPEED)
         check_observed(personality, seen, station.start)
 
 
 def test_mavsdk_mission_plugin_flies_the_px4_personality() -> None:
-    with test_sitl_pymavlink._sitl("px4", "udp") as gcs:
+    with test_sitl_pymavlink._sitl("px4", "udp", SPEED) as gcs:
         port = gcs.conn.destination_addr[1]
         gcs.conn.close()  # MAVSDK takes over the SITL's link
         drone = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))

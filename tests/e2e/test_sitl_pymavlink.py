@@ -111,12 +111,12 @@ class Gcs:
 
 
 @contextmanager
-def _sitl(personality: str, transport: str) -> Iterator[Gcs]:
+def _sitl(personality: str, transport: str, speed: float = SPEED) -> Iterator[Gcs]:
     """``helipad sitl`` listening on udpin or tcpin, and a ground station connected to it."""
     port = _free_port(transport)
     proc = subprocess.Popen(
         [sys.executable, "-m", "gcs.cli", "sitl", "--personality", personality,
-         "--mavlink", f"{transport}in:127.0.0.1:{port}", "--no-video", "--speed", str(SPEED)],
+         "--mavlink", f"{transport}in:127.0.0.1:{port}", "--no-video", "--speed", str(speed)],
         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
     try:
