@@ -14,6 +14,10 @@ Module map::
     firmware    the Firmware interface; px4, ardupilot implement it
     modes       ModeSpec and Behaviour; HEARTBEAT base_mode
     params      parameter table and PARAM_VALUE encoding
+    firmware_params  the parameters only served, as the real firmwares list them
+    missions    the mission protocol: mission, fence, rally lists; upload refusals
+    sequencer   flying a mission: pure transitions over its items
+    mission_flight  the mission mode (AUTO, AUTO.MISSION) on the state machine
     flight      the state machine: arming, modes, take-off, land detection, auto-disarm
     behaviours  the vehicle command each tick; take-off and return progress
     failsafe    PX4 offboard loss, ArduPilot GUIDED timeout
