@@ -14,6 +14,7 @@ from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from typing import ClassVar, Literal, NamedTuple
 
+from gcs.mavlink.dialect import mav
 from sim.autopilot.modes import ModeSpec
 from sim.autopilot.params import ParamSpec, ParamStore
 
@@ -56,6 +57,9 @@ class Firmware(ABC):
     rtl_mode: ClassVar[str]
     takeoff_mode: ClassVar[str | None]  # PX4 AUTO.TAKEOFF; None: take off within the mode
     hold_mode: ClassVar[str]  # where PX4 goes after take-off and on a failsafe
+    mission_mode: ClassVar[str]  # AUTO / AUTO.MISSION
+    mission_home_item: ClassVar[bool]  # ArduPilot: mission seq 0 is home, never flown
+    mission_end_mode: ClassVar[str | None]  # where a finished mission goes (None: stays)
     texts: ClassVar[Mapping[str, str]]  # STATUSTEXT wording, by reason
     # telemetry the firmware does not have (never streamed, refused when asked for)
     missing_streams: ClassVar[frozenset[str]] = frozenset()
@@ -76,8 +80,16 @@ class Firmware(ABC):
     def text(self, reason: str, **values: object) -> str:
         return self.texts[reason].format(**values)
 
-    def new_params(self) -> ParamStore:
-        return ParamStore(self.param_specs, self.bytewise_params)
+    served_params: ClassVar[tuple[ParamSpec, ...]] = ()  # served, not flown with
+    system_id_param: ClassVar[str]  # the parameter that holds the MAVLink system id
+
+    def new_params(self, system_id: int = 1) -> ParamStore:
+        """The parameters the SITL flies with, then the ones it serves, by name."""
+        identity = ParamSpec(self.system_id_param, system_id, mav.MAV_PARAM_TYPE_INT32
+                             if self.bytewise_params else mav.MAV_PARAM_TYPE_INT16, 1, 255,
+                             "this vehicle's MAVLink system id (from the config)")  # fmt: skip
+        served = sorted((identity, *self.served_params), key=lambda spec: spec.name)
+        return ParamStore((*self.param_specs, *served), self.bytewise_params)
 
     @abstractmethod
     def mode_for_command(self, param2: float, param3: float) -> ModeSpec | None:
@@ -99,6 +111,10 @@ class Firmware(ABC):
     @abstractmethod
     def cruise_speed_m_s(self, params: ParamStore) -> float:
         """Horizontal speed of the return-to-launch leg."""
+
+    @abstractmethod
+    def mission_radius_m(self, params: ParamStore) -> float:
+        """Default acceptance radius of a mission waypoint."""
 
     @abstractmethod
     def rtl_height_m(self, params: ParamStore) -> float:

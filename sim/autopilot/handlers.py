@@ -17,6 +17,7 @@ from gcs.mavlink.dialect import Message, mav, source_component, source_system
 from sim.autopilot.commands import CommandArgs, handle_command
 from sim.autopilot.geo import geodetic_to_ned
 from sim.autopilot.inputs import decode_landing_target, decode_sticks, target_ground_ne
+from sim.autopilot.mission_flight import mission_current, mission_status, set_current
 from sim.autopilot.setpoints import decode_setpoint
 
 if TYPE_CHECKING:
@@ -124,6 +125,11 @@ def _param_list(ap: Autopilot, msg: Message) -> list[Message]:
 def _param_set(ap: Autopilot, msg: Message) -> list[Message]:
     name, value = ap.params.decode_set(msg)
     index = ap.params.index_of(name)
+    spec = ap.params.spec(name)
+    if ap.personality == "px4" and spec is not None and int(msg.param_type) != spec.param_type:
+        # PX4 ignores a set of the wrong type and answers the value it has (measured)
+        ap.flight.event(ap.time_s, "rejected", f"Param {name}: type {msg.param_type} ignored")
+        return [ap.params.value_message(index)] if index is not None else []
     refusal = ap.params.set(name, value)
     if refusal is not None:
         ap.flight.refuse(ap.time_s, refusal)
@@ -166,6 +172,15 @@ _HANDLERS: dict[int, Callable[[Autopilot, Message], list[Message]]] = {
     mav.MAVLINK_MSG_ID_PING: _ping,
     mav.MAVLINK_MSG_ID_TIMESYNC: _timesync,
 }
+
+
+def _set_current(ap: Autopilot, msg: Message) -> list[Message]:
+    """MISSION_SET_CURRENT (#41): the current item, answered with MISSION_CURRENT."""
+    refusal = set_current(ap.flight, ap.time_s, int(msg.seq))
+    if refusal is not None:
+        ap.flight.refuse(ap.time_s, refusal)
+        return [mission_current(mission_status(ap.flight))]
+    return []
 
 
 def _mission(ap: Autopilot, msg: Message) -> list[Message]:
@@ -219,6 +234,7 @@ _HANDLERS.update(
         _mission,
     )
 )  # fmt: skip
+_HANDLERS[mav.MAVLINK_MSG_ID_MISSION_SET_CURRENT] = _set_current
 
 
 def handle_message(ap: Autopilot, msg: Message) -> list[Message]:
