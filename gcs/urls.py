@@ -11,7 +11,8 @@ MAVLink (``mavlink_endpoint``):
 
 Video (``check_video``): ``http://HOST[:PORT]/PATH`` (MJPEG), ``cv:…`` (OpenCV's own), a
 file path or a device index. MQTT (``http_like``): ``mqtt://`` / ``mqtts://`` with a host
-and a port in 1..65535.
+and a port in 1..65535. A server's listening address (``listen_address``): ``[HOST:]PORT``,
+``[::1]:PORT`` for IPv6, host ``127.0.0.1`` when left out.
 """
 
 from __future__ import annotations
@@ -20,7 +21,16 @@ import urllib.parse
 from dataclasses import dataclass
 from typing import Literal
 
-__all__ = ["Endpoint", "HostPort", "UrlError", "check_video", "http_like", "mavlink_endpoint"]
+__all__ = [
+    "Endpoint",
+    "HostPort",
+    "Listen",
+    "UrlError",
+    "check_video",
+    "http_like",
+    "listen_address",
+    "mavlink_endpoint",
+]
 
 
 class UrlError(ValueError):
@@ -98,3 +108,30 @@ def check_video(spec: str) -> None:
         raise UrlError(f"video {spec!r}: https is not supported; use http:// (MJPEG) or cv:URL")
     if low.startswith("http:"):
         http_like(text, ("http",), "http://HOST:8554/forward.mjpg")
+
+
+@dataclass(frozen=True)
+class Listen:
+    host: str
+    port: int
+
+    def url(self) -> str:
+        host = f"[{self.host}]" if ":" in self.host else self.host
+        return f"http://{host}:{self.port}/"
+
+
+def listen_address(text: str) -> Listen:
+    """``[HOST:]PORT`` (``[::1]:PORT`` for IPv6; host 127.0.0.1 by default); UrlError if not."""
+    raw = text.strip()
+    host, sep, port_text = raw.rpartition(":")
+    if not sep:
+        host = "127.0.0.1"
+    elif host.startswith("[") and host.endswith("]"):
+        host = host[1:-1]
+    elif ":" in host or "[" in host or "]" in host:
+        raise UrlError(f"{text!r}: write an IPv6 host in brackets, [::1]:8080")
+    if not port_text.isdigit() or not 1 <= int(port_text) <= 65535:
+        raise UrlError(f"{text!r}: use [HOST:]PORT with a port in 1..65535, e.g. 8080")
+    if not host or any(c.isspace() or c in "/@?#" for c in host):
+        raise UrlError(f"{text!r}: the host is not valid: e.g. 127.0.0.1:8080")
+    return Listen(host, int(port_text))

@@ -16,6 +16,7 @@ QUICK = (
     "gcs/flightlog",
     "gcs/perception",
     "gcs/pilot",
+    "gcs/web",
     "sim/closedloop/test_closedloop_perception.py",
     "sim/closedloop/test_closedloop_pilot.py",
     "sim/test_faults.py",

@@ -36,6 +36,16 @@ ALLOWED: dict[str, set[str]] = {
     "gcs.mqtt": {"control", "gcs.retry", "gcs.urls", "aiomqtt"},
     "gcs.vehicle": {"control", "gcs.mavlink", "gcs.urls", "mavsdk", "pymavlink"},
     "gcs.plots": {"gcs.flightlog", "numpy", "matplotlib"},
+    "gcs.web": {
+        "control",
+        "vision",
+        "numpy",
+        "cv2",
+        "gcs.mqtt",
+        "gcs.urls",
+        "aiohttp",
+        "pymavlink",
+    },
     "gcs.daemon": _DAEMON_SIDE
     | {
         "gcs.flightlog",
@@ -43,8 +53,10 @@ ALLOWED: dict[str, set[str]] = {
         "gcs.perception",
         "gcs.pilot",
         "gcs.supervisor",
+        "gcs.urls",
         "gcs.vehicle",
         "gcs.video",
+        "gcs.web",
         "pymavlink",
     },
     "gcs.simflight": {

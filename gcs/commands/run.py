@@ -106,6 +106,13 @@ def add_service_flags(p: argparse.ArgumentParser, *, mode: bool = True) -> None:
         help="also send LANDING_TARGET from the downward camera, for the "
         "autopilot's own precision landing (config link.precision_landing)",
     )
+    p.add_argument(
+        "--web",
+        metavar="[HOST:]PORT",
+        default=None,
+        help="serve the operator console and its API on HOST:PORT (host 127.0.0.1 unless "
+        "given; config web.listen; default off): docs/console.md",
+    )
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")  # fmt: skip
 
@@ -120,6 +127,7 @@ SERVICE_FLAGS = {
     "mqtt.vehicle_id": "--vehicle-id",
     "mqtt.accept_commands": "--mqtt-commands",
     "link.precision_landing": "--precision-landing",
+    "web.listen": "--web",
 }
 # and the ones only run has
 _RUN_FLAGS = {

@@ -17,6 +17,7 @@ from gcs.config.sections import (
     PilotSection,
     ServiceConfig,
     VideoSection,
+    WebSection,
 )
 from gcs.config.toml import default_toml, format_value, to_toml
 
@@ -35,6 +36,7 @@ __all__ = [
     "ResolvedConfig",
     "ServiceConfig",
     "VideoSection",
+    "WebSection",
     "default_toml",
     "format_value",
     "load_config",

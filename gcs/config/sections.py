@@ -18,7 +18,7 @@ from typing import Any, Literal
 
 from control.signals import Mode
 from gcs.config.errors import ConfigError
-from gcs.urls import UrlError, check_video, http_like, mavlink_endpoint
+from gcs.urls import UrlError, check_video, http_like, listen_address, mavlink_endpoint
 
 __all__ = [
     "SECTIONS",
@@ -32,6 +32,7 @@ __all__ = [
     "PilotSection",
     "ServiceConfig",
     "VideoSection",
+    "WebSection",
 ]
 
 Backend = Literal["pymavlink", "mavsdk"]
@@ -371,6 +372,35 @@ class MqttSection:
 
 
 @dataclass(frozen=True)
+class WebSection:
+    """The optional operator console and its API (off unless ``listen`` is set)."""
+
+    listen: str | None = field(
+        default=None, metadata=_help('serve the console on [HOST:]PORT, host 127.0.0.1 ("" = off)')
+    )
+    token: str | None = field(
+        default=None,
+        metadata=_help(
+            'commander token, 16+ characters ("" = a new random one each run, printed at start)'
+        ),
+    )
+    camera_fps: float = field(default=10.0, metadata=_help("camera frames sent per second"))
+    telemetry_hz: float = field(default=20.0, metadata=_help("telemetry sent per second"))
+
+    def __post_init__(self) -> None:
+        if self.listen is not None:
+            listen = self.listen
+            _url("web", "listen", lambda: listen_address(listen))
+        if self.token is not None and (len(self.token) < 16 or not self.token.isprintable()):
+            raise ConfigError(
+                '[web] token must be 16 or more printable characters (or "" for a random one)',
+                "web.token",
+            )
+        _range("web", self, "camera_fps", 1, 60, " frames/s")
+        _range("web", self, "telemetry_hz", 1, 50, " Hz")
+
+
+@dataclass(frozen=True)
 class PilotSection:
     """The human pilot's inputs (joystick, MANUAL_CONTROL)."""
 
@@ -424,6 +454,7 @@ class ServiceConfig:
     logging: LoggingSection = field(default_factory=LoggingSection)
     mqtt: MqttSection = field(default_factory=MqttSection)
     pilot: PilotSection = field(default_factory=PilotSection)
+    web: WebSection = field(default_factory=WebSection)
 
     def __post_init__(self) -> None:
         if self.failsafe.safe_altitude_m > self.envelope.max_altitude_m:
@@ -445,5 +476,6 @@ SECTIONS: dict[str, type[Any]] = {
     "logging": LoggingSection,
     "mqtt": MqttSection,
     "pilot": PilotSection,
+    "web": WebSection,
 }
 assert tuple(SECTIONS) == tuple(f.name for f in fields(ServiceConfig))

@@ -16,6 +16,10 @@ named:
   to the supervisor.
 - ``stop``: on the stop event (SIGINT/SIGTERM) performs the configured safe action within
   its deadline, then ends the flight.
+- ``mqtt`` and ``web`` (when configured): the MQTT bridge and the operator console. Both
+  take commands through one :class:`~gcs.mqtt.CommandDesk` (same checks, replies and
+  ``command`` events in the flight log), and the control path only hands them references
+  (O(1) offers); each serialises and sends on its own task, dropping what it could not send.
 
 Who has the vehicle is the supervisor's alone: the daemon feeds it every tick, mode change,
 link loss and action outcome, performs the actions it returns and streams only what its
@@ -56,7 +60,15 @@ from gcs.daemon.watchdog import Verdict, Watchdog
 from gcs.daemon.wiring import build_autonomy, vehicle_config
 from gcs.errors import UsageError
 from gcs.flightlog import FlightLog, decision_record
-from gcs.mqtt import ALL_COMMANDS, MqttBridge, MqttConfig, MqttConfigError, TelemetryRates
+from gcs.mqtt import (
+    ALL_COMMANDS,
+    CommandDesk,
+    CommandReply,
+    MqttBridge,
+    MqttConfig,
+    MqttConfigError,
+    TelemetryRates,
+)
 from gcs.perception import Sighting
 from gcs.pilot import ManualControlSource, MqttPilotSource, PilotMerger, PilotSource
 from gcs.supervisor import (
@@ -77,6 +89,7 @@ from gcs.supervisor import (
     Supervisor,
     Tick,
 )
+from gcs.urls import listen_address
 from gcs.vehicle import (
     AutopilotKind,
     EventKind,
@@ -86,7 +99,8 @@ from gcs.vehicle import (
     VehicleEvent,
     open_vehicle,
 )
-from gcs.video import Backoff, Frame, FrameSource, open_frame_source
+from gcs.video import Backoff, Frame, FrameSource, FrameStats, open_frame_source
+from gcs.web import ConsoleFeed, MessageStore, WebConsole, WebOptions, new_token
 
 __all__ = ["ServiceOptions", "ServiceResult", "run_service"]
 
@@ -186,7 +200,10 @@ class _Flight:
         self.events: list[dict[str, Any]] = []
         self.failsafes: list[str] = []
         self.last_decision: Decision | None = None
+        self.last_failsafes: list[str] = []
         self.bridge: MqttBridge | None = None
+        self.feed: ConsoleFeed | None = None
+        self.web: WebConsole | None = None
         self.error: str | None = None  # why the run ended without flying, if it did
 
     def _vehicle_stamp(self) -> tuple[float, float, float] | None:
@@ -240,8 +257,63 @@ class _Flight:
         log.info("%s: %s", kind, message)
         if self.bridge is not None:
             self.bridge.publish_event(kind, t, message=message, **fields)
+        if self.feed is not None:
+            self.feed.event(kind, t, message, fields)
         if self.opts.on_event is not None:
             self.opts.on_event(kind, message)
+
+    def audit_command(self, transport: str, reply: CommandReply) -> None:
+        """Every command's reply, whichever transport carried it, in the flight log."""
+        said = f": {reply.message}" if reply.message else ""
+        self.event(
+            "command",
+            f"{reply.command} over {transport}: {reply.code.value}{said}",
+            command=reply.command,
+            transport=transport,
+            code=reply.code.value,
+            id=reply.request_id,
+        )
+
+    def console_status(self) -> dict[str, object]:
+        """The flight's state for the console (JSON values; called off the tick)."""
+        d = self.last_decision
+        snap = self.vehicle.snapshot()
+        tel, counters, info = snap.telemetry, self.vehicle.counters, self.vehicle.info
+        age = asyncio.get_running_loop().time() - snap.received_s
+        return {
+            "phase": str(self.autonomy.phase),
+            "mode": str(d.mode if d is not None else self.autonomy.mode),
+            "authority": str(d.authority if d is not None else self.autonomy.authority),
+            "camera": str(d.camera if d is not None else self.autonomy.camera),
+            "supervisor": str(self.supervisor.state),
+            "supervisor_reason": self.supervisor.reason,
+            "failsafes": list(self.last_failsafes),
+            "streaming": self.vehicle.streaming,
+            "took_off": self.took_off,
+            "ticks": self.ticks,
+            "t_s": round(self.clock.now_s(), 3),
+            "link": {
+                "ok": tel.link_ok,
+                "autopilot": None if info is None else str(info.autopilot),
+                "system_id": None if info is None else info.system_id,
+                "mode": snap.mode,
+                "telemetry_age_s": round(age, 3) if math.isfinite(age) else None,
+                "delay_s": round(tel.link_delay_s, 4),
+                "messages_in": counters.messages_in,
+                "heartbeats_in": counters.heartbeats_in,
+                "bad_bytes": counters.bad_bytes,
+            },
+            "video": {str(c): _video_health(s.stats()) for c, s in self.sources.items()},
+            "mqtt": {
+                "enabled": self.bridge is not None,
+                "connected": self.bridge is not None and self.bridge.connected,
+            },
+        }
+
+    def latest_frame(self, camera: CameraName) -> tuple[int, Any] | None:
+        source = self.sources.get(camera)
+        frame = None if source is None else source.latest()
+        return None if frame is None else (frame.seq, frame.image)
 
     # --- the autonomy tick -------------------------------------------------------------
 
@@ -256,6 +328,8 @@ class _Flight:
             if frame is not None:  # detection off the event loop: the link keeps flowing
                 stamp = self._captured_s(frame)
                 sight = await asyncio.to_thread(self.perception.look, camera, frame.image, stamp)
+                if self.feed is not None:
+                    self.feed.offer_sight(camera, frame.seq, frame.image, sight.detection)
             self.tick(sight)
             if sight is not None and self.cfg.link.precision_landing:
                 await self._precision_landing(sight)
@@ -330,6 +404,7 @@ class _Flight:
         )
         sent = self._apply(decision, verdict, tel, now)
         self.ticks += 1
+        self.last_failsafes = sorted(str(f) for f in verdict.active)
         self.log.write_decision(
             decision_record(
                 decision,
@@ -349,6 +424,8 @@ class _Flight:
             self.bridge.offer("pose", tel, now)
             self.bridge.offer("vision", obs if obs is not None else {"found": False}, now)
             self.bridge.offer("state", _state(self, decision, verdict), now)
+        if self.feed is not None:
+            self.feed.offer_tick(now, decision, obs, tel, sent, snap.relative_altitude_m)
         if self.opts.on_tick is not None:
             self.opts.on_tick(decision, obs, tel)
         self.last_decision = decision
@@ -543,6 +620,19 @@ def _state(flight: _Flight, decision: Decision, verdict: Verdict) -> dict[str, o
     }
 
 
+def _video_health(stats: FrameStats) -> dict[str, object]:
+    stale = stats.staleness_s
+    return {
+        "connected": stats.connected,
+        "fps": round(stats.fps, 2),
+        "staleness_s": round(stale, 3) if math.isfinite(stale) else None,
+        "frames": stats.frames,
+        "dropped": stats.dropped,
+        "reconnects": stats.reconnects,
+        "last_error": stats.last_error,
+    }
+
+
 def mqtt_config(cfg: ServiceConfig) -> MqttConfig | None:
     """The bridge's config from the service config (None: MQTT off)."""
     m = cfg.mqtt
@@ -636,6 +726,7 @@ async def run_service(cfg: ServiceConfig, opts: ServiceOptions | None = None) ->
         sources.append(mqtt_pilot)
     merger = PilotMerger(sources)
     clock_holder: list[ScaledClock] = []
+    heard = MessageStore() if cfg.web.listen else None  # the console's MAVLink messages
 
     def on_manual(msg: ManualControl) -> None:
         now = clock_holder[0].now_s() if clock_holder else 0.0
@@ -650,17 +741,20 @@ async def run_service(cfg: ServiceConfig, opts: ServiceOptions | None = None) ->
         )
         stack.enter_context(flight_log)
         try:
-            vehicle = await _connect(cfg, opts, stack, flight_log, on_manual)
+            vehicle = await _connect(cfg, opts, stack, flight_log, on_manual, heard)
             cameras = _open_sources(cfg, stack)
             for source in cameras.values():
                 await stack.enter_async_context(source)
             flight = _Flight(cfg, opts, flight_log, vehicle, cameras, merger)
             clock_holder.append(flight.clock)
+            desk = CommandDesk(flight, pilot_sink=mqtt_pilot.push, clock=flight.clock.now_s,
+                               audit=flight.audit_command)  # fmt: skip
             if bridge_cfg is not None:
                 flight.bridge = await stack.enter_async_context(
-                    MqttBridge(bridge_cfg, flight, pilot_sink=mqtt_pilot.push,
-                               clock=flight.clock.now_s, background=False)
-                )  # fmt: skip
+                    MqttBridge(bridge_cfg, flight, background=False, desk=desk)
+                )
+            if heard is not None:
+                await _open_console(flight, stack, desk, heard)
         except BaseException:  # no autopilot, a bad policy, a stop: nothing flew
             flight_log.discard = True  # so no flight folder is left behind
             raise
@@ -680,16 +774,50 @@ async def run_service(cfg: ServiceConfig, opts: ServiceOptions | None = None) ->
         return result
 
 
+async def _open_console(
+    flight: _Flight, stack: AsyncExitStack, desk: CommandDesk, heard: MessageStore
+) -> None:
+    """The console, bound now (a port in use stops the run before anything flies)."""
+    web = flight.cfg.web
+    assert web.listen is not None
+    listen = listen_address(web.listen)
+    token = web.token or new_token()
+    flight.feed = ConsoleFeed(
+        flight.console_status,
+        flight.latest_frame,
+        tuple(flight.sources),
+        grid_n=flight.autonomy.config.grid.n,
+        mavlink=heard,
+    )
+    options = WebOptions(listen, token, camera_fps=web.camera_fps, telemetry_hz=web.telemetry_hz)
+    console = WebConsole(options, flight.feed, desk)
+    try:
+        flight.web = await stack.enter_async_context(console)
+    except OSError as err:
+        raise UsageError(
+            f"--web {web.listen}: cannot listen there: {err.strerror or err}"
+        ) from None
+    flight.event("web", f"operator console at {console.url}", url=console.url)
+    if web.token is None and flight.opts.on_event is not None:  # said here only, never logged
+        flight.opts.on_event(
+            "web", f"commander link (token for this run): {console.url}#token={token}"
+        )
+
+
 async def _connect(
     cfg: ServiceConfig,
     opts: ServiceOptions,
     stack: AsyncExitStack,
     flight_log: FlightLog,
     on_manual: Callable[[ManualControl], None],
+    heard: MessageStore | None = None,
 ) -> Vehicle:
-    """Open the link and wait for the autopilot (VehicleError when there is none)."""
+    """Open the link and wait for the autopilot (VehicleError when there is none);
+    ``heard`` keeps the newest of each message the autopilot sends (the console's)."""
     raw_access = cfg.link.backend == "pymavlink"  # MAVSDK handles MANUAL_CONTROL itself
-    tap = MavlinkTap(flight_log.write_mavlink) if cfg.logging.tlog else None
+    write = flight_log.write_mavlink if cfg.logging.tlog else None
+    on_message = heard.update if heard is not None else None
+    tap = MavlinkTap(write, on_message) if write or on_message else None
     vehicle: Vehicle = await stack.enter_async_context(
         open_vehicle(
             vehicle_config(cfg, speed=opts.speed),
@@ -778,6 +906,8 @@ async def _fly(flight: _Flight) -> None:
             tg.create_task(flight.until_done(), name="until-done")
             if flight.bridge is not None:
                 tg.create_task(flight.bridge.run(), name="mqtt")
+            if flight.web is not None:
+                tg.create_task(flight.web.run(), name="web")
     except* _FlightOver:
         pass
     finally:

@@ -22,10 +22,16 @@ _log = logging.getLogger(__name__)
 
 
 class MavlinkTap:
-    """``tap(raw, outgoing, unix_s)`` → ``write(packet, unix_s)`` once per whole packet."""
+    """``tap(raw, outgoing, unix_s)`` → ``write(packet, unix_s)`` once per whole packet, and
+    ``on_message(msg)`` once per whole incoming message (either may be None)."""
 
-    def __init__(self, write: Callable[[bytes, float], None]) -> None:
+    def __init__(
+        self,
+        write: Callable[[bytes, float], None] | None,
+        on_message: Callable[[mavlink.MAVLink_message], None] | None = None,
+    ) -> None:
         self._write = write
+        self._on_message = on_message
         self._parsers = {direction: self._parser() for direction in (False, True)}
         self.packets = 0
         self.unparsed_chunks = 0
@@ -45,5 +51,8 @@ class MavlinkTap:
         for msg in messages:
             if msg.get_type() == "BAD_DATA":
                 continue
-            self._write(bytes(msg.get_msgbuf()), unix_s)
+            if self._write is not None:
+                self._write(bytes(msg.get_msgbuf()), unix_s)
+            if self._on_message is not None and not outgoing:
+                self._on_message(msg)
             self.packets += 1

@@ -23,14 +23,18 @@ from .config import (
     TelemetryRates,
     parse_mqtt_url,
 )
-from .telemetry import TELEMETRY_KINDS, TelemetryKind
+from .desk import Audit, CommandDesk, CommandPolicy
+from .telemetry import TELEMETRY_KINDS, TelemetryKind, to_json_bytes, to_jsonable
 
 __all__ = [
     "ALL_COMMANDS",
     "TELEMETRY_KINDS",
+    "Audit",
     "BridgeStats",
     "BrokerAddress",
+    "CommandDesk",
     "CommandOutcome",
+    "CommandPolicy",
     "CommandReply",
     "CommandTarget",
     "MqttBridge",
@@ -45,4 +49,6 @@ __all__ = [
     "decode_command",
     "encode_command",
     "parse_mqtt_url",
+    "to_json_bytes",
+    "to_jsonable",
 ]

@@ -47,26 +47,18 @@ from typing import Self
 
 import aiomqtt
 
-from control.signals import Decision, PilotInput
+from control.signals import Decision
 from gcs.retry import Backoff
 
-from .commands import (
-    CommandError,
-    CommandReply,
-    CommandRequest,
-    CommandTarget,
-    RecentRequests,
-    ReplyCode,
-    decode_command,
-)
+from .commands import CommandReply, CommandTarget, ReplyCode
 from .config import MqttConfig
+from .desk import CommandDesk, PilotSink
 from .telemetry import TELEMETRY_KINDS, TelemetryKind, TelemetrySlots, to_json_bytes
 
 __all__ = ["NO_DELAY", "BridgeStats", "MqttBridge", "PilotSink"]
 
 log = logging.getLogger("gcs.mqtt")
 
-PilotSink = Callable[[PilotInput], None]
 _CLOSE_TIMEOUT_S = 1.0
 # Without it Nagle holds a reply behind the PUBACK just written, until the broker's delayed
 # ACK (~40 ms on Linux): round trips go from ~1 ms to ~90 ms.
@@ -100,18 +92,20 @@ class MqttBridge:
         clock: Callable[[], float] = time.monotonic,
         wall_clock: Callable[[], float] = time.time,
         background: bool = True,
+        desk: CommandDesk | None = None,
     ) -> None:
         """``clock`` gives the ``now_s`` passed to the target and stamped on pilot input
-        (use the daemon's tick clock); ``wall_clock`` (Unix time) checks command expiry."""
+        (use the daemon's tick clock); ``wall_clock`` (Unix time) checks command expiry.
+        ``desk``: the command layer shared with other transports (then ``target``,
+        ``pilot_sink`` and ``clock`` are the desk's); by default one of its own."""
         self.config = config
         self.background = background
-        self.target = target
-        self.pilot_sink = pilot_sink
-        self._clock = clock
+        self.desk = desk or CommandDesk(
+            target, pilot_sink=pilot_sink, clock=clock, wall_clock=wall_clock
+        )
         self._wall = wall_clock
         self.slots = TelemetrySlots(config.event_queue_size)
         self.stats = BridgeStats()
-        self._recent = RecentRequests()
         self._wakeup_events = asyncio.Event()
         self._connected = asyncio.Event()
         self._stopping = False  # run() was cancelled: no reconnect, whatever the client says
@@ -320,57 +314,9 @@ class MqttBridge:
 
     def handle(self, name: str, payload: bytes, *, retained: bool = False) -> CommandReply:
         """Check one command and execute it if valid; the reply to send (public for tests)."""
-        now_wall = self._wall()
-        try:
-            if retained:
-                raise CommandError(ReplyCode.MALFORMED, "retained commands are refused")
-            request = decode_command(name, payload, config=self.config, now_wall_s=now_wall)
-        except CommandError as err:
-            reply = CommandReply(err.request_id, name, err.code, err.message)
-        else:
-            cached = self._recent.get(name, request.request_id, now_wall)
-            if cached is not None:
-                return cached  # a repeat (QoS 1 redelivery or replay): same answer, no effect
-            reply = self._execute(request)
-            self._recent.remember(request, reply, self.config.max_clock_skew_s)
+        reply = self.desk.handle(name, payload, self.config, transport="mqtt", retained=retained)
         self.stats.replies[reply.code.value] += 1
-        if not reply.ok:
-            log.info("MQTT command %s refused: %s %s", name, reply.code.value, reply.message)
         return reply
-
-    def _execute(self, request: CommandRequest) -> CommandReply:
-        name, rid, now_s = request.name, request.request_id, self._clock()
-        try:
-            if name == "pilot":
-                return self._pilot(request, now_s)
-            outcome = self.target.command(name, request.args, now_s)
-        except Exception as exc:  # a failing target must not kill the bridge
-            log.exception("MQTT command %s failed in the target", name)
-            return CommandReply(rid, name, ReplyCode.FAILED, _describe(exc))
-        code = ReplyCode.OK if outcome.ok else ReplyCode.REJECTED
-        return CommandReply(rid, name, code, outcome.message)
-
-    def _pilot(self, request: CommandRequest, now_s: float) -> CommandReply:
-        if self.pilot_sink is None:
-            msg = "this vehicle takes no remote pilot input"
-            return CommandReply(request.request_id, "pilot", ReplyCode.REJECTED, msg)
-        a = request.args
-        self.pilot_sink(
-            PilotInput(
-                forward=_f(a.get("forward")),
-                right=_f(a.get("right")),
-                up=_f(a.get("up")),
-                yaw=_f(a.get("yaw")),
-                stamp_s=now_s,
-                source="mqtt",
-                resume_autonomy=a.get("resume_autonomy") is True,
-            )
-        )
-        return CommandReply(request.request_id, "pilot", ReplyCode.OK, "")
-
-
-def _f(value: object) -> float:
-    return float(value) if isinstance(value, int | float) else 0.0
 
 
 # what a broker going away or a network failing raises (ssl.SSLError is an OSError)

@@ -40,7 +40,7 @@ from typing import Protocol
 
 from control.signals import Mode
 
-from .config import ALL_COMMANDS, MqttConfig
+from .config import ALL_COMMANDS
 
 __all__ = [
     "CommandError",
@@ -52,6 +52,7 @@ __all__ = [
     "ReplyCode",
     "decode_command",
     "encode_command",
+    "request_id_of",
     "sign_command",
 ]
 
@@ -86,6 +87,22 @@ class CommandOutcome(Protocol):
 
     @property
     def message(self) -> str: ...
+
+
+class Policy(Protocol):
+    """Who may send what (``MqttConfig`` and ``desk.CommandPolicy`` have these fields)."""
+
+    @property
+    def allowed_commands(self) -> frozenset[str]: ...
+
+    @property
+    def command_secret(self) -> str | None: ...
+
+    @property
+    def max_ttl_s(self) -> float: ...
+
+    @property
+    def max_clock_skew_s(self) -> float: ...
 
 
 class CommandTarget(Protocol):
@@ -242,15 +259,19 @@ def _request_id(body: Mapping[str, object]) -> str:
     return rid
 
 
+def request_id_of(payload: bytes) -> str | None:
+    """The payload's request id, if it has a valid one (for a reply to a refused command)."""
+    with contextlib.suppress(CommandError):
+        return _request_id(_json_object(payload, "the payload"))
+    return None
+
+
 def decode_command(
-    name: str, payload: bytes, *, config: MqttConfig, now_wall_s: float
+    name: str, payload: bytes, *, config: Policy, now_wall_s: float
 ) -> CommandRequest:
     """Check one command end to end; raise :class:`CommandError` with the reply code."""
     if name not in ALL_COMMANDS:
-        rid = None
-        with contextlib.suppress(CommandError):
-            rid = _request_id(_json_object(payload, "the payload"))
-        raise CommandError(ReplyCode.UNKNOWN, f"unknown command {name!r}", rid)
+        raise CommandError(ReplyCode.UNKNOWN, f"unknown command {name!r}", request_id_of(payload))
     body = _unwrap(name, payload, config.command_secret)
     rid = _request_id(body)
     if name not in config.allowed_commands:

@@ -1,0 +1,156 @@
+"""The control path's side of the console: newest-value slots and bounded rings, no I/O.
+
+The daemon calls :meth:`ConsoleFeed.offer_tick`, :meth:`offer_sight`, :meth:`event` and
+the message store's ``update`` on its event loop; each stores a reference (or appends to a
+ring of fixed size) and returns. Serialising, drawing and sending happen in the console's
+own task at its own rates, on the newest values only; whatever was overwritten before it
+was sent is simply gone, so a slow or stalled browser can never hold up a tick.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from control.signals import CameraName, Decision, Observation, Setpoint, Telemetry
+
+from .mavlink_json import MessageStore
+
+__all__ = ["ConsoleFeed", "Sight", "TickSample"]
+
+
+@dataclass(frozen=True)
+class TickSample:
+    """One tick, as the daemon had it (references, not copies)."""
+
+    seq: int
+    t_s: float
+    decision: Decision
+    observation: Observation | None
+    telemetry: Telemetry
+    sent: Setpoint | None  # the setpoint streamed this tick (None: nothing streamed)
+    altitude_home_m: float
+
+    def json(self) -> dict[str, object]:
+        d, tel, obs, sp = self.decision, self.telemetry, self.observation, self.sent
+        return {
+            "type": "telemetry",
+            "seq": self.seq,
+            "t_s": _num(self.t_s),
+            "phase": str(d.phase),
+            "mode": str(d.mode),
+            "authority": str(d.authority),
+            "camera": str(d.camera),
+            "cell": d.cell,
+            "deviation": d.deviation,
+            "altitude_m": _num(tel.altitude_m),
+            "altitude_home_m": _num(self.altitude_home_m),
+            "north_m": _num(tel.north_m),
+            "east_m": _num(tel.east_m),
+            "yaw_rad": _num(tel.yaw_rad),
+            "velocity": {
+                "forward_m_s": _num(tel.v_forward_m_s),
+                "right_m_s": _num(tel.v_right_m_s),
+                "down_m_s": _num(tel.v_down_m_s),
+            },
+            "setpoint": None
+            if sp is None
+            else {
+                "forward_m_s": _num(sp.forward_m_s),
+                "right_m_s": _num(sp.right_m_s),
+                "down_m_s": _num(sp.down_m_s),
+                "yaw_rate_rad_s": _num(sp.yaw_rate_rad_s),
+            },
+            "armed": tel.armed,
+            "in_air": tel.in_air,
+            "battery_fraction": _num(tel.battery_fraction),
+            "link_ok": tel.link_ok,
+            "pad": None
+            if obs is None
+            else {
+                "camera": str(obs.camera),
+                "u": _num(obs.u),
+                "v": _num(obs.v),
+                "area": _num(obs.area),
+                "confidence": _num(obs.confidence),
+                "distance_m": None if obs.distance_m is None else _num(obs.distance_m),
+            },
+            "reasons": list(d.reasons),
+        }
+
+
+@dataclass(frozen=True)
+class Sight:
+    """The newest frame the vision looked at on one camera, and what it found there."""
+
+    seq: int
+    image: Any  # H x W x 3 BGR, the frame as decoded (never modified)
+    detection: Any  # vision.detect.Detection | None
+
+
+def _num(value: float) -> float | None:
+    return round(float(value), 4) if math.isfinite(value) else None
+
+
+class ConsoleFeed:
+    """What the console shows, offered by the daemon each tick (O(1) each)."""
+
+    def __init__(
+        self,
+        status: Callable[[], dict[str, object]],
+        latest_frame: Callable[[CameraName], tuple[int, Any] | None],
+        cameras: tuple[CameraName, ...],
+        *,
+        grid_n: int = 5,
+        event_capacity: int = 500,
+        mavlink: MessageStore | None = None,
+    ) -> None:
+        """``status()``: the daemon's state as JSON values (called by the console's task);
+        ``latest_frame(camera)``: that source's newest (seq, image), or None."""
+        self.status = status
+        self.latest_frame = latest_frame
+        self.cameras = cameras
+        self.grid_n = grid_n
+        self.tick: TickSample | None = None
+        self.sights: dict[CameraName, Sight] = {}
+        self.events: deque[dict[str, object]] = deque(maxlen=event_capacity)
+        self.statustext: deque[dict[str, object]] = deque(maxlen=50)
+        self.event_seq = 0
+        self.mavlink = mavlink if mavlink is not None else MessageStore()
+        self._ticks = 0
+
+    def offer_tick(
+        self,
+        t_s: float,
+        decision: Decision,
+        observation: Observation | None,
+        telemetry: Telemetry,
+        sent: Setpoint | None,
+        altitude_home_m: float,
+    ) -> None:
+        self._ticks += 1
+        self.tick = TickSample(
+            self._ticks, t_s, decision, observation, telemetry, sent, altitude_home_m
+        )
+
+    def offer_sight(self, camera: CameraName, seq: int, image: Any, detection: Any) -> None:
+        self.sights[camera] = Sight(seq, image, detection)
+
+    def event(self, kind: str, t_s: float, message: str, fields: Mapping[str, object]) -> None:
+        self.event_seq += 1
+        record: dict[str, object] = {
+            "type": "event",
+            "seq": self.event_seq,
+            "kind": kind,
+            "t_s": round(t_s, 3) if math.isfinite(t_s) else None,
+            "message": message,
+        }
+        for key, value in fields.items():
+            if isinstance(value, str | int | float | bool) or value is None:
+                record.setdefault(key, value)
+        self.events.append(record)
+        if fields.get("what") == "statustext":
+            self.statustext.append(record)

@@ -1,0 +1,509 @@
+"""The console's HTTP server (aiohttp): the page, the ``/api/v1`` API, the mavlink2rest-shaped
+``/mavlink`` API, camera streams, and commands through the daemon's command layer.
+
+:class:`WebConsole` binds its socket on entry (so a port in use stops the run before it
+flies) and then runs as one task of the daemon's TaskGroup (:meth:`WebConsole.run`): it
+samples the :class:`~gcs.web.feed.ConsoleFeed` at its own rates, encodes camera frames on a
+worker thread of its own only while somebody watches, and hands each client the newest
+data through a bounded queue that drops the oldest (telemetry, events, MAVLink) or a slot
+that holds only the newest frame (cameras). A slow or stalled client only ever waits on its
+own socket.
+
+Roles: anyone who can reach the port is an *observer* (every GET, the WebSockets); a
+*commander* also sends ``Authorization: Bearer <token>`` and may POST commands. Commands
+are refused unless they are POSTs, carry JSON, and come from this page's own origin (the
+``Origin`` and ``Sec-Fetch-Site`` headers: no cross-site request reaches the desk).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import hmac
+import json
+import logging
+import re
+import secrets
+from collections import deque
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from types import TracebackType
+from typing import Any, Self
+from urllib.parse import urlsplit
+
+from aiohttp import WSMsgType, web
+
+from control.signals import CameraName
+from gcs.mqtt import CommandDesk, CommandPolicy, CommandReply, ReplyCode
+from gcs.urls import Listen
+
+from .feed import ConsoleFeed
+from .mavlink_json import Subscription, websocket_json
+from .overlay import OverlayInfo, render_jpeg
+
+__all__ = ["WEB_COMMANDS", "WebConsole", "WebOptions", "new_token", "openapi_document"]
+
+log = logging.getLogger("gcs.web")
+
+# what the console commands (each behind a confirmation in the page); the MQTT-only ones
+# (set_mode, the pilot's stick stream) stay off this transport
+WEB_COMMANDS: frozenset[str] = frozenset({"takeoff", "land", "hold", "resume", "abort"})
+_POLICY = CommandPolicy(allowed_commands=WEB_COMMANDS)
+_HTTP_STATUS = {
+    ReplyCode.OK: 200,
+    ReplyCode.REJECTED: 409,
+    ReplyCode.MALFORMED: 400,
+    ReplyCode.UNKNOWN: 404,
+    ReplyCode.EXPIRED: 400,
+    ReplyCode.UNAUTHORISED: 403,
+    ReplyCode.FAILED: 500,
+}
+_QUEUE = 256  # messages a client may fall behind before the oldest are dropped
+_STATUS_PERIOD_S = 0.5
+_BOUNDARY = "helipadframe"
+
+
+def new_token() -> str:
+    """A random commander token (URL-safe, 32 characters)."""
+    return secrets.token_urlsafe(24)
+
+
+def _static_dir() -> Path:
+    return Path(str(resources.files("gcs.web") / "static"))
+
+
+def openapi_document() -> dict[str, Any]:
+    """The API's OpenAPI 3.1 document (shipped as package data)."""
+    text = (resources.files("gcs.web") / "openapi.json").read_text(encoding="utf-8")
+    doc: dict[str, Any] = json.loads(text)
+    return doc
+
+
+@dataclass(frozen=True)
+class WebOptions:
+    listen: Listen
+    token: str
+    camera_fps: float = 10.0
+    telemetry_hz: float = 20.0
+    shutdown_s: float = 1.0
+    first_frame_s: float = 3.0  # how long a snapshot waits for a camera's first frame
+
+
+@dataclass(eq=False)
+class _Client:
+    """One WebSocket client's bounded queue (oldest dropped) and its wake-up."""
+
+    queue: deque[str] = field(default_factory=lambda: deque(maxlen=_QUEUE))
+    ready: asyncio.Event = field(default_factory=asyncio.Event)
+    sent: int = 0
+    dropped: int = 0
+
+    def push(self, text: str) -> None:
+        if len(self.queue) == self.queue.maxlen:
+            self.dropped += 1
+        self.queue.append(text)
+        self.ready.set()
+
+
+class _Camera:
+    """The newest annotated JPEG of one camera; encoded only while somebody watches."""
+
+    def __init__(self) -> None:
+        self.jpeg: bytes | None = None
+        self.seq = 0
+        self.viewers = 0
+        self.wanted = asyncio.Event()
+        self._changed = asyncio.Condition()
+
+    def watch(self) -> None:
+        self.viewers += 1
+        self.wanted.set()
+
+    def unwatch(self) -> None:
+        self.viewers -= 1
+        if self.viewers <= 0:
+            self.viewers = 0
+            self.wanted.clear()
+
+    async def publish(self, jpeg: bytes) -> None:
+        async with self._changed:
+            self.jpeg, self.seq = jpeg, self.seq + 1
+            self._changed.notify_all()
+
+    async def newer(self, seq: int, timeout_s: float) -> tuple[int, bytes] | None:
+        """The newest frame after ``seq``, waiting up to ``timeout_s`` (None: none came)."""
+        async with self._changed:
+            with contextlib.suppress(TimeoutError):
+                async with asyncio.timeout(timeout_s):
+                    await self._changed.wait_for(lambda: self.seq > seq)
+            if self.seq > seq and self.jpeg is not None:
+                return self.seq, self.jpeg
+            return None
+
+
+# a frame to draw: (what makes it differ from the last one drawn, image, detection, labels)
+_Job = tuple[tuple[object, ...], Any, Any, OverlayInfo]
+
+
+class WebConsole:
+    """The console server; ``async with`` binds it, :meth:`run` serves it (see module)."""
+
+    def __init__(
+        self,
+        options: WebOptions,
+        feed: ConsoleFeed,
+        desk: CommandDesk,
+    ) -> None:
+        """``desk``: the daemon's command layer, the one MQTT commands go through too."""
+        self.options = options
+        self.feed = feed
+        self.desk = desk
+        self.cameras = {camera: _Camera() for camera in feed.cameras}
+        self.clients: set[_Client] = set()
+        self.closing = asyncio.Event()
+        self._sockets: set[web.WebSocketResponse] = set()
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="web-jpeg")
+        self._runner: web.AppRunner | None = None
+        self.port = options.listen.port
+        self.app = self._app()
+
+    # ---- lifecycle ----
+
+    @property
+    def url(self) -> str:
+        return Listen(self.options.listen.host, self.port).url()
+
+    async def __aenter__(self) -> Self:
+        self._runner = web.AppRunner(
+            self.app, access_log=None, shutdown_timeout=self.options.shutdown_s
+        )
+        await self._runner.setup()
+        site = web.TCPSite(self._runner, self.options.listen.host, self.options.listen.port)
+        try:
+            await site.start()
+        except BaseException:
+            await self._runner.cleanup()
+            self._runner = None
+            raise
+        return self
+
+    async def __aexit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.closing.set()
+        for ws in list(self._sockets):
+            with contextlib.suppress(Exception):
+                await ws.close(code=1001, message=b"the flight is over")
+        if self._runner is not None:
+            await self._runner.cleanup()
+            self._runner = None
+        self._pool.shutdown(wait=False, cancel_futures=True)
+
+    async def run(self) -> None:
+        """The console's task: samples the feed, encodes frames; until cancelled."""
+        async with asyncio.TaskGroup() as tg:
+            tg.create_task(self._broadcast(), name="web-broadcast")
+            for camera in self.cameras:
+                tg.create_task(self._encode(camera), name=f"web-camera-{camera}")
+
+    # ---- the console's own loops ----
+
+    async def _broadcast(self) -> None:
+        period = 1.0 / self.options.telemetry_hz
+        tick_seq, event_seq = 0, self.feed.event_seq
+        status_due = 0.0
+        loop = asyncio.get_running_loop()
+        while True:
+            if self.clients:
+                tick = self.feed.tick
+                if tick is not None and tick.seq != tick_seq:
+                    tick_seq = tick.seq
+                    self._push(json.dumps(tick.json(), allow_nan=False))
+                for record in self._events_after(event_seq):
+                    event_seq = max(event_seq, int(record["seq"]))  # type: ignore[call-overload]
+                    self._push(json.dumps(record, allow_nan=False))
+                if loop.time() >= status_due:
+                    status_due = loop.time() + _STATUS_PERIOD_S
+                    self._push(json.dumps({"type": "status", **self._status()}, allow_nan=False))
+            else:
+                event_seq = self.feed.event_seq
+            await asyncio.sleep(period)
+
+    def _events_after(self, seq: int) -> list[dict[str, object]]:
+        return [e for e in self.feed.events if int(e["seq"]) > seq]  # type: ignore[call-overload]
+
+    def _push(self, text: str) -> None:
+        for client in self.clients:
+            client.push(text)
+
+    async def _encode(self, camera: CameraName) -> None:
+        stream = self.cameras[camera]
+        period = 1.0 / self.options.camera_fps
+        loop = asyncio.get_running_loop()
+        last_key: tuple[object, ...] | None = None
+        while True:
+            await stream.wanted.wait()
+            job = self._frame_job(camera)
+            if job is not None and job[0] != last_key:
+                key, image, detection, info = job
+                jpeg = await loop.run_in_executor(self._pool, render_jpeg, image, detection, info)
+                await stream.publish(jpeg)
+                last_key = key
+            await asyncio.sleep(period)
+
+    def _frame_job(
+        self, camera: CameraName
+    ) -> tuple[tuple[object, ...], Any, Any, OverlayInfo] | None:
+        tick = self.feed.tick
+        in_use = tick is not None and tick.decision.camera == camera
+        phase = str(tick.decision.phase) if tick is not None else "connecting"
+        cell = tick.decision.cell if tick is not None else None
+        sight = self.feed.sights.get(camera)
+        latest = self.feed.latest_frame(camera)
+        looked = sight is not None and (in_use or latest is None or sight.seq >= latest[0])
+        if sight is not None and looked:
+            seq, image, detection = sight.seq, sight.image, sight.detection
+        elif latest is not None:
+            (seq, image), detection = latest, None
+        else:
+            return None
+        info = OverlayInfo(str(camera), in_use, looked, self.feed.grid_n,
+                           cell if looked else None, phase)  # fmt: skip
+        return (seq, info), image, detection, info
+
+    # ---- roles and the checks a command passes ----
+
+    def _role(self, request: web.Request) -> str:
+        auth = request.headers.get("Authorization", "")
+        scheme, _, token = auth.partition(" ")
+        if scheme.lower() == "bearer" and hmac.compare_digest(
+            token.strip().encode(), self.options.token.encode()
+        ):
+            return "commander"
+        return "observer"
+
+    @staticmethod
+    def _cross_site(request: web.Request) -> str | None:
+        """Why this request is not from the console's own origin (None: it is)."""
+        if request.headers.get("Sec-Fetch-Site", "same-origin") not in ("same-origin", "none"):
+            return (
+                f"cross-site request refused (Sec-Fetch-Site {request.headers['Sec-Fetch-Site']})"
+            )
+        origin = request.headers.get("Origin")
+        if origin is None:
+            return None  # not a browser (curl, a script): the token is what counts
+        parts = urlsplit(origin)
+        if parts.netloc.lower() != request.host.lower() or parts.scheme != request.scheme:
+            return f"cross-site request refused (Origin {origin})"
+        return None
+
+    # ---- handlers ----
+
+    def _app(self) -> web.Application:
+        app = web.Application(client_max_size=64 * 1024)
+        r = app.router
+        r.add_get("/", self._index)
+        r.add_static("/static/", _static_dir(), append_version=False)
+        r.add_get("/api/v1/openapi.json", self._openapi)
+        r.add_get("/api/v1/status", self._status_handler)
+        r.add_get("/api/v1/events", self._events_handler)
+        r.add_get("/api/v1/ws", self._ws_handler)
+        r.add_get(r"/api/v1/cameras/{camera}.mjpg", self._mjpeg_handler)
+        r.add_get(r"/api/v1/cameras/{camera}.jpg", self._jpeg_handler)
+        r.add_post("/api/v1/commands/{name}", self._command_handler)
+        r.add_get("/mavlink/vehicles", self._mav_vehicles)
+        r.add_get(r"/mavlink/vehicles/{sysid:\d+}/components/{compid:\d+}/messages",
+                  self._mav_messages)  # fmt: skip
+        r.add_get(
+            r"/mavlink/vehicles/{sysid:\d+}/components/{compid:\d+}/messages/{name}",
+            self._mav_message,
+        )
+        r.add_get("/ws/mavlink", self._mav_ws)
+        return app
+
+    async def _index(self, request: web.Request) -> web.StreamResponse:
+        return web.FileResponse(_static_dir() / "index.html", headers={"Cache-Control": "no-store"})
+
+    async def _openapi(self, request: web.Request) -> web.Response:
+        return web.json_response(openapi_document())
+
+    def _status(self) -> dict[str, object]:
+        status = dict(self.feed.status())
+        status["statustext"] = list(self.feed.statustext)
+        status["web"] = {
+            "clients": len(self.clients),
+            "dropped": sum(c.dropped for c in self.clients),
+            "viewers": {str(c): s.viewers for c, s in self.cameras.items()},
+            "commands": sorted(WEB_COMMANDS),
+        }
+        return status
+
+    async def _status_handler(self, request: web.Request) -> web.Response:
+        return web.json_response({**self._status(), "role": self._role(request)})
+
+    async def _events_handler(self, request: web.Request) -> web.Response:
+        try:
+            after = int(request.query.get("after", "0"))
+        except ValueError:
+            return _error(400, "after must be a whole number")
+        return web.json_response({"events": self._events_after(after)})
+
+    async def _ws_handler(self, request: web.Request) -> web.StreamResponse:
+        ws = web.WebSocketResponse(heartbeat=10.0)
+        await ws.prepare(request)
+        client = _Client()
+        hello = {
+            "type": "hello",
+            "role": self._role(request),
+            "status": self._status(),
+            "events": list(self.feed.events)[-100:],
+        }
+        client.push(json.dumps(hello, allow_nan=False))
+        self.clients.add(client)
+        await self._serve_socket(ws, client.queue, client.ready, lambda text: text)
+        self.clients.discard(client)
+        return ws
+
+    async def _serve_socket(
+        self,
+        ws: web.WebSocketResponse,
+        queue: deque[Any],
+        ready: asyncio.Event,
+        encode: Callable[[Any], str],
+    ) -> None:
+        """Send the queue's items as they come, until the client or the server closes."""
+        self._sockets.add(ws)
+
+        async def send() -> None:
+            while not ws.closed:
+                await ready.wait()
+                ready.clear()
+                while queue and not ws.closed:
+                    await ws.send_str(encode(queue.popleft()))
+
+        sender = asyncio.create_task(send(), name="web-ws-send")
+        try:
+            async for msg in ws:  # the client says nothing we act on
+                if msg.type is WSMsgType.ERROR:
+                    break
+        finally:
+            sender.cancel()
+            with contextlib.suppress(asyncio.CancelledError, ConnectionError):
+                await sender
+            self._sockets.discard(ws)
+
+    def _camera(self, request: web.Request) -> _Camera:
+        try:
+            return self.cameras[CameraName(request.match_info["camera"])]
+        except (ValueError, KeyError):
+            names = ", ".join(str(c) for c in self.cameras) or "none"
+            raise web.HTTPNotFound(
+                text=json.dumps({"error": f"no such camera; cameras: {names}"}),
+                content_type="application/json",
+            ) from None
+
+    async def _mjpeg_handler(self, request: web.Request) -> web.StreamResponse:
+        camera = self._camera(request)
+        resp = web.StreamResponse(headers={
+            "Content-Type": f"multipart/x-mixed-replace; boundary={_BOUNDARY}",
+            "Cache-Control": "no-store",
+        })  # fmt: skip
+        await resp.prepare(request)
+        camera.watch()
+        seq = 0
+        try:
+            while not self.closing.is_set():
+                got = await camera.newer(seq, 1.0)
+                if got is None:
+                    continue
+                seq, jpeg = got
+                head = f"--{_BOUNDARY}\r\nContent-Type: image/jpeg\r\n"
+                head += f"Content-Length: {len(jpeg)}\r\n\r\n"
+                await resp.write(head.encode() + jpeg + b"\r\n")
+        except (ConnectionError, asyncio.CancelledError):
+            pass
+        finally:
+            camera.unwatch()
+        return resp
+
+    async def _jpeg_handler(self, request: web.Request) -> web.StreamResponse:
+        camera = self._camera(request)
+        camera.watch()
+        try:
+            got = await camera.newer(0, self.options.first_frame_s)
+        finally:
+            camera.unwatch()
+        if got is None:
+            return _error(503, "no frame from this camera yet")
+        return web.Response(
+            body=got[1], content_type="image/jpeg", headers={"Cache-Control": "no-store"}
+        )
+
+    async def _command_handler(self, request: web.Request) -> web.Response:
+        name = request.match_info["name"]
+        body = await request.read()
+        why = self._cross_site(request)
+        if why is None and request.content_type != "application/json":
+            why = f"a command is JSON (Content-Type application/json), not {request.content_type}"
+        if why is None and self._role(request) != "commander":
+            why = "observers may not command: send the commander token (Authorization: Bearer …)"
+        if why is not None:
+            return self._reply(self.desk.refuse(name, body, why, transport="web"))
+        return self._reply(self.desk.handle(name, body, _POLICY, transport="web"))
+
+    def _reply(self, reply: CommandReply) -> web.Response:
+        return web.Response(
+            body=reply.to_json(self.desk.wall()),
+            status=_HTTP_STATUS[reply.code],
+            content_type="application/json",
+        )
+
+    # ---- mavlink2rest ----
+
+    async def _mav_vehicles(self, request: web.Request) -> web.Response:
+        found = self.feed.mavlink.vehicles()
+        return web.json_response([{"id": s, "components": comps} for s, comps in found.items()])
+
+    def _ids(self, request: web.Request) -> tuple[int, int]:
+        return int(request.match_info["sysid"]), int(request.match_info["compid"])
+
+    async def _mav_messages(self, request: web.Request) -> web.Response:
+        return web.json_response(self.feed.mavlink.messages(*self._ids(request)))
+
+    async def _mav_message(self, request: web.Request) -> web.Response:
+        name = request.match_info["name"].upper()
+        found = self.feed.mavlink.get(*self._ids(request), name)
+        if found is None:
+            return _error(404, f"no {name} heard from that vehicle and component")
+        return web.json_response(found)
+
+    async def _mav_ws(self, request: web.Request) -> web.StreamResponse:
+        try:
+            pattern = re.compile(request.query.get("filter", ".*"))
+        except re.error as err:
+            return _error(400, f"filter is not a regular expression: {err}")
+        ws = web.WebSocketResponse(heartbeat=10.0)
+        await ws.prepare(request)
+        ready = asyncio.Event()
+        sub = Subscription(pattern, wake=ready.set)
+        store = self.feed.mavlink
+        store.subscriptions.add(sub)
+        try:
+            await self._serve_socket(ws, sub.queue, ready, _mavlink_text)
+        finally:
+            store.subscriptions.discard(sub)
+        return ws
+
+
+def _mavlink_text(msg: Any) -> str:
+    return json.dumps(websocket_json(msg))
+
+
+def _error(status: int, message: str) -> web.Response:
+    return web.json_response({"error": message}, status=status)

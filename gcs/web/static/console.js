@@ -1,0 +1,173 @@
+// helipad console: one WebSocket for telemetry, events and status; MJPEG for the cameras;
+// commands by POST with the commander token, each behind a confirmation.
+"use strict";
+
+const $ = (id) => document.getElementById(id);
+const WINDOW_S = 60; // seconds of history in the plots
+const fmt = (v, d = 2) => (v === null || v === undefined ? "–" : Number(v).toFixed(d));
+
+// ---- the commander token: from #token=… (kept for this tab only) or typed in ----
+const tokenInput = $("token");
+(function takeToken() {
+  const m = /(?:^|[#&])token=([^&]+)/.exec(location.hash);
+  if (m) {
+    sessionStorage.setItem("helipad-token", decodeURIComponent(m[1]));
+    history.replaceState(null, "", location.pathname + location.search);
+  }
+  tokenInput.value = sessionStorage.getItem("helipad-token") || "";
+  tokenInput.addEventListener("change", () => {
+    sessionStorage.setItem("helipad-token", tokenInput.value.trim());
+    refreshRole();
+  });
+})();
+const authHeaders = () => {
+  const t = tokenInput.value.trim();
+  return t ? { Authorization: "Bearer " + t } : {};
+};
+async function refreshRole() {
+  try {
+    const r = await fetch("/api/v1/status", { headers: authHeaders() });
+    if (r.ok) $("role").textContent = (await r.json()).role;
+  } catch (e) { /* the socket reports the connection */ }
+}
+
+// ---- plots (uPlot) ----
+const series = { t: [], alt: [], altHome: [], spDown: [], vf: [], vr: [], vd: [], spf: [], spr: [] };
+function makePlot(el, title, names, colours) {
+  const opts = {
+    title, width: el.clientWidth || 400, height: 220,
+    scales: { x: { time: false } },
+    axes: [{ label: "t, s" }, {}],
+    series: [{ label: "t" }, ...names.map((n, i) => ({ label: n, stroke: colours[i], width: 1.5 }))],
+  };
+  return new uPlot(opts, [[], ...names.map(() => [])], el);
+}
+const altPlot = makePlot($("plot-alt"), "altitude, m (setpoint: down m/s)",
+  ["above ground", "above home", "setpoint down"], ["#1f77b4", "#17becf", "#d62728"]);
+const velPlot = makePlot($("plot-vel"), "velocity and setpoint, m/s",
+  ["forward", "right", "down", "sp forward", "sp right"],
+  ["#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b"]);
+window.addEventListener("resize", () => {
+  for (const [p, el] of [[altPlot, $("plot-alt")], [velPlot, $("plot-vel")]]) p.setSize({ width: el.clientWidth, height: 220 });
+});
+let plotDirty = false;
+function addSample(m) {
+  if (m.t_s === null) return;
+  const sp = m.setpoint || {};
+  const v = m.velocity || {};
+  series.t.push(m.t_s); series.alt.push(m.altitude_m); series.altHome.push(m.altitude_home_m);
+  series.spDown.push(sp.down_m_s ?? null); series.vf.push(v.forward_m_s); series.vr.push(v.right_m_s);
+  series.vd.push(v.down_m_s); series.spf.push(sp.forward_m_s ?? null); series.spr.push(sp.right_m_s ?? null);
+  while (series.t.length && series.t[0] < m.t_s - WINDOW_S) for (const k in series) series[k].shift();
+  plotDirty = true;
+}
+setInterval(() => {
+  if (!plotDirty) return;
+  plotDirty = false;
+  altPlot.setData([series.t, series.alt, series.altHome, series.spDown]);
+  velPlot.setData([series.t, series.vf, series.vr, series.vd, series.spf, series.spr]);
+}, 200);
+
+// ---- cameras ----
+function cameras(video) {
+  const box = $("cameras");
+  for (const name of Object.keys(video || {})) {
+    if ($("cam-" + name)) continue;
+    const fig = document.createElement("figure");
+    const img = document.createElement("img");
+    img.id = "cam-" + name; img.alt = name + " camera";
+    img.src = "/api/v1/cameras/" + name + ".mjpg";
+    const cap = document.createElement("figcaption");
+    cap.innerHTML = name + ' <span id="fps-' + name + '"></span>';
+    fig.append(img, cap); box.append(fig);
+  }
+}
+
+// ---- the live state ----
+function showTelemetry(m) {
+  $("phase").textContent = m.phase; $("authority").textContent = m.authority; $("mode").textContent = m.mode;
+  $("t-alt").textContent = fmt(m.altitude_m) + " m (home " + fmt(m.altitude_home_m) + " m)";
+  $("t-pos").textContent = fmt(m.north_m) + " / " + fmt(m.east_m) + " m";
+  const v = m.velocity || {}; const sp = m.setpoint;
+  $("t-vel").textContent = [v.forward_m_s, v.right_m_s, v.down_m_s].map((x) => fmt(x)).join(" / ");
+  $("t-sp").textContent = sp ? [sp.forward_m_s, sp.right_m_s, sp.down_m_s].map((x) => fmt(x)).join(" / ") : "not streaming";
+  $("t-pad").textContent = m.pad ? `${m.pad.camera} u ${fmt(m.pad.u)} v ${fmt(m.pad.v)} conf ${fmt(m.pad.confidence)} cell ${m.cell}` : "not seen";
+  $("t-cam").textContent = m.camera;
+  $("t-bat").textContent = m.battery_fraction === null ? "–" : Math.round(m.battery_fraction * 100) + " %";
+  $("t-seq").textContent = m.seq;
+  addSample(m);
+}
+function showStatus(s) {
+  $("supervisor").textContent = s.supervisor;
+  $("failsafes").textContent = (s.failsafes || []).join(", ") || "none";
+  const l = s.link || {};
+  $("t-link").textContent = (l.ok ? "ok" : "LOST") + `, ${l.autopilot || "?"} ${l.mode || ""}, telemetry ${fmt(l.telemetry_age_s, 2)} s old`;
+  const parts = [];
+  for (const [name, h] of Object.entries(s.video || {})) {
+    parts.push(`${name} ${fmt(h.fps, 1)} fps ${h.connected ? "" : "DOWN"}`);
+    const el = $("fps-" + name); if (el) el.textContent = `${fmt(h.fps, 1)} fps, ${fmt(h.staleness_s, 2)} s old`;
+  }
+  $("t-video").textContent = parts.join("; ");
+  cameras(s.video);
+  const st = $("statustext"); st.replaceChildren();
+  for (const e of (s.statustext || []).slice(-20).reverse()) st.append(logItem(e));
+}
+function logItem(e) {
+  const li = document.createElement("li");
+  const t = document.createElement("span"); t.className = "t"; t.textContent = fmt(e.t_s, 1);
+  li.append(t, document.createTextNode(e.kind + ": " + e.message));
+  return li;
+}
+function showEvent(e) {
+  const ol = $("events"); ol.prepend(logItem(e));
+  while (ol.children.length > 200) ol.lastChild.remove();
+}
+
+let socket = null; let backoff = 500;
+function connect() {
+  const ws = new WebSocket((location.protocol === "https:" ? "wss://" : "ws://") + location.host + "/api/v1/ws");
+  socket = ws;
+  ws.onopen = () => { backoff = 500; $("conn").textContent = "live"; $("conn").dataset.state = "up"; refreshRole(); };
+  ws.onmessage = (ev) => {
+    const m = JSON.parse(ev.data);
+    if (m.type === "telemetry") showTelemetry(m);
+    else if (m.type === "event") showEvent(m);
+    else if (m.type === "status") showStatus(m);
+    else if (m.type === "hello") { showStatus(m.status); for (const e of m.events) showEvent(e); }
+  };
+  ws.onclose = () => {
+    $("conn").textContent = "reconnecting…"; $("conn").dataset.state = "down";
+    setTimeout(connect, backoff); backoff = Math.min(backoff * 2, 5000);
+  };
+}
+connect();
+
+// ---- commands: confirm, POST, show the reply ----
+const dialog = $("confirm");
+let pending = null;
+for (const b of document.querySelectorAll("button[data-cmd]")) {
+  b.addEventListener("click", () => {
+    pending = b.dataset.cmd;
+    $("confirm-text").textContent = `Send "${pending}" to the vehicle?`;
+    dialog.showModal();
+  });
+}
+dialog.addEventListener("close", () => {
+  if (dialog.returnValue === "ok" && pending) send(pending);
+  pending = null;
+});
+async function send(name) {
+  const reply = $("reply");
+  const body = { id: crypto.randomUUID ? crypto.randomUUID() : String(Math.random()).slice(2), timestamp_s: Date.now() / 1000, ttl_s: 5 };
+  reply.dataset.ok = ""; reply.textContent = name + "…";
+  try {
+    const r = await fetch("/api/v1/commands/" + name, {
+      method: "POST", headers: { "Content-Type": "application/json", ...authHeaders() }, body: JSON.stringify(body),
+    });
+    const m = await r.json();
+    reply.dataset.ok = String(m.ok);
+    reply.textContent = `${m.command}: ${m.code}${m.message ? " – " + m.message : ""}`;
+  } catch (e) {
+    reply.dataset.ok = "false"; reply.textContent = name + ": no answer (" + e + ")";
+  }
+}

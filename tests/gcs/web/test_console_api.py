@@ -1,0 +1,391 @@
+"""The console's server on a real loopback socket, without a daemon: every answer checked
+against the shipped OpenAPI document (openapi-core), mavlink2rest's shapes, the command
+layer's roles and origin checks, the bounded queues, and the camera streams."""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import itertools
+import json
+import os
+import socket
+import time
+from collections.abc import AsyncIterator, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import aiohttp
+import cv2
+import numpy as np
+import pytest
+from openapi_core import OpenAPI
+from openapi_core.datatypes import RequestParameters
+from openapi_schema_validator import OAS31Validator
+from referencing import Registry, Resource
+from referencing.jsonschema import DRAFT202012
+from werkzeug.datastructures import Headers, ImmutableMultiDict
+
+from control.autonomy import CommandResult
+from control.signals import (
+    Authority,
+    CameraName,
+    Decision,
+    Mode,
+    Observation,
+    Phase,
+    Setpoint,
+    Telemetry,
+)
+from gcs.mqtt import CommandDesk, CommandReply
+from gcs.urls import Listen
+from gcs.web import ConsoleFeed, WebConsole, WebOptions, openapi_document
+from gcs.web.server import _Client
+
+os.environ.setdefault("MAVLINK20", "1")
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+TOKEN = "commander-token-0123456789"
+SPEC = OpenAPI.from_dict(openapi_document())
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+@dataclass
+class _Req:
+    host_url: str
+    path: str
+    method: str
+    parameters: RequestParameters
+    content_type: str = "application/json"
+    body: bytes | None = None
+
+
+@dataclass
+class _Resp:
+    status_code: int
+    content_type: str
+    data: bytes
+    headers: Headers = field(default_factory=Headers)
+
+
+def check(
+    base: str,
+    method: str,
+    path: str,
+    status: int,
+    content_type: str,
+    data: bytes,
+    *,
+    query: Mapping[str, str] | None = None,
+    body: bytes | None = None,
+) -> None:
+    """Raise unless the request and its response are what the OpenAPI document says."""
+    params = RequestParameters(query=ImmutableMultiDict(dict(query or {})), header=Headers())
+    req = _Req(base, path, method.lower(), params, body=body)
+    SPEC.validate_response(req, _Resp(status, content_type.split(";")[0], data))
+
+
+def check_schema(name: str, value: object) -> None:
+    """Raise unless ``value`` is a valid ``components.schemas.{name}`` of the document."""
+    doc = Resource(contents=openapi_document(), specification=DRAFT202012)
+    registry: Registry[Any] = Registry().with_resource("urn:console", doc)
+    ref = {"$ref": f"urn:console#/components/schemas/{name}"}
+    OAS31Validator(ref, registry=registry).validate(value)
+
+
+@dataclass
+class Target:
+    """Stands in for the daemon's flight (``Autonomy.command``'s signature)."""
+
+    calls: list[str] = field(default_factory=list)
+
+    def command(self, name: str, args: Mapping[str, object], now_s: float) -> CommandResult:
+        self.calls.append(name)
+        if name == "resume":
+            return CommandResult(False, "nothing to resume")
+        return CommandResult(True, f"{name}: phase {name}")
+
+
+def _status() -> dict[str, object]:
+    return {"phase": "search", "ticks": 1}
+
+
+@dataclass
+class Rig:
+    console: WebConsole
+    feed: ConsoleFeed
+    target: Target
+    audit: list[CommandReply]
+    base: str
+    frames: dict[CameraName, tuple[int, Any]]
+
+
+def _image(seed: int) -> Any:
+    img = np.zeros((120, 160, 3), np.uint8)
+    cv2.circle(img, (20 + (seed * 7) % 120, 60), 10, (255, 255, 255), -1)
+    return img
+
+
+@contextlib.asynccontextmanager
+async def rig() -> AsyncIterator[Rig]:
+    target, audit = Target(), []
+    frames: dict[CameraName, tuple[int, Any]] = {CameraName.DOWN: (1, _image(1))}
+    feed = ConsoleFeed(_status, frames.get, (CameraName.FORWARD, CameraName.DOWN))
+    desk = CommandDesk(target, audit=lambda transport, reply: audit.append(reply))
+    port = _free_port()
+    options = WebOptions(Listen("127.0.0.1", port), TOKEN, camera_fps=30, telemetry_hz=50,
+                         first_frame_s=0.3)  # fmt: skip
+    async with WebConsole(options, feed, desk) as console:
+        task = asyncio.create_task(console.run())
+        try:
+            yield Rig(console, feed, target, audit, f"http://127.0.0.1:{port}", frames)
+        finally:
+            task.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await task
+
+
+def _command(rid: str, ttl_s: float = 5.0) -> bytes:
+    return json.dumps({"id": rid, "timestamp_s": time.time(), "ttl_s": ttl_s}).encode()
+
+
+def _tick(feed: ConsoleFeed, t_s: float) -> None:
+    decision = Decision(Setpoint(0.5, 0.0, 0.1, 0.0), Phase.APPROACH, Mode.AUTONOMOUS,
+                        Authority.AUTONOMY, CameraName.FORWARD, cell=13, deviation=0)  # fmt: skip
+    tel = Telemetry(t_s, 2.0, 1.0, -1.0, 0.1, 0.4, 0.0, 0.05, True, True)
+    obs = Observation(CameraName.FORWARD, 0.1, -0.2, 0.01, 0.9, t_s)
+    feed.offer_tick(t_s, decision, obs, tel, decision.setpoint, float("nan"))
+
+
+async def _post(
+    s: aiohttp.ClientSession, url: str, body: bytes, **headers: str
+) -> tuple[int, dict[str, Any], bytes]:
+    hdrs = {"Content-Type": "application/json", **headers}
+    async with s.post(url, data=body, headers=hdrs) as r:
+        data = await r.read()
+        return r.status, json.loads(data), data
+
+
+def test_commands_need_the_token_the_same_origin_and_go_through_the_one_desk() -> None:
+    asyncio.run(_commands())
+
+
+async def _commands() -> None:
+    async with rig() as r, aiohttp.ClientSession() as s:
+        url, auth = f"{r.base}/api/v1/commands/hold", {"Authorization": f"Bearer {TOKEN}"}
+        path = "/api/v1/commands/hold"
+        # an observer (no token, or a wrong one): refused, audited, no effect
+        for headers in ({}, {"Authorization": "Bearer not-the-token-at-all"}):
+            body = _command(f"obs-{len(headers)}")
+            status, reply, data = await _post(s, url, body, **headers)
+            assert (status, reply["code"], reply["ok"]) == (403, "unauthorised", False), reply
+            assert "observers may not command" in reply["message"]
+            check(r.base, "post", path, status, "application/json", data, body=body)
+        # a page on another site, even with the token: refused before the desk
+        for bad in ({"Origin": "http://evil.example"}, {"Sec-Fetch-Site": "cross-site"}):
+            status, reply, _ = await _post(s, url, _command("x-site"), **auth, **bad)
+            assert status == 403 and "cross-site request refused" in reply["message"], reply
+        # a form post (not JSON) is refused too
+        async with s.post(url, data=b"id=1", headers={**auth, "Content-Type":
+                          "application/x-www-form-urlencoded"}) as resp:  # fmt: skip
+            assert resp.status == 403 and "is JSON" in (await resp.json())["message"]
+        assert r.target.calls == []
+        # the commander, from the page's own origin: executed once, a repeat is the same reply
+        body = _command("c-1")
+        status, reply, data = await _post(s, url, body, **auth, Origin=r.base)
+        assert (status, reply["code"], reply["id"]) == (200, "ok", "c-1"), reply
+        check(r.base, "post", path, status, "application/json", data, body=body)
+        again = await _post(s, url, body, **auth, Origin=r.base)
+        assert again[1]["message"] == reply["message"] and r.target.calls == ["hold"]
+        # the autonomy's own refusal, an expired and a malformed command, an MQTT-only one
+        status, reply, data = await _post(s, f"{r.base}/api/v1/commands/resume",
+                                          _command("c-2"), **auth)  # fmt: skip
+        assert (status, reply["code"]) == (409, "rejected"), reply
+        old = json.dumps({"id": "c-3", "timestamp_s": time.time() - 60, "ttl_s": 1}).encode()
+        status, reply, _ = await _post(s, url, old, **auth)
+        assert (status, reply["code"]) == (400, "expired"), reply
+        status, reply, data = await _post(s, url, b"{not json", **auth)
+        assert (status, reply["code"]) == (400, "malformed"), reply
+        status, reply, _ = await _post(s, f"{r.base}/api/v1/commands/set_mode",
+                                       _command("c-4"), **auth)  # fmt: skip
+        assert (status, reply["code"]) == (403, "unauthorised"), reply
+        assert r.target.calls == ["hold", "resume"]
+        # no command by GET
+        async with s.get(url) as resp:
+            assert resp.status == 405
+        # every reply but the repeat was audited, once
+        codes = [(a.command, a.code.value) for a in r.audit]
+        assert codes == [("hold", "unauthorised")] * 5 + [
+            ("hold", "ok"), ("resume", "rejected"), ("hold", "expired"),
+            ("hold", "malformed"), ("set_mode", "unauthorised"),
+        ], codes  # fmt: skip
+        # the role the status reports
+        async with s.get(f"{r.base}/api/v1/status", headers=auth) as resp:
+            assert (await resp.json())["role"] == "commander"
+        async with s.get(f"{r.base}/api/v1/status") as resp:
+            assert (await resp.json())["role"] == "observer"
+
+
+def _heartbeat(seq: int) -> Any:
+    msg = mavlink.MAVLink_heartbeat_message(
+        mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_AUTOPILOT_PX4, 157, 393216,
+        mavlink.MAV_STATE_ACTIVE, 3,
+    )  # fmt: skip
+    return _framed(msg, seq)
+
+
+def _framed(msg: Any, seq: int) -> Any:
+    """A message as the link's parser hands it over (header filled in)."""
+    link = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
+    link.seq = seq
+    data = msg.pack(link)
+    return mavlink.MAVLink(None).parse_char(data)
+
+
+def test_mavlink2rest_shapes_and_the_filtered_websocket() -> None:
+    asyncio.run(_mavlink())
+
+
+async def _mavlink() -> None:
+    async with rig() as r, aiohttp.ClientSession() as s:
+        store = r.feed.mavlink
+        async with s.ws_connect(f"{r.base}/ws/mavlink?filter=^HEART") as ws:
+            for seq in range(3):
+                store.update(_heartbeat(seq))
+                text = mavlink.MAVLink_statustext_message(mavlink.MAV_SEVERITY_INFO, b"hi", 0, 0)
+                store.update(_framed(text, seq))
+            got = [json.loads((await ws.receive(timeout=5)).data) for _ in range(3)]
+        assert [g["message"]["type"] for g in got] == ["HEARTBEAT"] * 3  # the filter held
+        assert [g["header"] for g in got] == [
+            {"system_id": 1, "component_id": 1, "sequence": i} for i in range(3)
+        ]
+        path = "/mavlink/vehicles/1/components/1/messages/HEARTBEAT"
+        async with s.get(r.base + path) as resp:
+            data = await resp.read()
+            check(r.base, "get", path, resp.status, resp.content_type, data)
+        body = json.loads(data)
+        assert body["message"] == {
+            "type": "HEARTBEAT",
+            "mavtype": {"type": "MAV_TYPE_QUADROTOR"},
+            "autopilot": {"type": "MAV_AUTOPILOT_PX4"},
+            "base_mode": {"bits": 157},
+            "custom_mode": 393216,
+            "system_status": {"type": "MAV_STATE_ACTIVE"},
+            "mavlink_version": 3,
+        }
+        assert body["status"]["time"]["counter"] == 3
+        async with s.get(f"{r.base}/mavlink/vehicles/1/components/1/messages/STATUSTEXT") as resp:
+            text_msg = (await resp.json())["message"]
+            assert text_msg["text"] == "hi" and text_msg["severity"] == {
+                "type": "MAV_SEVERITY_INFO"
+            }
+        path = "/mavlink/vehicles/1/components/1/messages/ATTITUDE"
+        async with s.get(r.base + path) as resp:
+            assert resp.status == 404
+            check(r.base, "get", path, resp.status, resp.content_type, await resp.read())
+        for path in ("/mavlink/vehicles", "/mavlink/vehicles/1/components/1/messages"):
+            async with s.get(r.base + path) as resp:
+                check(r.base, "get", path, resp.status, resp.content_type, await resp.read())
+        async with s.get(f"{r.base}/ws/mavlink?filter=(") as resp:
+            assert resp.status == 400
+
+
+def test_live_socket_sends_telemetry_and_events_and_a_stalled_client_only_loses_its_own() -> None:
+    asyncio.run(_live())
+
+
+async def _live() -> None:
+    async with rig() as r, aiohttp.ClientSession() as s:
+        async with s.ws_connect(f"{r.base}/api/v1/ws") as ws:
+            hello = json.loads((await ws.receive(timeout=5)).data)
+            assert hello["type"] == "hello" and hello["role"] == "observer"
+            _tick(r.feed, 1.0)
+            r.feed.event("autonomy", 1.0, "phase search->approach", {"phase": "approach"})
+            kinds: dict[str, dict[str, Any]] = {}
+            while not {"telemetry", "event", "status"} <= set(kinds):
+                msg = json.loads((await ws.receive(timeout=5)).data)
+                kinds[msg["type"]] = msg
+        check_schema("Telemetry", kinds["telemetry"])
+        check_schema("Event", kinds["event"])
+        t = kinds["telemetry"]
+        assert t["phase"] == "approach" and t["setpoint"]["forward_m_s"] == 0.5
+        assert t["altitude_home_m"] is None and t["pad"]["confidence"] == 0.9
+    # a client that never reads: its queue holds the newest _QUEUE messages, no more
+    client = _Client()
+    for i in range(1000):
+        client.push(str(i))
+    assert len(client.queue) == client.queue.maxlen and client.dropped == 1000 - len(client.queue)
+    assert client.queue[-1] == "999"
+
+
+def test_camera_frames_are_annotated_jpegs_that_follow_the_source() -> None:
+    asyncio.run(_cameras())
+
+
+async def _cameras() -> None:
+    async with rig() as r, aiohttp.ClientSession() as s:
+        async with s.get(f"{r.base}/api/v1/cameras/down.jpg") as resp:
+            assert resp.status == 200 and resp.content_type == "image/jpeg"
+            first = cv2.imdecode(np.frombuffer(await resp.read(), np.uint8), cv2.IMREAD_COLOR)
+        assert first.shape == (120, 160, 3)
+        async with s.get(f"{r.base}/api/v1/cameras/down.mjpg") as resp:
+            assert resp.content_type == "multipart/x-mixed-replace"
+            reader = aiohttp.MultipartReader.from_response(resp)
+            seen = []
+            for i in range(2, 5):
+                r.frames[CameraName.DOWN] = (i, _image(i))
+                part = await asyncio.wait_for(reader.next(), 5)
+                assert isinstance(part, aiohttp.BodyPartReader)
+                seen.append(await part.read())
+        images = [cv2.imdecode(np.frombuffer(b, np.uint8), cv2.IMREAD_GRAYSCALE) for b in seen]
+        assert any(np.abs(a.astype(int) - b).mean() > 1 for a, b in itertools.pairwise(images))
+        # the forward camera has given nothing yet; an unknown one does not exist
+        async with s.get(f"{r.base}/api/v1/cameras/forward.jpg") as resp:
+            assert resp.status == 503
+        async with s.get(f"{r.base}/api/v1/cameras/left.jpg") as resp:
+            assert resp.status == 404
+
+
+def test_page_assets_and_the_openapi_document_are_served_from_the_package() -> None:
+    asyncio.run(_assets())
+
+
+async def _assets() -> None:
+    from openapi_spec_validator import validate
+
+    async with rig() as r, aiohttp.ClientSession() as s:
+        async with s.get(f"{r.base}/api/v1/openapi.json") as resp:
+            validate(await resp.json())
+        async with s.get(f"{r.base}/") as resp:
+            page = await resp.text()
+        for asset in ("/static/console.js", "/static/console.css",
+                      "/static/vendor/uplot/uPlot.iife.min.js",
+                      "/static/vendor/uplot/uPlot.min.css"):  # fmt: skip
+            assert asset in page
+            async with s.get(r.base + asset) as resp:
+                assert resp.status == 200, asset
+        assert "http" not in page.replace("http-equiv", "")  # no CDN: every asset is ours
+        async with s.get(f"{r.base}/static/vendor/uplot/uPlot.iife.min.js") as resp:
+            assert (await resp.text()).startswith("/*! https://github.com/leeoniya/uPlot (v1.6.32)")
+        async with s.get(f"{r.base}/static/vendor/uplot/LICENSE") as resp:
+            assert "The MIT License" in await resp.text()  # shipped with its licence
+
+
+def test_a_port_in_use_fails_on_entry() -> None:
+    async def go() -> None:
+        with socket.socket() as taken:
+            taken.bind(("127.0.0.1", 0))
+            taken.listen()
+            port = taken.getsockname()[1]
+            feed = ConsoleFeed(_status, lambda c: None, ())
+            options = WebOptions(Listen("127.0.0.1", port), TOKEN)
+            with pytest.raises(OSError):
+                async with WebConsole(options, feed, CommandDesk(Target())):
+                    pass
+
+    asyncio.run(go())
