@@ -51,10 +51,15 @@ def render_jpeg(image: Any, detection: Any, info: OverlayInfo, quality: int = 75
     if not info.looked:
         state = "not searched"
     use = "IN USE" if info.in_use else "standby"
-    label = f"{info.camera} camera {use} | {state} | phase {info.phase}"
+    label = f"{info.camera} {use} | {state} | {info.phase}"
     colour = _IN_USE if info.in_use else _STANDBY
-    cv2.rectangle(out, (0, h - 20), (w - 1, h - 1), (0, 0, 0), -1)
-    cv2.putText(out, label, (4, h - 6), cv2.FONT_HERSHEY_SIMPLEX, 0.45, colour, 1, cv2.LINE_AA)
+    font = cv2.FONT_HERSHEY_SIMPLEX
+    scale = min(1.0, w / 900)  # about the same share of any frame, shrunk until it fits
+    while scale > 0.25 and cv2.getTextSize(label, font, scale, 1)[0][0] > w - 8:
+        scale *= 0.9
+    bar = round(44 * scale)
+    cv2.rectangle(out, (0, h - bar), (w - 1, h - 1), (0, 0, 0), -1)
+    cv2.putText(out, label, (4, h - bar // 3), font, scale, colour, 1, cv2.LINE_AA)
     ok, data = cv2.imencode(".jpg", out, [cv2.IMWRITE_JPEG_QUALITY, quality])
     if not ok:
         raise ValueError("JPEG encoding failed")

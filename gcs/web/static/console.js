@@ -110,12 +110,12 @@ function showStatus(s) {
   $("t-video").textContent = parts.join("; ");
   cameras(s.video);
   const st = $("statustext"); st.replaceChildren();
-  for (const e of (s.statustext || []).slice(-20).reverse()) st.append(logItem(e));
+  for (const e of (s.statustext || []).slice(-20).reverse()) st.append(logItem(e, true));
 }
-function logItem(e) {
+function logItem(e, bare = false) {
   const li = document.createElement("li");
   const t = document.createElement("span"); t.className = "t"; t.textContent = fmt(e.t_s, 1);
-  li.append(t, document.createTextNode(e.kind + ": " + e.message));
+  li.append(t, document.createTextNode(bare ? e.message.replace(/^autopilot says: /, "") : e.kind + ": " + e.message));
   return li;
 }
 function showEvent(e) {

@@ -10,21 +10,17 @@ import itertools
 import json
 import os
 import socket
+import sys
 import time
 from collections.abc import AsyncIterator, Mapping
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import aiohttp
 import cv2
 import numpy as np
 import pytest
-from openapi_core import OpenAPI
-from openapi_core.datatypes import RequestParameters
-from openapi_schema_validator import OAS31Validator
-from referencing import Registry, Resource
-from referencing.jsonschema import DRAFT202012
-from werkzeug.datastructures import Headers, ImmutableMultiDict
 
 from control.autonomy import CommandResult
 from control.signals import (
@@ -39,63 +35,22 @@ from control.signals import (
 )
 from gcs.mqtt import CommandDesk, CommandReply
 from gcs.urls import Listen
-from gcs.web import ConsoleFeed, WebConsole, WebOptions, openapi_document
+from gcs.web import ConsoleFeed, WebConsole, WebOptions
 from gcs.web.server import _Client
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from openapi_check import check, check_schema
 
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 TOKEN = "commander-token-0123456789"
-SPEC = OpenAPI.from_dict(openapi_document())
 
 
 def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return int(s.getsockname()[1])
-
-
-@dataclass
-class _Req:
-    host_url: str
-    path: str
-    method: str
-    parameters: RequestParameters
-    content_type: str = "application/json"
-    body: bytes | None = None
-
-
-@dataclass
-class _Resp:
-    status_code: int
-    content_type: str
-    data: bytes
-    headers: Headers = field(default_factory=Headers)
-
-
-def check(
-    base: str,
-    method: str,
-    path: str,
-    status: int,
-    content_type: str,
-    data: bytes,
-    *,
-    query: Mapping[str, str] | None = None,
-    body: bytes | None = None,
-) -> None:
-    """Raise unless the request and its response are what the OpenAPI document says."""
-    params = RequestParameters(query=ImmutableMultiDict(dict(query or {})), header=Headers())
-    req = _Req(base, path, method.lower(), params, body=body)
-    SPEC.validate_response(req, _Resp(status, content_type.split(";")[0], data))
-
-
-def check_schema(name: str, value: object) -> None:
-    """Raise unless ``value`` is a valid ``components.schemas.{name}`` of the document."""
-    doc = Resource(contents=openapi_document(), specification=DRAFT202012)
-    registry: Registry[Any] = Registry().with_resource("urn:console", doc)
-    ref = {"$ref": f"urn:console#/components/schemas/{name}"}
-    OAS31Validator(ref, registry=registry).validate(value)
 
 
 @dataclass

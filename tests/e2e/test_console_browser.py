@@ -1,0 +1,214 @@
+"""The operator console in a real browser: Debian's Chromium, headless, driven by Playwright,
+against ``helipad fly --web`` (the bundled SITL and the real daemon in a subprocess).
+
+One flight for the module: the page loads with no console errors, both cameras' frames
+arrive and change, telemetry updates and the status answers as the OpenAPI document says;
+an observer's hold is refused and changes nothing; the commander's hold and then resume
+each show their reply, change the phase, and are recorded as ``command`` events.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+import urllib.request
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from tests.e2e.daemon_flights import REPO, policy_args, read_jsonl
+
+sys.path.insert(0, str(REPO / "tests" / "fixtures"))
+sys.path.insert(0, str(REPO / "tests" / "gcs" / "web"))
+from mosquitto import free_tcp_port
+from openapi_check import check
+
+pytestmark = pytest.mark.slow
+
+TOKEN = "browser-test-commander-token"
+FLYING = {"search", "approach", "switch", "align", "descend", "lost"}
+INSTALL_HINT = "Chromium is not installed: apt-get install -y chromium"
+
+
+def _chromium() -> str:
+    found = os.environ.get("HELIPAD_CHROMIUM") or shutil.which("chromium")
+    if found is None:
+        if os.environ.get("CI") == "true":
+            pytest.fail(f"CI=true and {INSTALL_HINT}", pytrace=False)
+        pytest.skip(INSTALL_HINT)
+    return found
+
+
+def _children(pid: int) -> list[int]:
+    found: list[int] = []
+    with contextlib.suppress(OSError):
+        for task in os.listdir(f"/proc/{pid}/task"):
+            found += [int(x) for x in Path(f"/proc/{pid}/task/{task}/children").read_text().split()]
+    return found
+
+
+@dataclass
+class Flight:
+    base: str
+    log_root: Path
+    stderr_path: Path
+
+    def status(self) -> dict[str, Any]:
+        with urllib.request.urlopen(f"{self.base}/api/v1/status", timeout=5) as resp:
+            data = resp.read()
+            check(
+                self.base, "get", "/api/v1/status", resp.status, resp.headers["Content-Type"], data
+            )
+        body: dict[str, Any] = json.loads(data)
+        return body
+
+    def until(self, what: Callable[[dict[str, Any]], bool], timeout_s: float) -> dict[str, Any]:
+        deadline = time.monotonic() + timeout_s
+        last: dict[str, Any] = {}
+        while time.monotonic() < deadline:
+            with contextlib.suppress(OSError):
+                last = self.status()
+                if what(last):
+                    return last
+            time.sleep(0.2)
+        tail = self.stderr_path.read_text(errors="replace")[-3000:]
+        raise AssertionError(f"timed out; last status {last.get('phase')}; daemon:\n{tail}")
+
+    def events(self) -> list[dict[str, Any]]:
+        folders = [p for p in self.log_root.iterdir() if p.is_dir()]
+        return read_jsonl(folders[0] / "events.jsonl")
+
+
+@pytest.fixture(scope="module")
+def flight(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Flight]:
+    tmp = tmp_path_factory.mktemp("console")
+    port = free_tcp_port()
+    log_root, stderr_path = tmp / "flights", tmp / "daemon.err"
+    cmd = [
+        sys.executable, "-m", "gcs.cli", "fly", "--speed", "1", "--web", f"127.0.0.1:{port}",
+        "--log-dir", str(log_root), "--max-flight", "120", *policy_args(tmp),
+    ]  # fmt: skip
+    env = {**os.environ, "HELIPAD_WEB_TOKEN": TOKEN}
+    with stderr_path.open("wb") as err:
+        proc = subprocess.Popen(cmd, cwd=REPO, env=env, stdout=subprocess.DEVNULL, stderr=err)
+    f = Flight(f"http://127.0.0.1:{port}", log_root, stderr_path)
+    try:
+        f.until(lambda s: s["phase"] in FLYING, 90.0)
+        yield f
+    finally:
+        for pid in [proc.pid, *_children(proc.pid)]:  # by PID only: the daemon and its SITL
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, signal.SIGKILL)
+        proc.wait()
+
+
+@pytest.fixture(scope="module")
+def browser() -> Iterator[Any]:
+    executable = _chromium()
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=executable, args=["--no-sandbox"])
+        try:
+            yield b
+        finally:
+            b.close()
+
+
+_FRAME_PRINT = """(id) => {
+  const img = document.getElementById(id);
+  if (!img || !img.naturalWidth) return null;
+  const c = document.createElement("canvas");
+  c.width = img.naturalWidth; c.height = img.naturalHeight;
+  const g = c.getContext("2d"); g.drawImage(img, 0, 0);
+  const d = g.getImageData(0, 0, c.width, c.height).data;
+  let h = 0; for (let i = 0; i < d.length; i += 61) h = (h * 31 + d[i]) | 0;
+  return [c.width, c.height, h];
+}"""
+
+
+def _until(check_: Callable[[], Any], timeout_s: float, what: str) -> Any:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        value = check_()
+        if value:
+            return value
+        time.sleep(0.1)
+    raise AssertionError(f"timed out waiting for {what}")
+
+
+def test_page_loads_clean_and_shows_live_frames_and_telemetry(flight: Flight, browser: Any) -> None:
+    page = browser.new_page(viewport={"width": 1400, "height": 900})
+    problems: list[str] = []
+    page.on("console", lambda m: problems.append(m.text) if m.type == "error" else None)
+    page.on("pageerror", lambda e: problems.append(str(e)))
+    page.goto(flight.base + "/")
+    page.wait_for_selector("#conn[data-state=up]", timeout=10_000)
+    for camera in ("forward", "down"):
+        first = _until(lambda c=camera: page.evaluate(_FRAME_PRINT, f"cam-{c}"), 10, camera)
+        assert first[0] >= 160 and first[1] >= 120, first
+        _until(lambda c=camera, f=first: page.evaluate(_FRAME_PRINT, f"cam-{c}") not in (None, f),
+               10, f"a new {camera} frame")  # fmt: skip
+    ticks = int(page.inner_text("#t-seq"))
+    _until(lambda: int(page.inner_text("#t-seq")) > ticks + 10, 5, "telemetry")
+    assert page.inner_text("#phase") in FLYING | {"land", "landed"}
+    assert page.inner_text("#role") == "observer"
+    assert "fps" in page.inner_text("#t-video")
+    assert problems == [], problems
+    page.close()
+
+
+def _command(page: Any, name: str) -> str:
+    page.click(f"button[data-cmd={name}]")
+    page.wait_for_selector("#confirm[open]")
+    page.click("#confirm-ok")
+    reply = page.locator("#reply")
+    _until(lambda: reply.inner_text().startswith(f"{name}: "), 10, f"the {name} reply")
+    text: str = reply.inner_text()
+    return text
+
+
+def test_an_observer_is_refused_and_nothing_changes(flight: Flight, browser: Any) -> None:
+    page = browser.new_page()
+    page.goto(flight.base + "/")
+    page.wait_for_selector("#conn[data-state=up]", timeout=10_000)
+    reply = _command(page, "hold")
+    assert reply.startswith("hold: unauthorised") and "observers may not command" in reply, reply
+    assert page.get_attribute("#reply", "data-ok") == "false"
+    assert flight.status()["phase"] != "hold"
+    page.close()
+
+
+def test_the_commander_holds_and_resumes_through_the_command_layer(
+    flight: Flight, browser: Any
+) -> None:
+    page = browser.new_page()
+    page.goto(f"{flight.base}/#token={TOKEN}")
+    page.wait_for_selector("#conn[data-state=up]", timeout=10_000)
+    _until(lambda: page.inner_text("#role") == "commander", 5, "the commander role")
+    flight.until(lambda s: s["phase"] in FLYING, 30.0)
+    # a cancelled confirmation sends nothing
+    page.click("button[data-cmd=hold]")
+    page.click("#confirm-cancel")
+    assert flight.status()["phase"] != "hold"
+    reply = _command(page, "hold")
+    assert reply.startswith("hold: ok"), reply
+    _until(lambda: page.inner_text("#phase") == "hold", 5, "the page to show hold")
+    reply = _command(page, "resume")
+    assert reply.startswith("resume: ok"), reply
+    flight.until(lambda s: s["phase"] != "hold", 10.0)
+    page.close()
+    time.sleep(1.0)  # the flight log flushes every 0.5 s
+    audited = [(e["command"], e["transport"], e["code"]) for e in flight.events()
+               if e["kind"] == "command"]  # fmt: skip
+    assert audited == [("hold", "web", "unauthorised"), ("hold", "web", "ok"),
+                       ("resume", "web", "ok")], audited  # fmt: skip
