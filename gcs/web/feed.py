@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from control.signals import CameraName, Decision, Observation, Setpoint, Telemetry
+from gcs.mqtt import to_jsonable
 
 from .mavlink_json import MessageStore
 
@@ -56,28 +57,12 @@ class TickSample:
                 "right_m_s": _num(tel.v_right_m_s),
                 "down_m_s": _num(tel.v_down_m_s),
             },
-            "setpoint": None
-            if sp is None
-            else {
-                "forward_m_s": _num(sp.forward_m_s),
-                "right_m_s": _num(sp.right_m_s),
-                "down_m_s": _num(sp.down_m_s),
-                "yaw_rate_rad_s": _num(sp.yaw_rate_rad_s),
-            },
+            "setpoint": to_jsonable(sp),
             "armed": tel.armed,
             "in_air": tel.in_air,
             "battery_fraction": _num(tel.battery_fraction),
             "link_ok": tel.link_ok,
-            "pad": None
-            if obs is None
-            else {
-                "camera": str(obs.camera),
-                "u": _num(obs.u),
-                "v": _num(obs.v),
-                "area": _num(obs.area),
-                "confidence": _num(obs.confidence),
-                "distance_m": None if obs.distance_m is None else _num(obs.distance_m),
-            },
+            "pad": to_jsonable(obs),
             "reasons": list(d.reasons),
         }
 

@@ -63,6 +63,9 @@ _HTTP_STATUS = {
 }
 _QUEUE = 256  # messages a client may fall behind before the oldest are dropped
 _STATUS_PERIOD_S = 0.5
+# the flight so far, for a page opened mid-flight: 2 samples a second, up to an hour
+_HISTORY_PERIOD_S = 0.5
+_HISTORY_KEYS = ("t_s", "seq", "deviation", "altitude_m", "altitude_home_m", "velocity", "setpoint")
 _BOUNDARY = "helipadframe"
 
 
@@ -163,6 +166,7 @@ class WebConsole:
         self.desk = desk
         self.cameras = {camera: _Camera() for camera in feed.cameras}
         self.clients: set[_Client] = set()
+        self.history: deque[dict[str, object]] = deque(maxlen=7200)
         self.closing = asyncio.Event()
         self._sockets: set[web.WebSocketResponse] = set()
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="web-jpeg")
@@ -217,14 +221,19 @@ class WebConsole:
     async def _broadcast(self) -> None:
         period = 1.0 / self.options.telemetry_hz
         tick_seq, event_seq = 0, self.feed.event_seq
-        status_due = 0.0
+        status_due = history_due = 0.0
         loop = asyncio.get_running_loop()
         while True:
+            tick = self.feed.tick
+            fresh = tick is not None and tick.seq != tick_seq
+            sample = tick.json() if tick is not None and fresh else None
+            if sample is not None and loop.time() >= history_due:  # for a page opened later
+                history_due = loop.time() + _HISTORY_PERIOD_S
+                self.history.append({k: sample[k] for k in _HISTORY_KEYS})
             if self.clients:
-                tick = self.feed.tick
-                if tick is not None and tick.seq != tick_seq:
+                if tick is not None and sample is not None:
                     tick_seq = tick.seq
-                    self._push(json.dumps(tick.json(), allow_nan=False))
+                    self._push(json.dumps(sample, allow_nan=False))
                 for record in self._events_after(event_seq):
                     event_seq = max(event_seq, int(record["seq"]))  # type: ignore[call-overload]
                     self._push(json.dumps(record, allow_nan=False))
@@ -233,6 +242,7 @@ class WebConsole:
                     self._push(json.dumps({"type": "status", **self._status()}, allow_nan=False))
             else:
                 event_seq = self.feed.event_seq
+                tick_seq = tick.seq if tick is not None else 0
             await asyncio.sleep(period)
 
     def _events_after(self, seq: int) -> list[dict[str, object]]:
@@ -363,6 +373,7 @@ class WebConsole:
             "role": self._role(request),
             "status": self._status(),
             "events": list(self.feed.events)[-100:],
+            "history": list(self.history),
         }
         client.push(json.dumps(hello, allow_nan=False))
         self.clients.add(client)

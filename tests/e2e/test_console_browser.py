@@ -4,11 +4,13 @@ against ``helipad fly --web`` (the bundled SITL and the real daemon in a subproc
 One flight for the module: the page loads with no console errors, both cameras' frames
 arrive and change, telemetry updates and the status answers as the OpenAPI document says;
 an observer's hold is refused and changes nothing; the commander's hold and then resume
-each show their reply, change the phase, and are recorded as ``command`` events.
+each show their reply, change the phase, and are recorded as ``command`` events. Without a
+flight (a console in a thread): the page reconnects by itself when the server comes back.
 """
 
 from __future__ import annotations
 
+import asyncio
 import contextlib
 import json
 import os
@@ -16,6 +18,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
 import urllib.request
 from collections.abc import Callable, Iterator
@@ -25,10 +28,12 @@ from typing import Any
 
 import pytest
 
+from control.signals import CameraName
 from tests.e2e.daemon_flights import REPO, policy_args, read_jsonl
 
 sys.path.insert(0, str(REPO / "tests" / "fixtures"))
 sys.path.insert(0, str(REPO / "tests" / "gcs" / "web"))
+from console_rig import image, rig, tick
 from mosquitto import free_tcp_port
 from openapi_check import check
 
@@ -212,3 +217,58 @@ def test_the_commander_holds_and_resumes_through_the_command_layer(
                if e["kind"] == "command"]  # fmt: skip
     assert audited == [("hold", "web", "unauthorised"), ("hold", "web", "ok"),
                        ("resume", "web", "ok")], audited  # fmt: skip
+
+
+class ThreadedConsole:
+    """The console without a daemon (``console_rig``), on its own event loop in a thread,
+    offering a tick every 50 ms until stopped."""
+
+    def __init__(self, port: int) -> None:
+        self.port = port
+        self.ready = threading.Event()
+        self._stop: asyncio.Event | None = None
+        self._loop: asyncio.AbstractEventLoop | None = None
+        self._thread = threading.Thread(target=lambda: asyncio.run(self._main()), daemon=True)
+
+    def __enter__(self) -> ThreadedConsole:
+        self._thread.start()
+        assert self.ready.wait(10), "the console did not start"
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        assert self._loop is not None and self._stop is not None
+        self._loop.call_soon_threadsafe(self._stop.set)
+        self._thread.join(10)
+
+    async def _main(self) -> None:
+        self._loop, self._stop = asyncio.get_running_loop(), asyncio.Event()
+        async with rig(self.port) as r:
+            self.ready.set()
+            t, n = 0.0, 1
+            while not self._stop.is_set():
+                tick(r.feed, t)
+                r.frames[CameraName.DOWN] = (n, image(n))  # a camera whose frames change
+                t, n = t + 0.05, n + 1
+                with contextlib.suppress(TimeoutError):
+                    await asyncio.wait_for(self._stop.wait(), 0.05)
+
+
+def test_the_page_reconnects_when_the_server_comes_back(browser: Any) -> None:
+    port = free_tcp_port()
+    page = browser.new_page()
+    with ThreadedConsole(port):
+        page.goto(f"http://127.0.0.1:{port}/")
+        page.wait_for_selector("#conn[data-state=up]", timeout=10_000)
+        _until(lambda: int(page.inner_text("#t-seq")) > 5, 5, "telemetry")
+    page.wait_for_selector("#conn[data-state=down]", timeout=10_000)
+    stalled = page.inner_text("#t-seq")
+    time.sleep(0.5)
+    assert page.inner_text("#t-seq") == stalled  # nothing comes while the server is away
+    with ThreadedConsole(port):  # a restarted daemon: its ticks count from 1 again
+        page.wait_for_selector("#conn[data-state=up]", timeout=15_000)
+        _until(lambda: page.inner_text("#t-seq") != stalled, 5, "telemetry after reconnecting")
+        assert page.inner_text("#phase") == "approach"
+        first = _until(lambda: page.evaluate(_FRAME_PRINT, "cam-down"), 5, "a frame")
+        _until(lambda: page.evaluate(_FRAME_PRINT, "cam-down") not in (None, first), 5,
+               "the camera stream back after reconnecting")  # fmt: skip
+    page.close()

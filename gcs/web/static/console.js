@@ -33,12 +33,14 @@ async function refreshRole() {
 
 // ---- plots (uPlot) ----
 const series = { t: [], alt: [], altHome: [], spDown: [], vf: [], vr: [], vd: [], spf: [], spr: [] };
-function makePlot(el, title, names, colours) {
+const deviation = { t: [], zone: [] }; // the whole flight: the deviation graph grows
+const DEVIATION_MAX = 20000;
+function makePlot(el, title, names, colours, extra = {}) {
   const opts = {
     title, width: el.clientWidth || 400, height: 220,
-    scales: { x: { time: false } },
-    axes: [{ label: "t, s" }, {}],
-    series: [{ label: "t" }, ...names.map((n, i) => ({ label: n, stroke: colours[i], width: 1.5 }))],
+    scales: { x: { time: false }, ...(extra.scales || {}) },
+    axes: [{ label: "t, s" }, extra.yAxis || {}],
+    series: [{ label: "t" }, ...names.map((n, i) => ({ label: n, stroke: colours[i], width: 1.5, ...(extra.series || {}) }))],
   };
   return new uPlot(opts, [[], ...names.map(() => [])], el);
 }
@@ -47,8 +49,16 @@ const altPlot = makePlot($("plot-alt"), "altitude, m (setpoint: down m/s)",
 const velPlot = makePlot($("plot-vel"), "velocity and setpoint, m/s",
   ["forward", "right", "down", "sp forward", "sp right"],
   ["#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b"]);
+const ZONES = ["goal", "safe", "danger", "lost"];
+const devPlot = makePlot($("plot-dev"), "deviation from the pad (the helipad deviation graph)",
+  ["zone"], ["#d62728"], {
+    scales: { y: { range: [-0.2, 3.2] } },
+    yAxis: { values: (u, ticks) => ticks.map((v) => ZONES[v] ?? ""), splits: () => [0, 1, 2, 3] },
+    series: { paths: uPlot.paths.stepped({ align: 1 }) },
+  });
+const plots = [[altPlot, "plot-alt"], [velPlot, "plot-vel"], [devPlot, "plot-dev"]];
 window.addEventListener("resize", () => {
-  for (const [p, el] of [[altPlot, $("plot-alt")], [velPlot, $("plot-vel")]]) p.setSize({ width: el.clientWidth, height: 220 });
+  for (const [p, id] of plots) p.setSize({ width: $(id).clientWidth, height: 220 });
 });
 let plotDirty = false;
 function addSample(m) {
@@ -59,6 +69,8 @@ function addSample(m) {
   series.spDown.push(sp.down_m_s ?? null); series.vf.push(v.forward_m_s); series.vr.push(v.right_m_s);
   series.vd.push(v.down_m_s); series.spf.push(sp.forward_m_s ?? null); series.spr.push(sp.right_m_s ?? null);
   while (series.t.length && series.t[0] < m.t_s - WINDOW_S) for (const k in series) series[k].shift();
+  deviation.t.push(m.t_s); deviation.zone.push(m.deviation);
+  if (deviation.t.length > DEVIATION_MAX) { deviation.t.splice(0, 1); deviation.zone.splice(0, 1); }
   plotDirty = true;
 }
 setInterval(() => {
@@ -66,6 +78,7 @@ setInterval(() => {
   plotDirty = false;
   altPlot.setData([series.t, series.alt, series.altHome, series.spDown]);
   velPlot.setData([series.t, series.vf, series.vr, series.vd, series.spf, series.spr]);
+  devPlot.setData([deviation.t, deviation.zone]);
 }, 200);
 
 // ---- cameras ----
@@ -76,7 +89,8 @@ function cameras(video) {
     const fig = document.createElement("figure");
     const img = document.createElement("img");
     img.id = "cam-" + name; img.alt = name + " camera";
-    img.src = "/api/v1/cameras/" + name + ".mjpg";
+    img.dataset.src = "/api/v1/cameras/" + name + ".mjpg";
+    img.src = img.dataset.src;
     const cap = document.createElement("figcaption");
     cap.innerHTML = name + ' <span id="fps-' + name + '"></span>';
     fig.append(img, cap); box.append(fig);
@@ -123,17 +137,30 @@ function showEvent(e) {
   while (ol.children.length > 200) ol.lastChild.remove();
 }
 
-let socket = null; let backoff = 500;
+let socket = null; let backoff = 500; let opened = 0;
+function reloadCameras() { // a stream the server closed does not come back by itself
+  for (const img of document.querySelectorAll("#cameras img")) img.src = img.dataset.src + "?n=" + Date.now();
+}
 function connect() {
   const ws = new WebSocket((location.protocol === "https:" ? "wss://" : "ws://") + location.host + "/api/v1/ws");
   socket = ws;
-  ws.onopen = () => { backoff = 500; $("conn").textContent = "live"; $("conn").dataset.state = "up"; refreshRole(); };
+  ws.onopen = () => {
+    backoff = 500; $("conn").textContent = "live"; $("conn").dataset.state = "up"; refreshRole();
+    if (opened++ > 0) reloadCameras();
+  };
   ws.onmessage = (ev) => {
     const m = JSON.parse(ev.data);
     if (m.type === "telemetry") showTelemetry(m);
     else if (m.type === "event") showEvent(m);
     else if (m.type === "status") showStatus(m);
-    else if (m.type === "hello") { showStatus(m.status); for (const e of m.events) showEvent(e); }
+    else if (m.type === "hello") {
+      showStatus(m.status);
+      for (const k in series) series[k].length = 0;
+      deviation.t.length = 0; deviation.zone.length = 0;
+      for (const h of m.history || []) addSample(h);
+      $("events").replaceChildren();
+      for (const e of m.events) showEvent(e);
+    }
   };
   ws.onclose = () => {
     $("conn").textContent = "reconnecting…"; $("conn").dataset.state = "down";

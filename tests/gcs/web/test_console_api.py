@@ -5,15 +5,12 @@ layer's roles and origin checks, the bounded queues, and the camera streams."""
 from __future__ import annotations
 
 import asyncio
-import contextlib
 import itertools
 import json
 import os
 import socket
 import sys
 import time
-from collections.abc import AsyncIterator, Mapping
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -22,99 +19,24 @@ import cv2
 import numpy as np
 import pytest
 
-from control.autonomy import CommandResult
 from control.signals import (
-    Authority,
     CameraName,
-    Decision,
-    Mode,
-    Observation,
-    Phase,
-    Setpoint,
-    Telemetry,
 )
-from gcs.mqtt import CommandDesk, CommandReply
+from gcs.mqtt import CommandDesk
 from gcs.urls import Listen
 from gcs.web import ConsoleFeed, WebConsole, WebOptions
 from gcs.web.server import _Client
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from console_rig import TOKEN, Target, image, rig, tick
 from openapi_check import check, check_schema
 
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-TOKEN = "commander-token-0123456789"
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-@dataclass
-class Target:
-    """Stands in for the daemon's flight (``Autonomy.command``'s signature)."""
-
-    calls: list[str] = field(default_factory=list)
-
-    def command(self, name: str, args: Mapping[str, object], now_s: float) -> CommandResult:
-        self.calls.append(name)
-        if name == "resume":
-            return CommandResult(False, "nothing to resume")
-        return CommandResult(True, f"{name}: phase {name}")
-
-
-def _status() -> dict[str, object]:
-    return {"phase": "search", "ticks": 1}
-
-
-@dataclass
-class Rig:
-    console: WebConsole
-    feed: ConsoleFeed
-    target: Target
-    audit: list[CommandReply]
-    base: str
-    frames: dict[CameraName, tuple[int, Any]]
-
-
-def _image(seed: int) -> Any:
-    img = np.zeros((120, 160, 3), np.uint8)
-    cv2.circle(img, (20 + (seed * 7) % 120, 60), 10, (255, 255, 255), -1)
-    return img
-
-
-@contextlib.asynccontextmanager
-async def rig() -> AsyncIterator[Rig]:
-    target, audit = Target(), []
-    frames: dict[CameraName, tuple[int, Any]] = {CameraName.DOWN: (1, _image(1))}
-    feed = ConsoleFeed(_status, frames.get, (CameraName.FORWARD, CameraName.DOWN))
-    desk = CommandDesk(target, audit=lambda transport, reply: audit.append(reply))
-    port = _free_port()
-    options = WebOptions(Listen("127.0.0.1", port), TOKEN, camera_fps=30, telemetry_hz=50,
-                         first_frame_s=0.3)  # fmt: skip
-    async with WebConsole(options, feed, desk) as console:
-        task = asyncio.create_task(console.run())
-        try:
-            yield Rig(console, feed, target, audit, f"http://127.0.0.1:{port}", frames)
-        finally:
-            task.cancel()
-            with contextlib.suppress(asyncio.CancelledError):
-                await task
-
 
 def _command(rid: str, ttl_s: float = 5.0) -> bytes:
     return json.dumps({"id": rid, "timestamp_s": time.time(), "ttl_s": ttl_s}).encode()
-
-
-def _tick(feed: ConsoleFeed, t_s: float) -> None:
-    decision = Decision(Setpoint(0.5, 0.0, 0.1, 0.0), Phase.APPROACH, Mode.AUTONOMOUS,
-                        Authority.AUTONOMY, CameraName.FORWARD, cell=13, deviation=0)  # fmt: skip
-    tel = Telemetry(t_s, 2.0, 1.0, -1.0, 0.1, 0.4, 0.0, 0.05, True, True)
-    obs = Observation(CameraName.FORWARD, 0.1, -0.2, 0.01, 0.9, t_s)
-    feed.offer_tick(t_s, decision, obs, tel, decision.setpoint, float("nan"))
 
 
 async def _post(
@@ -259,12 +181,16 @@ async def _live() -> None:
         async with s.ws_connect(f"{r.base}/api/v1/ws") as ws:
             hello = json.loads((await ws.receive(timeout=5)).data)
             assert hello["type"] == "hello" and hello["role"] == "observer"
-            _tick(r.feed, 1.0)
+            tick(r.feed, 1.0)
             r.feed.event("autonomy", 1.0, "phase search->approach", {"phase": "approach"})
             kinds: dict[str, dict[str, Any]] = {}
             while not {"telemetry", "event", "status"} <= set(kinds):
                 msg = json.loads((await ws.receive(timeout=5)).data)
                 kinds[msg["type"]] = msg
+        # a page opened later gets the flight so far (the deviation graph from the start)
+        async with s.ws_connect(f"{r.base}/api/v1/ws") as late:
+            history = json.loads((await late.receive(timeout=5)).data)["history"]
+        assert history and history[0]["deviation"] == 0 and history[0]["t_s"] == 1.0, history
         check_schema("Telemetry", kinds["telemetry"])
         check_schema("Event", kinds["event"])
         t = kinds["telemetry"]
@@ -293,7 +219,7 @@ async def _cameras() -> None:
             reader = aiohttp.MultipartReader.from_response(resp)
             seen = []
             for i in range(2, 5):
-                r.frames[CameraName.DOWN] = (i, _image(i))
+                r.frames[CameraName.DOWN] = (i, image(i))
                 part = await asyncio.wait_for(reader.next(), 5)
                 assert isinstance(part, aiohttp.BodyPartReader)
                 seen.append(await part.read())
@@ -337,7 +263,7 @@ def test_a_port_in_use_fails_on_entry() -> None:
             taken.bind(("127.0.0.1", 0))
             taken.listen()
             port = taken.getsockname()[1]
-            feed = ConsoleFeed(_status, lambda c: None, ())
+            feed = ConsoleFeed(dict, lambda c: None, ())
             options = WebOptions(Listen("127.0.0.1", port), TOKEN)
             with pytest.raises(OSError):
                 async with WebConsole(options, feed, CommandDesk(Target())):
