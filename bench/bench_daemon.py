@@ -24,6 +24,14 @@ the wire (plus the wait for the stream's next 50 Hz slot, 0–20 ms by design).
 Baselines in the same run: the detector alone on the same frames (the floor of the
 latency) and the vehicle link alone (no daemon: the same SITL, relay and 50 Hz stream,
 ``set_velocity`` at 30 Hz) for the stream's jitter and the CPU.
+
+``--console``: the daemon once more with the operator console on (``web.camera_fps`` 30)
+and a client in a process of its own watching it as the page does (the live WebSocket and
+the forward camera's MJPEG; at nice 19, as it stands in for a browser on another device):
+the daemon's latency and CPU with the console watched, beside
+the run without it; and, at the client, each frame's age on arrival (its
+``X-Frame-Arrival`` decode time to the client's read, the same system-wide monotonic
+clock), the frames and telemetry messages received per second.
 """
 
 from __future__ import annotations
@@ -180,6 +188,63 @@ def world_main(daemon_port: int, ports: Any, stop: Any, result_path: str) -> Non
     np.save(result_path, np.array(wire, dtype=np.float64).reshape(-1, 5))
 
 
+# --- the console's client (a process of its own, as a browser would be) ----------------
+
+
+def console_client_main(port: int, stop: Any, result_path: str) -> None:
+    """Watches the console as the page does. At the lowest CPU priority: a real browser is on
+    another device, so its own work must not be counted as the daemon's cost here."""
+    import aiohttp
+
+    os.nice(19)
+    ages: list[float] = []
+    telemetry: list[float] = []
+    frames: list[float] = []
+
+    async def camera(s: aiohttp.ClientSession) -> None:
+        async with s.get(f"http://127.0.0.1:{port}/api/v1/cameras/forward.mjpg") as resp:
+            reader = aiohttp.MultipartReader.from_response(resp)
+            while True:
+                part = await reader.next()
+                if not isinstance(part, aiohttp.BodyPartReader):
+                    return
+                await part.read()
+                now = time.monotonic()
+                ages.append(now - float(part.headers["X-Frame-Arrival"]))
+                frames.append(now)
+
+    async def live(s: aiohttp.ClientSession) -> None:
+        async with s.ws_connect(f"http://127.0.0.1:{port}/api/v1/ws") as ws:
+            async for msg in ws:
+                if msg.type is aiohttp.WSMsgType.TEXT and '"type": "telemetry"' in msg.data:
+                    telemetry.append(time.monotonic())
+
+    async def main() -> None:
+        while not stop.is_set():  # the daemon binds once the autopilot answers
+            try:
+                async with aiohttp.ClientSession() as s, asyncio.TaskGroup() as tg:
+                    tg.create_task(camera(s))
+                    tg.create_task(live(s))
+                    while not stop.is_set():
+                        await asyncio.sleep(0.1)
+                    raise asyncio.CancelledError
+            except (aiohttp.ClientError, OSError, ExceptionGroup):
+                await asyncio.sleep(0.2)
+            except asyncio.CancelledError:
+                return
+
+    with __import__("contextlib").suppress(asyncio.CancelledError):
+        asyncio.run(main())
+    Path(result_path).write_text(json.dumps({"ages": ages, "telemetry": telemetry,
+                                             "frames": frames}))  # fmt: skip
+
+
+def _rate(stamps: list[float], skip_s: float = 2.0) -> float:
+    """Per second, over the stamps after the first ``skip_s`` (the start-up)."""
+    kept = [t for t in stamps if stamps and t >= stamps[0] + skip_s]
+    return round((len(kept) - 1) / (kept[-1] - kept[0]), 2) if len(kept) > 1 else 0.0
+
+
 # --- the daemon (this process) --------------------------------------------------------
 
 
@@ -217,7 +282,8 @@ def _cpu_s() -> float:
 
 
 async def _fly(video: str | None, daemon_port: int, relay_port: int, seconds: float,
-               work: Path) -> tuple[Recorder, dict[str, float], list[dict[str, Any]]]:  # fmt: skip
+               work: Path, web_port: int | None = None,
+               ) -> tuple[Recorder, dict[str, float], list[dict[str, Any]]]:  # fmt: skip
     sitl = await asyncio.create_subprocess_exec(
         sys.executable, "-m", "gcs.cli", "sitl", "--no-video", "--no-realism",
         "--mavlink", f"udpout:127.0.0.1:{relay_port}", "--start-north", "-5",
@@ -231,6 +297,8 @@ async def _fly(video: str | None, daemon_port: int, relay_port: int, seconds: fl
         "video.forward": video or "", "video.down": "", "logging.root": str(work),
         "envelope.geofence_radius_m": 200.0,
         "video.forward_calibration": str(_calibration_file(work)),
+        **({"web.listen": f"127.0.0.1:{web_port}", "web.camera_fps": FPS}
+           if web_port is not None else {}),
     })  # fmt: skip
     rec, stop, cpu = Recorder(), asyncio.Event(), {}
 
@@ -367,20 +435,30 @@ async def _link_only(
     return start, cpu
 
 
-def run_one(video: bool, seconds: float, work: Path) -> dict[str, Any]:
+def run_one(video: bool, seconds: float, work: Path, console: bool = False) -> dict[str, Any]:
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))
         daemon_port = s.getsockname()[1]
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        web_port = s.getsockname()[1]
     ctx = mp.get_context("spawn")
     ports, stop = ctx.Queue(), ctx.Event()
-    result_path = str(work / f"wire-{int(video)}.npy")
+    result_path = str(work / f"wire-{int(video)}{int(console)}.npy")
+    client_path = str(work / "console-client.json")
     world = ctx.Process(target=world_main, args=(daemon_port, ports, stop, result_path))
     world.start()
+    client = ctx.Process(target=console_client_main, args=(web_port, stop, client_path))
+    if console:
+        client.start()
     try:
         http_port, relay_port = ports.get(timeout=60)
         if video:
             url = f"http://127.0.0.1:{http_port}/forward.mjpg"
-            rec, cpu, events = asyncio.run(_fly(url, daemon_port, relay_port, seconds, work / "v"))
+            watched = web_port if console else None
+            rec, cpu, events = asyncio.run(
+                _fly(url, daemon_port, relay_port, seconds, work / "v", watched)
+            )
             assert rec.velocity_at is not None
             start = rec.velocity_at
         else:
@@ -388,6 +466,8 @@ def run_one(video: bool, seconds: float, work: Path) -> dict[str, Any]:
     finally:
         stop.set()
         world.join(10)
+        if console:
+            client.join(10)
     wire = np.load(result_path)
     out: dict[str, Any] = {
         "cpu_percent_of_one_core": round(100.0 * cpu["cpu_s"] / cpu["wall_s"], 1),
@@ -399,6 +479,18 @@ def run_one(video: bool, seconds: float, work: Path) -> dict[str, Any]:
         out["events_near_max_gap"] = [f"{mono - at:+.2f} s {kind}: {msg}" for mono, kind, msg
                                       in rec.events if abs(mono - at) < 2.0]  # fmt: skip
         out["failsafes"] = [msg for _, kind, msg in rec.events if kind == "failsafe"]
+    if console:
+        seen = json.loads(Path(client_path).read_text())
+        out["console_client"] = {
+            "frame_age_on_arrival_ms": {
+                f"p{q}": round(1000.0 * float(np.percentile(seen["ages"], q)), 2)
+                for q in (50, 95, 99)
+            }
+            if seen["ages"]
+            else {},
+            "frames_per_s": _rate(seen["frames"]),
+            "telemetry_per_s": _rate(seen["telemetry"]),
+        }
     return out
 
 
@@ -406,6 +498,8 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--seconds", type=float, default=30.0, help="velocity-control seconds measured")
     p.add_argument("--json", action="store_true")
+    p.add_argument("--console", action="store_true",
+                   help="also the daemon with the operator console on and watched")  # fmt: skip
     args = p.parse_args()
     import tempfile
 
@@ -415,6 +509,11 @@ def main() -> None:
             "detector_alone_ms": detector_floor(),
             "link_alone": run_one(False, args.seconds, work),
             "daemon_30fps_640x480": run_one(True, args.seconds, work),
+            **(
+                {"daemon_30fps_640x480_console_watched": run_one(True, args.seconds, work, True)}
+                if args.console
+                else {}
+            ),
             "load_average": os.getloadavg(),
         }
     print(json.dumps(results, indent=None if args.json else 2))

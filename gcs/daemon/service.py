@@ -310,10 +310,9 @@ class _Flight:
             },
         }
 
-    def latest_frame(self, camera: CameraName) -> tuple[int, Any] | None:
+    def latest_frame(self, camera: CameraName) -> Frame | None:
         source = self.sources.get(camera)
-        frame = None if source is None else source.latest()
-        return None if frame is None else (frame.seq, frame.image)
+        return None if source is None else source.latest()
 
     # --- the autonomy tick -------------------------------------------------------------
 
@@ -329,7 +328,7 @@ class _Flight:
                 stamp = self._captured_s(frame)
                 sight = await asyncio.to_thread(self.perception.look, camera, frame.image, stamp)
                 if self.feed is not None:
-                    self.feed.offer_sight(camera, frame.seq, frame.image, sight.detection)
+                    self.feed.offer_sight(camera, frame, sight.detection)
             self.tick(sight)
             if sight is not None and self.cfg.link.precision_landing:
                 await self._precision_landing(sight)
@@ -789,7 +788,8 @@ async def _open_console(
         grid_n=flight.autonomy.config.grid.n,
         mavlink=heard,
     )
-    options = WebOptions(listen, token, camera_fps=web.camera_fps, telemetry_hz=web.telemetry_hz)
+    options = WebOptions(listen, token, camera_fps=web.camera_fps, telemetry_hz=web.telemetry_hz,
+                         flights_root=flight.cfg.logging.root)  # fmt: skip
     console = WebConsole(options, flight.feed, desk)
     try:
         flight.web = await stack.enter_async_context(console)

@@ -13,14 +13,27 @@ import math
 from collections import deque
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol
 
 from control.signals import CameraName, Decision, Observation, Setpoint, Telemetry
 from gcs.mqtt import to_jsonable
 
 from .mavlink_json import MessageStore
 
-__all__ = ["ConsoleFeed", "Sight", "TickSample"]
+__all__ = ["ConsoleFeed", "FrameLike", "Sight", "TickSample"]
+
+
+class FrameLike(Protocol):
+    """A decoded camera frame (``gcs.video.Frame`` is one)."""
+
+    @property
+    def seq(self) -> int: ...
+
+    @property
+    def image(self) -> Any: ...  # H x W x 3 BGR, never modified
+
+    @property
+    def arrival_s(self) -> float: ...  # time.monotonic() when it was decoded
 
 
 @dataclass(frozen=True)
@@ -71,8 +84,7 @@ class TickSample:
 class Sight:
     """The newest frame the vision looked at on one camera, and what it found there."""
 
-    seq: int
-    image: Any  # H x W x 3 BGR, the frame as decoded (never modified)
+    frame: FrameLike
     detection: Any  # vision.detect.Detection | None
 
 
@@ -86,7 +98,7 @@ class ConsoleFeed:
     def __init__(
         self,
         status: Callable[[], dict[str, object]],
-        latest_frame: Callable[[CameraName], tuple[int, Any] | None],
+        latest_frame: Callable[[CameraName], FrameLike | None],
         cameras: tuple[CameraName, ...],
         *,
         grid_n: int = 5,
@@ -94,7 +106,7 @@ class ConsoleFeed:
         mavlink: MessageStore | None = None,
     ) -> None:
         """``status()``: the daemon's state as JSON values (called by the console's task);
-        ``latest_frame(camera)``: that source's newest (seq, image), or None."""
+        ``latest_frame(camera)``: that source's newest frame, or None."""
         self.status = status
         self.latest_frame = latest_frame
         self.cameras = cameras
@@ -121,8 +133,8 @@ class ConsoleFeed:
             self._ticks, t_s, decision, observation, telemetry, sent, altitude_home_m
         )
 
-    def offer_sight(self, camera: CameraName, seq: int, image: Any, detection: Any) -> None:
-        self.sights[camera] = Sight(seq, image, detection)
+    def offer_sight(self, camera: CameraName, frame: FrameLike, detection: Any) -> None:
+        self.sights[camera] = Sight(frame, detection)
 
     def event(self, kind: str, t_s: float, message: str, fields: Mapping[str, object]) -> None:
         self.event_seq += 1

@@ -22,8 +22,11 @@ import contextlib
 import hmac
 import json
 import logging
+import math
+import os
 import re
 import secrets
+import threading
 from collections import deque
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
@@ -40,7 +43,8 @@ from control.signals import CameraName
 from gcs.mqtt import CommandDesk, CommandPolicy, CommandReply, ReplyCode
 from gcs.urls import Listen
 
-from .feed import ConsoleFeed
+from .feed import ConsoleFeed, FrameLike
+from .flights import FlightArchive
 from .mavlink_json import Subscription, websocket_json
 from .overlay import OverlayInfo, render_jpeg
 
@@ -93,6 +97,7 @@ class WebOptions:
     telemetry_hz: float = 20.0
     shutdown_s: float = 1.0
     first_frame_s: float = 3.0  # how long a snapshot waits for a camera's first frame
+    flights_root: Path | None = None  # the flight log root: the past-flights page
 
 
 @dataclass(eq=False)
@@ -116,6 +121,7 @@ class _Camera:
 
     def __init__(self) -> None:
         self.jpeg: bytes | None = None
+        self.arrival_s = math.nan  # when the frame it shows was decoded (time.monotonic())
         self.seq = 0
         self.viewers = 0
         self.wanted = asyncio.Event()
@@ -131,24 +137,25 @@ class _Camera:
             self.viewers = 0
             self.wanted.clear()
 
-    async def publish(self, jpeg: bytes) -> None:
+    async def publish(self, jpeg: bytes, arrival_s: float) -> None:
         async with self._changed:
-            self.jpeg, self.seq = jpeg, self.seq + 1
+            self.jpeg, self.arrival_s, self.seq = jpeg, arrival_s, self.seq + 1
             self._changed.notify_all()
 
-    async def newer(self, seq: int, timeout_s: float) -> tuple[int, bytes] | None:
-        """The newest frame after ``seq``, waiting up to ``timeout_s`` (None: none came)."""
+    async def newer(self, seq: int, timeout_s: float) -> tuple[int, bytes, float] | None:
+        """The newest (seq, JPEG, arrival) after ``seq``, waiting up to ``timeout_s`` (None:
+        none came)."""
         async with self._changed:
             with contextlib.suppress(TimeoutError):
                 async with asyncio.timeout(timeout_s):
                     await self._changed.wait_for(lambda: self.seq > seq)
             if self.seq > seq and self.jpeg is not None:
-                return self.seq, self.jpeg
+                return self.seq, self.jpeg, self.arrival_s
             return None
 
 
-# a frame to draw: (what makes it differ from the last one drawn, image, detection, labels)
-_Job = tuple[tuple[object, ...], Any, Any, OverlayInfo]
+# a frame to draw: (what makes it differ from the last one drawn, frame, detection, labels)
+_Job = tuple[tuple[object, ...], FrameLike, Any, OverlayInfo]
 
 
 class WebConsole:
@@ -167,9 +174,12 @@ class WebConsole:
         self.cameras = {camera: _Camera() for camera in feed.cameras}
         self.clients: set[_Client] = set()
         self.history: deque[dict[str, object]] = deque(maxlen=7200)
+        self.archive = FlightArchive(options.flights_root)
         self.closing = asyncio.Event()
         self._sockets: set[web.WebSocketResponse] = set()
-        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="web-jpeg")
+        self._pool = ThreadPoolExecutor(
+            max_workers=1, thread_name_prefix="web-jpeg", initializer=_yield_to_control
+        )
         self._runner: web.AppRunner | None = None
         self.port = options.listen.port
         self.app = self._app()
@@ -261,31 +271,31 @@ class WebConsole:
             await stream.wanted.wait()
             job = self._frame_job(camera)
             if job is not None and job[0] != last_key:
-                key, image, detection, info = job
-                jpeg = await loop.run_in_executor(self._pool, render_jpeg, image, detection, info)
-                await stream.publish(jpeg)
+                key, frame, detection, info = job
+                jpeg = await loop.run_in_executor(
+                    self._pool, render_jpeg, frame.image, detection, info
+                )
+                await stream.publish(jpeg, frame.arrival_s)
                 last_key = key
             await asyncio.sleep(period)
 
-    def _frame_job(
-        self, camera: CameraName
-    ) -> tuple[tuple[object, ...], Any, Any, OverlayInfo] | None:
+    def _frame_job(self, camera: CameraName) -> _Job | None:
         tick = self.feed.tick
         in_use = tick is not None and tick.decision.camera == camera
         phase = str(tick.decision.phase) if tick is not None else "connecting"
         cell = tick.decision.cell if tick is not None else None
         sight = self.feed.sights.get(camera)
         latest = self.feed.latest_frame(camera)
-        looked = sight is not None and (in_use or latest is None or sight.seq >= latest[0])
+        looked = sight is not None and (in_use or latest is None or sight.frame.seq >= latest.seq)
         if sight is not None and looked:
-            seq, image, detection = sight.seq, sight.image, sight.detection
+            frame, detection = sight.frame, sight.detection
         elif latest is not None:
-            (seq, image), detection = latest, None
+            frame, detection = latest, None
         else:
             return None
         info = OverlayInfo(str(camera), in_use, looked, self.feed.grid_n,
                            cell if looked else None, phase)  # fmt: skip
-        return (seq, info), image, detection, info
+        return (frame.seq, info), frame, detection, info
 
     # ---- roles and the checks a command passes ----
 
@@ -319,6 +329,9 @@ class WebConsole:
         app = web.Application(client_max_size=64 * 1024)
         r = app.router
         r.add_get("/", self._index)
+        r.add_get("/flights", self._flights_page)
+        r.add_get("/api/v1/flights", self._flights)
+        r.add_get(r"/api/v1/flights/{name}/{file:.+}", self._flight_file)
         r.add_static("/static/", _static_dir(), append_version=False)
         r.add_get("/api/v1/openapi.json", self._openapi)
         r.add_get("/api/v1/status", self._status_handler)
@@ -339,6 +352,25 @@ class WebConsole:
 
     async def _index(self, request: web.Request) -> web.StreamResponse:
         return web.FileResponse(_static_dir() / "index.html", headers={"Cache-Control": "no-store"})
+
+    async def _flights_page(self, request: web.Request) -> web.StreamResponse:
+        return web.FileResponse(
+            _static_dir() / "flights.html", headers={"Cache-Control": "no-store"}
+        )
+
+    async def _flights(self, request: web.Request) -> web.Response:
+        flights = await asyncio.to_thread(self.archive.flights)  # a disk walk: off the loop
+        return web.json_response({"flights": flights})
+
+    async def _flight_file(self, request: web.Request) -> web.StreamResponse:
+        name, rel = request.match_info["name"], request.match_info["file"]
+        path = self.archive.file(name, rel)
+        if path is None:
+            return _error(404, f"no {rel} in a flight called {name}")
+        headers = {"Cache-Control": "no-store"}
+        if not rel.endswith(".png"):
+            headers["Content-Disposition"] = f'attachment; filename="{name}-{path.name}"'
+        return web.FileResponse(path, headers=headers)
 
     async def _openapi(self, request: web.Request) -> web.Response:
         return web.json_response(openapi_document())
@@ -433,9 +465,9 @@ class WebConsole:
                 got = await camera.newer(seq, 1.0)
                 if got is None:
                     continue
-                seq, jpeg = got
+                seq, jpeg, arrival_s = got
                 head = f"--{_BOUNDARY}\r\nContent-Type: image/jpeg\r\n"
-                head += f"Content-Length: {len(jpeg)}\r\n\r\n"
+                head += f"Content-Length: {len(jpeg)}\r\nX-Frame-Arrival: {arrival_s:.6f}\r\n\r\n"
                 await resp.write(head.encode() + jpeg + b"\r\n")
         except (ConnectionError, asyncio.CancelledError):
             pass
@@ -510,6 +542,14 @@ class WebConsole:
         finally:
             store.subscriptions.discard(sub)
         return ws
+
+
+def _yield_to_control() -> None:
+    """Lower this thread's CPU priority (Linux: per thread): when the cores are busy, the
+    drawing and JPEG encoding wait, not the detector's thread or the event loop's tick."""
+    with contextlib.suppress(OSError, AttributeError):
+        tid = threading.get_native_id()
+        os.setpriority(os.PRIO_PROCESS, tid, min(19, os.getpriority(os.PRIO_PROCESS, tid) + 10))
 
 
 def _mavlink_text(msg: Any) -> str:

@@ -2,7 +2,8 @@
 against ``helipad fly --web`` (the bundled SITL and the real daemon in a subprocess).
 
 One flight for the module: the page loads with no console errors, both cameras' frames
-arrive and change, telemetry updates and the status answers as the OpenAPI document says;
+arrive and change, telemetry updates and the status answers as the OpenAPI document says,
+the past-flights page lists this flight;
 an observer's hold is refused and changes nothing; the commander's hold and then resume
 each show their reply, change the phase, and are recorded as ``command`` events. Without a
 flight (a console in a thread): the page reconnects by itself when the server comes back.
@@ -33,7 +34,7 @@ from tests.e2e.daemon_flights import REPO, policy_args, read_jsonl
 
 sys.path.insert(0, str(REPO / "tests" / "fixtures"))
 sys.path.insert(0, str(REPO / "tests" / "gcs" / "web"))
-from console_rig import image, rig, tick
+from console_rig import Frame, image, rig, tick
 from mosquitto import free_tcp_port
 from openapi_check import check
 
@@ -168,6 +169,12 @@ def test_page_loads_clean_and_shows_live_frames_and_telemetry(flight: Flight, br
     assert page.inner_text("#phase") in FLYING | {"land", "landed"}
     assert page.inner_text("#role") == "observer"
     assert "fps" in page.inner_text("#t-video")
+    # the past flights: this one, in progress, with its logs to download
+    page.goto(flight.base + "/flights")
+    folder = next(p for p in flight.log_root.iterdir() if p.is_dir())
+    page.wait_for_selector(f"#flight-{folder.name}", timeout=10_000)
+    text = page.inner_text(f"#flight-{folder.name}")
+    assert "in progress" in text and "mavlink.tlog" in text and "events.jsonl" in text, text
     assert problems == [], problems
     page.close()
 
@@ -247,7 +254,7 @@ class ThreadedConsole:
             t, n = 0.0, 1
             while not self._stop.is_set():
                 tick(r.feed, t)
-                r.frames[CameraName.DOWN] = (n, image(n))  # a camera whose frames change
+                r.frames[CameraName.DOWN] = Frame(n, image(n))  # a camera whose frames change
                 t, n = t + 0.05, n + 1
                 with contextlib.suppress(TimeoutError):
                     await asyncio.wait_for(self._stop.wait(), 0.05)

@@ -6,8 +6,10 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import socket
+import time
 from collections.abc import AsyncIterator, Mapping
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import cv2
@@ -28,7 +30,7 @@ from gcs.mqtt import CommandDesk, CommandReply
 from gcs.urls import Listen
 from gcs.web import ConsoleFeed, WebConsole, WebOptions
 
-__all__ = ["TOKEN", "Rig", "Target", "free_port", "image", "rig", "tick"]
+__all__ = ["TOKEN", "Frame", "Rig", "Target", "free_port", "image", "rig", "tick"]
 
 
 TOKEN = "commander-token-0123456789"
@@ -38,6 +40,15 @@ def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return int(s.getsockname()[1])
+
+
+@dataclass(frozen=True)
+class Frame:
+    """A camera frame as a video source hands it over."""
+
+    seq: int
+    image: Any
+    arrival_s: float = field(default_factory=time.monotonic)
 
 
 @dataclass
@@ -66,7 +77,7 @@ class Rig:
     target: Target
     audit: list[CommandReply]
     base: str
-    frames: dict[CameraName, tuple[int, Any]]
+    frames: dict[CameraName, Frame]
 
 
 def image(seed: int) -> Any:
@@ -76,15 +87,15 @@ def image(seed: int) -> Any:
 
 
 @contextlib.asynccontextmanager
-async def rig(port: int | None = None) -> AsyncIterator[Rig]:
+async def rig(port: int | None = None, flights_root: Path | None = None) -> AsyncIterator[Rig]:
     """A console on a loopback port (a free one by default), running, with a fake feed."""
     target, audit = Target(), []
-    frames: dict[CameraName, tuple[int, Any]] = {CameraName.DOWN: (1, image(1))}
+    frames: dict[CameraName, Frame] = {CameraName.DOWN: Frame(1, image(1))}
     feed = ConsoleFeed(_status, frames.get, (CameraName.FORWARD, CameraName.DOWN))
     desk = CommandDesk(target, audit=lambda transport, reply: audit.append(reply))
     port = free_port() if port is None else port
     options = WebOptions(Listen("127.0.0.1", port), TOKEN, camera_fps=30, telemetry_hz=50,
-                         first_frame_s=0.3)  # fmt: skip
+                         first_frame_s=0.3, flights_root=flights_root)  # fmt: skip
     async with WebConsole(options, feed, desk) as console:
         task = asyncio.create_task(console.run())
         try:

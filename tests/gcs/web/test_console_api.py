@@ -25,10 +25,11 @@ from control.signals import (
 from gcs.mqtt import CommandDesk
 from gcs.urls import Listen
 from gcs.web import ConsoleFeed, WebConsole, WebOptions
+from gcs.web.flights import FlightArchive
 from gcs.web.server import _Client
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from console_rig import TOKEN, Target, image, rig, tick
+from console_rig import TOKEN, Frame, Target, image, rig, tick
 from openapi_check import check, check_schema
 
 os.environ.setdefault("MAVLINK20", "1")
@@ -219,10 +220,12 @@ async def _cameras() -> None:
             reader = aiohttp.MultipartReader.from_response(resp)
             seen = []
             for i in range(2, 5):
-                r.frames[CameraName.DOWN] = (i, image(i))
+                r.frames[CameraName.DOWN] = Frame(i, image(i))
                 part = await asyncio.wait_for(reader.next(), 5)
                 assert isinstance(part, aiohttp.BodyPartReader)
                 seen.append(await part.read())
+                arrival = float(part.headers["X-Frame-Arrival"])  # the frame's decode time
+                assert 0.0 <= time.monotonic() - arrival < 5.0, arrival
         images = [cv2.imdecode(np.frombuffer(b, np.uint8), cv2.IMREAD_GRAYSCALE) for b in seen]
         assert any(np.abs(a.astype(int) - b).mean() > 1 for a, b in itertools.pairwise(images))
         # the forward camera has given nothing yet; an unknown one does not exist
@@ -270,3 +273,59 @@ def test_a_port_in_use_fails_on_entry() -> None:
                     pass
 
     asyncio.run(go())
+
+
+def test_past_flights_list_their_summaries_plots_and_logs_and_serve_nothing_else(
+    tmp_path: Path,
+) -> None:
+    flight = tmp_path / "20261224T070000Z-abc123"
+    (flight / "report").mkdir(parents=True)
+    (flight / "summary.json").write_text(json.dumps({"landed": True, "landed_on_pad": True,
+                                                     "flight_s": 31.5, "secret": 1}))  # fmt: skip
+    (flight / "mavlink.tlog").write_bytes(b"\x00" * 10)
+    _, png = cv2.imencode(".png", image(3))
+    (flight / "report" / "deviation.png").write_bytes(png.tobytes())
+    (tmp_path / "not-a-flight").mkdir()  # no summary.json
+    (tmp_path / "outside.txt").write_text("no")
+    asyncio.run(_flights(tmp_path, flight.name))
+    archive = FlightArchive(tmp_path)  # the paths a client's URL normalisation would hide
+    for name, rel in (
+        (flight.name, "../outside.txt"),
+        (flight.name, "report/../../outside.txt"),
+        ("..", "summary.json"),
+        (flight.name, "report/x/../../summary.json"),
+        ("not-a-flight", "summary.json"),
+        (flight.name, "/etc/passwd"),
+    ):
+        assert archive.file(name, rel) is None, (name, rel)  # fmt: skip
+    assert archive.file(flight.name, "summary.json") == (flight / "summary.json").resolve()
+
+
+async def _flights(root: Path, name: str) -> None:
+    async with rig(flights_root=root) as r, aiohttp.ClientSession() as s:
+        path = "/api/v1/flights"
+        async with s.get(r.base + path) as resp:
+            data = await resp.read()
+            check(r.base, "get", path, resp.status, resp.content_type, data)
+        (only,) = json.loads(data)["flights"]
+        assert only["name"] == name and only["summary"]["landed_on_pad"] is True
+        assert "secret" not in only["summary"]
+        assert [f["name"] for f in only["files"]] == ["mavlink.tlog", "summary.json"]
+        assert only["files"][0]["bytes"] == 10
+        assert only["plots"] == ["report/deviation.png"]
+        async with s.get(f"{r.base}/api/v1/flights/{name}/mavlink.tlog") as resp:
+            assert resp.status == 200 and await resp.read() == b"\x00" * 10
+            assert "attachment" in resp.headers["Content-Disposition"]
+        async with s.get(f"{r.base}/api/v1/flights/{name}/report/deviation.png") as resp:
+            assert resp.status == 200 and resp.content_type == "image/png"
+        for bad in (
+            f"{name}/config.toml",
+            f"{name}/../outside.txt",
+            f"{name}/%2e%2e/outside.txt",
+            "not-a-flight/summary.json",
+            "../x/y",
+        ):
+            async with s.get(f"{r.base}/api/v1/flights/{bad}") as resp:
+                assert resp.status == 404, bad  # fmt: skip
+        async with s.get(f"{r.base}/flights") as resp:
+            assert resp.status == 200 and "/static/flights.js" in await resp.text()
