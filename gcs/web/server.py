@@ -175,6 +175,8 @@ class WebConsole:
         self.clients: set[_Client] = set()
         self.history: deque[dict[str, object]] = deque(maxlen=7200)
         self.archive = FlightArchive(options.flights_root)
+        self.failed = False  # the console's own task failed (logged); the flight went on
+        self.bad_frames = 0  # frames that could not be drawn or encoded
         self.closing = asyncio.Event()
         self._sockets: set[web.WebSocketResponse] = set()
         self._pool = ThreadPoolExecutor(
@@ -220,11 +222,17 @@ class WebConsole:
         self._pool.shutdown(wait=False, cancel_futures=True)
 
     async def run(self) -> None:
-        """The console's task: samples the feed, encodes frames; until cancelled."""
-        async with asyncio.TaskGroup() as tg:
-            tg.create_task(self._broadcast(), name="web-broadcast")
-            for camera in self.cameras:
-                tg.create_task(self._encode(camera), name=f"web-camera-{camera}")
+        """The console's task: samples the feed, encodes frames; until cancelled. A fault
+        of its own is logged and stops the console, never the flight."""
+        try:
+            async with asyncio.TaskGroup() as tg:
+                tg.create_task(self._broadcast(), name="web-broadcast")
+                for camera in self.cameras:
+                    tg.create_task(self._encode(camera), name=f"web-camera-{camera}")
+        except Exception:
+            log.exception("the operator console failed; the flight goes on without it")
+            self.failed = True
+            await asyncio.Event().wait()
 
     # ---- the console's own loops ----
 
@@ -272,11 +280,16 @@ class WebConsole:
             job = self._frame_job(camera)
             if job is not None and job[0] != last_key:
                 key, frame, detection, info = job
-                jpeg = await loop.run_in_executor(
-                    self._pool, render_jpeg, frame.image, detection, info
-                )
-                await stream.publish(jpeg, frame.arrival_s)
                 last_key = key
+                try:
+                    jpeg = await loop.run_in_executor(
+                        self._pool, render_jpeg, frame.image, detection, info
+                    )
+                except Exception as err:  # a frame it cannot draw: the next one may do
+                    self.bad_frames += 1
+                    log.warning("camera %s: frame %d not shown: %s", camera, frame.seq, err)
+                else:
+                    await stream.publish(jpeg, frame.arrival_s)
             await asyncio.sleep(period)
 
     def _frame_job(self, camera: CameraName) -> _Job | None:

@@ -78,6 +78,7 @@ class Rig:
     audit: list[CommandReply]
     base: str
     frames: dict[CameraName, Frame]
+    task: asyncio.Task[None]  # the console's run()
 
 
 def image(seed: int) -> Any:
@@ -95,11 +96,11 @@ async def rig(port: int | None = None, flights_root: Path | None = None) -> Asyn
     desk = CommandDesk(target, audit=lambda transport, reply: audit.append(reply))
     port = free_port() if port is None else port
     options = WebOptions(Listen("127.0.0.1", port), TOKEN, camera_fps=30, telemetry_hz=50,
-                         first_frame_s=0.3, flights_root=flights_root)  # fmt: skip
+                         first_frame_s=0.3, flights_root=flights_root, shutdown_s=0.2)  # fmt: skip
     async with WebConsole(options, feed, desk) as console:
         task = asyncio.create_task(console.run())
         try:
-            yield Rig(console, feed, target, audit, f"http://127.0.0.1:{port}", frames)
+            yield Rig(console, feed, target, audit, f"http://127.0.0.1:{port}", frames, task)
         finally:
             task.cancel()
             with contextlib.suppress(asyncio.CancelledError):

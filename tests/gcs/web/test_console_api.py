@@ -219,7 +219,10 @@ async def _cameras() -> None:
             assert resp.content_type == "multipart/x-mixed-replace"
             reader = aiohttp.MultipartReader.from_response(resp)
             seen = []
-            for i in range(2, 5):
+            r.frames[CameraName.DOWN] = Frame(2, "not an image")  # one it cannot draw
+            await asyncio.sleep(0.3)
+            assert r.console.bad_frames >= 1 and not r.console.failed
+            for i in range(3, 6):  # the stream goes on with the next good frames
                 r.frames[CameraName.DOWN] = Frame(i, image(i))
                 part = await asyncio.wait_for(reader.next(), 5)
                 assert isinstance(part, aiohttp.BodyPartReader)
@@ -233,6 +236,21 @@ async def _cameras() -> None:
             assert resp.status == 503
         async with s.get(f"{r.base}/api/v1/cameras/left.jpg") as resp:
             assert resp.status == 404
+
+
+def test_a_fault_in_the_console_stops_the_console_not_its_caller() -> None:
+    async def go() -> None:
+        async with rig() as r, aiohttp.ClientSession() as s:
+            async with s.ws_connect(f"{r.base}/api/v1/ws") as ws:
+                await ws.receive(timeout=5)  # the hello: a client to broadcast to
+                r.feed.status = lambda: 1 / 0  # type: ignore[assignment,return-value]
+                for _ in range(50):  # the broadcaster's next status fails
+                    if r.console.failed:
+                        break
+                    await asyncio.sleep(0.05)
+            assert r.console.failed and not r.task.done()  # logged; its task still waits
+
+    asyncio.run(go())
 
 
 def test_page_assets_and_the_openapi_document_are_served_from_the_package() -> None:
