@@ -2,10 +2,11 @@
 against ``helipad fly --web`` (the bundled SITL and the real daemon in a subprocess).
 
 One flight for the module: the page loads with no console errors, both cameras' frames
-arrive and change, telemetry updates and the status answers as the OpenAPI document says,
+arrive and change, telemetry updates, the status answers as the OpenAPI document says,
 the past-flights page lists this flight;
 an observer's hold is refused and changes nothing; the commander's hold and then resume
-each show their reply, change the phase, and are recorded as ``command`` events. Without a
+each show their reply, change the phase, and are recorded as ``command`` events, and while
+the vehicle holds, the pad's centre drawn on the frame is where the telemetry says it is. Without a
 flight (a console in a thread): the page reconnects by itself when the server comes back.
 """
 
@@ -142,6 +143,49 @@ _FRAME_PRINT = """(id) => {
 }"""
 
 
+# the red cross the overlay draws at the pad's centre, in the image-normalised coordinates
+# of the telemetry's pad (u, v in [-1, 1]); null when no red is drawn (a frame where the
+# detector found nothing: its "no pad" label, also red, is in the rows skipped)
+_CROSS = """(id) => {
+  const img = document.getElementById(id);
+  const c = document.createElement("canvas");
+  const w = c.width = img.naturalWidth, h = c.height = img.naturalHeight;
+  const g = c.getContext("2d"); g.drawImage(img, 0, 0);
+  const d = g.getImageData(0, 0, w, h).data;
+  let n = 0, sx = 0, sy = 0;
+  for (let y = 24; y < h; y++) for (let x = 0; x < w; x++) {  // below the detector's label
+    const i = 4 * (y * w + x);
+    if (d[i] > 180 && d[i + 1] < 90 && d[i + 2] < 90) { n++; sx += x; sy += y; }
+  }
+  return n < 5 ? null : [2 * (sx / n + 0.5) / w - 1, 2 * (sy / n + 0.5) / h - 1];
+}"""
+
+
+def _pad_seen(page: Any) -> tuple[str, float, float] | None:
+    """The pad as the telemetry panel shows it ("forward u 0.07 v 0.67 …"): camera, u, v."""
+    words = page.inner_text("#t-pad").split()
+    if len(words) < 5 or words[1] != "u":
+        return None
+    return words[0], float(words[2]), float(words[4])
+
+
+def _overlay_follows_the_pad(page: Any, tolerance: float) -> None:
+    """Three times, the centre drawn on a camera's frame is where the telemetry says the pad
+    is (the vehicle holding still, so the frame and the tick agree)."""
+    matched = 0
+    deadline = time.monotonic() + 30
+    while matched < 3 and time.monotonic() < deadline:
+        seen = _pad_seen(page)
+        cross = None if seen is None else page.evaluate(_CROSS, f"cam-{seen[0]}")
+        if seen is not None and cross is not None:  # a frame with the pad, a tick with it
+            _, u, v = seen
+            assert abs(cross[0] - u) < tolerance and abs(cross[1] - v) < tolerance, (cross, seen)
+            matched += 1
+            time.sleep(0.5)
+        time.sleep(0.1)
+    assert matched == 3, f"the pad and its drawn centre seen together {matched} times"
+
+
 def _until(check_: Callable[[], Any], timeout_s: float, what: str) -> Any:
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
@@ -215,6 +259,8 @@ def test_the_commander_holds_and_resumes_through_the_command_layer(
     reply = _command(page, "hold")
     assert reply.startswith("hold: ok"), reply
     _until(lambda: page.inner_text("#phase") == "hold", 5, "the page to show hold")
+    time.sleep(1.0)  # the hold settles: the pad stands still in the image
+    _overlay_follows_the_pad(page, 0.1)
     reply = _command(page, "resume")
     assert reply.startswith("resume: ok"), reply
     flight.until(lambda s: s["phase"] != "hold", 10.0)
