@@ -52,6 +52,9 @@ COMMANDS: dict[str, Command] = {
     "report": Command("gcs.commands.report", "plots and a summary of one flight log"),
     "run": Command("gcs.commands.run", "the ground-control daemon for a real drone"),
     "fly": Command("gcs.commands.fly", "fly the bundled SITL: take off, find the pad, land on it"),
+    "console": Command(
+        "gcs.commands.console", "the fleet page: every vehicle publishing on an MQTT broker"
+    ),
     "teleop": Command(
         "gcs.commands.fly",
         "fly the bundled SITL with a joystick, assisted by the safety field",

@@ -798,6 +798,8 @@ async def _open_console(
             f"--web {web.listen}: cannot listen there: {err.strerror or err}"
         ) from None
     flight.event("web", f"operator console at {console.url}", url=console.url)
+    if flight.bridge is not None:  # the fleet view links each vehicle to its console
+        flight.bridge.console_url = console.url
     if web.token is None and flight.opts.on_event is not None:  # said here only, never logged
         flight.opts.on_event(
             "web", f"commander link (token for this run): {console.url}#token={token}"

@@ -24,6 +24,7 @@ from .config import (
     parse_mqtt_url,
 )
 from .desk import Audit, CommandDesk, CommandPolicy
+from .fleet import FleetWatcher, VehicleView
 from .telemetry import TELEMETRY_KINDS, TelemetryKind, to_json_bytes, to_jsonable
 
 __all__ = [
@@ -37,6 +38,7 @@ __all__ = [
     "CommandPolicy",
     "CommandReply",
     "CommandTarget",
+    "FleetWatcher",
     "MqttBridge",
     "MqttCommander",
     "MqttConfig",
@@ -46,6 +48,7 @@ __all__ = [
     "ReplyTimeout",
     "TelemetryKind",
     "TelemetryRates",
+    "VehicleView",
     "decode_command",
     "encode_command",
     "parse_mqtt_url",

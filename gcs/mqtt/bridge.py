@@ -104,6 +104,7 @@ class MqttBridge:
             target, pilot_sink=pilot_sink, clock=clock, wall_clock=wall_clock
         )
         self._wall = wall_clock
+        self.console_url: str | None = None  # the vehicle's operator console, if it serves one
         self.slots = TelemetrySlots(config.event_queue_size)
         self.stats = BridgeStats()
         self._wakeup_events = asyncio.Event()
@@ -211,6 +212,8 @@ class MqttBridge:
         }
         if reason:
             body["reason"] = reason
+        if self.console_url is not None:
+            body["console_url"] = self.console_url
         return to_json_bytes(body)
 
     def _client(self) -> aiomqtt.Client:

@@ -78,7 +78,7 @@ def new_token() -> str:
     return secrets.token_urlsafe(24)
 
 
-def _static_dir() -> Path:
+def static_dir() -> Path:
     return Path(str(resources.files("gcs.web") / "static"))
 
 
@@ -193,17 +193,7 @@ class WebConsole:
         return Listen(self.options.listen.host, self.port).url()
 
     async def __aenter__(self) -> Self:
-        self._runner = web.AppRunner(
-            self.app, access_log=None, shutdown_timeout=self.options.shutdown_s
-        )
-        await self._runner.setup()
-        site = web.TCPSite(self._runner, self.options.listen.host, self.options.listen.port)
-        try:
-            await site.start()
-        except BaseException:
-            await self._runner.cleanup()
-            self._runner = None
-            raise
+        self._runner = await serve(self.app, self.options.listen, self.options.shutdown_s)
         return self
 
     async def __aexit__(
@@ -345,7 +335,7 @@ class WebConsole:
         r.add_get("/flights", self._flights_page)
         r.add_get("/api/v1/flights", self._flights)
         r.add_get(r"/api/v1/flights/{name}/{file:.+}", self._flight_file)
-        r.add_static("/static/", _static_dir(), append_version=False)
+        r.add_static("/static/", static_dir(), append_version=False)
         r.add_get("/api/v1/openapi.json", self._openapi)
         r.add_get("/api/v1/status", self._status_handler)
         r.add_get("/api/v1/events", self._events_handler)
@@ -364,11 +354,11 @@ class WebConsole:
         return app
 
     async def _index(self, request: web.Request) -> web.StreamResponse:
-        return web.FileResponse(_static_dir() / "index.html", headers={"Cache-Control": "no-store"})
+        return web.FileResponse(static_dir() / "index.html", headers={"Cache-Control": "no-store"})
 
     async def _flights_page(self, request: web.Request) -> web.StreamResponse:
         return web.FileResponse(
-            _static_dir() / "flights.html", headers={"Cache-Control": "no-store"}
+            static_dir() / "flights.html", headers={"Cache-Control": "no-store"}
         )
 
     async def _flights(self, request: web.Request) -> web.Response:
@@ -555,6 +545,19 @@ class WebConsole:
         finally:
             store.subscriptions.discard(sub)
         return ws
+
+
+async def serve(app: web.Application, listen: Listen, shutdown_s: float = 1.0) -> web.AppRunner:
+    """``app`` listening on ``listen`` (OSError when it cannot); ``cleanup()`` the runner to
+    stop. No access log, no signal handlers: the caller's loop and TaskGroup own those."""
+    runner = web.AppRunner(app, access_log=None, shutdown_timeout=shutdown_s)
+    await runner.setup()
+    try:
+        await web.TCPSite(runner, listen.host, listen.port).start()
+    except BaseException:
+        await runner.cleanup()
+        raise
+    return runner
 
 
 def _yield_to_control() -> None:

@@ -2,12 +2,13 @@
 against ``helipad fly --web`` (the bundled SITL and the real daemon in a subprocess).
 
 One flight for the module: the page loads with no console errors, both cameras' frames
-arrive and change, telemetry updates, the status answers as the OpenAPI document says,
-the past-flights page lists this flight;
-an observer's hold is refused and changes nothing; the commander's hold and then resume
-each show their reply, change the phase, and are recorded as ``command`` events, and while
-the vehicle holds, the pad's centre drawn on the frame is where the telemetry says it is. Without a
-flight (a console in a thread): the page reconnects by itself when the server comes back.
+arrive and change, telemetry updates, the status answers as the OpenAPI document says, the
+past-flights page lists this flight; an observer's hold is refused and changes nothing;
+the commander's hold and then resume each show their reply, change the phase and are
+recorded as ``command`` events, and while the vehicle holds, the pad's centre drawn on the
+frame is where the telemetry says it is. Without a flight: the page reconnects by itself
+when the server comes back (a console in a thread), and the fleet page lists two vehicles
+publishing at once (their real MQTT bridges on a real mosquitto).
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ import sys
 import threading
 import time
 import urllib.request
-from collections.abc import Callable, Iterator
+from collections.abc import AsyncIterator, Awaitable, Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -272,20 +273,20 @@ def test_the_commander_holds_and_resumes_through_the_command_layer(
                        ("resume", "web", "ok")], audited  # fmt: skip
 
 
-class ThreadedConsole:
-    """The console without a daemon (``console_rig``), on its own event loop in a thread,
-    offering a tick every 50 ms until stopped."""
+class InThread:
+    """``scene(ready, stop)`` on its own event loop in a thread: it sets ``ready`` once
+    serving and returns when ``stop`` is set (at the ``with`` block's end)."""
 
-    def __init__(self, port: int) -> None:
-        self.port = port
+    def __init__(self, scene: Callable[[threading.Event, asyncio.Event], Awaitable[None]]) -> None:
         self.ready = threading.Event()
+        self._scene = scene
         self._stop: asyncio.Event | None = None
         self._loop: asyncio.AbstractEventLoop | None = None
         self._thread = threading.Thread(target=lambda: asyncio.run(self._main()), daemon=True)
 
-    def __enter__(self) -> ThreadedConsole:
+    def __enter__(self) -> InThread:
         self._thread.start()
-        assert self.ready.wait(10), "the console did not start"
+        assert self.ready.wait(15), "the scene did not start"
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -295,21 +296,35 @@ class ThreadedConsole:
 
     async def _main(self) -> None:
         self._loop, self._stop = asyncio.get_running_loop(), asyncio.Event()
-        async with rig(self.port) as r:
-            self.ready.set()
-            t, n = 0.0, 1
-            while not self._stop.is_set():
-                tick(r.feed, t)
+        await self._scene(self.ready, self._stop)
+
+
+async def _every(stop: asyncio.Event, period_s: float) -> AsyncIterator[int]:
+    n = 0
+    while not stop.is_set():
+        n += 1
+        yield n
+        with contextlib.suppress(TimeoutError):
+            await asyncio.wait_for(stop.wait(), period_s)
+
+
+def console_scene(port: int) -> InThread:
+    """The console without a daemon (``console_rig``), a tick every 50 ms."""
+
+    async def scene(ready: threading.Event, stop: asyncio.Event) -> None:
+        async with rig(port) as r:
+            ready.set()
+            async for n in _every(stop, 0.05):
+                tick(r.feed, 0.05 * n)
                 r.frames[CameraName.DOWN] = Frame(n, image(n))  # a camera whose frames change
-                t, n = t + 0.05, n + 1
-                with contextlib.suppress(TimeoutError):
-                    await asyncio.wait_for(self._stop.wait(), 0.05)
+
+    return InThread(scene)
 
 
 def test_the_page_reconnects_when_the_server_comes_back(browser: Any) -> None:
     port = free_tcp_port()
     page = browser.new_page()
-    with ThreadedConsole(port):
+    with console_scene(port):
         page.goto(f"http://127.0.0.1:{port}/")
         page.wait_for_selector("#conn[data-state=up]", timeout=10_000)
         _until(lambda: int(page.inner_text("#t-seq")) > 5, 5, "telemetry")
@@ -317,7 +332,7 @@ def test_the_page_reconnects_when_the_server_comes_back(browser: Any) -> None:
     stalled = page.inner_text("#t-seq")
     time.sleep(0.5)
     assert page.inner_text("#t-seq") == stalled  # nothing comes while the server is away
-    with ThreadedConsole(port):  # a restarted daemon: its ticks count from 1 again
+    with console_scene(port):  # a restarted daemon: its ticks count from 1 again
         page.wait_for_selector("#conn[data-state=up]", timeout=15_000)
         _until(lambda: page.inner_text("#t-seq") != stalled, 5, "telemetry after reconnecting")
         assert page.inner_text("#phase") == "approach"
@@ -325,3 +340,55 @@ def test_the_page_reconnects_when_the_server_comes_back(browser: Any) -> None:
         _until(lambda: page.evaluate(_FRAME_PRINT, "cam-down") not in (None, first), 5,
                "the camera stream back after reconnecting")  # fmt: skip
     page.close()
+
+
+def test_the_fleet_page_lists_two_vehicles_flying_at_once(browser: Any, tmp_path: Path) -> None:
+    from mosquitto import MosquittoBroker
+
+    from gcs.mqtt import FleetWatcher, MqttBridge, MqttConfig, parse_mqtt_url
+    from gcs.urls import Listen
+    from gcs.web.fleet import FleetConsole
+
+    broker = MosquittoBroker(tmp_path / "broker")
+    broker.start()
+    port = free_tcp_port()
+
+    async def scene(ready: threading.Event, stop: asyncio.Event) -> None:
+        address = parse_mqtt_url(broker.url())
+        watcher = FleetWatcher(address)
+        async with contextlib.AsyncExitStack() as stack:
+            bridges = [
+                await stack.enter_async_context(
+                    MqttBridge(MqttConfig(broker=address, vehicle_id=v), _NoCommands())
+                )
+                for v in ("alpha", "bravo")
+            ]
+            await stack.enter_async_context(FleetConsole(watcher, Listen("127.0.0.1", port)))
+            watching = asyncio.create_task(watcher.run())
+            ready.set()
+            async for _ in _every(stop, 0.1):  # two vehicles flying: a state every tick
+                for bridge, phase in zip(bridges, ("search", "descend"), strict=True):
+                    bridge.offer("state", {"phase": phase, "authority": "autonomy",
+                                           "mode": "autonomous", "failsafes": []})  # fmt: skip
+            watching.cancel()
+
+    try:
+        with InThread(scene):
+            page = browser.new_page()
+            problems: list[str] = []
+            page.on("console", lambda m: problems.append(m.text) if m.type == "error" else None)
+            page.goto(f"http://127.0.0.1:{port}/")
+            for vehicle, phase in (("alpha", "search"), ("bravo", "descend")):
+                row = page.locator(f"#vehicle-{vehicle}")
+                _until(lambda r=row, p=phase: r.count() == 1 and p in r.inner_text(), 15,
+                       f"{vehicle} in the fleet")  # fmt: skip
+                assert "online" in row.inner_text()
+            assert page.inner_text("#count") == "2" and problems == [], problems
+            page.close()
+    finally:
+        broker.stop()
+
+
+class _NoCommands:
+    def command(self, name: str, args: Any, now_s: float) -> Any:
+        raise AssertionError("the fleet view sends no command")
