@@ -53,7 +53,7 @@ const ZONES = ["goal", "safe", "danger", "lost"];
 const devPlot = makePlot($("plot-dev"), "deviation from the pad (the helipad deviation graph)",
   ["zone"], ["#d62728"], {
     scales: { y: { range: [-0.2, 3.2] } },
-    yAxis: { values: (u, ticks) => ticks.map((v) => ZONES[v] ?? ""), splits: () => [0, 1, 2, 3] },
+    yAxis: { size: 64, values: (u, ticks) => ticks.map((v) => ZONES[v] ?? ""), splits: () => [0, 1, 2, 3] },
     series: { paths: uPlot.paths.stepped({ align: 1 }) },
   });
 const plots = [[altPlot, "plot-alt"], [velPlot, "plot-vel"], [devPlot, "plot-dev"]];
