@@ -257,6 +257,9 @@ def test_the_commander_holds_and_resumes_through_the_command_layer(
     page.click("button[data-cmd=hold]")
     page.click("#confirm-cancel")
     assert flight.status()["phase"] != "hold"
+    # hold while a camera sees the pad (not in the moment of a camera switch), so that the
+    # hover keeps it in view for the overlay's check
+    _until(lambda: _pad_seen(page), 30, "the pad seen by a camera")
     reply = _command(page, "hold")
     assert reply.startswith("hold: ok"), reply
     _until(lambda: page.inner_text("#phase") == "hold", 5, "the page to show hold")
