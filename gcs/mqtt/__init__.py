@@ -23,16 +23,22 @@ from .config import (
     TelemetryRates,
     parse_mqtt_url,
 )
-from .telemetry import TELEMETRY_KINDS, TelemetryKind
+from .desk import Audit, CommandDesk, CommandPolicy
+from .fleet import FleetWatcher, VehicleView
+from .telemetry import TELEMETRY_KINDS, TelemetryKind, to_json_bytes, to_jsonable
 
 __all__ = [
     "ALL_COMMANDS",
     "TELEMETRY_KINDS",
+    "Audit",
     "BridgeStats",
     "BrokerAddress",
+    "CommandDesk",
     "CommandOutcome",
+    "CommandPolicy",
     "CommandReply",
     "CommandTarget",
+    "FleetWatcher",
     "MqttBridge",
     "MqttCommander",
     "MqttConfig",
@@ -42,7 +48,10 @@ __all__ = [
     "ReplyTimeout",
     "TelemetryKind",
     "TelemetryRates",
+    "VehicleView",
     "decode_command",
     "encode_command",
     "parse_mqtt_url",
+    "to_json_bytes",
+    "to_jsonable",
 ]
