@@ -64,6 +64,20 @@ def firmware_or_skip(autopilot: str) -> None:
         pytest.skip(str(exc))
 
 
+def check_firmware_flight(summary: dict[str, Any], flight: Path, autopilot: str) -> None:
+    """What every ``helipad fly --autopilot`` flight's summary (stdout's or the flight
+    folder's) and scene truth must say: the firmware flown, its wind, a landing the scene
+    saw, 10 Hz of the firmware's state."""
+    s = summary
+    assert s["autopilot"] == autopilot, s
+    assert s["wind"], s
+    assert s["landed"] is True, s
+    assert s["touchdown_error_m"] is not None, s  # the scene saw the firmware come down
+    truth = read_jsonl(flight / "scene-truth.jsonl")
+    assert truth[0]["kind"] == "world" and any(r["kind"] == "touchdown" for r in truth)
+    assert sum(r["kind"] == "pose" for r in truth) > 100
+
+
 def flight_dir(log_root: Path) -> Path:
     """The one flight folder under ``log_root``."""
     flights = [p for p in log_root.iterdir() if p.is_dir()]

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.e2e.daemon_flights import REPO, firmware_or_skip, policy_args
+from tests.e2e.daemon_flights import REPO, check_firmware_flight, firmware_or_skip, policy_args
 
 pytestmark = pytest.mark.slow
 
@@ -38,6 +38,7 @@ def test_one_arducopter_seed_is_measured_as_it_flew(tmp_path: Path) -> None:
     flight = Path(seed["flight_dir"])
     assert flight.parent == out / "flights" and (flight / "report").is_dir()
     own = json.loads((flight / "summary.json").read_text())  # the daemon's, with the truth's
+    check_firmware_flight(own, flight, "arducopter")  # as helipad fly --autopilot says it
     assert seed["landed"] is own["landed"] and seed["landed_on_pad"] is own["landed_on_pad"]
     assert seed["touchdown_error_m"] == own["touchdown_error_m"]
     assert s["flights"] == 1 and s["landed_fraction"] == float(own["landed_on_pad"])

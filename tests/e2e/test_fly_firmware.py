@@ -1,11 +1,12 @@
-"""``helipad fly --autopilot arducopter|px4-sih`` as a user runs it: the real CLI in a
-subprocess starts the real firmware SITL (from ``$HELIPAD_FIRMWARE`` or
-``../shared/firmware``), the scene process that renders both cameras from the firmware's
-own simulated state, and the daemon, which flies the firmware over its real MAVLink link
-and the scene's MJPEG streams. The touchdown is the firmware's (its simulator's state).
+"""``helipad fly --autopilot px4-sih`` as a user runs it: the real CLI in a subprocess
+starts the real firmware SITL (from ``$HELIPAD_FIRMWARE`` or ``../shared/firmware``), the
+scene process that renders both cameras from the firmware's own simulated state, and the
+daemon, which flies the firmware over its real MAVLink link and the scene's MJPEG streams.
+The touchdown is the firmware's (its simulator's state). ArduCopter's ``helipad fly`` is
+flown by ``test_evaluate_firmware.py``: each evaluate seed is one such flight.
 
 Skipped without the firmware, failed without it under ``CI=true``. Each flight is sped up
-(``SPEED``): ArduCopter spends about 42 s of its time before its EKF uses GPS.
+(``SPEED``, evaluate's defaults).
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from typing import Any
 import pytest
 
 from gcs.commands.autopilot import AUTOPILOT_SPEED
-from tests.e2e.daemon_flights import REPO, firmware_or_skip, policy_args
+from tests.e2e.daemon_flights import REPO, check_firmware_flight, firmware_or_skip, policy_args
 
 pytestmark = pytest.mark.slow
 
@@ -30,8 +31,7 @@ pytestmark = pytest.mark.slow
 SPEED = AUTOPILOT_SPEED
 # PX4 SIH has not found and kept the pad reliably (docs/sitl.md): the daemon lands it
 # after this much of its time, so that the flight stays under a minute
-EXTRA = {"arducopter": (), "px4-sih": ("--max-flight", "45")}
-KIND = {"arducopter": "ardupilot", "px4-sih": "px4"}
+EXTRA = ("--max-flight", "45")
 
 
 def _fly(autopilot: str, tmp: Path, *extra: str) -> tuple[subprocess.CompletedProcess[str], float]:
@@ -51,25 +51,17 @@ def _summary(proc: subprocess.CompletedProcess[str]) -> dict[str, Any]:
     return summary
 
 
-@pytest.mark.parametrize("autopilot", ["arducopter", "px4-sih"])
-def test_fly_real_firmware_lands(autopilot: str, tmp_path: Path) -> None:
-    firmware_or_skip(autopilot)
-    proc, wall_s = _fly(autopilot, tmp_path, *EXTRA[autopilot])
+def test_fly_px4_sih(tmp_path: Path) -> None:
+    """ArduCopter's ``helipad fly`` is flown by ``test_evaluate_firmware`` (each of its seeds
+    is one such flight, checked the same way and on the pad)."""
+    firmware_or_skip("px4-sih")
+    proc, wall_s = _fly("px4-sih", tmp_path, *EXTRA)
     s = _summary(proc)
-    print(f"{autopilot}: {wall_s:.1f} s wall, touchdown error {s['touchdown_error_m']} m "
+    print(f"px4-sih: {wall_s:.1f} s wall, touchdown error {s['touchdown_error_m']} m "
           f"({s['touchdown_surface']}), flight {s['flight_s']} s, {s['scene']}")  # fmt: skip
-    assert s["autopilot"] == autopilot and s["personality"] == KIND[autopilot]
+    assert s["personality"] == "px4", (s, proc.stderr[-3000:])
     assert s["firmware"] and Path(s["firmware"]).is_file()
-    assert s["wind"], s
-    assert s["landed"] is True, (s, proc.stderr[-3000:])
-    assert s["touchdown_error_m"] is not None, s  # the scene saw the firmware come down
-    flight = Path(s["flight_dir"])
-    truth = [json.loads(line) for line in (flight / "scene-truth.jsonl").read_text().splitlines()]
-    assert truth[0]["kind"] == "world" and any(r["kind"] == "touchdown" for r in truth)
-    assert sum(r["kind"] == "pose" for r in truth) > 100  # 10 Hz of the firmware's state
-    if autopilot == "arducopter":  # lands on the pad (PX4 SIH: see docs/sitl.md)
-        assert s["landed_on_pad"] is True and proc.returncode == 0, s
-        assert s["touchdown_error_m"] < 0.5, s
+    check_firmware_flight(s, Path(s["flight_dir"]), "px4-sih")  # on the pad: not yet
 
 
 def test_missing_firmware_is_one_line_and_exit_2(tmp_path: Path) -> None:
