@@ -47,6 +47,7 @@ __all__ = [
     "NeedsWholeFrame",
     "PadDetector",
     "PadPose",
+    "bgr_copy",
     "detect_frames",
     "detect_pad",
     "detection_to_dict",
@@ -485,15 +486,19 @@ def detection_to_dict(det: Detection | None, frame_index: int | None = None) -> 
     return out
 
 
-def draw_detection(frame: NDArray[np.uint8], det: Detection | None) -> NDArray[np.uint8]:
-    """A BGR copy of the frame with the pad outline, fiducials, centre and ids drawn on."""
+def bgr_copy(frame: NDArray[np.uint8]) -> NDArray[np.uint8]:
+    """A BGR copy of any frame :func:`as_frame` accepts (grey, BGR or BGRA)."""
     frame = as_frame(frame)
     if frame.ndim == 2 or frame.shape[2] == 1:
-        out = cv2.cvtColor(np.ascontiguousarray(frame), cv2.COLOR_GRAY2BGR)
-    elif frame.shape[2] == 4:
-        out = cv2.cvtColor(np.ascontiguousarray(frame), cv2.COLOR_BGRA2BGR)
-    else:
-        out = frame.copy()
+        return np.asarray(cv2.cvtColor(np.ascontiguousarray(frame), cv2.COLOR_GRAY2BGR))
+    if frame.shape[2] == 4:
+        return np.asarray(cv2.cvtColor(np.ascontiguousarray(frame), cv2.COLOR_BGRA2BGR))
+    return frame.copy()
+
+
+def draw_detection(frame: NDArray[np.uint8], det: Detection | None) -> NDArray[np.uint8]:
+    """A BGR copy of the frame with the pad outline, fiducials, centre and ids drawn on."""
+    out = bgr_copy(frame)
     if det is None:
         cv2.putText(out, "no pad", (4, 16), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 255), 1)
         return np.asarray(out, dtype=np.uint8)

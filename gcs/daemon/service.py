@@ -290,6 +290,7 @@ class _Flight:
             "failsafes": list(self.last_failsafes),
             "streaming": self.vehicle.streaming,
             "took_off": self.took_off,
+            "geofence_radius_m": self.autonomy.config.arbiter.envelope.geofence_radius_m,
             "ticks": self.ticks,
             "t_s": round(self.clock.now_s(), 3),
             "link": {
@@ -424,7 +425,9 @@ class _Flight:
             self.bridge.offer("vision", obs if obs is not None else {"found": False}, now)
             self.bridge.offer("state", _state(self, decision, verdict), now)
         if self.feed is not None:
-            self.feed.offer_tick(now, decision, obs, tel, sent, snap.relative_altitude_m)
+            self.feed.offer_tick(
+                now, decision, obs, tel, sent, snap.relative_altitude_m, self.autonomy.estimate
+            )
         if self.opts.on_tick is not None:
             self.opts.on_tick(decision, obs, tel)
         self.last_decision = decision
@@ -785,7 +788,7 @@ async def _open_console(
         flight.console_status,
         flight.latest_frame,
         tuple(flight.sources),
-        grid_n=flight.autonomy.config.grid.n,
+        grid=flight.autonomy.config.grid,
         mavlink=heard,
     )
     options = WebOptions(listen, token, camera_fps=web.camera_fps, telemetry_hz=web.telemetry_hz,

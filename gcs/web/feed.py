@@ -15,6 +15,8 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any, Protocol
 
+from control.autonomy import PadEstimate
+from control.grid import GridConfig
 from control.signals import CameraName, Decision, Observation, Setpoint, Telemetry
 from gcs.mqtt import to_jsonable
 
@@ -47,9 +49,11 @@ class TickSample:
     telemetry: Telemetry
     sent: Setpoint | None  # the setpoint streamed this tick (None: nothing streamed)
     altitude_home_m: float
+    pad_estimate: PadEstimate | None = None  # the autonomy's pad, m from the take-off point
 
     def json(self) -> dict[str, object]:
         d, tel, obs, sp = self.decision, self.telemetry, self.observation, self.sent
+        est = self.pad_estimate
         return {
             "type": "telemetry",
             "seq": self.seq,
@@ -76,6 +80,14 @@ class TickSample:
             "battery_fraction": _num(tel.battery_fraction),
             "link_ok": tel.link_ok,
             "pad": to_jsonable(obs),
+            "pad_estimate": None
+            if est is None
+            else {
+                "north_m": _num(est.north_m),
+                "east_m": _num(est.east_m),
+                "age_s": _num(self.t_s - est.at_s),
+                "camera": str(est.camera),
+            },
             "reasons": list(d.reasons),
         }
 
@@ -101,16 +113,17 @@ class ConsoleFeed:
         latest_frame: Callable[[CameraName], FrameLike | None],
         cameras: tuple[CameraName, ...],
         *,
-        grid_n: int = 5,
+        grid: GridConfig | None = None,
         event_capacity: int = 500,
         mavlink: MessageStore | None = None,
     ) -> None:
         """``status()``: the daemon's state as JSON values (called by the console's task);
-        ``latest_frame(camera)``: that source's newest frame, or None."""
+        ``latest_frame(camera)``: that source's newest frame, or None; ``grid``: the
+        autonomy's image grid (its zones are drawn on the frames)."""
         self.status = status
         self.latest_frame = latest_frame
         self.cameras = cameras
-        self.grid_n = grid_n
+        self.grid = grid if grid is not None else GridConfig()
         self.tick: TickSample | None = None
         self.sights: dict[CameraName, Sight] = {}
         self.events: deque[dict[str, object]] = deque(maxlen=event_capacity)
@@ -127,11 +140,13 @@ class ConsoleFeed:
         telemetry: Telemetry,
         sent: Setpoint | None,
         altitude_home_m: float,
+        pad_estimate: PadEstimate | None = None,
     ) -> None:
         self._ticks += 1
         self.tick = TickSample(
-            self._ticks, t_s, decision, observation, telemetry, sent, altitude_home_m
-        )
+            self._ticks, t_s, decision, observation, telemetry, sent, altitude_home_m,
+            pad_estimate,
+        )  # fmt: skip
 
     def offer_sight(self, camera: CameraName, frame: FrameLike, detection: Any) -> None:
         self.sights[camera] = Sight(frame, detection)

@@ -296,7 +296,7 @@ class WebConsole:
             frame, detection = latest, None
         else:
             return None
-        info = OverlayInfo(str(camera), in_use, looked, self.feed.grid_n,
+        info = OverlayInfo(str(camera), in_use, looked, self.feed.grid,
                            cell if looked else None, phase)  # fmt: skip
         return (frame.seq, info), frame, detection, info
 

@@ -15,7 +15,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from control.autonomy import CommandResult
+from control.autonomy import CommandResult, PadEstimate
 from control.signals import (
     Authority,
     CameraName,
@@ -112,4 +112,5 @@ def tick(feed: ConsoleFeed, t_s: float) -> None:
                         Authority.AUTONOMY, CameraName.FORWARD, cell=13, deviation=0)  # fmt: skip
     tel = Telemetry(t_s, 2.0, 1.0, -1.0, 0.1, 0.4, 0.0, 0.05, True, True)
     obs = Observation(CameraName.FORWARD, 0.1, -0.2, 0.01, 0.9, t_s)
-    feed.offer_tick(t_s, decision, obs, tel, decision.setpoint, float("nan"))
+    pad = PadEstimate(3.0, -0.5, t_s - 0.25, CameraName.FORWARD)
+    feed.offer_tick(t_s, decision, obs, tel, decision.setpoint, float("nan"), pad)

@@ -197,6 +197,9 @@ async def _live() -> None:
         t = kinds["telemetry"]
         assert t["phase"] == "approach" and t["setpoint"]["forward_m_s"] == 0.5
         assert t["altitude_home_m"] is None and t["pad"]["confidence"] == 0.9
+        assert t["pad_estimate"] == {"north_m": 3.0, "east_m": -0.5, "age_s": 0.25,
+                                     "camera": "forward"}  # fmt: skip
+        assert (t["north_m"], t["east_m"], t["yaw_rad"]) == (1.0, -1.0, 0.1)
     # a client that never reads: its queue holds the newest _QUEUE messages, no more
     client = _Client()
     for i in range(1000):
