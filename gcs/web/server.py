@@ -69,7 +69,8 @@ _QUEUE = 256  # messages a client may fall behind before the oldest are dropped
 _STATUS_PERIOD_S = 0.5
 # the flight so far, for a page opened mid-flight: 2 samples a second, up to an hour
 _HISTORY_PERIOD_S = 0.5
-_HISTORY_KEYS = ("t_s", "seq", "deviation", "altitude_m", "altitude_home_m", "velocity", "setpoint")
+_HISTORY_KEYS = ("t_s", "seq", "deviation", "altitude_m", "altitude_home_m", "velocity", "setpoint",
+                 "north_m", "east_m")  # fmt: skip
 _BOUNDARY = "helipadframe"
 
 

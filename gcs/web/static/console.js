@@ -57,8 +57,80 @@ const devPlot = makePlot($("plot-dev"), "deviation from the pad (the helipad dev
     series: { paths: uPlot.paths.stepped({ align: 1 }) },
   });
 const plots = [[altPlot, "plot-alt"], [velPlot, "plot-vel"], [devPlot, "plot-dev"]];
+
+// ---- the top-down view: uPlot's facet mode (each series its own east/north points), the
+// same metres on both axes; north up, east right, from the take-off point ----
+const TRAIL_MAX = 300; // positions kept: the last minute, five a second
+const TRAIL_PERIOD_S = 0.2;
+const trail = { e: [], n: [], t: -Infinity };
+const overhead = { e: null, n: null, yaw: null, pad: null, fence: null };
+const topEl = $("plot-top");
+const topSize = () => { const w = topEl.clientWidth || 300; return { width: w, height: Math.min(w, 320) }; };
+function topView(u) { // centre and half-spans (m) that fit everything at equal scale
+  const es = [0, ...trail.e], ns = [0, ...trail.n];
+  if (overhead.e !== null) { es.push(overhead.e); ns.push(overhead.n); }
+  if (overhead.pad) { es.push(overhead.pad.east_m); ns.push(overhead.pad.north_m); }
+  if (overhead.fence) { es.push(-overhead.fence, overhead.fence); ns.push(-overhead.fence, overhead.fence); }
+  const lo = (a) => Math.min(...a), hi = (a) => Math.max(...a);
+  const ce = (lo(es) + hi(es)) / 2, cn = (lo(ns) + hi(ns)) / 2;
+  const half = Math.max(2, (hi(es) - lo(es)) / 2, (hi(ns) - lo(ns)) / 2) * 1.08;
+  const ratio = u.bbox.width > 0 && u.bbox.height > 0 ? u.bbox.width / u.bbox.height : 1;
+  return ratio >= 1 ? [ce, cn, half * ratio, half] : [ce, cn, half, half / ratio];
+}
+const topPlot = new uPlot({
+  mode: 2, ...topSize(), legend: { live: false },
+  scales: {
+    x: { time: false, auto: false }, y: { auto: false }, // set from topView at each draw
+  },
+  axes: [{ label: "east, m" }, { label: "north, m" }],
+  series: [
+    {},
+    { label: "trail", stroke: "#1f77b4", width: 1.5, points: { show: false } },
+    { label: "geofence", stroke: "#d62728", width: 1.5, dash: [6, 4], points: { show: false } },
+    { label: "vehicle (heading)", stroke: "#000", width: 2.5, points: { show: false } },
+    { label: "pad", stroke: "#2ca02c", width: 2.5, points: { show: false } },
+  ],
+}, [null, [[], []], [[], []], [[], []], [[], []]], topEl);
+plots.push([topPlot, "plot-top"]);
+function addPosition(m) {
+  if (m.north_m === null || m.east_m === null) return;
+  overhead.e = m.east_m; overhead.n = m.north_m;
+  if (m.yaw_rad !== undefined) overhead.yaw = m.yaw_rad;
+  if (m.pad_estimate !== undefined) overhead.pad = m.pad_estimate && m.pad_estimate.north_m !== null ? m.pad_estimate : null;
+  if (m.t_s === null || m.t_s < trail.t + TRAIL_PERIOD_S) return;
+  trail.t = m.t_s; trail.e.push(m.east_m); trail.n.push(m.north_m);
+  if (trail.e.length > TRAIL_MAX) { trail.e.shift(); trail.n.shift(); }
+}
+function fenceCircle(r) {
+  const e = [], n = [];
+  for (let i = 0; i <= 72; i++) { const a = (i / 72) * 2 * Math.PI; e.push(r * Math.sin(a)); n.push(r * Math.cos(a)); }
+  return [e, n];
+}
+// a closed outline around (e, n), its corners at these angles (rad, clockwise from north)
+function outline(e, n, size, angles) {
+  const es = [], ns = [];
+  for (const a of [...angles, angles[0]]) { es.push(e + size * Math.sin(a)); ns.push(n + size * Math.cos(a)); }
+  return [es, ns];
+}
+function drawTop() {
+  const size = topView(topPlot)[3] * 0.06; // markers a fixed share of the view
+  let vehicle = [[], []];
+  if (overhead.e !== null) { // a triangle pointing along the heading (yaw: 0 north, clockwise)
+    const y = overhead.yaw;
+    vehicle = y === null ? outline(overhead.e, overhead.n, size, [0, Math.PI / 2, Math.PI, 1.5 * Math.PI])
+      : outline(overhead.e, overhead.n, size * 1.4, [y, y + 2.5, y - 2.5]);
+  }
+  const p = overhead.pad;
+  const pad = p ? outline(p.east_m, p.north_m, size, [0.25, 0.75, 1.25, 1.75].map((k) => k * Math.PI)) : [[], []];
+  const [ce, cn, he, hn] = topView(topPlot);
+  topPlot.batch(() => {
+    topPlot.setData([null, [trail.e.slice(), trail.n.slice()], overhead.fence ? fenceCircle(overhead.fence) : [[], []], vehicle, pad], false);
+    topPlot.setScale("x", { min: ce - he, max: ce + he });
+    topPlot.setScale("y", { min: cn - hn, max: cn + hn });
+  });
+}
 window.addEventListener("resize", () => {
-  for (const [p, id] of plots) p.setSize({ width: $(id).clientWidth, height: 220 });
+  for (const [p, id] of plots) p.setSize(id === "plot-top" ? topSize() : { width: $(id).clientWidth, height: 220 });
 });
 let plotDirty = false;
 function addSample(m) {
@@ -70,6 +142,7 @@ function addSample(m) {
   series.vd.push(v.down_m_s); series.spf.push(sp.forward_m_s ?? null); series.spr.push(sp.right_m_s ?? null);
   while (series.t.length && series.t[0] < m.t_s - WINDOW_S) for (const k in series) series[k].shift();
   deviation.t.push(m.t_s); deviation.zone.push(m.deviation);
+  addPosition(m);
   if (deviation.t.length > DEVIATION_MAX) { deviation.t.splice(0, 1); deviation.zone.splice(0, 1); }
   plotDirty = true;
 }
@@ -79,6 +152,7 @@ setInterval(() => {
   altPlot.setData([series.t, series.alt, series.altHome, series.spDown]);
   velPlot.setData([series.t, series.vf, series.vr, series.vd, series.spf, series.spr]);
   devPlot.setData([deviation.t, deviation.zone]);
+  drawTop();
 }, 200);
 
 // ---- cameras ----
@@ -106,6 +180,8 @@ function showTelemetry(m) {
   $("t-vel").textContent = [v.forward_m_s, v.right_m_s, v.down_m_s].map((x) => fmt(x)).join(" / ");
   $("t-sp").textContent = sp ? [sp.forward_m_s, sp.right_m_s, sp.down_m_s].map((x) => fmt(x)).join(" / ") : "not streaming";
   $("t-pad").textContent = m.pad ? `${m.pad.camera} u ${fmt(m.pad.u)} v ${fmt(m.pad.v)} conf ${fmt(m.pad.confidence)} cell ${m.cell}` : "not seen";
+  const est = m.pad_estimate;
+  $("t-pad-ne").textContent = est && est.north_m !== null ? `${fmt(est.north_m)} / ${fmt(est.east_m)} m (${fmt(est.age_s, 1)} s old)` : "not placed";
   $("t-cam").textContent = m.camera;
   $("t-bat").textContent = m.battery_fraction === null ? "–" : Math.round(m.battery_fraction * 100) + " %";
   $("t-seq").textContent = m.seq;
@@ -122,6 +198,7 @@ function showStatus(s) {
     const el = $("fps-" + name); if (el) el.textContent = `${fmt(h.fps, 1)} fps, ${fmt(h.staleness_s, 2)} s old`;
   }
   $("t-video").textContent = parts.join("; ");
+  if (typeof s.geofence_radius_m === "number" && s.geofence_radius_m !== overhead.fence) { overhead.fence = s.geofence_radius_m; plotDirty = true; }
   cameras(s.video);
   const st = $("statustext"); st.replaceChildren();
   for (const e of (s.statustext || []).slice(-20).reverse()) st.append(logItem(e, true));
@@ -157,6 +234,7 @@ function connect() {
       showStatus(m.status);
       for (const k in series) series[k].length = 0;
       deviation.t.length = 0; deviation.zone.length = 0;
+      trail.e.length = 0; trail.n.length = 0; trail.t = -Infinity;
       for (const h of m.history || []) addSample(h);
       $("events").replaceChildren();
       for (const e of m.events) showEvent(e);
