@@ -2,7 +2,8 @@
 against ``helipad fly --web`` (the bundled SITL and the real daemon in a subprocess).
 
 One flight for the module: the page loads with no console errors, both cameras' frames
-arrive and change, telemetry updates, the status answers as the OpenAPI document says, the
+arrive and change, telemetry updates, the top-down view draws the vehicle and the geofence
+and its trail grows, the status answers as the OpenAPI document says, the
 past-flights page lists this flight; an observer's hold is refused and changes nothing;
 the commander's hold and then resume each show their reply, change the phase and are
 recorded as ``command`` events, and while the vehicle holds, the pad's centre drawn on the
@@ -212,6 +213,11 @@ def test_page_loads_clean_and_shows_live_frames_and_telemetry(flight: Flight, br
     ticks = int(page.inner_text("#t-seq"))
     _until(lambda: int(page.inner_text("#t-seq")) > ticks + 10, 5, "telemetry")
     assert page.inner_text("#phase") in FLYING | {"land", "landed"}
+    # the top-down view: the vehicle and the geofence drawn, the trail growing as it flies
+    top = "() => [trail.e.length, trail.t, topPlot.data[3][0].length, topPlot.data[2][0].length]"
+    first = page.evaluate(top)
+    _until(lambda: (now := page.evaluate(top))[0] > 1 and now[1] > first[1] and min(now[2:]) > 0,
+           5, f"the top-down view to draw and its trail to grow (first {first})")  # fmt: skip
     assert page.inner_text("#role") == "observer"
     assert "fps" in page.inner_text("#t-video")
     # the past flights: this one, in progress, with its logs to download
