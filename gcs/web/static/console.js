@@ -85,7 +85,7 @@ const topPlot = new uPlot({
   axes: [{ label: "east, m" }, { label: "north, m" }],
   series: [
     {},
-    { label: "trail", stroke: "#1f77b4", width: 1.5, points: { show: false } },
+    { label: "trail", stroke: "#1f77b4", width: 2, points: { show: false } },
     { label: "geofence", stroke: "#d62728", width: 1.5, dash: [6, 4], points: { show: false } },
     { label: "vehicle (heading)", stroke: "#000", width: 2.5, points: { show: false } },
     { label: "pad", stroke: "#2ca02c", width: 2.5, points: { show: false } },
