@@ -198,6 +198,7 @@ class Autonomy:
         self._integral = (0.0, 0.0)
         self._centred_since: float | None = None
         self._low_since: float | None = None
+        self._over_estimate_since: float | None = None  # SWITCH: over the estimate, unseen
         self._approach_integral = 0.0
         self._down_offset: tuple[float, float, float] | None = None  # (f, r, at_s)
         self._pad_rate = OffsetRate()  # how wrong the velocity estimate is over the pad
@@ -299,6 +300,7 @@ class Autonomy:
             self._approach_integral = 0.0
         self._centred_since = None
         self._low_since = None
+        self._over_estimate_since = None
         request = {
             Phase.TAKEOFF: VehicleRequest.TAKEOFF,
             Phase.LAND: VehicleRequest.LAND,
@@ -617,8 +619,11 @@ class Autonomy:
             move = self._toward_estimate(tel, g.switch_max_m_s, reasons, blind=True)
             target = alt.align
             if self._estimate_distance(tel) <= self._down_view_radius_m(tel.altitude_m):
-                target = alt.look  # over the estimate and still nothing: look wider
-                reasons.append("switch: over the pad estimate, climbing to see wider")
+                if self._over_estimate_since is None:
+                    self._over_estimate_since = now
+                if now - self._over_estimate_since >= m.switch_look_after_s:
+                    target = alt.look  # over the estimate and still nothing: look wider
+                    reasons.append("switch: over the pad estimate, climbing to see wider")
             return Setpoint(
                 move.forward_m_s, move.right_m_s, -self._climb(tel, ((target, 1.0),)), 0.0
             )

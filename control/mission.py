@@ -121,6 +121,10 @@ class MissionConfig:
     # then turn again; and so on until the search timeout
     search_back_m_s: float = 0.4
     search_back_s: float = 5.0
+    # SWITCH over the pad estimate this long with the pad not in the downward view: climb
+    # to altitude.look to see wider (at once, it would upset every ordinary switch whose
+    # detector needs a moment)
+    switch_look_after_s: float = 2.0
     request_retry_s: float = 2.0
     timeouts: PhaseTimeouts = field(default_factory=PhaseTimeouts)
 
@@ -152,6 +156,7 @@ class MissionConfig:
             "search_blind_margin_m",
             "search_back_m_s",
             "search_back_s",
+            "switch_look_after_s",
         )
         for name in names:
             value = getattr(self, name)

@@ -425,7 +425,10 @@ def test_a_switch_over_the_estimate_with_nothing_in_view_climbs_to_see_wider() -
     far = a.step(None, tel(0.1, alt=1.2), None, 0.1)  # not there yet: the align height
     assert far.setpoint.forward_m_s > 0.0 and far.setpoint.down_m_s == pytest.approx(0.0)
     a.estimate = PadEstimate(0.1, 0.0, 0.0, CameraName.FORWARD)
-    over = a.step(None, tel(0.2, alt=1.2), None, 0.2)
+    arrived = a.step(None, tel(0.2, alt=1.2), None, 0.2)  # the detector gets a moment
+    assert arrived.setpoint.down_m_s == pytest.approx(0.0)
+    t = 0.2 + a.config.mission.switch_look_after_s
+    over = a.step(None, tel(t, alt=1.2), None, t)
     assert over.setpoint.down_m_s < -0.3, over.reasons  # climbing towards 2.5 m
     assert any("see wider" in r for r in over.reasons)
 
