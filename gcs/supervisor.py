@@ -252,6 +252,12 @@ class Supervisor:
     # autopilot restart (which first shows as a vehicle disarmed on the ground, its mode
     # changed) is told from a landing
     ground_settle_s: float = 2.0
+    # ... and this long while it has never been airborne: an accepted take-off can sit on
+    # the ground for seconds (arming, the autopilot's own take-off delay, a lossy link that
+    # keeps the armed flag of the last HEARTBEAT heard); over at once, the flight ended
+    # just as the vehicle rose (PX4 at 40 % loss: "on the ground, never airborne" 2.0 s
+    # after its take-off was accepted, 0.1 s after it entered AUTO.TAKEOFF)
+    never_airborne_settle_s: float = 10.0
     setpoint_loss_s: float = math.inf
     link_timeout_s: float = 0.0
     stream_share: float = 0.8
@@ -386,6 +392,9 @@ class Supervisor:
         to = State.LANDING if e.action == "land" else State.HOLDING
         return self._go(e.now_s, to, f"stop signal: {e.action}", cancel)
 
+    def _settle_s(self) -> float:
+        return self.ground_settle_s if self.airborne else self.never_airborne_settle_s
+
     def _tick(self, t: Tick) -> list[Action]:
         s = self.state
         self.airborne = self.airborne or (self.took_off and t.in_air)
@@ -394,7 +403,7 @@ class Supervisor:
         final = s in _FINAL  # the autopilot's or someone's landing: it ends disarmed
         if not (grounded and (expected or final or not t.armed)):
             self._ground_since_s = math.inf
-        elif expected or t.now_s - min(self._ground_since_s, t.now_s) >= self.ground_settle_s:
+        elif expected or t.now_s - min(self._ground_since_s, t.now_s) >= self._settle_s():
             cancel = [Action.CANCEL] if self.pending else []
             why = "on the ground" if self.airborne else "on the ground, never airborne"
             return self._go(t.now_s, State.DONE, why, cancel)

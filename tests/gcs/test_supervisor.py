@@ -529,3 +529,19 @@ def test_never_out_of_a_failsafe_or_a_foreign_mode_without_a_person(raws: list[t
             assert s.stream is Stream.NONE
             assert not (set(actions) & _COMMANDING), (event, actions)
     assert takeoffs == 0  # it was flying: the supervisor never takes off again
+
+
+def test_an_accepted_take_off_still_on_the_ground_is_not_the_end_of_the_flight() -> None:
+    """At 40 % loss PX4 sat on the ground 2 s after accepting the take-off, its armed
+    flag the last (disarmed) HEARTBEAT heard: the flight ended just as it rose. A vehicle
+    never airborne gets ``never_airborne_settle_s``; one that flew, ``ground_settle_s``."""
+    s = _holding()  # take-off accepted at 2.0, never seen in the air
+    s.on(Tick(2.1, in_air=False, armed=False))
+    s.on(Tick(2.1 + s.ground_settle_s + 0.1, in_air=False, armed=False))
+    assert s.state is not S.DONE
+    s.on(Tick(6.0, in_air=True, armed=True))  # it rises: the flight goes on
+    assert s.state is not S.DONE and s.airborne
+    never = _holding()
+    never.on(Tick(2.1, in_air=False, armed=False))
+    never.on(Tick(2.1 + never.never_airborne_settle_s, in_air=False, armed=False))
+    assert never.state is S.DONE and never.reason == "on the ground, never airborne"
