@@ -48,9 +48,11 @@ MOVE_TOLERANCE_M = {"ardupilot": 0.6, "px4": 1.6}
 # its estimate vs the truth after those 6 s: ArduCopter within 0.01 m, PX4 SIH 0.25 m
 TRUTH_TOLERANCE_M = {"ardupilot": 0.3, "px4": 0.5}
 # stopped by the watchdog (from 1 m/s; not stopped, PX4 SIH flies on at ~0.85 m/s):
-# ArduCopter < 0.05 m/s; PX4 SIH holds its own estimate, which wanders by ~0.3 m/s, so
-# telemetry reads up to 0.2 m/s and the truth drifts up to 0.41 m in the second measured
-STOP_TOLERANCE_M_S = {"ardupilot": 0.15, "px4": 0.55}
+# ArduCopter < 0.05 m/s; PX4 SIH holds its own estimate, which wanders off the truth by
+# 0.14-0.33 m/s (median per flight; 90th percentile up to 0.65 m/s), so telemetry reads
+# up to 0.2 m/s and the truth drifted 0.41 m, and 0.56 m on a machine at load 11, in the
+# second measured: 0.7 m still tells a stop from flying on
+STOP_TOLERANCE_M_S = {"ardupilot": 0.15, "px4": 0.7}
 # the 1.5 m take-off, 2 s after 1.4 m: PX4 SIH hovers at 1.28-1.7 m (truth and telemetry)
 ALTITUDE_TOLERANCE_M = {"ardupilot": 0.2, "px4": 0.35}
 LINK_TIMEOUT_S = 1.0
