@@ -483,6 +483,13 @@ class Autonomy:
         fix = self._pad_rate.correction(now)
         return (vf, vr) if fix is None else (vf + fix[0], vr + fix[1])
 
+    def _speed_over_pad(self, tel: Telemetry, now: float) -> float:
+        """The horizontal speed over the pad, camera-corrected; NaN while the autopilot's
+        velocity is unknown (not known to be slow)."""
+        if not math.isfinite(tel.v_forward_m_s + tel.v_right_m_s):
+            return math.nan
+        return math.hypot(*self._velocity_over_pad(tel, now))
+
     def _facts(self, tel: Telemetry, now: float, camera: CameraName) -> MissionFacts:
         phase = self.phase
         wanted = camera_for(phase, self._lost_camera, camera)
@@ -490,9 +497,11 @@ class Autonomy:
         offset = self._offset_now(tel, now) if wanted == CameraName.DOWN else None
         off = math.hypot(*offset) if offset is not None else math.nan
         m = self.config.mission
-        speed = math.hypot(tel.v_forward_m_s, tel.v_right_m_s)  # NaN: not known to be slow
-        if wanted == CameraName.DOWN and math.isfinite(speed):
-            speed = math.hypot(*self._velocity_over_pad(tel, now))
+        speed = (
+            self._speed_over_pad(tel, now)
+            if wanted == CameraName.DOWN
+            else math.hypot(tel.v_forward_m_s, tel.v_right_m_s)  # NaN: not known to be slow
+        )
         radius = m.centred_radius_m(tel.altitude_m)
         centred = off <= radius and speed <= m.slow_m_s
         if not centred:
@@ -767,9 +776,7 @@ class Autonomy:
             reasons.append("descend: at touchdown height, waiting until centred and slow")
             return -min(max(1.0 * (target - alt), -0.1), 0.1)
         radius = m.centred_radius_m(alt)
-        speed = math.hypot(*self._velocity_over_pad(tel, now))
-        if not math.isfinite(tel.v_forward_m_s + tel.v_right_m_s):
-            speed = math.nan  # not known to be slow
+        speed = self._speed_over_pad(tel, now)
         off = math.hypot(*offset)
         descent = -self._climb(tel, ((cfg.altitude.descent, 1.0),))
         if off <= radius and speed <= m.slow_m_s:
