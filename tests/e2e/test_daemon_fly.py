@@ -10,6 +10,7 @@ import json
 import math
 import subprocess
 import sys
+import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -21,38 +22,45 @@ from tests.e2e.daemon_flights import REPO, SPEED, flight_dir, policy_args, read_
 pytestmark = pytest.mark.slow
 
 AUTOPILOT_COMPONENT = 1
+OUR_COMPONENT = 191  # MAV_COMP_ID_ONBOARD_COMPUTER, link.compid's default (either backend)
 PLOTS = ("altitude_velocity.png", "deviation.png", "phases.png", "top_view.png")
 
 
 @dataclass
 class Flown:
     personality: str
+    backend: str
     returncode: int
     summary: dict[str, Any]
     flight: Path
     stderr: str
 
 
-@pytest.fixture(scope="module", params=["px4", "ardupilot"])
+@pytest.fixture(
+    scope="module",
+    params=[("px4", "mavsdk"), ("ardupilot", "pymavlink")],
+    ids=["px4-mavsdk", "ardupilot-pymavlink"],
+)
 def flown(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> Flown:
-    personality = str(request.param)
+    personality, backend = request.param
     tmp = tmp_path_factory.mktemp(f"fly-{personality}")
     logs = tmp / "flights"
-    cmd = [sys.executable, "-m", "gcs.cli", "fly", "--personality", personality, "--json",
-           "--speed", f"{SPEED:g}", "--log-dir", str(logs), *policy_args(tmp)]  # fmt: skip
+    cmd = [sys.executable, "-m", "gcs.cli", "fly", "--personality", personality,
+           "--backend", backend, "--json", "--speed", f"{SPEED:g}", "--log-dir", str(logs),
+           *policy_args(tmp)]  # fmt: skip
     print(" ".join(cmd))
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300, cwd=REPO)
     lines = proc.stdout.strip().splitlines()
     assert lines, f"no summary on stdout; stderr:\n{proc.stderr[-3000:]}"
     summary = json.loads(lines[-1])
-    return Flown(personality, proc.returncode, summary, flight_dir(logs), proc.stderr)
+    return Flown(personality, backend, proc.returncode, summary, flight_dir(logs), proc.stderr)
 
 
 def test_fly_lands_on_the_pad_and_says_so(flown: Flown) -> None:
     s = flown.summary
     assert flown.returncode == 0, (s, flown.stderr[-3000:])
     assert s["landed_on_pad"] is True and s["landed"] is True
-    assert s["personality"] == flown.personality
+    assert s["personality"] == flown.personality and s["backend"] == flown.backend
     error = s["touchdown_error_m"]
     assert isinstance(error, float) and 0.0 <= error < 1.0, error  # the box is 1.2 m across
     assert 10.0 < s["flight_s"] < 180.0, s["flight_s"]
@@ -84,6 +92,14 @@ def test_the_flight_folder_has_its_logs_and_report(flown: Flown) -> None:
     assert 0.2 < summary["pad_height_m"] < 0.5 and summary["seed"] == 0
     assert set(summary["wind_m_s"]) == {"north", "east", "gusts"}
     assert sum(d.get("altitude_home_m") is not None for d in decisions) > 0.9 * len(decisions)
+    sent = [d["setpoint"] for d in decisions if d["setpoint"] is not None]
+    assert any(abs(sp["forward_m_s"]) > 0.05 for sp in sent), "no velocity was ever commanded"
+    events = read_jsonl(flown.flight / "events.jsonl")
+    connected = f"connected to {flown.personality}"
+    assert any(e["kind"] == "link" and connected in e["message"] for e in events)
+    assert "velocity control: streaming setpoints" in flown.stderr
+    config = tomllib.loads((flown.flight / "config.toml").read_text())
+    assert config["link"]["backend"] == flown.backend
 
 
 def test_the_tlog_reads_back_with_pymavlink(flown: Flown) -> None:
@@ -101,6 +117,8 @@ def test_the_tlog_reads_back_with_pymavlink(flown: Flown) -> None:
     theirs = sent("HEARTBEAT", ours=False)
     assert theirs and all(m.autopilot == autopilot and m.type == 2 for m in theirs)
     assert sent("HEARTBEAT", ours=True), "our own heartbeat is not in the log"
+    ours = {m.get_type() for m in messages if m.get_srcComponent() == OUR_COMPONENT}
+    assert {"HEARTBEAT", "SET_POSITION_TARGET_LOCAL_NED", "COMMAND_LONG"} <= ours, ours
     setpoints = sent("SET_POSITION_TARGET_LOCAL_NED", ours=True)
     assert len(setpoints) > 100
     assert all(math.isfinite(m.vx) and abs(m.vx) <= 1.5 for m in setpoints)

@@ -1,93 +1,29 @@
-"""The daemon flying through the MAVSDK backend: ``helipad fly --backend mavsdk``
-as a user runs it (the real CLI in a subprocess, the bundled SITL as its own process, real
-MAVLink/UDP through MAVSDK's ``raw://`` connection and the real MJPEG streams) lands on the
-pad and leaves its flight folder; and the backend hands every byte it exchanges with the
-autopilot to ``on_traffic`` (what the daemon's ``.tlog`` records), both directions.
+"""The MAVSDK backend hands every byte it exchanges with the autopilot to ``on_traffic``
+(what the daemon's ``.tlog`` records), both directions. (``helipad fly --backend mavsdk``
+flying the bundled SITL onto the pad is in ``test_daemon_fly``.)
 """
 
 from __future__ import annotations
 
 import asyncio
-import json
 import socket
 import subprocess
 import sys
 import time
-import tomllib
 from collections.abc import Iterator
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import pytest
 
 from gcs.daemon.tap import MavlinkTap
 from gcs.vehicle import VehicleConfig
 from gcs.vehicle.mavsdk_backend import MavsdkVehicle
-from tests.e2e.daemon_flights import REPO, SPEED, flight_dir, policy_args, read_jsonl, read_tlog
+from tests.e2e.daemon_flights import REPO, read_tlog
 
 pytestmark = pytest.mark.slow
 
 OUR_COMPONENT = 191  # MAV_COMP_ID_ONBOARD_COMPUTER, link.compid's default
 MAV_CMD_COMPONENT_ARM_DISARM = 400
-
-
-@dataclass
-class Flown:
-    returncode: int
-    summary: dict[str, Any]
-    flight: Path
-    stderr: str
-
-
-@pytest.fixture(scope="module")
-def flown(tmp_path_factory: pytest.TempPathFactory) -> Flown:
-    tmp = tmp_path_factory.mktemp("fly-mavsdk")
-    logs = tmp / "flights"
-    cmd = [sys.executable, "-m", "gcs.cli", "fly", "--backend", "mavsdk", "--json",
-           "--speed", f"{SPEED:g}", "--log-dir", str(logs), *policy_args(tmp)]  # fmt: skip
-    print(" ".join(cmd))
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300, cwd=REPO)
-    lines = proc.stdout.strip().splitlines()
-    assert lines, f"no summary on stdout; stderr:\n{proc.stderr[-3000:]}"
-    return Flown(proc.returncode, json.loads(lines[-1]), flight_dir(logs), proc.stderr)
-
-
-def test_fly_through_mavsdk_lands_on_the_pad_and_says_so(flown: Flown) -> None:
-    s = flown.summary
-    assert flown.returncode == 0, (s, flown.stderr[-3000:])
-    assert s["backend"] == "mavsdk" and s["personality"] == "px4"
-    assert s["landed_on_pad"] is True and s["landed"] is True
-    assert 0.0 <= s["touchdown_error_m"] < 1.0, s["touchdown_error_m"]
-    assert 10.0 < s["flight_s"] < 180.0 and s["reached"] >= 1
-    assert Path(s["report_dir"]).is_dir() and Path(s["flight_dir"]) == flown.flight
-    assert "velocity control: streaming setpoints" in flown.stderr  # MAVSDK's offboard
-
-
-def test_the_flight_folder_has_its_decisions_events_and_config(flown: Flown) -> None:
-    summary = json.loads((flown.flight / "summary.json").read_text())
-    assert summary["complete"] is True and summary["landed_on_pad"] is True
-    decisions = read_jsonl(flown.flight / "decisions.jsonl")
-    assert len(decisions) == summary["decisions"] > 100
-    phases = [d["phase"] for d in decisions]
-    assert "descend" in phases and phases[-1] == "landed", phases[-5:]
-    sent = [d["setpoint"] for d in decisions if d["setpoint"] is not None]
-    assert any(abs(sp["forward_m_s"]) > 0.05 for sp in sent), "no velocity was ever commanded"
-    events = read_jsonl(flown.flight / "events.jsonl")
-    assert any(e["kind"] == "link" and "connected to px4" in e["message"] for e in events)
-    config = tomllib.loads((flown.flight / "config.toml").read_text())
-    assert config["link"]["backend"] == "mavsdk"
-
-
-def test_the_tlog_holds_mavsdk_traffic_both_ways(flown: Flown) -> None:
-    messages = read_tlog(flown.flight / "mavlink.tlog")
-    summary = json.loads((flown.flight / "summary.json").read_text())
-    assert len(messages) == summary["mavlink_packets"] > 1000
-    ours = [m for m in messages if m.get_srcComponent() == OUR_COMPONENT]
-    kinds = {m.get_type() for m in ours}
-    assert {"HEARTBEAT", "SET_POSITION_TARGET_LOCAL_NED", "COMMAND_LONG"} <= kinds, kinds
-    theirs = [m for m in messages if m.get_srcComponent() == 1]
-    assert any(m.get_type() == "HEARTBEAT" and m.autopilot == 12 for m in theirs)
 
 
 # -- the backend's tap on its own (no daemon) ---------------------------------------------

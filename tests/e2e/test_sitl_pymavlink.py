@@ -134,8 +134,10 @@ def gcs(request: pytest.FixtureRequest) -> Iterator[tuple[str, Gcs]]:
         yield request.param, g
 
 
-@pytest.mark.parametrize("transport", ["udp", "tcp"])
-@pytest.mark.parametrize("personality", ["px4", "ardupilot"])
+# each personality and each transport once: the flight script depends on the personality
+# only, the transport on neither (both transports carry both personalities in
+# test_vehicle_conformance)
+@pytest.mark.parametrize(("personality", "transport"), [("px4", "udp"), ("ardupilot", "tcp")])
 def test_raw_pymavlink_flight(personality: str, transport: str) -> None:
     with _sitl(personality, transport) as g:
         _fly(personality, g)

@@ -139,7 +139,7 @@ Backend = Literal["pymavlink", "mavsdk"]
 Case = tuple[Backend, str, "Sitl"]
 CASES: list[tuple[Backend, str, str]] = [
     ("pymavlink", "udp", "px4"), ("pymavlink", "udp", "ardupilot"),
-    ("pymavlink", "tcp", "px4"), ("pymavlink", "tcp", "ardupilot"),
+    ("pymavlink", "tcp", "px4"),  # TCP carries ArduPilot in test_sitl_pymavlink
     ("pymavlink", "serial", "px4"),
     ("mavsdk", "udp", "px4"), ("mavsdk", "udp", "ardupilot"),
 ]  # fmt: skip
