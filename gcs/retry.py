@@ -1,7 +1,10 @@
-"""The one reconnect backoff of the shells: exponential, capped, optionally jittered.
+"""The timing of the shells' repeated work: the one reconnect backoff (exponential, capped,
+optionally jittered) and the one pace of a periodic loop.
 
-Video sources reconnect with it (``gcs.video``), the MQTT bridge reconnects to its broker
-with it (``gcs.mqtt``). Pure: the randomness of the jitter is an argument.
+Video sources reconnect with :class:`Backoff` (``gcs.video``), the MQTT bridge reconnects
+to its broker with it (``gcs.mqtt``). The setpoint stream (``gcs.vehicle``) and the
+console's telemetry and camera loops (``gcs.web``) keep their rates with :class:`Pace`.
+Pure: the randomness of the jitter and the clock's reading are arguments.
 """
 
 from __future__ import annotations
@@ -9,7 +12,7 @@ from __future__ import annotations
 import random
 from dataclasses import dataclass
 
-__all__ = ["Backoff"]
+__all__ = ["Backoff", "Pace"]
 
 
 @dataclass(frozen=True)
@@ -35,3 +38,27 @@ class Backoff:
         uniformly from its upper half so that many clients do not retry in step."""
         ceiling = min(self.max_s, self.initial_s * 2.0 ** min(max(failures - 1, 0), 60))
         return ceiling if jitter is None else ceiling * jitter.uniform(0.5, 1.0)
+
+
+class Pace:
+    """A loop's rate held to ``period_s``: each wait ends at the next multiple of the period
+    from the start, so the time the loop's own work takes does not lower the rate (as a
+    sleep of one period after the work would). A loop that fell more than a period behind
+    (a stalled process) counts again from now: no burst to catch up."""
+
+    def __init__(self, period_s: float, now_s: float) -> None:
+        if not period_s > 0.0:
+            raise ValueError(f"a pace needs a period > 0, got {period_s}")
+        self.period_s = period_s
+        self._due_s = now_s
+
+    def restart(self, now_s: float) -> None:
+        """Count the periods from ``now_s`` (after a pause of the loop)."""
+        self._due_s = now_s
+
+    def wait_s(self, now_s: float) -> float:
+        """How long to wait from ``now_s`` until the next period is due."""
+        self._due_s += self.period_s
+        if self._due_s < now_s - self.period_s:
+            self._due_s = now_s
+        return max(0.0, self._due_s - now_s)

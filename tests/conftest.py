@@ -17,6 +17,7 @@ QUICK = (
     "gcs/perception",
     "gcs/pilot",
     "gcs/web",
+    "gcs/test_retry.py",
     "sim/closedloop/test_closedloop_perception.py",
     "sim/closedloop/test_closedloop_pilot.py",
     "sim/test_faults.py",

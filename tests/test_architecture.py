@@ -34,7 +34,7 @@ ALLOWED: dict[str, set[str]] = {
     "gcs.video": {"control", "gcs.retry", "gcs.urls", "numpy", "cv2"},
     "gcs.pilot": {"control", "pygame"},
     "gcs.mqtt": {"control", "gcs.retry", "gcs.urls", "aiomqtt"},
-    "gcs.vehicle": {"control", "gcs.mavlink", "gcs.urls", "mavsdk", "pymavlink"},
+    "gcs.vehicle": {"control", "gcs.mavlink", "gcs.retry", "gcs.urls", "mavsdk", "pymavlink"},
     "gcs.plots": {"gcs.flightlog", "numpy", "matplotlib"},
     "gcs.web": {
         "control",
@@ -42,6 +42,7 @@ ALLOWED: dict[str, set[str]] = {
         "numpy",
         "cv2",
         "gcs.mqtt",
+        "gcs.retry",
         "gcs.urls",
         "aiohttp",
         "pymavlink",

@@ -26,6 +26,7 @@ from typing import Any
 from control.signals import Setpoint
 from gcs.mavlink.codec import Codec
 from gcs.mavlink.dialect import mav
+from gcs.retry import Pace
 from gcs.vehicle.base import ZERO, VehicleBase, log
 from gcs.vehicle.config import VehicleConfig, parse_url
 from gcs.vehicle.landing import PRECLAND as _PRECLAND
@@ -243,14 +244,9 @@ class MavlinkVehicle(VehicleBase):
             await asyncio.sleep(0.1)
 
     async def _stream(self) -> None:
-        period = 1.0 / self.config.setpoint_rate_hz
-        deadline = time.monotonic()
+        pace = Pace(1.0 / self.config.setpoint_rate_hz, time.monotonic())
         while True:
-            deadline += period
-            now = time.monotonic()
-            if deadline < now - period:
-                deadline = now  # fell behind (a stalled loop): no burst to catch up
-            await asyncio.sleep(max(0.0, deadline - now))
+            await asyncio.sleep(pace.wait_s(time.monotonic()))
             if self._streaming:
                 self._stream_tick(time.monotonic())
 

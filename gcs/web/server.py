@@ -41,6 +41,7 @@ from aiohttp import WSMsgType, web
 
 from control.signals import CameraName
 from gcs.mqtt import CommandDesk, CommandPolicy, CommandReply, ReplyCode
+from gcs.retry import Pace
 from gcs.urls import Listen
 
 from .feed import ConsoleFeed, FrameLike
@@ -232,6 +233,7 @@ class WebConsole:
         tick_seq, event_seq = 0, self.feed.event_seq
         status_due = history_due = 0.0
         loop = asyncio.get_running_loop()
+        pace = Pace(period, loop.time())
         while True:
             tick = self.feed.tick
             fresh = tick is not None and tick.seq != tick_seq
@@ -252,7 +254,7 @@ class WebConsole:
             else:
                 event_seq = self.feed.event_seq
                 tick_seq = tick.seq if tick is not None else 0
-            await asyncio.sleep(period)
+            await asyncio.sleep(pace.wait_s(loop.time()))
 
     def _events_after(self, seq: int) -> list[dict[str, object]]:
         return [e for e in self.feed.events if int(e["seq"]) > seq]  # type: ignore[call-overload]
@@ -263,11 +265,13 @@ class WebConsole:
 
     async def _encode(self, camera: CameraName) -> None:
         stream = self.cameras[camera]
-        period = 1.0 / self.options.camera_fps
         loop = asyncio.get_running_loop()
+        pace = Pace(1.0 / self.options.camera_fps, loop.time())
         last_key: tuple[object, ...] | None = None
         while True:
-            await stream.wanted.wait()
+            if not stream.wanted.is_set():
+                await stream.wanted.wait()
+                pace.restart(loop.time())
             job = self._frame_job(camera)
             if job is not None and job[0] != last_key:
                 key, frame, detection, info = job
@@ -281,7 +285,7 @@ class WebConsole:
                     log.warning("camera %s: frame %d not shown: %s", camera, frame.seq, err)
                 else:
                     await stream.publish(jpeg, frame.arrival_s)
-            await asyncio.sleep(period)
+            await asyncio.sleep(pace.wait_s(loop.time()))
 
     def _frame_job(self, camera: CameraName) -> _Job | None:
         tick = self.feed.tick
