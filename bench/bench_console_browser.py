@@ -1,0 +1,182 @@
+"""Camera to browser: the operator console's frames and telemetry as a real browser gets them.
+
+Run: ``.venv/bin/python bench/bench_console_browser.py [--seconds 20] [--camera-fps 30]``
+
+``helipad fly --speed 1 --web …`` (the bundled SITL and the daemon, as a user runs them,
+with ``web.camera_fps`` set) flies; once it flies, Debian's Chromium (headless, driven by
+Playwright) opens the console's live page, which streams both cameras into its ``<img>``
+elements and telemetry over its WebSocket, as an operator's would. In the same page a
+script reads the forward camera's MJPEG once more with ``fetch`` and decodes every part
+(``createImageBitmap``): a frame's age is its ``X-Frame-Arrival`` (the daemon's decode of
+the camera frame, system-wide monotonic clock, mapped to the wall clock by the bench) to
+the moment the browser holds it decoded. Its own WebSocket counts the telemetry messages.
+
+Goals (the console's): frame age p95 <= 150 ms at 30 fps with the overlay; >= 20 telemetry
+messages a second per client. The baseline in the same run: the same page's fetch of the
+daemon's plain ``/api/v1/status`` endpoint polled by the same page 30 times a second, whose
+round trip is the page's floor (the loopback, the daemon's event loop, the browser's fetch).
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+import urllib.request
+from pathlib import Path
+from typing import Any
+
+REPO = Path(__file__).resolve().parents[1]
+
+_MEASURE = """async ([seconds, offsetMs]) => {
+  const now = () => performance.timeOrigin + performance.now();
+  const ages = [], rtts = [];
+  let telemetry = 0;
+  const ws = new WebSocket(`ws://${location.host}/api/v1/ws`);
+  ws.onmessage = (m) => { if (JSON.parse(m.data).type === "telemetry") telemetry++; };
+  const end = now() + seconds * 1000;
+  const reader = (await fetch("/api/v1/cameras/forward.mjpg")).body.getReader();
+  let buf = new Uint8Array(0);
+  const text = new TextDecoder("latin1");
+  const find = (hay, needle, from) => {
+    outer: for (let i = from; i <= hay.length - needle.length; i++) {
+      for (let j = 0; j < needle.length; j++) if (hay[i + j] !== needle[j]) continue outer;
+      return i;
+    }
+    return -1;
+  };
+  const gap = new TextEncoder().encode("\\r\\n\\r\\n");
+  const started = now();
+  const polling = (async () => {
+    while (now() < end) {
+      const t0 = now();
+      await (await fetch("/api/v1/status")).json();
+      rtts.push(now() - t0);
+      await new Promise((r) => setTimeout(r, 33));
+    }
+  })();
+  while (now() < end) {
+    const { value, done } = await reader.read();
+    if (done) break;
+    const joined = new Uint8Array(buf.length + value.length);
+    joined.set(buf); joined.set(value, buf.length); buf = joined;
+    for (;;) {
+      const h = find(buf, gap, 0);
+      if (h < 0) break;
+      const head = text.decode(buf.subarray(0, h));
+      const len = /Content-Length: (\\d+)/i.exec(head);
+      const arr = /X-Frame-Arrival: ([0-9.]+)/i.exec(head);
+      if (!len) { buf = buf.subarray(h + 4); continue; }
+      const n = Number(len[1]);
+      if (buf.length < h + 4 + n) break;
+      const jpeg = buf.slice(h + 4, h + 4 + n);
+      buf = buf.subarray(h + 4 + n);
+      const bitmap = await createImageBitmap(new Blob([jpeg], { type: "image/jpeg" }));
+      bitmap.close();
+      if (arr) ages.push(now() - (Number(arr[1]) * 1000 + offsetMs));
+    }
+  }
+  reader.cancel();
+  await polling;
+  const elapsed = (now() - started) / 1000;
+  ws.close();
+  return { ages, rtts, telemetry, elapsed };
+}"""
+
+
+def _pct(xs: list[float]) -> dict[str, float]:
+    s = sorted(xs)
+    if not s:
+        return {"n": 0}
+
+    def at(q: float) -> float:
+        return round(s[min(len(s) - 1, int(q * len(s)))], 2)
+
+    return {"p50": at(0.5), "p95": at(0.95), "p99": at(0.99), "max": round(s[-1], 2), "n": len(s)}
+
+
+def _status(base: str) -> dict[str, Any]:
+    with urllib.request.urlopen(f"{base}/api/v1/status", timeout=5) as resp:
+        body: dict[str, Any] = json.loads(resp.read())
+        return body
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seconds", type=float, default=20.0)
+    ap.add_argument("--camera-fps", type=float, default=30.0)
+    args = ap.parse_args()
+    chromium = os.environ.get("HELIPAD_CHROMIUM") or shutil.which("chromium")
+    if chromium is None:
+        print("Chromium is not installed: apt-get install -y chromium", file=sys.stderr)
+        return 2
+    from playwright.sync_api import sync_playwright
+
+    from gcs.process import die_with_parent
+
+    sys.path.insert(0, str(REPO / "tests" / "fixtures"))
+    from mosquitto import free_tcp_port
+
+    with tempfile.TemporaryDirectory(prefix="bench-console-") as tmp:
+        work = Path(tmp)
+        config = work / "helipad.toml"
+        config.write_text(f"[web]\ncamera_fps = {args.camera_fps}\n")
+        port = free_tcp_port()
+        base = f"http://127.0.0.1:{port}"
+        cmd = [sys.executable, "-m", "gcs.cli", "fly", "--speed", "1", "--config", str(config),
+               "--web", f"127.0.0.1:{port}", "--log-dir", str(work / "flights"),
+               "--max-flight", str(args.seconds + 60), "--quiet"]  # fmt: skip
+        proc = subprocess.Popen(
+            cmd,
+            cwd=REPO,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            preexec_fn=die_with_parent,
+        )
+        try:
+            deadline = time.monotonic() + 90.0
+            while time.monotonic() < deadline:
+                with contextlib.suppress(OSError, ValueError):
+                    if _status(base).get("phase") in {"search", "approach", "switch", "align"}:
+                        break
+                time.sleep(0.2)
+            else:
+                print("the flight did not start flying within 90 s", file=sys.stderr)
+                return 1
+            offset_ms = (time.time() - time.monotonic()) * 1000.0
+            with sync_playwright() as p:
+                browser = p.chromium.launch(executable_path=chromium, args=["--no-sandbox"])
+                page = browser.new_page()
+                page.goto(base + "/")
+                got = page.evaluate(_MEASURE, [args.seconds, offset_ms])
+                browser.close()
+        finally:
+            proc.send_signal(signal.SIGINT)  # the daemon lands and closes its logs
+            try:
+                proc.wait(timeout=60)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+    out = {
+        "command": " ".join([Path(sys.executable).name, *sys.argv]),
+        "camera_fps": args.camera_fps,
+        "frame_age_decoded_ms": _pct(got["ages"]),
+        "status_round_trip_ms": _pct(got["rtts"]),
+        "frames_per_s": round(len(got["ages"]) / got["elapsed"], 2),
+        "telemetry_per_s": round(got["telemetry"] / got["elapsed"], 2),
+        "load_average": os.getloadavg(),
+        "goals": {"frame_age_p95_ms": 150.0, "telemetry_per_s": 20.0},
+    }
+    print(json.dumps(out, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
