@@ -13,6 +13,11 @@ three ways in the same run:
 3. **rendered**: the renderer and the one perception path the daemon flies with, the
    detector on every frame (what ``helipad evaluate`` flies).
 
+Inside the rendered row, the CPU time of OpenCV's ArUco decoding alone (every
+``detectMarkersWithConfidence`` call, timed by a wrapper the bench puts round the
+detector's decoders) and the rate that would be left if everything else were free: the
+ceiling the detector sets.
+
 The per-process setup (the world's floor texture, the detector's art checks: about 1 s,
 paid once by each of ``helipad evaluate``'s workers) is done before the clock starts and
 reported on its own (so are the noise banks, shared by a process's flights); each
@@ -29,6 +34,7 @@ import platform
 import shlex
 import sys
 import time
+from typing import Any
 
 import numpy as np
 
@@ -41,8 +47,37 @@ from sim.closedloop.perception import RenderedCameras
 from sim.closedloop.scenario import DEFAULT_SCENARIO, ScenarioConfig, draw_flight
 from sim.closedloop.shell import AutopilotShell
 from sim.vehicle import VehicleModel, VelocityBody
+from vision.fiducials import FiducialSearch
 
 GOAL = 20.0
+
+
+class _Timed:
+    """An ArUco detector whose ``detectMarkersWithConfidence`` adds its CPU time up."""
+
+    spent_s = 0.0
+
+    def __init__(self, detector: Any) -> None:
+        self._detector = detector
+
+    def detectMarkersWithConfidence(self, image: Any) -> Any:
+        c0 = time.process_time()
+        try:
+            return self._detector.detectMarkersWithConfidence(image)
+        finally:
+            _Timed.spent_s += time.process_time() - c0
+
+
+def _time_aruco() -> None:
+    """Wrap the decoders of every FiducialSearch made from now on."""
+    plain = FiducialSearch.__init__
+
+    def init(self: FiducialSearch, *args: Any, **kwargs: Any) -> None:
+        plain(self, *args, **kwargs)
+        for name in ("_any_size", "_known_size", "_blurred"):
+            setattr(self, name, _Timed(getattr(self, name)))
+
+    FiducialSearch.__init__ = init  # type: ignore[method-assign]
 
 
 def _fly(seed: int, scenario: ScenarioConfig, perception: str) -> tuple[EpisodeResult, float]:
@@ -80,6 +115,7 @@ def main() -> int:
     args = ap.parse_args()
     scenario = DEFAULT_SCENARIO
     single_threaded_opencv()  # as helipad evaluate / compare-modes / train fly
+    _time_aruco()
     # Once per process, not per flight (helipad evaluate's workers pay it once for all
     # their flights): the world's floor texture and the detector's art checks.
     c0 = time.process_time()
@@ -90,8 +126,11 @@ def main() -> int:
         "truth perception": [],
         "rendered": [],
     }  # (simulated s, CPU s) per flight
+    aruco_s = 0.0
     for seed in range(args.seeds):
+        before = _Timed.spent_s
         rendered, cpu_rendered = _fly(seed, scenario, "rendered")
+        aruco_s += _Timed.spent_s - before
         truth, cpu_truth = _fly(seed, scenario, "truth")
         rows["rendered"].append((rendered.duration_s, cpu_rendered))
         rows["truth perception"].append((truth.duration_s, cpu_truth))
@@ -115,6 +154,12 @@ def main() -> int:
         print(
             f"{name:<18} {rate(name):8.1f}x real time (CPU)   {rate(name) / base:7.3f} of physics"
         )
+    simulated = sum(s for s, _ in rows["rendered"])
+    cpu = sum(c for _, c in rows["rendered"])
+    print(
+        f"  of which ArUco decoding {aruco_s:.2f} s of {cpu:.2f} s CPU ({aruco_s / cpu:.0%}): "
+        f"with everything else free {simulated / aruco_s:.1f}x"
+    )
     print(f"goal rendered >= {GOAL:.0f}x: {'met' if rate('rendered') >= GOAL else 'NOT met'}")
     return 0
 
