@@ -292,23 +292,34 @@ class MavlinkVehicle(VehicleBase):
         return await self._wait_connected(timeout_s)
 
     # -- the port: commands -----------------------------------------------------------
-    async def command(self, command: int, *params: float) -> None:
-        """COMMAND_LONG with ACK, retries and a deadline (see the module docstring)."""
+    async def command(
+        self, command: int, *params: float, effect: Callable[[], bool] | None = None
+    ) -> None:
+        """COMMAND_LONG with ACK, retries and a deadline (see the module docstring).
+        ``effect``: how the command shows in telemetry (armed, the mode): once it does, the
+        command counts as accepted and is not sent again, even if no COMMAND_ACK came (on a
+        lossy link the answer is lost as often as the command)."""
         async with self._command_lock:
             future: asyncio.Future[tuple[int, int]] = asyncio.get_running_loop().create_future()
             self._acks[command] = future
             try:
-                await self._command_retries(command, params, future)
+                await self._command_retries(command, params, future, effect)
             finally:
                 self._acks.pop(command, None)
 
     async def _command_retries(
-        self, command: int, params: tuple[float, ...], future: asyncio.Future[tuple[int, int]]
+        self,
+        command: int,
+        params: tuple[float, ...],
+        future: asyncio.Future[tuple[int, int]],
+        effect: Callable[[], bool] | None,
     ) -> None:
         loop = asyncio.get_running_loop()
         deadline = loop.time() + self.config.command_timeout_s
         result, attempt, resend = -1, 0, True
         while loop.time() < deadline:
+            if attempt and _shows(command, attempt, effect):
+                return
             if resend:
                 self._command_send(command, *params, confirmation=min(attempt, 255))
                 attempt += 1
@@ -326,6 +337,8 @@ class MavlinkVehicle(VehicleBase):
                 break
             if resend:
                 await asyncio.sleep(min(self.config.command_retry_s, deadline - loop.time()))
+        if result < 0 and _shows(command, attempt, effect):
+            return
         name = _command_name(command)
         if result < 0:
             timeout_s = self.config.command_timeout_s
@@ -337,12 +350,13 @@ class MavlinkVehicle(VehicleBase):
         """DO_SET_MODE by mode name (see ``gcs.vehicle.state``), confirmed from the HEARTBEAT."""
         if self.state.mode == name:
             return
+        shows = self._in_mode(name)
         if self._kind() is AutopilotKind.PX4:
             main, sub = _PX4_MODES[name]
-            await self.command(mav.MAV_CMD_DO_SET_MODE, 1, main, sub)
+            await self.command(mav.MAV_CMD_DO_SET_MODE, 1, main, sub, effect=shows)
         else:
-            await self.command(mav.MAV_CMD_DO_SET_MODE, 1, _ARDU_MODES[name])
-        await self._confirm(lambda: self.state.mode == name, f"mode {name}")
+            await self.command(mav.MAV_CMD_DO_SET_MODE, 1, _ARDU_MODES[name], effect=shows)
+        await self._confirm(shows, f"mode {name}")
 
     async def arm(self) -> None:
         """Once the autopilot reports itself ready (ArduPilot: the EKF's position for
@@ -354,10 +368,16 @@ class MavlinkVehicle(VehicleBase):
         if not self.state.armed:
             await self._wait_ready(position=True, prearm=True)
             try:
-                await self.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+                await self.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1, effect=self._armed)
             except CommandRejected as exc:
                 raise self._arm_refused(exc) from exc
-            await self._confirm(lambda: self.state.armed, "arming")
+            await self._confirm(self._armed, "arming")
+
+    def _armed(self) -> bool:
+        return self.state.armed
+
+    def _in_mode(self, name: str) -> Callable[[], bool]:
+        return lambda: self.state.mode == name
 
     async def disarm(self) -> None:
         self._streaming = False
@@ -421,13 +441,15 @@ class MavlinkVehicle(VehicleBase):
         try:
             if self.state.mode != name:
                 self._zero_on_purpose()
+                landing = self._in_mode(name)
                 if name == _PRECLAND:
                     main, sub = _PX4_MODES[name]
-                    await self.command(mav.MAV_CMD_DO_SET_MODE, 1, main, sub)
+                    await self.command(mav.MAV_CMD_DO_SET_MODE, 1, main, sub, effect=landing)
                 else:
                     nan = math.nan
-                    await self.command(mav.MAV_CMD_NAV_LAND, 0, 0, 0, nan, nan, nan, nan)
-                await self._confirm(lambda: self.state.mode == name, f"mode {name}")
+                    await self.command(mav.MAV_CMD_NAV_LAND, 0, 0, 0, nan, nan, nan, nan,
+                                       effect=landing)  # fmt: skip
+                await self._confirm(landing, f"mode {name}")
         finally:
             self._streaming = self._starting = False
 
@@ -478,6 +500,15 @@ class MavlinkVehicle(VehicleBase):
     async def send_landing_target(self, target: LandingTargetBody) -> None:
         snap = self.state.snapshot(time.monotonic())
         self._send(landing_target_message(self._kind(), target, snap, self.state.yaw_rad))
+
+
+def _shows(command: int, attempt: int, effect: Callable[[], bool] | None) -> bool:
+    """Whether the command's effect shows in telemetry (logged: its ACK was not heard)."""
+    if effect is None or not effect():
+        return False
+    log.info("%s: its effect shows, no COMMAND_ACK heard (%d tries)",
+             _command_name(command), attempt)  # fmt: skip
+    return True
 
 
 def _command_name(command: int) -> str:

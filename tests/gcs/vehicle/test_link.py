@@ -38,6 +38,8 @@ class Peer(asyncio.DatagramProtocol):
         self.received: list[str] = []
         self.boot_ms = 1000
         self.timesync_delay_s: float | None = None  # answer TIMESYNC this late (None: never)
+        self.armed = True  # what its HEARTBEAT says
+        self.custom_mode = px4_custom_mode(4, 3)  # AUTO.LOITER
 
     def connection_made(self, transport: asyncio.BaseTransport) -> None:
         self.transport = cast(asyncio.DatagramTransport, transport)
@@ -63,7 +65,8 @@ class Peer(asyncio.DatagramProtocol):
         """A HEARTBEAT and a position, stamped later each time (the autopilot's clock: the
         link counts only news as the autopilot heard)."""
         self.boot_ms += 100
-        self.send(mav.MAVLink_heartbeat_message(2, 12, 1 | 128, px4_custom_mode(4, 3), 4, 3))
+        base = 1 | (128 if self.armed else 0)
+        self.send(mav.MAVLink_heartbeat_message(2, 12, base, self.custom_mode, 4, 3))
         self.send(
             mav.MAVLink_local_position_ned_message(self.boot_ms, 1.0, 2.0, -3.0, 0.0, 0.0, 0.0)
         )
@@ -135,6 +138,54 @@ def test_retries_deadline_and_refusals() -> None:
             with pytest.raises(CommandTimeout, match="no COMMAND_ACK"):
                 await vehicle.command(mav.MAV_CMD_NAV_TAKEOFF)
             assert 4 <= peer.attempts[mav.MAV_CMD_NAV_TAKEOFF] <= 7
+        transport.close()
+
+    asyncio.run(main())
+
+
+@pytest.mark.parametrize("what", ["arm", "mode"])
+def test_a_command_whose_effect_shows_counts_as_accepted_without_its_ack(what: str) -> None:
+    """On a lossy link the COMMAND_ACK is lost as often as the command: an arming (or a
+    mode change) the HEARTBEAT shows is done, and not sent again, though no ACK came (in a
+    campaign flight at 40 % loss four lost ACKs of an arming that had happened failed the
+    take-off, and the autopilot disarmed itself before the retry)."""
+    command = mav.MAV_CMD_COMPONENT_ARM_DISARM if what == "arm" else mav.MAV_CMD_DO_SET_MODE
+    holder: list[Peer] = []
+
+    def answer(cmd: int, attempt: int) -> int | None:
+        if cmd == command:  # it happens, and every ACK is lost
+            holder[0].armed, holder[0].custom_mode = True, px4_custom_mode(6, 0)  # OFFBOARD
+        return None
+
+    async def main() -> None:
+        peer, transport = await _setup(answer)
+        holder.append(peer)
+        peer.armed = False
+        port = _free_port()
+        async with open_vehicle(_config(port)) as vehicle:
+            assert isinstance(vehicle, MavlinkVehicle)
+            await _connected(peer, vehicle, port)
+
+            async def beating() -> None:
+                while True:
+                    peer.beat()
+                    await asyncio.sleep(0.05)
+
+            beats = asyncio.create_task(beating())
+            try:
+                if what == "arm":
+                    assert not vehicle.state.armed
+                    await vehicle.command(command, 1, effect=lambda: vehicle.state.armed)
+                    assert vehicle.state.armed
+                else:
+                    await vehicle.set_mode("OFFBOARD")
+                    assert vehicle.state.mode == "OFFBOARD"
+                # answered by the HEARTBEAT within a retry or two, well before the deadline
+                assert peer.attempts[command] <= 3, peer.attempts
+                with pytest.raises(CommandTimeout):  # no effect given: a lost ACK is a failure
+                    await vehicle.command(command, 1)
+            finally:
+                beats.cancel()
         transport.close()
 
     asyncio.run(main())
