@@ -14,8 +14,12 @@ Set-up, all real parts over loopback:
   takes off, enters velocity control and flies on the frames; after ``--seconds`` of
   velocity control it is stopped (land).
 
-Latency: each tick's ``on_tick`` gives the observation's stamp (the frame's arrival on the
-daemon's clock, mapped back to monotonic time) and the setpoint the tick set; its latency
+Latency: each tick gives the observation's age (``on_sight``: the tick's time less the
+observation's stamp, the frame's arrival, both on the daemon's clock, which follows the
+autopilot's), so the frame's arrival in monotonic time is the tick's monotonic time less
+that age; and ``on_tick`` gives the setpoint the tick set. (One mapping between the two
+clocks for the whole run would not do: the SITL's clock drifts against the wall by
+milliseconds over a run, more when the machine is busy.) Its latency
 is the first packet on the wire carrying that setpoint (ticks whose setpoint equals the
 previous one are skipped: no packet can tell them apart). Two numbers: to the
 ``set_velocity`` call (the daemon's own work: decode → detect → autonomy → watchdog) and to
@@ -25,7 +29,8 @@ Baselines in the same run: the detector alone on the same frames (the floor of t
 latency) and the vehicle link alone (no daemon: the same SITL, relay and 50 Hz stream,
 ``set_velocity`` at 30 Hz) for the stream's jitter and the CPU.
 
-``--console``: the daemon once more with the operator console on (``web.camera_fps`` 30)
+``--console``: the daemon once more with the operator console on (``web.camera_fps`` 30,
+or ``--console-fps``)
 and a client in a process of its own watching it as the page does (the live WebSocket and
 the forward camera's MJPEG; at nice 19, as it stands in for a browser on another device):
 the daemon's latency and CPU with the console watched, beside
@@ -57,7 +62,7 @@ os.environ.setdefault("MAVLINK20", "1")
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from control.signals import Decision, Observation, Telemetry  # noqa: E402
+from control.signals import CameraName, Decision, Observation, Telemetry  # noqa: E402
 from gcs.commands.config import effective_config  # noqa: E402
 from gcs.daemon.service import ServiceOptions, run_service  # noqa: E402
 
@@ -255,11 +260,19 @@ class Recorder:
     velocity_at: float | None = None
     flying: asyncio.Event = field(default_factory=asyncio.Event)
 
+    arrival: float | None = None  # this tick's frame's arrival (monotonic), from on_sight
+
+    def on_sight(
+        self, camera: CameraName, obs: Observation | None, tel: Telemetry, now_s: float
+    ) -> None:
+        age_s = now_s - obs.stamp_s if obs is not None else None  # speed 1: clock = wall
+        self.arrival = time.monotonic() - age_s if age_s is not None else None
+
     def on_tick(self, d: Decision, obs: Observation | None, tel: Telemetry) -> None:
-        if obs is not None and self.velocity_at is not None:
+        if obs is not None and self.arrival is not None and self.velocity_at is not None:
             sp = d.setpoint
             values = (sp.forward_m_s, sp.right_m_s, sp.down_m_s, sp.yaw_rate_rad_s)
-            self.ticks.append((time.monotonic(), obs.stamp_s, values))
+            self.ticks.append((time.monotonic(), self.arrival, values))
 
     def on_event(self, kind: str, message: str) -> None:
         self.events.append((time.monotonic(), kind, message))
@@ -282,8 +295,8 @@ def _cpu_s() -> float:
 
 
 async def _fly(video: str | None, daemon_port: int, relay_port: int, seconds: float,
-               work: Path, web_port: int | None = None,
-               ) -> tuple[Recorder, dict[str, float], list[dict[str, Any]]]:  # fmt: skip
+               work: Path, web_port: int | None = None, console_fps: float = FPS,
+               ) -> tuple[Recorder, dict[str, float]]:  # fmt: skip
     sitl = await asyncio.create_subprocess_exec(
         sys.executable, "-m", "gcs.cli", "sitl", "--no-video", "--no-realism",
         "--mavlink", f"udpout:127.0.0.1:{relay_port}", "--start-north", "-5",
@@ -297,7 +310,7 @@ async def _fly(video: str | None, daemon_port: int, relay_port: int, seconds: fl
         "video.forward": video or "", "video.down": "", "logging.root": str(work),
         "envelope.geofence_radius_m": 200.0,
         "video.forward_calibration": str(_calibration_file(work)),
-        **({"web.listen": f"127.0.0.1:{web_port}", "web.camera_fps": FPS}
+        **({"web.listen": f"127.0.0.1:{web_port}", "web.camera_fps": console_fps}
            if web_port is not None else {}),
     })  # fmt: skip
     rec, stop, cpu = Recorder(), asyncio.Event(), {}
@@ -309,8 +322,8 @@ async def _fly(video: str | None, daemon_port: int, relay_port: int, seconds: fl
         cpu["cpu_s"], cpu["wall_s"] = _cpu_s() - c0, time.monotonic() - w0
         stop.set()
 
-    opts = ServiceOptions(stop=stop, on_tick=rec.on_tick, on_event=rec.on_event,
-                          connect_timeout_s=30.0)  # fmt: skip
+    opts = ServiceOptions(stop=stop, on_tick=rec.on_tick, on_sight=rec.on_sight,
+                          on_event=rec.on_event, connect_timeout_s=30.0)  # fmt: skip
     try:
         async with asyncio.TaskGroup() as tg:
             measuring = tg.create_task(measure())
@@ -321,26 +334,17 @@ async def _fly(video: str | None, daemon_port: int, relay_port: int, seconds: fl
     finally:
         sitl.terminate()
         await sitl.wait()
-    events = [json.loads(x) for x in (result.flight_dir / "events.jsonl").read_text().splitlines()]
-    return rec, cpu, events
+    return rec, cpu
 
 
-def _origin(rec: Recorder, events: list[dict[str, Any]]) -> float:
-    """The daemon clock's zero in monotonic time (speed 1): event i ↔ on_event call i."""
-    pairs = [(mono, float(e["t_s"])) for (mono, _, _), e in
-             zip(rec.events, [e for e in events if e["kind"] != "pad"], strict=False)]  # fmt: skip
-    return float(np.median([mono - t for mono, t in pairs]))
-
-
-def latencies(rec: Recorder, wire: np.ndarray, origin: float) -> dict[str, Any]:
+def latencies(rec: Recorder, wire: np.ndarray) -> dict[str, Any]:
     to_call, to_wire = [], []
     prev: tuple[float, ...] | None = None
     values = wire[:, 1:5].astype(np.float32)
-    for call_mono, stamp, sp in rec.ticks:
+    for call_mono, arrival, sp in rec.ticks:
         if sp == prev:
             continue
         prev = sp
-        arrival = origin + stamp
         target = np.array(sp, dtype=np.float32)
         match = np.flatnonzero(
             (np.abs(values - target) <= 1e-6).all(axis=1) & (wire[:, 0] >= call_mono - 1e-3)
@@ -435,7 +439,9 @@ async def _link_only(
     return start, cpu
 
 
-def run_one(video: bool, seconds: float, work: Path, console: bool = False) -> dict[str, Any]:
+def run_one(
+    video: bool, seconds: float, work: Path, console: bool = False, console_fps: float = FPS
+) -> dict[str, Any]:
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))
         daemon_port = s.getsockname()[1]
@@ -456,8 +462,8 @@ def run_one(video: bool, seconds: float, work: Path, console: bool = False) -> d
         if video:
             url = f"http://127.0.0.1:{http_port}/forward.mjpg"
             watched = web_port if console else None
-            rec, cpu, events = asyncio.run(
-                _fly(url, daemon_port, relay_port, seconds, work / "v", watched)
+            rec, cpu = asyncio.run(
+                _fly(url, daemon_port, relay_port, seconds, work / "v", watched, console_fps)
             )
             assert rec.velocity_at is not None
             start = rec.velocity_at
@@ -474,7 +480,7 @@ def run_one(video: bool, seconds: float, work: Path, console: bool = False) -> d
         "stream": jitter(wire, start + 1.0, start + seconds),
     }
     if video:
-        out["latency"] = latencies(rec, wire, _origin(rec, events))
+        out["latency"] = latencies(rec, wire)
         at = start + out["stream"]["max_at_s"]  # what the daemon said around the longest gap
         out["events_near_max_gap"] = [f"{mono - at:+.2f} s {kind}: {msg}" for mono, kind, msg
                                       in rec.events if abs(mono - at) < 2.0]  # fmt: skip
@@ -500,6 +506,8 @@ def main() -> None:
     p.add_argument("--json", action="store_true")
     p.add_argument("--console", action="store_true",
                    help="also the daemon with the operator console on and watched")  # fmt: skip
+    p.add_argument("--console-fps", type=float, default=FPS,
+                   help="with --console: web.camera_fps (default 30)")  # fmt: skip
     args = p.parse_args()
     import tempfile
 
@@ -510,7 +518,12 @@ def main() -> None:
             "link_alone": run_one(False, args.seconds, work),
             "daemon_30fps_640x480": run_one(True, args.seconds, work),
             **(
-                {"daemon_30fps_640x480_console_watched": run_one(True, args.seconds, work, True)}
+                {
+                    "daemon_30fps_640x480_console_watched": run_one(
+                        True, args.seconds, work, True, args.console_fps
+                    ),
+                    "console_camera_fps": args.console_fps,
+                }
                 if args.console
                 else {}
             ),
