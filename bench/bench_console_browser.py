@@ -12,7 +12,9 @@ the camera frame, system-wide monotonic clock, mapped to the wall clock by the b
 the moment the browser holds it decoded. Its own WebSocket counts the telemetry messages.
 
 Goals (the console's): frame age p95 <= 150 ms at 30 fps with the overlay; >= 20 telemetry
-messages a second per client. The baseline in the same run: the same page's fetch of the
+messages a second per client. No page can get more frames than the camera delivers, so the
+daemon's own count of the frames its sources delivered a second (``/api/v1/status``, at the
+end) is printed beside the page's. The baseline in the same run: the same page's fetch of the
 daemon's plain ``/api/v1/status`` endpoint polled by the same page 30 times a second, whose
 round trip is the page's floor (the loopback, the daemon's event loop, the browser's fetch).
 """
@@ -37,23 +39,10 @@ REPO = Path(__file__).resolve().parents[1]
 
 _MEASURE = """async ([seconds, offsetMs]) => {
   const now = () => performance.timeOrigin + performance.now();
-  const ages = [], rtts = [];
-  let telemetry = 0;
+  const ages = [], got = [], rtts = [], beats = [];
   const ws = new WebSocket(`ws://${location.host}/api/v1/ws`);
-  ws.onmessage = (m) => { if (JSON.parse(m.data).type === "telemetry") telemetry++; };
+  ws.onmessage = (m) => { if (JSON.parse(m.data).type === "telemetry") beats.push(now()); };
   const end = now() + seconds * 1000;
-  const reader = (await fetch("/api/v1/cameras/forward.mjpg")).body.getReader();
-  let buf = new Uint8Array(0);
-  const text = new TextDecoder("latin1");
-  const find = (hay, needle, from) => {
-    outer: for (let i = from; i <= hay.length - needle.length; i++) {
-      for (let j = 0; j < needle.length; j++) if (hay[i + j] !== needle[j]) continue outer;
-      return i;
-    }
-    return -1;
-  };
-  const gap = new TextEncoder().encode("\\r\\n\\r\\n");
-  const started = now();
   const polling = (async () => {
     while (now() < end) {
       const t0 = now();
@@ -62,32 +51,47 @@ _MEASURE = """async ([seconds, offsetMs]) => {
       await new Promise((r) => setTimeout(r, 33));
     }
   })();
+  const reader = (await fetch("/api/v1/cameras/forward.mjpg")).body.getReader();
+  const latin1 = new TextDecoder("latin1");
+  let buf = new Uint8Array(1 << 20), len = 0, from = 0;
+  const headEnd = () => {  // the index after the next CR LF CR LF, or -1
+    for (let i = buf.indexOf(13, from); i >= 0 && i + 3 < len; i = buf.indexOf(13, i + 1)) {
+      if (buf[i + 1] === 10 && buf[i + 2] === 13 && buf[i + 3] === 10) return i + 4;
+    }
+    return -1;
+  };
   while (now() < end) {
     const { value, done } = await reader.read();
     if (done) break;
-    const joined = new Uint8Array(buf.length + value.length);
-    joined.set(buf); joined.set(value, buf.length); buf = joined;
+    if (len + value.length > buf.length) {
+      const bigger = new Uint8Array(Math.max(buf.length * 2, len + value.length));
+      bigger.set(buf.subarray(0, len)); buf = bigger;
+    }
+    buf.set(value, len); len += value.length;
     for (;;) {
-      const h = find(buf, gap, 0);
-      if (h < 0) break;
-      const head = text.decode(buf.subarray(0, h));
-      const len = /Content-Length: (\\d+)/i.exec(head);
-      const arr = /X-Frame-Arrival: ([0-9.]+)/i.exec(head);
-      if (!len) { buf = buf.subarray(h + 4); continue; }
-      const n = Number(len[1]);
-      if (buf.length < h + 4 + n) break;
-      const jpeg = buf.slice(h + 4, h + 4 + n);
-      buf = buf.subarray(h + 4 + n);
+      const body = headEnd();
+      if (body < 0 || body > len) break;
+      const head = latin1.decode(buf.subarray(from, body));
+      const size = /Content-Length: (\\d+)/i.exec(head);
+      const arrival = /X-Frame-Arrival: ([0-9.]+)/i.exec(head);
+      if (!size) { from = body; continue; }
+      const n = Number(size[1]);
+      if (len < body + n) break;
+      const jpeg = buf.slice(body, body + n);
       const bitmap = await createImageBitmap(new Blob([jpeg], { type: "image/jpeg" }));
       bitmap.close();
-      if (arr) ages.push(now() - (Number(arr[1]) * 1000 + offsetMs));
+      const t = now();
+      got.push(t);
+      if (arrival) ages.push(t - (Number(arrival[1]) * 1000 + offsetMs));
+      buf.copyWithin(0, body + n, len); len -= body + n; from = 0;
     }
   }
   reader.cancel();
   await polling;
-  const elapsed = (now() - started) / 1000;
   ws.close();
-  return { ages, rtts, telemetry, elapsed };
+  const video = (await (await fetch("/api/v1/status")).json()).video;
+  const rate = (ts) => ts.length > 1 ? (ts.length - 1) / ((ts[ts.length - 1] - ts[0]) / 1000) : 0;
+  return { ages, rtts, framesPerS: rate(got), telemetryPerS: rate(beats), video };
 }"""
 
 
@@ -169,8 +173,9 @@ def main() -> int:
         "camera_fps": args.camera_fps,
         "frame_age_decoded_ms": _pct(got["ages"]),
         "status_round_trip_ms": _pct(got["rtts"]),
-        "frames_per_s": round(len(got["ages"]) / got["elapsed"], 2),
-        "telemetry_per_s": round(got["telemetry"] / got["elapsed"], 2),
+        "frames_per_s": round(got["framesPerS"], 2),
+        "camera_delivered_fps": {c: v["fps"] for c, v in got["video"].items()},
+        "telemetry_per_s": round(got["telemetryPerS"], 2),
         "load_average": os.getloadavg(),
         "goals": {"frame_age_p95_ms": 150.0, "telemetry_per_s": 20.0},
     }

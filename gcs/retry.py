@@ -1,10 +1,11 @@
 """The timing of the shells' repeated work: the one reconnect backoff (exponential, capped,
-optionally jittered) and the one pace of a periodic loop.
+optionally jittered), the one pace of a periodic loop and the one rate cap.
 
 Video sources reconnect with :class:`Backoff` (``gcs.video``), the MQTT bridge reconnects
 to its broker with it (``gcs.mqtt``). The setpoint stream (``gcs.vehicle``) and the
-console's telemetry and camera loops (``gcs.web``) keep their rates with :class:`Pace`.
-Pure: the randomness of the jitter and the clock's reading are arguments.
+console's telemetry and camera loops (``gcs.web``) keep their rates with :class:`Pace`;
+the console caps the frames it encodes with :class:`RateCap`. Pure: the randomness of the
+jitter and the clock's reading are arguments.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from __future__ import annotations
 import random
 from dataclasses import dataclass
 
-__all__ = ["Backoff", "Pace"]
+__all__ = ["Backoff", "Pace", "RateCap"]
 
 
 @dataclass(frozen=True)
@@ -62,3 +63,27 @@ class Pace:
         if self._due_s < now_s - self.period_s:
             self._due_s = now_s
         return max(0.0, self._due_s - now_s)
+
+
+class RateCap:
+    """At most ``rate_hz`` events a second in the long run, ``burst`` of them at once (a
+    token bucket): events that come at the rate but unevenly (frames from a camera on a
+    busy machine) all pass, where sampling them at the rate would drop those that came
+    two in one period."""
+
+    def __init__(self, rate_hz: float, now_s: float, burst: float = 2.0) -> None:
+        if not (rate_hz > 0.0 and burst >= 1.0):
+            raise ValueError(
+                f"a rate cap needs a rate > 0 and a burst >= 1, got {rate_hz}, {burst}"
+            )
+        self.rate_hz, self.burst = rate_hz, burst
+        self._tokens, self._at_s = burst, now_s
+
+    def allow(self, now_s: float) -> bool:
+        """Whether one more event may pass now (and if so, it is counted)."""
+        self._tokens = min(self.burst, self._tokens + (now_s - self._at_s) * self.rate_hz)
+        self._at_s = now_s
+        if self._tokens < 1.0:
+            return False
+        self._tokens -= 1.0
+        return True

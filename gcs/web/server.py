@@ -41,7 +41,7 @@ from aiohttp import WSMsgType, web
 
 from control.signals import CameraName
 from gcs.mqtt import CommandDesk, CommandPolicy, CommandReply, ReplyCode
-from gcs.retry import Pace
+from gcs.retry import Pace, RateCap
 from gcs.urls import Listen
 
 from .feed import ConsoleFeed, FrameLike
@@ -229,27 +229,34 @@ class WebConsole:
     # ---- the console's own loops ----
 
     async def _broadcast(self) -> None:
-        period = 1.0 / self.options.telemetry_hz
+        """Each new tick to every client, at most ``telemetry_hz`` a second (looked for four
+        times a period: ticks come with the camera's frames, unevenly), new events at once,
+        the status every ``_STATUS_PERIOD_S``."""
         tick_seq, event_seq = 0, self.feed.event_seq
         status_due = history_due = 0.0
         loop = asyncio.get_running_loop()
-        pace = Pace(period, loop.time())
+        pace = Pace(0.25 / self.options.telemetry_hz, loop.time())
+        cap = RateCap(self.options.telemetry_hz, loop.time())
         while True:
+            now = loop.time()
             tick = self.feed.tick
             fresh = tick is not None and tick.seq != tick_seq
-            sample = tick.json() if tick is not None and fresh else None
-            if sample is not None and loop.time() >= history_due:  # for a page opened later
-                history_due = loop.time() + _HISTORY_PERIOD_S
+            send = fresh and bool(self.clients) and cap.allow(now)
+            keep = fresh and now >= history_due  # for a page opened later
+            sample = tick.json() if tick is not None and (send or keep) else None
+            if keep and sample is not None:
+                history_due = now + _HISTORY_PERIOD_S
                 self.history.append({k: sample[k] for k in _HISTORY_KEYS})
             if self.clients:
-                if tick is not None and sample is not None:
+                if send and tick is not None and sample is not None:
                     tick_seq = tick.seq
                     self._push(json.dumps(sample, allow_nan=False))
-                for record in self._events_after(event_seq):
-                    event_seq = max(event_seq, int(record["seq"]))  # type: ignore[call-overload]
-                    self._push(json.dumps(record, allow_nan=False))
-                if loop.time() >= status_due:
-                    status_due = loop.time() + _STATUS_PERIOD_S
+                if event_seq != self.feed.event_seq:
+                    for record in self._events_after(event_seq):
+                        event_seq = max(event_seq, int(record["seq"]))  # type: ignore[call-overload]
+                        self._push(json.dumps(record, allow_nan=False))
+                if now >= status_due:
+                    status_due = now + _STATUS_PERIOD_S
                     self._push(json.dumps({"type": "status", **self._status()}, allow_nan=False))
             else:
                 event_seq = self.feed.event_seq
@@ -266,14 +273,16 @@ class WebConsole:
     async def _encode(self, camera: CameraName) -> None:
         stream = self.cameras[camera]
         loop = asyncio.get_running_loop()
-        pace = Pace(1.0 / self.options.camera_fps, loop.time())
+        # look for a new frame four times a period, encode each one the cap lets through
+        pace = Pace(0.25 / self.options.camera_fps, loop.time())
+        cap = RateCap(self.options.camera_fps, loop.time())
         last_key: tuple[object, ...] | None = None
         while True:
             if not stream.wanted.is_set():
                 await stream.wanted.wait()
                 pace.restart(loop.time())
             job = self._frame_job(camera)
-            if job is not None and job[0] != last_key:
+            if job is not None and job[0] != last_key and cap.allow(loop.time()):
                 key, frame, detection, info = job
                 last_key = key
                 try:

@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from gcs.retry import Backoff, Pace
+from gcs.retry import Backoff, Pace, RateCap
 
 
 @given(st.floats(0.001, 1.0), st.lists(st.floats(0.0, 1.0), min_size=1, max_size=200))
@@ -56,3 +56,41 @@ def test_backoff_doubles_to_its_cap_and_jitters_in_its_upper_half(failures: int,
     assert b.delay_s(failures) == pytest.approx(ceiling)
     jittered = b.delay_s(failures, random.Random(seed))
     assert 0.5 * ceiling <= jittered <= ceiling
+
+
+@given(
+    st.floats(1.0, 60.0),
+    st.lists(st.floats(0.0, 0.5), min_size=1, max_size=300),
+)
+def test_a_rate_cap_never_lets_more_through_than_its_rate_and_burst(
+    rate: float, gaps: list[float]
+) -> None:
+    cap = RateCap(rate, 0.0, burst=2.0)
+    now, passed = 0.0, 0
+    for gap in gaps:
+        now += gap
+        passed += cap.allow(now)
+        assert passed <= 2.0 + rate * now + 1e-9
+
+
+@given(st.integers(0, 2**32), st.floats(5.0, 60.0))
+def test_events_at_the_rate_but_uneven_all_pass(seed: int, rate: float) -> None:
+    """A camera at (just under) the cap's rate whose frames come early or late by up to
+    half a period: every frame passes (sampling at the rate would drop some)."""
+    rng = random.Random(seed)
+    period = 1.0 / (0.99 * rate)
+    cap = RateCap(rate, 0.0)
+    times = sorted(k * period + rng.uniform(-0.5, 0.5) * period for k in range(1, 200))
+    assert all(cap.allow(t) for t in times)
+
+
+def test_a_rate_cap_halves_a_source_twice_its_rate() -> None:
+    cap = RateCap(10.0, 0.0)
+    passed = sum(cap.allow(k / 20.0) for k in range(1, 401))  # 20 s of a 20 Hz source
+    assert 200 <= passed <= 202
+
+
+@pytest.mark.parametrize(("rate", "burst"), [(0.0, 2.0), (10.0, 0.5)])
+def test_a_rate_cap_needs_a_positive_rate_and_a_burst_of_one(rate: float, burst: float) -> None:
+    with pytest.raises(ValueError, match="rate cap"):
+        RateCap(rate, 0.0, burst)
