@@ -2,10 +2,9 @@
 optionally jittered), the one pace of a periodic loop and the one rate cap.
 
 Video sources reconnect with :class:`Backoff` (``gcs.video``), the MQTT bridge reconnects
-to its broker with it (``gcs.mqtt``). The setpoint stream (``gcs.vehicle``) and the
-console's telemetry and camera loops (``gcs.web``) keep their rates with :class:`Pace`;
-the console caps the frames it encodes with :class:`RateCap`. Pure: the randomness of the
-jitter and the clock's reading are arguments.
+to its broker with it (``gcs.mqtt``). The setpoint stream (``gcs.vehicle``) keeps its rate
+with :class:`Pace`; the console caps the ticks it sends and the frames it encodes with
+:class:`RateCap`. Pure: the randomness of the jitter and the clock's reading are arguments.
 """
 
 from __future__ import annotations
@@ -81,9 +80,16 @@ class RateCap:
 
     def allow(self, now_s: float) -> bool:
         """Whether one more event may pass now (and if so, it is counted)."""
-        self._tokens = min(self.burst, self._tokens + (now_s - self._at_s) * self.rate_hz)
+        self._tokens = self._level(now_s)
         self._at_s = now_s
         if self._tokens < 1.0:
             return False
         self._tokens -= 1.0
         return True
+
+    def wait_s(self, now_s: float) -> float:
+        """How long from ``now_s`` until one more event may pass."""
+        return max(0.0, (1.0 - self._level(now_s)) / self.rate_hz)
+
+    def _level(self, now_s: float) -> float:
+        return min(self.burst, self._tokens + (now_s - self._at_s) * self.rate_hz)

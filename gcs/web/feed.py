@@ -2,13 +2,15 @@
 
 The daemon calls :meth:`ConsoleFeed.offer_tick`, :meth:`offer_sight`, :meth:`event` and
 the message store's ``update`` on its event loop; each stores a reference (or appends to a
-ring of fixed size) and returns. Serialising, drawing and sending happen in the console's
-own task at its own rates, on the newest values only; whatever was overwritten before it
-was sent is simply gone, so a slow or stalled browser can never hold up a tick.
+ring of fixed size), sets the console's listening events and returns. Serialising, drawing
+and sending happen in the console's own task at its own rates, on the newest values only;
+whatever was overwritten before it was sent is simply gone, so a slow or stalled browser
+can never hold up a tick.
 """
 
 from __future__ import annotations
 
+import asyncio
 import math
 from collections import deque
 from collections.abc import Callable, Mapping
@@ -131,6 +133,18 @@ class ConsoleFeed:
         self.event_seq = 0
         self.mavlink = mavlink if mavlink is not None else MessageStore()
         self._ticks = 0
+        self._listeners: list[asyncio.Event] = []
+
+    def listen(self) -> asyncio.Event:
+        """An event set whenever a tick, a sight or an event is offered (the listener
+        clears it): the console's loops wait on it instead of polling."""
+        news = asyncio.Event()
+        self._listeners.append(news)
+        return news
+
+    def _news(self) -> None:
+        for news in self._listeners:
+            news.set()
 
     def offer_tick(
         self,
@@ -147,9 +161,11 @@ class ConsoleFeed:
             self._ticks, t_s, decision, observation, telemetry, sent, altitude_home_m,
             pad_estimate,
         )  # fmt: skip
+        self._news()
 
     def offer_sight(self, camera: CameraName, frame: FrameLike, detection: Any) -> None:
         self.sights[camera] = Sight(frame, detection)
+        self._news()
 
     def event(self, kind: str, t_s: float, message: str, fields: Mapping[str, object]) -> None:
         self.event_seq += 1
@@ -164,5 +180,6 @@ class ConsoleFeed:
             if isinstance(value, str | int | float | bool) or value is None:
                 record.setdefault(key, value)
         self.events.append(record)
+        self._news()
         if fields.get("what") == "statustext":
             self.statustext.append(record)

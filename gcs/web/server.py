@@ -41,7 +41,7 @@ from aiohttp import WSMsgType, web
 
 from control.signals import CameraName
 from gcs.mqtt import CommandDesk, CommandPolicy, CommandReply, ReplyCode
-from gcs.retry import Pace, RateCap
+from gcs.retry import RateCap
 from gcs.urls import Listen
 
 from .feed import ConsoleFeed, FrameLike
@@ -229,15 +229,15 @@ class WebConsole:
     # ---- the console's own loops ----
 
     async def _broadcast(self) -> None:
-        """Each new tick to every client, at most ``telemetry_hz`` a second (looked for four
-        times a period: ticks come with the camera's frames, unevenly), new events at once,
-        the status every ``_STATUS_PERIOD_S``."""
+        """Each new tick to every client, at most ``telemetry_hz`` a second, new events at
+        once, the status every ``_STATUS_PERIOD_S``; woken by the feed's news, not a timer."""
         tick_seq, event_seq = 0, self.feed.event_seq
         status_due = history_due = 0.0
         loop = asyncio.get_running_loop()
-        pace = Pace(0.25 / self.options.telemetry_hz, loop.time())
+        news = self.feed.listen()
         cap = RateCap(self.options.telemetry_hz, loop.time())
         while True:
+            news.clear()  # what comes while this round runs wakes the next one
             now = loop.time()
             tick = self.feed.tick
             fresh = tick is not None and tick.seq != tick_seq
@@ -247,10 +247,12 @@ class WebConsole:
             if keep and sample is not None:
                 history_due = now + _HISTORY_PERIOD_S
                 self.history.append({k: sample[k] for k in _HISTORY_KEYS})
+            held = False  # a new tick the cap holds back for a moment
             if self.clients:
                 if send and tick is not None and sample is not None:
                     tick_seq = tick.seq
                     self._push(json.dumps(sample, allow_nan=False))
+                held = fresh and not send
                 if event_seq != self.feed.event_seq:
                     for record in self._events_after(event_seq):
                         event_seq = max(event_seq, int(record["seq"]))  # type: ignore[call-overload]
@@ -261,7 +263,11 @@ class WebConsole:
             else:
                 event_seq = self.feed.event_seq
                 tick_seq = tick.seq if tick is not None else 0
-            await asyncio.sleep(pace.wait_s(loop.time()))
+            now = loop.time()
+            if held:
+                await asyncio.sleep(cap.wait_s(now))
+            else:
+                await _news_or(news, max(0.0, status_due - now) if self.clients else 1.0)
 
     def _events_after(self, seq: int) -> list[dict[str, object]]:
         return [e for e in self.feed.events if int(e["seq"]) > seq]  # type: ignore[call-overload]
@@ -271,18 +277,23 @@ class WebConsole:
             client.push(text)
 
     async def _encode(self, camera: CameraName) -> None:
+        """Each new frame of ``camera`` drawn and encoded, at most ``camera_fps`` a second,
+        while someone watches; woken by the feed's news (a tick comes with every frame of
+        the camera in use), and looked at once a period without (a camera on standby whose
+        frames come while the other one gives none)."""
         stream = self.cameras[camera]
         loop = asyncio.get_running_loop()
-        # look for a new frame four times a period, encode each one the cap lets through
-        pace = Pace(0.25 / self.options.camera_fps, loop.time())
+        news = self.feed.listen()
         cap = RateCap(self.options.camera_fps, loop.time())
         last_key: tuple[object, ...] | None = None
         while True:
             if not stream.wanted.is_set():
                 await stream.wanted.wait()
-                pace.restart(loop.time())
+            news.clear()
             job = self._frame_job(camera)
-            if job is not None and job[0] != last_key and cap.allow(loop.time()):
+            held = job is not None and job[0] != last_key
+            if job is not None and held and cap.allow(loop.time()):
+                held = False
                 key, frame, detection, info = job
                 last_key = key
                 try:
@@ -294,7 +305,10 @@ class WebConsole:
                     log.warning("camera %s: frame %d not shown: %s", camera, frame.seq, err)
                 else:
                     await stream.publish(jpeg, frame.arrival_s)
-            await asyncio.sleep(pace.wait_s(loop.time()))
+            if held:
+                await asyncio.sleep(cap.wait_s(loop.time()))
+            else:
+                await _news_or(news, 1.0 / self.options.camera_fps)
 
     def _frame_job(self, camera: CameraName) -> _Job | None:
         tick = self.feed.tick
@@ -572,6 +586,13 @@ async def serve(app: web.Application, listen: Listen, shutdown_s: float = 1.0) -
         await runner.cleanup()
         raise
     return runner
+
+
+async def _news_or(news: asyncio.Event, timeout_s: float) -> None:
+    """Until ``news`` is set or ``timeout_s`` has passed."""
+    with contextlib.suppress(TimeoutError):
+        async with asyncio.timeout(timeout_s):
+            await news.wait()
 
 
 def _yield_to_control() -> None:

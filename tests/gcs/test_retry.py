@@ -94,3 +94,10 @@ def test_a_rate_cap_halves_a_source_twice_its_rate() -> None:
 def test_a_rate_cap_needs_a_positive_rate_and_a_burst_of_one(rate: float, burst: float) -> None:
     with pytest.raises(ValueError, match="rate cap"):
         RateCap(rate, 0.0, burst)
+
+
+def test_a_rate_caps_wait_is_until_its_next_token() -> None:
+    cap = RateCap(10.0, 0.0, burst=1.0)
+    assert cap.wait_s(0.0) == 0.0 and cap.allow(0.0)
+    assert cap.wait_s(0.04) == pytest.approx(0.06)
+    assert not cap.allow(0.04) and cap.allow(0.1)
