@@ -396,7 +396,8 @@ class MavlinkVehicle(VehicleBase):
         # PX4 takes MIS_TAKEOFF_ALT as the minimum (and the default) take-off height.
         await self.set_param("MIS_TAKEOFF_ALT", altitude_m)
         nan = math.nan
-        await self.command(mav.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, nan, nan, nan, nan)
+        await self.command(mav.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, nan, nan, nan, nan,
+                           effect=self._in_mode("AUTO.TAKEOFF"))  # fmt: skip
 
     async def set_param(self, name: str, value: float) -> None:
         """PARAM_SET (REAL32) until the PARAM_VALUE echo shows it, within the command deadline."""
