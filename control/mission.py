@@ -61,7 +61,10 @@ FLYING_PHASES = frozenset(
 class PhaseTimeouts:
     """Longest time in each phase (s) before its timeout transition."""
 
-    takeoff_s: float = 20.0
+    # two whole tries of a take-off on a lossy link: arming, the take-off height and the
+    # take-off command can each take the link's 4 s command deadline, then the retry (at
+    # 40 % loss a retried take-off was accepted 20.9 s after the first request)
+    takeoff_s: float = 30.0
     search_s: float = 120.0
     approach_s: float = 60.0
     switch_s: float = 15.0  # time to fly to the estimate, and climb to look wider there

@@ -52,7 +52,7 @@ def test_transitions(phase: Phase, kw: dict[str, object], to: Phase | None) -> N
 @pytest.mark.parametrize(
     ("phase", "elapsed", "to"),
     [
-        (Phase.TAKEOFF, 21.0, Phase.ABORT),
+        (Phase.TAKEOFF, 31.0, Phase.ABORT),
         (Phase.SEARCH, 121.0, Phase.ABORT),
         (Phase.APPROACH, 61.0, Phase.LOST),
         (Phase.SWITCH, 16.0, Phase.LOST),
