@@ -388,13 +388,16 @@ class MavlinkVehicle(VehicleBase):
     async def take_off(self, altitude_m: float) -> None:
         if not (math.isfinite(altitude_m) and altitude_m > 0):
             raise ValueError(f"take-off altitude {altitude_m!r}: must be > 0 m")
-        await self.arm()
         if self._kind() is AutopilotKind.ARDUPILOT:
+            await self.arm()
             await self.command(mav.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan, math.nan,
                                altitude_m)  # fmt: skip
             return
-        # PX4 takes MIS_TAKEOFF_ALT as the minimum (and the default) take-off height.
+        # PX4 takes MIS_TAKEOFF_ALT as the minimum (and the default) take-off height. Set
+        # before arming: PX4 disarms a vehicle left armed on the ground (COM_DISARM_PRFLT,
+        # 10 s), and on a lossy link the echo can take the whole command deadline.
         await self.set_param("MIS_TAKEOFF_ALT", altitude_m)
+        await self.arm()
         nan = math.nan
         await self.command(mav.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, nan, nan, nan, nan,
                            effect=self._in_mode("AUTO.TAKEOFF"))  # fmt: skip
