@@ -52,10 +52,6 @@ class Pace:
         self.period_s = period_s
         self._due_s = now_s
 
-    def restart(self, now_s: float) -> None:
-        """Count the periods from ``now_s`` (after a pause of the loop)."""
-        self._due_s = now_s
-
     def wait_s(self, now_s: float) -> float:
         """How long to wait from ``now_s`` until the next period is due."""
         self._due_s += self.period_s

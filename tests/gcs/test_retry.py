@@ -37,12 +37,6 @@ def test_a_little_late_is_caught_up_within_a_period() -> None:
     assert pace.wait_s(0.15) == pytest.approx(0.05)  # and the next is due at 0.2
 
 
-def test_restart_counts_from_the_given_time() -> None:
-    pace = Pace(0.1, 0.0)
-    pace.restart(5.0)
-    assert pace.wait_s(5.02) == pytest.approx(0.08)
-
-
 @pytest.mark.parametrize("period", [0.0, -1.0, float("nan")])
 def test_a_pace_needs_a_positive_period(period: float) -> None:
     with pytest.raises(ValueError, match="period"):
