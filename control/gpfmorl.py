@@ -329,13 +329,10 @@ def update_crisp_into(
     probs: FloatArray,
 ) -> float:
     """``update_crisp`` with a scratch array for the rule probabilities (no allocation)."""
-    r_w = dot(weights, r)
     cont = 0.0 if terminal else gamma
-    delta = r_w + cont * v[s2] - v[s]
-    u = prospect_value(delta, loss_aversion, power)
-    actor_step(w, s, a, actor_rate * u, softmax_into(w[s], probs))
-    v[s] += critic_rate * u
-    objective_critics_step(vk, s, r, s2, cont, critic_rate)
+    delta = dot(weights, r) + cont * v[s2] - v[s]
+    td_step(w, v, vk, s, a, r, s2, cont, delta, actor_rate, critic_rate, loss_aversion, power,
+            probs)  # fmt: skip
     return float(delta)
 
 
@@ -430,11 +427,35 @@ def update_model_into(
             if ended[j] == 0.0:
                 target += c * gamma * v[j]
     delta = target / total - v[s]
+    cont = 0.0 if terminal else gamma
+    td_step(w, v, vk, s, a, r, s2, cont, delta, actor_rate, critic_rate, loss_aversion, power,
+            probs)  # fmt: skip
+    return float(delta)
+
+
+def td_step(
+    w: FloatArray,
+    v: FloatArray,
+    vk: FloatArray,
+    s: int,
+    a: int,
+    r: FloatArray,
+    s2: int,
+    cont: float,
+    delta: float,
+    actor_rate: float,
+    critic_rate: float,
+    loss_aversion: float,
+    power: int,
+    probs: FloatArray,
+) -> None:
+    """What one TD error δ does on a crisp state: u = u(δ) (prospect theory), the actor's
+    softmax-gradient step α u, the critic's β_c u, and the per-objective critics' own step
+    (``cont``: γ, or 0 after a terminal s'). ``probs`` is scratch for π(· | s)."""
     u = prospect_value(delta, loss_aversion, power)
     actor_step(w, s, a, actor_rate * u, softmax_into(w[s], probs))
     v[s] += critic_rate * u
-    objective_critics_step(vk, s, r, s2, 0.0 if terminal else gamma, critic_rate)
-    return float(delta)
+    objective_critics_step(vk, s, r, s2, cont, critic_rate)
 
 
 def actor_step(w: FloatArray, s: int, a: int, step: float, probs: FloatArray) -> None:
