@@ -108,11 +108,14 @@ class Request(StrEnum):
 
 
 class Stream(StrEnum):
-    """What the tick sends: the decision's setpoint, zero velocity, or nothing."""
+    """What the tick sends: the decision's setpoint, zero velocity, or nothing; or, while
+    our landing is on its way and the autopilot is still in our mode, the autonomy's
+    landing setpoint (centring over the pad) if the landing is the autonomy's, else zero."""
 
     SETPOINT = "setpoint"
     ZERO = "zero"
     NONE = "none"
+    CENTRING = "centring"
 
 
 _MODE_KINDS = {
@@ -330,7 +333,12 @@ class Supervisor:
             return Stream.ZERO if warm else Stream.NONE
         if self.state is State.HOLDING and self._warm:
             return Stream.ZERO  # back from an outage: the stream stays up for the re-entry
+        if self.state is State.LANDING and not self.stopping and self._in_our_mode():
+            return Stream.CENTRING  # a zero stream would drift until the LAND shows
         return Stream.NONE
+
+    def _in_our_mode(self) -> bool:
+        return mode_kind(self.mode) is ModeKind.OURS
 
     @property
     def final(self) -> bool:

@@ -456,6 +456,9 @@ class _Flight:
         stream = self.supervisor.stream
         if stream is Stream.SETPOINT and verdict.request is None:
             sent = verdict.setpoint or decision.setpoint
+        elif stream is Stream.CENTRING:  # the autonomy's landing: over the pad until LAND
+            ours = decision.phase == Phase.LAND and verdict.request is None
+            sent = (verdict.setpoint or decision.setpoint) if ours else Setpoint()
         elif stream is Stream.ZERO:
             sent = Setpoint()
         else:
@@ -510,7 +513,7 @@ class _Flight:
             await v.hold()
             self.event("vehicle", "holding")
         elif action is Action.LAND:
-            await v.land()
+            await v.land(centring=True)  # the tick streams while the command is on its way
             self.event("vehicle", "landing")
 
     async def _cameras_ready(self) -> bool:

@@ -310,7 +310,7 @@ class VehicleBase:
     async def hold(self) -> None:
         raise NotImplementedError
 
-    async def land(self) -> None:
+    async def land(self, centring: bool = False) -> None:
         raise NotImplementedError
 
     async def __aenter__(self) -> Self:

@@ -437,14 +437,18 @@ class MavlinkVehicle(VehicleBase):
             finally:
                 self._params.pop(name, None)
 
-    async def land(self) -> None:
-        """NAV_LAND, confirmed from the HEARTBEAT. Zero velocity keeps streaming until then:
-        a stream that stopped first would let PX4's offboard-loss hold come before the
-        landing (a lossy link can take a few tries to carry the command)."""
+    async def land(self, centring: bool = False) -> None:
+        """NAV_LAND, confirmed from the HEARTBEAT. The stream goes on until then: a stream
+        that stopped first would let PX4's offboard-loss hold come before the landing (a
+        lossy link can take a few tries to carry the command). It streams zero velocity,
+        or with ``centring`` (and a stream up) the caller's setpoints, still guarded by the
+        setpoint watchdog: a zero stream drifts with the wind for as long as the tries
+        take, and the autopilot then lands where the vehicle has drifted to."""
         name = land_mode(self._kind(), self.config.precision_landing)
         try:
             if self.state.mode != name:
-                self._zero_on_purpose()
+                if not (centring and self._streaming):
+                    self._zero_on_purpose()
                 landing = self._in_mode(name)
                 if name == _PRECLAND:
                     main, sub = _PX4_MODES[name]

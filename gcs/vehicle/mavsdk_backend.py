@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import functools
 import json
 import math
 import socket
@@ -456,22 +457,27 @@ class MavsdkVehicle(VehicleBase):
         await self.arm()
         await self._call("take-off", mav.MAV_CMD_NAV_TAKEOFF, action.takeoff)
 
-    async def land(self) -> None:
+    async def land(self, centring: bool = False) -> None:
         """NAV_LAND straight from velocity control (no offboard stop first: MAVSDK's stop
         commands a hold, a mode of its own before the landing); the offboard plugin's
-        zero-velocity resend, ignored in LAND, keeps PX4's offboard-loss hold away until
-        the landing shows."""
+        resend, ignored in LAND, keeps PX4's offboard-loss hold away until the landing
+        shows. It resends zero velocity, or with ``centring`` (and a stream up) the
+        caller's setpoints until the landing shows."""
         action, _ = self._plugins()
         name = land_mode(self._kind(), self.config.precision_landing)
-        self._quiet_stream()
-        if self.state.mode != name:
-            if name == PRECLAND:  # MAVSDK's Action has no precision landing: PX4's mode
-                command = _precland_command()
-                await self._call("precision land", mav.MAV_CMD_DO_SET_MODE,
-                                 lambda: self._send_direct("COMMAND_LONG", command))  # fmt: skip
-            else:
-                await self._call("land", mav.MAV_CMD_NAV_LAND, action.land)
-            await self._confirm(lambda: self.state.mode == name, f"mode {name}")
+        if not (centring and self._streaming):
+            self._quiet_stream()
+        try:
+            if self.state.mode != name:
+                if name == PRECLAND:  # MAVSDK's Action has no precision landing: PX4's mode
+                    send = functools.partial(self._send_direct, "COMMAND_LONG", _precland_command())
+                    await self._call("precision land", mav.MAV_CMD_DO_SET_MODE, send)
+                else:
+                    await self._call("land", mav.MAV_CMD_NAV_LAND, action.land)
+                await self._confirm(lambda: self.state.mode == name, f"mode {name}")
+        finally:
+            if self._streaming:
+                self._quiet_stream()
 
     async def hold(self) -> None:
         action, _ = self._plugins()

@@ -244,8 +244,10 @@ class Vehicle(Protocol):
         """Silence (the autopilot's seconds) after which the link counts as lost."""
         ...
 
-    async def land(self) -> None:
-        """Stop streaming and switch to the autopilot's land mode (confirmed)."""
+    async def land(self, centring: bool = False) -> None:
+        """Switch to the autopilot's land mode (confirmed). Until it shows, zero velocity
+        streams; ``centring``: the caller's setpoints (``set_velocity``) stream instead, so
+        that the vehicle keeps over the pad while a lossy link carries the command."""
         ...
 
     async def hold(self) -> None:

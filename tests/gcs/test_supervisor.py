@@ -448,8 +448,27 @@ def test_stream_follows_the_state() -> None:
     assert _velocity().stream is Stream.SETPOINT
     assert _entering().stream is Stream.NONE
     assert _link_lost().stream is Stream.ZERO
-    for start in ("holding", "failsafe", "foreign", "landing", "done", "grounded"):
+    assert _landing().stream is Stream.CENTRING  # still in OFFBOARD: over the pad
+    for start in ("holding", "failsafe", "foreign", "done", "grounded"):
         assert START[start]().stream is Stream.NONE, start
+
+
+def test_our_landing_centres_until_the_autopilot_lands() -> None:
+    """At 40 % loss NAV_LAND took seconds to get through; a zero stream meanwhile drifted
+    with the wind, and PX4 then landed off the pad. Centring streams while the autopilot
+    is still in our mode, through a failed try and its retry, and stops once LAND shows."""
+    s = _landing()
+    assert s.stream is Stream.CENTRING
+    s.on(ActionFailed(9.0, Action.LAND, "no ACK"))
+    assert s.state is State.LANDING and s.stream is Stream.CENTRING
+    s.on(ModeSeen(9.5, "AUTO.LAND"))
+    assert s.state is State.LANDING and s.stream is Stream.NONE
+
+
+def test_a_stop_signal_landing_streams_nothing_of_the_autonomy() -> None:
+    s = _velocity()
+    s.on(Stop(8.0, "land"))
+    assert s.state is State.LANDING and s.stream is Stream.NONE  # the daemon's zero, not ours
 
 
 def test_mode_kinds() -> None:

@@ -12,6 +12,7 @@ from typing import cast
 import numpy as np
 import pytest
 
+from control.signals import Setpoint
 from gcs.mavlink.codec import Codec
 from gcs.mavlink.dialect import mav
 from gcs.vehicle import (
@@ -254,5 +255,69 @@ def test_garbage_is_counted_never_hijacks_and_link_loss_is_seen() -> None:
             assert vehicle.latest.link_ok and EventKind.LINK_BACK in events
             collector.cancel()
         transport.close()
+
+    asyncio.run(main())
+
+
+@pytest.mark.parametrize("centring", [True, False])
+def test_a_landing_on_its_way_streams_the_callers_setpoints_when_centring(centring: bool) -> None:
+    """NAV_LAND's first two tries are lost; until the third brings AUTO.LAND, the stream
+    goes on: with ``centring`` it carries the caller's setpoints (the vehicle keeps over
+    the pad), without it zero velocity (a stop signal's landing, whose caller has stopped
+    sending)."""
+    holder: list[Peer] = []
+
+    def answer(cmd: int, attempt: int) -> int | None:
+        if cmd == mav.MAV_CMD_NAV_LAND and attempt >= 3:
+            holder[0].custom_mode = px4_custom_mode(4, 6)  # AUTO.LAND
+            return mav.MAV_RESULT_ACCEPTED
+        return None
+
+    async def main() -> None:
+        peer, transport = await _setup(answer)
+        holder.append(peer)
+        peer.custom_mode = px4_custom_mode(6, 0)  # already in OFFBOARD
+        forward: list[tuple[float, float]] = []  # (the peer's mode, forward m/s) per setpoint
+        receive = peer.datagram_received
+
+        def recording(data: bytes, addr: tuple[str, int]) -> None:
+            for msg in Codec(1, 1).feed_datagram(data):
+                if msg.get_type() == "SET_POSITION_TARGET_LOCAL_NED":
+                    forward.append((peer.custom_mode, msg.vx))
+            receive(data, addr)
+
+        peer.datagram_received = recording  # type: ignore[method-assign]
+        port = _free_port()
+        async with open_vehicle(_config(port)) as vehicle:
+            await _connected(peer, vehicle, port)
+
+            async def beating() -> None:
+                while True:
+                    peer.beat()
+                    await asyncio.sleep(0.05)
+
+            async def ticking() -> None:
+                while True:
+                    vehicle.set_velocity(Setpoint(forward_m_s=0.3))
+                    await asyncio.sleep(0.03)
+
+            beats = asyncio.create_task(beating())
+            try:
+                await vehicle.start_velocity_control()
+                ticks = asyncio.create_task(ticking())
+                await asyncio.sleep(0.2)
+                if not centring:  # a stop signal's landing: the caller sends nothing more
+                    ticks.cancel()
+                forward.clear()
+                await vehicle.land(centring=centring)
+                ticks.cancel()
+                assert vehicle.state.mode == "AUTO.LAND" and not vehicle.streaming
+            finally:
+                beats.cancel()
+        transport.close()
+        before = [vx for mode, vx in forward if mode == px4_custom_mode(6, 0)]
+        assert len(before) >= 5  # the stream went on while the tries were lost
+        speeds = {round(vx, 3) for vx in before}
+        assert speeds == ({0.3} if centring else {0.0}), sorted(speeds)
 
     asyncio.run(main())
