@@ -21,7 +21,8 @@ values as missing and never lets them reach a setpoint.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import math
+from dataclasses import dataclass, field, replace
 from enum import StrEnum
 
 __all__ = [
@@ -35,6 +36,7 @@ __all__ = [
     "Setpoint",
     "Telemetry",
     "VehicleRequest",
+    "slowed",
 ]
 
 
@@ -140,6 +142,15 @@ class Setpoint:
     right_m_s: float = 0.0
     down_m_s: float = 0.0
     yaw_rate_rad_s: float = 0.0
+
+
+def slowed(setpoint: Setpoint, limit_m_s: float) -> Setpoint:
+    """The setpoint with its horizontal speed scaled down to at most ``limit_m_s``."""
+    speed = math.hypot(setpoint.forward_m_s, setpoint.right_m_s)
+    if not speed > limit_m_s:
+        return setpoint
+    k = limit_m_s / speed
+    return replace(setpoint, forward_m_s=setpoint.forward_m_s * k, right_m_s=setpoint.right_m_s * k)
 
 
 @dataclass(frozen=True)

@@ -109,8 +109,9 @@ class Request(StrEnum):
 
 class Stream(StrEnum):
     """What the tick sends: the decision's setpoint, zero velocity, or nothing; or, while
-    our landing is on its way and the autopilot is still in our mode, the autonomy's
-    landing setpoint (centring over the pad) if the landing is the autonomy's, else zero."""
+    our landing has been on its way for ``Supervisor.centre_after_s`` and the autopilot is
+    still in our mode, the autonomy's landing setpoint (centring over the pad, slow) if the
+    landing is the autonomy's, else zero."""
 
     SETPOINT = "setpoint"
     ZERO = "zero"
@@ -264,6 +265,11 @@ class Supervisor:
     setpoint_loss_s: float = math.inf
     link_timeout_s: float = 0.0
     stream_share: float = 0.8
+    # our landing, the autopilot still in our mode: zero velocity streams for this long
+    # (the autopilot then lands where the vehicle stopped), then the autonomy's centring
+    # over the pad (a lossy link can take many tries to carry the command; meanwhile a
+    # vehicle told to stand still drifts)
+    centre_after_s: float = 1.0
     state: State = State.GROUNDED
     mode: str = ""
     pending: Action | None = None  # our action in flight
@@ -287,6 +293,8 @@ class Supervisor:
     _retry_at_s: float = -math.inf
     _failsafe_text: str = ""
     _failsafe_s: float = -math.inf
+    _landing_s: float = math.inf  # when our landing began
+    _now_s: float = -math.inf  # the last tick's time
     history: list[tuple[float, State, str]] = field(default_factory=list)
 
     # --- the one entry point ----------------------------------------------------------
@@ -334,7 +342,8 @@ class Supervisor:
         if self.state is State.HOLDING and self._warm:
             return Stream.ZERO  # back from an outage: the stream stays up for the re-entry
         if self.state is State.LANDING and not self.stopping and self._in_our_mode():
-            return Stream.CENTRING  # a zero stream would drift until the LAND shows
+            late = self._now_s - self._landing_s >= self.centre_after_s
+            return Stream.CENTRING if late else Stream.ZERO
         return Stream.NONE
 
     def _in_our_mode(self) -> bool:
@@ -361,6 +370,8 @@ class Supervisor:
         if to is not State.LINK_LOST:
             self._cold = self._awaiting_mode = False
         if to is not self.state:
+            if to is State.LANDING:
+                self._landing_s = now_s
             self.notes.append(f"{self.state} -> {to}: {reason}")
             self.history.append((now_s, to, reason))
             if to in _FINAL or to is State.DONE:
@@ -404,6 +415,7 @@ class Supervisor:
         return self.ground_settle_s if self.airborne else self.never_airborne_settle_s
 
     def _tick(self, t: Tick) -> list[Action]:
+        self._now_s = t.now_s
         s = self.state
         self.airborne = self.airborne or (self.took_off and t.in_air)
         grounded = self.took_off and not t.in_air and s is not State.TAKING_OFF

@@ -51,6 +51,7 @@ from control.signals import (
     Setpoint,
     Telemetry,
     VehicleRequest,
+    slowed,
 )
 from gcs.config import ServiceConfig, to_toml
 from gcs.daemon.clock import ScaledClock
@@ -458,7 +459,8 @@ class _Flight:
             sent = verdict.setpoint or decision.setpoint
         elif stream is Stream.CENTRING:  # the autonomy's landing: over the pad until LAND
             ours = decision.phase == Phase.LAND and verdict.request is None
-            sent = (verdict.setpoint or decision.setpoint) if ours else Setpoint()
+            slow = self.autonomy.config.mission.land_speed_m_s  # its stopping point stays near
+            sent = slowed(verdict.setpoint or decision.setpoint, slow) if ours else Setpoint()
         elif stream is Stream.ZERO:
             sent = Setpoint()
         else:

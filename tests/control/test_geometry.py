@@ -16,7 +16,7 @@ from control.geometry import (
     image_from_body,
     pad_offset_level,
 )
-from control.signals import CameraName
+from control.signals import CameraName, Setpoint, slowed
 from tests.control.kinematic import project
 from vision.camera import SITL_DOWNWARD, SITL_FORWARD
 
@@ -97,3 +97,18 @@ def test_geometry_validation() -> None:
         CameraGeometry(0.0, 0.5, 90.0, (0.0, 0.0, 0.0))
     with pytest.raises(ValueError, match="tilt"):
         CameraGeometry(0.5, 0.5, 120.0, (0.0, 0.0, 0.0))
+
+
+@given(st.floats(-5, 5), st.floats(-5, 5), st.floats(-1, 1), st.floats(-1, 1), st.floats(0, 2))
+def test_slowed_caps_the_horizontal_speed_and_keeps_its_direction(
+    f: float, r: float, d: float, y: float, limit: float
+) -> None:
+    sp = Setpoint(f, r, d, y)
+    out = slowed(sp, limit)
+    speed = math.hypot(f, r)
+    assert math.hypot(out.forward_m_s, out.right_m_s) <= min(speed, limit) + 1e-9
+    assert (out.down_m_s, out.yaw_rate_rad_s) == (d, y)
+    if speed <= limit:
+        assert out == sp
+    else:  # same direction
+        assert math.isclose(out.forward_m_s * r, out.right_m_s * f, abs_tol=1e-9)

@@ -448,18 +448,25 @@ def test_stream_follows_the_state() -> None:
     assert _velocity().stream is Stream.SETPOINT
     assert _entering().stream is Stream.NONE
     assert _link_lost().stream is Stream.ZERO
-    assert _landing().stream is Stream.CENTRING  # still in OFFBOARD: over the pad
+    assert _landing().stream is Stream.ZERO  # still in OFFBOARD: stand still first
     for start in ("holding", "failsafe", "foreign", "done", "grounded"):
         assert START[start]().stream is Stream.NONE, start
 
 
 def test_our_landing_centres_until_the_autopilot_lands() -> None:
     """At 40 % loss NAV_LAND took seconds to get through; a zero stream meanwhile drifted
-    with the wind, and PX4 then landed off the pad. Centring streams while the autopilot
-    is still in our mode, through a failed try and its retry, and stops once LAND shows."""
-    s = _landing()
+    with the wind, and PX4 then landed off the pad. Zero velocity streams for the first
+    ``centre_after_s`` (a landing that shows at once begins where the vehicle stopped),
+    then centring, while the autopilot is still in our mode, through a failed try and its
+    retry; nothing once LAND shows."""
+    s = _landing()  # began at 8.0
+    assert s.stream is Stream.ZERO
+    s.on(fly(now_s=8.9))
+    assert s.stream is Stream.ZERO
+    s.on(fly(now_s=9.0))
     assert s.stream is Stream.CENTRING
-    s.on(ActionFailed(9.0, Action.LAND, "no ACK"))
+    s.on(ActionFailed(9.2, Action.LAND, "no ACK"))
+    s.on(fly(now_s=9.3))
     assert s.state is State.LANDING and s.stream is Stream.CENTRING
     s.on(ModeSeen(9.5, "AUTO.LAND"))
     assert s.state is State.LANDING and s.stream is Stream.NONE
