@@ -33,7 +33,14 @@ from typing import Literal
 import numpy as np
 import numpy.typing as npt
 
-from control.tabular import argmax_ties, dot
+from control.tabular import (
+    Model,
+    argmax_ties,
+    count_transition,
+    dot,
+    model_q_into,
+    model_target,
+)
 
 __all__ = [
     "EXPLORATION_MODES",
@@ -48,8 +55,9 @@ __all__ = [
     "box_muller",
     "entropy_step",
     "exploration_sigma",
-    "floor_probability",
+    "model_q_into",
     "objective_critics_step",
+    "plan_state_into",
     "policy_fuzzy",
     "prospect_value",
     "softmax",
@@ -103,8 +111,38 @@ class GpfmorlConfig:
     # Beyond the thesis (0 = off): weight η of an entropy bonus on the actor, a step of
     # actor_rate · η up the policy entropy's gradient after each update (slows lock-in).
     actor_entropy: float = 0.0
+    # Beyond the thesis (False = off): Dyna-style planning on the learned model. After each
+    # real step the state just left is re-planned (plan_state_into): Q̂(s, a) under the
+    # counted transitions (critic_init for an action never tried), the critic set to the
+    # value of s (planning_critic "policy": Σ_a π(a|s) Q̂(s, a), the actor's own; "greedy":
+    # max_a Q̂(s, a), the value of acting greedily, which the exploration does not bias),
+    # and every action's actor weight moved by actor_rate · u(Q̂(s, a) - V(s)); after each
+    # episode, planning_sweeps such passes over every state. sampled_step False leaves out
+    # the thesis's own update on the sampled transition (the model carries it).
+    planning: bool = False
+    planning_sweeps: int = 1
+    planning_critic: Literal["policy", "greedy"] = "policy"
+    sampled_step: bool = True
+    # planning's actor step first shrinks the state's weights by this share, W ← (1 - d) W
+    # + α u(A): the preferences follow the model's current advantages (π ∝ exp(α A / d) at
+    # rest, an entropy-regularised natural gradient) instead of summing all past ones
+    actor_decay: float = 0.0
 
     def __post_init__(self) -> None:
+        if not (0 <= self.planning_sweeps <= 100):
+            raise ValueError(f"planning_sweeps must be in [0, 100], got {self.planning_sweeps}")
+        if self.planning_critic not in ("policy", "greedy"):
+            raise ValueError(f"planning_critic: policy or greedy, not {self.planning_critic!r}")
+        if not 0.0 <= self.actor_decay < 1.0:
+            raise ValueError(f"actor_decay must be in [0, 1), got {self.actor_decay}")
+        if not (self.sampled_step or self.planning):
+            raise ValueError("sampled_step False needs planning (nothing would learn)")
+        others = self.td_target != "sample" or self.trace_decay > 0.0 or self.actor_entropy
+        if self.planning and (self.structure != "canonical" or others):
+            raise ValueError(
+                "planning needs the canonical structure, the sampled TD target, no traces "
+                "and no entropy bonus"
+            )
         if not (0.0 <= self.actor_entropy <= 10.0):
             raise ValueError(f"actor_entropy η must be in [0, 10], got {self.actor_entropy}")
         if self.actor_entropy > 0.0 and self.structure != "canonical":
@@ -164,11 +202,6 @@ def prospect_value(delta: float, loss_aversion: float, power: int) -> float:
     if delta >= 0.0:
         return mag
     return -loss_aversion * mag
-
-
-def floor_probability(floor: float, floor_visits: float, visits: float) -> float:
-    """The exploration floor's chance of a uniform action after ``visits`` visits."""
-    return floor * floor_visits / (floor_visits + visits)
 
 
 def exploration_sigma(value: float) -> float:
@@ -389,9 +422,7 @@ def update_model_into(
     w: FloatArray,
     v: FloatArray,
     vk: FloatArray,
-    counts: FloatArray,
-    reward_sums: FloatArray,
-    ended: FloatArray,
+    model: Model,
     weights: FloatArray,
     s: int,
     a: int,
@@ -407,30 +438,53 @@ def update_model_into(
 ) -> float:
     """One GPFMORL step whose TD target is the expectation under the learned model; δ.
 
-    The transition is counted first (``counts[s, a, s']``, ``reward_sums[s, a, s']``,
-    ``ended[s'] = 1`` for a terminal s'); then ``δ = Σ_{s'} p̂(s' | s, a) (w · r̄ + γ (1 -
-    ended(s')) V(s')) - V(s)`` drives the same critic and actor steps as
-    :func:`update_crisp_into`. After one visit of (s, a) the two are the same update.
+    The transition is counted first (:func:`control.tabular.count_transition`); then ``δ =
+    Σ_{s'} p̂(s' | s, a) (w · r̄ + γ (1 - ended(s')) V(s')) - V(s)`` drives the same critic
+    and actor steps as :func:`update_crisp_into`. After one visit of (s, a) the two are the
+    same update.
     """
-    counts[s, a, s2] += 1.0
-    for k in range(r.shape[0]):
-        reward_sums[s, a, s2, k] += r[k]
-    if terminal:
-        ended[s2] = 1.0
-    total = 0.0
-    target = 0.0
-    for j in range(counts.shape[2]):
-        c = counts[s, a, j]
-        if c > 0.0:
-            total += c
-            target += dot(weights, reward_sums[s, a, j])
-            if ended[j] == 0.0:
-                target += c * gamma * v[j]
-    delta = target / total - v[s]
+    count_transition(model, s, a, r, s2, terminal)
+    _, target = model_target(v, w, 0, 0.0, model, weights, s, a, gamma)
+    delta = target - v[s]
     cont = 0.0 if terminal else gamma
     td_step(w, v, vk, s, a, r, s2, cont, delta, actor_rate, critic_rate, loss_aversion, power,
             probs)  # fmt: skip
     return float(delta)
+
+
+def plan_state_into(
+    w: FloatArray,
+    v: FloatArray,
+    model: Model,
+    weights: FloatArray,
+    s: int,
+    gamma: float,
+    actor_rate: float,
+    loss_aversion: float,
+    power: int,
+    untried: float,
+    greedy: bool,
+    actor_decay: float,
+    probs: FloatArray,
+    q: FloatArray,
+) -> None:
+    """One planning step at crisp state s: Q̂(s, ·) from :func:`model_q_into`, the critic
+    set to its expectation under π(· | s), and every action's weight moved by α u(Q̂(s, a)
+    - V(s)) (the all-action actor step: in a tabular softmax it is the natural gradient).
+    A state never left (no action counted) is not planned."""
+    if not model_q_into(v, w, 0, 0.0, model, weights, s, gamma, untried, q):
+        return
+    softmax_into(w[s], probs)
+    if greedy:
+        best = q[0]
+        for a in range(1, q.shape[0]):
+            best = max(best, q[a])
+        v[s] = best
+    else:
+        v[s] = dot(probs, q)
+    keep = 1.0 - actor_decay
+    for a in range(w.shape[1]):
+        w[s, a] = keep * w[s, a] + actor_rate * prospect_value(q[a] - v[s], loss_aversion, power)
 
 
 def td_step(

@@ -26,11 +26,17 @@ __all__ = [
     "TabularConfig",
     "argmax_ties",
     "best_scalarised_action",
+    "count_transition",
     "dot",
     "epsilon_greedy",
+    "floor_probability",
     "greedy_policy",
+    "model_q_into",
+    "model_target",
     "moq_update",
     "mosarsa_update",
+    "new_model",
+    "plan_q_into",
     "q_update",
     "sarsa_update",
     "scalarised",
@@ -50,8 +56,28 @@ class TabularConfig:
     gamma: float = 0.95
     epsilon: float = 0.1
     tie_tol: float = 1e-9
+    # Beyond the plain learners (off by default), the help GPFMORL's planning variant gets,
+    # for Q-learning and SARSA: Dyna-style planning on the learned model (after each step
+    # the state just left is re-planned, Q(s, a) = Σ p̂(s' | s, a) (w · r̄ + γ V(s')) with
+    # V(s') = max Q(s', ·) for Q-learning and its ε-greedy expectation for SARSA, an action
+    # never tried worth ``untried``; after each episode ``planning_sweeps`` passes over every
+    # state), and the exploration floor: a uniform action with probability floor · N / (N +
+    # n(s)) in a state visited n(s) times (N = floor_visits).
+    planning: bool = False
+    planning_sweeps: int = 1
+    untried: float = 0.0
+    exploration_floor: float = 0.0
+    floor_visits: float = 100.0
 
     def __post_init__(self) -> None:
+        if not 0 <= self.planning_sweeps <= 100:
+            raise ValueError(f"planning_sweeps must be in [0, 100], got {self.planning_sweeps}")
+        if not np.isfinite(self.untried):
+            raise ValueError(f"untried must be a finite number, got {self.untried}")
+        if not 0.0 <= self.exploration_floor <= 1.0:
+            raise ValueError(f"exploration_floor must be in [0, 1], got {self.exploration_floor}")
+        if not (self.floor_visits > 0.0 and np.isfinite(self.floor_visits)):
+            raise ValueError(f"floor_visits must be a positive number, got {self.floor_visits}")
         if not 0.0 < self.alpha <= 1.0:
             raise ValueError(f"alpha (learning rate) must be in (0, 1], got {self.alpha}")
         if not 0.0 <= self.gamma < 1.0:
@@ -215,3 +241,130 @@ def greedy_policy(values: FloatArray, tie_tol: float = 1e-9) -> npt.NDArray[np.i
     best = values.max(axis=1, keepdims=True)
     out: npt.NDArray[np.int64] = np.argmax(values >= best - tie_tol, axis=1).astype(np.int64)
     return out
+
+
+# --- the learned model and planning on it (shared with GPFMORL's planning variant) ------
+
+
+def floor_probability(floor: float, floor_visits: float, visits: float) -> float:
+    """The exploration floor's chance of a uniform action after ``visits`` visits."""
+    return floor * floor_visits / (floor_visits + visits)
+
+
+MODEL_SUCCESSORS = 8  # distinct next states the learned model keeps per (s, a)
+
+
+Model = tuple[npt.NDArray[np.int64], FloatArray, FloatArray, FloatArray]
+
+
+def new_model(
+    n_states: int, n_actions: int, n_obj: int, successors: int = MODEL_SUCCESSORS
+) -> Model:
+    """An empty learned model ``(succ, counts, reward_sums, ended)``: per (s, a) up to
+    ``successors`` next states ``succ`` (-1: free), their ``counts`` and ``reward_sums``;
+    ``ended[s'] = 1`` once s' has ended an episode."""
+    return (
+        np.full((n_states, n_actions, successors), -1, dtype=np.int64),
+        np.zeros((n_states, n_actions, successors)),
+        np.zeros((n_states, n_actions, successors, n_obj)),
+        np.zeros(n_states),
+    )
+
+
+def count_transition(model: Model, s: int, a: int, r: FloatArray, s2: int, terminal: bool) -> None:
+    """The learned model counts the transition (s, a) → s' with reward vector r."""
+    succ, counts, reward_sums, ended = model
+    m = 0
+    while m < succ.shape[2] and succ[s, a, m] != s2 and succ[s, a, m] != -1:
+        m += 1
+    if m == succ.shape[2]:
+        raise ValueError("more distinct next states of one (s, a) than the model keeps")
+    succ[s, a, m] = s2
+    counts[s, a, m] += 1.0
+    for k in range(r.shape[0]):
+        reward_sums[s, a, m, k] += r[k]
+    if terminal:
+        ended[s2] = 1.0
+
+
+def _successor_value(v: FloatArray, q: FloatArray, j: int, mode: int, epsilon: float) -> float:
+    """V(s'): the critic's ``v[j]`` (mode 0), max Q(s', ·) (1) or its ε-greedy mean (2)."""
+    if mode == 0:
+        return float(v[j])
+    best = q[j, 0]
+    total = 0.0
+    for a in range(q.shape[1]):
+        best = max(best, q[j, a])
+        total += q[j, a]
+    if mode == 1:
+        return float(best)
+    return float((1.0 - epsilon) * best + epsilon * total / q.shape[1])
+
+
+def model_target(
+    v: FloatArray,
+    q: FloatArray,
+    mode: int,
+    epsilon: float,
+    model: Model,
+    weights: FloatArray,
+    s: int,
+    a: int,
+    gamma: float,
+) -> tuple[float, float]:
+    """(n(s, a), Q̂(s, a)): Σ_{s'} p̂(s' | s, a) (w · r̄ + γ (1 - ended(s')) V(s')) under the
+    learned model, V as :func:`_successor_value` says (Q̂ 0 when n is 0)."""
+    succ, counts, reward_sums, ended = model
+    total = 0.0
+    target = 0.0
+    for m in range(succ.shape[2]):
+        j = succ[s, a, m]
+        if j < 0:
+            break
+        c = counts[s, a, m]
+        total += c
+        target += dot(weights, reward_sums[s, a, m])
+        if ended[j] == 0.0:
+            target += c * gamma * _successor_value(v, q, j, mode, epsilon)
+    if total == 0.0:
+        return 0.0, 0.0
+    return total, target / total
+
+
+def model_q_into(
+    v: FloatArray, q: FloatArray, mode: int, epsilon: float, model: Model, weights: FloatArray,
+    s: int, gamma: float, untried: float, out: FloatArray,
+) -> bool:  # fmt: skip
+    """Q̂(s, ·) (:func:`model_target`), ``untried`` for an action never taken in s. False
+    (``out`` untouched) for a state never left."""
+    seen = False
+    for a in range(model[0].shape[1]):
+        n, value = model_target(v, q, mode, epsilon, model, weights, s, a, gamma)
+        if n > 0.0:
+            if not seen:
+                for b in range(a):
+                    out[b] = untried
+            seen = True
+            out[a] = value
+        else:
+            out[a] = untried
+    return seen
+
+
+def plan_q_into(
+    q: FloatArray,
+    model: Model,
+    weights: FloatArray,
+    s: int,
+    gamma: float,
+    untried: float,
+    sarsa: bool,
+    epsilon: float,
+    out: FloatArray,
+) -> None:
+    """One Dyna planning step at s: Q(s, ·) = Q̂(s, ·) under the model, bootstrapping from
+    max Q (Q-learning) or the ε-greedy expectation (``sarsa``)."""
+    mode = 2 if sarsa else 1
+    if model_q_into(q[:, 0], q, mode, epsilon, model, weights, s, gamma, untried, out):
+        for a in range(q.shape[1]):
+            q[s, a] = out[a]

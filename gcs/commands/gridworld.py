@@ -47,7 +47,7 @@ __all__ = [
 WORLDS = ("random-walk", "windy-hill")
 # The learners of sim.gridworld.learn.ALGORITHMS, in its order: here so that the parsers
 # need not load them (numba); tests/gcs/test_cli_lazy.py checks that the two agree.
-ALGORITHMS = ("gpfmorl", "moq", "mosarsa", "q", "sarsa")
+ALGORITHMS = ("gpfmorl", "gpfmorl-dyna", "moq", "mosarsa", "q", "q-dyna", "sarsa", "sarsa-dyna")
 STUDY_SETTINGS = (
     (0.1, (1.0, 1.0, 1.0)),
     (0.2, (1.0, 1.0, 1.0)),
@@ -93,10 +93,9 @@ def parse_settings(items: list[str] | None) -> dict[str, LearnerSpec]:
 
 def _spec_with(algo: str, fields: dict[str, str]) -> LearnerSpec:
     from control.gpfmorl import GpfmorlConfig
-    from control.tabular import TabularConfig
-    from sim.gridworld.learn import LearnerSpec
+    from sim.gridworld.learn import LearnerSpec, default_config
 
-    base = GpfmorlConfig() if algo == "gpfmorl" else TabularConfig()
+    base = default_config(algo)
     known = {f.name: type(getattr(base, f.name)) for f in dataclasses.fields(base)}
     values: dict[str, object] = {}
     for name, text in fields.items():
@@ -255,6 +254,7 @@ def study_config(
             seed=args.seed,
             engine=args.engine,
             specs=parse_settings(args.set),
+            **({"algorithms": args.learners} if getattr(args, "learners", None) else {}),
         )
     except ValueError as exc:
         raise UsageError(str(exc)) from exc

@@ -3,6 +3,7 @@
     helipad gridworld mo-gym --env deep-sea-treasure-v0 --weights 0.5,0.5 --episodes 1000
     helipad gridworld mo-gym --env resource-gathering-v0 --weights 0.2,0.4,0.4 \\
         --set gpfmorl.structure=per-action
+    helipad gridworld mo-gym --env deep-sea-treasure-v0 --learner gpfmorl-dyna
 
 The environment is made with ``mo_gymnasium.make`` and used through the standard API only
 (reset, step, vector reward); any registered id with a finite observation space works,
@@ -42,6 +43,12 @@ def register(gsub: Any) -> None:
     p.add_argument("--episodes", type=positive_int, default=1000, help="training episodes")
     p.add_argument("--eval-episodes", type=positive_int, default=50, help="greedy rollouts")
     p.add_argument("--seed", type=seed, default=0, help="random seed (default 0)")
+    p.add_argument(
+        "--learner",
+        choices=("gpfmorl", "gpfmorl-dyna"),
+        default="gpfmorl",
+        help="the thesis's GPFMORL (default) or its planning variant",
+    )
     set_arg(p)
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.set_defaults(handler=_handler)
@@ -54,6 +61,7 @@ def run(
     episodes: int,
     eval_episodes: int,
     seed_value: int,
+    learner: str = "gpfmorl",
 ) -> dict[str, Any]:
     """Train and evaluate; the record ``--json`` prints."""
     import gymnasium as gym
@@ -61,12 +69,12 @@ def run(
     from mo_gymnasium.utils import make as mo_make
 
     import sim.gridworld  # noqa: F401  (registers the helipad ids)
-    from control.gpfmorl import GpfmorlConfig
+    from sim.gridworld.learn import LearnerSpec
     from sim.gridworld.mo_learn import evaluate_greedy, train_gpfmorl
 
-    spec = parse_settings(settings).get("gpfmorl")
-    config = spec.gpfmorl if spec is not None else GpfmorlConfig()
-    if not any(item.startswith("gpfmorl.gamma=") for item in settings or []):
+    spec = parse_settings(settings).get(learner) or LearnerSpec(learner)
+    config = spec.gpfmorl
+    if not any(item.startswith(f"{learner}.gamma=") for item in settings or []):
         config = dataclasses.replace(config, gamma=DEFAULT_GAMMA)
 
     def make() -> gym.Env[Any, Any]:
@@ -100,6 +108,7 @@ def run(
     nearest = int(np.argmin(np.abs(front - value).max(axis=1)))
     return {
         "env": env_id,
+        "learner": learner,
         "weights": list(weights),
         "gamma": config.gamma,
         "episodes": episodes,
@@ -123,7 +132,8 @@ def _vec(xs: list[float]) -> str:
 
 
 def _handler(args: argparse.Namespace) -> int:
-    record = run(args.env, args.weights, args.set, args.episodes, args.eval_episodes, args.seed)
+    record = run(args.env, args.weights, args.set, args.episodes, args.eval_episodes, args.seed,
+                 args.learner)  # fmt: skip
     if args.json:
         print(json.dumps(record))
         return 0

@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING, Any
 
 from gcs.commands.args import seed
 from gcs.commands.gridworld import (
+    ALGORITHMS,
     STUDY_SETTINGS,
     output_dir,
     positive_int,
@@ -63,6 +64,13 @@ def add_run_args(p: argparse.ArgumentParser) -> None:
         help="compiled per-run loop on every core (threads) or one run after another "
         "(loop); same results",
     )
+    p.add_argument(
+        "--learners",
+        type=_learner_list,
+        default=None,
+        metavar="A,B,…",
+        help=f"which learners (default all: {', '.join(ALGORITHMS)})",
+    )
     set_arg(p)
     p.add_argument("--out", default=None, help="output folder for JSON, table and plots")
     p.add_argument(
@@ -71,6 +79,17 @@ def add_run_args(p: argparse.ArgumentParser) -> None:
         help="print the summary as JSON (the file in --out also has the curves)",
     )
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+
+
+def _learner_list(text: str) -> tuple[str, ...]:
+    names = tuple(x.strip() for x in text.split(",") if x.strip())
+    unknown = [n for n in names if n not in ALGORITHMS]
+    if unknown or not names:
+        which = ", ".join(unknown) or repr(text)
+        raise argparse.ArgumentTypeError(
+            f"unknown learner(s) {which}; choose from {', '.join(ALGORITHMS)}"
+        )
+    return names
 
 
 def _fmt(x: Any) -> str:
@@ -145,17 +164,19 @@ def _how_often(g: float, o: float, runs: int) -> str:
     )
 
 
-def verdict(result: dict[str, Any]) -> str:
-    """How GPFMORL compares with MOQ and MOSARSA here: how often each converges, with the
+def verdict(
+    result: dict[str, Any], learner: str = "gpfmorl", others: Sequence[str] = ("moq", "mosarsa")
+) -> str:
+    """How ``learner`` compares with ``others`` here: how often each converges, with the
     fractions' 95 % intervals (a difference is claimed only when they do not overlap), and
     the median episodes to converge (of the runs that did)."""
     algs = result["algorithms"]
-    if not {"gpfmorl", "moq", "mosarsa"} <= algs.keys():
-        return "needs gpfmorl, moq and mosarsa"
-    g = algs["gpfmorl"]
+    if not {learner, *others} <= algs.keys():
+        return f"needs {', '.join([learner, *others])}"
+    g = algs[learner]
     runs = int(result["runs"])
     parts = []
-    for other in ("moq", "mosarsa"):
+    for other in others:
         o = algs[other]
         g_med, o_med = g["median_episodes_to_converge"], o["median_episodes_to_converge"]
         speed = (
@@ -166,6 +187,16 @@ def verdict(result: dict[str, Any]) -> str:
         often = _how_often(g["converged_fraction"], o["converged_fraction"], runs)
         parts.append(f"vs {other}: {often}, {speed}")
     return "; ".join(parts)
+
+
+def verdicts(result: dict[str, Any]) -> list[str]:
+    """The thesis's GPFMORL against MOQ and MOSARSA, and, when it ran, GPFMORL-Dyna
+    against every other learner that ran (one sentence each)."""
+    lines = [f"GPFMORL {verdict(result)}."]
+    if "gpfmorl-dyna" in result["algorithms"]:
+        others = [a for a in result["algorithms"] if a != "gpfmorl-dyna"]
+        lines.append(f"GPFMORL-Dyna {verdict(result, 'gpfmorl-dyna', others)}.")
+    return lines
 
 
 def render_markdown(results: Sequence[dict[str, Any]]) -> str:
@@ -179,7 +210,7 @@ def render_markdown(results: Sequence[dict[str, Any]]) -> str:
         ]
         for name, rec in result["algorithms"].items():
             lines.append("| " + " | ".join(_row(name, rec)) + " |")
-        lines += ["", f"GPFMORL {verdict(result)}.", ""]
+        lines += ["", *verdicts(result), ""]
     return "\n".join(lines)
 
 
@@ -230,7 +261,8 @@ def compare(args: argparse.Namespace) -> int:
     else:
         console = Console()
         console.print(_table(result))
-        console.print(f"GPFMORL {verdict(result)}.")
+        for line in verdicts(result):
+            console.print(line)
         console.print(f"JSON, table and plots in {out}")
     return 0
 
@@ -257,6 +289,8 @@ def study(args: argparse.Namespace) -> int:
         console = Console()
         for result in results:
             console.print(_table(result))
-            console.print(f"GPFMORL {verdict(result)}.\n")
+            for line in verdicts(result):
+                console.print(line)
+            console.print()
         console.print(f"Tables (study.md), JSON and plots in {out}")
     return 0

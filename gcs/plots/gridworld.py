@@ -48,8 +48,11 @@ _KNOWN: dict[str, tuple[str, str, str]] = {  # name: (label, colour, line style)
     "moq": ("MOQ", "tab:orange", "--"),
     "sarsa": ("SARSA", "tab:green", "-"),
     "mosarsa": ("MOSARSA", "tab:purple", "--"),
+    "gpfmorl-dyna": ("GPFMORL-Dyna", "tab:brown", "-"),
+    "q-dyna": ("Q-Dyna", "tab:cyan", ":"),
+    "sarsa-dyna": ("SARSA-Dyna", "tab:olive", ":"),
 }
-_SPARE_COLOURS = ("tab:brown", "tab:pink", "tab:olive", "tab:cyan", "tab:gray")
+_SPARE_COLOURS = ("tab:pink", "tab:gray", "gold", "navy", "teal")
 _BOUNDARY_RGB = (0.86, 0.86, 0.86)
 _START_RGB = (0.78, 0.91, 0.75)
 _GOAL_RGB = (0.78, 0.86, 0.94)
@@ -206,7 +209,7 @@ def _finish_axes(ax: Axes, title: str, ylabel: str) -> None:
     ax.xaxis.set_major_locator(MaxNLocator(integer=True))
 
 
-def _legend(fig: Figure, axes: Sequence[Axes], ncols: int = 5) -> None:
+def _legend(fig: Figure, axes: Sequence[Axes], ncols: int = 4) -> None:
     handles, labels = axes[0].get_legend_handles_labels()
     if handles:
         fig.legend(handles, labels, loc="outside lower center", ncols=ncols, fontsize=9)
@@ -297,7 +300,7 @@ def _plot_greedy_value(result: Mapping[str, Any], path: Path) -> Path:
     zoom_title = "Zoom near V* (means only)" if known else "No V* in the record: no zoom"
     _finish_axes(zoom, zoom_title, r"$V^{\pi}$(start)")
     fig.suptitle(_context(result), fontsize=10)
-    _legend(fig, [full], ncols=3)
+    _legend(fig, [full], ncols=2)
     return _save(fig, path)
 
 

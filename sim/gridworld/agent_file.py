@@ -17,7 +17,7 @@ import numpy.typing as npt
 from control.gpfmorl import GpfmorlConfig
 from control.policy_file import PolicyFileCorrupt, load_policy, save_policy
 from control.tabular import TabularConfig, greedy_policy, scalarised
-from sim.gridworld.learn import LearnerSpec
+from sim.gridworld.learn import LearnerSpec, family_of
 from sim.gridworld.world import GridWorldConfig
 
 __all__ = ["TrainedAgent", "load_agent", "save_agent"]
@@ -58,7 +58,7 @@ def save_agent(path: Path, agent: TrainedAgent) -> Path:
 
 
 def _spec(algorithm: str, config: dict[str, Any]) -> LearnerSpec:
-    if algorithm == "gpfmorl":
+    if family_of(algorithm) == "gpfmorl":
         return LearnerSpec(algorithm, gpfmorl=GpfmorlConfig(**config))
     return LearnerSpec(algorithm, tabular=TabularConfig(**config))
 

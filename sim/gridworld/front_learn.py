@@ -97,9 +97,9 @@ class FrontStudy:
 
 def _warm(study: FrontStudy, arrays: dict[str, FloatArray], w: FloatArray) -> None:
     spec = study.spec
-    if spec.algorithm == "gpfmorl" and spec.gpfmorl.structure == "canonical":
+    if spec.family == "gpfmorl" and spec.gpfmorl.structure == "canonical":
         arrays["v"][:] = arrays["vk"] @ w
-    if spec.algorithm == "gpfmorl" and study.warm == "critic":
+    if spec.family == "gpfmorl" and study.warm == "critic":
         arrays["w"][:] = 0.0
 
 

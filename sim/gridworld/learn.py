@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import os
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numba
 import numpy as np
@@ -27,22 +27,29 @@ import numpy.typing as npt
 from control import gpfmorl as gp
 from control import tabular as tb
 from control.gpfmorl import GpfmorlConfig
-from control.tabular import TabularConfig
+from control.tabular import MODEL_SUCCESSORS, TabularConfig
 from sim._jit import compile_pure
 from sim.gridworld.world import TransitionTable
 
 __all__ = [
     "ALGORITHMS",
+    "KERNELS",
+    "PRESETS",
     "ROW_WIDTH",
     "LearnerSpec",
     "RunResult",
     "agent_arrays",
+    "default_config",
+    "family_of",
     "init_arrays",
     "run_single",
     "run_threads",
 ]
 
-ALGORITHMS = ("gpfmorl", "moq", "mosarsa", "q", "sarsa")
+ALGORITHMS = ("gpfmorl", "gpfmorl-dyna", "moq", "mosarsa", "q", "q-dyna", "sarsa", "sarsa-dyna")
+# the learner each name runs: the "-dyna" names are their family's learner with planning on
+# the learned model and the exploration floor (PRESETS; docs/gridworld-study.md)
+FAMILIES = {"gpfmorl-dyna": "gpfmorl", "q-dyna": "q", "sarsa-dyna": "sarsa"}
 CODES = {"q": 0, "sarsa": 1, "moq": 2, "mosarsa": 3, "gpfmorl": 4}
 ROW_WIDTH = 7  # u_env, u_eps, u_act, 4 noise uniforms
 
@@ -50,6 +57,7 @@ FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
 
 _pure = compile_pure(tb, gp)
+KERNELS = _pure  # the compiled update and planning rules, for other loops (mo_learn)
 _argmax_ties = _pure.argmax_ties
 _dot = _pure.dot
 _epsilon_greedy = _pure.epsilon_greedy
@@ -65,25 +73,80 @@ _floor_probability = _pure.floor_probability
 _gp_update_traces = _pure.update_traces_into
 _gp_update_model = _pure.update_model_into
 _gp_entropy = _pure.entropy_step
+_count = _pure.count_transition
+_new_model = _pure.new_model
+_gp_plan = _pure.plan_state_into
+_gp_objectives = _pure.objective_critics_step
+_q_plan = _pure.plan_q_into
+
+
+# The "-dyna" learners' settings, tuned like every learner of the study (docs/gridworld-study.md)
+PRESETS: dict[str, GpfmorlConfig | TabularConfig] = {
+    "gpfmorl-dyna": GpfmorlConfig(
+        actor_rate=0.2,
+        critic_rate=0.05,
+        loss_aversion=1.0,
+        critic_init=1.0,
+        planning=True,
+        planning_critic="greedy",
+        sampled_step=False,
+        exploration_floor=0.3,
+        floor_visits=1000.0,
+        actor_decay=0.5,
+    ),
+    "q-dyna": TabularConfig(
+        epsilon=0.05, planning=True, untried=0.0, exploration_floor=1.0, floor_visits=1000.0
+    ),
+    "sarsa-dyna": TabularConfig(
+        epsilon=0.05, planning=True, untried=1.0, exploration_floor=1.0, floor_visits=1000.0
+    ),
+}
+
+
+def family_of(name: str) -> str:
+    """The learner a name runs (``gpfmorl-dyna`` → ``gpfmorl``)."""
+    return FAMILIES.get(name, name)
+
+
+def default_config(name: str) -> GpfmorlConfig | TabularConfig:
+    """The settings a learner name starts from: its preset, or its family's defaults."""
+    if name in PRESETS:
+        return PRESETS[name]
+    return GpfmorlConfig() if family_of(name) == "gpfmorl" else TabularConfig()
 
 
 @dataclass(frozen=True)
 class LearnerSpec:
-    """Which learner and its hyperparameters."""
+    """Which learner and its hyperparameters (None: the name's defaults, default_config)."""
 
     algorithm: str
-    tabular: TabularConfig = field(default_factory=TabularConfig)
-    gpfmorl: GpfmorlConfig = field(default_factory=GpfmorlConfig)
+    tabular: TabularConfig = None  # type: ignore[assignment]
+    gpfmorl: GpfmorlConfig = None  # type: ignore[assignment]
 
     def __post_init__(self) -> None:
-        if self.algorithm not in CODES:
+        if self.algorithm not in ALGORITHMS:
             raise ValueError(
                 f"unknown algorithm {self.algorithm!r}; choose one of {', '.join(ALGORITHMS)}"
             )
+        base = default_config(self.algorithm)
+        if self.tabular is None:
+            tab = base if isinstance(base, TabularConfig) else TabularConfig()
+            object.__setattr__(self, "tabular", tab)
+        if self.gpfmorl is None:
+            gp_ = base if isinstance(base, GpfmorlConfig) else GpfmorlConfig()
+            object.__setattr__(self, "gpfmorl", gp_)
+        if self.tabular.planning and self.family not in ("q", "sarsa"):
+            raise ValueError(
+                f"planning is for q and sarsa (MOQ and MOSARSA equal them), not {self.family}"
+            )
+
+    @property
+    def family(self) -> str:
+        return family_of(self.algorithm)
 
     @property
     def code(self) -> int:
-        return CODES[self.algorithm]
+        return CODES[self.family]
 
     def params(self) -> FloatArray:
         t, g = self.tabular, self.gpfmorl
@@ -107,11 +170,22 @@ class LearnerSpec:
                 g.trace_decay,
                 1.0 if g.td_target == "model" else 0.0,
                 g.actor_entropy,
+                1.0 if g.planning else 0.0,  # 18
+                float(g.planning_sweeps),
+                g.critic_init,  # 20: the value of an action never tried
+                1.0 if g.planning_critic == "greedy" else 0.0,
+                1.0 if g.sampled_step else 0.0,
+                1.0 if t.planning else 0.0,  # 23: the tabular learners' planning
+                float(t.planning_sweeps),
+                t.untried,
+                t.exploration_floor,
+                t.floor_visits,
+                g.actor_decay,  # 28
             ]
         )
 
     def hyperparameters(self) -> dict[str, object]:
-        if self.algorithm == "gpfmorl":
+        if self.family == "gpfmorl":
             g = self.gpfmorl
             return {
                 "gamma": g.gamma,
@@ -128,9 +202,17 @@ class LearnerSpec:
                 "trace_decay": g.trace_decay,
                 "td_target": g.td_target,
                 "actor_entropy": g.actor_entropy,
+                "planning": g.planning,
+                "planning_sweeps": g.planning_sweeps,
+                "sampled_step": g.sampled_step,
+                "actor_decay": g.actor_decay,
+                "planning_critic": g.planning_critic,
             }
         t = self.tabular
-        return {"alpha": t.alpha, "gamma": t.gamma, "epsilon": t.epsilon, "tie_tol": t.tie_tol}
+        return {"alpha": t.alpha, "gamma": t.gamma, "epsilon": t.epsilon, "tie_tol": t.tie_tol,
+                "planning": t.planning, "planning_sweeps": t.planning_sweeps,
+                "untried": t.untried, "exploration_floor": t.exploration_floor,
+                "floor_visits": t.floor_visits}  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -165,8 +247,8 @@ def init_arrays(
 def agent_arrays(spec: LearnerSpec, arrays: dict[str, FloatArray]) -> dict[str, FloatArray]:
     """The tables that make up a trained agent of ``spec``'s learner."""
     keys = {"q": ("q",), "sarsa": ("q",), "moq": ("qk",), "mosarsa": ("qk",)}
-    picked = {k: arrays[k] for k in keys.get(spec.algorithm, ("w", "v", "vk"))}
-    if spec.algorithm == "gpfmorl" and spec.gpfmorl.structure == "per-action":
+    picked = {k: arrays[k] for k in keys.get(spec.family, ("w", "v", "vk"))}
+    if spec.family == "gpfmorl" and spec.gpfmorl.structure == "per-action":
         picked["qa"] = arrays["q"]  # the per-action critics
     return picked
 
@@ -174,6 +256,8 @@ def agent_arrays(spec: LearnerSpec, arrays: dict[str, FloatArray]) -> dict[str, 
 @numba.njit(cache=True)
 def _act(algo, s, row, q, qk, weights, w, v, p, buf1, buf2, visits):  # type: ignore[no-untyped-def]
     if algo <= 1:
+        if p[26] > 0.0 and row[1] < _floor_probability(p[26], p[27], visits[s]):
+            return min(int(row[2] * q.shape[1]), q.shape[1] - 1)
         return _epsilon_greedy(q[s], row[1], row[2], p[2], p[3])
     if algo <= 3:
         sq = _scalarised_into(qk[s], weights, buf1)
@@ -181,6 +265,15 @@ def _act(algo, s, row, q, qk, weights, w, v, p, buf1, buf2, visits):  # type: ig
     if p[13] > 0.0 and row[1] < _floor_probability(p[13], p[14], visits[s]):
         return min(int(row[2] * w.shape[1]), w.shape[1] - 1)
     return _gp_act(w, v, s, row[2], row[3:], int(p[8]), p[9], p[11], buf1, buf2)
+
+
+@numba.njit(cache=True)
+def _plan(algo, s, p, q, w, v, weights, model, buf, qbuf):  # type: ignore[no-untyped-def]
+    if algo == 4:
+        _gp_plan(w, v, model, weights, s, p[4], p[5], p[7], int(p[10]),
+                 p[20], p[21] > 0.0, p[28], buf, qbuf)  # fmt: skip
+    else:
+        _q_plan(q, model, weights, s, p[1], p[25], algo == 1, p[2], qbuf)
 
 
 @numba.njit(cache=True)
@@ -225,10 +318,11 @@ def _run(  # type: ignore[no-untyped-def]
     buf2 = np.empty(q.shape[1])
     ev = np.zeros(w.shape[0])  # GPFMORL(λ)'s traces, zeroed each episode
     ew = np.zeros(w.shape)
-    n_model = w.shape[0] if p[16] > 0.0 else 1  # the learned model, only when it is used
-    counts = np.zeros((n_model, w.shape[1], n_model))
-    reward_sums = np.zeros((n_model, w.shape[1], n_model, n_obj))
-    ended = np.zeros(n_model)
+    planning = (algo == 4 and p[18] > 0.0) or (algo <= 1 and p[23] > 0.0)
+    sweeps = int(p[19]) if algo == 4 else int(p[24])
+    n_model = w.shape[0] if p[16] > 0.0 or planning else 1  # the learned model, when used
+    qbuf = np.empty(w.shape[1])
+    model = _new_model(n_model, w.shape[1], n_obj, MODEL_SUCCESSORS)
     for ep in range(episodes):
         ev[:] = 0.0
         ew[:] = 0.0
@@ -267,7 +361,7 @@ def _run(  # type: ignore[no-untyped-def]
                 )
             elif algo == 4 and p[16] > 0.0:
                 _gp_update_model(
-                    w, v, vk, counts, reward_sums, ended, weights, s, a, r, s2, term,
+                    w, v, vk, model, weights, s, a, r, s2, term,
                     p[4], p[5], p[6], p[7], int(p[10]), buf1,
                 )  # fmt: skip
             elif algo == 4 and p[15] > 0.0:
@@ -276,9 +370,13 @@ def _run(  # type: ignore[no-untyped-def]
                     p[4], p[5], p[6], p[7], int(p[10]), p[15], buf1,
                 )  # fmt: skip
             elif algo == 4:
-                _gp_update(
-                    w, v, vk, weights, s, a, r, s2, term, p[4], p[5], p[6], p[7], int(p[10]), buf1
-                )
+                if p[22] > 0.0:
+                    _gp_update(
+                        w, v, vk, weights, s, a, r, s2, term,
+                        p[4], p[5], p[6], p[7], int(p[10]), buf1,
+                    )  # fmt: skip
+                else:  # planning carries the critic and actor; the objectives' critics stay
+                    _gp_objectives(vk, s, r, s2, 0.0 if term else p[4], p[6])
                 if p[17] > 0.0:  # buf1 still holds π(· | s) from before the update
                     _gp_entropy(w, s, p[5] * p[17], buf1)
             elif term:
@@ -290,10 +388,17 @@ def _run(  # type: ignore[no-untyped-def]
                 pending = True
                 ps = s
                 pa = a
+            if planning:  # the model learns the transition; the state just left is re-planned
+                _count(model, s, a, r, s2, term)
+                _plan(algo, s, p, q, w, v, weights, model, buf1, qbuf)
             s = s2
             if term or steps >= step_cap:
                 break
         out_steps[ep] = steps
+        if planning:  # Dyna-style sweeps over every state the model knows
+            for _ in range(sweeps):
+                for i in range(w.shape[0]):
+                    _plan(algo, i, p, q, w, v, weights, model, buf1, qbuf)
         _greedy_row(algo, q, qk, weights, w, out_greedy[ep], p[3], buf1)
 
 

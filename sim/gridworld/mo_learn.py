@@ -5,8 +5,10 @@ a reward *vector*, ``terminated`` / ``truncated``, and the spaces. A :class:`Sta
 observations (``Discrete``, or an integer ``Box`` such as deep-sea-treasure's position or
 resource-gathering's position-and-flags) into table rows; the update rules are the very
 functions of ``control.gpfmorl`` that the compiled grid-world loop uses (plain Python here:
-the environment's own ``step`` is Python anyway). Every GPFMORL configuration runs: the
-thesis's canonical actor-critic, the published per-action structure, either exploration.
+the environment's own ``step`` is Python anyway; the planning of ``gpfmorl-dyna``, a pass
+over the whole table after each episode, runs compiled). Every GPFMORL configuration runs:
+the thesis's canonical actor-critic, the published per-action structure, either
+exploration, and the planning variant.
 
 A truncated episode (time limit) is not a terminal one: its last step bootstraps from the
 state it reached. The greedy policy (argmax of the actor's weights) is then measured by
@@ -27,12 +29,15 @@ from gymnasium import spaces
 
 from control import gpfmorl as gp
 from control.gpfmorl import GpfmorlConfig
+from control.tabular import floor_probability, new_model
+from sim.gridworld.learn import KERNELS
 
 __all__ = ["MoRun", "StateIndex", "evaluate_greedy", "train_gpfmorl"]
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
 _MAX_STATES = 1_000_000
+_MAX_PLANNED_STATES = 100_000
 
 
 class StateIndex:
@@ -98,8 +103,11 @@ def train_gpfmorl(
     episodes: int,
     seed: int,
     start: MoRun | None = None,
+    max_steps: int | None = None,
 ) -> MoRun:
-    """Train GPFMORL on ``env`` with linear weights; ``start`` warm-starts from its tables.
+    """Train GPFMORL on ``env`` with linear weights; ``start`` warm-starts from its tables;
+    ``max_steps`` ends training once that many environment steps are taken (the episodes
+    not reached keep zero returns and steps).
 
     Randomness: the environment is reset once with ``seed``; the learner's uniforms come
     from ``numpy.random.default_rng(seed)``, one row per step.
@@ -107,6 +115,11 @@ def train_gpfmorl(
     index = start.index if start is not None else StateIndex(env.observation_space)
     if config.td_target != "sample":
         raise ValueError("td_target 'model' is in the compiled grid-world loop only")
+    if config.planning and index.n > _MAX_PLANNED_STATES:
+        raise ValueError(
+            f"planning sweeps every observation cell after each episode: at most "
+            f"{_MAX_PLANNED_STATES:,}, this space has {index.n:,}"
+        )
     if not isinstance(env.action_space, spaces.Discrete):
         raise ValueError(f"GPFMORL needs a Discrete action space, got {env.action_space}")
     n_a = int(env.action_space.n)
@@ -127,16 +140,30 @@ def train_gpfmorl(
     power = config.value_function_code
     returns = np.zeros((episodes, k))
     steps = np.zeros(episodes, dtype=np.int64)
+    n_model = index.n if config.planning else 1  # the learned model (planning only)
+    model = new_model(n_model, n_a, k)
+    qbuf = np.empty(n_a)
+
+    def plan(state: int) -> None:
+        KERNELS.plan_state_into(
+            w, v, model, w_obj, state, config.gamma, config.actor_rate, config.loss_aversion,
+            power, config.critic_init, config.planning_critic == "greedy", config.actor_decay,
+            probs, qbuf,
+        )  # fmt: skip
+
     probs, scores = np.empty(n_a), np.empty(n_a)
     obs, _ = env.reset(seed=seed)
+    budget = max_steps if max_steps is not None else -1
     for ep in range(episodes):
+        if budget == 0:
+            break
         if ep > 0:
             obs, _ = env.reset()
         s = index(obs)
         ev[:], ew[:] = 0.0, 0.0
         while True:
             row = rng.random(3 + n_a + n_a % 2)
-            floor = gp.floor_probability(config.exploration_floor, config.floor_visits, visits[s])
+            floor = floor_probability(config.exploration_floor, config.floor_visits, visits[s])
             if row[1] < floor:
                 a = min(int(row[2] * n_a), n_a - 1)
             else:
@@ -158,15 +185,26 @@ def train_gpfmorl(
                 gp.update_per_action_crisp(w, qa, v, vk, *args)
             elif config.trace_decay > 0.0:
                 gp.update_traces_into(w, v, vk, ev, ew, *args, config.trace_decay, probs)
-            else:
+            elif config.sampled_step:
                 gp.update_crisp_into(w, v, vk, *args, probs)
                 if config.actor_entropy > 0.0:  # probs: π(· | s) from before the update
                     gp.entropy_step(w, s, config.actor_rate * config.actor_entropy, probs)
+            else:  # planning carries the critic and actor; the objectives' critics stay
+                cont = 0.0 if terminated else config.gamma
+                gp.objective_critics_step(vk, s, r, s2, cont, config.critic_rate)
+            if config.planning:  # the model learns the transition; s is re-planned
+                KERNELS.count_transition(model, s, a, r, s2, bool(terminated))
+                plan(s)
             returns[ep] += r
             steps[ep] += 1
+            budget -= 1
             s = s2
-            if terminated or truncated:
+            if terminated or truncated or budget == 0:
                 break
+        if config.planning:
+            for _ in range(config.planning_sweeps):
+                for state in range(n_model):
+                    plan(state)
     return MoRun(returns, steps, w, v, vk, index)
 
 

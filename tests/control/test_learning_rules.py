@@ -192,23 +192,25 @@ def test_model_target_after_one_visit_is_the_sampled_update(
 ) -> None:
     _, one, model = _two_copies(seed)
     weights, reward, args = np.array([1.0, 1.0, 0.1]), np.array(r), (0.95, 0.2, 0.05, 2.25, 0)
-    counts, sums, ended = np.zeros((8, 4, 8)), np.zeros((8, 4, 8, 3)), np.zeros(8)
+    learned = tb.new_model(8, 4, 3)
     d1 = gp.update_crisp(*one, weights, s, a, reward, s2, terminal, *args)
-    d2 = gp.update_model_into(*model, counts, sums, ended, weights, s, a, reward, s2,
+    d2 = gp.update_model_into(*model, learned, weights, s, a, reward, s2,
                               terminal, *args, np.empty(4))  # fmt: skip
     assert d2 == pytest.approx(d1, abs=1e-12)
     for x, y in zip(one, model, strict=True):
         np.testing.assert_allclose(x, y, atol=1e-12)
-    assert counts.sum() == 1.0 and counts[s, a, s2] == 1.0
+    succ, counts = learned[0], learned[1]
+    assert counts.sum() == 1.0 and succ[s, a, 0] == s2 and counts[s, a, 0] == 1.0
 
 
 def test_model_target_is_the_mean_over_the_outcomes_seen() -> None:
     # (0, a=0) led to state 1 (reward 0) three times and to the terminal state 2 (reward 1)
     # once: the target is ¾ γ V(1) + ¼ · 1, whatever this step's outcome.
     w, v, vk = np.zeros((3, 1)), np.array([0.0, 2.0, 5.0]), np.zeros((3, 1))
-    counts, sums, ended = np.zeros((3, 1, 3)), np.zeros((3, 1, 3, 1)), np.zeros(3)
-    counts[0, 0, 1], counts[0, 0, 2], sums[0, 0, 2, 0], ended[2] = 2.0, 1.0, 1.0, 1.0
-    delta = gp.update_model_into(w, v, vk, counts, sums, ended, np.ones(1), 0, 0,
+    learned = tb.new_model(3, 1, 1)
+    for s2, r, end in ((1, 0.0, False), (1, 0.0, False), (2, 1.0, True)):
+        tb.count_transition(learned, 0, 0, np.array([r]), s2, end)
+    delta = gp.update_model_into(w, v, vk, learned, np.ones(1), 0, 0,
                                  np.zeros(1), 1, False, 0.9, 0.1, 0.5, 1.0, 0,
                                  np.empty(1))  # fmt: skip
     assert delta == pytest.approx(0.75 * 0.9 * 2.0 + 0.25 * 1.0)
@@ -234,3 +236,46 @@ def test_entropy_step_raises_the_policy_entropy(row: list[float]) -> None:
     np.testing.assert_allclose(uniform, 0.0, atol=1e-15)
     with pytest.raises(ValueError, match="actor_entropy"):
         gp.GpfmorlConfig(actor_entropy=-1.0)
+
+
+def test_model_q_is_the_mean_over_outcomes_with_optimism_for_the_untried() -> None:
+    model = tb.new_model(3, 2, 2)
+    w = np.array([1.0, 0.5])
+    tb.count_transition(model, 0, 0, np.array([1.0, 2.0]), 1, False)
+    tb.count_transition(model, 0, 0, np.array([0.0, 0.0]), 2, True)
+    tb.count_transition(model, 0, 0, np.array([0.0, 0.0]), 2, True)
+    v = np.array([0.0, 0.6, 9.0])  # V of the terminal state 2 is never used
+    out = np.zeros(2)
+    assert tb.model_q_into(v, np.zeros((3, 2)), 0, 0.0, model, w, 0, 0.9, 0.7, out)
+    assert out[0] == pytest.approx((1.0 * 1 + 0.5 * 2 + 0.9 * 0.6) / 3)
+    assert out[1] == 0.7  # never tried: worth `untried`
+    assert not tb.model_q_into(v, np.zeros((3, 2)), 0, 0.0, model, w, 1, 0.9, 0.7, out)
+    small = tb.new_model(3, 2, 2, successors=2)  # a model that keeps two next states
+    for s2 in (0, 1):
+        tb.count_transition(small, 0, 0, np.zeros(2), s2, False)
+    with pytest.raises(ValueError, match="more distinct next states"):
+        tb.count_transition(small, 0, 0, np.zeros(2), 2, False)
+
+
+def test_planning_steps_bootstrap_as_their_learner_does() -> None:
+    """Q-learning's plan bootstraps from max Q(s'), SARSA's from the ε-greedy mean; GPFMORL's
+    greedy critic is max Q̂(s, ·), its policy critic the mean under π, and its actor
+    moves every action by u(Q̂(s, a) - V(s))."""
+    model = tb.new_model(3, 2, 2)
+    w = np.array([1.0, 0.0])
+    tb.count_transition(model, 0, 0, np.array([0.0, 0.0]), 1, False)
+    q = np.zeros((3, 2))
+    q[1] = [1.0, 0.0]
+    out = np.zeros(2)
+    tb.plan_q_into(q, model, w, 0, 0.5, -1.0, False, 0.2, out)
+    assert q[0].tolist() == [0.5, -1.0]
+    tb.plan_q_into(q, model, w, 0, 0.5, -1.0, True, 0.2, out)
+    assert q[0, 0] == pytest.approx(0.5 * (0.8 * 1.0 + 0.2 * 0.5))
+    for greedy in (True, False):
+        actor, v = np.zeros((3, 2)), np.array([0.0, 1.0, 0.0])
+        probs, qbuf = np.zeros(2), np.zeros(2)
+        gp.plan_state_into(actor, v, model, w, 0, 0.5, 0.1, 1.0, 0, 0.0, greedy, 0.0, probs,
+                           qbuf)  # fmt: skip
+        assert qbuf.tolist() == [0.5, 0.0]
+        assert v[0] == pytest.approx(0.5 if greedy else 0.25)
+        assert actor[0, 0] > actor[0, 1] and actor[0, 1] < 0.0  # toward the better action

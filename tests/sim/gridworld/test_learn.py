@@ -98,7 +98,7 @@ print(json.dumps(out))
 
 def test_compiled_loop_equals_plain_python() -> None:
     """The same loop with numba switched off (pure Python) gives the same result."""
-    algos = ["moq", "sarsa", "gpfmorl"]
+    algos = ["moq", "sarsa", "gpfmorl", "gpfmorl-dyna", "q-dyna", "sarsa-dyna"]
     runs = {}
     for disable in ("0", "1"):
         env = {**os.environ, "NUMBA_DISABLE_JIT": disable}
@@ -144,7 +144,7 @@ def test_wrong_weights_and_unknown_algorithm(table) -> None:  # type: ignore[no-
 
 
 def test_exploration_floor_takes_uniform_actions_that_fade_with_visits(table) -> None:  # type: ignore[no-untyped-def]
-    from control.gpfmorl import floor_probability
+    from control.tabular import floor_probability
 
     assert floor_probability(0.3, 50.0, 0.0) == pytest.approx(0.3)
     assert floor_probability(0.3, 50.0, 50.0) == pytest.approx(0.15)  # halved at N visits
@@ -161,3 +161,32 @@ def test_exploration_floor_takes_uniform_actions_that_fade_with_visits(table) ->
     for bad in ({"exploration_floor": 1.5}, {"floor_visits": 0.0}):
         with pytest.raises(ValueError, match=next(iter(bad))):
             GpfmorlConfig(**bad)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("algorithm", ["gpfmorl-dyna", "q-dyna", "sarsa-dyna"])
+def test_planning_learners_find_the_windless_optimum_in_a_few_episodes(algorithm: str) -> None:
+    """Without wind every sample is the whole truth about its (s, a): with planning on the
+    learned model and optimism for what was never tried, every run's greedy policy reaches
+    V* and stays there, within 60 episodes (the plain learners need hundreds)."""
+    calm = build_table(windy_hill(0.0))
+    v_star = solve(calm, WEIGHTS).value_at_start
+    for seed in range(5):
+        r = run_single(calm, WEIGHTS, LearnerSpec(algorithm), 60, np.random.default_rng(seed))
+        from sim.gridworld.solver import evaluate_policies
+
+        values = evaluate_policies(calm, WEIGHTS, r.greedy.astype(np.int64))[:, calm.start]
+        assert values[-20:].min() == pytest.approx(v_star, abs=1e-9), (algorithm, seed)
+
+
+def test_the_dyna_names_run_their_familys_learner_with_planning() -> None:
+    assert LearnerSpec("gpfmorl-dyna").gpfmorl.planning
+    assert LearnerSpec("gpfmorl-dyna").code == LearnerSpec("gpfmorl").code
+    assert LearnerSpec("q-dyna").tabular.planning and LearnerSpec("q-dyna").family == "q"
+    assert not LearnerSpec("gpfmorl").gpfmorl.planning  # the thesis's stays the thesis's
+    assert LearnerSpec("gpfmorl-dyna", gpfmorl=GpfmorlConfig()).gpfmorl == GpfmorlConfig()
+    with pytest.raises(ValueError, match="planning is for q and sarsa"):
+        LearnerSpec("moq", tabular=TabularConfig(planning=True))
+    with pytest.raises(ValueError, match="planning needs the canonical structure"):
+        GpfmorlConfig(planning=True, structure="per-action")
+    with pytest.raises(ValueError, match="sampled_step False needs planning"):
+        GpfmorlConfig(sampled_step=False)

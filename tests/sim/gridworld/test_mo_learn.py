@@ -15,6 +15,7 @@ from hypothesis import strategies as st
 
 import sim.gridworld  # noqa: F401  (registers the helipad ids)
 from control.gpfmorl import GpfmorlConfig
+from sim.gridworld.learn import LearnerSpec
 from sim.gridworld.mo_learn import StateIndex, evaluate_greedy, train_gpfmorl
 
 TUNED = GpfmorlConfig(
@@ -109,3 +110,19 @@ def test_resource_gatherings_own_front_misses_the_safe_route_to_both_resources()
     np.testing.assert_allclose(total, [0.0, 0.99**17, 0.99**17], rtol=1e-6)
     front = np.array(env.unwrapped.pareto_front(0.99))
     assert any(np.all(total >= p) and np.any(total > p) for p in front)
+
+
+def test_the_planning_variant_runs_through_the_same_api_and_finds_a_far_treasure() -> None:
+    """gpfmorl-dyna on deep-sea-treasure, w (0.5, 0.5), 1000 episodes, seed 0: the front's
+    best point for these weights (the thesis variant settles on a near treasure, 1.7
+    below); its model covers resource-gathering's 1,296 cells too."""
+    dyna = replace(LearnerSpec("gpfmorl-dyna").gpfmorl, gamma=0.99)
+    env = mo_gym.make("deep-sea-treasure-v0")
+    w = np.array([0.5, 0.5])
+    run = train_gpfmorl(env, w, dyna, 1000, 0)
+    value, _ = evaluate_greedy(lambda: mo_gym.make("deep-sea-treasure-v0"), run, 0.99, 2, 0)
+    front = np.array(env.unwrapped.pareto_front(0.99))
+    assert np.min(np.abs(front - value).max(axis=1)) < 1e-5
+    assert (front @ w).max() - value @ w < 1e-6
+    rg = train_gpfmorl(mo_gym.make("resource-gathering-v0"), np.ones(3), dyna, 20, 0)
+    assert rg.w.shape == (6**4, 4)
