@@ -9,6 +9,8 @@ from pathlib import Path
 
 import pytest
 
+from gcs.commands.gridworld import ALGORITHMS
+
 REQUIRED = {
     "converged_fraction",
     "median_episodes_to_converge",
@@ -123,7 +125,7 @@ def test_compare_writes_json_table_and_plots(tmp_path: Path) -> None:
     )
     assert out.returncode == 0, out.stderr
     summary = json.loads(out.stdout)
-    assert set(summary["algorithms"]) == {"gpfmorl", "moq", "mosarsa", "q", "sarsa"}
+    assert set(summary["algorithms"]) == set(ALGORITHMS)  # the thesis's five and the Dyna three
     for record in summary["algorithms"].values():
         assert record.keys() >= REQUIRED
         assert 0.0 <= record["converged_fraction"] <= 1.0
@@ -165,11 +167,22 @@ def test_compare_writes_json_table_and_plots(tmp_path: Path) -> None:
         assert looped[name]["final_steps_mean"] == record["final_steps_mean"]
 
 
+def test_compare_runs_only_the_learners_asked_for_and_names_a_wrong_one() -> None:
+    out = helipad("gridworld", "compare", "--runs", "2", "--episodes", "20",
+                  "--learners", "gpfmorl,gpfmorl-dyna", "--no-plots", "--json")  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    summary = json.loads(out.stdout)
+    assert list(summary["algorithms"]) == ["gpfmorl", "gpfmorl-dyna"]
+    assert summary["algorithms"]["gpfmorl-dyna"]["hyperparameters"]["planning"] is True
+    bad = helipad("gridworld", "compare", "--learners", "gpfmorl,dyna", "--json")
+    assert bad.returncode == 2 and "unknown learner(s) dyna" in bad.stderr
+
+
 def test_bench_json_has_both_rates() -> None:
     out = helipad("gridworld", "bench", "--runs", "2", "--batch", "8", "--episodes", "20", "--json")
     assert out.returncode == 0, out.stderr
     result = json.loads(out.stdout)
-    assert set(result) == {"gpfmorl", "moq", "mosarsa", "q", "sarsa"}
+    assert set(result) == set(ALGORITHMS)
     for rec in result.values():
         assert rec["steps_per_s"] > 0 and rec["threaded_steps_per_s"] > 0
 
