@@ -24,6 +24,8 @@ from __future__ import annotations
 import argparse
 import contextlib
 import io
+import math
+import signal
 import time
 import warnings
 from collections.abc import Callable
@@ -41,6 +43,7 @@ from sim.gridworld.mo_learn import evaluate_greedy, train_gpfmorl
 
 warnings.filterwarnings("ignore")
 GAMMA = 0.99
+PQL_LIMIT_S = 180  # PQL's Pareto sets grow without bound in a stochastic world
 ENVS = {
     "deep-sea-treasure": ("deep-sea-treasure-v0", {}, 1),
     "windy-hill": ("helipad/WindyHill-v0", {"wind_prob": 0.1}, 20),
@@ -49,6 +52,32 @@ ENVS = {
 
 def _make(env_id: str, kwargs: dict[str, Any]) -> Callable[[], gym.Env[Any, Any]]:
     return lambda: mo_make(env_id, **kwargs)
+
+
+class _ArrayObservation(gym.ObservationWrapper[Any, Any, Any]):
+    """A ``Discrete`` observation as a one-element integer array: morl-baselines' MO
+    Q-learning keys its table by ``tuple(obs)`` and PQL indexes by ``ravel_multi_index``.
+    The world and its rewards are unchanged."""
+
+    def __init__(self, env: gym.Env[Any, Any]) -> None:
+        super().__init__(env)
+        n = int(env.observation_space.n)  # type: ignore[attr-defined]
+        self.observation_space = gym.spaces.Box(0, n - 1, shape=(1,), dtype=np.int64)
+
+    def observation(self, observation: Any) -> Any:
+        return np.array([int(observation)], dtype=np.int64)
+
+
+def _arrays(make: Callable[[], gym.Env[Any, Any]]) -> Callable[[], gym.Env[Any, Any]]:
+    def made() -> gym.Env[Any, Any]:
+        env = make()
+        return (
+            _ArrayObservation(env)
+            if isinstance(env.observation_space, gym.spaces.Discrete)
+            else env
+        )
+
+    return made
 
 
 def _ours(name: str, make: Callable[[], Any], weights: list[np.ndarray], steps: int, *,
@@ -76,6 +105,7 @@ def _mpmoq(make: Callable[[], Any], n_weights: int, steps: int, *, seed: int, ro
         MPMOQLearning,
     )
 
+    make = _arrays(make)
     agent = MPMOQLearning(make(), gamma=GAMMA, weight_selection_algo="ols", epsilon_ols=0.0,
                           seed=seed, log=False)  # fmt: skip
     with contextlib.redirect_stdout(io.StringIO()):  # its linear support prints every step
@@ -91,9 +121,20 @@ def _pql(make: Callable[[], Any], steps: int, *, seed: int, rollouts: int, ref: 
     del rollouts  # PQL tracks each of its vectors once, as morl-baselines evaluates it
     from morl_baselines.multi_policy.pareto_q_learning.pql import PQL  # type: ignore[import-not-found]
 
+    make = _arrays(make)
     agent = PQL(make(), ref, gamma=GAMMA, initial_epsilon=1.0, epsilon_decay_steps=steps,
                 final_epsilon=0.1, seed=seed, log=False)  # fmt: skip
-    agent.train(total_timesteps=steps, eval_env=make(), ref_point=ref)
+
+    def stop(signum: int, frame: Any) -> None:
+        raise TimeoutError
+
+    previous = signal.signal(signal.SIGALRM, stop)
+    signal.alarm(PQL_LIMIT_S)
+    try:
+        agent.train(total_timesteps=steps, eval_env=make(), ref_point=ref)
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, previous)
     env = make()
     return [agent.track_policy(v, env) for v in agent.get_local_pcs(state=0)], steps
 
@@ -131,7 +172,12 @@ def main() -> None:
             hvs, eus, sizes, rates = [], [], [], []
             for seed in range(args.seeds):
                 t0 = time.perf_counter()
-                values, taken = learn(seed=seed, rollouts=rollouts)
+                try:
+                    values, taken = learn(seed=seed, rollouts=rollouts)
+                except TimeoutError:
+                    print(f"{env_name} {label} seed {seed}: not done in {PQL_LIMIT_S} s",
+                          flush=True)  # fmt: skip
+                    break
                 wall = time.perf_counter() - t0
                 found = filter_pareto_dominated(np.array(values, dtype=np.float64))
                 hvs.append(hypervolume(ref, list(found)))
@@ -140,12 +186,18 @@ def main() -> None:
                 rates.append(taken / wall)
                 print(f"{env_name} {label} seed {seed}: HV {hvs[-1]:.3f} EU {eus[-1]:.4f} "
                       f"points {sizes[-1]} {rates[-1]:.0f} steps/s", flush=True)  # fmt: skip
+            if not hvs:
+                rows.append((env_name, label, math.nan, math.nan, math.nan, math.nan, ref))
+                continue
             rows.append((env_name, label, float(np.mean(hvs)), float(np.mean(eus)),
                          float(np.mean(sizes)), float(np.median(rates)), ref))  # fmt: skip
     print(f"\n{args.seeds} seeds × {args.steps} steps, γ {GAMMA}, {args.weights} weights\n")
     print("| environment | learner | hypervolume | expected utility | points | steps/s |")
     print("|---|---|---|---|---|---|")
     for env_name, label, hv, eu, n, rate, ref in rows:
+        if rate is not None and math.isnan(rate):
+            print(f"| {env_name} | {label} | not done in {PQL_LIMIT_S} s of training | | | |")
+            continue
         speed = "—" if rate is None else f"{rate:,.0f}"
         ref_text = f" (ref {np.round(ref, 3).tolist()})" if rate is None else ""
         print(f"| {env_name}{ref_text} | {label} | {hv:.3f} | {eu:.4f} | {n:g} | {speed} |")
