@@ -32,6 +32,7 @@ if TYPE_CHECKING:
 __all__ = [
     "ALGORITHMS",
     "STUDY_SETTINGS",
+    "THESIS_LEARNERS",
     "make_world",
     "output_dir",
     "parse_settings",
@@ -48,6 +49,7 @@ WORLDS = ("random-walk", "windy-hill")
 # The learners of sim.gridworld.learn.ALGORITHMS, in its order: here so that the parsers
 # need not load them (numba); tests/gcs/test_cli_lazy.py checks that the two agree.
 ALGORITHMS = ("gpfmorl", "gpfmorl-dyna", "moq", "mosarsa", "q", "q-dyna", "sarsa", "sarsa-dyna")
+THESIS_LEARNERS = ("gpfmorl", "moq", "mosarsa", "q", "sarsa")  # the thesis's comparison
 STUDY_SETTINGS = (
     (0.1, (1.0, 1.0, 1.0)),
     (0.2, (1.0, 1.0, 1.0)),
@@ -245,6 +247,12 @@ def study_config(
 ) -> StudyConfig:
     from sim.gridworld.study import StudyConfig
 
+    if getattr(args, "reproduce", False):
+        if args.set or args.learners:
+            raise UsageError(
+                "--reproduce runs the thesis's learners as published: no --set or --learners"
+            )
+        args.learners = THESIS_LEARNERS
     try:
         return StudyConfig(
             world,

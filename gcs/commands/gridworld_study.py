@@ -65,6 +65,12 @@ def add_run_args(p: argparse.ArgumentParser) -> None:
         "(loop); same results",
     )
     p.add_argument(
+        "--reproduce",
+        action="store_true",
+        help="the thesis's comparison exactly: its five learners (GPFMORL, MOQ, MOSARSA, "
+        "Q-learning, SARSA) with their published settings (no --set, no --learners)",
+    )
+    p.add_argument(
         "--learners",
         type=_learner_list,
         default=None,

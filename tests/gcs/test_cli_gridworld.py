@@ -178,6 +178,17 @@ def test_compare_runs_only_the_learners_asked_for_and_names_a_wrong_one() -> Non
     assert bad.returncode == 2 and "unknown learner(s) dyna" in bad.stderr
 
 
+def test_reproduce_runs_the_theses_learners_as_published() -> None:
+    out = helipad("gridworld", "compare", "--runs", "2", "--episodes", "20", "--reproduce",
+                  "--no-plots", "--json")  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    algorithms = json.loads(out.stdout)["algorithms"]
+    assert list(algorithms) == ["gpfmorl", "moq", "mosarsa", "q", "sarsa"]
+    assert algorithms["gpfmorl"]["hyperparameters"]["loss_aversion"] == 2.25  # published
+    bad = helipad("gridworld", "compare", "--reproduce", "--set", "gpfmorl.actor_rate=0.2")
+    assert bad.returncode == 2 and "--reproduce runs the thesis's learners" in bad.stderr
+
+
 def test_bench_json_has_both_rates() -> None:
     out = helipad("gridworld", "bench", "--runs", "2", "--batch", "8", "--episodes", "20", "--json")
     assert out.returncode == 0, out.stderr
