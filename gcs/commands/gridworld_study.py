@@ -198,8 +198,9 @@ def verdict(
 def verdicts(result: dict[str, Any]) -> list[str]:
     """The thesis's GPFMORL against MOQ and MOSARSA, and, when it ran, GPFMORL-Dyna
     against every other learner that ran (one sentence each)."""
-    lines = [f"GPFMORL {verdict(result)}."]
-    if "gpfmorl-dyna" in result["algorithms"]:
+    ran = result["algorithms"].keys()
+    lines = [f"GPFMORL {verdict(result)}."] if {"gpfmorl", "moq", "mosarsa"} <= ran else []
+    if "gpfmorl-dyna" in ran and len(ran) > 1:
         others = [a for a in result["algorithms"] if a != "gpfmorl-dyna"]
         lines.append(f"GPFMORL-Dyna {verdict(result, 'gpfmorl-dyna', others)}.")
     return lines
@@ -269,7 +270,7 @@ def compare(args: argparse.Namespace) -> int:
         console.print(_table(result))
         for line in verdicts(result):
             console.print(line)
-        console.print(f"JSON, table and plots in {out}")
+        console.print(f"{'JSON and table' if args.no_plots else 'JSON, table and plots'} in {out}")
     return 0
 
 
@@ -298,5 +299,5 @@ def study(args: argparse.Namespace) -> int:
             for line in verdicts(result):
                 console.print(line)
             console.print()
-        console.print(f"Tables (study.md), JSON and plots in {out}")
+        console.print(f"Tables (study.md), JSON{'' if args.no_plots else ' and plots'} in {out}")
     return 0
