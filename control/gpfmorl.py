@@ -468,10 +468,11 @@ def plan_state_into(
     probs: FloatArray,
     q: FloatArray,
 ) -> None:
-    """One planning step at crisp state s: Q̂(s, ·) from :func:`model_q_into`, the critic
-    set to its expectation under π(· | s), and every action's weight moved by α u(Q̂(s, a)
-    - V(s)) (the all-action actor step: in a tabular softmax it is the natural gradient).
-    A state never left (no action counted) is not planned."""
+    """One planning step at crisp state s: Q̂(s, ·) from :func:`model_q_into`; the critic
+    set to max_a Q̂(s, a) (``greedy``) or to its expectation under π(· | s); then every
+    action's weight W ← (1 - actor_decay) W + α u(Q̂(s, a) - V(s)) (the all-action actor
+    step: in a tabular softmax it is the natural gradient). A state never left (no action
+    counted) is not planned."""
     if not model_q_into(v, w, 0, 0.0, model, weights, s, gamma, untried, q):
         return
     softmax_into(w[s], probs)
