@@ -148,6 +148,9 @@ class VehicleBase:
         )
         self._telemetry: Broadcast[VehicleTelemetry] = Broadcast(1)
         self._streaming = False
+        # our landing is on its way with the caller's setpoints (land(centring=True)): a
+        # stale stream then goes on at zero velocity and commands no hold of its own
+        self._landing = False
         self._stream_started_s = math.inf  # when the autopilot began to hear our stream
         self._stack = AsyncExitStack()
         self._tg: asyncio.TaskGroup | None = None

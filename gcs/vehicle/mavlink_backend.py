@@ -258,7 +258,7 @@ class MavlinkVehicle(VehicleBase):
         if event is not None:
             age = self.watchdog.age(now)
             self._emit(VehicleEvent(event, f"no setpoint for {age:.2f} s", now))
-            if event is EventKind.SETPOINT_HOLD:
+            if event is EventKind.SETPOINT_HOLD and not self._landing:
                 self._streaming = False
                 if self.in_external_mode():  # never out of the autopilot's own failsafe
                     self._spawn(self._watchdog_hold(), "watchdog hold")
@@ -441,13 +441,15 @@ class MavlinkVehicle(VehicleBase):
         """NAV_LAND, confirmed from the HEARTBEAT. The stream goes on until then: a stream
         that stopped first would let PX4's offboard-loss hold come before the landing (a
         lossy link can take a few tries to carry the command). It streams zero velocity,
-        or with ``centring`` (and a stream up) the caller's setpoints, still guarded by the
-        setpoint watchdog: a zero stream drifts with the wind for as long as the tries
-        take, and the autopilot then lands where the vehicle has drifted to."""
+        or with ``centring`` (and a stream up) the caller's setpoints, which turn to zero
+        when they go stale but never to a hold of the watchdog's own (a mode before the
+        LAND): a zero stream drifts with the wind for as long as the tries take, and the
+        autopilot then lands where the vehicle has drifted to."""
         name = land_mode(self._kind(), self.config.precision_landing)
         try:
             if self.state.mode != name:
-                if not (centring and self._streaming):
+                self._landing = centring and self._streaming
+                if not self._landing:
                     self._zero_on_purpose()
                 landing = self._in_mode(name)
                 if name == _PRECLAND:
@@ -459,7 +461,7 @@ class MavlinkVehicle(VehicleBase):
                                        effect=landing)  # fmt: skip
                 await self._confirm(landing, f"mode {name}")
         finally:
-            self._streaming = self._starting = False
+            self._streaming = self._starting = self._landing = False
 
     async def hold(self) -> None:
         """The autopilot's hold mode (zero velocity streams until it shows, as for land)."""

@@ -339,10 +339,11 @@ class MavsdkVehicle(VehicleBase):
                 continue
             text = f"no setpoint for {age:.2f} s"
             self._threadsafe_emit(VehicleEvent(event, text, now))
-            if event is EventKind.SETPOINT_HOLD:
-                self._streaming = False
+            if event is not EventKind.SETPOINT_HOLD or self._landing:
+                continue  # stale during our landing: zero streams on, no hold of ours
+            self._streaming = False
             # never out of the autopilot's own failsafe: hold only from our own mode
-            if event is EventKind.SETPOINT_HOLD and self._action and self.in_external_mode():
+            if self._action and self.in_external_mode():
                 try:
                     self._action.hold()
                 except Exception as exc:
@@ -465,7 +466,8 @@ class MavsdkVehicle(VehicleBase):
         caller's setpoints until the landing shows."""
         action, _ = self._plugins()
         name = land_mode(self._kind(), self.config.precision_landing)
-        if not (centring and self._streaming):
+        self._landing = centring and self._streaming
+        if not self._landing:
             self._quiet_stream()
         try:
             if self.state.mode != name:
@@ -476,6 +478,7 @@ class MavsdkVehicle(VehicleBase):
                     await self._call("land", mav.MAV_CMD_NAV_LAND, action.land)
                 await self._confirm(lambda: self.state.mode == name, f"mode {name}")
         finally:
+            self._landing = False
             if self._streaming:
                 self._quiet_stream()
 

@@ -5,6 +5,7 @@ MAV_RESULT, garbage that is counted and never hijacks the reply address, link lo
 from __future__ import annotations
 
 import asyncio
+import dataclasses
 import socket
 from collections.abc import Callable
 from typing import cast
@@ -319,5 +320,67 @@ def test_a_landing_on_its_way_streams_the_callers_setpoints_when_centring(centri
         assert len(before) >= 5  # the stream went on while the tries were lost
         speeds = {round(vx, 3) for vx in before}
         assert speeds == ({0.3} if centring else {0.0}), sorted(speeds)
+
+    asyncio.run(main())
+
+
+def test_a_stale_stream_during_our_landing_turns_to_zero_and_commands_no_hold() -> None:
+    """The daemon's ticks stop while NAV_LAND is still on its way: the watchdog zeroes the
+    stream as always, but its hold (a mode of its own, before the LAND) is not commanded:
+    zero velocity streams on until AUTO.LAND shows."""
+    holder: list[Peer] = []
+
+    def answer(cmd: int, attempt: int) -> int | None:
+        if cmd == mav.MAV_CMD_NAV_LAND and attempt >= 8:
+            holder[0].custom_mode = px4_custom_mode(4, 6)  # AUTO.LAND
+            return mav.MAV_RESULT_ACCEPTED
+        return None
+
+    async def main() -> None:
+        peer, transport = await _setup(answer)
+        holder.append(peer)
+        peer.custom_mode = px4_custom_mode(6, 0)  # OFFBOARD
+        forward: list[float] = []
+        receive = peer.datagram_received
+
+        def recording(data: bytes, addr: tuple[str, int]) -> None:
+            for msg in Codec(1, 1).feed_datagram(data):
+                if msg.get_type() == "SET_POSITION_TARGET_LOCAL_NED":
+                    forward.append(msg.vx)
+            receive(data, addr)
+
+        peer.datagram_received = recording  # type: ignore[method-assign]
+        port = _free_port()
+        config = dataclasses.replace(
+            _config(port), command_timeout_s=2.0, setpoint_timeout_s=0.1, stale_hold_after_s=0.2
+        )
+        async with open_vehicle(config) as vehicle:
+            await _connected(peer, vehicle, port)
+
+            async def beating() -> None:
+                while True:
+                    peer.beat()
+                    await asyncio.sleep(0.05)
+
+            beats = asyncio.create_task(beating())
+            events: list[EventKind] = []
+
+            async def watching() -> None:
+                async for e in vehicle.events():
+                    events.append(e.kind)
+
+            watch = asyncio.create_task(watching())
+            try:
+                await vehicle.start_velocity_control()
+                vehicle.set_velocity(Setpoint(forward_m_s=0.3))  # the last tick before a stall
+                await vehicle.land(centring=True)
+                assert vehicle.state.mode == "AUTO.LAND"
+            finally:
+                beats.cancel()
+                watch.cancel()
+        transport.close()
+        assert mav.MAV_CMD_DO_SET_MODE not in peer.attempts  # no hold, no mode of ours
+        assert EventKind.SETPOINT_HOLD in events  # the watchdog did see the stall
+        assert forward[-5:] == [0.0] * 5  # zero velocity streamed on
 
     asyncio.run(main())
