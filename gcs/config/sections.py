@@ -385,6 +385,10 @@ class WebSection:
         ),
     )
     camera_fps: float = field(default=10.0, metadata=_help("camera frames sent per second"))
+    standby_fps: float = field(
+        default=5.0,
+        metadata=_help("frames per second of the camera on standby (at most camera_fps)"),
+    )
     telemetry_hz: float = field(default=20.0, metadata=_help("telemetry sent per second"))
 
     def __post_init__(self) -> None:
@@ -397,6 +401,7 @@ class WebSection:
                 "web.token",
             )
         _range("web", self, "camera_fps", 1, 60, " frames/s")
+        _range("web", self, "standby_fps", 1, 60, " frames/s")
         _range("web", self, "telemetry_hz", 1, 50, " Hz")
 
 

@@ -796,7 +796,9 @@ async def _open_console(
         grid=flight.autonomy.config.grid,
         mavlink=heard,
     )
-    options = WebOptions(listen, token, camera_fps=web.camera_fps, telemetry_hz=web.telemetry_hz,
+    options = WebOptions(listen, token, camera_fps=web.camera_fps,
+                         standby_fps=min(web.standby_fps, web.camera_fps),
+                         telemetry_hz=web.telemetry_hz,
                          flights_root=flight.cfg.logging.root)  # fmt: skip
     console = WebConsole(options, flight.feed, desk)
     try:

@@ -96,6 +96,7 @@ class WebOptions:
     listen: Listen
     token: str
     camera_fps: float = 10.0
+    standby_fps: float = 5.0  # the camera the autonomy does not take frames from
     telemetry_hz: float = 20.0
     shutdown_s: float = 1.0
     first_frame_s: float = 3.0  # how long a snapshot waits for a camera's first frame
@@ -277,14 +278,19 @@ class WebConsole:
             client.push(text)
 
     async def _encode(self, camera: CameraName) -> None:
-        """Each new frame of ``camera`` drawn and encoded, at most ``camera_fps`` a second,
-        while someone watches; woken by the feed's news (a tick comes with every frame of
-        the camera in use), and looked at once a period without (a camera on standby whose
-        frames come while the other one gives none)."""
+        """Each new frame of ``camera`` drawn and encoded, at most ``camera_fps`` a second
+        while the autonomy takes its frames from it and ``standby_fps`` while it is on
+        standby, while someone watches; woken by the feed's news (a tick comes with every
+        frame of the camera in use), and looked at once a period without (a camera on
+        standby whose frames come while the other one gives none)."""
         stream = self.cameras[camera]
         loop = asyncio.get_running_loop()
         news = self.feed.listen()
-        cap = RateCap(self.options.camera_fps, loop.time())
+        caps = {
+            True: RateCap(self.options.camera_fps, loop.time()),
+            False: RateCap(self.options.standby_fps, loop.time()),
+        }
+        cap = caps[True]
         last_key: tuple[object, ...] | None = None
         while True:
             if not stream.wanted.is_set():
@@ -292,6 +298,8 @@ class WebConsole:
             news.clear()
             job = self._frame_job(camera)
             held = job is not None and job[0] != last_key
+            if job is not None:
+                cap = caps[job[3].in_use]
             if job is not None and held and cap.allow(loop.time()):
                 held = False
                 key, frame, detection, info = job

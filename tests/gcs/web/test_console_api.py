@@ -241,6 +241,38 @@ async def _cameras() -> None:
             assert resp.status == 404
 
 
+def test_the_camera_on_standby_is_sent_at_the_standby_rate() -> None:
+    """The autonomy takes its frames from the forward camera; the downward one, on standby,
+    is drawn and sent at most ``standby_fps`` (5) a second, its 2-frame burst included,
+    however fast its frames come (the one in use may go to ``camera_fps``, 30)."""
+    asyncio.run(_standby())
+
+
+async def _standby() -> None:
+    async with rig() as r, aiohttp.ClientSession() as s:
+        tick(r.feed, 0.0)  # the decision's camera is the forward one
+        async with s.get(f"{r.base}/api/v1/cameras/down.mjpg") as resp:
+            reader = aiohttp.MultipartReader.from_response(resp)
+            parts = 0
+
+            async def read() -> None:
+                nonlocal parts
+                while True:
+                    part = await reader.next()
+                    assert isinstance(part, aiohttp.BodyPartReader)
+                    await part.read()
+                    parts += 1
+
+            reading = asyncio.create_task(read())
+            t0 = time.monotonic()
+            for i in range(2, 200):  # a new frame every 10 ms for about 2 s
+                r.frames[CameraName.DOWN] = Frame(i, image(i))
+                await asyncio.sleep(0.01)
+            elapsed = time.monotonic() - t0
+            reading.cancel()
+        assert 1 <= parts <= 2 + 5 * elapsed + 1, (parts, elapsed)
+
+
 def test_a_fault_in_the_console_stops_the_console_not_its_caller() -> None:
     async def go() -> None:
         async with rig() as r, aiohttp.ClientSession() as s:
