@@ -95,7 +95,10 @@ class LinkSection:
         default=0, metadata=_help("the autopilot's system id (0 = the first one heard)")
     )
     setpoint_rate_hz: float = field(default=20.0, metadata=_help("velocity setpoint stream, Hz"))
-    heartbeat_rate_hz: float = field(default=1.0, metadata=_help("our HEARTBEAT rate, Hz"))
+    heartbeat_rate_hz: float = field(
+        default=2.0,
+        metadata=_help("our HEARTBEAT rate, Hz (2: ArduPilot's 5 s GCS failsafe needs ten lost)"),
+    )
     command_timeout_s: float = field(default=1.0, metadata=_help("wait for COMMAND_ACK, s"))
     command_retries: int = field(default=3, metadata=_help("resends of an unanswered command"))
     connect_timeout_s: float = field(
