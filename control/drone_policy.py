@@ -110,6 +110,8 @@ class DronePolicyConfig:
             raise ValueError(f"weights must be 3 finite numbers >= 0, got {self.weights!r}")
         if self.learner.structure != "canonical":
             raise ValueError("DronePolicy uses the canonical GPFMORL structure")
+        if self.learner.planning:
+            raise ValueError("DronePolicy's fuzzy GPFMORL does not plan (it needs crisp states)")
 
     @property
     def n_rules(self) -> int:

@@ -18,7 +18,7 @@ from control.drone_policy import (
 )
 from control.fuzzy import RuleBase
 from control.fuzzy_control import Partition
-from control.gpfmorl import update_fuzzy
+from control.gpfmorl import GpfmorlConfig, update_fuzzy
 from control.grid import GridConfig, Zone
 from control.policy_file import PolicyFileMismatch
 
@@ -142,3 +142,5 @@ def test_validation() -> None:
         DronePolicy(DronePolicyConfig()).learn(None, 9, (0.0, 0.0, 0.0), None)
     with pytest.raises(ValueError, match="weights"):
         DronePolicyConfig(weights=(1.0, -1.0, 1.0))
+    with pytest.raises(ValueError, match="does not plan"):
+        DronePolicyConfig(learner=GpfmorlConfig(planning=True))
