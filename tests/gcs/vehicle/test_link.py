@@ -38,6 +38,7 @@ class Peer(asyncio.DatagramProtocol):
         self.transport: asyncio.DatagramTransport | None = None
         self.vehicle_addr: tuple[str, int] | None = None
         self.received: list[str] = []
+        self.setpoints: list[tuple[int, float]] = []  # (its mode then, forward m/s) each
         self.boot_ms = 1000
         self.timesync_delay_s: float | None = None  # answer TIMESYNC this late (None: never)
         self.armed = True  # what its HEARTBEAT says
@@ -49,6 +50,8 @@ class Peer(asyncio.DatagramProtocol):
     def datagram_received(self, data: bytes, addr: tuple[str, int]) -> None:
         for msg in self.parser.feed_datagram(data):
             self.received.append(msg.get_type())
+            if msg.get_type() == "SET_POSITION_TARGET_LOCAL_NED":
+                self.setpoints.append((self.custom_mode, float(msg.vx)))
             if msg.get_type() == "TIMESYNC" and msg.tc1 == 0 and self.timesync_delay_s:
                 answer = mav.MAVLink_timesync_message(self.boot_ms * 1_000_000, msg.ts1)
                 loop = asyncio.get_running_loop()
@@ -107,6 +110,32 @@ async def _connected(peer: Peer, vehicle: MavlinkVehicle, port: int) -> None:
             return
         await asyncio.sleep(0.01)
     raise AssertionError("no connection")
+
+
+def _beat_every(peer: Peer, period_s: float = 0.05) -> asyncio.Task[None]:
+    """The peer's HEARTBEAT and position, every ``period_s``, until cancelled."""
+
+    async def beating() -> None:
+        while True:
+            peer.beat()
+            await asyncio.sleep(period_s)
+
+    return asyncio.create_task(beating())
+
+
+_OFFBOARD, _AUTO_LAND = px4_custom_mode(6, 0), px4_custom_mode(4, 6)
+
+
+def _lands_on_try(holder: list[Peer], n: int) -> Callable[[int, int], int | None]:
+    """A peer's answers: NAV_LAND's tries before the ``n``th are lost; the ``n``th lands."""
+
+    def answer(cmd: int, attempt: int) -> int | None:
+        if cmd == mav.MAV_CMD_NAV_LAND and attempt >= n:
+            holder[0].custom_mode = _AUTO_LAND
+            return mav.MAV_RESULT_ACCEPTED
+        return None
+
+    return answer
 
 
 def test_retries_deadline_and_refusals() -> None:
@@ -268,55 +297,34 @@ def test_a_landing_on_its_way_streams_the_callers_setpoints_when_centring(centri
     sending)."""
     holder: list[Peer] = []
 
-    def answer(cmd: int, attempt: int) -> int | None:
-        if cmd == mav.MAV_CMD_NAV_LAND and attempt >= 3:
-            holder[0].custom_mode = px4_custom_mode(4, 6)  # AUTO.LAND
-            return mav.MAV_RESULT_ACCEPTED
-        return None
-
     async def main() -> None:
-        peer, transport = await _setup(answer)
+        peer, transport = await _setup(_lands_on_try(holder, 3))
         holder.append(peer)
-        peer.custom_mode = px4_custom_mode(6, 0)  # already in OFFBOARD
-        forward: list[tuple[float, float]] = []  # (the peer's mode, forward m/s) per setpoint
-        receive = peer.datagram_received
-
-        def recording(data: bytes, addr: tuple[str, int]) -> None:
-            for msg in Codec(1, 1).feed_datagram(data):
-                if msg.get_type() == "SET_POSITION_TARGET_LOCAL_NED":
-                    forward.append((peer.custom_mode, msg.vx))
-            receive(data, addr)
-
-        peer.datagram_received = recording  # type: ignore[method-assign]
+        peer.custom_mode = _OFFBOARD
         port = _free_port()
         async with open_vehicle(_config(port)) as vehicle:
             await _connected(peer, vehicle, port)
-
-            async def beating() -> None:
-                while True:
-                    peer.beat()
-                    await asyncio.sleep(0.05)
 
             async def ticking() -> None:
                 while True:
                     vehicle.set_velocity(Setpoint(forward_m_s=0.3))
                     await asyncio.sleep(0.03)
 
-            beats = asyncio.create_task(beating())
+            beats = _beat_every(peer)
             try:
                 await vehicle.start_velocity_control()
                 ticks = asyncio.create_task(ticking())
                 await asyncio.sleep(0.2)
                 if not centring:  # a stop signal's landing: the caller sends nothing more
                     ticks.cancel()
-                forward.clear()
+                peer.setpoints.clear()
                 await vehicle.land(centring=centring)
                 ticks.cancel()
                 assert vehicle.state.mode == "AUTO.LAND" and not vehicle.streaming
             finally:
                 beats.cancel()
         transport.close()
-        before = [vx for mode, vx in forward if mode == px4_custom_mode(6, 0)]
+        before = [vx for mode, vx in peer.setpoints if mode == _OFFBOARD]
         assert len(before) >= 5  # the stream went on while the tries were lost
         speeds = {round(vx, 3) for vx in before}
         assert speeds == ({0.3} if centring else {0.0}), sorted(speeds)
@@ -330,46 +338,23 @@ def test_a_stale_stream_during_our_landing_turns_to_zero_and_commands_no_hold() 
     zero velocity streams on until AUTO.LAND shows."""
     holder: list[Peer] = []
 
-    def answer(cmd: int, attempt: int) -> int | None:
-        if cmd == mav.MAV_CMD_NAV_LAND and attempt >= 8:
-            holder[0].custom_mode = px4_custom_mode(4, 6)  # AUTO.LAND
-            return mav.MAV_RESULT_ACCEPTED
-        return None
-
     async def main() -> None:
-        peer, transport = await _setup(answer)
+        peer, transport = await _setup(_lands_on_try(holder, 8))
         holder.append(peer)
-        peer.custom_mode = px4_custom_mode(6, 0)  # OFFBOARD
-        forward: list[float] = []
-        receive = peer.datagram_received
-
-        def recording(data: bytes, addr: tuple[str, int]) -> None:
-            for msg in Codec(1, 1).feed_datagram(data):
-                if msg.get_type() == "SET_POSITION_TARGET_LOCAL_NED":
-                    forward.append(msg.vx)
-            receive(data, addr)
-
-        peer.datagram_received = recording  # type: ignore[method-assign]
+        peer.custom_mode = _OFFBOARD
         port = _free_port()
         config = dataclasses.replace(
             _config(port), command_timeout_s=2.0, setpoint_timeout_s=0.1, stale_hold_after_s=0.2
         )
         async with open_vehicle(config) as vehicle:
             await _connected(peer, vehicle, port)
-
-            async def beating() -> None:
-                while True:
-                    peer.beat()
-                    await asyncio.sleep(0.05)
-
-            beats = asyncio.create_task(beating())
             events: list[EventKind] = []
 
             async def watching() -> None:
                 async for e in vehicle.events():
                     events.append(e.kind)
 
-            watch = asyncio.create_task(watching())
+            beats, watch = _beat_every(peer), asyncio.create_task(watching())
             try:
                 await vehicle.start_velocity_control()
                 vehicle.set_velocity(Setpoint(forward_m_s=0.3))  # the last tick before a stall
@@ -381,6 +366,6 @@ def test_a_stale_stream_during_our_landing_turns_to_zero_and_commands_no_hold() 
         transport.close()
         assert mav.MAV_CMD_DO_SET_MODE not in peer.attempts  # no hold, no mode of ours
         assert EventKind.SETPOINT_HOLD in events  # the watchdog did see the stall
-        assert forward[-5:] == [0.0] * 5  # zero velocity streamed on
+        assert [vx for _, vx in peer.setpoints[-5:]] == [0.0] * 5  # zero streamed on
 
     asyncio.run(main())
