@@ -36,6 +36,7 @@ import numpy.typing as npt
 from control.tabular import (
     Model,
     argmax_ties,
+    check_floor,
     count_transition,
     dot,
     model_q_into,
@@ -155,10 +156,7 @@ class GpfmorlConfig:
             raise ValueError(f"trace_decay λ must be in [0, 1], got {self.trace_decay}")
         if self.trace_decay > 0.0 and self.structure != "canonical":
             raise ValueError("trace_decay needs the canonical structure")
-        if not 0.0 <= self.exploration_floor <= 1.0:
-            raise ValueError(f"exploration_floor must be in [0, 1], got {self.exploration_floor}")
-        if not (self.floor_visits > 0.0 and math.isfinite(self.floor_visits)):
-            raise ValueError(f"floor_visits must be a positive number, got {self.floor_visits}")
+        check_floor(self.exploration_floor, self.floor_visits)
         if not math.isfinite(self.critic_init):
             raise ValueError(f"critic_init must be a finite number, got {self.critic_init}")
         if self.structure not in STRUCTURES:

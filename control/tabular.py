@@ -16,6 +16,7 @@ MOSARSA relates to SARSA the same way.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,6 +27,7 @@ __all__ = [
     "TabularConfig",
     "argmax_ties",
     "best_scalarised_action",
+    "check_floor",
     "count_transition",
     "dot",
     "epsilon_greedy",
@@ -74,10 +76,7 @@ class TabularConfig:
             raise ValueError(f"planning_sweeps must be in [0, 100], got {self.planning_sweeps}")
         if not np.isfinite(self.untried):
             raise ValueError(f"untried must be a finite number, got {self.untried}")
-        if not 0.0 <= self.exploration_floor <= 1.0:
-            raise ValueError(f"exploration_floor must be in [0, 1], got {self.exploration_floor}")
-        if not (self.floor_visits > 0.0 and np.isfinite(self.floor_visits)):
-            raise ValueError(f"floor_visits must be a positive number, got {self.floor_visits}")
+        check_floor(self.exploration_floor, self.floor_visits)
         if not 0.0 < self.alpha <= 1.0:
             raise ValueError(f"alpha (learning rate) must be in (0, 1], got {self.alpha}")
         if not 0.0 <= self.gamma < 1.0:
@@ -244,6 +243,14 @@ def greedy_policy(values: FloatArray, tie_tol: float = 1e-9) -> npt.NDArray[np.i
 
 
 # --- the learned model and planning on it (shared with GPFMORL's planning variant) ------
+
+
+def check_floor(floor: float, floor_visits: float) -> None:
+    """The exploration floor's settings, as every learner that has one takes them."""
+    if not 0.0 <= floor <= 1.0:
+        raise ValueError(f"exploration_floor must be in [0, 1], got {floor}")
+    if not (floor_visits > 0.0 and math.isfinite(floor_visits)):
+        raise ValueError(f"floor_visits must be a positive number, got {floor_visits}")
 
 
 def floor_probability(floor: float, floor_visits: float, visits: float) -> float:
