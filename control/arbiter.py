@@ -16,7 +16,8 @@ alone). **Authority** is who the setpoint comes from this tick.
 **Envelope** (:func:`clamp_setpoint`): non-finite components become 0; horizontal speed
 ≤ ``max_horizontal_m_s``; climb ≤ ``max_climb_m_s`` and descent ≤ ``max_descent_m_s``,
 both tapering to 0 within ``taper_m`` of the ceiling and floor (nothing climbs at or above
-the ceiling, nothing descends at or below the floor); yaw rate ≤ ``max_yaw_rate_rad_s``;
+the ceiling, nothing descends at or below the floor, but a touchdown flown with velocity
+setpoints); yaw rate ≤ ``max_yaw_rate_rad_s``;
 at or beyond ``geofence_radius_m`` from the take-off point the outward horizontal
 component is removed and ``fence_return_m_s`` inward is added; an unknown position caps
 the horizontal speed at ``unknown_position_max_m_s``; an unknown altitude holds altitude.
@@ -91,12 +92,14 @@ def _clamp(x: float, lo: float, hi: float) -> float:
     return min(max(x, lo), hi)
 
 
-def _vertical(env: EnvelopeConfig, down: float, altitude: float, reasons: list[str]) -> float:
+def _vertical(
+    env: EnvelopeConfig, down: float, altitude: float, reasons: list[str], touchdown: bool
+) -> float:
     if not math.isfinite(altitude):
         if down != 0.0:
             reasons.append("envelope: altitude unknown, holding altitude")
         return 0.0
-    descent_room = (altitude - env.altitude_floor_m) / env.taper_m
+    descent_room = 1.0 if touchdown else (altitude - env.altitude_floor_m) / env.taper_m
     climb_room = (env.altitude_ceiling_m - altitude) / env.taper_m
     hi = env.max_descent_m_s * _clamp(descent_room, 0.0, 1.0)
     lo = -env.max_climb_m_s * _clamp(climb_room, 0.0, 1.0)
@@ -136,15 +139,16 @@ def _fence(
 
 
 def clamp_setpoint(
-    env: EnvelopeConfig, sp: Setpoint, tel: Telemetry
+    env: EnvelopeConfig, sp: Setpoint, tel: Telemetry, touchdown: bool = False
 ) -> tuple[Setpoint, tuple[str, ...]]:
-    """The setpoint inside the envelope, and the reasons for each change."""
+    """The setpoint inside the envelope, and the reasons for each change; ``touchdown``: a
+    landing flown to the ground with velocity setpoints, which the floor does not stop."""
     reasons: list[str] = []
     raw = (sp.forward_m_s, sp.right_m_s, sp.down_m_s, sp.yaw_rate_rad_s)
     f, r, d, y = (_finite(x) for x in raw)
     if (f, r, d, y) != raw:
         reasons.append("envelope: non-finite setpoint component set to 0")
-    d = _vertical(env, d, tel.altitude_m, reasons)
+    d = _vertical(env, d, tel.altitude_m, reasons, touchdown)
     cap = env.max_horizontal_m_s
     speed = math.hypot(f, r)
     if speed > cap:  # first, so the fence arithmetic works on bounded numbers

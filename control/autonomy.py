@@ -30,7 +30,7 @@ from __future__ import annotations
 import logging
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -86,6 +86,7 @@ __all__ = ["Autonomy", "AutonomyConfig", "CommandResult", "PadEstimate"]
 
 _TRACKING = frozenset({Phase.APPROACH, Phase.ALIGN, Phase.DESCEND, Phase.LAND, Phase.LOST})
 _DOWN_PHASES = frozenset({Phase.SWITCH, Phase.ALIGN, Phase.DESCEND, Phase.LAND})
+_OVER_PAD = frozenset({Phase.ALIGN, Phase.DESCEND, Phase.LAND})  # the downward camera on it
 
 
 @dataclass(frozen=True)
@@ -303,7 +304,7 @@ class Autonomy:
         self._over_estimate_since = None
         request = {
             Phase.TAKEOFF: VehicleRequest.TAKEOFF,
-            Phase.LAND: VehicleRequest.LAND,
+            Phase.LAND: None if self.config.mission.camera_touchdown else VehicleRequest.LAND,
             Phase.HOLD: VehicleRequest.HOLD,
             Phase.ABORT: VehicleRequest.HOLD,
         }.get(to)
@@ -350,6 +351,7 @@ class Autonomy:
     ) -> Decision:
         events = self._pending
         self._pending = []
+        tel = self._height_over_pad(tel)
         self._history.push(now, tel)
         if tel.stamp_s != self._pose_stamp:  # a new position report
             self._pose_stamp, self._pose_heard_s = tel.stamp_s, now
@@ -368,7 +370,12 @@ class Autonomy:
         if deadman and not self._deadman:
             events.append(f"deadman: no pilot input for {self.config.arbiter.deadman_s} s: hover")
         self._deadman = deadman
-        sp, env_reasons = clamp_setpoint(self.config.arbiter.envelope, sp, tel)
+        touchdown = (
+            self.authority == Authority.AUTONOMY
+            and self.phase == Phase.LAND
+            and self.config.mission.camera_touchdown
+        )
+        sp, env_reasons = clamp_setpoint(self.config.arbiter.envelope, sp, tel, touchdown)
         reasons.extend(env_reasons)
         self._camera = camera_for(self.phase, self._lost_camera, camera)
         return Decision(
@@ -571,6 +578,15 @@ class Autonomy:
                 f"from it at {h:.1f} m"
             )
 
+    def _height_over_pad(self, tel: Telemetry) -> Telemetry:
+        """Over the pad (ALIGN, DESCEND, LAND) the heights that matter are above its face:
+        a rangefinder measures that; an altitude above the take-off point (no rangefinder:
+        most firmware SITLs, many vehicles) is the pad's height more. Measured against it,
+        a 0.3 m box under a vehicle 0.5 m up made every offset 2.5 times too large."""
+        if tel.ranged or self.phase not in _OVER_PAD or not math.isfinite(tel.altitude_m):
+            return tel
+        return replace(tel, altitude_m=tel.altitude_m - self.config.guidance.pad_height_m)
+
     def _take_request(self, tel: Telemetry, now: float) -> VehicleRequest | None:
         if self._request is None:
             return None
@@ -701,6 +717,9 @@ class Autonomy:
         offset = self._offset_now(tel, now)
         alt = cfg.altitude
         if offset is None:
+            if phase == Phase.LAND and cfg.mission.camera_touchdown:
+                reasons.append("land: pad not in view near the ground, descending straight")
+                return Setpoint(0.0, 0.0, cfg.mission.camera_touchdown_m_s, 0.0)
             reasons.append(f"{phase}: pad not in view, holding")
             return Setpoint(0.0, 0.0, -self._climb(tel, ((alt.align, 1.0),)), 0.0)
         goal = cfg.grid.goal_uv(CameraName.DOWN)
@@ -767,6 +786,9 @@ class Autonomy:
         if phase == Phase.ALIGN:
             return -self._climb(tel, ((cfg.altitude.align, 1.0),))
         if phase == Phase.LAND:
+            if cfg.mission.camera_touchdown:  # down to the ground under the camera
+                reasons.append("land: descending to the ground under the camera")
+                return cfg.mission.camera_touchdown_m_s
             return -cfg.altitude.descent.levels_m_s[1]  # a gentle descent; the autopilot lands
         m = cfg.mission
         alt = tel.altitude_m

@@ -102,6 +102,12 @@ class MissionConfig:
     land_lookahead_s: float = 0.7  # the autopilot's stopping point: position + v * this
     # (plus twice the link's one-way delay: stop_lookahead_s)
     land_relax_s: float = 8.0  # the land tolerance doubles over this long at touchdown height
+    # LAND under the camera: no LAND asked of the autopilot; the centring law keeps the
+    # vehicle over the pad and the setpoint descends at camera_touchdown_m_s to the ground,
+    # where the autopilot's land detector ends the flight (for an autopilot whose own LAND
+    # holds a position estimate that wanders: PX4 SIH's drifted 0.12-0.16 m/s)
+    camera_touchdown: bool = False
+    camera_touchdown_m_s: float = 0.3  # PX4's land detector wants >= 0.9 x MPC_LAND_CRWL
     off_centre_m: float = 0.3  # DESCEND -> ALIGN beyond this offset
     # LOST on the forward camera, or SEARCH, with the pad estimate closer than this: the pad
     # is below the forward view, so look for it with the downward camera (SWITCH) instead.
@@ -142,6 +148,7 @@ class MissionConfig:
             "land_offset_m",
             "land_speed_m_s",
             "land_relax_s",
+            "camera_touchdown_m_s",
             "descend_slow_factor",
             "off_centre_m",
             "switch_within_m",

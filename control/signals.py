@@ -119,6 +119,10 @@ class Telemetry:
     # The link's one-way delay in the autopilot's seconds (half the TIMESYNC round trip; 0:
     # not measured): a command takes this long to act, the telemetry is this old.
     link_delay_s: float = 0.0
+    # Whether altitude_m comes from a downward rangefinder (over a raised pad it is then the
+    # height above the pad's face). False: above the take-off point (no rangefinder), so
+    # over the pad the autonomy takes the pad's height (GuidanceConfig.pad_height_m) off.
+    ranged: bool = True
 
 
 @dataclass(frozen=True)

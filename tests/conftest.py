@@ -6,6 +6,11 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
+
+# no wall-clock deadline per example: a loaded CI machine is slow, not wrong
+settings.register_profile("helipad", deadline=None)
+settings.load_profile("helipad")
 
 _HERE = Path(__file__).resolve().parent
 # folders (relative to tests/) whose tests are pure or unit tests on in-process parts

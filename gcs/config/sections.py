@@ -38,6 +38,7 @@ __all__ = [
 Backend = Literal["pymavlink", "mavsdk"]
 # what vision.camera.read_calibration reads (OpenCV FileStorage: YAML, JSON or XML)
 CALIBRATION_SUFFIXES = (".yaml", ".yml", ".json", ".xml")
+TOUCHDOWNS = ("autopilot", "camera", "auto")  # autonomy.touchdown
 SafeAction = Literal["hold", "land"]
 
 
@@ -239,6 +240,14 @@ class AutonomySection:
     )
     learn_in_flight: bool = field(default=False, metadata=_help("keep learning while flying"))
     takeoff_altitude_m: float = field(default=1.5, metadata=_help("take-off height, m"))
+    touchdown: str = field(
+        default="autopilot",
+        metadata=_help(
+            "the last of the descent: autopilot (its LAND from the touchdown height), camera "
+            "(velocity setpoints to the ground, centring under the downward camera; the "
+            "autopilot's land detector ends it) or auto (camera on PX4, autopilot on ArduPilot)"
+        ),
+    )
 
     def __post_init__(self) -> None:
         try:
@@ -250,6 +259,7 @@ class AutonomySection:
         if self.policy is not None:
             object.__setattr__(self, "policy", Path(self.policy).expanduser())
         _range("autonomy", self, "takeoff_altitude_m", 0.5, 50, " m")
+        _choice("autonomy", self, "touchdown", TOUCHDOWNS)
 
 
 def _choice_int(section: str, obj: object, name: str, allowed: tuple[int, ...]) -> None:

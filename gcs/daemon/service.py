@@ -182,7 +182,9 @@ class _Flight:
         self.cfg, self.opts, self.log = cfg, opts, flight_log
         self.vehicle, self.sources, self.pilot = vehicle, sources, pilot
         self.clock = ScaledClock(opts.speed, source=self._vehicle_stamp)
-        self.autonomy: Autonomy = build_autonomy(cfg, seed=opts.seed)
+        info = vehicle.info
+        autopilot = None if info is None else str(info.autopilot)
+        self.autonomy: Autonomy = build_autonomy(cfg, seed=opts.seed, autopilot=autopilot)
         self.watchdog = Watchdog(cfg.failsafe, cfg.envelope)
         self.perception = perception_from_config(cfg)
         self.supervisor = Supervisor()
@@ -448,7 +450,12 @@ class _Flight:
         request = verdict.request or decision.request
         if self._limit_land:
             request = VehicleRequest.LAND
-        flying = decision.phase in _VELOCITY_PHASES or decision.authority == Authority.PILOT
+        touchdown = decision.phase == Phase.LAND and self.autonomy.config.mission.camera_touchdown
+        flying = (
+            decision.phase in _VELOCITY_PHASES
+            or touchdown  # the autonomy's own landing flies velocity setpoints to the ground
+            or decision.authority == Authority.PILOT
+        )
         self.supervise(Tick(
             now, in_air=tel.in_air, armed=tel.armed, link_ok=tel.link_ok,
             wants_velocity=flying, request=_REQUESTS.get(request) if request else None,
@@ -774,6 +781,7 @@ async def run_service(cfg: ServiceConfig, opts: ServiceOptions | None = None) ->
             flight_log.write_event("pad", 0.0, "pad position", north_m=north, east_m=east)
             flight_log.update_summary(pad={"north_m": north, "east_m": east})
         await _fly(flight)
+        await _after_touchdown(flight)
         result = _result(flight, vehicle)
         if opts.finish is not None:
             extra = await opts.finish()
@@ -924,6 +932,31 @@ async def _fly(flight: _Flight) -> None:
         pass
     finally:
         flight.perception.close()
+
+
+async def _after_touchdown(flight: _Flight, wait_s: float = 4.0) -> None:
+    """A touchdown flown under the camera leaves the vehicle armed on the ground in our
+    mode until the autopilot's land detector disarms it (PX4: ``COM_DISARM_LAND``, 2 s);
+    if it is still armed ``wait_s`` later (its clock), disarm it, as a pilot would."""
+    mission = flight.autonomy.config.mission
+    if not (mission.camera_touchdown and flight.autonomy.phase is Phase.LANDED):
+        return
+    vehicle = flight.vehicle
+    deadline = flight.clock.now_s() + wait_s
+    while vehicle.latest.armed and not vehicle.latest.in_air and flight.clock.now_s() < deadline:
+        await flight.clock.sleep(0.1)
+    if not vehicle.latest.armed:
+        flight.event("flight", "the autopilot disarmed after the touchdown")
+        return
+    if vehicle.latest.in_air:
+        flight.event("flight", "in the air again after the touchdown: not disarming")
+        return
+    try:
+        await vehicle.disarm()
+    except VehicleError as err:
+        flight.event("flight", f"still armed on the ground after the touchdown: {err}")
+        return
+    flight.event("flight", f"disarmed on the ground ({wait_s:g} s after the touchdown)")
 
 
 def _result(flight: _Flight, vehicle: Vehicle) -> ServiceResult:

@@ -20,7 +20,13 @@ from gcs.config import ServiceConfig
 from gcs.errors import UsageError
 from gcs.vehicle import VehicleConfig
 
-__all__ = ["autonomy_config", "build_autonomy", "load_policy", "vehicle_config"]
+__all__ = [
+    "autonomy_config",
+    "build_autonomy",
+    "camera_touchdown",
+    "load_policy",
+    "vehicle_config",
+]
 
 
 def vehicle_config(cfg: ServiceConfig, speed: float = 1.0) -> VehicleConfig:
@@ -49,7 +55,21 @@ def vehicle_config(cfg: ServiceConfig, speed: float = 1.0) -> VehicleConfig:
     )
 
 
-def autonomy_config(cfg: ServiceConfig, grid_n: int | None = None) -> AutonomyConfig:
+def camera_touchdown(cfg: ServiceConfig, autopilot: str | None) -> bool:
+    """Whether the autonomy flies the touchdown itself (``autonomy.touchdown``; ``auto``:
+    on PX4, whose LAND holds a wandering position estimate). Never with the autopilot's
+    precision landing, which is a LAND of its own."""
+    if cfg.link.precision_landing:
+        return False
+    how = cfg.autonomy.touchdown
+    return how == "camera" or (how == "auto" and autopilot == "px4")
+
+
+def autonomy_config(
+    cfg: ServiceConfig, grid_n: int | None = None, autopilot: str | None = None
+) -> AutonomyConfig:
+    """The autonomy's settings from the service's; ``autopilot`` (``px4``, ``ardupilot``,
+    None: not known yet) decides ``autonomy.touchdown = "auto"``."""
     base = AutonomyConfig()
     env = cfg.envelope
     envelope = replace(
@@ -71,6 +91,7 @@ def autonomy_config(cfg: ServiceConfig, grid_n: int | None = None) -> AutonomyCo
     mission = replace(base.mission, search_altitude_m=cfg.autonomy.takeoff_altitude_m)
     if cfg.link.precision_landing:  # the autopilot's precision landing descends the rest
         mission = replace(mission, touchdown_height_m=cfg.link.precision_landing_from_m)
+    mission = replace(mission, camera_touchdown=camera_touchdown(cfg, autopilot))
     grid = replace(base.grid, n=grid_n if grid_n is not None else cfg.autonomy.grid)
     return replace(
         base,
@@ -95,9 +116,9 @@ def load_policy(path: Path | None) -> DronePolicy:
         raise UsageError(f"policy {err}") from err  # the error names the file
 
 
-def build_autonomy(cfg: ServiceConfig, seed: int = 0) -> Autonomy:
+def build_autonomy(cfg: ServiceConfig, seed: int = 0, autopilot: str | None = None) -> Autonomy:
     policy = load_policy(cfg.autonomy.policy)
     grid: GridConfig = policy.config.grid
-    config = autonomy_config(cfg, grid_n=grid.n)
+    config = autonomy_config(cfg, grid_n=grid.n, autopilot=autopilot)
     config = replace(config, grid=grid)
     return Autonomy(config, policy=policy, rng=np.random.default_rng(seed))

@@ -370,6 +370,7 @@ class TelemetryState:
             yaw_rad=self.yaw_rad, v_forward_m_s=forward, v_right_m_s=right, v_down_m_s=vd,
             armed=self.armed, in_air=in_air, battery_fraction=self.battery, link_ok=self.link_ok,
             roll_rad=self.roll_rad, pitch_rad=self.pitch_rad, link_delay_s=self.link_delay_s,
+            ranged=math.isfinite(range_m),
         )  # fmt: skip
         rate = self.clock_rate if self.clock_rate is not None else _NAN
         return VehicleTelemetry(

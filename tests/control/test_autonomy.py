@@ -445,3 +445,54 @@ def test_a_search_with_no_estimate_backs_off_after_a_full_turn() -> None:
     a.estimate = PadEstimate(3.0, 3.0, 17.0, CameraName.FORWARD)
     towards = a.step(None, tel(17.1, alt=1.5), None, 17.1)  # with an estimate: no backing
     assert towards.setpoint.forward_m_s == 0.0 and towards.setpoint.yaw_rate_rad_s != 0.0
+
+
+def _touchdown_with_a_wandering_estimate(camera: bool, seed: int) -> tuple[float, Autonomy]:
+    """Where a landing touches down (m from the pad centre) with PX4 SIH's wandering
+    estimate: handed to the autopilot's LAND at the touchdown height, or flown to the
+    ground under the camera."""
+    from dataclasses import replace
+
+    from control.mission import MissionConfig
+
+    rng = np.random.default_rng(SEED + seed)
+    world = World(pad_north_m=4.0, noise_px=0.5, v_error_m_s=0.2, v_error_seed=seed)
+    a = Autonomy(AutonomyConfig(mission=replace(MissionConfig(), camera_touchdown=camera)))
+    decisions = fly(a, world, 150.0, rng)
+    assert decisions[-1].phase == Phase.LANDED, [str(c) for c in a.machine.history]
+    asked = any(d.request == VehicleRequest.LAND for d in decisions)
+    assert asked != camera  # under the camera the autopilot is never asked to land
+    return math.hypot(world.north_m - world.pad_north_m, world.east_m - world.pad_east_m), a
+
+
+def test_a_touchdown_under_the_camera_does_not_drift_with_the_estimate() -> None:
+    """The autopilot's LAND holds its position estimate, which wanders with the velocity
+    estimate's error (PX4 SIH's drifted 0.12-0.16 m/s on the way down); flown to the
+    ground under the camera, the centring keeps correcting until the pad leaves the view."""
+    seeds = range(6)
+    camera = [_touchdown_with_a_wandering_estimate(True, s)[0] for s in seeds]
+    autopilot = [_touchdown_with_a_wandering_estimate(False, s)[0] for s in seeds]
+    print("camera:", np.round(camera, 3), "autopilot:", np.round(autopilot, 3))
+    assert np.median(camera) < np.median(autopilot)
+
+
+def test_a_touchdown_under_the_camera_descends_through_the_floor_and_blind() -> None:
+    """In LAND under the camera the envelope's floor does not stop the descent, and with
+    the pad out of view (too close) the vehicle goes straight down."""
+    from dataclasses import replace
+
+    from control.mission import MissionConfig
+
+    config = AutonomyConfig(mission=replace(MissionConfig(), camera_touchdown=True))
+    a = Autonomy(config)
+    a.start(0.0)
+    a.machine.go(Phase.LAND, "test", 0.0)
+    low = a.step(None, tel(0.1, alt=0.1), None, 0.1)
+    rate = config.mission.camera_touchdown_m_s
+    assert low.setpoint.down_m_s == pytest.approx(rate), low.reasons
+    assert (low.setpoint.forward_m_s, low.setpoint.right_m_s) == (0.0, 0.0)
+    assert any("descending straight" in r for r in low.reasons)
+    assert low.request != VehicleRequest.LAND
+    handed = in_phase(Phase.LAND)  # the autopilot's LAND: the floor stops our descent
+    d = handed.step(None, tel(0.1, alt=0.1), None, 0.1)
+    assert d.setpoint.down_m_s <= 0.0
