@@ -20,6 +20,9 @@ named:
   take commands through one :class:`~gcs.mqtt.CommandDesk` (same checks, replies and
   ``command`` events in the flight log), and the control path only hands them references
   (O(1) offers); each serialises and sends on its own task, dropping what it could not send.
+  The console is bound and its task started before the link opens: while the daemon waits
+  for the autopilot its status says "connecting" and the desk refuses every command
+  (``_Run``); once the autopilot answers, the same console shows the flight.
 
 Who has the vehicle is the supervisor's alone: the daemon feeds it every tick, mode change,
 link loss and action outcome, performs the actions it returns and streams only what its
@@ -35,7 +38,7 @@ import logging
 import math
 import time
 from collections.abc import Awaitable, Callable, Mapping
-from contextlib import AsyncExitStack
+from contextlib import AsyncExitStack, suppress
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -167,19 +170,86 @@ class ServiceResult:
     taken_over: str | None = None  # the autopilot's failsafe or someone else had it: why
 
 
+class _Run:
+    """One run as its events, the console and the command desk see it: while the daemon
+    waits for the autopilot, a "connecting" status, no frames and every command refused;
+    once the link is up, the flight's own (``flight``)."""
+
+    def __init__(self, cfg: ServiceConfig, opts: ServiceOptions, flight_log: FlightLog) -> None:
+        self.cfg, self.opts, self.log = cfg, opts, flight_log
+        self.timeout_s = opts.connect_timeout_s or cfg.link.connect_timeout_s
+        self.since = time.monotonic()  # when the daemon began waiting for the autopilot
+        self.flight: _Flight | None = None
+        self.events: list[dict[str, Any]] = []
+        self.bridge: MqttBridge | None = None
+        self.feed: ConsoleFeed | None = None
+        self.console_url: str | None = None
+
+    def now_s(self) -> float:
+        """The flight's clock; 0 before the flight (what is said while connecting)."""
+        return 0.0 if self.flight is None else self.flight.clock.now_s()
+
+    def event(self, kind: str, message: str, **fields: object) -> None:
+        t = self.now_s()
+        self.log.write_event(kind, t, message, **fields)
+        self.events.append({"kind": kind, "t_s": round(t, 3), "message": message, **fields})
+        log.info("%s: %s", kind, message)
+        if self.bridge is not None:
+            self.bridge.publish_event(kind, t, message=message, **fields)
+        if self.feed is not None:
+            self.feed.event(kind, t, message, fields)
+        if self.opts.on_event is not None:
+            self.opts.on_event(kind, message)
+
+    def audit_command(self, transport: str, reply: CommandReply) -> None:
+        """Every command's reply, whichever transport carried it, in the flight log."""
+        said = f": {reply.message}" if reply.message else ""
+        self.event(
+            "command",
+            f"{reply.command} over {transport}: {reply.code.value}{said}",
+            command=reply.command,
+            transport=transport,
+            code=reply.code.value,
+            id=reply.request_id,
+        )
+
+    def waiting(self) -> dict[str, object]:
+        """What the daemon waits on, for how long so far, and for how long at most."""
+        waited = time.monotonic() - self.since
+        return {"url": self.cfg.link.connect, "waited_s": round(waited, 1),
+                "timeout_s": self.timeout_s}  # fmt: skip
+
+    def command(self, name: str, args: Mapping[str, object], now_s: float) -> CommandResult:
+        if self.flight is not None:
+            return self.flight.command(name, args, now_s)
+        w = self.waiting()
+        return CommandResult(False, f"no vehicle yet: waiting for the autopilot on {w['url']} "
+                             f"({w['waited_s']:.0f} s of {w['timeout_s']:g} s)")  # fmt: skip
+
+    def console_status(self) -> dict[str, object]:
+        if self.flight is not None:
+            return self.flight.console_status()
+        return {"state": "connecting", "phase": "connecting", "connecting": self.waiting(),
+                "failsafes": [], "video": {}}  # fmt: skip
+
+    def latest_frame(self, camera: CameraName) -> Frame | None:
+        return None if self.flight is None else self.flight.latest_frame(camera)
+
+
 class _Flight:
-    """The shared state of one run; the loops are its methods."""
+    """The shared state of one run once the autopilot has answered; the loops are its
+    methods."""
 
     def __init__(
         self,
-        cfg: ServiceConfig,
-        opts: ServiceOptions,
-        flight_log: FlightLog,
+        run: _Run,
         vehicle: Vehicle,
         sources: Mapping[CameraName, FrameSource],
         pilot: PilotMerger,
     ) -> None:
-        self.cfg, self.opts, self.log = cfg, opts, flight_log
+        self.run = run
+        cfg, opts = run.cfg, run.opts
+        self.cfg, self.opts, self.log = cfg, opts, run.log
         self.vehicle, self.sources, self.pilot = vehicle, sources, pilot
         self.clock = ScaledClock(opts.speed, source=self._vehicle_stamp)
         self.autonomy: Autonomy = build_autonomy(cfg, seed=opts.seed)
@@ -198,13 +268,9 @@ class _Flight:
         self.after_seq: dict[CameraName, int] = dict.fromkeys(CameraName, 0)
         self.ticks = 0
         self.started_s: float | None = None
-        self.events: list[dict[str, Any]] = []
         self.failsafes: list[str] = []
         self.last_decision: Decision | None = None
         self.last_failsafes: list[str] = []
-        self.bridge: MqttBridge | None = None
-        self.feed: ConsoleFeed | None = None
-        self.web: WebConsole | None = None
         self.error: str | None = None  # why the run ended without flying, if it did
 
     def _vehicle_stamp(self) -> tuple[float, float, float] | None:
@@ -213,6 +279,14 @@ class _Flight:
         if math.isfinite(stamp) and math.isfinite(received):
             return stamp, received, snap.clock_rate
         return None
+
+    @property
+    def bridge(self) -> MqttBridge | None:
+        return self.run.bridge
+
+    @property
+    def feed(self) -> ConsoleFeed | None:
+        return self.run.feed
 
     @property
     def took_off(self) -> bool:
@@ -252,28 +326,7 @@ class _Flight:
     # --- events ----------------------------------------------------------------------
 
     def event(self, kind: str, message: str, **fields: object) -> None:
-        t = self.clock.now_s()
-        self.log.write_event(kind, t, message, **fields)
-        self.events.append({"kind": kind, "t_s": round(t, 3), "message": message, **fields})
-        log.info("%s: %s", kind, message)
-        if self.bridge is not None:
-            self.bridge.publish_event(kind, t, message=message, **fields)
-        if self.feed is not None:
-            self.feed.event(kind, t, message, fields)
-        if self.opts.on_event is not None:
-            self.opts.on_event(kind, message)
-
-    def audit_command(self, transport: str, reply: CommandReply) -> None:
-        """Every command's reply, whichever transport carried it, in the flight log."""
-        said = f": {reply.message}" if reply.message else ""
-        self.event(
-            "command",
-            f"{reply.command} over {transport}: {reply.code.value}{said}",
-            command=reply.command,
-            transport=transport,
-            code=reply.code.value,
-            id=reply.request_id,
-        )
+        self.run.event(kind, message, **fields)
 
     def console_status(self) -> dict[str, object]:
         """The flight's state for the console (JSON values; called off the tick)."""
@@ -282,6 +335,7 @@ class _Flight:
         tel, counters, info = snap.telemetry, self.vehicle.counters, self.vehicle.info
         age = asyncio.get_running_loop().time() - snap.received_s
         return {
+            "state": "connected",
             "phase": str(self.autonomy.phase),
             "mode": str(d.mode if d is not None else self.autonomy.mode),
             "authority": str(d.authority if d is not None else self.autonomy.authority),
@@ -689,21 +743,25 @@ _REQUESTS = {
 }
 
 
-def _open_sources(cfg: ServiceConfig, stack: AsyncExitStack) -> dict[CameraName, FrameSource]:
+def _cameras(cfg: ServiceConfig) -> dict[CameraName, str]:
+    """The configured cameras and their sources' specs."""
+    specs = {CameraName.FORWARD: cfg.video.forward, CameraName.DOWN: cfg.video.down}
+    return {camera: spec for camera, spec in specs.items() if spec}
+
+
+def _open_sources(cfg: ServiceConfig) -> dict[CameraName, FrameSource]:
     video = cfg.video
     backoff = Backoff(initial_s=video.reconnect_initial_s, max_s=video.reconnect_max_s)
-    specs = {CameraName.FORWARD: video.forward, CameraName.DOWN: video.down}
-    sources: dict[CameraName, FrameSource] = {}
-    for camera, spec in specs.items():
-        if spec:
-            sources[camera] = open_frame_source(
-                spec,
-                camera,
-                backoff=backoff,
-                open_timeout_s=video.open_timeout_s,
-                read_timeout_s=video.read_timeout_s,
-            )
-    return sources
+    return {
+        camera: open_frame_source(
+            spec,
+            camera,
+            backoff=backoff,
+            open_timeout_s=video.open_timeout_s,
+            read_timeout_s=video.read_timeout_s,
+        )
+        for camera, spec in _cameras(cfg).items()
+    }
 
 
 async def await_action(task: asyncio.Task[None]) -> bool:
@@ -732,12 +790,7 @@ async def run_service(cfg: ServiceConfig, opts: ServiceOptions | None = None) ->
     if bridge_cfg is not None:
         sources.append(mqtt_pilot)
     merger = PilotMerger(sources)
-    clock_holder: list[ScaledClock] = []
     heard = MessageStore() if cfg.web.listen else None  # the console's MAVLink messages
-
-    def on_manual(msg: ManualControl) -> None:
-        now = clock_holder[0].now_s() if clock_holder else 0.0
-        manual.push_message(msg, now)
 
     async with AsyncExitStack() as stack:
         flight_log = FlightLog(
@@ -747,21 +800,28 @@ async def run_service(cfg: ServiceConfig, opts: ServiceOptions | None = None) ->
             tlog=cfg.logging.tlog,
         )
         stack.enter_context(flight_log)
+        run = _Run(cfg, opts, flight_log)
+
+        def on_manual(msg: ManualControl) -> None:
+            manual.push_message(msg, run.now_s())
+
+        desk = CommandDesk(run, pilot_sink=mqtt_pilot.push, clock=run.now_s,
+                           audit=run.audit_command)  # fmt: skip
         try:
-            vehicle = await _connect(cfg, opts, stack, flight_log, on_manual, heard)
-            cameras = _open_sources(cfg, stack)
+            if heard is not None:  # before the link: it says what the daemon waits for
+                await _open_console(run, stack, desk, heard)
+            vehicle = await _connect(run, stack, on_manual, heard)
+            cameras = _open_sources(cfg)
             for source in cameras.values():
                 await stack.enter_async_context(source)
-            flight = _Flight(cfg, opts, flight_log, vehicle, cameras, merger)
-            clock_holder.append(flight.clock)
-            desk = CommandDesk(flight, pilot_sink=mqtt_pilot.push, clock=flight.clock.now_s,
-                               audit=flight.audit_command)  # fmt: skip
+            flight = run.flight = _Flight(run, vehicle, cameras, merger)
+            if run.feed is not None:
+                run.feed.grid = flight.autonomy.config.grid
             if bridge_cfg is not None:
-                flight.bridge = await stack.enter_async_context(
-                    MqttBridge(bridge_cfg, flight, background=False, desk=desk)
+                run.bridge = await stack.enter_async_context(
+                    MqttBridge(bridge_cfg, run, background=False, desk=desk)
                 )
-            if heard is not None:
-                await _open_console(flight, stack, desk, heard)
+                run.bridge.console_url = run.console_url  # the fleet view links its console
         except BaseException:  # no autopilot, a bad policy, a stop: nothing flew
             flight_log.discard = True  # so no flight folder is left behind
             raise
@@ -782,63 +842,63 @@ async def run_service(cfg: ServiceConfig, opts: ServiceOptions | None = None) ->
 
 
 async def _open_console(
-    flight: _Flight, stack: AsyncExitStack, desk: CommandDesk, heard: MessageStore
+    run: _Run, stack: AsyncExitStack, desk: CommandDesk, heard: MessageStore
 ) -> None:
-    """The console, bound now (a port in use stops the run before anything flies)."""
-    web = flight.cfg.web
+    """The console, bound and served now, before the link opens (a port in use stops the
+    run before anything flies); its task runs until the run's end."""
+    web = run.cfg.web
     assert web.listen is not None
     listen = listen_address(web.listen)
     token = web.token or new_token()
-    flight.feed = ConsoleFeed(
-        flight.console_status,
-        flight.latest_frame,
-        tuple(flight.sources),
-        grid=flight.autonomy.config.grid,
-        mavlink=heard,
-    )
+    run.feed = ConsoleFeed(run.console_status, run.latest_frame, tuple(_cameras(run.cfg)),
+                           mavlink=heard)  # fmt: skip
     options = WebOptions(listen, token, camera_fps=web.camera_fps,
                          standby_fps=min(web.standby_fps, web.camera_fps),
                          telemetry_hz=web.telemetry_hz,
-                         flights_root=flight.cfg.logging.root)  # fmt: skip
-    console = WebConsole(options, flight.feed, desk)
+                         flights_root=run.cfg.logging.root)  # fmt: skip
+    console = WebConsole(options, run.feed, desk)
     try:
-        flight.web = await stack.enter_async_context(console)
+        await stack.enter_async_context(console)
     except OSError as err:
         raise UsageError(
             f"--web {web.listen}: cannot listen there: {err.strerror or err}"
         ) from None
-    flight.event("web", f"operator console at {console.url}", url=console.url)
-    if flight.bridge is not None:  # the fleet view links each vehicle to its console
-        flight.bridge.console_url = console.url
-    if web.token is None and flight.opts.on_event is not None:  # said here only, never logged
-        flight.opts.on_event(
+    stack.push_async_callback(_cancel, asyncio.create_task(console.run(), name="web"))
+    run.console_url = console.url
+    run.event("web", f"operator console at {console.url}", url=console.url)
+    if web.token is None and run.opts.on_event is not None:  # said here only, never logged
+        run.opts.on_event(
             "web", f"commander link (token for this run): {console.url}#token={token}"
         )
 
 
+async def _cancel(task: asyncio.Task[None]) -> None:
+    task.cancel()
+    with suppress(asyncio.CancelledError):
+        await task
+
+
 async def _connect(
-    cfg: ServiceConfig,
-    opts: ServiceOptions,
+    run: _Run,
     stack: AsyncExitStack,
-    flight_log: FlightLog,
     on_manual: Callable[[ManualControl], None],
     heard: MessageStore | None = None,
 ) -> Vehicle:
     """Open the link and wait for the autopilot (VehicleError when there is none);
     ``heard`` keeps the newest of each message the autopilot sends (the console's)."""
+    cfg, flight_log = run.cfg, run.log
     raw_access = cfg.link.backend == "pymavlink"  # MAVSDK handles MANUAL_CONTROL itself
     write = flight_log.write_mavlink if cfg.logging.tlog else None
     on_message = heard.update if heard is not None else None
     tap = MavlinkTap(write, on_message) if write or on_message else None
     vehicle: Vehicle = await stack.enter_async_context(
         open_vehicle(
-            vehicle_config(cfg, speed=opts.speed),
+            vehicle_config(cfg, speed=run.opts.speed),
             on_traffic=tap,
             on_manual_control=on_manual if cfg.pilot.manual_control and raw_access else None,
         )
     )
-    timeout_s = opts.connect_timeout_s or cfg.link.connect_timeout_s
-    await vehicle.wait_connected(timeout_s)
+    await vehicle.wait_connected(run.timeout_s)
     return vehicle
 
 
@@ -918,8 +978,6 @@ async def _fly(flight: _Flight) -> None:
             tg.create_task(flight.until_done(), name="until-done")
             if flight.bridge is not None:
                 tg.create_task(flight.bridge.run(), name="mqtt")
-            if flight.web is not None:
-                tg.create_task(flight.web.run(), name="web")
     except* _FlightOver:
         pass
     finally:
@@ -936,7 +994,7 @@ def _result(flight: _Flight, vehicle: Vehicle) -> ServiceResult:
         final_phase=flight.autonomy.phase,
         flight_s=round(now - started, 3),
         ticks=flight.ticks,
-        events=flight.events,
+        events=flight.run.events,
         failsafes=flight.failsafes,
         reached=int(dev.reached),
         lost=int(dev.lost),
