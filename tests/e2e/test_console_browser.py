@@ -20,6 +20,7 @@ import json
 import os
 import shutil
 import signal
+import socket
 import subprocess
 import sys
 import threading
@@ -280,6 +281,55 @@ def test_the_commander_holds_and_resumes_through_the_command_layer(
                if e["kind"] == "command"]  # fmt: skip
     assert audited == [("hold", "web", "unauthorised"), ("hold", "web", "ok"),
                        ("resume", "web", "ok")], audited  # fmt: skip
+
+
+def test_the_page_says_what_the_daemon_waits_for_before_the_autopilot_answers(
+    browser: Any, tmp_path: Path
+) -> None:
+    """``helipad run --web`` with no autopilot on its link: the page says on what the daemon
+    waits and for how long, refuses the commander's take-off, and, once the connect timeout
+    ends the run, that the console is gone."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as udp:
+        udp.bind(("127.0.0.1", 0))
+        port, link = free_tcp_port(), f"udpin:127.0.0.1:{udp.getsockname()[1]}"
+    env = {**os.environ, "HELIPAD_WEB_TOKEN": TOKEN, "HELIPAD_LINK_CONNECT_TIMEOUT_S": "12"}
+    cmd = [sys.executable, "-m", "gcs.cli", "run", "--once", "--start", "--web",
+           f"127.0.0.1:{port}", "--connect", link,
+           "--log-dir", str(tmp_path / "flights")]  # fmt: skip
+    proc = subprocess.Popen(cmd, cwd=REPO, env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)  # fmt: skip
+    try:
+        page = browser.new_page()
+        problems: list[str] = []
+        page.on("console", lambda m: problems.append(m.text) if m.type == "error" else None)
+        page.on("pageerror", lambda e: problems.append(str(e)))
+        _until(lambda: _answers(f"http://127.0.0.1:{port}/"), 20, "the console")
+        page.goto(f"http://127.0.0.1:{port}/#token={TOKEN}")
+        page.wait_for_selector("#conn[data-state=up]", timeout=10_000)
+        page.wait_for_selector("#waiting", state="visible", timeout=5_000)
+        said = page.inner_text("#waiting")
+        assert said.startswith(f"Waiting for the autopilot on {link}: ") and "of 12 s" in said
+        assert page.inner_text("#phase") == "connecting"
+        assert page.inner_text("#t-link") == f"waiting for the autopilot on {link}"
+        _until(lambda: page.inner_text("#waiting") != said, 5, "the seconds waited to count up")
+        _until(lambda: page.inner_text("#role") == "commander", 5, "the commander role")
+        assert problems == [], problems
+        reply = _command(page, "takeoff")
+        assert reply.startswith("takeoff: rejected") and "no vehicle yet" in reply, reply
+        assert proc.wait(timeout=30) == 1  # no autopilot: the run ends, the console with it
+        page.wait_for_selector("#conn[data-state=down]", timeout=10_000)
+        assert not (tmp_path / "flights").exists()
+        page.close()
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+
+
+def _answers(url: str) -> bool:
+    with contextlib.suppress(OSError), urllib.request.urlopen(url, timeout=2):
+        return True
+    return False
 
 
 class InThread:

@@ -187,11 +187,21 @@ function showTelemetry(m) {
   $("t-seq").textContent = m.seq;
   addSample(m);
 }
+function showWaiting(s) { // before the autopilot answers: on what the daemon waits, how long
+  const w = s.state === "connecting" ? s.connecting : null;
+  $("waiting").hidden = !w;
+  if (!w) return false;
+  $("waiting").textContent = `Waiting for the autopilot on ${w.url}: ${fmt(w.waited_s, 0)} s of ${fmt(w.timeout_s, 0)} s, ` +
+    "then the run ends. Commands are refused until it answers; the cameras open once it does.";
+  $("phase").textContent = s.phase;
+  $("t-link").textContent = "waiting for the autopilot on " + w.url;
+  return true;
+}
 function showStatus(s) {
-  $("supervisor").textContent = s.supervisor;
+  $("supervisor").textContent = s.supervisor || "–";
   $("failsafes").textContent = (s.failsafes || []).join(", ") || "none";
   const l = s.link || {};
-  $("t-link").textContent = (l.ok ? "ok" : "LOST") + `, ${l.autopilot || "?"} ${l.mode || ""}, telemetry ${fmt(l.telemetry_age_s, 2)} s old`;
+  if (!showWaiting(s)) $("t-link").textContent = (l.ok ? "ok" : "LOST") + `, ${l.autopilot || "?"} ${l.mode || ""}, telemetry ${fmt(l.telemetry_age_s, 2)} s old`;
   const parts = [];
   for (const [name, h] of Object.entries(s.video || {})) {
     parts.push(`${name} ${fmt(h.fps, 1)} fps ${h.connected ? "" : "DOWN"}`);
