@@ -1,4 +1,5 @@
-"""Tabular baselines: Q-learning, SARSA, and their multi-objective versions MOQ and MOSARSA.
+"""Tabular baselines: Q-learning, SARSA, their multi-objective versions MOQ and MOSARSA, and
+Watkins's Q(λ) and SARSA(λ) (eligibility traces).
 
 Each update rule is a small pure function on numpy arrays, written in the subset of Python
 that numba compiles, so ``sim`` can jit the very same functions for its fast loops while
@@ -39,13 +40,16 @@ __all__ = [
     "mosarsa_update",
     "new_model",
     "plan_q_into",
+    "q_lambda_update",
     "q_update",
+    "sarsa_lambda_update",
     "sarsa_update",
     "scalarised",
     "scalarised_into",
 ]
 
 ALGORITHMS = ("q", "sarsa", "moq", "mosarsa")
+TRACES = ("replacing", "accumulating")
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -70,8 +74,18 @@ class TabularConfig:
     untried: float = 0.0
     exploration_floor: float = 0.0
     floor_visits: float = 100.0
+    # Eligibility traces (λ = trace_decay, off at 0): Q-learning becomes Watkins's Q(λ) and
+    # SARSA becomes SARSA(λ); every visited (s, a) keeps a trace that decays by γλ a step, so
+    # one TD error updates every recent pair. ``traces`` "replacing" sets a visited pair's
+    # trace to 1, "accumulating" adds 1 to it.
+    trace_decay: float = 0.0
+    traces: str = "replacing"
 
     def __post_init__(self) -> None:
+        if not 0.0 <= self.trace_decay <= 1.0:
+            raise ValueError(f"trace_decay must be in [0, 1], got {self.trace_decay}")
+        if self.traces not in TRACES:
+            raise ValueError(f"traces must be one of {', '.join(TRACES)}, got {self.traces!r}")
         if not 0 <= self.planning_sweeps <= 100:
             raise ValueError(f"planning_sweeps must be in [0, 100], got {self.planning_sweeps}")
         if not np.isfinite(self.untried):
@@ -167,6 +181,83 @@ def sarsa_update(
     if not terminal:
         target += gamma * q[s2, a2]
     q[s, a] += alpha * (target - q[s, a])
+
+
+def _trace_step(
+    q: FloatArray,
+    e: FloatArray,
+    s: int,
+    a: int,
+    delta: float,
+    alpha: float,
+    decay: float,
+    accumulating: bool,
+) -> None:
+    """Mark (s, a) in the traces ``e`` (set to 1, or add 1 if ``accumulating``), move every
+    pair by α δ e, then decay every trace by ``decay`` (γλ)."""
+    if accumulating:
+        e[s, a] += 1.0
+    else:
+        e[s, a] = 1.0
+    n_s, n_a = q.shape
+    for i in range(n_s):
+        for j in range(n_a):
+            if e[i, j] != 0.0:
+                q[i, j] += alpha * delta * e[i, j]
+                e[i, j] *= decay
+
+
+def q_lambda_update(
+    q: FloatArray,
+    e: FloatArray,
+    s: int,
+    a: int,
+    r: float,
+    s2: int,
+    terminal: bool,
+    alpha: float,
+    gamma: float,
+    lam: float,
+    accumulating: bool,
+    tie_tol: float,
+) -> None:
+    """One step of Watkins's Q(λ): δ = r + γ max_a' Q(s', a') - Q(s, a) moves every pair by
+    α δ e(s, a) after (s, a) is marked. The traces follow the greedy policy only: if a is
+    not greedy in s (not within ``tie_tol`` of max Q(s, ·)), every older trace is cut to 0
+    first, since the return from then on no longer follows the greedy policy. The caller
+    zeroes ``e`` at the start of an episode. With λ = 0 this is :func:`q_update`."""
+    best = q[s, 0]
+    for j in range(1, q.shape[1]):
+        best = max(best, q[s, j])
+    if q[s, a] < best - tie_tol:
+        e[:, :] = 0.0
+    target = r
+    if not terminal:
+        target += gamma * np.max(q[s2])
+    _trace_step(q, e, s, a, target - q[s, a], alpha, gamma * lam, accumulating)
+
+
+def sarsa_lambda_update(
+    q: FloatArray,
+    e: FloatArray,
+    s: int,
+    a: int,
+    r: float,
+    s2: int,
+    a2: int,
+    terminal: bool,
+    alpha: float,
+    gamma: float,
+    lam: float,
+    accumulating: bool,
+) -> None:
+    """One step of SARSA(λ): δ = r + γ Q(s', a') - Q(s, a) moves every pair by α δ e(s, a)
+    after (s, a) is marked. The caller zeroes ``e`` at the start of an episode. With λ = 0
+    this is :func:`sarsa_update`."""
+    target = r
+    if not terminal:
+        target += gamma * q[s2, a2]
+    _trace_step(q, e, s, a, target - q[s, a], alpha, gamma * lam, accumulating)
 
 
 def _vector_update(

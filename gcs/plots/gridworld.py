@@ -51,6 +51,8 @@ _KNOWN: dict[str, tuple[str, str, str]] = {  # name: (label, colour, line style)
     "gpfmorl-dyna": ("GPFMORL-Dyna", "tab:brown", "-"),
     "q-dyna": ("Q-Dyna", "tab:cyan", ":"),
     "sarsa-dyna": ("SARSA-Dyna", "tab:olive", ":"),
+    "q-lambda": ("Q(λ)", "tab:blue", "-."),
+    "sarsa-lambda": ("SARSA(λ)", "tab:green", "-."),
 }
 _SPARE_COLOURS = ("tab:pink", "tab:gray", "gold", "navy", "teal")
 _BOUNDARY_RGB = (0.86, 0.86, 0.86)

@@ -46,10 +46,28 @@ __all__ = [
     "run_threads",
 ]
 
-ALGORITHMS = ("gpfmorl", "gpfmorl-dyna", "moq", "mosarsa", "q", "q-dyna", "sarsa", "sarsa-dyna")
+ALGORITHMS = (
+    "gpfmorl",
+    "gpfmorl-dyna",
+    "moq",
+    "mosarsa",
+    "q",
+    "q-dyna",
+    "q-lambda",
+    "sarsa",
+    "sarsa-dyna",
+    "sarsa-lambda",
+)
 # the learner each name runs: the "-dyna" names are their family's learner with planning on
-# the learned model and the exploration floor (PRESETS; docs/gridworld-study.md)
-FAMILIES = {"gpfmorl-dyna": "gpfmorl", "q-dyna": "q", "sarsa-dyna": "sarsa"}
+# the learned model and the exploration floor, the "-lambda" names Q-learning and SARSA with
+# eligibility traces, Watkins's Q(λ) and SARSA(λ) (PRESETS; docs/gridworld-study.md)
+FAMILIES = {
+    "gpfmorl-dyna": "gpfmorl",
+    "q-dyna": "q",
+    "q-lambda": "q",
+    "sarsa-dyna": "sarsa",
+    "sarsa-lambda": "sarsa",
+}
 CODES = {"q": 0, "sarsa": 1, "moq": 2, "mosarsa": 3, "gpfmorl": 4}
 ROW_WIDTH = 7  # u_env, u_eps, u_act, 4 noise uniforms
 
@@ -63,6 +81,8 @@ _dot = _pure.dot
 _epsilon_greedy = _pure.epsilon_greedy
 _q_update = _pure.q_update
 _sarsa_update = _pure.sarsa_update
+_q_lambda_update = _pure.q_lambda_update
+_sarsa_lambda_update = _pure.sarsa_lambda_update
 _moq_update = _pure.moq_update
 _mosarsa_update = _pure.mosarsa_update
 _scalarised_into = _pure.scalarised_into
@@ -80,7 +100,8 @@ _gp_objectives = _pure.objective_critics_step
 _q_plan = _pure.plan_q_into
 
 
-# The "-dyna" learners' settings, tuned like every learner of the study (docs/gridworld-study.md)
+# The "-dyna" and "-lambda" learners' settings, tuned like every learner of the study
+# (docs/gridworld-study.md)
 PRESETS: dict[str, GpfmorlConfig | TabularConfig] = {
     "gpfmorl-dyna": GpfmorlConfig(
         actor_rate=0.2,
@@ -100,6 +121,8 @@ PRESETS: dict[str, GpfmorlConfig | TabularConfig] = {
     "sarsa-dyna": TabularConfig(
         epsilon=0.05, planning=True, untried=1.0, exploration_floor=1.0, floor_visits=1000.0
     ),
+    "q-lambda": TabularConfig(trace_decay=0.9),
+    "sarsa-lambda": TabularConfig(trace_decay=0.9),
 }
 
 
@@ -138,6 +161,10 @@ class LearnerSpec:
         if self.tabular.planning and self.family not in ("q", "sarsa"):
             raise ValueError(
                 f"planning is for q and sarsa (MOQ and MOSARSA equal them), not {self.family}"
+            )
+        if self.tabular.trace_decay > 0.0 and self.family not in ("q", "sarsa"):
+            raise ValueError(
+                f"trace_decay is for q and sarsa (MOQ and MOSARSA equal them), not {self.family}"
             )
 
     @property
@@ -181,6 +208,8 @@ class LearnerSpec:
                 t.exploration_floor,
                 t.floor_visits,
                 g.actor_decay,  # 28
+                t.trace_decay,  # 29: Q(λ), SARSA(λ)
+                1.0 if t.traces == "accumulating" else 0.0,
             ]
         )
 
@@ -212,7 +241,8 @@ class LearnerSpec:
         return {"alpha": t.alpha, "gamma": t.gamma, "epsilon": t.epsilon, "tie_tol": t.tie_tol,
                 "planning": t.planning, "planning_sweeps": t.planning_sweeps,
                 "untried": t.untried, "exploration_floor": t.exploration_floor,
-                "floor_visits": t.floor_visits}  # fmt: skip
+                "floor_visits": t.floor_visits, "trace_decay": t.trace_decay,
+                "traces": t.traces}  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -317,7 +347,9 @@ def _run(  # type: ignore[no-untyped-def]
     buf1 = np.empty(q.shape[1])
     buf2 = np.empty(q.shape[1])
     ev = np.zeros(w.shape[0])  # GPFMORL(λ)'s traces, zeroed each episode
-    ew = np.zeros(w.shape)
+    ew = np.zeros(w.shape)  # its actor's, or Q(λ)'s and SARSA(λ)'s
+    lam = p[29] if algo <= 1 else 0.0
+    accumulating = p[30] > 0.0
     planning = (algo == 4 and p[18] > 0.0) or (algo <= 1 and p[23] > 0.0)
     sweeps = int(p[19]) if algo == 4 else int(p[24])
     n_model = w.shape[0] if p[16] > 0.0 or planning else 1  # the learned model, when used
@@ -337,7 +369,10 @@ def _run(  # type: ignore[no-untyped-def]
             a = _act(algo, s, row, q, qk, weights, w, v, p, buf1, buf2, visits)
             visits[s] += 1.0
             if pending:  # SARSA-style: (ps, pa) → s, now that a' = a is known
-                if algo == 1:
+                if algo == 1 and lam > 0.0:
+                    _sarsa_lambda_update(q, ew, ps, pa, _dot(reward[s], weights), s, a, False,
+                                         p[0], p[1], lam, accumulating)  # fmt: skip
+                elif algo == 1:
                     _sarsa_update(q, ps, pa, _dot(reward[s], weights), s, a, False, p[0], p[1])
                 else:
                     _mosarsa_update(qk, ps, pa, reward[s], s, a, False, p[0], p[1])
@@ -351,7 +386,10 @@ def _run(  # type: ignore[no-untyped-def]
             steps += 1
             for j in range(n_obj):
                 out_returns[ep, j] += r[j]
-            if algo == 0:
+            if algo == 0 and lam > 0.0:
+                _q_lambda_update(q, ew, s, a, _dot(r, weights), s2, term, p[0], p[1], lam,
+                                 accumulating, p[3])  # fmt: skip
+            elif algo == 0:
                 _q_update(q, s, a, _dot(r, weights), s2, term, p[0], p[1])
             elif algo == 2:
                 _moq_update(qk, weights, s, a, r, s2, term, p[0], p[1], p[3])
@@ -380,7 +418,10 @@ def _run(  # type: ignore[no-untyped-def]
                 if p[17] > 0.0:  # buf1 still holds π(· | s) from before the update
                     _gp_entropy(w, s, p[5] * p[17], buf1)
             elif term:
-                if algo == 1:
+                if algo == 1 and lam > 0.0:
+                    _sarsa_lambda_update(q, ew, s, a, _dot(r, weights), s2, 0, True, p[0], p[1],
+                                         lam, accumulating)  # fmt: skip
+                elif algo == 1:
                     _sarsa_update(q, s, a, _dot(r, weights), s2, 0, True, p[0], p[1])
                 else:
                     _mosarsa_update(qk, s, a, r, s2, 0, True, p[0], p[1])

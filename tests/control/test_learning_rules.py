@@ -279,3 +279,70 @@ def test_planning_steps_bootstrap_as_their_learner_does() -> None:
         assert qbuf.tolist() == [0.5, 0.0]
         assert v[0] == pytest.approx(0.5 if greedy else 0.25)
         assert actor[0, 0] > actor[0, 1] and actor[0, 1] < 0.0  # toward the better action
+
+
+def test_sarsa_lambda_carries_the_td_error_back_by_its_traces() -> None:
+    """A hand-computed episode 0 -a1-> 1 -a0-> end (reward 1), then a revisit of (0, a1),
+    α 0.5, γ 0.9, λ 0.8: the trace of (0, a1) is γλ = 0.72 when the reward arrives, so
+    Q(0, a1) gets 0.5 · 1 · 0.72; the revisit tells replacing from accumulating traces."""
+    results = {}
+    for accumulating in (False, True):
+        q, e = np.zeros((3, 2)), np.zeros((3, 2))
+        tb.sarsa_lambda_update(q, e, 0, 1, 0.0, 1, 0, False, 0.5, 0.9, 0.8, accumulating)
+        assert np.all(q == 0.0) and e[0, 1] == pytest.approx(0.72)  # δ 0: nothing yet
+        tb.sarsa_lambda_update(q, e, 1, 0, 1.0, 2, 0, True, 0.5, 0.9, 0.8, accumulating)
+        assert q[1, 0] == pytest.approx(0.5) and q[0, 1] == pytest.approx(0.36)
+        assert e[1, 0] == pytest.approx(0.72) and e[0, 1] == pytest.approx(0.72**2)
+        # δ = 0.9 · Q(1, a0) - Q(0, a1) = 0.45 - 0.36 = 0.09; (0, a1)'s trace is 1 or 1.5184
+        tb.sarsa_lambda_update(q, e, 0, 1, 0.0, 1, 0, False, 0.5, 0.9, 0.8, accumulating)
+        assert q[1, 0] == pytest.approx(0.5 + 0.5 * 0.09 * 0.72)
+        results[accumulating] = q[0, 1]
+    assert results[False] == pytest.approx(0.36 + 0.5 * 0.09 * 1.0)
+    assert results[True] == pytest.approx(0.36 + 0.5 * 0.09 * (1.0 + 0.72**2))
+
+
+def test_watkins_q_lambda_follows_the_greedy_policy_and_cuts_after_exploring() -> None:
+    # 0 -a0-> 1 -a1-> end (reward 1), both actions greedy (ties), α 0.5, γ 0.9, λ 1
+    q, e = np.zeros((3, 2)), np.zeros((3, 2))
+    tb.q_lambda_update(q, e, 0, 0, 0.0, 1, False, 0.5, 0.9, 1.0, False, 1e-9)
+    tb.q_lambda_update(q, e, 1, 1, 1.0, 2, True, 0.5, 0.9, 1.0, False, 1e-9)
+    assert q[1, 1] == pytest.approx(0.5) and q[0, 0] == pytest.approx(0.5 * 0.9)
+    assert q[0, 1] == 0.0 and q[1, 0] == 0.0
+    # An exploratory (non-greedy) action cuts every older trace before its own update;
+    # a greedy one keeps them.
+    for action, older_moves in ((1, False), (0, True)):
+        q, e = np.zeros((3, 2)), np.zeros((3, 2))
+        q[0] = [1.0, 0.0]
+        e[2, 0] = 0.5
+        tb.q_lambda_update(q, e, 0, action, 1.0 + q[0, action], 1, True, 0.5, 0.9, 1.0, False,
+                           1e-9)  # fmt: skip  # δ = 1 either way
+        assert q[0, action] == pytest.approx([1.5, 0.5][action])
+        assert q[2, 0] == (0.25 if older_moves else 0.0)
+        assert bool(e[2, 0] > 0.0) is older_moves
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 7), st.integers(0, 3), st.integers(0, 7), st.integers(0, 3),
+       st.booleans(), st.floats(-1, 1), st.booleans(), st.integers(0, 2**31))  # fmt: skip
+def test_traces_with_lambda_zero_are_the_one_step_q_and_sarsa_updates(
+    s: int, a: int, s2: int, a2: int, terminal: bool, r: float, accumulating: bool, seed: int
+) -> None:
+    """With λ = 0 a trace lives for one step: Q(λ) is Q-learning and SARSA(λ) is SARSA,
+    to the last bit, and the traces are empty again afterwards."""
+    q0 = np.random.default_rng(seed).normal(size=(8, 4))
+    q1, q2, e = q0.copy(), q0.copy(), np.zeros((8, 4))
+    tb.q_update(q1, s, a, r, s2, terminal, 0.3, 0.95)
+    tb.q_lambda_update(q2, e, s, a, r, s2, terminal, 0.3, 0.95, 0.0, accumulating, 1e-9)
+    np.testing.assert_array_equal(q1, q2)
+    assert np.all(e == 0.0)
+    tb.sarsa_update(q1, s, a, r, s2, a2, terminal, 0.3, 0.95)
+    tb.sarsa_lambda_update(q2, e, s, a, r, s2, a2, terminal, 0.3, 0.95, 0.0, accumulating)
+    np.testing.assert_array_equal(q1, q2)
+    assert np.all(e == 0.0)
+
+
+def test_trace_settings_are_checked() -> None:
+    with pytest.raises(ValueError, match="trace_decay"):
+        tb.TabularConfig(trace_decay=1.5)
+    with pytest.raises(ValueError, match="traces must be one of replacing, accumulating"):
+        tb.TabularConfig(traces="dutch")

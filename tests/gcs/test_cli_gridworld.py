@@ -178,6 +178,28 @@ def test_compare_runs_only_the_learners_asked_for_and_names_a_wrong_one() -> Non
     assert bad.returncode == 2 and "unknown learner(s) dyna" in bad.stderr
 
 
+def test_compare_and_sweep_take_the_lambda_learners() -> None:
+    out = helipad("gridworld", "compare", "--runs", "2", "--episodes", "20",
+                  "--learners", "q,q-lambda,sarsa-lambda", "--no-plots", "--json",
+                  "--set", "sarsa-lambda.traces=accumulating",
+                  "--set", "q-lambda.trace_decay=0.5")  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    algorithms = json.loads(out.stdout)["algorithms"]
+    assert list(algorithms) == ["q", "q-lambda", "sarsa-lambda"]
+    assert algorithms["q"]["hyperparameters"]["trace_decay"] == 0.0
+    assert algorithms["q-lambda"]["hyperparameters"]["trace_decay"] == 0.5
+    assert algorithms["sarsa-lambda"]["hyperparameters"]["traces"] == "accumulating"
+    sweep = helipad("gridworld", "sweep", "--algorithm", "sarsa-lambda", "--grid",
+                    "trace_decay=0.5,0.9", "--runs", "2", "--episodes", "20", "--json")  # fmt: skip
+    assert sweep.returncode == 0, sweep.stderr
+    points = json.loads(sweep.stdout)["points"]
+    assert sorted(p["hyperparameters"]["trace_decay"] for p in points) == [0.5, 0.9]
+    bad = helipad("gridworld", "compare", "--set", "moq.trace_decay=0.5")
+    assert bad.returncode == 2 and "trace_decay is for q and sarsa" in bad.stderr
+    bad = helipad("gridworld", "compare", "--set", "q-lambda.traces=dutch")
+    assert bad.returncode == 2 and "traces must be one of" in bad.stderr
+
+
 def test_reproduce_runs_the_theses_learners_as_published() -> None:
     out = helipad("gridworld", "compare", "--runs", "2", "--episodes", "20", "--reproduce",
                   "--no-plots", "--json")  # fmt: skip

@@ -98,7 +98,8 @@ print(json.dumps(out))
 
 def test_compiled_loop_equals_plain_python() -> None:
     """The same loop with numba switched off (pure Python) gives the same result."""
-    algos = ["moq", "sarsa", "gpfmorl", "gpfmorl-dyna", "q-dyna", "sarsa-dyna"]
+    algos = ["moq", "sarsa", "gpfmorl", "gpfmorl-dyna", "q-dyna", "sarsa-dyna", "q-lambda",
+             "sarsa-lambda"]  # fmt: skip
     runs = {}
     for disable in ("0", "1"):
         env = {**os.environ, "NUMBA_DISABLE_JIT": disable}
@@ -190,3 +191,32 @@ def test_the_dyna_names_run_their_familys_learner_with_planning() -> None:
         GpfmorlConfig(planning=True, structure="per-action")
     with pytest.raises(ValueError, match="sampled_step False needs planning"):
         GpfmorlConfig(sampled_step=False)
+
+
+@pytest.mark.parametrize("family", ["q", "sarsa"])
+@pytest.mark.parametrize("traces", ["replacing", "accumulating"])
+def test_the_lambda_learners_with_lambda_zero_are_their_one_step_learners(
+    table,  # type: ignore[no-untyped-def]
+    family: str,
+    traces: str,
+) -> None:
+    plain = _run(table, family, 3)
+    tab = TabularConfig(trace_decay=0.0, traces=traces)
+    zero = run_single(table, WEIGHTS, LearnerSpec(f"{family}-lambda", tabular=tab), 150,
+                      np.random.default_rng(3))  # fmt: skip
+    np.testing.assert_array_equal(plain.steps, zero.steps)
+    np.testing.assert_array_equal(plain.arrays["q"], zero.arrays["q"])
+    traced = _run(table, f"{family}-lambda", 3)  # the preset's λ changes what is learned
+    assert traced.arrays["q"].shape == plain.arrays["q"].shape
+    assert not np.array_equal(traced.arrays["q"], plain.arrays["q"])
+
+
+def test_the_lambda_names_run_their_familys_learner_with_traces() -> None:
+    for family in ("q", "sarsa"):
+        spec = LearnerSpec(f"{family}-lambda")
+        assert spec.family == family and spec.code == LearnerSpec(family).code
+        assert spec.tabular.trace_decay > 0.0 and not spec.tabular.planning
+        assert spec.hyperparameters()["trace_decay"] == spec.tabular.trace_decay
+    assert LearnerSpec("q").tabular.trace_decay == 0.0  # the plain learners stay plain
+    with pytest.raises(ValueError, match="trace_decay is for q and sarsa"):
+        LearnerSpec("mosarsa", tabular=TabularConfig(trace_decay=0.5))
