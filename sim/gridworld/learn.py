@@ -121,8 +121,8 @@ PRESETS: dict[str, GpfmorlConfig | TabularConfig] = {
     "sarsa-dyna": TabularConfig(
         epsilon=0.05, planning=True, untried=1.0, exploration_floor=1.0, floor_visits=1000.0
     ),
-    "q-lambda": TabularConfig(trace_decay=0.9),
-    "sarsa-lambda": TabularConfig(trace_decay=0.9),
+    "q-lambda": TabularConfig(alpha=0.05, epsilon=0.3, trace_decay=0.3, traces="accumulating"),
+    "sarsa-lambda": TabularConfig(alpha=0.05, epsilon=0.3, trace_decay=0.3, traces="replacing"),
 }
 
 
