@@ -184,15 +184,9 @@ def sarsa_update(
 
 
 def _trace_step(
-    q: FloatArray,
-    e: FloatArray,
-    s: int,
-    a: int,
-    delta: float,
-    alpha: float,
-    decay: float,
+    q: FloatArray, e: FloatArray, s: int, a: int, delta: float, alpha: float, decay: float,
     accumulating: bool,
-) -> None:
+) -> None:  # fmt: skip
     """Mark (s, a) in the traces ``e`` (set to 1, or add 1 if ``accumulating``), move every
     pair by α δ e, then decay every trace by ``decay`` (γλ)."""
     if accumulating:
@@ -208,19 +202,9 @@ def _trace_step(
 
 
 def q_lambda_update(
-    q: FloatArray,
-    e: FloatArray,
-    s: int,
-    a: int,
-    r: float,
-    s2: int,
-    terminal: bool,
-    alpha: float,
-    gamma: float,
-    lam: float,
-    accumulating: bool,
-    tie_tol: float,
-) -> None:
+    q: FloatArray, e: FloatArray, s: int, a: int, r: float, s2: int, terminal: bool,
+    alpha: float, gamma: float, lam: float, accumulating: bool, tie_tol: float,
+) -> None:  # fmt: skip
     """One step of Watkins's Q(λ): δ = r + γ max_a' Q(s', a') - Q(s, a) moves every pair by
     α δ e(s, a) after (s, a) is marked. The traces follow the greedy policy only: if a is
     not greedy in s (not within ``tie_tol`` of max Q(s, ·)), every older trace is cut to 0
@@ -238,19 +222,9 @@ def q_lambda_update(
 
 
 def sarsa_lambda_update(
-    q: FloatArray,
-    e: FloatArray,
-    s: int,
-    a: int,
-    r: float,
-    s2: int,
-    a2: int,
-    terminal: bool,
-    alpha: float,
-    gamma: float,
-    lam: float,
-    accumulating: bool,
-) -> None:
+    q: FloatArray, e: FloatArray, s: int, a: int, r: float, s2: int, a2: int, terminal: bool,
+    alpha: float, gamma: float, lam: float, accumulating: bool,
+) -> None:  # fmt: skip
     """One step of SARSA(λ): δ = r + γ Q(s', a') - Q(s, a) moves every pair by α δ e(s, a)
     after (s, a) is marked. The caller zeroes ``e`` at the start of an episode. With λ = 0
     this is :func:`sarsa_update`."""

@@ -48,18 +48,8 @@ __all__ = [
 WORLDS = ("random-walk", "windy-hill")
 # The learners of sim.gridworld.learn.ALGORITHMS, in its order: here so that the parsers
 # need not load them (numba); tests/gcs/test_cli_lazy.py checks that the two agree.
-ALGORITHMS = (
-    "gpfmorl",
-    "gpfmorl-dyna",
-    "moq",
-    "mosarsa",
-    "q",
-    "q-dyna",
-    "q-lambda",
-    "sarsa",
-    "sarsa-dyna",
-    "sarsa-lambda",
-)
+ALGORITHMS = ("gpfmorl", "gpfmorl-dyna", "moq", "mosarsa", "q", "q-dyna", "q-lambda", "sarsa",
+              "sarsa-dyna", "sarsa-lambda")  # fmt: skip
 THESIS_LEARNERS = ("gpfmorl", "moq", "mosarsa", "q", "sarsa")  # the thesis's comparison
 STUDY_SETTINGS = (
     (0.1, (1.0, 1.0, 1.0)),

@@ -1,4 +1,4 @@
-"""Fast training of the five learners on a grid world's transition table.
+"""Fast training of the learners on a grid world's transition table.
 
 The loop below is the plain form of every learner, read top to bottom; numba compiles it
 (with the update rules from ``control.tabular`` and ``control.gpfmorl``) so one run steps at
@@ -46,18 +46,8 @@ __all__ = [
     "run_threads",
 ]
 
-ALGORITHMS = (
-    "gpfmorl",
-    "gpfmorl-dyna",
-    "moq",
-    "mosarsa",
-    "q",
-    "q-dyna",
-    "q-lambda",
-    "sarsa",
-    "sarsa-dyna",
-    "sarsa-lambda",
-)
+ALGORITHMS = ("gpfmorl", "gpfmorl-dyna", "moq", "mosarsa", "q", "q-dyna", "q-lambda", "sarsa",
+              "sarsa-dyna", "sarsa-lambda")  # fmt: skip
 # the learner each name runs: the "-dyna" names are their family's learner with planning on
 # the learned model and the exploration floor, the "-lambda" names Q-learning and SARSA with
 # eligibility traces, Watkins's Q(λ) and SARSA(λ) (PRESETS; docs/gridworld-study.md)

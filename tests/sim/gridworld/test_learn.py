@@ -14,7 +14,7 @@ from control.gpfmorl import GpfmorlConfig
 from control.tabular import TabularConfig
 from sim.gridworld.learn import ALGORITHMS, LearnerSpec, RunResult, run_single, run_threads
 from sim.gridworld.solver import solve
-from sim.gridworld.world import build_table, windy_hill
+from sim.gridworld.world import TransitionTable, build_table, windy_hill
 
 SEEDS = [0, 1, 2, 3, 17]
 WEIGHTS = np.array([1.0, 1.0, 0.1])
@@ -196,9 +196,7 @@ def test_the_dyna_names_run_their_familys_learner_with_planning() -> None:
 @pytest.mark.parametrize("family", ["q", "sarsa"])
 @pytest.mark.parametrize("traces", ["replacing", "accumulating"])
 def test_the_lambda_learners_with_lambda_zero_are_their_one_step_learners(
-    table,  # type: ignore[no-untyped-def]
-    family: str,
-    traces: str,
+    table: TransitionTable, family: str, traces: str
 ) -> None:
     plain = _run(table, family, 3)
     tab = TabularConfig(trace_decay=0.0, traces=traces)
