@@ -372,7 +372,7 @@ class Autonomy:
         self._deadman = deadman
         touchdown = (
             self.authority == Authority.AUTONOMY
-            and self.phase == Phase.LAND
+            and self.phase in (Phase.LAND, Phase.LANDED)
             and self.config.mission.camera_touchdown
         )
         sp, env_reasons = clamp_setpoint(self.config.arbiter.envelope, sp, tel, touchdown)
@@ -620,6 +620,9 @@ class Autonomy:
         alt = self.config.altitude
         m = self.config.mission
         g = self.config.guidance
+        if phase == Phase.LANDED and m.camera_touchdown:  # as a pilot holds the throttle
+            reasons.append("landed: pressing down until the autopilot's land detector disarms")
+            return Setpoint(0.0, 0.0, m.camera_touchdown_m_s, 0.0)
         if phase in (Phase.IDLE, Phase.LANDED, Phase.HOLD, Phase.ABORT):
             reasons.append(f"{phase}: no motion")
             return Setpoint()
@@ -719,7 +722,7 @@ class Autonomy:
         if offset is None:
             if phase == Phase.LAND and cfg.mission.camera_touchdown:
                 reasons.append("land: pad not in view near the ground, descending straight")
-                return Setpoint(0.0, 0.0, cfg.mission.camera_touchdown_m_s, 0.0)
+                return Setpoint(0.0, 0.0, cfg.mission.camera_blind_m_s, 0.0)
             reasons.append(f"{phase}: pad not in view, holding")
             return Setpoint(0.0, 0.0, -self._climb(tel, ((alt.align, 1.0),)), 0.0)
         goal = cfg.grid.goal_uv(CameraName.DOWN)
@@ -785,13 +788,15 @@ class Autonomy:
         phase = self.phase
         if phase == Phase.ALIGN:
             return -self._climb(tel, ((cfg.altitude.align, 1.0),))
-        if phase == Phase.LAND:
-            if cfg.mission.camera_touchdown:  # down to the ground under the camera
-                reasons.append("land: descending to the ground under the camera")
-                return cfg.mission.camera_touchdown_m_s
-            return -cfg.altitude.descent.levels_m_s[1]  # a gentle descent; the autopilot lands
         m = cfg.mission
+        if phase == Phase.LAND and not m.camera_touchdown:
+            return -cfg.altitude.descent.levels_m_s[1]  # a gentle descent; the autopilot lands
         alt = tel.altitude_m
+        if phase == Phase.LAND:  # down to the ground under the camera: no pause (measured
+            # on PX4 SIH, a pause low over the pad let its estimate's error carry the pad
+            # out of the small view; 2 of 5 on the pad against 3 and 4 of 5 without)
+            reasons.append("land: descending to the ground under the camera")
+            return m.camera_touchdown_m_s
         if math.isfinite(alt) and alt <= m.touchdown_height_m:
             # hold just below the touchdown height until LAND (centred and slow)
             target = 0.9 * m.touchdown_height_m

@@ -108,6 +108,9 @@ class MissionConfig:
     # holds a position estimate that wanders: PX4 SIH's drifted 0.12-0.16 m/s)
     camera_touchdown: bool = False
     camera_touchdown_m_s: float = 0.3  # PX4's land detector wants >= 0.9 x MPC_LAND_CRWL
+    # ... and with the pad out of the downward view (too close to see it whole, or gone):
+    # straight down, as fast as the envelope lets it, so the drift has little time
+    camera_blind_m_s: float = 0.5  # (the envelope's max_descent_m_s)
     off_centre_m: float = 0.3  # DESCEND -> ALIGN beyond this offset
     # LOST on the forward camera, or SEARCH, with the pad estimate closer than this: the pad
     # is below the forward view, so look for it with the downward camera (SWITCH) instead.
@@ -149,6 +152,7 @@ class MissionConfig:
             "land_speed_m_s",
             "land_relax_s",
             "camera_touchdown_m_s",
+            "camera_blind_m_s",
             "descend_slow_factor",
             "off_centre_m",
             "switch_within_m",

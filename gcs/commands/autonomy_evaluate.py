@@ -221,7 +221,8 @@ def _evaluate_closed_loop(args: argparse.Namespace, workers: int) -> int:
     policy = None if args.no_policy else resolve_policy(args.policy)
     out = check_output_dir(Path(args.out)) if args.out else None
     seeds = args.only if args.only else list(range(args.seeds))
-    jobs = [(seed, policy, wind_of(args)) for seed in seeds]
+    touchdown = closed_loop_touchdown()
+    jobs = [(seed, policy, wind_of(args), 5, touchdown) for seed in seeds]
     start = time.perf_counter()
     with progress_bar(len(jobs), "flights", quiet=args.json) as bar:
         records = fly_many(
@@ -231,7 +232,10 @@ def _evaluate_closed_loop(args: argparse.Namespace, workers: int) -> int:
             lambda r: bar(status=f"seed {r.seed}: {r.outcome.replace('_', ' ')}"),
         )
     wall = time.perf_counter() - start
-    summary = summarise(records, wall, workers) | {"policy": policy}
+    summary = summarise(records, wall, workers) | {
+        "policy": policy,
+        "touchdown": "camera" if touchdown else "autopilot",
+    }
     if out is not None:
         with staged_output(out) as stage:
             write_plots(records, stage)
@@ -242,6 +246,15 @@ def _evaluate_closed_loop(args: argparse.Namespace, workers: int) -> int:
     else:
         print_summary(summary)
     return 0
+
+
+def closed_loop_touchdown() -> bool:
+    """``autonomy.touchdown`` of the effective config for the closed loop, whose autopilot
+    is the bundled PX4's (``auto``: the camera's, as the daemon flies PX4)."""
+    from gcs.commands.config import config_path, effective_config
+    from gcs.daemon.wiring import camera_touchdown
+
+    return camera_touchdown(effective_config(config_path(None)), "px4")
 
 
 def write_plots(records: Sequence[FlightRecord | FirmwareFlight], folder: Path) -> None:

@@ -240,6 +240,14 @@ class AutonomySection:
     )
     learn_in_flight: bool = field(default=False, metadata=_help("keep learning while flying"))
     takeoff_altitude_m: float = field(default=1.5, metadata=_help("take-off height, m"))
+    rangefinder_sees_pad: bool = field(
+        default=True,
+        metadata=_help(
+            "false: the downward rangefinder measures past the pad to the floor (a firmware "
+            "SITL, whose physics has no landing box), so over the pad the box's height is "
+            "taken off, as without a rangefinder"
+        ),
+    )
     touchdown: str = field(
         default="autopilot",
         metadata=_help(

@@ -39,7 +39,7 @@ import math
 import time
 from collections.abc import Awaitable, Callable, Mapping
 from contextlib import AsyncExitStack, suppress
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -440,6 +440,8 @@ class _Flight:
             self.last_frame_s = max(sight.stamp_s, self.last_frame_s or -math.inf)
         snap = self.vehicle.snapshot()
         tel = snap.telemetry
+        if not self.cfg.autonomy.rangefinder_sees_pad:  # its range is to the floor
+            tel = replace(tel, ranged=False)
         if self.opts.on_sight is not None:
             self.opts.on_sight(self.autonomy.camera, obs, tel, now)
         pilot = self.pilot.sample(now)
@@ -1001,7 +1003,9 @@ async def _after_touchdown(flight: _Flight, wait_s: float = 4.0) -> None:
         return
     vehicle = flight.vehicle
     deadline = flight.clock.now_s() + wait_s
+    press = Setpoint(0.0, 0.0, mission.camera_touchdown_m_s, 0.0)  # its detector wants it
     while vehicle.latest.armed and not vehicle.latest.in_air and flight.clock.now_s() < deadline:
+        vehicle.set_velocity(press)
         await flight.clock.sleep(0.1)
     if not vehicle.latest.armed:
         flight.event("flight", "the autopilot disarmed after the touchdown")

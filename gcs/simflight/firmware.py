@@ -158,7 +158,9 @@ async def fly_firmware(
             )
             link = replace(cfg.link, connect=url)
             video = replace(cfg.video, forward=scene.urls["forward"], down=scene.urls["downward"])
-            flying = replace(cfg, link=link, video=video)
+            # the firmware's physics has no box: PX4 SIH's rangefinder reads the floor
+            autonomy = replace(cfg.autonomy, rangefinder_sees_pad=False)
+            flying = replace(cfg, link=link, video=video, autonomy=autonomy)
             service = replace(
                 service,
                 speed=opts.speed,

@@ -18,7 +18,7 @@ import math
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TypeVar
 
 import cv2
@@ -152,12 +152,18 @@ def _load(policy_path: str | None) -> DronePolicy | None:
 
 
 def landing_flight(
-    seed: int, policy_path: str | None, wind: tuple[float, float] | None, grid: int = 5
+    seed: int,
+    policy_path: str | None,
+    wind: tuple[float, float] | None,
+    grid: int = 5,
+    camera_touchdown: bool = False,
 ) -> FlightRecord:
-    """One default-scenario flight, take-off to landing, with the real autonomy."""
+    """One default-scenario flight, take-off to landing, with the real autonomy;
+    ``camera_touchdown``: the autonomy flies the touchdown (``MissionConfig``)."""
     policy = _load(policy_path)
     scenario = scenario_with_wind(DEFAULT_SCENARIO, wind)
     config = AutonomyConfig() if policy is None else AutonomyConfig(grid=policy.config.grid)
+    config = replace(config, mission=replace(config.mission, camera_touchdown=camera_touchdown))
 
     def factory(rng: np.random.Generator) -> StartedAutonomy:
         return StartedAutonomy(Autonomy(config, policy=policy, strict=True))

@@ -11,6 +11,10 @@ PX4's default speeds):
   resting on a surface for ``land_detect_s`` is landed, and the vehicle disarms;
 - ``HOLD``: hold the stopping point.
 
+Land detection runs in offboard too, as PX4's does (measured on PX4 SIH: a vehicle flown
+down onto the ground with velocity setpoints is landed and disarms): resting on a surface
+for ``land_detect_s`` while the setpoint still descends is landed.
+
 A take-off runs to its altitude whatever else arrives; a landing goes on while the decision's
 phase is a landing one (or nothing new is asked), and gives way to setpoints otherwise.
 Non-finite setpoints are never flown: the shell holds instead and counts them.
@@ -106,6 +110,7 @@ class AutopilotShell:
         self.landed = False  # disarmed after a landing
         self.rejected_setpoints = 0
         self.takeoffs = 0
+        self._pressing = False  # the last offboard setpoint descends
 
     def command(self, decision: Decision, state: VehicleState) -> VehicleCommand:
         """The vehicle command until the next decision (updates the behaviour first)."""
@@ -122,6 +127,7 @@ class AutopilotShell:
             sp = decision.setpoint
             values = (sp.forward_m_s, sp.right_m_s, sp.down_m_s, sp.yaw_rate_rad_s)
             if all(math.isfinite(v) for v in values):
+                self._pressing = sp.down_m_s > 0.0
                 return VelocityBody(*values)
             self.rejected_setpoints += 1
             self.behaviour, self.target = "hold", None
@@ -146,7 +152,8 @@ class AutopilotShell:
         if self.ground_since_s is None:
             self.ground_since_s = state.time_s
         rested = state.time_s - self.ground_since_s >= self.config.land_detect_s - 1e-9
-        if self.armed and self.behaviour == "land" and rested:
+        pressed = self.behaviour == "offboard" and self._pressing  # flown down onto it
+        if self.armed and (self.behaviour == "land" or pressed) and rested:
             self.armed, self.behaviour, self.target, self.landed = False, "idle", None, True
 
     def _transition(self, decision: Decision, state: VehicleState) -> None:

@@ -488,7 +488,7 @@ def test_a_touchdown_under_the_camera_descends_through_the_floor_and_blind() -> 
     a.start(0.0)
     a.machine.go(Phase.LAND, "test", 0.0)
     low = a.step(None, tel(0.1, alt=0.1), None, 0.1)
-    rate = config.mission.camera_touchdown_m_s
+    rate = config.mission.camera_blind_m_s
     assert low.setpoint.down_m_s == pytest.approx(rate), low.reasons
     assert (low.setpoint.forward_m_s, low.setpoint.right_m_s) == (0.0, 0.0)
     assert any("descending straight" in r for r in low.reasons)

@@ -163,6 +163,22 @@ def test_shell_streams_setpoints_and_refuses_non_finite_ones() -> None:
     assert abs(state.v_north_m_s) < 0.1 and abs(state.v_east_m_s) < 0.1
 
 
+@pytest.mark.parametrize(("down_m_s", "lands"), [(0.3, True), (0.0, False)])
+def test_shell_detects_a_landing_flown_down_with_setpoints(down_m_s: float, lands: bool) -> None:
+    """PX4's land detector works in offboard too (PX4 SIH flown down onto the ground with
+    velocity setpoints was landed and disarmed): resting while the setpoint descends."""
+    model = VehicleModel()
+    shell = AutopilotShell(model)
+    state = model.initial_state(height_above_surface_m=0.3)
+    shell.armed, shell.behaviour = True, "offboard"
+    for _ in range(50):  # 5 s at 10 Hz decisions
+        state = model.advance(
+            state, shell.command(_decision(Setpoint(down_m_s=down_m_s)), state), 40
+        )
+        shell.after_step(state)
+    assert shell.landed == lands and shell.armed != lands
+
+
 def test_telemetry_is_relative_to_the_take_off_point_and_the_surface_below() -> None:
     model = VehicleModel(draw_flight(DEFAULT_SCENARIO, 0).vehicle)
     state = model.initial_state(north_m=0.1, east_m=0.0, height_above_surface_m=1.0)

@@ -1,0 +1,40 @@
+"""The service config's autonomy settings as the autonomy gets them: the touchdown."""
+
+from __future__ import annotations
+
+import pytest
+
+from gcs.config import ConfigError, load_config
+from gcs.daemon.wiring import autonomy_config
+
+
+@pytest.mark.parametrize(
+    ("touchdown", "precision", "autopilot", "camera"),
+    [
+        ("autopilot", False, "px4", False),
+        ("autopilot", False, "ardupilot", False),
+        ("camera", False, "px4", True),
+        ("camera", False, "ardupilot", True),
+        ("camera", False, None, True),
+        ("auto", False, "px4", True),
+        ("auto", False, "ardupilot", False),
+        ("auto", False, None, False),  # not known yet: the autopilot's LAND
+        ("camera", True, "px4", False),  # the autopilot's precision landing is a LAND
+        ("auto", True, "px4", False),
+    ],
+)
+def test_the_touchdown_table(
+    touchdown: str, precision: bool, autopilot: str | None, camera: bool
+) -> None:
+    env = {
+        "HELIPAD_AUTONOMY_TOUCHDOWN": touchdown,
+        "HELIPAD_LINK_PRECISION_LANDING": "true" if precision else "false",
+    }
+    cfg = load_config(None, env, {})
+    mission = autonomy_config(cfg, autopilot=autopilot).mission
+    assert mission.camera_touchdown is camera
+
+
+def test_a_wrong_touchdown_is_one_clear_line() -> None:
+    with pytest.raises(ConfigError, match="touchdown = 'parachute' is not allowed: use one of"):
+        load_config(None, {"HELIPAD_AUTONOMY_TOUCHDOWN": "parachute"}, {})
