@@ -99,6 +99,9 @@ def register(sub: Any) -> None:
         help="with --autopilot: the firmware's own precision landing on the daemon's "
         "LANDING_TARGET flies the last of the descent (config link.precision_landing)",
     )
+    from gcs.commands.run import add_touchdown_flag
+
+    add_touchdown_flag(p)
     # None: not given (2 processes for the closed loop; firmware flights refuse it)
     p.set_defaults(handler=_evaluate, workers=None, max_flight=None)
 
@@ -221,7 +224,7 @@ def _evaluate_closed_loop(args: argparse.Namespace, workers: int) -> int:
     policy = None if args.no_policy else resolve_policy(args.policy)
     out = check_output_dir(Path(args.out)) if args.out else None
     seeds = args.only if args.only else list(range(args.seeds))
-    touchdown = closed_loop_touchdown()
+    touchdown = closed_loop_touchdown(args.touchdown)
     jobs = [(seed, policy, wind_of(args), 5, touchdown) for seed in seeds]
     start = time.perf_counter()
     with progress_bar(len(jobs), "flights", quiet=args.json) as bar:
@@ -248,13 +251,16 @@ def _evaluate_closed_loop(args: argparse.Namespace, workers: int) -> int:
     return 0
 
 
-def closed_loop_touchdown() -> bool:
-    """``autonomy.touchdown`` of the effective config for the closed loop, whose autopilot
-    is the bundled PX4's (``auto``: the camera's, as the daemon flies PX4)."""
+def closed_loop_touchdown(flag: str | None) -> bool:
+    """``autonomy.touchdown`` of the effective config (``--touchdown`` over it) for the
+    closed loop, whose autopilot is the bundled PX4's (``auto``: the camera's, as the
+    daemon flies PX4)."""
     from gcs.commands.config import config_path, effective_config
     from gcs.daemon.wiring import camera_touchdown
 
-    return camera_touchdown(effective_config(config_path(None)), "px4")
+    flags = {"autonomy.touchdown": "--touchdown"}
+    cfg = effective_config(config_path(None), {"autonomy.touchdown": flag}, flags)
+    return camera_touchdown(cfg, "px4")
 
 
 def write_plots(records: Sequence[FlightRecord | FirmwareFlight], folder: Path) -> None:

@@ -72,6 +72,7 @@ def evaluate_firmware(args: argparse.Namespace) -> int:
     from gcs.commands.progress import progress_bar
     from gcs.commands.report import write_report
     from gcs.commands.run import preflight
+    from gcs.daemon.wiring import camera_touchdown
     from gcs.output import check_output_dir, staged_output
 
     firmware = find_autopilot_firmware(args.autopilot, args.firmware)
@@ -94,9 +95,11 @@ def evaluate_firmware(args: argparse.Namespace) -> int:
             work = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="helipad-eval-")))
         logs = work / "flights"
         flags = {"link.backend": "--backend", "autonomy.policy": "--policy",
-                 "link.precision_landing": "--precision-landing"}  # fmt: skip
+                 "link.precision_landing": "--precision-landing",
+                 "autonomy.touchdown": "--touchdown"}  # fmt: skip
         overrides = {"link.backend": args.backend, "autonomy.policy": policy,
-                     "link.precision_landing": args.precision_landing}  # fmt: skip
+                     "link.precision_landing": args.precision_landing,
+                     "autonomy.touchdown": args.touchdown}  # fmt: skip
         cfg = effective_config(config_path(None), overrides | {"logging.root": str(logs)}, flags)
         preflight(cfg)
         start = time.perf_counter()
@@ -115,6 +118,7 @@ def evaluate_firmware(args: argparse.Namespace) -> int:
             "firmware": str(firmware.binary),
             "backend": cfg.link.backend,
             "precision_landing": cfg.link.precision_landing,
+            "touchdown": "camera" if camera_touchdown(cfg, firmware.kind) else "autopilot",
             "speed": speed,
             "max_flight_s": max_flight,
             "policy": policy,

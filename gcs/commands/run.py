@@ -106,6 +106,7 @@ def add_service_flags(p: argparse.ArgumentParser, *, mode: bool = True) -> None:
         help="also send LANDING_TARGET from the downward camera, for the "
         "autopilot's own precision landing (config link.precision_landing)",
     )
+    add_touchdown_flag(p)
     p.add_argument(
         "--web",
         metavar="[HOST:]PORT",
@@ -115,6 +116,19 @@ def add_service_flags(p: argparse.ArgumentParser, *, mode: bool = True) -> None:
     )
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")  # fmt: skip
+
+
+def add_touchdown_flag(p: argparse.ArgumentParser, prefix: str = "") -> None:
+    from gcs.config.sections import TOUCHDOWNS
+
+    p.add_argument(
+        "--touchdown",
+        choices=TOUCHDOWNS,
+        default=None,
+        help=f"{prefix}the last of the descent: autopilot (its LAND), camera (flown to the "
+        "ground under the downward camera) or auto (camera on PX4) (config "
+        "autonomy.touchdown; default autopilot)",
+    )
 
 
 # config key -> the flag (add_service_flags) that overrides it
@@ -127,6 +141,7 @@ SERVICE_FLAGS = {
     "mqtt.vehicle_id": "--vehicle-id",
     "mqtt.accept_commands": "--mqtt-commands",
     "link.precision_landing": "--precision-landing",
+    "autonomy.touchdown": "--touchdown",
     "web.listen": "--web",
 }
 # and the ones only run has

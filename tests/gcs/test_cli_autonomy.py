@@ -86,12 +86,24 @@ def test_evaluate_two_seeds_json_and_plots(tmp_path: Path) -> None:
     assert s["flights"] == 2 and s["geofence_breaches"] == 0
     assert s["landed_fraction"] >= 0.5  # seeds 3 and 7 land on the pad (measured: both)
     assert s["perception"] == "rendered" and s["false_detections"] == 0
+    assert s["touchdown"] == "autopilot"  # the default: the autopilot's LAND
     assert s["frame_latency_s"] == [0.06, 0.12] and s["autonomy_errors"] == 0
     assert s["touchdown_error_median_m"] is not None and s["touchdown_error_median_m"] < 0.25
     assert abs(sum(s["zone_share"].values()) - 1.0) < 1e-9
     assert json.loads((out / "summary.json").read_text())["flights"] == 2
     assert (out / "trajectories.png").stat().st_size > 1000
     assert len(list((out / "deviation").glob("seed_*.png"))) == 2
+
+
+def test_evaluate_with_the_touchdown_under_the_camera() -> None:
+    """``--touchdown camera``: the autonomy flies the landing to the ground itself and the
+    closed loop's autopilot detects it as PX4 does (resting while the setpoint descends)."""
+    run = _helipad("evaluate", "--only", "7", "--touchdown", "camera", "--json")
+    assert run.returncode == 0, run.stderr
+    s = json.loads(run.stdout)
+    assert s["touchdown"] == "camera"
+    assert s["landed_fraction"] == 1.0, s["not_on_pad"]
+    assert s["touchdown_error_median_m"] < 0.25
 
 
 def test_compare_modes_small(tmp_path: Path) -> None:
@@ -128,6 +140,7 @@ def test_compare_modes_small(tmp_path: Path) -> None:
         ["evaluate", "--backend", "mavsdk"],
         ["evaluate", "--firmware", "/nonexistent"],
         ["evaluate", "--max-flight", "60"],
+        ["evaluate", "--touchdown", "parachute"],
         ["compare-modes", "--transitions", "-3"],
         ["compare-modes", "--policy", "/etc/hostname"],
     ],
