@@ -580,12 +580,16 @@ class Autonomy:
 
     def _height_over_pad(self, tel: Telemetry) -> Telemetry:
         """Over the pad (ALIGN, DESCEND, LAND) the heights that matter are above its face:
-        a rangefinder measures that; an altitude above the take-off point (no rangefinder:
-        most firmware SITLs, many vehicles) is the pad's height more. Measured against it,
-        a 0.3 m box under a vehicle 0.5 m up made every offset 2.5 times too large."""
-        if tel.ranged or self.phase not in _OVER_PAD or not math.isfinite(tel.altitude_m):
+        a rangefinder that sees the pad measures that; an altitude above the take-off point
+        (no rangefinder: most firmware SITLs, many vehicles), or a range that passes the pad
+        (``GuidanceConfig.rangefinder_sees_pad`` False), is the pad's height more. Measured
+        against it, a 0.3 m box under a vehicle 0.5 m up made every offset 2.5 times too
+        large."""
+        g = self.config.guidance
+        to_face = tel.ranged and g.rangefinder_sees_pad
+        if to_face or self.phase not in _OVER_PAD or not math.isfinite(tel.altitude_m):
             return tel
-        return replace(tel, altitude_m=tel.altitude_m - self.config.guidance.pad_height_m)
+        return replace(tel, altitude_m=tel.altitude_m - g.pad_height_m)
 
     def _take_request(self, tel: Telemetry, now: float) -> VehicleRequest | None:
         if self._request is None:

@@ -104,6 +104,9 @@ class GuidanceConfig:
     # frames no longer move the pad estimate
     max_pose_age_s: float = 0.5
     pad_height_m: float = 0.3  # the pad's plane above the floor (landing box top)
+    # False: the downward rangefinder measures past the pad to the floor (a firmware SITL,
+    # whose physics has no box), so over the pad its range is the pad's height more too
+    rangefinder_sees_pad: bool = True
     estimate_blend: float = 0.3  # weight of a new forward-camera pad estimate
     lost_grace_s: float = 0.25  # a detection gap shorter than this is not "lost"
     # assistive mode: the field keeps acting on the last marker position this long after a

@@ -39,7 +39,7 @@ import math
 import time
 from collections.abc import Awaitable, Callable, Mapping
 from contextlib import AsyncExitStack, suppress
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -440,8 +440,6 @@ class _Flight:
             self.last_frame_s = max(sight.stamp_s, self.last_frame_s or -math.inf)
         snap = self.vehicle.snapshot()
         tel = snap.telemetry
-        if not self.cfg.autonomy.rangefinder_sees_pad:  # its range is to the floor
-            tel = replace(tel, ranged=False)
         if self.opts.on_sight is not None:
             self.opts.on_sight(self.autonomy.camera, obs, tel, now)
         pilot = self.pilot.sample(now)

@@ -92,11 +92,13 @@ def autonomy_config(
     if cfg.link.precision_landing:  # the autopilot's precision landing descends the rest
         mission = replace(mission, touchdown_height_m=cfg.link.precision_landing_from_m)
     mission = replace(mission, camera_touchdown=camera_touchdown(cfg, autopilot))
+    guidance = replace(base.guidance, rangefinder_sees_pad=cfg.autonomy.rangefinder_sees_pad)
     grid = replace(base.grid, n=grid_n if grid_n is not None else cfg.autonomy.grid)
     return replace(
         base,
         arbiter=arbiter,
         mission=mission,
+        guidance=guidance,
         grid=grid,
         learn_online=cfg.autonomy.learn_in_flight,
     )

@@ -496,3 +496,29 @@ def test_a_touchdown_under_the_camera_descends_through_the_floor_and_blind() -> 
     handed = in_phase(Phase.LAND)  # the autopilot's LAND: the floor stops our descent
     d = handed.step(None, tel(0.1, alt=0.1), None, 0.1)
     assert d.setpoint.down_m_s <= 0.0
+
+
+@pytest.mark.parametrize(
+    ("ranged", "sees_pad", "phase", "height"),
+    [
+        (True, True, Phase.DESCEND, 0.8),  # a rangefinder over the box: above its face
+        (False, True, Phase.DESCEND, 0.5),  # above the take-off point: the box comes off
+        (True, False, Phase.DESCEND, 0.5),  # a range past the pad to the floor: likewise
+        (False, True, Phase.ALIGN, 0.5),
+        (False, True, Phase.LAND, 0.5),
+        (False, True, Phase.SWITCH, 0.8),  # not yet over the pad: as reported
+        (False, True, Phase.APPROACH, 0.8),
+    ],
+)
+def test_heights_over_the_pad_are_above_its_face(
+    ranged: bool, sees_pad: bool, phase: Phase, height: float
+) -> None:
+    from dataclasses import replace
+
+    from control.guidance import GuidanceConfig
+
+    config = AutonomyConfig(guidance=replace(GuidanceConfig(), rangefinder_sees_pad=sees_pad))
+    a = Autonomy(config)
+    a.machine.go(phase, "test", 0.0)
+    t = Telemetry(0.0, 0.8, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, True, True, ranged=ranged)
+    assert a._height_over_pad(t).altitude_m == pytest.approx(height)

@@ -38,3 +38,9 @@ def test_the_touchdown_table(
 def test_a_wrong_touchdown_is_one_clear_line() -> None:
     with pytest.raises(ConfigError, match="touchdown = 'parachute' is not allowed: use one of"):
         load_config(None, {"HELIPAD_AUTONOMY_TOUCHDOWN": "parachute"}, {})
+
+
+def test_the_rangefinder_setting_reaches_the_autonomy() -> None:
+    cfg = load_config(None, {"HELIPAD_AUTONOMY_RANGEFINDER_SEES_PAD": "false"}, {})
+    assert autonomy_config(cfg).guidance.rangefinder_sees_pad is False
+    assert autonomy_config(load_config(None, {}, {})).guidance.rangefinder_sees_pad is True
