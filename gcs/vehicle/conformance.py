@@ -110,9 +110,11 @@ class SitlHarness:
     move_tolerance_m: float = 0.6
     altitude_tolerance_m: float = 0.2  # of the 1.5 m take-off, 2 s after reaching 1.4 m
     truth_tolerance_m: float = 0.3  # how far telemetry's move may differ from the truth's
-    # how fast the vehicle may still move once the watchdog stopped it (PX4 SIH's estimate
-    # wanders by ~0.3 m/s, and it holds its estimate still, not the truth)
+    # how fast the vehicle may still move once the watchdog stopped it, by its telemetry
+    # (speed, and the estimated position's mean speed) and by the truth (None: the same).
+    # PX4 SIH holds its estimate still, not the truth: the estimate wanders off by ~0.3 m/s
     stop_tolerance_m_s: float = 0.15
+    stop_truth_tolerance_m_s: float | None = None
     log: list[str] = field(default_factory=list)
 
     def wall(self, sim_s: float) -> float:
@@ -274,23 +276,35 @@ async def _velocity(vehicle: Vehicle, sitl: SitlHarness) -> None:
     )
 
 
+STOP_WINDOW_S = 3.0  # the truth's drift after the watchdog's stop is averaged over this
+
+
 async def _watchdog(vehicle: Vehicle, sitl: SitlHarness, events: _Events) -> None:
     start = time.monotonic()
     vehicle.set_velocity(Setpoint(forward_m_s=1.0))
     await events.wait(EventKind.SETPOINT_STALE, start, 2.0)  # the producer went silent
     await _sim_sleep(vehicle, sitl, 2.0)
-    # by telemetry (what the autopilot holds to) and by the truth's position over the next
-    # second (what the vehicle did; one velocity sample would be noisier)
-    before = sitl.truth()
-    await _sim_sleep(vehicle, sitl, 1.0)
+    # by telemetry (what the autopilot holds to) and by the truth's mean speed over the next
+    # STOP_WINDOW_S (what the vehicle did: an autopilot holding a wandering estimate drifts
+    # back and forth with it, one flying on keeps going; one sample would be noisier)
+    before, t0 = sitl.truth(), vehicle.latest
+    await _sim_sleep(vehicle, sitl, STOP_WINDOW_S)
     t, after = vehicle.latest, sitl.truth()
-    drift = math.dist(after.pos_ned_m[:2], before.pos_ned_m[:2])
+    drift = math.dist(after.pos_ned_m[:2], before.pos_ned_m[:2]) / STOP_WINDOW_S
+    held = math.hypot(t.north_m - t0.north_m, t.east_m - t0.east_m) / STOP_WINDOW_S
     estimate = math.hypot(t.v_forward_m_s, t.v_right_m_s)
-    sitl.log.append(f"stopped: telemetry {estimate:.2f} m/s, truth {drift:.2f} m in 1 s")
-    tol = sitl.stop_tolerance_m_s
-    _check(estimate < tol and drift < tol,
-           f"watchdog did not stop: {estimate:.2f} m/s by telemetry, {drift:.2f} m in 1 s "
-           f"by the truth (tolerance {tol:g}); {t}")  # fmt: skip
+    sitl.log.append(
+        f"stopped: telemetry {estimate:.2f} m/s, over {STOP_WINDOW_S:g} s the estimate "
+        f"{held:.2f} m/s and the truth {drift:.2f} m/s"
+    )
+    tol, truth_tol = (
+        sitl.stop_tolerance_m_s,
+        sitl.stop_truth_tolerance_m_s or sitl.stop_tolerance_m_s,
+    )
+    _check(estimate < tol and held < tol and drift < truth_tol,
+           f"watchdog did not stop: {estimate:.2f} m/s by telemetry, over {STOP_WINDOW_S:g} s "
+           f"{held:.2f} m/s by the estimate (tolerance {tol:g}) and {drift:.2f} m/s by the "
+           f"truth (tolerance {truth_tol:g}); {t}")  # fmt: skip
 
 
 async def _landing_target(vehicle: Vehicle, sitl: SitlHarness) -> None:

@@ -20,8 +20,10 @@ from pymavlink import mavutil
 MAV = mavutil.mavlink
 COMPLETE = 5  # MAV_MISSION_STATE_COMPLETE
 # what both real firmwares report for this mission (ArduCopter 4.7, PX4 SIH, measured):
-# the waypoint's MISSION_ITEM_REACHED carries the seq of the speed change after it
-EXPECTED_REACHED = {"ardupilot": [1, 3, 4], "px4": [0, 2, 3]}
+# the waypoint's MISSION_ITEM_REACHED carries the seq of the speed change after it; PX4
+# sends the newest reached seq at its stream's rate, so on a loaded machine the waypoint's
+# own seq comes too (seen once in a suite run beside other flights)
+EXPECTED_REACHED = {"ardupilot": ([1, 3, 4],), "px4": ([0, 2, 3], [0, 1, 2, 3])}
 # ArduCopter's words for it, in this order (among others)
 ARDUPILOT_TEXTS = [
     "Mission: 1 Takeoff", "Mission: 2 WP", "Reached command #2", "Mission: 3 ChangeSpeed",
@@ -156,7 +158,7 @@ class Station:
 
 def check_observed(kind: str, seen: Seen, start: tuple[int, int]) -> None:
     """The sequence both real firmwares show, and their ending over the last point."""
-    assert seen.reached == EXPECTED_REACHED[kind], seen
+    assert seen.reached in EXPECTED_REACHED[kind], seen
     if kind == "ardupilot":
         said = [t for t in seen.texts if t.startswith(("Mission:", "Reached command"))]
         assert _deduplicated(said) == ARDUPILOT_TEXTS, said

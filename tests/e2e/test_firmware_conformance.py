@@ -47,12 +47,15 @@ SPEED = {"ardupilot": 5.0, "px4": 2.0}
 MOVE_TOLERANCE_M = {"ardupilot": 0.6, "px4": 1.6}
 # its estimate vs the truth after those 6 s: ArduCopter within 0.01 m, PX4 SIH 0.25 m
 TRUTH_TOLERANCE_M = {"ardupilot": 0.3, "px4": 0.5}
-# stopped by the watchdog (from 1 m/s; not stopped, PX4 SIH flies on at ~0.85 m/s):
-# ArduCopter < 0.05 m/s; PX4 SIH holds its own estimate, which wanders off the truth by
-# 0.14-0.33 m/s (median per flight; 90th percentile up to 0.65 m/s), so telemetry reads
-# up to 0.2 m/s and the truth drifted 0.41 m, and 0.56 m on a machine at load 11, in the
-# second measured: 0.7 m still tells a stop from flying on
-STOP_TOLERANCE_M_S = {"ardupilot": 0.15, "px4": 0.7}
+# stopped by the watchdog (from 1 m/s; not stopped, PX4 SIH flies on at ~0.85 m/s), by
+# telemetry (its speed, and its position's mean speed over the 3 s after): ArduCopter
+# < 0.05 m/s; PX4 SIH reads up to 0.2 m/s. By the truth's mean speed over those 3 s:
+# ArduCopter 0.00-0.01 m/s; PX4 SIH holds its own estimate, which wanders off the truth by
+# 0.14-0.33 m/s (median per flight; 90th percentile up to 0.65 m/s): 0.12-0.65 m/s measured
+# on a loaded 2-core machine. So for PX4 the estimate tells a stop from flying on, and the
+# truth only bounds the wander
+STOP_TOLERANCE_M_S = {"ardupilot": 0.15, "px4": 0.3}
+STOP_TRUTH_TOLERANCE_M_S = {"ardupilot": 0.15, "px4": 0.8}
 # the 1.5 m take-off, 2 s after 1.4 m: PX4 SIH hovers at 1.28-1.7 m (truth and telemetry)
 ALTITUDE_TOLERANCE_M = {"ardupilot": 0.2, "px4": 0.35}
 LINK_TIMEOUT_S = 1.0
@@ -106,6 +109,7 @@ def _harness(run: Running) -> SitlHarness:
         link_timeout_s=LINK_TIMEOUT_S, system_id=run.sitl.system_id,
         move_tolerance_m=MOVE_TOLERANCE_M[run.sitl.kind],
         stop_tolerance_m_s=STOP_TOLERANCE_M_S[run.sitl.kind],
+        stop_truth_tolerance_m_s=STOP_TRUTH_TOLERANCE_M_S[run.sitl.kind],
         altitude_tolerance_m=ALTITUDE_TOLERANCE_M[run.sitl.kind],
         truth_tolerance_m=TRUTH_TOLERANCE_M[run.sitl.kind],
     )  # fmt: skip

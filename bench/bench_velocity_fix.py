@@ -1,0 +1,177 @@
+"""How well the downward camera corrects the autopilot's velocity estimate over the pad.
+
+Run: ``.venv/bin/python bench/bench_velocity_fix.py FLIGHTS... [--tau 0.15,0.25]
+[--bias-tau 0.2,0.8] [--pad-height 0.3]``
+
+``FLIGHTS``: flight folders (or folders holding them, as ``helipad evaluate --out DIR``
+writes) with ``decisions.jsonl`` and a ground-truth ``scene-truth.jsonl`` (a firmware
+flight) or ``sitl-truth.jsonl`` (the bundled SITL). Each flight's logged downward
+detections and telemetry are replayed, in order, through the filter the autonomy uses
+(:class:`control.history.OffsetRate`, for every pair of ``--tau`` and ``--bias-tau``), with
+the pad offsets placed exactly as the autonomy places them (the telemetry of the frame's
+capture time, the height above the pad's face in ALIGN, DESCEND and LAND: ``--pad-height``
+is taken off the logged altitude there, as a flight without a rangefinder that sees the pad
+does). At every DESCEND and LAND tick the corrected velocity (the estimate plus the
+filter's correction) is compared with the simulator's true velocity at the telemetry's
+time. The first row is the autopilot's estimate alone, at the same ticks: the baseline.
+
+Replaying is open loop (the setpoints flown stay the logged ones), so the numbers say how
+close each filter is to the truth on the same inputs, not how a flight with it would end.
+"""
+
+from __future__ import annotations
+
+import argparse
+import bisect
+import json
+import math
+import sys
+from collections.abc import Callable, Iterator
+from functools import partial
+from pathlib import Path
+from typing import Any
+
+from control.autonomy import AutonomyConfig
+from control.geometry import pad_offset_level
+from control.history import OffsetRate
+from control.signals import CameraName
+
+_FACE_PHASES = ("align", "descend", "land")  # heights over the pad's face
+_SCORED = ("descend", "land")
+_TRUTH_FILES = ("scene-truth.jsonl", "sitl-truth.jsonl")
+
+Velocity = tuple[float, float]
+Combine = Callable[[OffsetRate, dict[str, Any], float], Velocity | None]
+
+
+def flight_dirs(paths: list[Path]) -> Iterator[Path]:
+    for path in paths:
+        if (path / "decisions.jsonl").is_file():
+            yield path
+        else:
+            yield from sorted(p.parent for p in path.glob("**/decisions.jsonl"))
+
+
+def _jsonl(path: Path) -> list[dict[str, Any]]:
+    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+
+
+class Truth:
+    """The simulator's true horizontal velocity (NED) at a time of its clock."""
+
+    def __init__(self, folder: Path) -> None:
+        path = next((folder / n for n in _TRUTH_FILES if (folder / n).is_file()), None)
+        if path is None:
+            raise SystemExit(f"{folder}: no {' or '.join(_TRUTH_FILES)} beside the decisions")
+        self.poses = [r for r in _jsonl(path) if r.get("kind") == "pose"]
+        self.times = [p["t"] for p in self.poses]
+        if len(self.poses) < 2:
+            raise SystemExit(f"{path}: fewer than two pose records")
+
+    def velocity_ne(self, t: float) -> Velocity:
+        i = min(max(bisect.bisect_left(self.times, t), 1), len(self.times) - 1)
+        a, b = self.poses[i - 1], self.poses[i]
+        span = b["t"] - a["t"]
+        w = min(max((t - a["t"]) / span, 0.0), 1.0) if span > 0 else 0.0
+        va, vb = a["vel_ned_m_s"], b["vel_ned_m_s"]
+        return va[0] + w * (vb[0] - va[0]), va[1] + w * (vb[1] - va[1])
+
+
+def replay(folder: Path, pad_height_m: float, make: Callable[[], OffsetRate],
+           combine: Combine) -> list[float]:  # fmt: skip
+    """The corrected velocity's error (m/s) at each scored tick of one flight."""
+    geometry = AutonomyConfig().geometry(CameraName.DOWN)
+    truth = Truth(folder)
+    rate = make()
+    history: list[tuple[float, float, dict[str, Any]]] = []  # tick time, height, telemetry
+    last_frame: float | None = None
+    errors: list[float] = []
+    for row in _jsonl(folder / "decisions.jsonl"):
+        tel, now, phase = row["telemetry"], row["t_s"], row["phase"]
+        over_face = pad_height_m if phase in _FACE_PHASES else 0.0
+        history.append((now, tel["altitude_m"] - over_face, tel))
+        obs = row.get("observation")
+        if obs and obs["camera"] == CameraName.DOWN.value and obs["stamp_s"] != last_frame:
+            last_frame = obs["stamp_s"]
+            _, height, then = next(
+                (h for h in reversed(history) if h[0] <= obs["stamp_s"] + 1e-9), history[0]
+            )
+            offset = pad_offset_level(
+                geometry, obs["u"], obs["v"], height, then["roll_rad"], then["pitch_rad"]
+            )
+            if offset is not None:
+                estimate = (then["v_forward_m_s"], then["v_right_m_s"])
+                rate.update(offset[0], offset[1], then["yaw_rad"], obs["stamp_s"], estimate)
+        if phase not in _SCORED:
+            continue
+        v = combine(rate, tel, now)
+        if v is None:
+            continue
+        yaw = tel["yaw_rad"]
+        vn, ve = truth.velocity_ne(tel["stamp_s"])
+        vf, vr = vn * math.cos(yaw) + ve * math.sin(yaw), -vn * math.sin(yaw) + ve * math.cos(yaw)
+        errors.append(math.hypot(v[0] - vf, v[1] - vr))
+    return errors
+
+
+def corrected(rate: OffsetRate, tel: dict[str, Any], now: float) -> Velocity | None:
+    fix = rate.correction(now)
+    if fix is None:
+        return None
+    return tel["v_forward_m_s"] + fix[0], tel["v_right_m_s"] + fix[1]
+
+
+def estimate_only(rate: OffsetRate, tel: dict[str, Any], now: float) -> Velocity | None:
+    """The estimate alone, at the ticks where a correction exists (the same ticks)."""
+    return None if rate.correction(now) is None else (tel["v_forward_m_s"], tel["v_right_m_s"])
+
+
+def summary(errors: list[float]) -> str:
+    if not errors:
+        return "no scored ticks"
+    e = sorted(errors)
+    n = len(e)
+    rms = math.sqrt(sum(x * x for x in e) / n)
+    return f"ticks {n}, RMS {rms:.3f}, p50 {e[n // 2]:.3f}, p95 {e[min(int(0.95 * n), n - 1)]:.3f}"
+
+
+def _floats(text: str) -> list[float]:
+    try:
+        values = [float(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"not a comma-separated list of numbers: {text!r}"
+        ) from None
+    if not values or not all(math.isfinite(v) and v > 0 for v in values):
+        raise argparse.ArgumentTypeError(f"need positive numbers, got {text!r}")
+    return values
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("flights", type=Path, nargs="+")
+    p.add_argument("--tau", type=_floats, default=[OffsetRate().tau_s])
+    p.add_argument("--bias-tau", type=_floats, default=[OffsetRate().bias_tau_s])
+    p.add_argument("--pad-height", type=float, default=0.3,
+                   help="taken off the logged altitude over the pad (0: a rangefinder "
+                        "that sees the pad)")  # fmt: skip
+    args = p.parse_args(argv)
+    folders = list(flight_dirs(args.flights))
+    if not folders:
+        print("no flight folders (with decisions.jsonl) under the paths given", file=sys.stderr)
+        return 2
+    print(f"{len(folders)} flights; scored: DESCEND and LAND ticks with a correction")
+
+    def row(name: str, make: Callable[[], OffsetRate], combine: Combine) -> None:
+        errors = [x for f in folders for x in replay(f, args.pad_height, make, combine)]
+        print(f"{name:<28} {summary(errors)}")
+
+    row("estimate alone", OffsetRate, estimate_only)
+    for tau in args.tau:
+        for bias in args.bias_tau:
+            row(f"tau {tau:g} s, bias {bias:g} s", partial(OffsetRate, tau, bias), corrected)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
