@@ -12,6 +12,7 @@ flight (its id, and its seed when the log records one).
 from __future__ import annotations
 
 import math
+import tomllib
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -452,19 +453,46 @@ def plot_altitude_velocity(flight: FlightFolder) -> Figure:
     return fig
 
 
+def rangefinder_sees_pad(flight: FlightFolder) -> bool:
+    """The flight's ``autonomy.rangefinder_sees_pad`` (true when its config does not say)."""
+    if not flight.config_text:
+        return True
+    try:
+        autonomy = tomllib.loads(flight.config_text).get("autonomy", {})
+    except tomllib.TOMLDecodeError:
+        return True
+    return autonomy.get("rangefinder_sees_pad", True) is not False
+
+
+def height_label(ranged: bool, sees_pad: bool) -> str:
+    """What the logged altitude is above, for the height plot's legend."""
+    if not ranged:
+        return "the autopilot's altitude\n(no rangefinder)"
+    if not sees_pad:
+        return "above the floor\n(rangefinder: it reads\npast the box to the floor)"
+    return "above the surface below\n(rangefinder: over the box,\nabove its top)"
+
+
 def _heights(ax: Axes, flight: FlightFolder, t: FloatArray) -> None:
     d = flight.decisions
     altitude = _column(d, "telemetry", "altitude_m")
     home = _column(d, "altitude_home_m")
     has_home = bool(np.isfinite(home).any())
-    ax.plot(t, altitude, color="tab:blue", label="above the surface below\n(rangefinder: "
-            "over the box,\nabove its top)", zorder=3)  # fmt: skip
+    # logs from before the field was written were all over a rangefinder's range
+    ranged = any(r.get("telemetry", {}).get("ranged", True) is not False for r in d)
+    sees_pad = rangefinder_sees_pad(flight)
+    ax.plot(t, altitude, color="tab:blue", label=height_label(ranged, sees_pad), zorder=3)
     if has_home:
         ax.plot(t, home, color="0.2", lw=1.0, ls="-.", label="above the take-off point", zorder=3)
         box = (flight.summary or {}).get("pad_height_m")
         if isinstance(box, int | float) and not isinstance(box, bool):
-            ax.axhline(float(box), color="0.5", lw=0.8, ls=":", label=f"box top ({box:.2f} m)")
-    for k, (at, step) in enumerate(surface_steps(t, altitude, home if has_home else None)[:3]):
+            drawn = "" if sees_pad else ",\nthe cameras' world only"  # not the physics'
+            ax.axhline(
+                float(box), color="0.5", lw=0.8, ls=":", label=f"box top ({box:.2f} m{drawn})"
+            )
+    # without a rangefinder that sees the box the altitude never meets it: no steps
+    steps = surface_steps(t, altitude, home if has_home else None) if ranged and sees_pad else []
+    for k, (at, step) in enumerate(steps[:3]):
         onto = step < 0
         text = (
             f"{abs(step):.2f} m {'lower' if onto else 'higher'}: the surface below\n"

@@ -144,6 +144,34 @@ def test_altitude_says_what_it_measures_and_explains_the_box_step(
     assert _lines(top, "camera forward → down") and _lines(fig.axes[1], "camera forward → down")
 
 
+@pytest.mark.parametrize(
+    ("ranged", "config", "label"),
+    [
+        (True, "[autonomy]\nrangefinder_sees_pad = false\n", "above the floor"),
+        (False, "[autonomy]\nrangefinder_sees_pad = false\n", "the autopilot's altitude"),
+        (False, "[link]\n", "the autopilot's altitude"),
+    ],
+)
+def test_a_firmware_flights_height_is_not_said_to_be_over_the_box(
+    simulated,
+    ranged: bool,
+    config: str,
+    label: str,  # type: ignore[no-untyped-def]
+) -> None:
+    """A firmware SITL's physics has no box: its altitude never steps onto it, and the
+    legend says what the altitude is above; the box top is drawn as the cameras' only."""
+    decisions = [
+        {**d, "telemetry": {**d["telemetry"], "ranged": ranged}} for d in simulated.decisions
+    ]
+    flight = replace(simulated, decisions=decisions, config_text=config)
+    top = plot_altitude_velocity(flight).axes[0]
+    legend = [t.get_text() for t in top.get_legend().get_texts()]
+    assert any(x.startswith(label) for x in legend), legend
+    drawn = ",\nthe cameras' world only" if "sees_pad = false" in config else ""
+    assert f"box top ({BOX_M:.2f} m{drawn})" in legend
+    assert not [t for t in top.texts if "box" in t.get_text()]  # no surface step explained
+
+
 def test_surface_steps_are_not_climbs() -> None:
     t = np.arange(6) * 0.1
     rangefinder = np.array([1.2, 1.2, 0.9, 0.9, 0.6, 0.6])
