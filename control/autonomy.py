@@ -55,6 +55,7 @@ from control.guidance import (
     local_from_body,
     search_yaw_rate,
     toward_move,
+    wrap_pi,
 )
 from control.history import OffsetRate, TelemetryHistory
 from control.mission import (
@@ -644,6 +645,10 @@ class Autonomy:
                 if self.estimate is None and m.search_backing(self.machine.elapsed_s(now)):
                     yaw, back = 0.0, m.search_back_m_s
                     reasons[-1] = "search: a full turn saw nothing, backing off"
+                elif self._closing_in(tel, now):
+                    reasons[-1] = "search: facing the pad estimate, nothing seen: closing in"
+                    move = self._toward_estimate(tel, m.search_close_in_m_s, reasons, False)
+                    return Setpoint(move.forward_m_s, move.right_m_s, -climb, yaw)
             return Setpoint(-back, 0.0, -climb, yaw)
         if phase == Phase.APPROACH:
             return self._approach(marker, tel, now, reasons)
@@ -665,6 +670,19 @@ class Autonomy:
                 move.forward_m_s, move.right_m_s, -self._climb(tel, ((alt.cruise, 1.0),)), 0.0
             )
         return self._over_pad(marker, zone, tel, now, reasons)
+
+    def _closing_in(self, tel: Telemetry, now: float) -> bool:
+        """SEARCH facing the pad estimate with nothing seen for ``search_close_in_after_s``:
+        the estimate of a sighting far off (a few frames at the detector's range) lies
+        beyond what the camera resolves from here, and a vehicle that only turns to it
+        drifts further off (measured on PX4 SIH: seen twice at 7 m, then 110 s facing it
+        while drifting to 10 m)."""
+        m = self.config.mission
+        bearing = self._bearing_error(tel)
+        if bearing is None or abs(wrap_pi(bearing)) > m.search_facing_rad:
+            return False
+        last = max(track.last_seen_s for track in self._tracks.values())
+        return now - last > m.search_close_in_after_s
 
     def _bearing_error(self, tel: Telemetry) -> float | None:
         est = self.estimate

@@ -133,6 +133,12 @@ class MissionConfig:
     # then turn again; and so on until the search timeout
     search_back_m_s: float = 0.4
     search_back_s: float = 5.0
+    # SEARCH facing the pad estimate (within search_facing_rad) with nothing seen on either
+    # camera for search_close_in_after_s: fly to the estimate at search_close_in_m_s (the
+    # pad comes within the detector's range; within switch_within_m SEARCH switches)
+    search_facing_rad: float = 0.3
+    search_close_in_after_s: float = 4.0
+    search_close_in_m_s: float = 0.4
     # SWITCH over the pad estimate this long with the pad not in the downward view: climb
     # to altitude.look to see wider (at once, it would upset every ordinary switch whose
     # detector needs a moment)
@@ -170,6 +176,9 @@ class MissionConfig:
             "search_blind_margin_m",
             "search_back_m_s",
             "search_back_s",
+            "search_facing_rad",
+            "search_close_in_after_s",
+            "search_close_in_m_s",
             "switch_look_after_s",
         )
         for name in names:

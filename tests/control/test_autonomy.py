@@ -447,6 +447,34 @@ def test_a_search_with_no_estimate_backs_off_after_a_full_turn() -> None:
     assert towards.setpoint.forward_m_s == 0.0 and towards.setpoint.yaw_rate_rad_s != 0.0
 
 
+@pytest.mark.parametrize(
+    ("estimate_ne", "closes_in"),
+    [((5.0, 0.0), True), ((5.0, 1.0), True), ((-5.0, 0.0), False), ((0.0, 5.0), False)],
+)
+def test_a_search_facing_an_estimate_it_cannot_see_closes_in(
+    estimate_ne: tuple[float, float], closes_in: bool
+) -> None:
+    """Facing the estimate of a far sighting, with nothing seen since, a SEARCH flies to
+    it after ``search_close_in_after_s``; not facing it, it only turns to it."""
+    a = Autonomy()
+    a.start(0.0)
+    a.machine.go(Phase.SEARCH, "test", 0.0)
+    a.step(Observation(CameraName.FORWARD, 0.0, 0.3, 0.01, 0.9, 0.0), tel(0.0, 1.5), None, 0.0)
+    a.estimate = PadEstimate(*estimate_ne, 0.0, CameraName.FORWARD)
+    m = a.config.mission
+    early = a.step(None, tel(m.search_close_in_after_s - 0.5, 1.5), None, 3.5)
+    assert early.setpoint.forward_m_s == 0.0 and early.setpoint.right_m_s == 0.0
+    t = m.search_close_in_after_s + 0.5
+    late = a.step(None, tel(t, 1.5), None, t)
+    assert late.phase == Phase.SEARCH
+    speed = math.hypot(late.setpoint.forward_m_s, late.setpoint.right_m_s)
+    if closes_in:
+        assert late.setpoint.forward_m_s > 0.0 and speed <= m.search_close_in_m_s + 1e-9
+        assert any("closing in" in r for r in late.reasons), late.reasons
+    else:
+        assert speed == 0.0 and late.setpoint.yaw_rate_rad_s != 0.0, late.reasons
+
+
 def _touchdown_with_a_wandering_estimate(camera: bool, seed: int) -> tuple[float, Autonomy]:
     """Where a landing touches down (m from the pad centre) with PX4 SIH's wandering
     estimate: handed to the autopilot's LAND at the touchdown height, or flown to the
