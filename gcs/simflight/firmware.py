@@ -9,7 +9,8 @@ link and the scene's streams. The default scenario of ``--seed`` places the land
 3–8 m from the firmware's home (the firmware's home is the scenario's start point); its
 wind is the firmware's own (ArduCopter ``SIM_WIND_SPD``/``SIM_WIND_DIR``/``SIM_WIND_TURB``,
 PX4 SIH ``SIH_WIND_N``/``SIH_WIND_E``, steady only). The touchdown comes from the scene's
-ground truth (the firmware's state).
+ground truth (the firmware's state): the first contact with the drawn box's top or the
+floor, as neither firmware's physics has the box.
 """
 
 from __future__ import annotations

@@ -22,9 +22,10 @@ autopilot's ``time_boot_ms`` clock, as the bundled SITL stamps its frames with i
 When rendering falls behind (a loaded machine), frames are skipped, never queued.
 
 The ground truth goes to ``--truth`` as the bundled SITL's JSON lines (``world`` with the
-pad's corners, ``pose`` at 10 Hz, ``touchdown`` when the vehicle comes down to the floor;
-the firmware's physics knows no box, so a landing on the pad touches the floor inside the
-box's footprint, surface ``pad``).
+pad's corners, ``pose`` at 10 Hz, ``touchdown`` when the vehicle comes down to what the
+world has below it: the firmware's physics knows no box, so the vehicle descends on through
+it to the floor, but its touchdown is its first contact with the box's top (surface
+``pad`` or ``box``), where a real box would have stopped it, or with the floor).
 
 Run: ``python -m sim.sitl.scene --firmware ardupilot --port 5772 --start-north 4 ...``;
 it prints the camera URLs as ``helipad sitl`` does and stops on SIGTERM or SIGINT.
@@ -155,6 +156,9 @@ class Scene:
         for i, (name, mount) in enumerate(mounts.items()):
             rng = np.random.default_rng(cfg.seed + 2 + i)
             self.feeds[name] = CameraFeed(name, Camera(CameraConfig(mount, realism), rng), rng)
+        # the box top's NED down: the firmware's physics has no box, so the touchdown is
+        # the first contact with what the cameras' world has below (where a box stops it)
+        self.top_down_m = float(np.mean(np.asarray(self.world.pad_corners_ned)[:, 2]))
         self.origin: tuple[float, float, float] | None = None
         self.next_frame_s: float | None = None
         self.next_log_s = -math.inf
@@ -221,13 +225,15 @@ class Scene:
                                       round(pose.down_m, 4)],
                         "vel_ned_m_s": list(s.vel_ned),
                         "att_rad": [s.roll_rad, s.pitch_rad, s.yaw_rad]})  # fmt: skip
-        if pose.down_m < -_AIRBORNE_M:
+        surface = self.surface(pose.north_m, pose.east_m)
+        ground = self.top_down_m if surface != "floor" else 0.0  # NED down of what is below
+        if pose.down_m < ground - _AIRBORNE_M:
             self.airborne = True
-        elif self.airborne and pose.down_m > -_CONTACT_M:
+        elif self.airborne and pose.down_m > ground - _CONTACT_M:
             self.airborne = False
             self.touchdowns += 1
             self.write({"t": round(s.time_s, 4), "kind": "touchdown",
-                        "surface": self.surface(pose.north_m, pose.east_m),
+                        "surface": surface,
                         "point_ned_m": [pose.north_m, pose.east_m, pose.down_m],
                         "speed_m_s": math.hypot(*s.vel_ned)})  # fmt: skip
         period = 1.0 / self.cfg.camera_hz

@@ -83,11 +83,15 @@ def test_touchdown_on_the_pad_and_beside_it() -> None:
     scene.state(_state(1.0))
     scene.state(_state(2.0, up=1.5))
     scene.state(_state(3.0, north=5.1, up=1.0))  # over the pad
-    scene.state(_state(4.0, north=5.1, up=0.02, vel=(0.0, 0.0, 0.3)))
+    scene.state(_state(3.5, north=5.1, up=0.5))  # 0.2 m above the box top (0.3 m): flying
+    # the firmware's physics has no box: the first contact with its top is the touchdown,
+    # the descent on through it to the floor is none
+    scene.state(_state(4.0, north=5.1, up=0.33, vel=(0.0, 0.0, 0.3)))
+    scene.state(_state(4.5, north=5.3, up=0.02, vel=(0.0, 0.0, 0.3)))
     scene.state(_state(5.0, north=5.1, up=1.5))
     scene.state(_state(6.0, north=7.0, up=0.0))  # 2 m beyond it
     records = [json.loads(line) for line in out.getvalue().splitlines()]
     assert records[0]["kind"] == "world" and len(records[0]["pad_corners_ned_m"]) == 4
     touchdowns = [r for r in records if r["kind"] == "touchdown"]
     assert [t["surface"] for t in touchdowns] == ["pad", "floor"]
-    assert touchdowns[0]["point_ned_m"][:2] == pytest.approx([0.1, 0.0], abs=1e-3)
+    assert touchdowns[0]["point_ned_m"] == pytest.approx([0.1, 0.0, -0.33], abs=1e-3)
