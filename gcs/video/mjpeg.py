@@ -20,8 +20,8 @@ import numpy as np
 
 from control.signals import CameraName
 from gcs.urls import UrlError, http_like
-from gcs.video.source import Image, VideoError
-from gcs.video.threaded import Backoff, ThreadedSource
+from gcs.video.source import VideoError
+from gcs.video.threaded import Backoff, Read, ThreadedSource
 
 __all__ = ["MjpegHttpSource"]
 
@@ -109,7 +109,7 @@ class MjpegHttpSource(ThreadedSource[_Stream]):
             sock.close()
             raise
 
-    def _read(self, handle: _Stream) -> tuple[Image, float | None] | None:
+    def _read(self, handle: _Stream) -> Read | None:
         jpeg, headers = _next_part(handle)
         if jpeg is None:
             return None
@@ -121,7 +121,7 @@ class MjpegHttpSource(ThreadedSource[_Stream]):
             source_stamp = float(stamp) if stamp is not None else None
         except ValueError:
             source_stamp = None
-        return np.ascontiguousarray(image, dtype=np.uint8), source_stamp
+        return np.ascontiguousarray(image, dtype=np.uint8), source_stamp, jpeg
 
     def _release(self, handle: _Stream) -> None:
         handle.file.close()

@@ -23,7 +23,7 @@ reader: they are counted (``reconnects``, ``last_error``) and retried with backo
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from types import TracebackType
 from typing import Protocol, Self, runtime_checkable
 
@@ -54,6 +54,7 @@ class Frame:
     arrival_s: float  # time.monotonic() when the frame was decoded
     camera: CameraName
     source_stamp_s: float | None = None  # the source's own timestamp (SITL: simulated time)
+    jpeg: bytes | None = field(default=None, repr=False)  # as the source sent it (MJPEG), if so
 
     @property
     def stamp_s(self) -> float:

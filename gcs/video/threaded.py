@@ -25,6 +25,8 @@ __all__ = ["Backoff", "ThreadedSource"]  # Backoff: re-exported from gcs.retry
 
 _log = logging.getLogger(__name__)
 H = TypeVar("H")
+# what a read gives: the image, the source's own stamp and, when the source sent JPEG, its bytes
+Read = tuple[Image, float | None] | tuple[Image, float | None, bytes]
 _FPS_WINDOW_S = 2.0
 
 
@@ -42,14 +44,14 @@ class _Slot:
         self.last_error: str | None = None
         self.arrivals: collections.deque[float] = collections.deque(maxlen=256)
 
-    def put(self, image: Image, source_stamp_s: float | None) -> Frame:
+    def put(self, image: Image, source_stamp_s: float | None, jpeg: bytes | None = None) -> Frame:
         now = time.monotonic()
         with self.lock:
             self.seq += 1
             self.frames += 1
             if not self.taken:
                 self.dropped += 1
-            self.frame = Frame(image, self.seq, now, self.camera, source_stamp_s)
+            self.frame = Frame(image, self.seq, now, self.camera, source_stamp_s, jpeg)
             self.taken = False
             self.arrivals.append(now)
             return self.frame
@@ -104,7 +106,7 @@ class ThreadedSource(Generic[H]):
     def _open(self) -> H:
         raise NotImplementedError
 
-    def _read(self, handle: H) -> tuple[Image, float | None] | None:
+    def _read(self, handle: H) -> Read | None:
         raise NotImplementedError
 
     def _release(self, handle: H) -> None:

@@ -1,9 +1,12 @@
-"""A camera frame as the console shows it: the detection drawn on, the image grid the policy
-sees with its zones shaded (goal, safe, danger: ``control.grid.zone_of`` for this camera,
-the very cells the autonomy rewards), the track state and whether the autonomy is using
-this camera; then JPEG.
+"""A camera frame as the console shows it: the detection, the image grid the policy sees
+with its zones shaded (goal, safe, danger: ``control.grid.zone_of`` for this camera, the
+very cells the autonomy rewards), the track state and whether the autonomy is using this
+camera.
 
-Runs on the console's own worker thread (OpenCV releases the GIL), never on a tick.
+Two forms of the same picture: :func:`overlay_json`, what the page draws over the camera's
+own JPEG (the live streams: no drawing or encoding in the daemon), and :func:`render_jpeg`,
+the frame with all of it drawn on, as JPEG (a snapshot, on the console's own worker thread:
+OpenCV releases the GIL, never on a tick).
 """
 
 from __future__ import annotations
@@ -19,7 +22,14 @@ from control.grid import GridConfig, Zone, zone_of
 from control.signals import CameraName
 from vision.detect import bgr_copy, draw_detection
 
-__all__ = ["ZONE_COLOURS", "OverlayInfo", "render_jpeg", "zone_layer"]
+__all__ = [
+    "ZONE_COLOURS",
+    "OverlayInfo",
+    "encode_jpeg",
+    "overlay_json",
+    "render_jpeg",
+    "zone_layer",
+]
 
 _GRID = (200, 200, 200)
 _GOAL = (0, 200, 255)
@@ -42,6 +52,56 @@ class OverlayInfo:
     grid: GridConfig  # the autonomy's grid (its n and each camera's goal cells)
     cell: int | None  # the image-grid cell of the pad (1..n*n, row-major), None: not seen
     phase: str
+
+    def label(self, detection: Any) -> str:
+        """The bar under the frame: camera, in use or not, track state, phase."""
+        state = "tracking the pad" if detection is not None else "searching"
+        if not self.looked:
+            state = "not searched"
+        use = "IN USE" if self.in_use else "standby"
+        if self.phase == "connecting":  # no autonomy yet: no camera is in use
+            use = "no vehicle yet"
+        return f"{self.camera} {use} | {state} | {self.phase}"
+
+
+def overlay_json(detection: Any, info: OverlayInfo, width: int, height: int) -> dict[str, object]:
+    """What the page draws over a ``width`` x ``height`` frame (pixel coordinates of that
+    frame): the pad (outline, fiducials, centre, ids, confidence, distance) when the vision
+    found it, the grid's zones (``zones``: one letter a cell, row-major: g goal, s safe, d
+    danger) and the pad's cell when it looked, and the bar's label."""
+    pad: dict[str, object] | None = None
+    if detection is not None:
+        pose = detection.pose
+        pad = {
+            "corners": [[round(x, 1), round(y, 1)] for x, y in detection.corners_px],
+            "centre": [round(detection.center_px[0], 1), round(detection.center_px[1], 1)],
+            "fiducials": [
+                [[round(float(x), 1), round(float(y), 1)] for x, y in f.corners]
+                for f in detection.fiducials
+            ],
+            "ids": [int(i) for i in detection.ids],
+            "confidence": round(float(detection.confidence), 3),
+            "distance_m": None if pose is None else round(float(pose.distance_m), 3),
+        }
+    return {
+        "camera": info.camera,
+        "width": width,
+        "height": height,
+        "in_use": info.in_use,
+        "looked": info.looked,
+        "phase": info.phase,
+        "grid": info.grid.n,
+        "zones": zone_letters(info.grid, CameraName(info.camera)) if info.looked else None,
+        "cell": info.cell if info.looked else None,
+        "pad": pad if info.looked else None,
+        "label": info.label(detection),
+    }
+
+
+@functools.lru_cache(maxsize=8)
+def zone_letters(grid: GridConfig, camera: CameraName) -> str:
+    """Each cell's zone for ``camera``, row-major, one letter a cell (g, s, d)."""
+    return "".join(zone_of(grid, camera, c).name[0].lower() for c in range(1, grid.n_cells + 1))
 
 
 def render_jpeg(image: Any, detection: Any, info: OverlayInfo, quality: int = 75) -> bytes:
@@ -71,18 +131,19 @@ def render_jpeg(image: Any, detection: Any, info: OverlayInfo, quality: int = 75
     scale = min(1.0, w / 900)  # about the same share of any frame, shrunk until it fits
     if info.looked:
         _legend(out, font, max(0.3, scale * 0.8), round(44 * scale))
-    state = "tracking the pad" if detection is not None else "searching"
-    if not info.looked:
-        state = "not searched"
-    use = "IN USE" if info.in_use else "standby"
-    label = f"{info.camera} {use} | {state} | {info.phase}"
+    label = info.label(detection)
     colour = _IN_USE if info.in_use else _STANDBY
     while scale > 0.25 and cv2.getTextSize(label, font, scale, 1)[0][0] > w - 8:
         scale *= 0.9
     bar = round(44 * scale)
     cv2.rectangle(out, (0, h - bar), (w - 1, h - 1), (0, 0, 0), -1)
     cv2.putText(out, label, (4, h - bar // 3), font, scale, colour, 1, cv2.LINE_AA)
-    ok, data = cv2.imencode(".jpg", out, [cv2.IMWRITE_JPEG_QUALITY, quality])
+    return encode_jpeg(out, quality)
+
+
+def encode_jpeg(image: Any, quality: int = 75) -> bytes:
+    """``image`` (H x W x 3 BGR) as JPEG bytes, nothing drawn."""
+    ok, data = cv2.imencode(".jpg", np.asarray(image), [cv2.IMWRITE_JPEG_QUALITY, quality])
     if not ok:
         raise ValueError("JPEG encoding failed")
     return bytes(data.tobytes())

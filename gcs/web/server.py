@@ -22,7 +22,6 @@ import contextlib
 import hmac
 import json
 import logging
-import math
 import os
 import re
 import secrets
@@ -47,7 +46,7 @@ from gcs.urls import Listen
 from .feed import ConsoleFeed, FrameLike
 from .flights import FlightArchive
 from .mavlink_json import Subscription, websocket_json
-from .overlay import OverlayInfo, render_jpeg
+from .overlay import OverlayInfo, encode_jpeg, overlay_json, render_jpeg
 
 __all__ = ["WEB_COMMANDS", "WebConsole", "WebOptions", "new_token", "openapi_document"]
 
@@ -119,12 +118,25 @@ class _Client:
         self.ready.set()
 
 
+@dataclass(frozen=True)
+class _Part:
+    """One camera frame as the console sends it: the camera's own JPEG (or, from a source
+    that gave no JPEG, the frame encoded as it is), what to draw over it, and what it was
+    made from (a snapshot draws all of it on)."""
+
+    jpeg: bytes
+    arrival_s: float  # when the frame was decoded (time.monotonic())
+    overlay: str  # overlay_json, as one line of ASCII JSON (a header's value)
+    frame: FrameLike
+    detection: Any
+    info: OverlayInfo
+
+
 class _Camera:
-    """The newest annotated JPEG of one camera; encoded only while somebody watches."""
+    """The newest frame of one camera; made ready only while somebody watches."""
 
     def __init__(self) -> None:
-        self.jpeg: bytes | None = None
-        self.arrival_s = math.nan  # when the frame it shows was decoded (time.monotonic())
+        self.part: _Part | None = None
         self.seq = 0
         self.viewers = 0
         self.wanted = asyncio.Event()
@@ -140,20 +152,20 @@ class _Camera:
             self.viewers = 0
             self.wanted.clear()
 
-    async def publish(self, jpeg: bytes, arrival_s: float) -> None:
+    async def publish(self, part: _Part) -> None:
         async with self._changed:
-            self.jpeg, self.arrival_s, self.seq = jpeg, arrival_s, self.seq + 1
+            self.part, self.seq = part, self.seq + 1
             self._changed.notify_all()
 
-    async def newer(self, seq: int, timeout_s: float) -> tuple[int, bytes, float] | None:
-        """The newest (seq, JPEG, arrival) after ``seq``, waiting up to ``timeout_s`` (None:
-        none came)."""
+    async def newer(self, seq: int, timeout_s: float) -> tuple[int, _Part] | None:
+        """The newest (seq, part) after ``seq``, waiting up to ``timeout_s`` (None: none
+        came)."""
         async with self._changed:
             with contextlib.suppress(TimeoutError):
                 async with asyncio.timeout(timeout_s):
                     await self._changed.wait_for(lambda: self.seq > seq)
-            if self.seq > seq and self.jpeg is not None:
-                return self.seq, self.jpeg, self.arrival_s
+            if self.seq > seq and self.part is not None:
+                return self.seq, self.part
             return None
 
 
@@ -278,11 +290,13 @@ class WebConsole:
             client.push(text)
 
     async def _encode(self, camera: CameraName) -> None:
-        """Each new frame of ``camera`` drawn and encoded, at most ``camera_fps`` a second
+        """Each new frame of ``camera`` with its overlay, at most ``camera_fps`` a second
         while the autonomy takes its frames from it and ``standby_fps`` while it is on
         standby, while someone watches; woken by the feed's news (a tick comes with every
         frame of the camera in use), and looked at once a period without (a camera on
-        standby whose frames come while the other one gives none)."""
+        standby whose frames come while the other one gives none). The camera's own JPEG
+        goes out as it came: nothing is drawn or encoded here unless the source gave no
+        JPEG (then the frame is encoded as it is, on the console's worker thread)."""
         stream = self.cameras[camera]
         loop = asyncio.get_running_loop()
         news = self.feed.listen()
@@ -305,18 +319,28 @@ class WebConsole:
                 key, frame, detection, info = job
                 last_key = key
                 try:
-                    jpeg = await loop.run_in_executor(
-                        self._pool, render_jpeg, frame.image, detection, info
-                    )
-                except Exception as err:  # a frame it cannot draw: the next one may do
+                    part = await self._part(frame, detection, info)
+                except Exception as err:  # a frame it cannot send: the next one may do
                     self.bad_frames += 1
                     log.warning("camera %s: frame %d not shown: %s", camera, frame.seq, err)
                 else:
-                    await stream.publish(jpeg, frame.arrival_s)
+                    await stream.publish(part)
             if held:
                 await asyncio.sleep(cap.wait_s(loop.time()))
             else:
                 await _news_or(news, 1.0 / self.options.camera_fps)
+
+    async def _part(self, frame: FrameLike, detection: Any, info: OverlayInfo) -> _Part:
+        own = getattr(frame, "jpeg", None)  # the source's own bytes (gcs.video.Frame.jpeg)
+        if isinstance(own, bytes):
+            jpeg = own
+        else:
+            loop = asyncio.get_running_loop()
+            jpeg = await loop.run_in_executor(self._pool, encode_jpeg, frame.image)
+        h, w = frame.image.shape[:2]
+        overlay = json.dumps(overlay_json(detection, info, int(w), int(h)),
+                             separators=(",", ":"), allow_nan=False)  # fmt: skip
+        return _Part(jpeg, frame.arrival_s, overlay, frame, detection, info)
 
     def _frame_job(self, camera: CameraName) -> _Job | None:
         tick = self.feed.tick
@@ -504,10 +528,12 @@ class WebConsole:
                 got = await camera.newer(seq, 1.0)
                 if got is None:
                     continue
-                seq, jpeg, arrival_s = got
-                head = f"--{_BOUNDARY}\r\nContent-Type: image/jpeg\r\n"
-                head += f"Content-Length: {len(jpeg)}\r\nX-Frame-Arrival: {arrival_s:.6f}\r\n\r\n"
-                await resp.write(head.encode() + jpeg + b"\r\n")
+                seq, part = got
+                head = (f"--{_BOUNDARY}\r\nContent-Type: image/jpeg\r\n"
+                        f"Content-Length: {len(part.jpeg)}\r\n"
+                        f"X-Frame-Arrival: {part.arrival_s:.6f}\r\n"
+                        f"X-Overlay: {part.overlay}\r\n\r\n")  # fmt: skip
+                await resp.write(head.encode() + part.jpeg + b"\r\n")
         except (ConnectionError, asyncio.CancelledError):
             pass
         finally:
@@ -523,8 +549,16 @@ class WebConsole:
             camera.unwatch()
         if got is None:
             return _error(503, "no frame from this camera yet")
+        part = got[1]  # a snapshot: drawn on, on the console's worker thread
+        loop = asyncio.get_running_loop()
+        try:
+            jpeg = await loop.run_in_executor(
+                self._pool, render_jpeg, part.frame.image, part.detection, part.info
+            )
+        except Exception as err:
+            return _error(503, f"the newest frame of this camera could not be drawn: {err}")
         return web.Response(
-            body=got[1], content_type="image/jpeg", headers={"Cache-Control": "no-store"}
+            body=jpeg, content_type="image/jpeg", headers={"Cache-Control": "no-store"}
         )
 
     async def _command_handler(self, request: web.Request) -> web.Response:

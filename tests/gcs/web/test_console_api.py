@@ -11,7 +11,9 @@ import os
 import socket
 import sys
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any
 
 import aiohttp
@@ -208,7 +210,7 @@ async def _live() -> None:
     assert client.queue[-1] == "999"
 
 
-def test_camera_frames_are_annotated_jpegs_that_follow_the_source() -> None:
+def test_camera_frames_follow_the_source_and_a_snapshot_is_drawn_on() -> None:
     asyncio.run(_cameras())
 
 
@@ -239,6 +241,72 @@ async def _cameras() -> None:
             assert resp.status == 503
         async with s.get(f"{r.base}/api/v1/cameras/left.jpg") as resp:
             assert resp.status == 404
+
+
+@dataclass(frozen=True)
+class _JpegFrame:
+    """A frame as the MJPEG source hands it over: decoded, and the camera's own bytes."""
+
+    seq: int
+    image: Any
+    jpeg: bytes
+    arrival_s: float = field(default_factory=time.monotonic)
+
+
+def _detection(x: float, y: float) -> Any:
+    """What the overlay reads of a ``vision.detect.Detection``: the pad around (x, y)."""
+    square = [(x - 10, y - 10), (x + 10, y - 10), (x + 10, y + 10), (x - 10, y + 10)]
+    fiducial = SimpleNamespace(corners=np.array(square) * 0.5 + np.array([x, y]) * 0.5)
+    return SimpleNamespace(corners_px=tuple(square), corners=np.array(square), center_px=(x, y),
+                           fiducials=(fiducial,), ids=(3, 7), confidence=0.875,
+                           pose=SimpleNamespace(distance_m=2.5))  # fmt: skip
+
+
+def test_the_stream_passes_the_cameras_own_jpeg_with_the_overlay_of_that_frame() -> None:
+    """Nothing drawn or encoded for the stream: each part is the source's JPEG byte for byte,
+    its X-Overlay what the vision found on that very frame (the OpenAPI document's Overlay)."""
+    asyncio.run(_passed_through())
+
+
+async def _passed_through() -> None:
+    async with rig() as r, aiohttp.ClientSession() as s:
+        tick(r.feed, 0.0)  # the forward camera in use, the pad in cell 13
+        async with s.get(f"{r.base}/api/v1/cameras/forward.mjpg") as resp:
+            reader = aiohttp.MultipartReader.from_response(resp)
+            for i in range(2, 5):
+                own = bytes(cv2.imencode(".jpg", image(i), [cv2.IMWRITE_JPEG_QUALITY, 90])[1])
+                frame = _JpegFrame(i, image(i), own)
+                r.frames[CameraName.FORWARD] = frame  # type: ignore[assignment]
+                r.feed.offer_sight(CameraName.FORWARD, frame, _detection(40.0 + i, 60.0))
+                part = await asyncio.wait_for(reader.next(), 5)
+                assert isinstance(part, aiohttp.BodyPartReader)
+                assert await part.read() == own
+                overlay = json.loads(part.headers["X-Overlay"])
+                check_schema("Overlay", overlay)
+                assert overlay["pad"]["centre"] == [40.0 + i, 60.0], overlay
+                assert overlay["pad"]["ids"] == [3, 7] and overlay["pad"]["distance_m"] == 2.5
+                assert (overlay["width"], overlay["height"], overlay["cell"]) == (160, 120, 13)
+                assert overlay["in_use"] and overlay["looked"] and overlay["grid"] == 5
+                assert len(overlay["zones"]) == 25 and set(overlay["zones"]) <= set("gsd")
+                assert overlay["label"] == "forward IN USE | tracking the pad | approach"
+        # the camera on standby that the vision did not look at: only its label
+        async with s.get(f"{r.base}/api/v1/cameras/down.mjpg") as resp:
+            reader = aiohttp.MultipartReader.from_response(resp)
+            r.frames[CameraName.DOWN] = Frame(9, image(9))  # no JPEG of its own: encoded
+            part = await asyncio.wait_for(reader.next(), 5)
+            assert isinstance(part, aiohttp.BodyPartReader)
+            encoded = cv2.imdecode(np.frombuffer(await part.read(), np.uint8), cv2.IMREAD_COLOR)
+            assert encoded is not None and encoded.shape == (120, 160, 3)
+            overlay = json.loads(part.headers["X-Overlay"])
+            check_schema("Overlay", overlay)
+            assert not overlay["looked"] and overlay["pad"] is None and overlay["zones"] is None
+            assert overlay["label"] == "down standby | not searched | approach"
+        # the snapshot has it all drawn on: it differs from the camera's own frame
+        async with s.get(f"{r.base}/api/v1/cameras/forward.jpg") as resp:
+            assert resp.status == 200 and resp.content_type == "image/jpeg"
+            drawn = cv2.imdecode(np.frombuffer(await resp.read(), np.uint8), cv2.IMREAD_COLOR)
+        assert drawn is not None and drawn.shape == (120, 160, 3)
+        assert np.abs(drawn.astype(int) - image(4)).mean() > 5
 
 
 def test_the_camera_on_standby_is_sent_at_the_standby_rate() -> None:
