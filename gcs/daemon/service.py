@@ -20,9 +20,12 @@ named:
   take commands through one :class:`~gcs.mqtt.CommandDesk` (same checks, replies and
   ``command`` events in the flight log), and the control path only hands them references
   (O(1) offers); each serialises and sends on its own task, dropping what it could not send.
-  The console is bound and its task started before the link opens: while the daemon waits
-  for the autopilot its status says "connecting" and the desk refuses every command
-  (``_Run``); once the autopilot answers, the same console shows the flight.
+  The console is bound and its task started before the link opens, and the cameras are
+  opened before it too: while the daemon waits for the autopilot its status says
+  "connecting", the desk refuses every command (``_Run``) and the console shows both
+  cameras with what the vision finds on them (``_Preview``: a perception of its own, at
+  most ``web.camera_fps`` a camera, dropped when the flight begins); once the autopilot
+  answers, the same console shows the flight.
 
 Who has the vehicle is the supervisor's alone: the daemon feeds it every tick, mode change,
 link loss and action outcome, performs the actions it returns and streams only what its
@@ -172,8 +175,8 @@ class ServiceResult:
 
 class _Run:
     """One run as its events, the console and the command desk see it: while the daemon
-    waits for the autopilot, a "connecting" status, no frames and every command refused;
-    once the link is up, the flight's own (``flight``)."""
+    waits for the autopilot, a "connecting" status, the cameras' health and every command
+    refused; once the link is up, the flight's own (``flight``)."""
 
     def __init__(self, cfg: ServiceConfig, opts: ServiceOptions, flight_log: FlightLog) -> None:
         self.cfg, self.opts, self.log = cfg, opts, flight_log
@@ -184,6 +187,7 @@ class _Run:
         self.bridge: MqttBridge | None = None
         self.feed: ConsoleFeed | None = None
         self.console_url: str | None = None
+        self.sources: Mapping[CameraName, FrameSource] = {}  # opened before the link
 
     def now_s(self) -> float:
         """The flight's clock; 0 before the flight (what is said while connecting)."""
@@ -229,11 +233,61 @@ class _Run:
     def console_status(self) -> dict[str, object]:
         if self.flight is not None:
             return self.flight.console_status()
+        video = {str(c): _video_health(s.stats()) for c, s in self.sources.items()}
         return {"state": "connecting", "phase": "connecting", "connecting": self.waiting(),
-                "failsafes": [], "video": {}}  # fmt: skip
+                "failsafes": [], "video": video}  # fmt: skip
 
     def latest_frame(self, camera: CameraName) -> Frame | None:
-        return None if self.flight is None else self.flight.latest_frame(camera)
+        source = self.sources.get(camera)
+        return None if source is None else source.latest()
+
+
+class _Preview:
+    """The vision on the cameras while the daemon waits for the autopilot, for the console
+    alone: each camera's newest frame looked at, at most ``fps`` a second, and offered to the
+    feed like a flight's. Its perception is its own (the flight starts cold, as without the
+    console), and it stops when the flight begins; a frame it could not look at is skipped."""
+
+    def __init__(self, run: _Run, feed: ConsoleFeed, fps: float) -> None:
+        self.run, self.feed, self.period_s = run, feed, 1.0 / max(fps, 0.1)
+        self.perception = perception_from_config(run.cfg)
+        self._one_at_a_time = asyncio.Lock()  # one perception: one look at a time
+        self._task: asyncio.Task[None] | None = None
+
+    def start(self) -> None:
+        self._task = asyncio.create_task(self._all(), name="preview")
+
+    async def stop(self) -> None:
+        if self._task is not None:
+            await _cancel(self._task)
+            self._task = None
+        self.perception.close()
+
+    async def _all(self) -> None:
+        async with asyncio.TaskGroup() as tg:
+            for camera, source in self.run.sources.items():
+                tg.create_task(self._camera(camera, source), name=f"preview-{camera}")
+
+    async def _camera(self, camera: CameraName, source: FrameSource) -> None:
+        after = 0
+        while True:
+            try:
+                frame = await source.next_frame(after)
+            except Exception:  # a finished or broken source: its health says why
+                await asyncio.sleep(1.0)
+                continue
+            after = frame.seq
+            started = time.monotonic()
+            try:
+                async with self._one_at_a_time:
+                    sight = await asyncio.to_thread(
+                        self.perception.look, camera, frame.image, frame.arrival_s
+                    )
+            except Exception as err:
+                log.debug("preview: %s frame %d not looked at: %s", camera, frame.seq, err)
+            else:
+                self.feed.offer_sight(camera, frame, sight.detection)
+            await asyncio.sleep(max(0.0, started + self.period_s - time.monotonic()))
 
 
 class _Flight:
@@ -817,10 +871,16 @@ async def run_service(cfg: ServiceConfig, opts: ServiceOptions | None = None) ->
         try:
             if heard is not None:  # before the link: it says what the daemon waits for
                 await _open_console(run, stack, desk, heard)
-            vehicle = await _connect(run, stack, on_manual, heard)
             cameras = _open_sources(cfg)
-            for source in cameras.values():
+            for source in cameras.values():  # before the link too: the console shows them
                 await stack.enter_async_context(source)
+            run.sources = cameras
+            preview = None
+            if run.feed is not None:
+                preview = _Preview(run, run.feed, cfg.web.camera_fps)
+                stack.push_async_callback(preview.stop)
+                preview.start()
+            vehicle = await _connect(run, stack, on_manual, heard)
             flight = run.flight = _Flight(run, vehicle, cameras, merger)
             if run.feed is not None:
                 run.feed.grid = flight.autonomy.config.grid
@@ -840,6 +900,8 @@ async def run_service(cfg: ServiceConfig, opts: ServiceOptions | None = None) ->
             north, east = opts.pad_ne_m
             flight_log.write_event("pad", 0.0, "pad position", north_m=north, east_m=east)
             flight_log.update_summary(pad={"north_m": north, "east_m": east})
+        if preview is not None:  # the flight's own perception from here on
+            await preview.stop()
         await _fly(flight)
         await _after_touchdown(flight)
         result = _result(flight, vehicle)

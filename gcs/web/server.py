@@ -169,8 +169,9 @@ class _Camera:
             return None
 
 
-# a frame to draw: (what makes it differ from the last one drawn, frame, detection, labels)
-_Job = tuple[tuple[object, ...], FrameLike, Any, OverlayInfo]
+# a frame to send: (what makes it differ from the last one sent, frame, detection, labels,
+# whether it goes at camera_fps (else standby_fps))
+_Job = tuple[tuple[object, ...], FrameLike, Any, OverlayInfo, bool]
 
 
 class WebConsole:
@@ -313,10 +314,10 @@ class WebConsole:
             job = self._frame_job(camera)
             held = job is not None and job[0] != last_key
             if job is not None:
-                cap = caps[job[3].in_use]
+                cap = caps[job[4]]
             if job is not None and held and cap.allow(loop.time()):
                 held = False
-                key, frame, detection, info = job
+                key, frame, detection, info, _ = job
                 last_key = key
                 try:
                     part = await self._part(frame, detection, info)
@@ -349,7 +350,12 @@ class WebConsole:
         cell = tick.decision.cell if tick is not None else None
         sight = self.feed.sights.get(camera)
         latest = self.feed.latest_frame(camera)
-        looked = sight is not None and (in_use or latest is None or sight.frame.seq >= latest.seq)
+        # the frames the vision looked at: every one of the camera in use, and of both while
+        # the daemon waits for the autopilot (the vision looks at both then); on standby,
+        # the newest frame, looked at or not
+        full_rate = in_use or tick is None
+        newest = latest is None or (sight is not None and sight.frame.seq >= latest.seq)
+        looked = sight is not None and (full_rate or newest)
         if sight is not None and looked:
             frame, detection = sight.frame, sight.detection
         elif latest is not None:
@@ -358,7 +364,7 @@ class WebConsole:
             return None
         info = OverlayInfo(str(camera), in_use, looked, self.feed.grid,
                            cell if looked else None, phase)  # fmt: skip
-        return (frame.seq, info), frame, detection, info
+        return (frame.seq, info), frame, detection, info, full_rate
 
     # ---- roles and the checks a command passes ----
 

@@ -3,7 +3,9 @@ subprocess with no autopilot on its link, then with the bundled SITL started aft
 
 The console answers at once: its status says "connecting" (the link's URL, the seconds
 waited, the connect timeout) as the OpenAPI document says, every command is refused through
-the command layer and the mavlink2rest view has heard nothing. With no autopilot the run
+the command layer and the mavlink2rest view has heard nothing; the cameras are open already
+(the bundled SITL's MJPEG server, its autopilot on another port than the daemon's): their
+streams deliver the cameras' frames with what the vision found on each. With no autopilot the run
 ends as it always did (one line, exit status 1, no flight folder) and the console with it;
 with an autopilot that comes late, the same console and the same WebSocket carry on with
 the flight.
@@ -26,6 +28,8 @@ from pathlib import Path
 from typing import Any
 
 import aiohttp
+import cv2
+import numpy as np
 import pytest
 
 from gcs.process import die_with_parent
@@ -121,7 +125,9 @@ def test_without_an_autopilot_the_console_says_connecting_refuses_commands_and_g
         waiting = status["connecting"]
         assert waiting["url"] == url and waiting["timeout_s"] == 6, waiting
         assert 0 <= waiting["waited_s"] < 6, waiting
-        assert status["video"] == {} and status["role"] == "observer"
+        assert status["role"] == "observer"
+        assert set(status["video"]) == {"forward", "down"}, status  # opened, nothing to see
+        assert not any(v["connected"] for v in status["video"].values()), status
 
         code, reply = _command(base, "takeoff")  # the commander's: refused, nothing to fly
         assert code == 409 and reply["code"] == "rejected", reply
@@ -143,6 +149,90 @@ def test_without_an_autopilot_the_console_says_connecting_refuses_commands_and_g
     assert not logs.exists(), list(logs.rglob("*"))  # no flight folder left behind
     with pytest.raises(OSError):  # the console went down with the run
         _get(base, "/api/v1/status", timeout_s=2)
+
+
+def _sitl_cameras(tmp_path: Path) -> tuple[subprocess.Popen[bytes], str]:
+    """The bundled SITL's camera server, its autopilot on a link nobody listens to (the
+    vehicle 2 m south of the pad: the forward camera sees it); (process, base URL)."""
+    video = _free_port(socket.SOCK_STREAM)
+    sitl = _spawn(["sitl", "--mavlink", f"udpin:127.0.0.1:{_free_port(socket.SOCK_DGRAM)}",
+                   "--video-port", str(video), "--start-north", "-2.0", "--seed", "0"],
+                  tmp_path / "sitl.out")  # fmt: skip
+    return sitl, f"http://127.0.0.1:{video}"
+
+
+_Part = tuple[bytes, dict[str, Any], float]
+
+
+def _parts(url: str, count: int, timeout_s: float) -> list[_Part]:
+    """The first ``count`` parts of an MJPEG stream: (JPEG, X-Overlay, X-Frame-Arrival)."""
+
+    async def read() -> list[_Part]:
+        got: list[_Part] = []
+        async with aiohttp.ClientSession() as s, s.get(url) as resp:
+            assert resp.status == 200 and resp.content_type == "multipart/x-mixed-replace"
+            reader = aiohttp.MultipartReader.from_response(resp)
+            while len(got) < count:
+                part = await reader.next()
+                assert isinstance(part, aiohttp.BodyPartReader)
+                jpeg, overlay = bytes(await part.read()), json.loads(part.headers["X-Overlay"])
+                got.append((jpeg, overlay, float(part.headers["X-Frame-Arrival"])))
+        return got
+
+    async def bounded() -> list[_Part]:
+        return await asyncio.wait_for(read(), timeout_s)
+
+    return asyncio.run(bounded())
+
+
+def test_while_connecting_the_cameras_stream_with_what_the_vision_finds(tmp_path: Path) -> None:
+    """No autopilot answers; the cameras do: both streams deliver new frames, each
+    with its overlay (the OpenAPI document's), the forward camera's with the pad found by
+    the detector, while the status still says "connecting"; the run then ends as without
+    cameras (no autopilot: exit status 1, no flight folder)."""
+    web, link = _free_port(socket.SOCK_STREAM), _free_port(socket.SOCK_DGRAM)
+    base, logs, out = f"http://127.0.0.1:{web}", tmp_path / "flights", tmp_path / "daemon.out"
+    with contextlib.ExitStack() as children:
+        sitl, cameras = _sitl_cameras(tmp_path)
+        children.enter_context(_running(sitl))
+        proc = _spawn(["run", "--once", "--start", "--web", f"127.0.0.1:{web}",
+                       "--connect", f"udpin:127.0.0.1:{link}",
+                       "--video", f"{cameras}/forward.mjpg",
+                       "--video-down", f"{cameras}/downward.mjpg"],
+                      out, env=_daemon_env(logs, 40))  # fmt: skip
+        children.enter_context(_running(proc))
+        assert _first_status(base, proc, out)["state"] == "connecting"
+        found, shapes = {}, {}
+        for camera in ("forward", "down"):
+            parts = _parts(f"{base}/api/v1/cameras/{camera}.mjpg", 4, 30)
+            arrivals = [a for _, _, a in parts]  # each part a newer frame of the camera's
+            assert arrivals == sorted(set(arrivals)), (camera, arrivals)
+            for jpeg, overlay, _ in parts:
+                check_schema("Overlay", overlay)
+                image = cv2.imdecode(np.frombuffer(jpeg, np.uint8), cv2.IMREAD_COLOR)
+                assert image is not None, f"a {camera} part is not a JPEG"
+                assert image.shape[:2] == (overlay["height"], overlay["width"]), overlay
+                assert overlay["camera"] == camera and overlay["phase"] == "connecting"
+                assert overlay["in_use"] is False and overlay["looked"] is True, overlay
+                assert "no vehicle yet" in overlay["label"], overlay
+            found[camera] = [o["pad"] for _, o, _ in parts if o["pad"] is not None]
+            shapes[camera] = image.shape
+        assert found["forward"], "the detector found no pad on the forward camera"
+        cx, cy = found["forward"][-1]["centre"]
+        h, w = shapes["forward"][:2]
+        assert 0 < cx < w and 0 < cy < h, found["forward"][-1]
+        with urllib.request.urlopen(f"{base}/api/v1/cameras/forward.jpg", timeout=10) as resp:
+            assert resp.headers["Content-Type"] == "image/jpeg"
+            drawn = cv2.imdecode(np.frombuffer(resp.read(), np.uint8), cv2.IMREAD_COLOR)
+        assert drawn is not None and drawn.shape == shapes["forward"]
+        status = _get(base, "/api/v1/status")
+        assert status["state"] == "connecting", status
+        assert all(status["video"][c]["connected"] and status["video"][c]["fps"] > 0
+                   for c in ("forward", "down")), status["video"]  # fmt: skip
+        rc = proc.wait(timeout=60)
+    said = out.read_text()
+    assert rc == 1 and "no autopilot heartbeat" in said and "Traceback" not in said, said
+    assert not logs.exists(), list(logs.rglob("*"))
 
 
 def test_an_autopilot_that_comes_late_turns_the_same_console_to_the_flight(
