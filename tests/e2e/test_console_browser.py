@@ -134,15 +134,14 @@ def browser() -> Iterator[Any]:
             b.close()
 
 
+# a camera's canvas as the page drew it (the frame and its overlay): its size, how many
+# frames it has drawn and a hash of its pixels; null before its first frame
 _FRAME_PRINT = """(id) => {
-  const img = document.getElementById(id);
-  if (!img || !img.naturalWidth) return null;
-  const c = document.createElement("canvas");
-  c.width = img.naturalWidth; c.height = img.naturalHeight;
-  const g = c.getContext("2d"); g.drawImage(img, 0, 0);
-  const d = g.getImageData(0, 0, c.width, c.height).data;
+  const c = document.getElementById(id);
+  if (!c || !Number(c.dataset.frames)) return null;
+  const d = c.getContext("2d").getImageData(0, 0, c.width, c.height).data;
   let h = 0; for (let i = 0; i < d.length; i += 61) h = (h * 31 + d[i]) | 0;
-  return [c.width, c.height, h];
+  return [c.width, c.height, Number(c.dataset.frames), h];
 }"""
 
 
@@ -150,11 +149,9 @@ _FRAME_PRINT = """(id) => {
 # of the telemetry's pad (u, v in [-1, 1]); null when no red is drawn (a frame where the
 # detector found nothing: its "no pad" label, also red, is in the rows skipped)
 _CROSS = """(id) => {
-  const img = document.getElementById(id);
-  const c = document.createElement("canvas");
-  const w = c.width = img.naturalWidth, h = c.height = img.naturalHeight;
-  const g = c.getContext("2d"); g.drawImage(img, 0, 0);
-  const d = g.getImageData(0, 0, w, h).data;
+  const c = document.getElementById(id);
+  const w = c.width, h = c.height;
+  const d = c.getContext("2d").getImageData(0, 0, w, h).data;
   let n = 0, sx = 0, sy = 0;
   for (let y = 24; y < h; y++) for (let x = 0; x < w; x++) {  // below the detector's label
     const i = 4 * (y * w + x);
@@ -209,7 +206,7 @@ def test_page_loads_clean_and_shows_live_frames_and_telemetry(flight: Flight, br
     for camera in ("forward", "down"):
         first = _until(lambda c=camera: page.evaluate(_FRAME_PRINT, f"cam-{c}"), 10, camera)
         assert first[0] >= 160 and first[1] >= 120, first
-        _until(lambda c=camera, f=first: page.evaluate(_FRAME_PRINT, f"cam-{c}") not in (None, f),
+        _until(lambda c=camera, f=first: (page.evaluate(_FRAME_PRINT, f"cam-{c}") or f)[3] != f[3],
                10, f"a new {camera} frame")  # fmt: skip
     ticks = int(page.inner_text("#t-seq"))
     _until(lambda: int(page.inner_text("#t-seq")) > ticks + 10, 5, "telemetry")
@@ -283,18 +280,32 @@ def test_the_commander_holds_and_resumes_through_the_command_layer(
                        ("resume", "web", "ok")], audited  # fmt: skip
 
 
+def _udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as udp:
+        udp.bind(("127.0.0.1", 0))
+        return int(udp.getsockname()[1])
+
+
 def test_the_page_says_what_the_daemon_waits_for_before_the_autopilot_answers(
     browser: Any, tmp_path: Path
 ) -> None:
-    """``helipad run --web`` with no autopilot on its link: the page says on what the daemon
-    waits and for how long, refuses the commander's take-off, and, once the connect timeout
-    ends the run, that the console is gone."""
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as udp:
-        udp.bind(("127.0.0.1", 0))
-        port, link = free_tcp_port(), f"udpin:127.0.0.1:{udp.getsockname()[1]}"
-    env = {**os.environ, "HELIPAD_WEB_TOKEN": TOKEN, "HELIPAD_LINK_CONNECT_TIMEOUT_S": "12"}
+    """``helipad run --web`` with no autopilot on its link, its cameras the bundled SITL's
+    camera server (its autopilot on another port, the vehicle 2 m south of the pad): the page
+    says on what the daemon waits and for how long, shows both cameras live with the pad's
+    centre drawn where the vision found it on the forward one, refuses the commander's
+    take-off, and, once the connect timeout ends the run, that the console is gone."""
+    port, link = free_tcp_port(), f"udpin:127.0.0.1:{_udp_port()}"
+    video = free_tcp_port()
+    sitl = subprocess.Popen(
+        [sys.executable, "-m", "gcs.cli", "sitl", "--mavlink", f"udpin:127.0.0.1:{_udp_port()}",
+         "--video-port", str(video), "--start-north", "-2.0", "--seed", "0"],
+        cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )  # fmt: skip
+    env = {**os.environ, "HELIPAD_WEB_TOKEN": TOKEN, "HELIPAD_LINK_CONNECT_TIMEOUT_S": "25"}
+    cameras = f"http://127.0.0.1:{video}"
     cmd = [sys.executable, "-m", "gcs.cli", "run", "--once", "--start", "--web",
-           f"127.0.0.1:{port}", "--connect", link,
+           f"127.0.0.1:{port}", "--connect", link, "--video", f"{cameras}/forward.mjpg",
+           "--video-down", f"{cameras}/downward.mjpg",
            "--log-dir", str(tmp_path / "flights")]  # fmt: skip
     proc = subprocess.Popen(cmd, cwd=REPO, env=env, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)  # fmt: skip
@@ -308,8 +319,17 @@ def test_the_page_says_what_the_daemon_waits_for_before_the_autopilot_answers(
         page.wait_for_selector("#conn[data-state=up]", timeout=10_000)
         page.wait_for_selector("#waiting", state="visible", timeout=5_000)
         said = page.inner_text("#waiting")
-        assert said.startswith(f"Waiting for the autopilot on {link}: ") and "of 12 s" in said
+        assert said.startswith(f"Waiting for the autopilot on {link}: ") and "of 25 s" in said
         assert page.inner_text("#phase") == "connecting"
+        for camera in ("forward", "down"):  # live before the autopilot answers
+            drawn = f"cam-{camera}"
+            first = _until(lambda d=drawn: page.evaluate(_FRAME_PRINT, d), 15, camera)
+            _until(lambda d=drawn, f=first: (page.evaluate(_FRAME_PRINT, d) or f)[2] > f[2],
+                   5, f"more {camera} frames")  # fmt: skip
+        cross = _until(lambda: page.evaluate(_CROSS, "cam-forward"), 10, "the pad's centre drawn")
+        assert abs(cross[0]) < 0.9 and abs(cross[1]) < 0.9, cross  # in the frame, not at its edge
+        page.screenshot(path=str(tmp_path / "connecting.png"))
+        assert flight_status(port)["state"] == "connecting"
         assert page.inner_text("#t-link") == f"waiting for the autopilot on {link}"
         _until(lambda: page.inner_text("#waiting") != said, 5, "the seconds waited to count up")
         _until(lambda: page.inner_text("#role") == "commander", 5, "the commander role")
@@ -321,9 +341,16 @@ def test_the_page_says_what_the_daemon_waits_for_before_the_autopilot_answers(
         assert not (tmp_path / "flights").exists()
         page.close()
     finally:
-        with contextlib.suppress(ProcessLookupError):
-            os.kill(proc.pid, signal.SIGKILL)
-        proc.wait()
+        for child in (proc, sitl):
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(child.pid, signal.SIGKILL)
+            child.wait()
+
+
+def flight_status(port: int) -> dict[str, Any]:
+    with urllib.request.urlopen(f"http://127.0.0.1:{port}/api/v1/status", timeout=5) as resp:
+        body: dict[str, Any] = json.loads(resp.read())
+    return body
 
 
 def _answers(url: str) -> bool:
@@ -396,7 +423,7 @@ def test_the_page_reconnects_when_the_server_comes_back(browser: Any) -> None:
         _until(lambda: page.inner_text("#t-seq") != stalled, 5, "telemetry after reconnecting")
         assert page.inner_text("#phase") == "approach"
         first = _until(lambda: page.evaluate(_FRAME_PRINT, "cam-down"), 5, "a frame")
-        _until(lambda: page.evaluate(_FRAME_PRINT, "cam-down") not in (None, first), 5,
+        _until(lambda: (page.evaluate(_FRAME_PRINT, "cam-down") or first)[3] != first[3], 5,
                "the camera stream back after reconnecting")  # fmt: skip
     page.close()
 
