@@ -4,8 +4,9 @@ Run: ``.venv/bin/python bench/bench_console_browser.py [--seconds 20] [--camera-
 
 ``helipad fly --speed 1 --web …`` (the bundled SITL and the daemon, as a user runs them,
 with ``web.camera_fps`` set) flies; once it flies, Debian's Chromium (headless, driven by
-Playwright) opens the console's live page, which streams both cameras into its ``<img>``
-elements and telemetry over its WebSocket, as an operator's would. In the same page a
+Playwright) opens the console's live page, which streams both cameras into its canvases
+(each camera's JPEG decoded and its overlay drawn over it) and telemetry over its
+WebSocket, as an operator's would. In the same page a
 script reads the forward camera's MJPEG once more with ``fetch`` and decodes every part
 (``createImageBitmap``): a frame's age is its ``X-Frame-Arrival`` (the daemon's decode of
 the camera frame, system-wide monotonic clock, mapped to the wall clock by the bench) to

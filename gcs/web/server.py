@@ -3,10 +3,11 @@
 
 :class:`WebConsole` binds its socket on entry (so a port in use stops the run before it
 flies) and then runs as one task of the daemon's TaskGroup (:meth:`WebConsole.run`): it
-samples the :class:`~gcs.web.feed.ConsoleFeed` at its own rates, encodes camera frames on a
-worker thread of its own only while somebody watches, and hands each client the newest
-data through a bounded queue that drops the oldest (telemetry, events, MAVLink) or a slot
-that holds only the newest frame (cameras). A slow or stalled client only ever waits on its
+samples the :class:`~gcs.web.feed.ConsoleFeed` at its own rates, passes each camera's own
+JPEG on with what to draw over it (``X-Overlay``: the page draws it) only while somebody
+watches (a worker thread of its own encodes a frame whose source sent no JPEG, and draws a
+snapshot), and hands each client the newest data through a bounded queue that drops the
+oldest (telemetry, events, MAVLink) or a slot that holds only the newest frame (cameras). A slow or stalled client only ever waits on its
 own socket.
 
 Roles: anyone who can reach the port is an *observer* (every GET, the WebSockets); a
