@@ -64,7 +64,7 @@ from gcs.daemon.clock import ScaledClock
 from gcs.daemon.perception_config import landing_target, perception_from_config
 from gcs.daemon.tap import MavlinkTap
 from gcs.daemon.watchdog import Verdict, Watchdog
-from gcs.daemon.wiring import build_autonomy, vehicle_config
+from gcs.daemon.wiring import build_autonomy, load_policy, vehicle_config
 from gcs.errors import UsageError
 from gcs.flightlog import FlightLog, decision_record
 from gcs.mqtt import (
@@ -877,6 +877,8 @@ async def run_service(cfg: ServiceConfig, opts: ServiceOptions | None = None) ->
             run.sources = cameras
             preview = None
             if run.feed is not None:
+                with suppress(UsageError):  # the policy's grid; a bad policy is said later
+                    run.feed.grid = load_policy(cfg.autonomy.policy).config.grid
                 preview = _Preview(run, run.feed, cfg.web.camera_fps)
                 stack.push_async_callback(preview.stop)
                 preview.start()

@@ -28,7 +28,9 @@ __all__ = ["ConsoleFeed", "FrameLike", "Sight", "TickSample"]
 
 
 class FrameLike(Protocol):
-    """A decoded camera frame (``gcs.video.Frame`` is one)."""
+    """A decoded camera frame (``gcs.video.Frame`` is one). A ``jpeg`` attribute, when it
+    has one that is ``bytes``, is the frame as its source sent it: the console sends those
+    bytes on instead of encoding the image."""
 
     @property
     def seq(self) -> int: ...

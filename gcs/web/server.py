@@ -7,8 +7,8 @@ samples the :class:`~gcs.web.feed.ConsoleFeed` at its own rates, passes each cam
 JPEG on with what to draw over it (``X-Overlay``: the page draws it) only while somebody
 watches (a worker thread of its own encodes a frame whose source sent no JPEG, and draws a
 snapshot), and hands each client the newest data through a bounded queue that drops the
-oldest (telemetry, events, MAVLink) or a slot that holds only the newest frame (cameras). A slow or stalled client only ever waits on its
-own socket.
+oldest (telemetry, events, MAVLink) or a slot that holds only the newest frame (cameras).
+A slow or stalled client only ever waits on its own socket.
 
 Roles: anyone who can reach the port is an *observer* (every GET, the WebSockets); a
 *commander* also sends ``Authorization: Bearer <token>`` and may POST commands. Commands
