@@ -5,12 +5,11 @@ Run: ``.venv/bin/python bench/bench_console_browser.py [--seconds 20] [--camera-
 ``helipad fly --speed 1 --web …`` (the bundled SITL and the daemon, as a user runs them,
 with ``web.camera_fps`` set) flies; once it flies, Debian's Chromium (headless, driven by
 Playwright) opens the console's live page, which streams both cameras into its canvases
-(each camera's JPEG decoded and its overlay drawn over it) and telemetry over its
-WebSocket, as an operator's would. In the same page a
-script reads the forward camera's MJPEG once more with ``fetch`` and decodes every part
-(``createImageBitmap``): a frame's age is its ``X-Frame-Arrival`` (the daemon's decode of
-the camera frame, system-wide monotonic clock, mapped to the wall clock by the bench) to
-the moment the browser holds it decoded. Its own WebSocket counts the telemetry messages.
+(a worker reads each camera's MJPEG, decodes each part's JPEG and draws it with its
+overlay) and telemetry over its WebSocket, as an operator's would. A frame's age is its
+``X-Frame-Arrival`` (the daemon's decode of the camera frame, system-wide monotonic clock,
+mapped to the wall clock by the bench) to the moment the page hears from its worker that the
+forward camera's frame is drawn. Its own WebSocket counts the telemetry messages.
 
 Goals (the console's): frame age p95 <= 150 ms at 30 fps with the overlay; >= 20 telemetry
 messages a second per client. No page can get more frames than the camera delivers, so the
@@ -43,52 +42,24 @@ _MEASURE = """async ([seconds, offsetMs]) => {
   const ages = [], got = [], rtts = [], beats = [];
   const ws = new WebSocket(`ws://${location.host}/api/v1/ws`);
   ws.onmessage = (m) => { if (JSON.parse(m.data).type === "telemetry") beats.push(now()); };
-  const end = now() + seconds * 1000;
-  const polling = (async () => {
-    while (now() < end) {
-      const t0 = now();
-      await (await fetch("/api/v1/status")).json();
-      rtts.push(now() - t0);
-      await new Promise((r) => setTimeout(r, 33));
-    }
-  })();
-  const reader = (await fetch("/api/v1/cameras/forward.mjpg")).body.getReader();
-  const latin1 = new TextDecoder("latin1");
-  let buf = new Uint8Array(1 << 20), len = 0, from = 0;
-  const headEnd = () => {  // the index after the next CR LF CR LF, or -1
-    for (let i = buf.indexOf(13, from); i >= 0 && i + 3 < len; i = buf.indexOf(13, i + 1)) {
-      if (buf[i + 1] === 10 && buf[i + 2] === 13 && buf[i + 3] === 10) return i + 4;
-    }
-    return -1;
-  };
-  while (now() < end) {
-    const { value, done } = await reader.read();
-    if (done) break;
-    if (len + value.length > buf.length) {
-      const bigger = new Uint8Array(Math.max(buf.length * 2, len + value.length));
-      bigger.set(buf.subarray(0, len)); buf = bigger;
-    }
-    buf.set(value, len); len += value.length;
-    for (;;) {
-      const body = headEnd();
-      if (body < 0 || body > len) break;
-      const head = latin1.decode(buf.subarray(from, body));
-      const size = /Content-Length: (\\d+)/i.exec(head);
-      const arrival = /X-Frame-Arrival: ([0-9.]+)/i.exec(head);
-      if (!size) { from = body; continue; }
-      const n = Number(size[1]);
-      if (len < body + n) break;
-      const jpeg = buf.slice(body, body + n);
-      const bitmap = await createImageBitmap(new Blob([jpeg], { type: "image/jpeg" }));
-      bitmap.close();
+  const page = cameraWorker.onmessage; // the page's own: each frame its worker has drawn
+  cameraWorker.onmessage = (ev) => {
+    const m = ev.data;
+    if (m.type === "frame" && m.name === "forward" && Number.isFinite(m.arrival)) {
       const t = now();
       got.push(t);
-      if (arrival) ages.push(t - (Number(arrival[1]) * 1000 + offsetMs));
-      buf.copyWithin(0, body + n, len); len -= body + n; from = 0;
+      ages.push(t - (m.arrival * 1000 + offsetMs));
     }
+    page(ev);
+  };
+  const end = now() + seconds * 1000;
+  while (now() < end) {
+    const t0 = now();
+    await (await fetch("/api/v1/status")).json();
+    rtts.push(now() - t0);
+    await new Promise((r) => setTimeout(r, 33));
   }
-  reader.cancel();
-  await polling;
+  cameraWorker.onmessage = page;
   ws.close();
   const video = (await (await fetch("/api/v1/status")).json()).video;
   const rate = (ts) => ts.length > 1 ? (ts.length - 1) / ((ts[ts.length - 1] - ts[0]) / 1000) : 0;
@@ -172,7 +143,7 @@ def main() -> int:
     out = {
         "command": " ".join([Path(sys.executable).name, *sys.argv]),
         "camera_fps": args.camera_fps,
-        "frame_age_decoded_ms": _pct(got["ages"]),
+        "frame_age_drawn_ms": _pct(got["ages"]),
         "status_round_trip_ms": _pct(got["rtts"]),
         "frames_per_s": round(got["framesPerS"], 2),
         "camera_delivered_fps": {c: v["fps"] for c, v in got["video"].items()},

@@ -134,24 +134,25 @@ def browser() -> Iterator[Any]:
             b.close()
 
 
-# a camera's canvas as the page drew it (the frame and its overlay): its size, how many
-# frames it has drawn and a hash of its pixels; null before its first frame
-_FRAME_PRINT = """(id) => {
-  const c = document.getElementById(id);
-  if (!c || !Number(c.dataset.frames)) return null;
-  const d = c.getContext("2d").getImageData(0, 0, c.width, c.height).data;
+# a camera's picture as the page drew it (the frame and its overlay, from the worker that
+# draws it): its size, how many frames it has drawn and a hash of its pixels; null before
+# its first frame
+_FRAME_PRINT = """async (name) => {
+  const p = await cameraPixels(name);
+  if (!p) return null;
+  const d = p.data;
   let h = 0; for (let i = 0; i < d.length; i += 61) h = (h * 31 + d[i]) | 0;
-  return [c.width, c.height, Number(c.dataset.frames), h];
+  return [p.width, p.height, p.frames, h];
 }"""
 
 
 # the red cross the overlay draws at the pad's centre, in the image-normalised coordinates
 # of the telemetry's pad (u, v in [-1, 1]); null when no red is drawn (a frame where the
 # detector found nothing: its "no pad" label, also red, is in the rows skipped)
-_CROSS = """(id) => {
-  const c = document.getElementById(id);
-  const w = c.width, h = c.height;
-  const d = c.getContext("2d").getImageData(0, 0, w, h).data;
+_CROSS = """async (name) => {
+  const p = await cameraPixels(name);
+  if (!p) return null;
+  const w = p.width, h = p.height, d = p.data;
   let n = 0, sx = 0, sy = 0;
   for (let y = 24; y < h; y++) for (let x = 0; x < w; x++) {  // below the detector's label
     const i = 4 * (y * w + x);
@@ -176,7 +177,7 @@ def _overlay_follows_the_pad(page: Any, tolerance: float) -> None:
     deadline = time.monotonic() + 30
     while matched < 3 and time.monotonic() < deadline:
         seen = _pad_seen(page)
-        cross = None if seen is None else page.evaluate(_CROSS, f"cam-{seen[0]}")
+        cross = None if seen is None else page.evaluate(_CROSS, seen[0])
         if seen is not None and cross is not None:  # a frame with the pad, a tick with it
             _, u, v = seen
             assert abs(cross[0] - u) < tolerance and abs(cross[1] - v) < tolerance, (cross, seen)
@@ -204,9 +205,9 @@ def test_page_loads_clean_and_shows_live_frames_and_telemetry(flight: Flight, br
     page.goto(flight.base + "/")
     page.wait_for_selector("#conn[data-state=up]", timeout=10_000)
     for camera in ("forward", "down"):
-        first = _until(lambda c=camera: page.evaluate(_FRAME_PRINT, f"cam-{c}"), 10, camera)
+        first = _until(lambda c=camera: page.evaluate(_FRAME_PRINT, c), 10, camera)
         assert first[0] >= 160 and first[1] >= 120, first
-        _until(lambda c=camera, f=first: (page.evaluate(_FRAME_PRINT, f"cam-{c}") or f)[3] != f[3],
+        _until(lambda c=camera, f=first: (page.evaluate(_FRAME_PRINT, c) or f)[3] != f[3],
                10, f"a new {camera} frame")  # fmt: skip
     ticks = int(page.inner_text("#t-seq"))
     _until(lambda: int(page.inner_text("#t-seq")) > ticks + 10, 5, "telemetry")
@@ -322,11 +323,10 @@ def test_the_page_says_what_the_daemon_waits_for_before_the_autopilot_answers(
         assert said.startswith(f"Waiting for the autopilot on {link}: ") and "of 25 s" in said
         assert page.inner_text("#phase") == "connecting"
         for camera in ("forward", "down"):  # live before the autopilot answers
-            drawn = f"cam-{camera}"
-            first = _until(lambda d=drawn: page.evaluate(_FRAME_PRINT, d), 15, camera)
-            _until(lambda d=drawn, f=first: (page.evaluate(_FRAME_PRINT, d) or f)[2] > f[2],
+            first = _until(lambda c=camera: page.evaluate(_FRAME_PRINT, c), 15, camera)
+            _until(lambda c=camera, f=first: (page.evaluate(_FRAME_PRINT, c) or f)[2] > f[2],
                    5, f"more {camera} frames")  # fmt: skip
-        cross = _until(lambda: page.evaluate(_CROSS, "cam-forward"), 10, "the pad's centre drawn")
+        cross = _until(lambda: page.evaluate(_CROSS, "forward"), 10, "the pad's centre drawn")
         assert abs(cross[0]) < 0.9 and abs(cross[1]) < 0.9, cross  # in the frame, not at its edge
         page.screenshot(path=str(tmp_path / "connecting.png"))
         assert flight_status(port)["state"] == "connecting"
@@ -422,8 +422,8 @@ def test_the_page_reconnects_when_the_server_comes_back(browser: Any) -> None:
         page.wait_for_selector("#conn[data-state=up]", timeout=15_000)
         _until(lambda: page.inner_text("#t-seq") != stalled, 5, "telemetry after reconnecting")
         assert page.inner_text("#phase") == "approach"
-        first = _until(lambda: page.evaluate(_FRAME_PRINT, "cam-down"), 5, "a frame")
-        _until(lambda: (page.evaluate(_FRAME_PRINT, "cam-down") or first)[3] != first[3], 5,
+        first = _until(lambda: page.evaluate(_FRAME_PRINT, "down"), 5, "a frame")
+        _until(lambda: (page.evaluate(_FRAME_PRINT, "down") or first)[3] != first[3], 5,
                "the camera stream back after reconnecting")  # fmt: skip
     page.close()
 

@@ -156,19 +156,31 @@ setInterval(() => {
   drawTop();
 }, 200);
 
-// ---- cameras: each camera's own JPEG from its MJPEG stream (read with fetch), drawn on a
-// canvas with what the vision found on that very frame (the part's X-Overlay header) ----
-const CAM = {
-  grid: "rgb(200,200,200)", cell: "rgb(255,200,0)", pad: "rgb(0,255,0)", fiducial: "rgb(0,128,255)",
-  centre: "rgb(255,0,0)", inUse: "rgb(0,220,0)", standby: "rgb(160,160,160)",
-  zones: { g: ["goal", "rgb(60,210,60)"], s: ["safe", "rgb(40,140,220)"], d: ["danger", "rgb(200,40,200)"] },
+// ---- cameras: each camera's own JPEG from its MJPEG stream, drawn with what the vision found
+// on that very frame (the part's X-Overlay header) by a worker (camera-worker.js) on a
+// canvas handed over to it: the page's own thread does no camera work ----
+const cameraWorker = new Worker("/static/camera-worker.js");
+const pixelWaits = new Map();
+let pixelAsks = 0;
+cameraWorker.onmessage = (ev) => {
+  const m = ev.data;
+  if (m.type === "frame") { const c = $("cam-" + m.name); if (c) c.dataset.frames = String(m.frames); }
+  else if (m.type === "pixels") { const done = pixelWaits.get(m.id); pixelWaits.delete(m.id); if (done) done(m.pixels); }
 };
-const ZONE_ALPHA = 0.22;
-const streams = {}; // camera name -> its canvas and the stream reading it
+document.addEventListener("visibilitychange", () => cameraWorker.postMessage({ type: "visible", visible: !document.hidden }));
+// a camera's picture as drawn (frame and overlay): {width, height, frames, data} or null
+// before its first frame (for tests and tools)
+function cameraPixels(name) {
+  return new Promise((resolve) => {
+    const id = ++pixelAsks;
+    pixelWaits.set(id, resolve);
+    cameraWorker.postMessage({ type: "pixels", name, id });
+  });
+}
 function cameras(video) {
   const box = $("cameras");
   for (const name of Object.keys(video || {})) {
-    if (streams[name]) continue;
+    if ($("cam-" + name)) continue;
     const fig = document.createElement("figure");
     const canvas = document.createElement("canvas");
     canvas.id = "cam-" + name; canvas.width = 640; canvas.height = 480;
@@ -177,138 +189,9 @@ function cameras(video) {
     const cap = document.createElement("figcaption");
     cap.innerHTML = name + ' <span id="fps-' + name + '"></span>';
     fig.append(canvas, cap); box.append(fig);
-    streams[name] = { name, canvas, url: "/api/v1/cameras/" + name + ".mjpg", run: 0, busy: false, next: null };
-    watchCamera(streams[name]);
+    const offscreen = canvas.transferControlToOffscreen();
+    cameraWorker.postMessage({ type: "open", name, url: "/api/v1/cameras/" + name + ".mjpg", canvas: offscreen }, [offscreen]);
   }
-}
-async function watchCamera(cam) { // until the stream ends or is replaced; then again
-  const run = ++cam.run;
-  const ctl = new AbortController();
-  cam.abort = () => ctl.abort();
-  try {
-    const r = await fetch(cam.url + "?n=" + Date.now(), { signal: ctl.signal, cache: "no-store" });
-    if (r.ok) await readParts(r.body.getReader(), (jpeg, overlay) => { if (run === cam.run) show(cam, jpeg, overlay); });
-  } catch (e) { /* the server went away: try again below */ }
-  if (run === cam.run) setTimeout(() => { if (run === cam.run) watchCamera(cam); }, 1000);
-}
-async function readParts(reader, onPart) { // multipart/x-mixed-replace: each part's JPEG and overlay
-  const latin1 = new TextDecoder("latin1");
-  let buf = new Uint8Array(1 << 20), len = 0;
-  const headEnd = () => { // the index after the first CR LF CR LF, or -1
-    for (let i = buf.indexOf(13); i >= 0 && i + 3 < len; i = buf.indexOf(13, i + 1)) {
-      if (buf[i + 1] === 10 && buf[i + 2] === 13 && buf[i + 3] === 10) return i + 4;
-    }
-    return -1;
-  };
-  for (;;) {
-    const { value, done } = await reader.read();
-    if (done) return;
-    if (len + value.length > buf.length) {
-      const bigger = new Uint8Array(Math.max(buf.length * 2, len + value.length));
-      bigger.set(buf.subarray(0, len)); buf = bigger;
-    }
-    buf.set(value, len); len += value.length;
-    for (;;) {
-      const body = headEnd();
-      if (body < 0 || body > len) break;
-      const head = latin1.decode(buf.subarray(0, body));
-      const size = /Content-Length: *(\d+)/i.exec(head);
-      if (!size) { buf.copyWithin(0, body, len); len -= body; continue; }
-      const n = Number(size[1]);
-      if (len < body + n) break;
-      const overlay = /X-Overlay: *(.*)\r\n/i.exec(head);
-      onPart(buf.slice(body, body + n), overlay ? JSON.parse(overlay[1]) : null);
-      buf.copyWithin(0, body + n, len); len -= body + n;
-    }
-  }
-}
-async function show(cam, jpeg, overlay) { // the newest part only: one decoded at a time
-  cam.next = [jpeg, overlay];
-  if (cam.busy) return;
-  cam.busy = true;
-  try {
-    while (cam.next) {
-      const [bytes, o] = cam.next; cam.next = null;
-      try {
-        const bitmap = await createImageBitmap(new Blob([bytes], { type: "image/jpeg" }));
-        drawFrame(cam.canvas, bitmap, o);
-        bitmap.close();
-        cam.canvas.dataset.frames = String(Number(cam.canvas.dataset.frames) + 1);
-      } catch (e) { /* a part that does not decode: the next one may */ }
-    }
-  } finally { cam.busy = false; }
-}
-function polygon(g, pts) {
-  g.beginPath(); pts.forEach(([x, y], i) => (i ? g.lineTo(x, y) : g.moveTo(x, y))); g.closePath(); g.stroke();
-}
-function drawFrame(canvas, bitmap, o) { // what gcs.web.overlay.render_jpeg draws, in the page
-  const w = bitmap.width, h = bitmap.height;
-  if (canvas.width !== w || canvas.height !== h) { canvas.width = w; canvas.height = h; }
-  const g = canvas.getContext("2d");
-  g.drawImage(bitmap, 0, 0);
-  if (!o) return;
-  const sx = w / (o.width || w), sy = h / (o.height || h); // the overlay's pixels to the frame's
-  const n = o.grid, cx = (c) => Math.round((c * w) / n), cy = (r) => Math.round((r * h) / n);
-  const scale = Math.min(1, w / 900);
-  if (o.zones) { // the policy's zones, shaded; the grid; the pad's cell
-    g.globalAlpha = ZONE_ALPHA;
-    for (let k = 0; k < n * n; k++) {
-      const row = Math.floor(k / n), col = k % n;
-      g.fillStyle = CAM.zones[o.zones[k]][1];
-      g.fillRect(cx(col), cy(row), cx(col + 1) - cx(col), cy(row + 1) - cy(row));
-    }
-    g.globalAlpha = 1;
-    g.strokeStyle = CAM.grid; g.lineWidth = 1; g.beginPath();
-    for (let i = 1; i < n; i++) {
-      g.moveTo(cx(i) + 0.5, 0); g.lineTo(cx(i) + 0.5, h);
-      g.moveTo(0, cy(i) + 0.5); g.lineTo(w, cy(i) + 0.5);
-    }
-    g.stroke();
-    if (o.cell !== null && o.cell >= 1 && o.cell <= n * n) {
-      const row = Math.floor((o.cell - 1) / n), col = (o.cell - 1) % n;
-      g.strokeStyle = CAM.cell; g.lineWidth = 2;
-      g.strokeRect(cx(col) + 1, cy(row) + 1, cx(col + 1) - cx(col) - 2, cy(row + 1) - cy(row) - 2);
-    }
-  }
-  g.font = "13px sans-serif"; g.textBaseline = "alphabetic";
-  const p = o.pad;
-  if (p) { // the pad: its fiducials, its outline, its centre; ids, confidence and distance
-    const at = ([x, y]) => [x * sx, y * sy];
-    g.strokeStyle = CAM.fiducial; g.lineWidth = 1;
-    for (const f of p.fiducials) polygon(g, f.map(at));
-    g.strokeStyle = CAM.pad; g.lineWidth = 2; polygon(g, p.corners.map(at));
-    const [x, y] = at(p.centre);
-    g.strokeStyle = CAM.centre; g.lineWidth = 2; g.beginPath();
-    g.moveTo(x - 6, y); g.lineTo(x + 6, y); g.moveTo(x, y - 6); g.lineTo(x, y + 6); g.stroke();
-    g.fillStyle = CAM.pad;
-    g.fillText(`ids [${p.ids.join(", ")}] conf ${fmt(p.confidence)}` + (p.distance_m === null ? "" : ` d ${fmt(p.distance_m)} m`), 4, 16);
-  } else if (o.looked) {
-    g.fillStyle = CAM.centre; g.fillText("no pad", 4, 16);
-  }
-  let px = Math.max(9, Math.round(26 * scale));
-  g.font = `${px}px sans-serif`;
-  while (px > 8 && g.measureText(o.label).width > w - 8) g.font = `${--px}px sans-serif`;
-  const bar = Math.round(px * 1.6);
-  if (o.zones) { // the legend, bottom right, just above the bar
-    const lp = Math.max(9, Math.round(px * 0.8));
-    g.font = `${lp}px sans-serif`;
-    let x = w - 4; const y = h - bar - 4, size = lp;
-    for (const key of ["d", "s", "g"]) {
-      const [name, colour] = CAM.zones[key];
-      const tw = g.measureText(name).width;
-      x -= tw;
-      g.fillStyle = "#000"; g.fillRect(x - 2, y - size - 1, tw + 4, size + 4);
-      g.fillStyle = "rgb(235,235,235)"; g.fillText(name, x, y);
-      x -= size + 3;
-      g.fillStyle = "#000"; g.fillRect(x - 1, y - size - 1, size + 2, size + 4);
-      g.fillStyle = colour; g.fillRect(x, y - size, size, size + 1);
-      x -= 8;
-    }
-    g.font = `${px}px sans-serif`;
-  }
-  g.fillStyle = "#000"; g.fillRect(0, h - bar, w, bar);
-  g.fillStyle = o.in_use ? CAM.inUse : CAM.standby;
-  g.fillText(o.label, 4, h - Math.round(bar * 0.3));
 }
 
 // ---- the live state ----
@@ -366,7 +249,7 @@ function showEvent(e) {
 
 let socket = null; let backoff = 500; let opened = 0;
 function reloadCameras() { // the server is back: each camera's stream opened again now
-  for (const cam of Object.values(streams)) { cam.abort(); watchCamera(cam); }
+  cameraWorker.postMessage({ type: "reload" });
 }
 function connect() {
   const ws = new WebSocket((location.protocol === "https:" ? "wss://" : "ws://") + location.host + "/api/v1/ws");

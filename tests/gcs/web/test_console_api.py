@@ -368,6 +368,10 @@ async def _assets() -> None:
             validate(await resp.json())
         async with s.get(f"{r.base}/") as resp:
             page = await resp.text()
+        async with s.get(f"{r.base}/static/console.js") as resp:
+            assert '"/static/camera-worker.js"' in await resp.text()  # the cameras' worker
+        async with s.get(f"{r.base}/static/camera-worker.js") as resp:
+            assert resp.status == 200 and "http" not in await resp.text()
         for asset in ("/static/console.js", "/static/console.css",
                       "/static/vendor/uplot/uPlot.iife.min.js",
                       "/static/vendor/uplot/uPlot.min.css"):  # fmt: skip
