@@ -1,4 +1,5 @@
-// helipad console: one WebSocket for telemetry, events and status; MJPEG for the cameras;
+// helipad console: one WebSocket for telemetry, events and status; MJPEG for the cameras
+// (the camera's own JPEG, the overlay drawn here from each part's X-Overlay header);
 // commands by POST with the commander token, each behind a confirmation.
 "use strict";
 
@@ -155,19 +156,41 @@ setInterval(() => {
   drawTop();
 }, 200);
 
-// ---- cameras ----
+// ---- cameras: each camera's own JPEG from its MJPEG stream, drawn with what the vision found
+// on that very frame (the part's X-Overlay header) by a worker (camera-worker.js) on a
+// canvas handed over to it: the page's own thread does no camera work ----
+const cameraWorker = new Worker("/static/camera-worker.js");
+const pixelWaits = new Map();
+let pixelAsks = 0;
+cameraWorker.onmessage = (ev) => {
+  const m = ev.data;
+  if (m.type === "frame") { const c = $("cam-" + m.name); if (c) c.dataset.frames = String(m.frames); }
+  else if (m.type === "pixels") { const done = pixelWaits.get(m.id); pixelWaits.delete(m.id); if (done) done(m.pixels); }
+};
+document.addEventListener("visibilitychange", () => cameraWorker.postMessage({ type: "visible", visible: !document.hidden }));
+// a camera's picture as drawn (frame and overlay): {width, height, frames, data} or null
+// before its first frame (for tests and tools)
+function cameraPixels(name) {
+  return new Promise((resolve) => {
+    const id = ++pixelAsks;
+    pixelWaits.set(id, resolve);
+    cameraWorker.postMessage({ type: "pixels", name, id });
+  });
+}
 function cameras(video) {
   const box = $("cameras");
   for (const name of Object.keys(video || {})) {
     if ($("cam-" + name)) continue;
     const fig = document.createElement("figure");
-    const img = document.createElement("img");
-    img.id = "cam-" + name; img.alt = name + " camera";
-    img.dataset.src = "/api/v1/cameras/" + name + ".mjpg";
-    img.src = img.dataset.src;
+    const canvas = document.createElement("canvas");
+    canvas.id = "cam-" + name; canvas.width = 640; canvas.height = 480;
+    canvas.setAttribute("role", "img"); canvas.setAttribute("aria-label", name + " camera");
+    canvas.dataset.frames = "0";
     const cap = document.createElement("figcaption");
     cap.innerHTML = name + ' <span id="fps-' + name + '"></span>';
-    fig.append(img, cap); box.append(fig);
+    fig.append(canvas, cap); box.append(fig);
+    const offscreen = canvas.transferControlToOffscreen();
+    cameraWorker.postMessage({ type: "open", name, url: "/api/v1/cameras/" + name + ".mjpg", canvas: offscreen }, [offscreen]);
   }
 }
 
@@ -192,7 +215,7 @@ function showWaiting(s) { // before the autopilot answers: on what the daemon wa
   $("waiting").hidden = !w;
   if (!w) return false;
   $("waiting").textContent = `Waiting for the autopilot on ${w.url}: ${fmt(w.waited_s, 0)} s of ${fmt(w.timeout_s, 0)} s, ` +
-    "then the run ends. Commands are refused until it answers; the cameras open once it does.";
+    "then the run ends. Commands are refused until it answers; the cameras show what the vision finds meanwhile.";
   $("phase").textContent = s.phase;
   $("t-link").textContent = "waiting for the autopilot on " + w.url;
   return true;
@@ -225,8 +248,8 @@ function showEvent(e) {
 }
 
 let socket = null; let backoff = 500; let opened = 0;
-function reloadCameras() { // a stream the server closed does not come back by itself
-  for (const img of document.querySelectorAll("#cameras img")) img.src = img.dataset.src + "?n=" + Date.now();
+function reloadCameras() { // the server is back: each camera's stream opened again now
+  cameraWorker.postMessage({ type: "reload" });
 }
 function connect() {
   const ws = new WebSocket((location.protocol === "https:" ? "wss://" : "ws://") + location.host + "/api/v1/ws");
