@@ -162,6 +162,9 @@ class PadDetector:
         self._search = FiducialSearch(self.layout)
         self._deep_search = FiducialSearch(self.layout)  # search_deep's own, for its thread
         self._track = _Track()
+        # the tracked region of the last (detection, frames lost, velocity, frame size):
+        # tracked_window and the tracked search of the same frame ask for it in turn
+        self._roi: tuple[Detection, tuple[object, ...], tuple[Rect, float]] | None = None
 
     def reset(self) -> None:
         """Forget the track."""
@@ -346,6 +349,15 @@ class PadDetector:
     def _predict_roi(self, last: Detection, w: int, h: int) -> tuple[Rect, float]:
         """Search around one fiducial: the largest seen last time that should still be
         wholly in view, else the largest of the pad's face that should be."""
+        key = (self._track.lost, self._track.velocity, w, h)
+        memo = self._roi
+        if memo is not None and memo[0] is last and memo[1] == key:
+            return memo[2]
+        roi = self._predict_roi_of(last, w, h)
+        self._roi = (last, key, roi)
+        return roi
+
+    def _predict_roi_of(self, last: Detection, w: int, h: int) -> tuple[Rect, float]:
         cfg, steps = self.config, self._track.lost + 1
         shift = np.array(self._track.velocity) * steps
         seen = {f.marker_id: f.corners + shift for f in last.fiducials}

@@ -184,7 +184,11 @@ class RenderedCameras:
         w, h = cam.model.width_px, cam.model.height_px
         t = state.time_s
         sighting = self._look(camera, cam, state, rng)
-        truth = ground_truth(cam.model, camera_view(cam, state), self.world)
+        frame = self.last_frame
+        assert frame is not None
+        # where the camera was, as the renderer worked it out for this frame (its area, if
+        # any, is not used by the ground truth)
+        truth = ground_truth(cam.model, frame.view, self.world)
         visible = _any_fiducial_in_view(truth, w, h)
         det = sighting.detection
         seen = FrameTruth(camera, t, truth.pad_in_view, visible, pad_offset_of(truth, w, h),

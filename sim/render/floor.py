@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 
 from sim.render.clip import Plane, Polygon, clip_polygon, depth_plane
 from sim.render.effects import grey_of
-from sim.render.warp import View, polygon_covers, project, warp_masked
+from sim.render.warp import View, bbox, polygon_covers, project, warp_masked
 from sim.render.world import World
 
 __all__ = ["depth_for_m", "draw_floor", "footprint_m"]
@@ -139,9 +139,13 @@ def _draw_band(
     """One depth band of the floor into ``grey``, from a tile origin that keeps it inside
     the buffer."""
     floor, camera = world.floor, view.camera
+    points = np.array(polygon)
+    px = project(camera.canvas_k, points)
+    if bbox(px, view.rect) is None:
+        return  # not in the part of the canvas drawn
     texture, s = floor.levels[level], floor.texel_m[level]
     period_m = floor.period_px[level] * s
-    ned = (np.array(polygon) - view.t) @ view.r  # back to NED: r is orthonormal
+    ned = (points - view.t) @ view.r  # back to NED: r is orthonormal
     north0 = period_m * math.ceil(float(ned[:, 0].max()) / period_m)
     east0 = period_m * math.floor(float(ned[:, 1].min()) / period_m)
     reach_m = (texture.shape[0] - 2) * s
@@ -150,4 +154,4 @@ def _draw_band(
         [[0.0, -s, north0 - 0.5 * s], [s, 0.0, east0 + 0.5 * s], [0.0, 0.0, 0.0]]
     )
     border = cv2.BORDER_CONSTANT if fits else cv2.BORDER_WRAP
-    warp_masked(texture, texel_to_ned, polygon, view, border, grey, camera.floor_scratch)
+    warp_masked(texture, texel_to_ned, polygon, view, border, grey, camera.floor_scratch, px)

@@ -215,20 +215,25 @@ def _finish(
             shift,
             realism.motion_blur.max_taps,
         )
+    lut = None
+    if realism.exposure is not None:
+        gain, gamma = _exposure(realism.exposure, camera.exposure_phase_rad, time_s, rng)
+        lut = exposure_lut(gain, gamma)
     if camera.remap is not None:
         image = np.asarray(
             cv2.remap(canvas, camera.remap.map1, camera.remap.map2, cv2.INTER_LINEAR), np.uint8
         )
-    elif window is None:
-        image = canvas.copy()
+        if lut is not None:
+            cv2.LUT(image, lut, dst=image)
+    elif window is None:  # the exposure's lookup makes the fresh image (no copy first)
+        image = canvas.copy() if lut is None else np.asarray(cv2.LUT(canvas, lut), np.uint8)
     else:
         x0, y0, x1, y1 = window
         image = np.zeros_like(canvas)
-        image[y0:y1, x0:x1] = canvas[y0:y1, x0:x1]
-    part = image if window is None else image[window[1] : window[3], window[0] : window[2]]
-    if realism.exposure is not None:
-        gain, gamma = _exposure(realism.exposure, camera.exposure_phase_rad, time_s, rng)
-        cv2.LUT(part, exposure_lut(gain, gamma), dst=part)
+        if lut is None:
+            image[y0:y1, x0:x1] = canvas[y0:y1, x0:x1]
+        else:
+            cv2.LUT(canvas[y0:y1, x0:x1], lut, dst=image[y0:y1, x0:x1])
     if camera.noise is not None:
         add_noise(image, camera.noise, rng, window)
     return image

@@ -47,8 +47,23 @@ class View:
 
 def project(k: NDArray[np.float64], points_cam: NDArray[np.float64]) -> NDArray[np.float64]:
     """Pinhole projection of camera-frame points (Nx3, z > 0) to pixels (Nx2)."""
-    z = points_cam[:, 2:3]
-    return np.asarray((points_cam[:, :2] / z) * [k[0, 0], k[1, 1]] + [k[0, 2], k[1, 2]])
+    focal, centre = _intrinsics(k)
+    return np.asarray((points_cam[:, :2] / points_cam[:, 2:3]) * focal + centre)
+
+
+_INTRINSICS: dict[bytes, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
+
+
+def _intrinsics(k: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``[fx, fy]`` and ``[cx, cy]`` of a camera matrix, made once per matrix (a camera's
+    canvas matrix is projected through for every polygon of every frame)."""
+    key = k.tobytes()
+    entry = _INTRINSICS.get(key)
+    if entry is None:
+        if len(_INTRINSICS) >= 64:
+            _INTRINSICS.clear()
+        entry = _INTRINSICS[key] = (np.array([k[0, 0], k[1, 1]]), np.array([k[0, 2], k[1, 2]]))
+    return entry
 
 
 def polygon_covers(px: NDArray[np.float64], rect: Roi) -> bool:
@@ -72,9 +87,9 @@ def polygon_covers(px: NDArray[np.float64], rect: Roi) -> bool:
 def bbox(px: NDArray[np.float64], rect: Roi) -> Roi | None:
     """The pixels a polygon may touch, clamped to a rectangle (e.g. the canvas); None if
     it misses it."""
-    lo, hi = px.min(axis=0), px.max(axis=0)
-    x0, y0 = max(rect[0], math.floor(lo[0])), max(rect[1], math.floor(lo[1]))
-    x1, y1 = min(rect[2], math.ceil(hi[0]) + 1), min(rect[3], math.ceil(hi[1]) + 1)
+    xs, ys = px[:, 0].tolist(), px[:, 1].tolist()
+    x0, y0 = max(rect[0], math.floor(min(xs))), max(rect[1], math.floor(min(ys)))
+    x1, y1 = min(rect[2], math.ceil(max(xs)) + 1), min(rect[3], math.ceil(max(ys)) + 1)
     return None if x1 <= x0 or y1 <= y0 else (x0, y0, x1, y1)
 
 
@@ -96,10 +111,13 @@ def warp_masked(
     border: int,
     canvas: NDArray[np.uint8],
     scratch: NDArray[np.uint8],
+    px: NDArray[np.float64] | None = None,
 ) -> None:
-    """Warp a texture onto ``canvas`` inside a clipped polygon (camera frame) only."""
+    """Warp a texture onto ``canvas`` inside a clipped polygon (camera frame) only; ``px``:
+    the polygon's pixels, when already projected."""
     camera = view.camera
-    px = project(camera.canvas_k, np.array(polygon))
+    if px is None:
+        px = project(camera.canvas_k, np.array(polygon))
     rect = view.rect
     roi = bbox(px, rect)
     if roi is None:
