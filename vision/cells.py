@@ -13,6 +13,7 @@ markers where pixel-by-pixel comparison (``vision.verify``) cannot tell.
 from __future__ import annotations
 
 import functools
+import math
 from dataclasses import dataclass
 
 import cv2
@@ -64,7 +65,8 @@ def nested_darkness(
         ),
         dtype=np.float64,
     )
-    k = int(np.clip(np.ceil(side_px * probe.ratio), 3, 12))
+    span = side_px * probe.ratio
+    k = 12 if span > 12 else max(math.ceil(span), 3)  # scalars: no array overhead
     nested = _mean_in(grey, homography, probe.nested, k)
     flanks = [_mean_in(grey, homography, f, k) for f in probe.flanks]
     black = _mean_in(grey, homography, probe.border, k)

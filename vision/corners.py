@@ -87,9 +87,9 @@ def _from_edges(
     normal = np.column_stack([along[:, 1], -along[:, 0]])
     outward = np.sign(np.sum(normal * ((a + b) / 2 - quad.mean(axis=0)), axis=1))
     normal *= np.where(outward == 0, 1.0, outward)[:, None]  # dark (inside) to light
-    reach = float(np.clip(0.45 * cells.min(), 1.0, 6.0))
+    reach = min(max(0.45 * float(cells.min()), 1.0), 6.0)  # scalars: no array overhead
     offsets = np.arange(-reach, reach + 1e-9, _STEP_PX)
-    count = int(np.clip(length.min() / 3, 6, 24))
+    count = int(min(max(float(length.min()) / 3, 6.0), 24.0))
     t = np.linspace(0.15, 0.85, count)
     stations = a[:, None, :] + t[None, :, None] * (b - a)[:, None, :]  # 4 x n x 2
     pts = stations[:, :, None, :] + offsets[None, None, :, None] * normal[:, None, None, :]

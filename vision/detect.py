@@ -533,8 +533,8 @@ def _detection(est: PadFit, image_size: tuple[int, int], with_pose: bool) -> Det
     w, h = image_size
     cx, cy = est.center_px
     offset = (
-        float(np.clip((cx + 0.5 - w / 2) / (w / 2), -1.0, 1.0)),
-        float(np.clip((cy + 0.5 - h / 2) / (h / 2), -1.0, 1.0)),
+        min(max(float(cx + 0.5 - w / 2) / (w / 2), -1.0), 1.0),  # scalars: no array overhead
+        min(max(float(cy + 0.5 - h / 2) / (h / 2), -1.0), 1.0),
     )
     inliers = est.inliers
     decode = sum(o.confidence for o in inliers) / len(inliers)
@@ -553,7 +553,7 @@ def _detection(est: PadFit, image_size: tuple[int, int], with_pose: bool) -> Det
         faces=faces,
         area_px=quad_area(est.corners_px),
         offset=offset,
-        confidence=float(np.clip(confidence, 0.0, 1.0)),
+        confidence=min(max(float(confidence), 0.0), 1.0),
         pose=est.pose if with_pose else None,
         fiducials=tuple(sorted(inliers, key=lambda o: o.marker_id)),
         image_size=(w, h),

@@ -141,8 +141,12 @@ def motion_blur(
 
 def exposure_lut(gain: float, gamma: float) -> Image:
     """256-entry table: ``255 * clip(gain * x / 255, 0, 1) ** (1 / gamma)``."""
-    x = np.clip(np.arange(256, dtype=np.float64) * (gain / 255.0), 0.0, 1.0)
+    x = np.minimum(np.maximum(_LEVELS * (gain / 255.0), 0.0), 1.0)
     return np.rint(255.0 * x ** (1.0 / gamma)).astype(np.uint8)
+
+
+_LEVELS = np.arange(256, dtype=np.float64)
+_LEVELS.flags.writeable = False
 
 
 @dataclass(frozen=True)

@@ -64,7 +64,7 @@ def _facing(quad: TexturedQuad, view: View) -> bool:
     """Whether the quad shows its face to the camera and may be in its view."""
     if float((view.eye - quad.origin_ned) @ quad.normal_ned) <= 1e-5:
         return False
-    x, y, z = view.r @ quad.centre_ned + view.t
+    x, y, z = (view.r @ quad.centre_ned + view.t).tolist()  # scalars: no array overhead
     r = quad.radius_m
     for a, b, c, d in view.camera.planes:  # a sphere wholly outside one plane is out of view
         if a * x + b * y + c * z + d < -r * math.sqrt(a * a + b * b + c * c):
@@ -82,9 +82,9 @@ def _covers_canvas(quad: TexturedQuad, view: View) -> bool:
 def _level(quad: TexturedQuad, px: NDArray[np.float64]) -> int:
     """The coarsest mip level with at least one texel per pixel, by area (a face seen
     edge-on is minified along its short side and magnified along its long one)."""
-    across = max(np.hypot(*(px[1] - px[0])), np.hypot(*(px[2] - px[3])))
-    down = max(np.hypot(*(px[3] - px[0])), np.hypot(*(px[2] - px[1])))
-    need = across * down
+    d = px[[1, 2, 3, 2]] - px[[0, 3, 0, 1]]  # the four sides at once
+    top, bottom, left, right = np.hypot(d[:, 0], d[:, 1]).tolist()
+    need = max(top, bottom) * max(left, right)
     level = 0
     for k, tex in enumerate(quad.levels):
         if tex.shape[0] * tex.shape[1] >= need:

@@ -86,11 +86,21 @@ class TexturedQuad:
         return 0.5 * math.hypot(self.width_m, self.height_m)
 
     def texel_to_ned(self, level: int) -> NDArray[np.float64]:
-        """3x3 ``A`` with ``A @ (u, v, 1)`` = the NED point at the centre of texel (u, v)."""
-        h, w = self.levels[level].shape[:2]
-        su, sv = self.width_m / w, self.height_m / h
-        a_u, a_v = self.axis_u_ned * su, self.axis_v_ned * sv
-        return np.column_stack([a_u, a_v, self.origin_ned + 0.5 * (a_u + a_v)])
+        """3x3 ``A`` with ``A @ (u, v, 1)`` = the NED point at the centre of texel (u, v)
+        (read-only: one per level, made once)."""
+        return self._texel_to_ned[level]
+
+    @functools.cached_property
+    def _texel_to_ned(self) -> tuple[NDArray[np.float64], ...]:
+        out = []
+        for texture in self.levels:
+            h, w = texture.shape[:2]
+            su, sv = self.width_m / w, self.height_m / h
+            a_u, a_v = self.axis_u_ned * su, self.axis_v_ned * sv
+            a = np.column_stack([a_u, a_v, self.origin_ned + 0.5 * (a_u + a_v)])
+            a.flags.writeable = False
+            out.append(a)
+        return tuple(out)
 
 
 @dataclass(frozen=True, eq=False)
@@ -132,8 +142,9 @@ class World:
         """Whether a NED point lies inside the box (walls and top included)."""
         if not self.box_faces:
             return False
-        p = self.r_ned_from_pad.T @ (np.asarray(point_ned) - self.pad_origin_ned)
-        return bool(np.all(p >= self.box_min_pad) and np.all(p <= self.box_max_pad))
+        p = (self.r_ned_from_pad.T @ (np.asarray(point_ned) - self.pad_origin_ned)).tolist()
+        lo, hi = self.box_min_pad.tolist(), self.box_max_pad.tolist()  # scalars: no array overhead
+        return all(a <= v <= b for v, a, b in zip(p, lo, hi, strict=True))
 
 
 def world_layout(config: WorldConfig) -> PadLayout:
