@@ -16,7 +16,11 @@ three ways in the same run:
 Inside the rendered row, the CPU time of OpenCV's ArUco decoding alone (every
 ``detectMarkersWithConfidence`` call, timed by a wrapper the bench puts round the
 detector's decoders) and the rate that would be left if everything else were free: the
-ceiling the detector sets.
+ceiling the detector sets. Then where the rendered flights' CPU goes (``--split``, on by
+default): thin timing wrappers round the renderer, the three kinds of detector call (the
+tracked region of a rendered window, a whole frame's tracker and cheap passes, a deep
+search), the ground truth and ``Autonomy.step``, each with the ArUco decoding inside it;
+the rest is the physics, the autopilot shell and the flight's bookkeeping.
 
 The per-process setup (the world's floor texture, the detector's art checks: about 1 s,
 paid once by each of ``helipad evaluate``'s workers) is done before the clock starts and
@@ -34,22 +38,37 @@ import platform
 import shlex
 import sys
 import time
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
 from control.autonomy import Autonomy, AutonomyConfig
 from control.drone_policy import DronePolicy
 from control.policies import default_policy_path
+from sim.closedloop import perception as rig
 from sim.closedloop.episode import EpisodeOptions, EpisodeResult, episode_rngs, run_episode
 from sim.closedloop.flights import StartedAutonomy, single_threaded_opencv
 from sim.closedloop.perception import RenderedCameras
 from sim.closedloop.scenario import DEFAULT_SCENARIO, ScenarioConfig, draw_flight
 from sim.closedloop.shell import AutopilotShell
 from sim.vehicle import VehicleModel, VelocityBody
+from vision.detect import PadDetector
 from vision.fiducials import FiducialSearch
 
 GOAL = 20.0
+
+
+class _Split:
+    """CPU seconds per part of a rendered flight, and the ArUco decoding inside each."""
+
+    part = "rest"
+    spent: ClassVar[dict[str, float]] = {}
+    aruco: ClassVar[dict[str, float]] = {}
+    calls: ClassVar[dict[str, int]] = {}
+
+    @classmethod
+    def reset(cls) -> None:
+        cls.spent, cls.aruco, cls.calls = {}, {}, {}
 
 
 class _Timed:
@@ -65,7 +84,58 @@ class _Timed:
         try:
             return self._detector.detectMarkersWithConfidence(image)
         finally:
-            _Timed.spent_s += time.process_time() - c0
+            dt = time.process_time() - c0
+            _Timed.spent_s += dt
+            _Split.aruco[_Split.part] = _Split.aruco.get(_Split.part, 0.0) + dt
+
+
+def _timing(fn: Any, part: str | Any) -> Any:
+    """``fn``, adding its CPU time to ``part`` (or ``part(kwargs)``); calls inside another
+    part stay there."""
+
+    def timed(*args: Any, **kwargs: Any) -> Any:
+        outer = _Split.part
+        if outer != "rest":
+            return fn(*args, **kwargs)
+        name = part if isinstance(part, str) else part(kwargs)
+        _Split.part = name
+        _Split.calls[name] = _Split.calls.get(name, 0) + 1
+        c0 = time.process_time()
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            _Split.spent[name] = _Split.spent.get(name, 0.0) + time.process_time() - c0
+            _Split.part = outer
+
+    return timed
+
+
+SPLIT = (
+    ("render whole", "whole frames drawn"),
+    ("render window", "only the tracked window drawn"),
+    ("tracked window", "detector: the tracked region of a window-rendered frame"),
+    ("whole frame", "detector: a whole frame's tracker and cheap passes"),
+    ("deep search", "detector: the slow passes of a lost track (inline)"),
+    ("ground truth", "the renderer's truth for the scores"),
+    ("autonomy", "Autonomy.step"),
+)
+
+
+def _time_parts() -> None:
+    """Time the parts of every rendered flight from now on (see ``SPLIT``)."""
+    names = vars(rig)  # what the rendered flights' cameras call
+    names["render"] = _timing(
+        names["render"],
+        lambda kw: "render whole" if kw.get("window") is None else "render window",
+    )
+    names["ground_truth"] = _timing(names["ground_truth"], "ground truth")
+    for name, part in (
+        ("update_within", "tracked window"),
+        ("update_quick", "whole frame"),
+        ("search_deep", "deep search"),
+    ):
+        setattr(PadDetector, name, _timing(getattr(PadDetector, name), part))
+    StartedAutonomy.step = _timing(StartedAutonomy.step, "autonomy")  # type: ignore[method-assign]
 
 
 def _time_aruco() -> None:
@@ -112,10 +182,15 @@ def _physics(result: EpisodeResult, scenario: ScenarioConfig) -> float:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=4)
+    ap.add_argument(
+        "--no-split", dest="split", action="store_false", help="leave the parts untimed"
+    )
     args = ap.parse_args()
     scenario = DEFAULT_SCENARIO
     single_threaded_opencv()  # as helipad evaluate / compare-modes / train fly
     _time_aruco()
+    if args.split:
+        _time_parts()
     # Once per process, not per flight (helipad evaluate's workers pay it once for all
     # their flights): the world's floor texture and the detector's art checks.
     c0 = time.process_time()
@@ -127,10 +202,17 @@ def main() -> int:
         "rendered": [],
     }  # (simulated s, CPU s) per flight
     aruco_s = 0.0
+    spent: dict[str, float] = {}
+    aruco: dict[str, float] = {}
+    calls: dict[str, float] = {}
     for seed in range(args.seeds):
         before = _Timed.spent_s
+        _Split.reset()
         rendered, cpu_rendered = _fly(seed, scenario, "rendered")
         aruco_s += _Timed.spent_s - before
+        for totals, parts in ((spent, _Split.spent), (aruco, _Split.aruco), (calls, _Split.calls)):
+            for part, s in parts.items():
+                totals[part] = totals.get(part, 0.0) + s
         truth, cpu_truth = _fly(seed, scenario, "truth")
         rows["rendered"].append((rendered.duration_s, cpu_rendered))
         rows["truth perception"].append((truth.duration_s, cpu_truth))
@@ -160,6 +242,18 @@ def main() -> int:
         f"  of which ArUco decoding {aruco_s:.2f} s of {cpu:.2f} s CPU ({aruco_s / cpu:.0%}): "
         f"with everything else free {simulated / aruco_s:.1f}x"
     )
+    if args.split:
+        print(
+            "where the rendered flights' CPU goes "
+            "(CPU s, share, of which ArUco decoding, calls, ms a call):"
+        )
+        rest = cpu - sum(spent.values())
+        others = "physics, autopilot shell, perception's and the flight's bookkeeping"
+        for part, what in (*SPLIT, ("rest", others)):
+            s = rest if part == "rest" else spent.get(part, 0.0)
+            a, n = aruco.get(part, 0.0), int(calls.get(part, 0))
+            each = f"{n:7d} {1e3 * s / n:6.2f} ms" if n else " " * 17
+            print(f"  {part:<14} {s:7.2f} s {s / cpu:6.1%}  ArUco {a:6.2f} s {each}  {what}")
     print(f"goal rendered >= {GOAL:.0f}x: {'met' if rate('rendered') >= GOAL else 'NOT met'}")
     return 0
 
