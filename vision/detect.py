@@ -361,10 +361,10 @@ class PadDetector:
         cfg, steps = self.config, self._track.lost + 1
         shift = np.array(self._track.velocity) * steps
         seen = {f.marker_id: f.corners + shift for f in last.fiducials}
-        predicted = {k: v + shift for k, v in top_fiducials_px(self.layout, last.corners).items()}
         target = _largest_in_view(seen, w, h)
-        if target is None:
-            target = _largest_in_view(predicted, w, h)
+        if target is None:  # only then the face's other fiducials, where they should be
+            predicted = top_fiducials_px(self.layout, last.corners)
+            target = _largest_in_view({k: v + shift for k, v in predicted.items()}, w, h)
         quad = target if target is not None else np.vstack(list(seen.values()))
         lo, hi = quad.min(axis=0), quad.max(axis=0)
         margin = cfg.roi_margin * (hi - lo) + cfg.roi_margin_px * steps
