@@ -177,6 +177,14 @@ def _art_mean(
     return round(float(np.mean(art)) / 255.0, 2)
 
 
+@functools.lru_cache(maxsize=16)
+def _sample_corners(k: int) -> NDArray[np.float64]:
+    """The corner samples of a k x k grid, homogeneous (read-only)."""
+    corners = np.array([[0, 0, 1], [k - 1, 0, 1], [k - 1, k - 1, 1], [0, k - 1, 1]], np.float64)
+    corners.flags.writeable = False
+    return corners
+
+
 def _mean_in(
     grey: NDArray[np.uint8], face_to_image: NDArray[np.float64], quad: NDArray[np.float64], k: int
 ) -> float | None:
@@ -190,13 +198,12 @@ def _mean_in(
         ]
     )
     to_image = face_to_image @ canvas_to_face
-    corners = np.array([[0, 0, 1], [k - 1, 0, 1], [k - 1, k - 1, 1], [0, k - 1, 1]], np.float64)
-    mapped = corners @ to_image.T
-    if np.any(mapped[:, 2] <= 0):
+    mapped = _sample_corners(k) @ to_image.T
+    if any(z <= 0 for z in mapped[:, 2].tolist()):  # scalars: no array overhead
         return None
     xy = mapped[:, :2] / mapped[:, 2:3]
     h, w = grey.shape
-    if np.any(xy < 0) or np.any(xy > [w - 1, h - 1]):
+    if any(x < 0 or y < 0 or x > w - 1 or y > h - 1 for x, y in xy.tolist()):
         return None
     flags = cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP
     return float(np.mean(cv2.warpPerspective(grey, to_image, (k, k), flags=flags)))

@@ -142,20 +142,28 @@ def _resample(
     h = w = size
     flags = cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP
     observed = cv2.warpPerspective(grey, canvas_to_image, (w, h), flags=flags)
-    corners = np.array(
-        [[-0.5, -0.5, 1], [w - 0.5, -0.5, 1], [w - 0.5, h - 0.5, 1], [-0.5, h - 0.5, 1]]
-    )
-    mapped = corners @ canvas_to_image.T
+    mapped = _window_corners(size) @ canvas_to_image.T
     gh, gw = grey.shape
-    if np.all(mapped[:, 2] > 0):
+    if all(z > 0 for z in mapped[:, 2].tolist()):  # scalars: no array overhead
         xy = mapped[:, :2] / mapped[:, 2:3]
-        if np.all(xy >= 0) and np.all(xy <= [gw - 1, gh - 1]):
+        if all(0 <= x <= gw - 1 and 0 <= y <= gh - 1 for x, y in xy.tolist()):
             return np.asarray(observed, np.float32), np.ones((h, w), np.bool_)
     mapped_all = _grid(size) @ canvas_to_image.T  # part of the window is off the image
     with np.errstate(divide="ignore", invalid="ignore"):
         x, y = mapped_all[:, 0] / mapped_all[:, 2], mapped_all[:, 1] / mapped_all[:, 2]
     inside = (mapped_all[:, 2] > 0) & (x >= 0) & (y >= 0) & (x <= gw - 1) & (y <= gh - 1)
     return np.asarray(observed, np.float32), inside.reshape(h, w)
+
+
+@functools.lru_cache(maxsize=64)
+def _window_corners(size: int) -> NDArray[np.float64]:
+    """The outer corners of a size x size canvas, homogeneous (read-only)."""
+    w = h = size
+    corners = np.array(
+        [[-0.5, -0.5, 1], [w - 0.5, -0.5, 1], [w - 0.5, h - 0.5, 1], [-0.5, h - 0.5, 1]]
+    )
+    corners.flags.writeable = False
+    return corners
 
 
 @functools.lru_cache(maxsize=64)
