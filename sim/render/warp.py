@@ -87,7 +87,9 @@ def polygon_covers(px: NDArray[np.float64], rect: Roi) -> bool:
 def bbox(px: NDArray[np.float64], rect: Roi) -> Roi | None:
     """The pixels a polygon may touch, clamped to a rectangle (e.g. the canvas); None if
     it misses it."""
-    xs, ys = px[:, 0].tolist(), px[:, 1].tolist()
+    xs, ys = px[:, 0].tolist(), px[:, 1].tolist()  # a few scalars: no array overhead
+    if any(map(math.isnan, xs)) or any(map(math.isnan, ys)):
+        raise ValueError("cannot convert float NaN to integer")  # as numpy's min gave
     x0, y0 = max(rect[0], math.floor(min(xs))), max(rect[1], math.floor(min(ys)))
     x1, y1 = min(rect[2], math.ceil(max(xs)) + 1), min(rect[3], math.ceil(max(ys)) + 1)
     return None if x1 <= x0 or y1 <= y0 else (x0, y0, x1, y1)
