@@ -6,7 +6,9 @@ Each flight is the default scenario's, with the shipped policy: every frame the 
 (whole or only the tracked window), what the perception made of it, what the renderer's
 ground truth said, and every decision, hashed. A change that makes the simulation cheaper
 must leave all four digests as they are; one that changes what flies must say so here, with
-the digests it changes to and the evaluation it was checked against.
+the digests it changes to and the evaluation it was checked against. The digests are those of
+this project's pinned libraries (OpenCV, numpy): an upgrade that moves them changes what flies
+too, and is checked the same way.
 """
 
 from __future__ import annotations
