@@ -162,6 +162,9 @@ class PadDetector:
         self._search = FiducialSearch(self.layout)
         self._deep_search = FiducialSearch(self.layout)  # search_deep's own, for its thread
         self._track = _Track()
+        # the tracked region of the last (detection, frames lost, velocity, frame size):
+        # tracked_window and the tracked search of the same frame ask for it in turn
+        self._roi: tuple[Detection, tuple[object, ...], tuple[Rect, float]] | None = None
 
     def reset(self) -> None:
         """Forget the track."""
@@ -346,13 +349,22 @@ class PadDetector:
     def _predict_roi(self, last: Detection, w: int, h: int) -> tuple[Rect, float]:
         """Search around one fiducial: the largest seen last time that should still be
         wholly in view, else the largest of the pad's face that should be."""
+        key = (self._track.lost, self._track.velocity, w, h)
+        memo = self._roi
+        if memo is not None and memo[0] is last and memo[1] == key:
+            return memo[2]
+        roi = self._predict_roi_of(last, w, h)
+        self._roi = (last, key, roi)
+        return roi
+
+    def _predict_roi_of(self, last: Detection, w: int, h: int) -> tuple[Rect, float]:
         cfg, steps = self.config, self._track.lost + 1
         shift = np.array(self._track.velocity) * steps
         seen = {f.marker_id: f.corners + shift for f in last.fiducials}
-        predicted = {k: v + shift for k, v in top_fiducials_px(self.layout, last.corners).items()}
         target = _largest_in_view(seen, w, h)
-        if target is None:
-            target = _largest_in_view(predicted, w, h)
+        if target is None:  # only then the face's other fiducials, where they should be
+            predicted = top_fiducials_px(self.layout, last.corners)
+            target = _largest_in_view({k: v + shift for k, v in predicted.items()}, w, h)
         quad = target if target is not None else np.vstack(list(seen.values()))
         lo, hi = quad.min(axis=0), quad.max(axis=0)
         margin = cfg.roi_margin * (hi - lo) + cfg.roi_margin_px * steps
@@ -521,8 +533,8 @@ def _detection(est: PadFit, image_size: tuple[int, int], with_pose: bool) -> Det
     w, h = image_size
     cx, cy = est.center_px
     offset = (
-        float(np.clip((cx + 0.5 - w / 2) / (w / 2), -1.0, 1.0)),
-        float(np.clip((cy + 0.5 - h / 2) / (h / 2), -1.0, 1.0)),
+        min(max(float(cx + 0.5 - w / 2) / (w / 2), -1.0), 1.0),  # scalars: no array overhead
+        min(max(float(cy + 0.5 - h / 2) / (h / 2), -1.0), 1.0),
     )
     inliers = est.inliers
     decode = sum(o.confidence for o in inliers) / len(inliers)
@@ -541,7 +553,7 @@ def _detection(est: PadFit, image_size: tuple[int, int], with_pose: bool) -> Det
         faces=faces,
         area_px=quad_area(est.corners_px),
         offset=offset,
-        confidence=float(np.clip(confidence, 0.0, 1.0)),
+        confidence=min(max(float(confidence), 0.0), 1.0),
         pose=est.pose if with_pose else None,
         fiducials=tuple(sorted(inliers, key=lambda o: o.marker_id)),
         image_size=(w, h),
