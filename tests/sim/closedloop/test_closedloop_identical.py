@@ -37,13 +37,16 @@ pytestmark = pytest.mark.slow
 # ground truth and decisions
 _K = ("frames", "detections", "truth", "decisions")
 GOLDEN: dict[int, tuple[float | None, dict[str, str]]] = {
-    2: (25.0, dict(zip(_K, ("757fbf5d513be9d3", "c8ed82d4ec047533", "8180c8f4a408a875",
-                            "ad9af49a02bbe494"), strict=True))),
-    3: (None, dict(zip(_K, ("e552369e0bb9295a", "b2bb827d03e19c37", "ac8ab78d8bb5ae93",
-                            "55004e97e8933221"), strict=True))),
-    6: (None, dict(zip(_K, ("7642f561a0b9cd29", "96934c8b4a6f35d0", "42d4ce1be4970f3f",
-                            "b27ef16b21f56288"), strict=True))),
+    2: (25.0, dict(zip(_K, ("1d6b3f2e91f51745", "dd2fff25e596a92c", "242c3dc89cc73bc3",
+                            "f9923dba5e7dbc37"), strict=True))),
+    3: (None, dict(zip(_K, ("0d71d79e15861de0", "d707f640cdc04340", "01b56830be4e4267",
+                            "ccd1bd872a1c71dd"), strict=True))),
+    6: (None, dict(zip(_K, ("17c8b72e097cb84f", "bd0931c8f9f6e4cc", "44f1e81d44831758",
+                            "ea04dc7511bafb36"), strict=True))),
 }  # fmt: skip
+# changed by the velocity fix's quicker filter and the search closing in on a far estimate
+# (199cc84, 17a0511: what flies changed; 100 seeds re-measured, docs/benchmarks.md); the
+# cheaper renderer and detector merged after left all twelve as they were
 
 
 class _Digests:
