@@ -15,6 +15,11 @@ does). At every DESCEND and LAND tick the corrected velocity (the estimate plus 
 filter's correction) is compared with the simulator's true velocity at the telemetry's
 time. The first row is the autopilot's estimate alone, at the same ticks: the baseline.
 
+A second table takes the touchdown's blind descent under the camera (LAND, the pad too
+close to see, no fresh correction): the autopilot holds its estimate at the setpoint, so a
+zero setpoint flies the estimate's error; less the correction last measured (up to
+``MissionConfig.camera_blind_hold_s`` old) it flies what is left of the error.
+
 Replaying is open loop (the setpoints flown stay the logged ones), so the numbers say how
 close each filter is to the truth on the same inputs, not how a flight with it would end.
 """
@@ -34,10 +39,12 @@ from typing import Any
 from control.autonomy import AutonomyConfig
 from control.geometry import pad_offset_level
 from control.history import OffsetRate
+from control.mission import MissionConfig
 from control.signals import CameraName
 
 _FACE_PHASES = ("align", "descend", "land")  # heights over the pad's face
 _SCORED = ("descend", "land")
+_ON_GROUND_M = 0.05  # the blind descent's ticks: above this
 _TRUTH_FILES = ("scene-truth.jsonl", "sitl-truth.jsonl")
 
 Velocity = tuple[float, float]
@@ -77,15 +84,15 @@ class Truth:
         return va[0] + w * (vb[0] - va[0]), va[1] + w * (vb[1] - va[1])
 
 
-def replay(folder: Path, pad_height_m: float, make: Callable[[], OffsetRate],
-           combine: Combine) -> list[float]:  # fmt: skip
-    """The corrected velocity's error (m/s) at each scored tick of one flight."""
+def ticks(
+    folder: Path, pad_height_m: float, rate: OffsetRate
+) -> Iterator[tuple[str, dict[str, Any], float, Velocity]]:
+    """Each tick of one flight, after its downward frame (if new) went into ``rate``: the
+    phase, the telemetry, the tick's time and the true velocity (forward, right)."""
     geometry = AutonomyConfig().geometry(CameraName.DOWN)
     truth = Truth(folder)
-    rate = make()
     history: list[tuple[float, float, dict[str, Any]]] = []  # tick time, height, telemetry
     last_frame: float | None = None
-    errors: list[float] = []
     for row in _jsonl(folder / "decisions.jsonl"):
         tel, now, phase = row["telemetry"], row["t_s"], row["phase"]
         over_face = pad_height_m if phase in _FACE_PHASES else 0.0
@@ -102,16 +109,48 @@ def replay(folder: Path, pad_height_m: float, make: Callable[[], OffsetRate],
             if offset is not None:
                 estimate = (then["v_forward_m_s"], then["v_right_m_s"])
                 rate.update(offset[0], offset[1], then["yaw_rad"], obs["stamp_s"], estimate)
-        if phase not in _SCORED:
-            continue
-        v = combine(rate, tel, now)
-        if v is None:
-            continue
         yaw = tel["yaw_rad"]
         vn, ve = truth.velocity_ne(tel["stamp_s"])
-        vf, vr = vn * math.cos(yaw) + ve * math.sin(yaw), -vn * math.sin(yaw) + ve * math.cos(yaw)
-        errors.append(math.hypot(v[0] - vf, v[1] - vr))
+        yield (
+            phase,
+            tel,
+            now,
+            (vn * math.cos(yaw) + ve * math.sin(yaw), -vn * math.sin(yaw) + ve * math.cos(yaw)),
+        )
+
+
+def replay(folder: Path, pad_height_m: float, make: Callable[[], OffsetRate],
+           combine: Combine) -> list[float]:  # fmt: skip
+    """The corrected velocity's error (m/s) at each scored tick of one flight."""
+    rate = make()
+    errors: list[float] = []
+    for phase, tel, now, (vf, vr) in ticks(folder, pad_height_m, rate):
+        v = combine(rate, tel, now) if phase in _SCORED else None
+        if v is not None:
+            errors.append(math.hypot(v[0] - vf, v[1] - vr))
     return errors
+
+
+def blind_drift(
+    folder: Path, pad_height_m: float, hold_s: float
+) -> tuple[list[float], list[float]]:
+    """The touchdown's blind descent (LAND, the pad out of view, no fresh correction, a
+    correction at most ``hold_s`` old): the speed over the ground a zero setpoint flies
+    (the estimate's error, as the autopilot holds its estimate at the setpoint) and the
+    speed that setpoint less the held correction flies."""
+    rate = OffsetRate()
+    zero: list[float] = []
+    held: list[float] = []
+    for phase, tel, now, (vf, vr) in ticks(folder, pad_height_m, rate):
+        fix = rate.held(now, hold_s)
+        if phase != "land" or rate.correction(now) is not None or fix is None:
+            continue
+        if not tel["altitude_m"] > _ON_GROUND_M:
+            continue
+        ef, er = vf - tel["v_forward_m_s"], vr - tel["v_right_m_s"]
+        zero.append(math.hypot(ef, er))
+        held.append(math.hypot(ef - fix[0], er - fix[1]))
+    return zero, held
 
 
 def corrected(rate: OffsetRate, tel: dict[str, Any], now: float) -> Velocity | None:
@@ -170,6 +209,11 @@ def main(argv: list[str] | None = None) -> int:
     for tau in args.tau:
         for bias in args.bias_tau:
             row(f"tau {tau:g} s, bias {bias:g} s", partial(OffsetRate, tau, bias), corrected)
+    hold = MissionConfig().camera_blind_hold_s
+    pairs = [blind_drift(f, args.pad_height, hold) for f in folders]
+    print(f"blind touchdown descent (the default filter, a correction up to {hold:g} s old):")
+    print(f"{'  a zero setpoint flies':<28} {summary([x for z, _ in pairs for x in z])}")
+    print(f"{'  less the held correction':<28} {summary([x for _, h in pairs for x in h])}")
     return 0
 
 

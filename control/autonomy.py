@@ -744,7 +744,10 @@ class Autonomy:
         if offset is None:
             if phase == Phase.LAND and cfg.mission.camera_touchdown:
                 reasons.append("land: pad not in view near the ground, descending straight")
-                return Setpoint(0.0, 0.0, cfg.mission.camera_blind_m_s, 0.0)
+                # the autopilot holds its estimate at the setpoint: still subtract the
+                # estimate's last measured error, or the vehicle flies that error
+                ff, fr = self._through_estimate_error(now, reasons, cfg.mission.camera_blind_hold_s)
+                return Setpoint(ff, fr, cfg.mission.camera_blind_m_s, 0.0)
             reasons.append(f"{phase}: pad not in view, holding")
             return Setpoint(0.0, 0.0, -self._climb(tel, ((alt.align, 1.0),)), 0.0)
         goal = cfg.grid.goal_uv(CameraName.DOWN)
@@ -787,13 +790,16 @@ class Autonomy:
             mv.forward_m_s, mv.right_m_s, self._down_rate(offset, tel, now, reasons), 0.0
         )
 
-    def _through_estimate_error(self, now: float, reasons: list[str]) -> tuple[float, float]:
+    def _through_estimate_error(
+        self, now: float, reasons: list[str], hold_s: float = 0.0
+    ) -> tuple[float, float]:
         """What to add to a velocity setpoint so the vehicle flies it over the pad: the
         autopilot's velocity loop holds its own estimate at the setpoint, so an estimate
         wrong by ``c`` (truth = estimate + c, from the downward camera) flies setpoint + c;
         asking for setpoint - c flies the setpoint. Capped at
-        ``centring.estimate_feedforward_max_m_s``; zero without a correction."""
-        fix = self._pad_rate.correction(now)
+        ``centring.estimate_feedforward_max_m_s``; zero without a correction. ``hold_s``:
+        the correction of a frame up to this old (the pad out of view), not only a fresh one."""
+        fix = self._pad_rate.held(now, hold_s) if hold_s > 0.0 else self._pad_rate.correction(now)
         cap = self.config.centring.estimate_feedforward_max_m_s
         if fix is None or cap <= 0.0:
             return 0.0, 0.0

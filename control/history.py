@@ -127,5 +127,14 @@ class OffsetRate:
         ``2 * max_gap_s`` at ``now_s``."""
         return None if self._stale(now_s) else self._bias
 
+    def held(self, now_s: float, hold_s: float) -> tuple[float, float] | None:
+        """The newest correction while its frame is at most ``hold_s`` old, past the
+        freshness :meth:`correction` asks: with the pad out of view for a moment, the last
+        measured error of the estimate is a better guess than none (PX4 SIH's turns over
+        about half a second to two)."""
+        if self._bias is None or not now_s - self._at_s <= hold_s:
+            return None
+        return self._bias
+
     def _stale(self, now_s: float) -> bool:
         return self._seen is None or now_s - self._at_s > 2.0 * self.max_gap_s

@@ -111,6 +111,10 @@ class MissionConfig:
     # ... and with the pad out of the downward view (too close to see it whole, or gone):
     # straight down, as fast as the envelope lets it, so the drift has little time
     camera_blind_m_s: float = 0.5  # (the envelope's max_descent_m_s)
+    # ... still subtracting the estimate's error the camera measured last, for this long
+    # after that frame (replayed on 50 PX4 SIH landings, bench/bench_velocity_fix.py, the
+    # blind descent's drift speed: RMS 0.16 m/s so, 0.29 m/s with a zero setpoint)
+    camera_blind_hold_s: float = 1.5
     off_centre_m: float = 0.3  # DESCEND -> ALIGN beyond this offset
     # LOST on the forward camera, or SEARCH, with the pad estimate closer than this: the pad
     # is below the forward view, so look for it with the downward camera (SWITCH) instead.
@@ -159,6 +163,7 @@ class MissionConfig:
             "land_relax_s",
             "camera_touchdown_m_s",
             "camera_blind_m_s",
+            "camera_blind_hold_s",
             "descend_slow_factor",
             "off_centre_m",
             "switch_within_m",

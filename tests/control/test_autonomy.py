@@ -526,6 +526,29 @@ def test_a_touchdown_under_the_camera_descends_through_the_floor_and_blind() -> 
     assert d.setpoint.down_m_s <= 0.0
 
 
+def test_the_blind_touchdown_still_subtracts_the_estimates_last_error() -> None:
+    """The autopilot holds its estimate at the setpoint: with the pad too close to see, a
+    zero setpoint would fly the estimate's error, so the last measured correction is still
+    taken off for ``camera_blind_hold_s`` after its frame, then no more."""
+    from dataclasses import replace
+
+    from control.mission import MissionConfig
+
+    config = AutonomyConfig(mission=replace(MissionConfig(), camera_touchdown=True))
+    a = Autonomy(config)
+    a.start(0.0)
+    a.machine.go(Phase.LAND, "test", 0.0)
+    for i in range(10):  # the camera sees the vehicle move forward at 0.2 m/s: told 0
+        a._pad_rate.update(0.1 - 0.2 * i / 30, 0.0, 0.0, i / 30)
+    seen_at = 9 / 30
+    hold = config.mission.camera_blind_hold_s
+    blind = a.step(None, tel(seen_at + 0.8, alt=0.1), None, seen_at + 0.8)
+    assert any("descending straight" in r for r in blind.reasons)
+    assert blind.setpoint.forward_m_s == pytest.approx(-0.2, abs=0.02)  # less the error
+    later = a.step(None, tel(seen_at + hold + 0.1, alt=0.1), None, seen_at + hold + 0.1)
+    assert (later.setpoint.forward_m_s, later.setpoint.right_m_s) == (0.0, 0.0)
+
+
 @pytest.mark.parametrize(
     ("ranged", "sees_pad", "phase", "height"),
     [

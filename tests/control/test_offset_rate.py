@@ -102,6 +102,16 @@ def test_a_jump_of_the_offset_is_no_velocity() -> None:
     assert fix is not None and fix == pytest.approx((0.03, 0.0), abs=1e-6)
 
 
+def test_a_correction_is_held_only_as_long_as_asked() -> None:
+    rate = OffsetRate(max_gap_s=0.3)
+    assert rate.held(0.0, 1.5) is None
+    rate.update(0.5, 0.0, 0.0, 0.0)
+    rate.update(0.49, 0.0, 0.0, 0.1)
+    assert rate.correction(0.8) is None  # past correction's own freshness (0.6 s)
+    assert rate.held(0.8, 1.5) == pytest.approx((0.1, 0.0))
+    assert rate.held(1.7, 1.5) is None and rate.held(0.8, math.nan) is None
+
+
 def test_bad_settings_are_refused() -> None:
     with pytest.raises(ValueError):
         OffsetRate(tau_s=0.0)
