@@ -110,9 +110,9 @@ class SitlHarness:
     move_tolerance_m: float = 0.6
     altitude_tolerance_m: float = 0.2  # of the 1.5 m take-off, 2 s after reaching 1.4 m
     truth_tolerance_m: float = 0.3  # how far telemetry's move may differ from the truth's
-    # how fast the vehicle may still move once the watchdog stopped it, by its telemetry
-    # (speed, and the estimated position's mean speed) and by the truth (None: the same).
-    # PX4 SIH holds its estimate still, not the truth: the estimate wanders off by ~0.3 m/s
+    # how fast the vehicle may still move once the watchdog stopped it, by its telemetry's
+    # speed and by the truth's mean speed over STOP_WINDOW_S (None: the same). PX4 SIH
+    # holds its estimate, not the truth, and its estimate wanders and jumps
     stop_tolerance_m_s: float = 0.15
     stop_truth_tolerance_m_s: float | None = None
     log: list[str] = field(default_factory=list)
@@ -301,10 +301,10 @@ async def _watchdog(vehicle: Vehicle, sitl: SitlHarness, events: _Events) -> Non
         sitl.stop_tolerance_m_s,
         sitl.stop_truth_tolerance_m_s or sitl.stop_tolerance_m_s,
     )
-    _check(estimate < tol and held < tol and drift < truth_tol,
-           f"watchdog did not stop: {estimate:.2f} m/s by telemetry, over {STOP_WINDOW_S:g} s "
-           f"{held:.2f} m/s by the estimate (tolerance {tol:g}) and {drift:.2f} m/s by the "
-           f"truth (tolerance {truth_tol:g}); {t}")  # fmt: skip
+    _check(estimate < tol and drift < truth_tol,
+           f"watchdog did not stop: {estimate:.2f} m/s by telemetry (tolerance {tol:g}), "
+           f"over {STOP_WINDOW_S:g} s {drift:.2f} m/s by the truth (tolerance {truth_tol:g}) "
+           f"and {held:.2f} m/s by the estimated position; {t}")  # fmt: skip
 
 
 async def _landing_target(vehicle: Vehicle, sitl: SitlHarness) -> None:

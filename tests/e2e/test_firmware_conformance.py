@@ -47,15 +47,15 @@ SPEED = {"ardupilot": 5.0, "px4": 2.0}
 MOVE_TOLERANCE_M = {"ardupilot": 0.6, "px4": 1.6}
 # its estimate vs the truth after those 6 s: ArduCopter within 0.01 m, PX4 SIH 0.25 m
 TRUTH_TOLERANCE_M = {"ardupilot": 0.3, "px4": 0.5}
-# stopped by the watchdog (from 1 m/s; not stopped, PX4 SIH flies on at ~0.85 m/s), by
-# telemetry (its speed, and its position's mean speed over the 3 s after): ArduCopter
-# < 0.05 m/s; PX4 SIH reads up to 0.2 m/s. By the truth's mean speed over those 3 s:
-# ArduCopter 0.00-0.01 m/s; PX4 SIH holds its own estimate, which wanders off the truth by
-# 0.14-0.33 m/s (median per flight; 90th percentile up to 0.65 m/s): 0.12-0.65 m/s measured
-# on a loaded 2-core machine. So for PX4 the estimate tells a stop from flying on, and the
-# truth only bounds the wander
+# stopped by the watchdog (from 1 m/s; not stopped, PX4 SIH flies on at ~0.85 m/s): by
+# telemetry's speed, ArduCopter < 0.05 m/s, PX4 SIH up to 0.2 m/s. By the truth's mean
+# speed over the 3 s after: ArduCopter 0.00-0.01 m/s; PX4 SIH holds its own estimate,
+# which wanders off the truth by 0.14-0.33 m/s (median per flight; 90th percentile up to
+# 0.65 m/s) and jumps (once its estimated position moved 2 m in those 3 s while its
+# velocity read 0.11 m/s): 0.12-0.65 m/s measured in suite runs on 2 cores. So for PX4 SIH
+# its telemetry tells a stop from flying on, and the truth only bounds the wander
 STOP_TOLERANCE_M_S = {"ardupilot": 0.15, "px4": 0.3}
-STOP_TRUTH_TOLERANCE_M_S = {"ardupilot": 0.15, "px4": 0.8}
+STOP_TRUTH_TOLERANCE_M_S = {"ardupilot": 0.15, "px4": 0.9}
 # the 1.5 m take-off, 2 s after 1.4 m: PX4 SIH hovers at 1.28-1.7 m (truth and telemetry)
 ALTITUDE_TOLERANCE_M = {"ardupilot": 0.2, "px4": 0.35}
 LINK_TIMEOUT_S = 1.0
