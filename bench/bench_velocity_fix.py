@@ -32,12 +32,13 @@ import json
 import math
 import sys
 from collections.abc import Callable, Iterator
-from functools import partial
+from functools import cache, partial
 from pathlib import Path
 from typing import Any
 
 from control.autonomy import AutonomyConfig
 from control.geometry import pad_offset_level
+from control.guidance import GuidanceConfig
 from control.history import OffsetRate
 from control.mission import MissionConfig
 from control.signals import CameraName
@@ -59,6 +60,7 @@ def flight_dirs(paths: list[Path]) -> Iterator[Path]:
             yield from sorted(p.parent for p in path.glob("**/decisions.jsonl"))
 
 
+@cache  # every filter replays the same flights: each file is read and parsed once
 def _jsonl(path: Path) -> list[dict[str, Any]]:
     return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
 
@@ -191,7 +193,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("flights", type=Path, nargs="+")
     p.add_argument("--tau", type=_floats, default=[OffsetRate().tau_s])
     p.add_argument("--bias-tau", type=_floats, default=[OffsetRate().bias_tau_s])
-    p.add_argument("--pad-height", type=float, default=0.3,
+    p.add_argument("--pad-height", type=float, default=GuidanceConfig().pad_height_m,
                    help="taken off the logged altitude over the pad (0: a rangefinder "
                         "that sees the pad)")  # fmt: skip
     args = p.parse_args(argv)

@@ -159,6 +159,14 @@ class Scene:
         # the box top's NED down: the firmware's physics has no box, so the touchdown is
         # the first contact with what the cameras' world has below (where a box stops it)
         self.top_down_m = float(np.mean(np.asarray(self.world.pad_corners_ned)[:, 2]))
+        # asked every sample (what is below decides a touchdown): the pad's frame and half
+        # sides made once
+        self._pad_from_ned = np.asarray(self.world.r_ned_from_pad).T
+        corners = (
+            self._pad_from_ned
+            @ (np.asarray(self.world.pad_corners_ned) - self.world.pad_origin_ned).T
+        )
+        self._pad_half = (float(np.max(np.abs(corners[0]))), float(np.max(np.abs(corners[1]))))
         self.origin: tuple[float, float, float] | None = None
         self.next_frame_s: float | None = None
         self.next_log_s = -math.inf
@@ -199,13 +207,9 @@ class Scene:
     def surface(self, north: float, east: float) -> str:
         """What the vehicle stands on at (north, east): the pad, the box's footprint, floor."""
         offset = np.array([north, east, 0.0]) - self.world.pad_origin_ned
-        x, y, _ = np.asarray(self.world.r_ned_from_pad).T @ offset
+        x, y, _ = self._pad_from_ned @ offset
         lo, hi = self.world.box_min_pad, self.world.box_max_pad
-        corners = (
-            np.asarray(self.world.r_ned_from_pad).T
-            @ (np.asarray(self.world.pad_corners_ned) - self.world.pad_origin_ned).T
-        )
-        half_x, half_y = float(np.max(np.abs(corners[0]))), float(np.max(np.abs(corners[1])))
+        half_x, half_y = self._pad_half
         if half_x > 0 and abs(x) <= half_x and abs(y) <= half_y:
             return "pad"
         if lo[0] <= x <= hi[0] and lo[1] <= y <= hi[1]:
