@@ -23,6 +23,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
 import tempfile
 from collections.abc import Callable
 from dataclasses import replace
@@ -196,15 +197,20 @@ def _run(args: argparse.Namespace) -> int:
     import asyncio
 
     from gcs.commands.report import write_report
+    from gcs.daemon.service import StoppedBeforeFlight
 
     firmware = _firmware(args)
     cfg = _config(args)
     opts = _options(args)
     preflight(cfg)
-    summary = asyncio.run(
-        fly_one(cfg, opts, quiet=args.quiet, simulated_pilot=args.pilot == "simulated",
-             firmware=firmware, autopilot=args.autopilot)
-    )  # fmt: skip
+    try:
+        summary = asyncio.run(
+            fly_one(cfg, opts, quiet=args.quiet, simulated_pilot=args.pilot == "simulated",
+                    firmware=firmware, autopilot=args.autopilot)
+        )  # fmt: skip
+    except StoppedBeforeFlight as err:  # nothing flew: no flight to report
+        print(f"helipad: {err}", file=sys.stderr)
+        return 1
     report = write_report(Path(summary.flight_dir))
     summary.report_dir = str(report.out_dir)
     if args.json:  # the link backend too: the summary says what flew

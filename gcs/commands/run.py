@@ -229,7 +229,7 @@ def _config(args: argparse.Namespace) -> ServiceConfig:
 def _run(args: argparse.Namespace) -> int:
     import asyncio
 
-    from gcs.daemon.service import ServiceOptions
+    from gcs.daemon.service import ServiceOptions, StoppedBeforeFlight
     from gcs.vehicle import VehicleError
 
     cfg = _config(args)
@@ -243,6 +243,9 @@ def _run(args: argparse.Namespace) -> int:
     except VehicleError as err:  # e.g. no autopilot: exit 1 so a supervisor restarts us
         print(f"helipad: vehicle link: {err}", file=sys.stderr)
         return 1
+    except StoppedBeforeFlight as err:  # asked to stop: done as asked
+        print(f"helipad: {err}", file=sys.stderr)
+        return 0
 
 
 def preflight(cfg: ServiceConfig) -> None:

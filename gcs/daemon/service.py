@@ -109,7 +109,7 @@ from gcs.vehicle import (
 from gcs.video import Backoff, Frame, FrameSource, FrameStats, open_frame_source
 from gcs.web import ConsoleFeed, MessageStore, WebConsole, WebOptions, new_token
 
-__all__ = ["ServiceOptions", "ServiceResult", "run_service"]
+__all__ = ["ServiceOptions", "ServiceResult", "StoppedBeforeFlight", "run_service"]
 
 log = logging.getLogger(__name__)
 
@@ -793,6 +793,11 @@ class _FlightOver(Exception):
     """Ends the task group when the flight is over."""
 
 
+class StoppedBeforeFlight(Exception):
+    """A stop (SIGINT, SIGTERM) came while the daemon waited for the autopilot: nothing
+    flew and nothing was written."""
+
+
 class _NotReady(VehicleError):
     """A take-off refused before arming (e.g. a camera gives no frame)."""
 
@@ -944,7 +949,7 @@ async def _open_console(
         )
 
 
-async def _cancel(task: asyncio.Task[None]) -> None:
+async def _cancel(task: asyncio.Task[Any]) -> None:
     task.cancel()
     with suppress(asyncio.CancelledError):
         await task
@@ -970,7 +975,25 @@ async def _connect(
             on_manual_control=on_manual if cfg.pilot.manual_control and raw_access else None,
         )
     )
-    await vehicle.wait_connected(run.timeout_s)
+    stop = run.opts.stop
+    if stop is None:
+        await vehicle.wait_connected(run.timeout_s)
+        return vehicle
+    waiting = asyncio.create_task(vehicle.wait_connected(run.timeout_s), name="connect")
+    stopping = asyncio.create_task(stop.wait(), name="stop")
+    try:
+        await asyncio.wait((waiting, stopping), return_when=asyncio.FIRST_COMPLETED)
+    finally:
+        for task in (stopping, waiting):
+            if not task.done():
+                await _cancel(task)
+    if waiting.cancelled():
+        by = getattr(stop, "by", "a stop request")
+        run.event("signal", f"stopped by {by} while waiting for the autopilot", by=by)
+        raise StoppedBeforeFlight(
+            f"stopped by {by} while waiting for the autopilot on {cfg.link.connect}: nothing flew"
+        )
+    waiting.result()  # its VehicleError (no autopilot) if it ended with one
     return vehicle
 
 

@@ -294,7 +294,7 @@ def test_the_page_says_what_the_daemon_waits_for_before_the_autopilot_answers(
     camera server (its autopilot on another port, the vehicle 2 m south of the pad): the page
     says on what the daemon waits and for how long, shows both cameras live with the pad's
     centre drawn where the vision found it on the forward one, refuses the commander's
-    take-off, and, once the connect timeout ends the run, that the console is gone."""
+    take-off, and, once a SIGTERM ends the run in its wait, that the console is gone."""
     port, link = free_tcp_port(), f"udpin:127.0.0.1:{_udp_port()}"
     video = free_tcp_port()
     sitl = subprocess.Popen(
@@ -302,7 +302,7 @@ def test_the_page_says_what_the_daemon_waits_for_before_the_autopilot_answers(
          "--video-port", str(video), "--start-north", "-2.0", "--seed", "0"],
         cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
     )  # fmt: skip
-    env = {**os.environ, "HELIPAD_WEB_TOKEN": TOKEN, "HELIPAD_LINK_CONNECT_TIMEOUT_S": "25"}
+    env = {**os.environ, "HELIPAD_WEB_TOKEN": TOKEN, "HELIPAD_LINK_CONNECT_TIMEOUT_S": "60"}
     cameras = f"http://127.0.0.1:{video}"
     cmd = [sys.executable, "-m", "gcs.cli", "run", "--once", "--start", "--web",
            f"127.0.0.1:{port}", "--connect", link, "--video", f"{cameras}/forward.mjpg",
@@ -320,7 +320,7 @@ def test_the_page_says_what_the_daemon_waits_for_before_the_autopilot_answers(
         page.wait_for_selector("#conn[data-state=up]", timeout=10_000)
         page.wait_for_selector("#waiting", state="visible", timeout=5_000)
         said = page.inner_text("#waiting")
-        assert said.startswith(f"Waiting for the autopilot on {link}: ") and "of 25 s" in said
+        assert said.startswith(f"Waiting for the autopilot on {link}: ") and "of 60 s" in said
         assert page.inner_text("#phase") == "connecting"
         for camera in ("forward", "down"):  # live before the autopilot answers
             first = _until(lambda c=camera: page.evaluate(_FRAME_PRINT, c), 15, camera)
@@ -336,7 +336,8 @@ def test_the_page_says_what_the_daemon_waits_for_before_the_autopilot_answers(
         assert problems == [], problems
         reply = _command(page, "takeoff")
         assert reply.startswith("takeoff: rejected") and "no vehicle yet" in reply, reply
-        assert proc.wait(timeout=30) == 1  # no autopilot: the run ends, the console with it
+        proc.send_signal(signal.SIGTERM)  # stopped in the wait: the console goes with the run
+        assert proc.wait(timeout=30) == 0
         page.wait_for_selector("#conn[data-state=down]", timeout=10_000)
         assert not (tmp_path / "flights").exists()
         page.close()

@@ -17,6 +17,7 @@ import asyncio
 import contextlib
 import json
 import os
+import signal
 import socket
 import subprocess
 import sys
@@ -188,8 +189,8 @@ def _parts(url: str, count: int, timeout_s: float) -> list[_Part]:
 def test_while_connecting_the_cameras_stream_with_what_the_vision_finds(tmp_path: Path) -> None:
     """No autopilot answers; the cameras do: both streams deliver new frames, each
     with its overlay (the OpenAPI document's), the forward camera's with the pad found by
-    the detector, while the status still says "connecting"; the run then ends as without
-    cameras (no autopilot: exit status 1, no flight folder)."""
+    the detector, while the status still says "connecting"; a SIGTERM then ends the wait at
+    once (exit status 0, one line, no flight folder)."""
     web, link = _free_port(socket.SOCK_STREAM), _free_port(socket.SOCK_DGRAM)
     base, logs, out = f"http://127.0.0.1:{web}", tmp_path / "flights", tmp_path / "daemon.out"
     with contextlib.ExitStack() as children:
@@ -199,7 +200,7 @@ def test_while_connecting_the_cameras_stream_with_what_the_vision_finds(tmp_path
                        "--connect", f"udpin:127.0.0.1:{link}",
                        "--video", f"{cameras}/forward.mjpg",
                        "--video-down", f"{cameras}/downward.mjpg"],
-                      out, env=_daemon_env(logs, 40))  # fmt: skip
+                      out, env=_daemon_env(logs, 60))  # fmt: skip
         children.enter_context(_running(proc))
         assert _first_status(base, proc, out)["state"] == "connecting"
         found, shapes = {}, {}
@@ -229,9 +230,12 @@ def test_while_connecting_the_cameras_stream_with_what_the_vision_finds(tmp_path
         assert status["state"] == "connecting", status
         assert all(status["video"][c]["connected"] and status["video"][c]["fps"] > 0
                    for c in ("forward", "down")), status["video"]  # fmt: skip
-        rc = proc.wait(timeout=60)
+        proc.send_signal(signal.SIGTERM)  # stopped as systemd stops it, in the wait
+        rc = proc.wait(timeout=30)
     said = out.read_text()
-    assert rc == 1 and "no autopilot heartbeat" in said and "Traceback" not in said, said
+    assert rc == 0 and "Traceback" not in said, said
+    assert (f"helipad: stopped by SIGTERM while waiting for the autopilot on udpin:127.0.0.1:"
+            f"{link}: nothing flew") in said, said  # fmt: skip
     assert not logs.exists(), list(logs.rglob("*"))
 
 
