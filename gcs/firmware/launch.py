@@ -199,6 +199,11 @@ class FirmwareSitl:
         return 19410 + self.instance
 
     @property
+    def spare_port(self) -> int:
+        """ArduPilot: its SERIAL2 MAVLink TCP port (neither the vehicle's nor the truth's)."""
+        return 5763 + 10 * self.instance
+
+    @property
     def system_id(self) -> int:
         return 1 if self.kind == "ardupilot" else self.instance + 1
 

@@ -8,7 +8,9 @@ daemon (:func:`gcs.daemon.service.run_service`) flying the firmware over its rea
 link and the scene's streams. The default scenario of ``--seed`` places the landing box
 3–8 m from the firmware's home (the firmware's home is the scenario's start point); its
 wind is the firmware's own (ArduCopter ``SIM_WIND_SPD``/``SIM_WIND_DIR``/``SIM_WIND_TURB``,
-PX4 SIH ``SIH_WIND_N``/``SIH_WIND_E``, steady only). The touchdown comes from the scene's
+PX4 SIH ``SIH_WIND_N``/``SIH_WIND_E``, steady only). ArduCopter boots at
+:data:`gcs.firmware.boost.BOOT_SPEED` until its EKF uses GPS, then flies at the flight's
+speed (the summary's ``boot`` says so). The touchdown comes from the scene's
 ground truth (the firmware's state): the first contact with the drawn box's top or the
 floor, as neither firmware's physics has the box.
 """
@@ -29,6 +31,7 @@ from gcs.config import ServiceConfig
 from gcs.daemon.service import ServiceOptions, ServiceResult, run_service
 from gcs.errors import UsageError
 from gcs.firmware import Firmware, FirmwareError, FirmwareSitl
+from gcs.firmware.boost import BOOT_SPEED, BootBoost, boosted_boot
 from gcs.simflight.fly import (
     FlyOptions,
     FlySummary,
@@ -151,8 +154,10 @@ async def fly_firmware(
         await asyncio.to_thread(sitl.start)
     except FirmwareError as exc:
         raise UsageError(f"{autopilot}: {exc}") from None
+    boost = BootBoost(max(BOOT_SPEED, opts.speed), opts.speed)
     try:
         async with contextlib.AsyncExitStack() as wire:
+            await wire.enter_async_context(boosted_boot(sitl, boost))
             url = sitl.url if link_via is None else await wire.enter_async_context(link_via(sitl))
             scene = await wire.enter_async_context(
                 SitlProcess(scene_command(sitl, opts, truth_path))
@@ -187,5 +192,6 @@ async def fly_firmware(
         firmware=str(firmware.binary),
         scene=scene_said,
         precision_landing=cfg.link.precision_landing,
+        boot=boost.said(),
     )
     return summary, result

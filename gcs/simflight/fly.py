@@ -82,6 +82,7 @@ class FlySummary:
     precision_landing: bool = False  # the autopilot's precision landing flew the last of it
     # the autopilot's failsafe or someone else had the vehicle: the daemon's words for it
     taken_over: str | None = None
+    boot: str = ""  # how the firmware's boot was sped up, if it was (ArduCopter)
 
     def as_dict(self) -> dict[str, Any]:
         return dict(self.__dict__)

@@ -45,6 +45,7 @@ from gcs.commands.autopilot import AUTOPILOT_SPEED, find_autopilot_firmware
 from gcs.commands.config import effective_config
 from gcs.daemon.service import ServiceOptions
 from gcs.firmware import FirmwareSitl
+from gcs.firmware.boost import BOOT_SPEED
 from gcs.simflight.firmware import fly_firmware
 from gcs.simflight.fly import FlyOptions, FlySummary, read_truth, touchdown_error
 from gcs.supervisor import ModeKind, mode_kind
@@ -438,3 +439,8 @@ def test_the_summary_is_honest(flight: Flight) -> None:
     assert "link_lost" in s.failsafes, s.failsafes
     mode = "LAND" if flight.autopilot == "arducopter" else "AUTO.LAND"
     assert s.taken_over == f"the autopilot is in {mode}: not resuming (its landing stands)", s
+    if flight.autopilot == "arducopter":  # its EKF's wait at the boot speed, the flight not
+        assert s.boot.startswith(f"SIM_SPEEDUP {BOOT_SPEED:g} from its start until 'EKF3 "), s
+        assert s.boot.endswith(f"then {SPEED['arducopter']:g}"), s.boot
+    else:
+        assert s.boot == "", s.boot

@@ -205,7 +205,12 @@ def test_while_connecting_the_cameras_stream_with_what_the_vision_finds(tmp_path
         assert _first_status(base, proc, out)["state"] == "connecting"
         found, shapes = {}, {}
         for camera in ("forward", "down"):
-            parts = _parts(f"{base}/api/v1/cameras/{camera}.mjpg", 4, 30)
+            parts = _parts(f"{base}/api/v1/cameras/{camera}.mjpg", 6, 30)
+            # a frame may go out before the vision's first look and again once it looked
+            # (on a loaded machine): from the first looked-at frame on, each part is newer
+            while parts and not parts[0][1]["looked"]:
+                parts.pop(0)
+            assert len(parts) >= 3, (camera, len(parts))
             arrivals = [a for _, _, a in parts]  # each part a newer frame of the camera's
             assert arrivals == sorted(set(arrivals)), (camera, arrivals)
             for jpeg, overlay, _ in parts:
