@@ -55,6 +55,7 @@ _PARAMS = (
     ParamSpec("WPNAV_RADIUS", 200.0, _F, 5.0, 1000.0, "waypoint acceptance radius, cm"),
     ParamSpec("WPNAV_SPEED_DN", 150.0, _F, 10.0, 500.0, "descent rate, cm/s"),
     ParamSpec("LAND_SPEED", 50, _I16, 30, 200, "final landing descent rate, cm/s"),
+    ParamSpec("PSC_POSXY_P", 1.0, _F, 0.5, 2.0, "horizontal position gain, 1/s"),
     ParamSpec("PLND_ENABLED", 0, _I8, 0, 1, "precision landing on (1)"),
     ParamSpec("PLND_TYPE", 0, _I8, 0, 5, "precision landing sensor: 1 companion (LANDING_TARGET)"),
     ParamSpec("PILOT_SPEED_UP", 250, _I16, 50, 500, "full-stick climb rate, cm/s"),
@@ -160,6 +161,9 @@ class ArduPilot(Firmware):
 
     def land_speed_m_s(self, params: ParamStore) -> float:
         return params.get("LAND_SPEED") * _CM
+
+    def position_gain_per_s(self, params: ParamStore) -> float | None:
+        return params.get("PSC_POSXY_P")
 
     def precision_landing_s(self, mode: str, params: ParamStore) -> float | None:
         on = params.get("PLND_ENABLED") == 1 and params.get("PLND_TYPE") == 1

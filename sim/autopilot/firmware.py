@@ -105,6 +105,11 @@ class Firmware(ABC):
     @abstractmethod
     def land_speed_m_s(self, params: ParamStore) -> float: ...
 
+    def position_gain_per_s(self, params: ParamStore) -> float | None:
+        """The position controller's gain (1/s) of LAND, RTL and flights to a point; None:
+        the vehicle model's own (``VelocityLoopConfig.position_p_gain_per_s``)."""
+        return None
+
     @abstractmethod
     def takeoff_speed_m_s(self, params: ParamStore) -> float: ...
 

@@ -88,7 +88,7 @@ class FlightState:
         state: VehicleState,
         mode: ModeSpec,
     ) -> None:
-        self.fw, self.params, self.config, self.gains = firmware, params, config, gains
+        self.fw, self.params, self.config, self._gains = firmware, params, config, gains
         self.state = state
         self.mode = mode
         self.armed = False
@@ -97,7 +97,7 @@ class FlightState:
         self.ground_since_s: float | None = state.time_s if state.on_ground else None
         self.landed = state.on_ground
         self.landed_since_s = state.time_s
-        self.home = stopping_pose(state, gains)
+        self.home = stopping_pose(state, self.gains)
         self.home_changed = True
         self.hold: Pose | None = None
         self.takeoff: Pose | None = None
@@ -125,6 +125,13 @@ class FlightState:
         self.notices: list[Notice] = []
         self.events: list[AutopilotEvent] = []
         self._refused_s: dict[str, float] = {}
+
+    @property
+    def gains(self) -> Gains:
+        """The guidance gains, the position gain the firmware's parameter where it has one
+        (ArduPilot ``PSC_POSXY_P``; read at every use, so a PARAM_SET applies at once)."""
+        gain = self.fw.position_gain_per_s(self.params)
+        return self._gains if gain is None else self._gains._replace(position_per_s=gain)
 
     # -- bookkeeping -------------------------------------------------------------------
 
