@@ -52,11 +52,10 @@ QUICK = (
 )
 
 
-# long files without the slow mark (minutes of CPU between them), run first as those are
+# long files without the slow mark, run first as those are (not the grid-world learners':
+# theirs is mostly the compile, which the warm-up below does for them while the first run)
 FIRST = (
-    "sim/gridworld/test_learn.py",
     "vision/test_evalset.py",
-    "gcs/test_cli_gridworld.py",
     "gcs/test_cli_autonomy.py",
     "gcs/test_cli_run_connecting.py",
 )

@@ -37,7 +37,7 @@ from tests.e2e.relays import FuzzStats, fuzz
 
 pytestmark = pytest.mark.slow
 
-SPEED = 1.0  # this flight's SITL renders two cameras beside the relays and the fuzzer
+SPEED = 2.0  # its SITL renders two cameras beside the relays and the fuzzer (at half speed too)
 SEED = 2026  # the fuzzer's seed (printed by the fixture)
 LINK_CUT_S = 4.0  # simulated seconds
 VIDEO_DEAD_S = 3.0
