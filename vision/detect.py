@@ -76,9 +76,11 @@ class DetectorConfig:
     min_lone_wall_px: float = 12.0  # a wall fiducial seen alone must be this wide on its
     # shortest side: smaller ones decode by chance in busy textures, and foreshortened ones
     # place the pad badly (the pad lies behind the wall, along the camera's ray)
-    max_lone_wall_aspect: float = 3.0  # ... no more foreshortened than this (longest side
-    # over shortest), and wholly inside the image with a margin: one cut by the image
-    # border can still decode, with a corner pixels off
+    max_lone_wall_aspect: float = 6.0  # ... no more foreshortened than this (longest side
+    # over shortest: about 80 deg off the code's normal; the downward camera sees wall codes
+    # at 3.4-5.5:1 near the image's edge and places the pad within 8 px from them), and
+    # wholly inside the image with a margin: one cut by the image border can still decode,
+    # with a corner pixels off
     tolerance_px: float = 3.0  # layout consistency: allowed corner error ...
     tolerance_fraction: float = 0.15  # ... plus this fraction of the fiducial's side
     quick_max_px: int = 80_000  # update_quick: whole-frame passes of at most this many px

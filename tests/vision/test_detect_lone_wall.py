@@ -59,7 +59,8 @@ def _wall(scale: float, shift: tuple[float, float] = (0.0, 0.0), stretch: float 
     [
         ("big, square enough, inside", 3.0, (-200.0, 40.0), 1.0, True),
         ("too narrow: its shortest side is 8.5 px", 1.0, (-200.0, 40.0), 1.0, False),
-        ("foreshortened beyond 3:1", 3.0, (-200.0, 40.0), 0.3, False),
+        ("5:1, 19 px wide: a wall seen from above", 6.0, (-200.0, 40.0), 0.45, True),
+        ("foreshortened beyond 6:1 (7.5:1), 13 px wide", 6.0, (-200.0, 40.0), 0.3, False),
         ("2 px from the right border", 3.0, (-3.0, 40.0), 1.0, False),
         ("3 px from the top border", 3.0, (-200.0, -115.0), 1.0, False),
     ],

@@ -41,8 +41,8 @@ GOLDEN: dict[int, tuple[float | None, dict[str, str]]] = {
                             "f9923dba5e7dbc37"), strict=True))),
     3: (None, dict(zip(_K, ("0d71d79e15861de0", "d707f640cdc04340", "01b56830be4e4267",
                             "ccd1bd872a1c71dd"), strict=True))),
-    6: (None, dict(zip(_K, ("17c8b72e097cb84f", "bd0931c8f9f6e4cc", "44f1e81d44831758",
-                            "ea04dc7511bafb36"), strict=True))),
+    6: (None, dict(zip(_K, ("576b8df5e6df3283", "de4231100b873869", "0ecb330690d1b5c0",
+                            "6054a3e1fb7d62bb"), strict=True))),
 }  # fmt: skip
 # changed by the velocity fix's quicker filter and the search closing in on a far estimate
 # (199cc84, 17a0511: what flies changed; 100 seeds re-measured, docs/benchmarks.md); the
