@@ -2,8 +2,9 @@
 and nothing can fly before that; those seconds need not pass at the flight's speed.
 
 :func:`boost_boot` does what MAVProxy's ``sitl_autospeedup`` module does for ArduPilot's
-SITL: on the firmware's SERIAL2 (a TCP MAVLink port nobody else uses; the vehicle's link
-and the scene's ground-truth link are SERIAL0 and SERIAL1) it sets ``SIM_SPEEDUP`` to the
+SITL: on the firmware's SERIAL5 (a TCP MAVLink port the launcher opens for it alone; the
+vehicle's link and the scene's ground-truth link are SERIAL0 and SERIAL1, and SERIAL2 is
+left to anyone else, one client at a time) it sets ``SIM_SPEEDUP`` to the
 boot speed, waits for the EKF's "is using GPS" STATUSTEXT, and sets it back to the flight's
 speed, each set confirmed by the firmware's PARAM_VALUE. The flight itself runs at the
 flight's speed: if the vehicle shows armed while the boot is still sped up (a readiness
@@ -27,7 +28,7 @@ __all__ = ["BOOT_SPEED", "BootBoost", "boost_boot", "boosted_boot"]
 
 BOOT_SPEED = 10.0  # simulated seconds per wall second until the EKF uses GPS
 _READY_TEXT = "is using GPS"
-_SYSID, _COMPID = 247, 189  # ours on SERIAL2
+_SYSID, _COMPID = 247, 189  # ours on SERIAL5
 _RESEND_S = 1.0
 _NAME = "SIM_SPEEDUP"
 
@@ -65,7 +66,7 @@ async def boost_boot(sitl: FirmwareSitl, boost: BootBoost) -> None:
             reader, writer = await asyncio.open_connection("127.0.0.1", sitl.spare_port)
             break
         except OSError:
-            await asyncio.sleep(0.2)  # SERIAL2 listens once the vehicle's link is taken
+            await asyncio.sleep(0.2)  # SERIAL5 listens once the vehicle's link is taken
     codec = Codec(_SYSID, _COMPID)
     want, sent, started = boost.boot_speed, -float("inf"), 0.0
     try:
@@ -86,7 +87,7 @@ async def boost_boot(sitl: FirmwareSitl, boost: BootBoost) -> None:
                 return  # the firmware went away
             for msg in codec.feed(data):
                 if msg.get_srcSystem() != sitl.system_id:
-                    continue  # routed to SERIAL2 from the other links (the daemon's, say)
+                    continue  # routed here from the other links (the daemon's, say)
                 kind = msg.get_type()
                 if kind == "PARAM_VALUE" and msg.param_id == _NAME:
                     if abs(msg.param_value - want) > 1e-3:

@@ -10,7 +10,8 @@ address, which we cannot change):
 
 - ArduCopter ``-I N``: MAVLink SERIAL0 on TCP 5760+10N (the vehicle's link; the SITL does
   not boot until something connects), SERIAL1 on TCP 5762+10N (the ground-truth link),
-  RC in on UDP 5501+10N, simulator on UDP 9002/9003+10N.
+  SERIAL2 on 5763+10N (free), SERIAL5 on 5765+10N (the boot speed-up's,
+  :mod:`gcs.firmware.boost`), RC in on UDP 5501+10N, simulator on UDP 9002/9003+10N.
 - PX4 instance N (0..9): the API link sends to UDP 14540+N and listens on 14580+N; the SIH
   display link sends ``HIL_STATE_QUATERNION`` to UDP 19410+N; sysid N+1. One PX4 per
   instance (lock ``/tmp/px4_lock-N``).
@@ -55,6 +56,7 @@ FirmwareKind = Literal["ardupilot", "px4"]
 ENV = "HELIPAD_FIRMWARE"
 _REPO = Path(__file__).resolve().parents[2]
 _ARDUPILOT_HOME = (-35.363261, 149.165230, 584.0, 353.0)  # lat, lon, alt AMSL, heading
+_SPARE_SERIAL = 5  # ArduPilot's SERIAL5 on TCP 5765+10N (MAVLink2 by SERIAL5_PROTOCOL)
 # PX4 without RC or joystick: stick input off, no manual-control-loss
 # failsafe, and none for a lost ground-station link.
 _PX4_NO_RC = {"COM_RC_IN_MODE": "4", "NAV_RCL_ACT": "0", "COM_RCL_EXCEPT": "7", "NAV_DLL_ACT": "0"}
@@ -200,8 +202,9 @@ class FirmwareSitl:
 
     @property
     def spare_port(self) -> int:
-        """ArduPilot: its SERIAL2 MAVLink TCP port (neither the vehicle's nor the truth's)."""
-        return 5763 + 10 * self.instance
+        """ArduPilot: its SERIAL5 MAVLink TCP port, ours alone (SERIAL0 is the vehicle's,
+        SERIAL1 the truth's, SERIAL2 free for anyone else's)."""
+        return 5760 + _SPARE_SERIAL + 10 * self.instance
 
     @property
     def system_id(self) -> int:
@@ -221,6 +224,7 @@ class FirmwareSitl:
         if self.kind == "ardupilot":
             base = 10 * n
             ports = [(5760 + base, tcp), (5762 + base, tcp), (5763 + base, tcp),
+                     (5760 + _SPARE_SERIAL + base, tcp),
                      (5501 + base, udp), (9002 + base, udp), (9003 + base, udp)]  # fmt: skip
         else:
             ports = [(p + n, udp) for p in (14540, 14580, 18570, 14280, 13030, 19410, 19450)]
@@ -238,14 +242,14 @@ class FirmwareSitl:
         fw, env = self.firmware, dict(os.environ)
         if self.kind == "ardupilot":
             home = ",".join(str(v) for v in _ARDUPILOT_HOME)
-            defaults = str(fw.data)
-            if self.params:
-                assert self._scratch is not None
-                extra = self._scratch / "helipad.parm"
-                extra.write_text("".join(f"{k} {v:g}\n" for k, v in self.params.items()))
-                defaults += f",{extra}"
+            assert self._scratch is not None
+            extra = self._scratch / "helipad.parm"
+            params = {f"SERIAL{_SPARE_SERIAL}_PROTOCOL": 2.0} | self.params
+            extra.write_text("".join(f"{k} {v:g}\n" for k, v in params.items()))
+            defaults = f"{fw.data},{extra}"
             cmd = [str(fw.binary), "--model", "quad", "--speedup", f"{self.speed:g}",
-                   "--defaults", defaults, f"-I{self.instance}", "--home", home]  # fmt: skip
+                   "--defaults", defaults, f"-I{self.instance}", "--home", home,
+                   f"--serial5=tcp:{_SPARE_SERIAL}"]  # fmt: skip
             return cmd, env
         env |= {"PX4_SIM_MODEL": "sihsim_quadx", "HEADLESS": "1"}
         env |= {f"PX4_PARAM_{name}": value for name, value in _PX4_NO_RC.items()}
