@@ -80,8 +80,7 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
             item.add_marker(pytest.mark.quick)
         if item.get_closest_marker("slow") is not None or rel in FIRST:
             first.add(item.path)
-    order = {id(item): n for n, item in enumerate(items)}
-    items.sort(key=lambda item: (item.path not in first, order[id(item)]))
+    items.sort(key=lambda item: item.path not in first)  # stable: each file's order kept
 
 
 def pytest_configure(config: pytest.Config) -> None:
