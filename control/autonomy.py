@@ -50,6 +50,7 @@ from control.guidance import (
     GuidanceConfig,
     approach_integral,
     approach_move,
+    body_from_local,
     centring_move,
     final_weight,
     local_from_body,
@@ -203,6 +204,8 @@ class Autonomy:
         self._over_estimate_since: float | None = None  # SWITCH: over the estimate, unseen
         self._approach_integral = 0.0
         self._down_offset: tuple[float, float, float] | None = None  # (f, r, at_s)
+        # ... and where that frame placed the pad in the autopilot's local frame (n, e, at_s)
+        self._down_placed: tuple[float, float, float] | None = None
         self._pad_rate = OffsetRate()  # how wrong the velocity estimate is over the pad
         # a frame is placed with the telemetry of its capture (attitude, height, position)
         self._history = TelemetryHistory()
@@ -297,6 +300,11 @@ class Autonomy:
             self._lost_camera = CameraName.DOWN if previous in _DOWN_PHASES else CameraName.FORWARD
         if to in (Phase.ALIGN, Phase.SWITCH, Phase.SEARCH) and previous != Phase.DESCEND:
             self._integral = (0.0, 0.0)  # DESCEND -> ALIGN keeps it: the same wind blows
+        if to == Phase.LAND and self.config.mission.camera_touchdown:
+            # down under the camera from a standstill over the pad: what the integral took
+            # up above (the autopilot's velocity loop holds the wind itself) flew the
+            # vehicle through the centre and on, 0.1-0.2 m/s, before the pad left the view
+            self._integral = (0.0, 0.0)
         if to == Phase.APPROACH or to == Phase.SEARCH:
             self.near_far.reset()
             self._approach_integral = 0.0
@@ -442,6 +450,7 @@ class Autonomy:
             return
         if down:
             self._down_offset = (offset[0], offset[1], obs.stamp_s)
+            self._down_placed = None
             told = (_finite_or(tel.v_forward_m_s, 0.0), _finite_or(tel.v_right_m_s, 0.0))
             self._pad_rate.update(offset[0], offset[1], tel.yaw_rad, obs.stamp_s, told)
         if not all(math.isfinite(x) for x in (tel.north_m, tel.east_m, tel.yaw_rad)):
@@ -451,6 +460,8 @@ class Autonomy:
             return  # frame was taken: placed with it, the pad would move by the drift since
         dn, de = local_from_body(offset[0], offset[1], tel.yaw_rad)
         n, e = tel.north_m + dn, tel.east_m + de
+        if down:
+            self._down_placed = (n, e, obs.stamp_s)
         blend = 1.0 if down else g.estimate_blend
         old = self.estimate
         if old is not None and old.camera == obs.camera and now - old.at_s < 2.0:
@@ -483,6 +494,26 @@ class Autonomy:
         dt = min(max(now - at, 0.0), 0.5)
         vf, vr = self._velocity_over_pad(tel, now)
         return f - vf * dt, r - vr * dt
+
+    def _offset_placed(self, tel: Telemetry, now: float) -> tuple[float, float] | None:
+        """The pad's offset from where the newest downward frame placed it in the
+        autopilot's local frame, against the position reported now: the vehicle's motion
+        since that frame as the autopilot measured it, of any age, less the drift of its
+        estimate the camera measured last (for ``camera_blind_hold_s``). None without a
+        placed frame or a position."""
+        placed = self._down_placed
+        if placed is None or not all(
+            math.isfinite(x) for x in (tel.north_m, tel.east_m, tel.yaw_rad)
+        ):
+            return None
+        n, e, at = placed
+        f, r = body_from_local(n - tel.north_m, e - tel.east_m, tel.yaw_rad)
+        hold = self.config.mission.camera_blind_hold_s
+        fix = self._pad_rate.held(now, hold)
+        if fix is not None:  # truth = estimate + fix: the pad falls back by fix x time
+            dt = min(max(now - at, 0.0), hold)
+            f, r = f - fix[0] * dt, r - fix[1] * dt
+        return f, r
 
     def _velocity_over_pad(self, tel: Telemetry, now: float) -> tuple[float, float]:
         """The vehicle's velocity over the pad: the autopilot's estimate (NaN as 0), and
@@ -741,8 +772,15 @@ class Autonomy:
         phase = self.phase
         offset = self._offset_now(tel, now)
         alt = cfg.altitude
+        blind = offset is None
+        touchdown = phase == Phase.LAND and cfg.mission.camera_touchdown
+        if touchdown:
+            # down to the ground under the camera: the pad where the newest frame placed it,
+            # moved by the position the autopilot reports, so a frame that is late, or the
+            # last before the pad was too close to see, still holds the vehicle over it
+            offset = self._offset_placed(tel, now) or offset
         if offset is None:
-            if phase == Phase.LAND and cfg.mission.camera_touchdown:
+            if touchdown:
                 reasons.append("land: pad not in view near the ground, descending straight")
                 # the autopilot holds its estimate at the setpoint: still subtract the
                 # estimate's last measured error, or the vehicle flies that error
@@ -755,7 +793,8 @@ class Autonomy:
         error = math.hypot(uv[0] - goal[0], uv[1] - goal[1])
         cap = speed_m_s(cfg.speed, error, 1.0)
         # the fuzzy cap vanishes at the goal; the centring law there has its own cap
-        cap = max(cap, cfg.centring.max_speed_m_s) if zone == Zone.GOAL else max(cap, 0.15)
+        full = zone == Zone.GOAL or touchdown  # the pad placed: nothing in view to lose
+        cap = max(cap, cfg.centring.max_speed_m_s) if full else max(cap, 0.15)
         dt = now - self._last_now
         move, self._integral = centring_move(
             cfg.centring,
@@ -781,14 +820,20 @@ class Autonomy:
         scale = min(
             max(_finite_or(tel.altitude_m, 1.0) / cfg.guidance.field_height_ref_m, 0.2), 1.5
         )
-        ff, fr = self._through_estimate_error(now, reasons)  # shaped too: the field has the
-        move = Move(move.forward_m_s + ff, move.right_m_s + fr, move.yaw_rate_rad_s)  # last say
+        # the estimate's error: shaped too (the field has the last say); blind, the last
+        # measured one still (the autopilot holds its estimate at the setpoint)
+        hold = cfg.mission.camera_blind_hold_s if touchdown and blind else 0.0
+        ff, fr = self._through_estimate_error(now, reasons, hold)
+        move = Move(move.forward_m_s + ff, move.right_m_s + fr, move.yaw_rate_rad_s)
         verdict = shape(cfg.safety, CameraName.DOWN, Mode.AUTONOMOUS, move, marker, goal, scale)
         reasons.extend(verdict.reasons)
         mv = verdict.move
-        return Setpoint(
-            mv.forward_m_s, mv.right_m_s, self._down_rate(offset, tel, now, reasons), 0.0
-        )
+        if touchdown and blind:
+            reasons.append("land: pad not in view near the ground, descending over where it was")
+            down = cfg.mission.camera_blind_m_s  # straight on down: the drift has little time
+        else:
+            down = self._down_rate(offset, tel, now, reasons)
+        return Setpoint(mv.forward_m_s, mv.right_m_s, down, 0.0)
 
     def _through_estimate_error(
         self, now: float, reasons: list[str], hold_s: float = 0.0

@@ -105,15 +105,20 @@ class MissionConfig:
     # LAND under the camera: no LAND asked of the autopilot; the centring law keeps the
     # vehicle over the pad and the setpoint descends at camera_touchdown_m_s to the ground,
     # where the autopilot's land detector ends the flight (for an autopilot whose own LAND
-    # holds a position estimate that wanders: PX4 SIH's drifted 0.12-0.16 m/s)
+    # holds a position estimate that wanders: PX4 SIH's drifted 0.12-0.16 m/s). The pad is
+    # where the newest downward frame placed it in the autopilot's local frame, moved by
+    # the position the autopilot reports since, so a late frame, or the last before the pad
+    # was too close to see, still holds the vehicle over it
     camera_touchdown: bool = False
     camera_touchdown_m_s: float = 0.3  # PX4's land detector wants >= 0.9 x MPC_LAND_CRWL
     # ... and with the pad out of the downward view (too close to see it whole, or gone):
-    # straight down, as fast as the envelope lets it, so the drift has little time
+    # down as fast as the envelope lets it, so the drift has little time, still centred
+    # on where the newest frame placed the pad
     camera_blind_m_s: float = 0.5  # (the envelope's max_descent_m_s)
     # ... still subtracting the estimate's error the camera measured last, for this long
     # after that frame (replayed on 50 PX4 SIH landings, bench/bench_velocity_fix.py, the
-    # blind descent's drift speed: RMS 0.16 m/s so, 0.29 m/s with a zero setpoint)
+    # blind descent's drift speed: RMS 0.16 m/s so, 0.29 m/s with a zero setpoint), and
+    # moving the placed pad back by that error times the frame's age (as long)
     camera_blind_hold_s: float = 1.5
     off_centre_m: float = 0.3  # DESCEND -> ALIGN beyond this offset
     # LOST on the forward camera, or SEARCH, with the pad estimate closer than this: the pad

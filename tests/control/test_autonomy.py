@@ -17,6 +17,7 @@ from control.safety import BORDERS, near_borders
 from control.signals import (
     Authority,
     CameraName,
+    Decision,
     Mode,
     Observation,
     Phase,
@@ -547,6 +548,64 @@ def test_the_blind_touchdown_still_subtracts_the_estimates_last_error() -> None:
     assert blind.setpoint.forward_m_s == pytest.approx(-0.2, abs=0.02)  # less the error
     later = a.step(None, tel(seen_at + hold + 0.1, alt=0.1), None, seen_at + hold + 0.1)
     assert (later.setpoint.forward_m_s, later.setpoint.right_m_s) == (0.0, 0.0)
+
+
+def _touchdown_pushed_east(east_m: float) -> list[Decision]:
+    """LAND under the camera: five frames of the pad below at 0.3 m, then none while the
+    autopilot reports the vehicle ``east_m`` east of where it was (no velocity reported),
+    at 0.45 s (the newest frame still the mission's) and 2.0 s (the pad out of view)."""
+    from dataclasses import replace
+
+    from control.mission import MissionConfig
+
+    config = AutonomyConfig(mission=replace(MissionConfig(), camera_touchdown=True))
+    a = Autonomy(config)
+    a.start(0.0)
+    a.machine.go(Phase.LAND, "test", 0.0)
+    for i in range(5):
+        t = i / 30
+        a.step(Observation(CameraName.DOWN, 0.0, 0.0, 0.2, 0.9, t), tel(t, alt=0.3), None, t)
+    out = []
+    for t, alt in ((0.45, 0.2), (2.0, 0.1)):
+        pushed = Telemetry(t, alt, 0.0, east_m, 0.0, 0.0, 0.0, 0.0, True, True)
+        out.append(a.step(None, pushed, None, t))
+    return out
+
+
+def test_the_touchdown_under_the_camera_holds_over_where_the_frame_placed_the_pad() -> None:
+    """Down to the ground under the camera the pad is where the newest frame placed it in
+    the autopilot's local frame, against the position reported since: pushed 0.15 m east
+    after the last frame, the vehicle is flown back west, while that frame is still fresh
+    enough for the mission and, blind (straight down), 2 s after it."""
+    still, pushed = _touchdown_pushed_east(0.0), _touchdown_pushed_east(0.15)
+    for s, p in zip(still, pushed, strict=True):
+        assert p.phase == Phase.LAND
+        assert p.setpoint.right_m_s < s.setpoint.right_m_s - 0.1, (s.reasons, p.reasons)
+        assert p.setpoint.forward_m_s == pytest.approx(s.setpoint.forward_m_s, abs=0.02)
+    blind = pushed[-1]
+    assert blind.setpoint.down_m_s == pytest.approx(AutonomyConfig().mission.camera_blind_m_s)
+    assert any("descending over where it was" in r for r in blind.reasons), blind.reasons
+
+
+@pytest.mark.parametrize("camera", [True, False])
+def test_the_touchdown_under_the_camera_starts_without_the_integral_taken_up_above(
+    camera: bool,
+) -> None:
+    """The centring integral taken up in DESCEND is dropped at LAND under the camera (it
+    flew the vehicle through the centre and on); DESCEND -> ALIGN keeps it."""
+    from dataclasses import replace
+
+    from control.mission import MissionConfig
+
+    config = AutonomyConfig(mission=replace(MissionConfig(), camera_touchdown=camera))
+    a = in_phase(Phase.DESCEND, config)
+    a._integral = (0.15, -0.1)
+    a._go(Phase.LAND, "test", 0.1)
+    assert a._integral == ((0.0, 0.0) if camera else (0.15, -0.1))
+    b = in_phase(Phase.DESCEND, config)
+    b._integral = (0.15, -0.1)
+    b._go(Phase.ALIGN, "test", 0.1)
+    assert b._integral == (0.15, -0.1)
 
 
 @pytest.mark.parametrize(
