@@ -59,7 +59,9 @@ def add_max_flight_flag(p: argparse.ArgumentParser, prefix: str = "") -> None:
         type=positive_number,
         default=180.0,
         metavar="S",
-        help=f"{prefix}land anyway after this many simulated seconds (default 180)",
+        help=f"{prefix}land anyway after this many simulated seconds (default 180); with "
+        "no landing reported 60 s after that, the flight ends there, not landed, the vehicle "
+        "left to its autopilot",
     )
 
 

@@ -136,7 +136,8 @@ class ServiceOptions:
     autostart: bool = True  # start the mission (take off) as soon as the link is up
     stop: asyncio.Event | None = None  # set by a signal handler: safe action, then end
     connect_timeout_s: float | None = None  # None: the config's link.connect_timeout_s
-    max_flight_s: float | None = None  # clock seconds; then the safe action
+    max_flight_s: float | None = None  # clock seconds; then the safe action, and
+    limit_grace_s: float = 60.0  # this much more with no landing reported: the flight ends
     idle_tick_s: float = 0.1  # clock seconds between ticks when no frame arrives
     seed: int = 0
     pilot_sources: tuple[PilotSource, ...] = ()
@@ -587,10 +588,24 @@ class _Flight:
         if self.started_s is None and self.took_off:
             self.started_s = now
         limit = self.opts.max_flight_s
-        late = self.started_s is not None and limit is not None and now - self.started_s > limit
-        if late and not self._limit_land and not self.landing:
+        if self.started_s is None or limit is None:
+            return
+        flown = now - self.started_s
+        if flown > limit and not self._limit_land and not self.landing:
             self._limit_land = True
             self.event("flight", f"flight time limit {limit} s: landing")
+        grace = self.opts.limit_grace_s
+        if flown > limit + grace and not self.done.is_set():
+            # an autopilot that never reports the landing (PX4 SIH whose estimator diverged
+            # after a sensor failure: "in air" on the ground, for ever) ends the flight here
+            mode = self.supervisor.mode or "its mode"
+            self.error = (
+                f"no landing reported {grace:g} s after the flight time limit "
+                f"({limit:g} s): the vehicle is left to its autopilot ({mode})"
+            )
+            self.event("flight", self.error)
+            self.supervise(Stop(now, "land"))  # the limit asked it; nothing more is commanded
+            self.done.set()
 
     # --- vehicle actions ---------------------------------------------------------------
 
