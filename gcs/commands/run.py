@@ -127,7 +127,7 @@ def add_touchdown_flag(p: argparse.ArgumentParser, prefix: str = "") -> None:
         default=None,
         help=f"{prefix}the last of the descent: autopilot (its LAND), camera (flown to the "
         "ground under the downward camera) or auto (camera on PX4) (config "
-        "autonomy.touchdown; default autopilot)",
+        "autonomy.touchdown; default auto)",
     )
 
 

@@ -249,7 +249,7 @@ class AutonomySection:
         ),
     )
     touchdown: str = field(
-        default="autopilot",
+        default="auto",
         metadata=_help(
             "the last of the descent: autopilot (its LAND from the touchdown height), camera "
             "(velocity setpoints to the ground, centring under the downward camera; the "

@@ -86,7 +86,7 @@ def test_evaluate_two_seeds_json_and_plots(tmp_path: Path) -> None:
     assert s["flights"] == 2 and s["geofence_breaches"] == 0
     assert s["landed_fraction"] >= 0.5  # seeds 3 and 7 land on the pad (measured: both)
     assert s["perception"] == "rendered" and s["false_detections"] == 0
-    assert s["touchdown"] == "autopilot"  # the default: the autopilot's LAND
+    assert s["touchdown"] == "camera"  # the default, auto: the closed loop's autopilot is PX4
     assert s["frame_latency_s"] == [0.06, 0.12] and s["autonomy_errors"] == 0
     assert s["touchdown_error_median_m"] is not None and s["touchdown_error_median_m"] < 0.25
     assert abs(sum(s["zone_share"].values()) - 1.0) < 1e-9
@@ -95,13 +95,13 @@ def test_evaluate_two_seeds_json_and_plots(tmp_path: Path) -> None:
     assert len(list((out / "deviation").glob("seed_*.png"))) == 2
 
 
-def test_evaluate_with_the_touchdown_under_the_camera() -> None:
-    """``--touchdown camera``: the autonomy flies the landing to the ground itself and the
-    closed loop's autopilot detects it as PX4 does (resting while the setpoint descends)."""
-    run = _helipad("evaluate", "--only", "7", "--touchdown", "camera", "--json")
+def test_evaluate_with_the_autopilots_land() -> None:
+    """``--touchdown autopilot``: the autonomy hands the last of the descent to the closed
+    loop's autopilot's LAND (the default, ``auto``, flies it under the camera on PX4)."""
+    run = _helipad("evaluate", "--only", "7", "--touchdown", "autopilot", "--json")
     assert run.returncode == 0, run.stderr
     s = json.loads(run.stdout)
-    assert s["touchdown"] == "camera"
+    assert s["touchdown"] == "autopilot"
     assert s["landed_fraction"] == 1.0, s["not_on_pad"]
     assert s["touchdown_error_median_m"] < 0.25
 
