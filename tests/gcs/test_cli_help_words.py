@@ -4,9 +4,11 @@ the docstrings it is made of, and every option says what it does."""
 from __future__ import annotations
 
 import argparse
+import os
 import re
 import subprocess
 import sys
+import tempfile
 
 import pytest
 
@@ -67,8 +69,13 @@ def test_a_help_in_a_subprocess_is_plain_too() -> None:
 
 
 def _stderr(*words: str) -> str:
-    done = subprocess.run([sys.executable, "-m", "gcs.cli", *words], capture_output=True,
-                          text=True, timeout=60)  # fmt: skip
+    """The one-line usage error of ``helipad WORDS``, in a home of its own: ``report``
+    without a folder reads the newest flight of the user's log folder, which a flight
+    flown by hand on this machine would fill."""
+    with tempfile.TemporaryDirectory() as home:
+        env = {**os.environ, "HOME": home}
+        done = subprocess.run([sys.executable, "-m", "gcs.cli", *words], capture_output=True,
+                              text=True, timeout=60, env=env)  # fmt: skip
     assert done.returncode == 2, done
     assert len(done.stderr.strip().splitlines()) == 1, done.stderr
     return done.stderr
