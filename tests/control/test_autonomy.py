@@ -550,10 +550,13 @@ def test_the_blind_touchdown_still_subtracts_the_estimates_last_error() -> None:
     assert (later.setpoint.forward_m_s, later.setpoint.right_m_s) == (0.0, 0.0)
 
 
-def _touchdown_pushed_east(east_m: float) -> list[Decision]:
+def _touchdown_pushed_east(
+    east_m: float, v_right_m_s: float = 0.0, link_delay_s: float = 0.0
+) -> list[Decision]:
     """LAND under the camera: five frames of the pad below at 0.3 m, then none while the
-    autopilot reports the vehicle ``east_m`` east of where it was (no velocity reported),
-    at 0.45 s (the newest frame still the mission's) and 2.0 s (the pad out of view)."""
+    autopilot reports the vehicle ``east_m`` east of where it was (moving east at
+    ``v_right_m_s``, over a link ``link_delay_s`` long one way), at 0.45 s (the newest frame
+    still the mission's) and 2.0 s (the pad out of view)."""
     from dataclasses import replace
 
     from control.mission import MissionConfig
@@ -567,9 +570,18 @@ def _touchdown_pushed_east(east_m: float) -> list[Decision]:
         a.step(Observation(CameraName.DOWN, 0.0, 0.0, 0.2, 0.9, t), tel(t, alt=0.3), None, t)
     out = []
     for t, alt in ((0.45, 0.2), (2.0, 0.1)):
-        pushed = Telemetry(t, alt, 0.0, east_m, 0.0, 0.0, 0.0, 0.0, True, True)
+        pushed = Telemetry(t, alt, 0.0, east_m, 0.0, 0.0, v_right_m_s, 0.0, True, True,
+                           link_delay_s=link_delay_s)  # fmt: skip
         out.append(a.step(None, pushed, None, t))
     return out
+
+
+def test_the_touchdown_under_the_camera_leads_the_links_delay() -> None:
+    """The position is the link's delay old and the setpoint arrives as late: moving east,
+    the vehicle is flown back as from where it will be then (twice the delay on)."""
+    near, far = _touchdown_pushed_east(0.1, 0.2), _touchdown_pushed_east(0.1, 0.2, 0.2)
+    for n, f in zip(near, far, strict=True):
+        assert f.setpoint.right_m_s < n.setpoint.right_m_s - 0.05, (n.reasons, f.reasons)
 
 
 def test_the_touchdown_under_the_camera_holds_over_where_the_frame_placed_the_pad() -> None:
