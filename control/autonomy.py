@@ -65,6 +65,7 @@ from control.mission import (
     MissionFacts,
     PhaseMachine,
     camera_for,
+    link_lead_s,
     next_phase,
 )
 from control.near_far import NearFarClassifier, NearFarConfig
@@ -510,9 +511,10 @@ class Autonomy:
         f, r = body_from_local(n - tel.north_m, e - tel.east_m, tel.yaw_rad)
         # the position is the link's delay old and the setpoint acts that much later: the
         # offset where the vehicle will be then
-        d = tel.link_delay_s if math.isfinite(tel.link_delay_s) and tel.link_delay_s > 0 else 0.0
-        vf, vr = self._velocity_over_pad(tel, now)
-        f, r = f - vf * 2.0 * d, r - vr * 2.0 * d
+        lead = link_lead_s(tel.link_delay_s)
+        if lead > 0.0:
+            vf, vr = self._velocity_over_pad(tel, now)
+            f, r = f - vf * lead, r - vr * lead
         hold = self.config.mission.camera_blind_hold_s
         fix = self._pad_rate.held(now, hold)
         if fix is not None:  # truth = estimate + fix: the pad falls back by fix x time

@@ -38,6 +38,7 @@ __all__ = [
     "PhaseMachine",
     "PhaseTimeouts",
     "camera_for",
+    "link_lead_s",
     "next_phase",
 ]
 
@@ -77,6 +78,14 @@ class PhaseTimeouts:
             value = getattr(self, f)
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"PhaseTimeouts.{f} must be > 0 s, got {value!r}")
+
+
+def link_lead_s(link_delay_s: float) -> float:
+    """How far ahead (s) a command must aim over a link ``link_delay_s`` long one way:
+    what it was told is that old and the command takes as long again to arrive (an
+    unknown or negative delay: none)."""
+    d = link_delay_s if math.isfinite(link_delay_s) and link_delay_s > 0.0 else 0.0
+    return 2.0 * d
 
 
 @dataclass(frozen=True)
@@ -233,8 +242,7 @@ class MissionConfig:
         (``land_lookahead_s``) plus twice the link's one-way delay, for the velocity is as
         old as that and the command takes as long again to arrive, the vehicle flying on
         meanwhile (an unknown or negative delay: none)."""
-        d = link_delay_s if math.isfinite(link_delay_s) and link_delay_s > 0.0 else 0.0
-        return self.land_lookahead_s + 2.0 * d
+        return self.land_lookahead_s + link_lead_s(link_delay_s)
 
     def land_tolerance_m(self, low_for_s: float) -> float:
         """The stopping point's largest offset for LAND after ``low_for_s`` at the height."""

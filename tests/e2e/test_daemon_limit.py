@@ -14,7 +14,7 @@ import pytest
 
 from gcs.commands.config import effective_config
 from gcs.daemon.service import ServiceOptions
-from gcs.simflight.fly import FlyOptions, FlySummary, fly
+from gcs.simflight.fly import FlyOptions, fly
 from tests.e2e.daemon_flights import read_jsonl
 
 pytestmark = pytest.mark.slow
@@ -27,7 +27,6 @@ def test_no_landing_reported_after_the_time_limit_ends_the_flight(tmp_path: Path
     cfg = effective_config(None, {"logging.root": str(tmp_path / "flights")})
     opts = FlyOptions(seed=0, speed=3.0, max_flight_s=LIMIT_S)
     summary, result = asyncio.run(fly(cfg, opts, ServiceOptions(limit_grace_s=GRACE_S), tmp_path))
-    assert isinstance(summary, FlySummary)
     assert not summary.landed and not summary.landed_on_pad
     said = (
         f"no landing reported {GRACE_S:g} s after the flight time limit ({LIMIT_S:g} s): "
