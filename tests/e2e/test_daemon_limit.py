@@ -37,6 +37,7 @@ def test_no_landing_reported_after_the_time_limit_ends_the_flight(tmp_path: Path
     times = {e["message"].split(":")[0]: e["t_s"] for e in events if e["kind"] == "flight"}
     limit = times[f"flight time limit {LIMIT_S} s"]
     ended = times[f"no landing reported {GRACE_S:g} s after the flight time limit ({LIMIT_S:g} s)"]
-    assert GRACE_S <= ended - limit < GRACE_S + 1.0, (limit, ended)
+    # both are the first tick past their moment (idle ticks 0.1 s apart, slower when loaded)
+    assert GRACE_S - 0.25 <= ended - limit < GRACE_S + 1.0, (limit, ended)
     asked = [e["t_s"] for e in events if "landing requested" in e["message"]]
     assert asked and limit <= asked[0] <= ended  # the limit's landing was asked first
