@@ -259,6 +259,11 @@ class Autonomy:
             if phase not in FLYING_PHASES:
                 return CommandResult(False, f"{name} needs a flying vehicle, phase is {phase}")
             if phase == target:
+                if target == Phase.LAND and self._pilot_touchdown():
+                    # LAND was entered for a touchdown under the camera, but the pilot has
+                    # authority (a deadman hover never comes down): the autopilot lands
+                    self._request, self._request_due = (VehicleRequest.LAND, now_s), True
+                    return CommandResult(True, "land: the autopilot lands (pilot has authority)")
                 return CommandResult(False, f"already in {phase}")
             if target == Phase.HOLD:
                 self._resume_phase = phase if phase != Phase.ABORT else Phase.SEARCH
@@ -291,6 +296,14 @@ class Autonomy:
             return CommandResult(True, "resumed: autonomy has authority")
         return CommandResult(False, f"nothing to resume (phase {phase}, autonomy has authority)")
 
+    def _pilot_touchdown(self) -> bool:
+        """In LAND for a touchdown under the camera (no LAND requested), the pilot flying."""
+        return (
+            self.phase == Phase.LAND
+            and self.authority == Authority.PILOT
+            and (self._request is None or self._request[0] != VehicleRequest.LAND)
+        )
+
     def _go(self, to: Phase, reason: str, now_s: float) -> None:
         previous = self.phase
         change = self.machine.go(to, reason, now_s)
@@ -312,9 +325,13 @@ class Autonomy:
         self._centred_since = None
         self._low_since = None
         self._over_estimate_since = None
+        # the touchdown under the camera is flown by the autonomy's setpoints; with the
+        # pilot's authority (a land command while the pilot flies, or a deadman hover)
+        # nothing would come down, so the autopilot lands
+        under_camera = self.config.mission.camera_touchdown and self.authority == Authority.AUTONOMY
         request = {
             Phase.TAKEOFF: VehicleRequest.TAKEOFF,
-            Phase.LAND: None if self.config.mission.camera_touchdown else VehicleRequest.LAND,
+            Phase.LAND: None if under_camera else VehicleRequest.LAND,
             Phase.HOLD: VehicleRequest.HOLD,
             Phase.ABORT: VehicleRequest.HOLD,
         }.get(to)

@@ -527,6 +527,38 @@ def test_a_touchdown_under_the_camera_descends_through_the_floor_and_blind() -> 
     assert d.setpoint.down_m_s <= 0.0
 
 
+def test_a_land_command_under_the_pilots_authority_is_the_autopilots_landing() -> None:
+    """The touchdown under the camera is flown by the autonomy's setpoints; while the pilot
+    has authority (here its deadman hovers: no input since the takeover) a land command
+    asks the autopilot to land, and so does a land command in a LAND the autonomy began
+    under the camera before the pilot took over. With the autonomy flying, no request."""
+    from dataclasses import replace
+
+    from control.mission import MissionConfig
+
+    config = AutonomyConfig(mission=replace(MissionConfig(), camera_touchdown=True))
+    stick = PilotInput(0.0, 0.9, 0.0, 0.0, 1.0)
+    a = Autonomy(config)
+    a.start(0.0)
+    a.machine.go(Phase.APPROACH, "test", 0.0)
+    assert a.step(None, tel(1.0), stick, 1.0).authority == Authority.PILOT
+    hover = a.step(None, tel(2.0), None, 2.0)
+    assert "deadman: no pilot input, hover" in hover.reasons
+    assert a.command("land", {}, 2.1).ok and a.phase == Phase.LAND
+    assert a.step(None, tel(2.2), None, 2.2).request == VehicleRequest.LAND
+
+    b = Autonomy(config)
+    b.start(0.0)
+    b.machine.go(Phase.DESCEND, "test", 0.0)
+    assert b.command("land", {}, 0.5).ok
+    assert b.step(None, tel(0.6), None, 0.6).request is None  # the autonomy flies it down
+    assert b.step(None, tel(1.0), stick, 1.0).authority == Authority.PILOT
+    assert b.command("land", {}, 2.1).ok and b.phase == Phase.LAND
+    assert b.step(None, tel(2.2), None, 2.2).request == VehicleRequest.LAND
+    again = b.command("land", {}, 2.3)  # requested now: the usual refusal
+    assert not again.ok and "already" in again.message
+
+
 def test_the_blind_touchdown_still_subtracts_the_estimates_last_error() -> None:
     """The autopilot holds its estimate at the setpoint: with the pad too close to see, a
     zero setpoint would fly the estimate's error, so the last measured correction is still

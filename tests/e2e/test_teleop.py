@@ -266,13 +266,18 @@ def test_released_sticks_hover_after_the_deadman(mode: str, request: pytest.Fixt
         sp = r["setpoint"]
         assert all(abs(sp[key]) < 1e-9 for key in sp), sp
         assert "deadman: no pilot input, hover" in r["reasons"]
+    # the land command, with the pilot's authority and no pilot input, is the autopilot's
+    # LAND: it comes down at once (not a hover until the flight time limit lands it)
+    messages = [e["message"] for e in flown.events]
+    assert not [m for m in messages if m.startswith("flight time limit")], messages[-8:]
+    assert flown.summary.landed, flown.summary
 
 
 def test_fly_assistive_with_the_simulated_pilot(tmp_path: Path) -> None:
     log_root = tmp_path / "flights"
     cmd = [
         sys.executable, "-m", "gcs.cli", "fly", "--mode", "assistive", "--pilot", "simulated",
-        "--speed", f"{SPEED:g}", "--max-flight", "40", "--json", "--quiet",
+        "--speed", f"{SPEED:g}", "--max-flight", "25", "--json", "--quiet",
         "--log-dir", str(log_root), *policy_args(tmp_path),
     ]  # fmt: skip
     done = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=240)
