@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import logging
 import math
+from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 
@@ -208,6 +209,9 @@ class Autonomy:
         # ... and where that frame placed the pad in the autopilot's local frame (n, e, at_s)
         self._down_placed: tuple[float, float, float] | None = None
         self._pad_rate = OffsetRate()  # how wrong the velocity estimate is over the pad
+        # downward offsets (f, r, capture stamp) not yet compared with the velocity told of
+        # their moment: over a link ``link_delay_s`` long, it comes that much after the frame
+        self._rate_frames: deque[tuple[float, float, float]] = deque(maxlen=32)
         # a frame is placed with the telemetry of its capture (attitude, height, position)
         self._history = TelemetryHistory()
         self._pose_stamp, self._pose_heard_s = math.nan, -math.inf  # the newest position's
@@ -383,6 +387,7 @@ class Autonomy:
         if tel.stamp_s != self._pose_stamp:  # a new position report
             self._pose_stamp, self._pose_heard_s = tel.stamp_s, now
         events.extend(self.arbiter.update(pilot, now))
+        self._compare_rate_frames(now, tel)  # those waiting for the link's delay
         camera = self._camera
         marker = self._perceive(obs, tel, now, camera)
         cell, zone, rewards = self._deviation(marker, camera, now)
@@ -458,6 +463,7 @@ class Autonomy:
         self, obs: Observation, uv: tuple[float, float], tel: Telemetry, now: float
     ) -> None:
         g = self.config.guidance
+        latest = tel
         tel = self._history.at(obs.stamp_s, tel)
         down = obs.camera == CameraName.DOWN
         height = tel.altitude_m if down else tel.altitude_m - g.pad_height_m
@@ -469,8 +475,8 @@ class Autonomy:
         if down:
             self._down_offset = (offset[0], offset[1], obs.stamp_s)
             self._down_placed = None
-            told = (_finite_or(tel.v_forward_m_s, 0.0), _finite_or(tel.v_right_m_s, 0.0))
-            self._pad_rate.update(offset[0], offset[1], tel.yaw_rad, obs.stamp_s, told)
+            self._rate_frames.append((offset[0], offset[1], obs.stamp_s))
+            self._compare_rate_frames(now, latest)
         if not all(math.isfinite(x) for x in (tel.north_m, tel.east_m, tel.yaw_rad)):
             return
         stale = now - self._pose_heard_s > g.max_pose_age_s
@@ -486,6 +492,24 @@ class Autonomy:
             n = old.north_m + blend * (n - old.north_m)
             e = old.east_m + blend * (e - old.east_m)
         self.estimate = PadEstimate(n, e, now, obs.camera)
+
+    def _compare_rate_frames(self, now: float, latest: Telemetry) -> None:
+        """Feed the velocity fix the downward frames whose moment the telemetry has reached.
+
+        A frame is stamped on the tick clock when it arrives, but the telemetry arriving
+        with it is the link's one-way delay old: the velocity told of the frame's own moment
+        arrives that much later. Compared with the older one, the fix took the vehicle's
+        acceleration over the delay for the estimate's error (200 ms each way: an error of
+        0.3-0.8 m/s that the centring fed through, and the vehicle swung over the pad for
+        minutes). Without a delay each frame is compared in its own tick, as it arrives."""
+        delay = latest.link_delay_s if math.isfinite(latest.link_delay_s) else 0.0
+        delay = min(max(delay, 0.0), 1.0)
+        frames = self._rate_frames
+        while frames and frames[0][2] + delay <= now + 1e-9:
+            f, r, stamp = frames.popleft()
+            tel = self._history.at(stamp + delay, latest)
+            told = (_finite_or(tel.v_forward_m_s, 0.0), _finite_or(tel.v_right_m_s, 0.0))
+            self._pad_rate.update(f, r, tel.yaw_rad, stamp, told)
 
     def _deviation(
         self, marker: tuple[float, float] | None, camera: CameraName, now: float

@@ -279,6 +279,46 @@ def test_land_waits_while_the_links_delay_carries_the_stop_off_centre(
     assert (a.phase == Phase.LAND) == lands, [str(c) for c in a.machine.history]
 
 
+def _swinging_over_the_pad(reported_delay_s: float) -> list[float]:
+    """ALIGN over the pad at 1.2 m, swinging forward and back (0.15 m, 1.3 s period) with a
+    velocity estimate that is exact, over a link 200 ms long each way: each frame shows
+    the vehicle 0.2 s later than the telemetry arriving with it. The telemetry reports the
+    link's delay as ``reported_delay_s`` (0: as if it had none, the frames compared with
+    the telemetry of their arrival). The velocity fix's forward correction at every tick
+    once it has one."""
+    from control.geometry import pad_offset_level
+
+    a = in_phase(Phase.ALIGN)
+    depth = 1.2 - DOWN_GEOMETRY.position_body_m[2]
+    probe = pad_offset_level(DOWN_GEOMETRY, 0.0, 0.1, depth)
+    assert probe is not None
+    per_v = probe[0] / 0.1  # forward metres per unit of image v (level, small angles)
+    w, amp = 2 * math.pi / 1.3, 0.15
+    fixes = []
+    for k in range(1, 120):
+        t = 0.5 + k / 30
+        told = Telemetry(t, 1.2, amp * math.sin(w * t), 0.0, 0.0, amp * w * math.cos(w * t),
+                         0.0, 0.0, True, True, link_delay_s=reported_delay_s)  # fmt: skip
+        seen = -amp * math.sin(w * (t + 0.2)) / per_v  # the frame: the vehicle 0.2 s on
+        a.step(Observation(CameraName.DOWN, 0.0, seen, 0.05, 0.9, t), told, None, t)
+        fix = a._pad_rate.correction(t)
+        if fix is not None:
+            fixes.append(fix[0])
+    return fixes
+
+
+def test_the_velocity_fix_waits_for_the_telemetry_of_the_frames_moment() -> None:
+    """The estimate is exact, so the fix should stay near zero. Compared with the telemetry
+    that arrives with each frame, 0.2 s old, it takes the swing's change of velocity over
+    the delay for an error of the estimate (about 0.4 m/s here); compared with the
+    telemetry of the frame's own moment, once that has arrived, it stays small."""
+    waiting = np.abs(_swinging_over_the_pad(0.2))
+    at_arrival = np.abs(_swinging_over_the_pad(0.0))
+    print(f"fix |max|: waiting {waiting.max():.3f} m/s, at arrival {at_arrival.max():.3f} m/s")
+    assert len(waiting) > 60 and at_arrival.max() > 0.25
+    assert waiting.max() < 0.3 * at_arrival.max()
+
+
 def _tilted(now: float, roll: float, north: float) -> Telemetry:
     return Telemetry(
         now, 1.2, north, 0.0, 0.0, 0.0, 0.0, 0.0, True, True, roll_rad=roll, pitch_rad=0.0
