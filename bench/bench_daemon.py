@@ -36,7 +36,10 @@ the forward camera's MJPEG; at nice 19, as it stands in for a browser on another
 the daemon's latency and CPU with the console watched, beside
 the run without it; and, at the client, each frame's age on arrival (its
 ``X-Frame-Arrival`` decode time to the client's read, the same system-wide monotonic
-clock), the frames and telemetry messages received per second.
+clock), the frames and telemetry messages received per second. With ``--browser`` the
+watcher is the console's live page in Debian's Chromium instead (headless, Playwright, nice
+19), which reads the camera and the WebSocket as an operator's page does; the page's worker
+counts the frames it drew and the page the telemetry messages.
 """
 
 from __future__ import annotations
@@ -244,6 +247,53 @@ def console_client_main(port: int, stop: Any, result_path: str) -> None:
                                              "frames": frames}))  # fmt: skip
 
 
+def browser_client_main(port: int, stop: Any, result_path: str) -> None:
+    """The console's live page open in Debian's Chromium (headless, Playwright), at the
+    lowest CPU priority, until ``stop``; what it saw is the page's own count of the frames
+    its worker drew (the forward camera) and of the WebSocket's telemetry messages."""
+    import shutil
+
+    from playwright.sync_api import Error, sync_playwright
+
+    os.nice(19)
+    chromium = os.environ.get("HELIPAD_CHROMIUM") or shutil.which("chromium")
+    if chromium is None:
+        raise SystemExit("Chromium is not installed: apt-get install -y chromium")
+    counted = "() => ({frames: window.__benchFrames || 0, telemetry: window.__benchBeats || 0})"
+    watch = """() => {
+      window.__benchFrames = 0; window.__benchBeats = 0;
+      const page = cameraWorker.onmessage;
+      cameraWorker.onmessage = (ev) => {
+        if (ev.data.type === "frame" && ev.data.name === "forward") window.__benchFrames++;
+        page(ev);
+      };
+      const ws = new WebSocket(`ws://${location.host}/api/v1/ws`);
+      ws.onmessage = (m) => { if (JSON.parse(m.data).type === "telemetry") window.__benchBeats++; };
+    }"""
+    seen: dict[str, Any] = {"opened": False}
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=chromium, args=["--no-sandbox"])
+        page = browser.new_page()
+        while not stop.is_set():  # the daemon binds once the autopilot answers
+            try:
+                page.goto(f"http://127.0.0.1:{port}/", timeout=5000)
+                page.wait_for_function("typeof cameraWorker !== 'undefined'", timeout=5000)
+                break
+            except Error:
+                time.sleep(0.2)
+        if not stop.is_set():
+            page.evaluate(watch)
+            t0 = time.monotonic()
+            while not stop.is_set():
+                time.sleep(0.1)
+            got = page.evaluate(counted)
+            wall = time.monotonic() - t0
+            seen = {"opened": True, "frames_per_s": round(got["frames"] / wall, 2),
+                    "telemetry_per_s": round(got["telemetry"] / wall, 2)}  # fmt: skip
+        browser.close()
+    Path(result_path).write_text(json.dumps(seen))
+
+
 def _rate(stamps: list[float], skip_s: float = 2.0) -> float:
     """Per second, over the stamps after the first ``skip_s`` (the start-up)."""
     kept = [t for t in stamps if stamps and t >= stamps[0] + skip_s]
@@ -440,7 +490,12 @@ async def _link_only(
 
 
 def run_one(
-    video: bool, seconds: float, work: Path, console: bool = False, console_fps: float = FPS
+    video: bool,
+    seconds: float,
+    work: Path,
+    console: bool = False,
+    console_fps: float = FPS,
+    browser: bool = False,
 ) -> dict[str, Any]:
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))
@@ -454,7 +509,8 @@ def run_one(
     client_path = str(work / "console-client.json")
     world = ctx.Process(target=world_main, args=(daemon_port, ports, stop, result_path))
     world.start()
-    client = ctx.Process(target=console_client_main, args=(web_port, stop, client_path))
+    watcher = browser_client_main if browser else console_client_main
+    client = ctx.Process(target=watcher, args=(web_port, stop, client_path))
     if console:
         client.start()
     try:
@@ -485,7 +541,9 @@ def run_one(
         out["events_near_max_gap"] = [f"{mono - at:+.2f} s {kind}: {msg}" for mono, kind, msg
                                       in rec.events if abs(mono - at) < 2.0]  # fmt: skip
         out["failsafes"] = [msg for _, kind, msg in rec.events if kind == "failsafe"]
-    if console:
+    if console and browser:
+        out["browser"] = json.loads(Path(client_path).read_text())
+    elif console:
         seen = json.loads(Path(client_path).read_text())
         out["console_client"] = {
             "frame_age_on_arrival_ms": {
@@ -508,6 +566,9 @@ def main() -> None:
                    help="also the daemon with the operator console on and watched")  # fmt: skip
     p.add_argument("--console-fps", type=float, default=FPS,
                    help="with --console: web.camera_fps (default 30)")  # fmt: skip
+    p.add_argument("--browser", action="store_true",
+                   help="with --console: watched by the live page in Chromium, not the "
+                   "stand-in client")  # fmt: skip
     args = p.parse_args()
     import tempfile
 
@@ -520,7 +581,7 @@ def main() -> None:
             **(
                 {
                     "daemon_30fps_640x480_console_watched": run_one(
-                        True, args.seconds, work, True, args.console_fps
+                        True, args.seconds, work, True, args.console_fps, args.browser
                     ),
                     "console_camera_fps": args.console_fps,
                 }
