@@ -387,9 +387,11 @@ class Autonomy:
         if tel.stamp_s != self._pose_stamp:  # a new position report
             self._pose_stamp, self._pose_heard_s = tel.stamp_s, now
         events.extend(self.arbiter.update(pilot, now))
-        self._compare_rate_frames(now, tel)  # those waiting for the link's delay
         camera = self._camera
         marker = self._perceive(obs, tel, now, camera)
+        # the velocity fix takes the downward frames whose moment the telemetry has reached
+        # (this tick's own without a link delay), before anything of this tick reads it
+        self._compare_rate_frames(now, tel)
         cell, zone, rewards = self._deviation(marker, camera, now)
         if self.authority == Authority.AUTONOMY:
             self._advance_phase(tel, now, camera)
@@ -463,7 +465,6 @@ class Autonomy:
         self, obs: Observation, uv: tuple[float, float], tel: Telemetry, now: float
     ) -> None:
         g = self.config.guidance
-        latest = tel
         tel = self._history.at(obs.stamp_s, tel)
         down = obs.camera == CameraName.DOWN
         height = tel.altitude_m if down else tel.altitude_m - g.pad_height_m
@@ -476,7 +477,6 @@ class Autonomy:
             self._down_offset = (offset[0], offset[1], obs.stamp_s)
             self._down_placed = None
             self._rate_frames.append((offset[0], offset[1], obs.stamp_s))
-            self._compare_rate_frames(now, latest)
         if not all(math.isfinite(x) for x in (tel.north_m, tel.east_m, tel.yaw_rad)):
             return
         stale = now - self._pose_heard_s > g.max_pose_age_s

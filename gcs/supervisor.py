@@ -214,10 +214,12 @@ class Rebooted:
 @dataclass(frozen=True)
 class Stop:
     """A stop signal (``action``: land or hold): the daemon performs it outside the
-    supervisor, which from then on commands nothing."""
+    supervisor, which from then on commands nothing. ``why`` is what the transition says
+    (the daemon's own end of a flight, not a signal, says so)."""
 
     now_s: float
     action: str
+    why: str = "stop signal"
 
 
 Event = (
@@ -409,7 +411,7 @@ class Supervisor:
         if self.final:
             return cancel
         to = State.LANDING if e.action == "land" else State.HOLDING
-        return self._go(e.now_s, to, f"stop signal: {e.action}", cancel)
+        return self._go(e.now_s, to, f"{e.why}: {e.action}", cancel)
 
     def _settle_s(self) -> float:
         return self.ground_settle_s if self.airborne else self.never_airborne_settle_s

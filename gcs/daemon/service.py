@@ -604,7 +604,8 @@ class _Flight:
                 f"({limit:g} s): the vehicle is left to its autopilot ({mode})"
             )
             self.event("flight", self.error)
-            self.supervise(Stop(now, "land"))  # the limit asked it; nothing more is commanded
+            # the limit asked it to land; from now on nothing more is commanded
+            self.supervise(Stop(now, "land", "no landing reported after the flight time limit"))
             self.done.set()
 
     # --- vehicle actions ---------------------------------------------------------------

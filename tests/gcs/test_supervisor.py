@@ -478,6 +478,15 @@ def test_a_stop_signal_landing_streams_nothing_of_the_autonomy() -> None:
     assert s.state is State.LANDING and s.stream is Stream.NONE  # the daemon's zero, not ours
 
 
+def test_a_stop_says_why_it_came() -> None:
+    """A signal's stop says so; the daemon's own end of a flight says its reason instead."""
+    signalled, ended = _velocity(), _velocity()
+    signalled.on(Stop(8.0, "land"))
+    ended.on(Stop(8.0, "hold", "no landing reported after the flight time limit"))
+    assert signalled.history[-1][2] == "stop signal: land"
+    assert ended.history[-1][2] == "no landing reported after the flight time limit: hold"
+
+
 def test_mode_kinds() -> None:
     assert mode_kind("OFFBOARD") is ModeKind.OURS and mode_kind("guided") is ModeKind.OURS
     assert mode_kind("AUTO.LOITER") is ModeKind.HOLD and mode_kind("BRAKE") is ModeKind.HOLD
