@@ -77,8 +77,9 @@ async def boost_boot(sitl: FirmwareSitl, boost: BootBoost) -> None:
                 writer.write(codec.encode(mav.MAVLink_param_set_message(
                     sitl.system_id, 1, _NAME.encode(), want, mav.MAV_PARAM_TYPE_REAL32
                 )))  # fmt: skip
-            try:
-                data = await asyncio.wait_for(reader.read(65536), 0.2)
+            try:  # asyncio.timeout: 3.11's wait_for can drop a cancellation as data comes
+                async with asyncio.timeout(0.2):
+                    data = await reader.read(65536)
             except TimeoutError:
                 continue
             except OSError:

@@ -55,7 +55,14 @@ from .config import MqttConfig
 from .desk import CommandDesk, PilotSink
 from .telemetry import TELEMETRY_KINDS, TelemetryKind, TelemetrySlots, to_json_bytes
 
-__all__ = ["NO_DELAY", "BridgeStats", "MqttBridge", "PilotSink"]
+__all__ = [
+    "NO_DELAY",
+    "BridgeStats",
+    "MqttBridge",
+    "PilotSink",
+    "cancel_requests",
+    "keep_cancellation",
+]
 
 log = logging.getLogger("gcs.mqtt")
 
@@ -241,10 +248,13 @@ class MqttBridge:
         )
 
     async def _session(self) -> None:
+        before = cancel_requests()
         async with self._client() as client:
             try:
-                await client.publish(self.status_topic, self._status("online"), qos=1, retain=True)
+                online = self._status("online")
+                await client.publish(self.status_topic, online, qos=1, retain=True)
                 await client.subscribe(self.command_filter, qos=1)
+                keep_cancellation(before)
                 self.stats.connections += 1
                 self.stats.connected = True
                 self._connected.set()
@@ -284,7 +294,7 @@ class MqttBridge:
                 item = self.slots.take(kind)
                 if item is not None:
                     value, superseded = item
-                    await client.publish(self.telemetry_topics[kind], to_json_bytes(value), qos=0)
+                    await _publish(client, self.telemetry_topics[kind], to_json_bytes(value), 0)
                     self.stats.published[kind] += 1
                     self.stats.superseded[kind] += superseded
                 due[kind] += period
@@ -297,7 +307,7 @@ class MqttBridge:
         events = self.slots.events
         while True:
             while events:
-                await client.publish(self.events_topic, to_json_bytes(events[0]), qos=1)
+                await _publish(client, self.events_topic, to_json_bytes(events[0]), 1)
                 events.popleft()  # only once the broker has it: a reconnect re-sends it
                 self.stats.events_published += 1
             self._wakeup_events.clear()
@@ -309,8 +319,8 @@ class MqttBridge:
             name = message.topic.value.rsplit("/", 1)[-1]
             payload = message.payload if isinstance(message.payload, bytes) else b""
             reply = self.handle(name, payload, retained=message.retain)
-            await client.publish(
-                f"{self.config.prefix}/cmd/{name}/reply", reply.to_json(self._wall()), qos=1
+            await _publish(
+                client, f"{self.config.prefix}/cmd/{name}/reply", reply.to_json(self._wall()), 1
             )
 
     # ---- commands (synchronous: decoding and the target call never await) ----
@@ -320,6 +330,33 @@ class MqttBridge:
         reply = self.desk.handle(name, payload, self.config, transport="mqtt", retained=retained)
         self.stats.replies[reply.code.value] += 1
         return reply
+
+
+async def _publish(client: aiomqtt.Client, topic: str, payload: bytes, qos: int) -> None:
+    """``client.publish`` in one of a session's loops (each a task of its own, begun with
+    no cancellation requested), keeping a cancellation that comes as it completes."""
+    await client.publish(topic, payload, qos=qos)
+    keep_cancellation(0)
+
+
+def cancel_requests() -> int:
+    """The current task's cancellation requests not yet taken back (0 outside a task)."""
+    task = asyncio.current_task()
+    return 0 if task is None else task.cancelling()
+
+
+def keep_cancellation(before: int) -> None:
+    """Raise the cancellation an aiomqtt call swallowed (call right after one).
+
+    aiomqtt waits for the broker with ``asyncio.wait_for``, which on Python 3.11 returns the
+    result when a cancellation and the completion meet, and drops the cancellation: the loop
+    that published would go on, and the session's TaskGroup (the flight's end) would wait
+    for it forever. Found as a daemon that never exited after its flight. ``before`` is
+    :func:`cancel_requests` when the caller began: a request more is one that was lost
+    (counted, not absolute: 3.11's TaskGroup leaves a request behind on its task when a
+    child fails while it exits, as a session's does when the broker goes away)."""
+    if cancel_requests() > before:
+        raise asyncio.CancelledError
 
 
 # what a broker going away or a network failing raises (ssl.SSLError is an OSError)

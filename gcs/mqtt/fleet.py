@@ -23,6 +23,7 @@ import aiomqtt
 
 from gcs.retry import Backoff
 
+from .bridge import cancel_requests, keep_cancellation
 from .config import BrokerAddress
 
 __all__ = ["FleetWatcher", "VehicleView"]
@@ -122,6 +123,7 @@ class FleetWatcher:
             await asyncio.sleep(self._backoff.delay_s(failures, self._rng))
 
     async def _session(self) -> None:
+        before = cancel_requests()
         b = self.broker
         tls = ssl.create_default_context() if b.tls else None
         async with aiomqtt.Client(
@@ -130,6 +132,7 @@ class FleetWatcher:
         ) as client:  # fmt: skip
             for kind in ("status", "telemetry/state", "events"):
                 await client.subscribe(f"{self.topic_root}/+/{kind}", qos=1)
+                keep_cancellation(before)  # or the loop below never ends
             self.connected = True
             async for message in client.messages:
                 payload = message.payload if isinstance(message.payload, bytes) else b""

@@ -220,7 +220,8 @@ async def _connect(vehicle: Vehicle, sitl: SitlHarness) -> None:
     )
     ids = (info.system_id, info.component_id)
     _check(ids == (sitl.system_id, 1), f"autopilot ids {info}, not ({sitl.system_id}, 1)")
-    first = await asyncio.wait_for(anext(aiter(vehicle.telemetry())), 2.0)
+    async with asyncio.timeout(2.0):
+        first = await anext(aiter(vehicle.telemetry()))
     t = first.telemetry
     _check(math.isfinite(t.altitude_m) and t.link_ok and not t.armed, f"first telemetry {t}")
     # EXTENDED_SYS_STATE may come after the first position (PX4 SIH just after boot)

@@ -324,8 +324,9 @@ class MavlinkVehicle(VehicleBase):
                 self._command_send(command, *params, confirmation=min(attempt, 255))
                 attempt += 1
             wait_s = min(self.config.command_retry_s, max(0.0, deadline - loop.time()))
-            try:
-                result, _ = await asyncio.wait_for(asyncio.shield(future), wait_s)
+            try:  # asyncio.timeout: 3.11's wait_for can drop a cancellation as the ack comes
+                async with asyncio.timeout(wait_s):
+                    result, _ = await asyncio.shield(future)
             except TimeoutError:
                 resend = True
                 continue
@@ -429,9 +430,8 @@ class MavlinkVehicle(VehicleBase):
                     while True:
                         self._send(message)
                         with contextlib.suppress(TimeoutError):
-                            return await asyncio.wait_for(
-                                asyncio.shield(future), self.config.command_retry_s
-                            )
+                            async with asyncio.timeout(self.config.command_retry_s):
+                                return await asyncio.shield(future)
             except TimeoutError:
                 raise CommandTimeout(msg_id, f"{name}: no PARAM_VALUE {what}") from None
             finally:

@@ -176,12 +176,14 @@ class MjpegServer(AsyncResource):
 
 async def _read_request(reader: asyncio.StreamReader) -> str:
     """The path of a GET request; headers are read and ignored (bounded)."""
-    line = await asyncio.wait_for(reader.readline(), timeout=5.0)
+    async with asyncio.timeout(5.0):  # not wait_for: on 3.11 it can drop a cancellation
+        line = await reader.readline()
     parts = line.decode("latin-1").split()
     if len(parts) < 2 or parts[0] != "GET":
         raise ValueError("not a GET request")
     for _ in range(100):
-        header = await asyncio.wait_for(reader.readline(), timeout=5.0)
+        async with asyncio.timeout(5.0):
+            header = await reader.readline()
         if header in (b"\r\n", b"\n", b""):
             break
     return parts[1].split("?")[0]

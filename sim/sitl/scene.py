@@ -302,8 +302,9 @@ async def _ardupilot_states(cfg: SceneConfig, on_state: Callable[[FirmwareState]
                 if now - asked > 1.0 and now - last > 1.0:  # ask again until it streams
                     asked = now
                     writer.write(_ask(codec, target))
-                try:
-                    data = await asyncio.wait_for(reader.read(65536), 0.2)
+                try:  # asyncio.timeout: 3.11's wait_for can drop a cancellation
+                    async with asyncio.timeout(0.2):
+                        data = await reader.read(65536)
                 except TimeoutError:
                     continue
                 if not data:
