@@ -147,7 +147,18 @@ class _Track:
     last_seen_s: float = -math.inf
     last_stamp_s: float = math.nan
     seen_run: int = 0
+    missed: int = 0  # frames in a row without the pad since it was last seen
     uv: tuple[float, float] | None = None
+
+    def miss(self, gap_frames: int) -> None:
+        """A frame (or a tick without one) that did not show the pad."""
+        self.missed += 1
+        if self.missed > gap_frames:
+            self.seen_run = 0
+
+    def restart(self) -> None:
+        """Another camera's frame: this one's run begins again."""
+        self.seen_run, self.missed = 0, 0
 
 
 @dataclass
@@ -442,21 +453,22 @@ class Autonomy:
             and now - obs.stamp_s <= g.max_observation_age_s
         )
         track = self._tracks[camera]
+        gap = self.config.mission.seen_gap_frames
         if obs is None or not usable:
             if obs is None or obs.camera == camera:
-                track.seen_run = 0
+                track.miss(gap)
         else:
             u, v = min(max(obs.u, -1.0), 1.0), min(max(obs.v, -1.0), 1.0)
             t = self._tracks[obs.camera]
             new = obs.stamp_s != t.last_stamp_s
             t.last_seen_s, t.last_stamp_s, t.uv = now, obs.stamp_s, (u, v)
             if new:
-                t.seen_run += 1
+                t.seen_run, t.missed = t.seen_run + 1, 0
                 self._update_estimate(obs, (u, v), tel, now)
                 if obs.camera == CameraName.FORWARD and math.isfinite(obs.area):
                     self.near_far.update(obs.area, obs.stamp_s)
             if obs.camera != camera:
-                track.seen_run = 0
+                track.restart()
         if now - track.last_seen_s <= g.lost_grace_s:
             return track.uv
         return None

@@ -13,6 +13,9 @@
     DESCEND --drifted off centre, or timeout--> ALIGN
     TAKEOFF/SEARCH/LAND timeout --> ABORT;  commands: hold -> HOLD, abort -> ABORT, ...
 
+"Seen N frames" counts the frames with the pad in a run that up to ``seen_gap_frames``
+frames in a row without it do not break (a far pad is often found in every other frame).
+
 :func:`next_phase` is the pure rule: given the phase, the time spent in it and this
 tick's :class:`MissionFacts`, the next phase and the reason, or None. :class:`PhaseMachine`
 keeps the current phase and a log of every :class:`PhaseChange` with its reason. The
@@ -95,6 +98,10 @@ class MissionConfig:
     seen_frames_to_approach: int = 3
     near_frames_to_switch: int = 8
     seen_frames_to_align: int = 2
+    # a run of frames with the pad survives this many frames in a row without it (a far
+    # pad the detector finds in every other frame: measured on PX4 SIH at 6 m, where a
+    # search facing the pad never counted three in a row and timed out)
+    seen_gap_frames: int = 1
     lost_after_s: float = 1.0
     search_after_s: float = 4.0  # in LOST: back to the yaw-scan search after this
     centred_m: float = 0.05  # ALIGN -> DESCEND: offset below centred_m + centred_per_m * height
@@ -207,6 +214,8 @@ class MissionConfig:
         for name in ("seen_frames_to_approach", "near_frames_to_switch", "seen_frames_to_align"):
             if getattr(self, name) < 1:
                 raise ValueError(f"MissionConfig.{name} must be >= 1 frame")
+        if self.seen_gap_frames < 0:
+            raise ValueError("MissionConfig.seen_gap_frames must be >= 0 frames")
         if not 0.0 <= self.descend_slow_fraction <= 1.0:
             raise ValueError("MissionConfig.descend_slow_fraction must be in [0, 1]")
         if not 0.0 < self.takeoff_done_fraction <= 1.0:
@@ -256,7 +265,9 @@ class MissionFacts:
 
     in_air: bool
     altitude_m: float
-    seen_run: int  # consecutive new frames with the pad on the phase's camera
+    # new frames with the pad on the phase's camera, in a run that no more than
+    # seen_gap_frames frames in a row without it broke
+    seen_run: int
     lost_for_s: float  # since the pad was last seen on the phase's camera (inf: never)
     near_run: int  # consecutive near frames (forward camera)
     offset_m: float  # horizontal pad offset from the foot point (downward camera)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -486,6 +487,35 @@ def test_a_search_with_no_estimate_backs_off_after_a_full_turn() -> None:
     a.estimate = PadEstimate(3.0, 3.0, 17.0, CameraName.FORWARD)
     towards = a.step(None, tel(17.1, alt=1.5), None, 17.1)  # with an estimate: no backing
     assert towards.setpoint.forward_m_s == 0.0 and towards.setpoint.yaw_rate_rad_s != 0.0
+
+
+@pytest.mark.parametrize(
+    ("frames", "gap", "approach_at"),
+    [
+        ("XXX", 1, 2),  # three in a row
+        ("X.X.X", 1, 4),  # a far pad found in every other frame (PX4 SIH at 6 m)
+        ("X.X..X.XX", 1, 8),  # two misses in a row begin the run again
+        ("X.X.X.X", 0, None),  # no gap allowed: never three in a row
+        ("XX..XX", 1, None),
+    ],
+)
+def test_a_run_of_sightings_bridges_single_missed_frames(
+    frames: str, gap: int, approach_at: int | None
+) -> None:
+    """SEARCH -> APPROACH after ``seen_frames_to_approach`` frames with the pad, in a run
+    that ``seen_gap_frames`` frames in a row without it do not break."""
+    base = AutonomyConfig()
+    a = Autonomy(replace(base, mission=replace(base.mission, seen_gap_frames=gap)))
+    a.start(0.0)
+    a.machine.go(Phase.SEARCH, "test", 0.0)
+    approached = None
+    for i, frame in enumerate(frames):
+        now = 0.05 * (i + 1)
+        obs = Observation(CameraName.FORWARD, 0.0, 0.3, 0.01, 0.9, now) if frame == "X" else None
+        d = a.step(obs, tel(now, 1.5), None, now)
+        if d.phase == Phase.APPROACH and approached is None:
+            approached = i
+    assert approached == approach_at
 
 
 @pytest.mark.parametrize(
