@@ -364,10 +364,19 @@ class PadDetector:
         shift = np.array(self._track.velocity) * steps
         seen = {f.marker_id: f.corners + shift for f in last.fiducials}
         target = _largest_in_view(seen, w, h)
+        top = target is not None and any(
+            f.face == "top" and seen[f.marker_id] is target for f in last.fiducials
+        )
         if target is None:  # only then the face's other fiducials, where they should be
             predicted = top_fiducials_px(self.layout, last.corners)
             target = _largest_in_view({k: v + shift for k, v in predicted.items()}, w, h)
+            top = target is not None
         quad = target if target is not None else np.vstack(list(seen.values()))
+        if not top and len(seen) > 1:
+            # a wall code alone seldom places the pad (see _lone_wall_ok): the region holds
+            # every code the track last used, or each frame after a find drops the track
+            # and the next finds it again (a far pad tracked in every other frame)
+            quad = np.vstack([quad, *seen.values()])
         lo, hi = quad.min(axis=0), quad.max(axis=0)
         margin = cfg.roi_margin * (hi - lo) + cfg.roi_margin_px * steps
         x0, y0 = np.floor(np.maximum(lo - margin, 0)).astype(int)

@@ -45,6 +45,28 @@ def test_every_frame_is_searched_even_when_the_pad_is_too_small_to_decode() -> N
     assert rig.last_frame is not None and rig.last_frame.window is None  # rendered whole
 
 
+def test_a_far_pad_seen_by_two_wall_codes_stays_tracked_from_frame_to_frame() -> None:
+    """6 m off, facing the box's corner (a pose flown on PX4 SIH): the two wall codes in
+    view place the pad, one alone does not. The tracked region was cut around the larger
+    code alone, so every frame after a find dropped the track and the next found it again
+    with a deep search: the pad was seen in every other frame and the search never counted
+    three in a row."""
+    rig = RenderedCameras(DEFAULT_SCENARIO, np.random.default_rng(SEED))
+    pad_n, pad_e = DEFAULT_SCENARIO.pad_center_ne_m
+    rng = np.random.default_rng(0)
+    seen = ""
+    for i in range(30):
+        state = _state(0.0, 1.5, 80.0 + i / 30.0)._replace(
+            north_m=pad_n - 4.227, east_m=pad_e + 4.346, down_m=-1.495,
+            roll_rad=0.016, pitch_rad=-0.065, yaw_rad=-0.805,
+        )  # fmt: skip
+        obs, truth = rig.see(CameraName.FORWARD, state, rng)
+        assert not truth.false_detection
+        seen += "." if obs is None else "X"
+    assert seen.count("X") >= 28, seen
+    assert rig.perception.deep_runs <= 2, (seen, rig.perception.deep_runs)
+
+
 class _WholeFrames(RenderedCameras):
     """The same cameras, always rendering whole frames."""
 
