@@ -6,7 +6,8 @@ reflections) of a sharpened and of a relit copy of the frame, and last, for a sm
 in a heavily blurred frame (the big code cut by the frame's edge), of a copy enlarged two
 and three times and strongly sharpened. ``PadDetector.update`` tracks:
 it searches first where the pad should be (the last detection moved by its velocity, with
-a margin, scaled so the fiducials are a few dozen pixels wide; again sharpened, and at
+a margin, around its largest code in view, or around every code it used when that one is
+on a wall; scaled so the fiducials are a few dozen pixels wide; again sharpened, and at
 full resolution for any size, if that finds nothing the gate accepts), and falls back to
 the whole frame when the track is lost. A detection that jumps further or grows faster than
 the gate allows is rejected, unless the same new position is confirmed over a few frames.
