@@ -150,6 +150,10 @@ class _Track:
     missed: int = 0  # frames in a row without the pad since it was last seen
     uv: tuple[float, float] | None = None
 
+    def see(self) -> None:
+        """A new frame with the pad."""
+        self.seen_run, self.missed = self.seen_run + 1, 0
+
     def miss(self, gap_frames: int) -> None:
         """A frame (or a tick without one) that did not show the pad."""
         self.missed += 1
@@ -463,7 +467,7 @@ class Autonomy:
             new = obs.stamp_s != t.last_stamp_s
             t.last_seen_s, t.last_stamp_s, t.uv = now, obs.stamp_s, (u, v)
             if new:
-                t.seen_run, t.missed = t.seen_run + 1, 0
+                t.see()
                 self._update_estimate(obs, (u, v), tel, now)
                 if obs.camera == CameraName.FORWARD and math.isfinite(obs.area):
                     self.near_far.update(obs.area, obs.stamp_s)

@@ -364,20 +364,23 @@ class PadDetector:
         cfg, steps = self.config, self._track.lost + 1
         shift = np.array(self._track.velocity) * steps
         seen = {f.marker_id: f.corners + shift for f in last.fiducials}
-        target = _largest_in_view(seen, w, h)
-        top = target is not None and any(
-            f.face == "top" and seen[f.marker_id] is target for f in last.fiducials
-        )
-        if target is None:  # only then the face's other fiducials, where they should be
+        faces = {f.marker_id: f.face for f in last.fiducials}
+        found = _largest_in_view(seen, w, h)
+        top = found is not None and faces[found[0]] == "top"
+        if found is None:  # only then the face's other fiducials, where they should be
             predicted = top_fiducials_px(self.layout, last.corners)
-            target = _largest_in_view({k: v + shift for k, v in predicted.items()}, w, h)
-            top = target is not None
-        quad = target if target is not None else np.vstack(list(seen.values()))
-        if not top and len(seen) > 1:
+            found = _largest_in_view({k: v + shift for k, v in predicted.items()}, w, h)
+            top = found is not None
+        target = None if found is None else found[1]
+        if target is None:
+            quad = np.vstack(list(seen.values()))
+        elif top or len(seen) == 1:
+            quad = target
+        else:
             # a wall code alone seldom places the pad (see _lone_wall_ok): the region holds
             # every code the track last used, or each frame after a find drops the track
             # and the next finds it again (a far pad tracked in every other frame)
-            quad = np.vstack([quad, *seen.values()])
+            quad = np.vstack([target, *seen.values()])
         lo, hi = quad.min(axis=0), quad.max(axis=0)
         margin = cfg.roi_margin * (hi - lo) + cfg.roi_margin_px * steps
         x0, y0 = np.floor(np.maximum(lo - margin, 0)).astype(int)
@@ -574,14 +577,14 @@ def _detection(est: PadFit, image_size: tuple[int, int], with_pose: bool) -> Det
 
 def _largest_in_view(
     quads: dict[int, NDArray[np.float64]], w: int, h: int, min_side_px: float = 10.0
-) -> NDArray[np.float64] | None:
-    """The largest quad lying wholly inside the image with a margin, if any."""
-    best: tuple[float, NDArray[np.float64]] | None = None
-    for quad in quads.values():
+) -> tuple[int, NDArray[np.float64]] | None:
+    """The id and quad of the largest quad lying wholly inside the image with a margin."""
+    best: tuple[float, int, NDArray[np.float64]] | None = None
+    for key, quad in quads.items():
         side = quad_side(quad)
         if side >= min_side_px and (best is None or side > best[0]) and _inside(quad, w, h):
-            best = (side, quad)
-    return None if best is None else best[1]
+            best = (side, key, quad)
+    return None if best is None else (best[1], best[2])
 
 
 def _inside(quad: NDArray[np.float64], w: int, h: int) -> bool:
