@@ -217,6 +217,7 @@ class Autonomy:
         self._request_due = False
         self._integral = (0.0, 0.0)
         self._centred_since: float | None = None
+        self._airborne_since: float | None = None  # TAKEOFF: when it left the ground
         self._low_since: float | None = None
         self._over_estimate_since: float | None = None  # SWITCH: over the estimate, unseen
         self._approach_integral = 0.0
@@ -344,6 +345,7 @@ class Autonomy:
         self._centred_since = None
         self._low_since = None
         self._over_estimate_since = None
+        self._airborne_since = None
         # the touchdown under the camera is flown by the autonomy's setpoints; with the
         # pilot's authority (a land command while the pilot flies, or a deadman hover)
         # nothing would come down, so the autopilot lands
@@ -621,6 +623,10 @@ class Autonomy:
             self._low_since = None
         elif self._low_since is None:
             self._low_since = now
+        if phase != Phase.TAKEOFF or not tel.in_air:
+            self._airborne_since = None
+        elif self._airborne_since is None:
+            self._airborne_since = now
         return MissionFacts(
             in_air=tel.in_air,
             altitude_m=_finite_or(tel.altitude_m, math.nan),
@@ -634,6 +640,7 @@ class Autonomy:
             stop_offset_m=stop,
             low_for_s=0.0 if self._low_since is None else now - self._low_since,
             estimate_distance_m=self._estimate_distance(tel),
+            airborne_for_s=math.nan if self._airborne_since is None else now - self._airborne_since,
         )
 
     def _estimate_distance(self, tel: Telemetry) -> float:

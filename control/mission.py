@@ -11,7 +11,8 @@
     LOST (forward camera) / SEARCH --pad estimate within switch_within_m--> SWITCH
     SEARCH --pad estimate in the forward camera's blind zone at the height flown--> SWITCH
     DESCEND --drifted off centre, or timeout--> ALIGN
-    TAKEOFF/SEARCH/LAND timeout --> ABORT;  commands: hold -> HOLD, abort -> ABORT, ...
+    TAKEOFF/SEARCH/LAND timeout --> ABORT (TAKEOFF: to leave the ground, then the climb)
+    commands: hold -> HOLD, abort -> ABORT, ...
 
 "Seen N frames" counts the frames with the pad in a run that up to ``seen_gap_frames``
 frames in a row without it do not break (a far pad is often found in every other frame).
@@ -65,10 +66,14 @@ FLYING_PHASES = frozenset(
 class PhaseTimeouts:
     """Longest time in each phase (s) before its timeout transition."""
 
-    # two whole tries of a take-off on a lossy link: arming, the take-off height and the
-    # take-off command can each take the link's 4 s command deadline, then the retry (at
-    # 40 % loss a retried take-off was accepted 20.9 s after the first request)
-    takeoff_s: float = 30.0
+    # from the take-off request to leaving the ground: arming, the take-off height and the
+    # take-off command can each take the link's 4 s command deadline, retried every
+    # request_retry_s (at 40 % loss a take-off was accepted 28 s after the first request,
+    # its parameter lost in three deadlines running)
+    takeoff_s: float = 60.0
+    # from leaving the ground to the take-off altitude (counted apart, so a take-off
+    # accepted late still has the whole climb)
+    climb_s: float = 20.0
     search_s: float = 120.0
     approach_s: float = 60.0
     switch_s: float = 15.0  # time to fly to the estimate, and climb to look wider there
@@ -277,6 +282,7 @@ class MissionFacts:
     stop_offset_m: float = math.nan  # offset of the stopping point (NaN: use offset_m)
     low_for_s: float = 0.0  # how long DESCEND has been at or below the touchdown height
     estimate_distance_m: float = math.nan  # ground distance to the pad estimate (NaN: none)
+    airborne_for_s: float = math.nan  # TAKEOFF: how long since it left the ground (NaN: not yet)
 
 
 @dataclass(frozen=True)
@@ -340,6 +346,10 @@ def next_phase(
         target = config.takeoff_done_fraction * config.search_altitude_m
         if facts.in_air and facts.altitude_m >= target:
             return Phase.SEARCH, f"take-off altitude reached ({facts.altitude_m:.2f} m)"
+        if facts.airborne_for_s >= 0.0:  # False for NaN: still on the ground
+            if facts.airborne_for_s > t.climb_s:
+                return Phase.ABORT, f"take-off climb timeout ({t.climb_s:.0f} s in the air)"
+            return None
         return _timeout(phase, elapsed_s, t.takeoff_s, Phase.ABORT)
     if phase == Phase.SEARCH:
         if facts.seen_run >= config.seen_frames_to_approach:

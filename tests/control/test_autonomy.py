@@ -74,6 +74,32 @@ def test_commands_and_their_refusals() -> None:
     assert a.command("resume", {}, 8.0).ok and a.authority == Authority.AUTONOMY
 
 
+def test_a_take_off_accepted_late_still_has_its_whole_climb() -> None:
+    """On a lossy link the take-off can be accepted just before the time to leave the
+    ground runs out (measured: 28 s at 40 % loss); the climb is timed from leaving it."""
+    a = Autonomy()
+    a.start(0.0)
+    t = a.config.mission.timeouts
+    now = 0.0
+    while now < t.takeoff_s - 2.0:  # on the ground, the take-off retried
+        a.step(None, tel(now, 0.0, False), None, now)
+        now += 0.5
+    assert a.phase == Phase.TAKEOFF
+    start = now
+    while now < start + t.climb_s - 1.0:  # airborne, climbing slowly
+        a.step(None, tel(now, 0.6, True), None, now)
+        now += 0.5
+    assert a.phase == Phase.TAKEOFF  # past takeoff_s since the request, yet not aborted
+    a.step(None, tel(now + 2.0, 0.6, True), None, now + 2.0)
+    assert a.phase == Phase.ABORT  # type: ignore[comparison-overlap]
+    assert "climb timeout" in a.machine.history[-1].reason
+    b = Autonomy()
+    b.start(0.0)
+    for i in range(int(t.takeoff_s * 2) + 3):  # never leaves the ground
+        b.step(None, tel(i * 0.5, 0.0, False), None, i * 0.5)
+    assert b.phase == Phase.ABORT
+
+
 @pytest.mark.parametrize("grid", [5, 10])
 def test_kinematic_flight_lands_on_the_pad(grid: int) -> None:
     rng = np.random.default_rng(SEED + grid)

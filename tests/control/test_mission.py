@@ -52,7 +52,7 @@ def test_transitions(phase: Phase, kw: dict[str, object], to: Phase | None) -> N
 @pytest.mark.parametrize(
     ("phase", "elapsed", "to"),
     [
-        (Phase.TAKEOFF, 31.0, Phase.ABORT),
+        (Phase.TAKEOFF, 61.0, Phase.ABORT),
         (Phase.SEARCH, 121.0, Phase.ABORT),
         (Phase.APPROACH, 61.0, Phase.LOST),
         (Phase.SWITCH, 16.0, Phase.LOST),
@@ -65,6 +65,29 @@ def test_transitions(phase: Phase, kw: dict[str, object], to: Phase | None) -> N
 def test_timeouts(phase: Phase, elapsed: float, to: Phase) -> None:
     step = next_phase(CFG, phase, elapsed, facts(altitude_m=0.9))
     assert step is not None and step[0] == to and ("timeout" in step[1] or "not found" in step[1])
+
+
+@pytest.mark.parametrize(
+    ("elapsed", "airborne_for", "altitude", "to"),
+    [
+        (59.0, math.nan, 0.0, None),  # still on the ground, within the take-off's time
+        (61.0, math.nan, 0.0, Phase.ABORT),  # never left the ground
+        (58.0, 19.0, 0.8, None),  # accepted late: the whole climb still to come
+        (61.0, 3.0, 0.8, None),  # in the air before the take-off's time ran out
+        (45.0, 21.0, 0.8, Phase.ABORT),  # in the air, not up in the climb's time
+        (61.0, 21.0, 1.4, Phase.SEARCH),  # up: whatever the clocks say
+    ],
+)
+def test_takeoff_times_leaving_the_ground_and_the_climb_apart(
+    elapsed: float, airborne_for: float, altitude: float, to: Phase | None
+) -> None:
+    t = CFG.timeouts
+    assert (t.takeoff_s, t.climb_s) == (60.0, 20.0)
+    f = facts(altitude_m=altitude, airborne_for_s=airborne_for, in_air=altitude > 0.0)
+    step = next_phase(CFG, Phase.TAKEOFF, elapsed, f)
+    assert (None if step is None else step[0]) == to
+    if to == Phase.ABORT:
+        assert step is not None and "timeout" in step[1]
 
 
 def test_idle_hold_abort_landed_never_move_on_their_own() -> None:
