@@ -159,7 +159,7 @@ def trajectories_figure(
     """Ground tracks (east right, north up, pad centre at 0), whole and over the pad, one
     colour per flight: its start (circle), its touchdown (cross, tagged over the pad) or,
     without one, its last point (square); a legend names the flights and the markers."""
-    ncol = 5
+    ncol = 4  # "seed 15: landed on pad, 10.2 cm" in small type: four fit across 11 in
     rows = math.ceil((5 + len(tracks)) / ncol)  # the legend below: markers, then flights
     legend_in = 0.25 * rows + 0.15
     fig = Figure(figsize=(11.0, 5.2 + legend_in), dpi=DPI)

@@ -220,6 +220,22 @@ def test_trajectories_name_every_flight_and_marker() -> None:
     assert near.get_xlim()[0] <= -0.25 and near.get_xlim()[1] >= 0.25
 
 
+def test_the_trajectories_legend_fits_in_the_picture() -> None:
+    """Twenty flights with the longest labels evaluate writes: no label cut at an edge."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    tracks = [
+        Track(f"seed {i}: landed on pad, {i + 0.5:.1f} cm", [3.0, 0.0], [1.0, 0.0], (0.0, 0.0))
+        for i in range(10, 30)
+    ]
+    fig = trajectories_figure(tracks, (0.25, 0.25), "20 flights (seeds 10-29)")
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    box = fig.legends[0].get_window_extent(canvas.get_renderer())
+    assert box.x0 >= 0.0 and box.y0 >= 0.0
+    assert box.x1 <= fig.bbox.x1 and box.y1 <= fig.bbox.y1
+
+
 def test_deviation_graph_rows_and_early_ends() -> None:
     lines = {"teleoperation": [2, 3, 2, 1], "assistive": [2, 1, 0, 1, 0, 1, 0, 1, 0]}
     ends = {"teleoperation": "flight time up (120 s) before 8 transitions"}
