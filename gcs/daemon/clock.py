@@ -17,11 +17,32 @@ import math
 import time
 from collections.abc import Callable
 
-__all__ = ["ScaledClock", "StampSource"]
+__all__ = ["ScaledClock", "StampSource", "captured_at"]
 
 # (vehicle time of the newest telemetry, time.monotonic() when it arrived, the vehicle's
 # measured seconds per wall second or NaN), or None
 StampSource = Callable[[], tuple[float, float, float] | None]
+
+
+def captured_at(arrival_s: float, mapped_s: float | None, link_delay_s: float) -> float:
+    """When a frame was taken, on the daemon's clock: its source's own stamp mapped onto
+    the clock (``mapped_s``, :meth:`ScaledClock.from_vehicle`) where that is the vehicle's
+    time, else its arrival (decoded).
+
+    The clock follows the telemetry as it arrives, so a vehicle stamp maps to the moment
+    that stamp's telemetry arrives: the link's one-way delay after the moment itself. The
+    frame's moment is that much earlier (over a 200 ms link, left in, the stamp came out
+    later than the arrival and the arrival was taken: stamps jittering by the camera's
+    latency, which the velocity fix differentiated into errors of 0.5-0.7 m/s). A stamp on
+    another clock (a camera's own) maps far off and the arrival is taken; the tolerance
+    is for a delay measured a little short."""
+    if mapped_s is None or not math.isfinite(mapped_s):
+        return arrival_s
+    delay = link_delay_s if math.isfinite(link_delay_s) and link_delay_s > 0.0 else 0.0
+    moment = mapped_s - delay
+    if arrival_s - 2.0 <= moment <= arrival_s + 0.05:
+        return min(moment, arrival_s)
+    return arrival_s
 
 
 class ScaledClock:

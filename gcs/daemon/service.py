@@ -60,7 +60,7 @@ from control.signals import (
     slowed,
 )
 from gcs.config import ServiceConfig, to_toml
-from gcs.daemon.clock import ScaledClock
+from gcs.daemon.clock import ScaledClock, captured_at
 from gcs.daemon.perception_config import landing_target, perception_from_config
 from gcs.daemon.tap import MavlinkTap
 from gcs.daemon.watchdog import Verdict, Watchdog
@@ -448,16 +448,14 @@ class _Flight:
             await asyncio.sleep(0)
 
     def _captured_s(self, frame: Frame) -> float:
-        """When ``frame`` was captured, in the daemon's clock: the source's own stamp when it
-        is the vehicle's time (the SITL's ``X-Timestamp``), else its arrival (decoded)."""
+        """When ``frame`` was captured, in the daemon's clock (:func:`captured_at`): the
+        source's own stamp when it is the vehicle's time (the SITL's ``X-Timestamp``), less
+        the link's delay, else its arrival (decoded)."""
         arrival = self.clock.at_monotonic(frame.arrival_s)
-        if frame.source_stamp_s is not None:
-            mapped = self.clock.from_vehicle(frame.source_stamp_s)
-            # a stamp on another clock (a camera's own) maps far off: the arrival is used;
-            # the vehicle clock's offset is a telemetry latency late, hence the tolerance
-            if mapped is not None and arrival - 2.0 <= mapped <= arrival + 0.05:
-                return min(mapped, arrival)
-        return arrival
+        if frame.source_stamp_s is None:
+            return arrival
+        mapped = self.clock.from_vehicle(frame.source_stamp_s)
+        return captured_at(arrival, mapped, self.vehicle.snapshot().telemetry.link_delay_s)
 
     async def _precision_landing(self, sight: Sighting) -> None:
         """LANDING_TARGET for the autopilot's own precision landing (``link.precision_landing``)."""
