@@ -14,14 +14,19 @@ Neither side is changed: the relays sit between them on loopback.
   the stream is alive), ``stall`` keeps the connection open and sends nothing, ``dead``
   closes every connection and refuses new ones, until the mode changes back.
 
-Times are wall seconds (the relays do not know the simulation's speed); every random draw
-comes from the generator the caller passes, so a seed repeats a run's faults.
+A :class:`MavlinkRelay` given the simulation's pace (``rate``: simulated seconds per wall
+second, read again every half second) counts its delays, jitter, hold-backs and blackouts
+in simulated seconds, as the vehicle lives them: against a SITL at twice real time a
+200 ms delay on the wall would be 400 ms of the vehicle's time. Without it, and for the
+other relays, times are wall seconds. Every random draw comes from the generator the
+caller passes, so a seed repeats a run's faults.
 """
 
 from __future__ import annotations
 
 import asyncio
 import contextlib
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -83,6 +88,8 @@ class MavlinkRelay(asyncio.DatagramProtocol):
         self.recent: list[bytes] = []  # the last SITL datagrams (material for mutation)
         self.on_forward: OnForward | None = None
         self.transport: asyncio.DatagramTransport | None = None
+        self.rate: Callable[[], float] | None = None  # simulated s per wall s (None: 1)
+        self._scale = (1.0, -math.inf)  # (the rate, when it was read)
 
     @classmethod
     async def start(
@@ -107,9 +114,23 @@ class MavlinkRelay(asyncio.DatagramProtocol):
         assert self.transport is not None
         return int(self.transport.get_extra_info("sockname")[1])
 
-    def blackout(self, seconds: float) -> None:
-        """Drop everything, both ways, for ``seconds`` (wall) from now."""
+    def _wall_s(self, seconds: float) -> float:
+        """``seconds`` of the simulation's time in wall seconds, at its pace (``rate``)."""
+        if self.rate is None:
+            return seconds
+        rate, at = self._scale
         now = time.monotonic()
+        if now - at >= 0.5:
+            got = self.rate()
+            rate = got if math.isfinite(got) and got > 0.0 else 1.0
+            self._scale = (rate, now)
+        return seconds / rate
+
+    def blackout(self, seconds: float) -> None:
+        """Drop everything, both ways, for ``seconds`` (of the simulation's time, with a
+        ``rate``; wall seconds without) from now."""
+        now = time.monotonic()
+        seconds = self._wall_s(seconds)
         self._blackout_until = now + seconds
         self.blackouts.append((now, now + seconds))
 
@@ -152,7 +173,7 @@ class MavlinkRelay(asyncio.DatagramProtocol):
             if delay <= 0.0:
                 self._send(data, target)
             else:
-                loop.call_later(delay, self._send, data, target)
+                loop.call_later(self._wall_s(delay), self._send, data, target)
 
     def _send(self, data: bytes, target: Address) -> None:
         if self.transport is not None and not self.transport.is_closing():

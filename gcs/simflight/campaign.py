@@ -6,8 +6,9 @@ seconds after the daemon first has the vehicle under velocity control (or, for t
 faults that last the whole flight, from the start): a MAVLink blackout, packet loss, delay
 and jitter, duplication, reordering (``sim.faults.MavlinkRelay``), a camera stall or cut
 (``sim.faults.MjpegRelay``), a SITL slower than the daemon expects, or an autopilot
-restart. :func:`fly_case` flies one case, one personality, one seed, and judges it from the
-SITL's ground truth and the daemon's own logs (:class:`CaseResult`):
+restart. The link's delays, jitter and hold-backs are the SITL's seconds too (the relay
+scales them by its measured pace). :func:`fly_case` flies one case, one personality, one
+seed, and judges it from the SITL's ground truth and the daemon's own logs (:class:`CaseResult`):
 
 - ``outcome``: ``pad`` (touched down on the box), ``failsafe`` (the autopilot's own failsafe
   landed it elsewhere), ``elsewhere``, ``none`` (never landed), ``restart`` (an autopilot
@@ -225,6 +226,8 @@ async def fly_case(
     cfg = base or load_config(None, {}, {"logging.root": str(work / "flights")})
     relay = await MavlinkRelay.start(daemon_port, c.link, rng)
     watch = _Watch()
+    # the link's delays are the vehicle's seconds: at the SITL's pace, as measured
+    relay.rate = lambda: watch.sitl_rate(opts.speed)
     result: ServiceResult | None = None
     crashed: str | None = None
     fault_at: list[float] = []

@@ -102,3 +102,36 @@ async def _udp_relay_run() -> None:
 
 def test_udp_relay_on_a_fixed_port() -> None:
     asyncio.run(_udp_relay_run())
+
+
+async def _paced_relay_run() -> tuple[float, float]:
+    """A 2 s delay against a simulation at 10x real time: 0.2 s on the wall."""
+    import time
+
+    from sim.faults import LinkFaults
+
+    daemon = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    autopilot = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    daemon.bind(("127.0.0.1", 0))
+    autopilot.bind(("127.0.0.1", 0))
+    daemon.settimeout(5.0)
+    relay = await MavlinkRelay.start(daemon.getsockname()[1], LinkFaults(delay_s=2.0))
+    relay.rate = lambda: 10.0
+    try:
+        sent = time.monotonic()
+        autopilot.sendto(b"late", ("127.0.0.1", relay.port))
+        assert await asyncio.to_thread(daemon.recv, 100) == b"late"
+        took = time.monotonic() - sent
+        relay.blackout(3.0)  # the simulation's seconds too
+        left = relay._blackout_until - time.monotonic()
+        return took, left
+    finally:
+        relay.close()
+        daemon.close()
+        autopilot.close()
+
+
+def test_udp_relay_delays_count_the_simulations_seconds() -> None:
+    took, left = asyncio.run(_paced_relay_run())
+    assert 0.19 <= took < 1.5  # 2.0 s of the wall, had the pace been ignored
+    assert 0.2 < left <= 0.3
