@@ -121,7 +121,7 @@ class MissionConfig:
     land_offset_m: float = 0.05  # ... when the stopping point is this close to the pad centre
     land_speed_m_s: float = 0.15  # ... and the vehicle this slow
     land_lookahead_s: float = 0.7  # the autopilot's stopping point: position + v * this
-    # (plus twice the link's one-way delay: stop_lookahead_s)
+    # (plus twice the link's one-way delay, and not under the camera: stop_lookahead_s)
     land_relax_s: float = 8.0  # the land tolerance doubles over this long at touchdown height
     # LAND under the camera: no LAND asked of the autopilot; the centring law keeps the
     # vehicle over the pad and the setpoint descends at camera_touchdown_m_s to the ground,
@@ -253,10 +253,16 @@ class MissionConfig:
 
     def stop_lookahead_s(self, link_delay_s: float) -> float:
         """How far ahead (s) the stopping point lies for LAND: the autopilot's own stop
-        (``land_lookahead_s``) plus twice the link's one-way delay, for the velocity is as
-        old as that and the command takes as long again to arrive, the vehicle flying on
-        meanwhile (an unknown or negative delay: none)."""
-        return self.land_lookahead_s + link_lead_s(link_delay_s)
+        (``land_lookahead_s``; none for the touchdown under the camera, where no autopilot
+        LAND holds a stopping point and the centring goes on down to the ground) plus
+        twice the link's one-way delay, for the velocity is as old as that and the command
+        takes as long again to arrive, the vehicle flying on meanwhile (an unknown or
+        negative delay: none). Over a 200 ms link the autopilot's stop taken in for the
+        touchdown under the camera asked 1.1 s of look-ahead of a vehicle swinging at
+        0.1 m/s at the touchdown height: PX4 seed 3 waited there 110 s, losing the pad in
+        the small view 20 times, and landed off the box; without it 32 s, 0.059 m."""
+        own = 0.0 if self.camera_touchdown else self.land_lookahead_s
+        return own + link_lead_s(link_delay_s)
 
     def land_tolerance_m(self, low_for_s: float) -> float:
         """The stopping point's largest offset for LAND after ``low_for_s`` at the height."""

@@ -241,6 +241,15 @@ def test_the_stopping_point_lies_a_link_round_trip_further_ahead() -> None:
         assert CFG.stop_lookahead_s(unknown) == CFG.land_lookahead_s
 
 
+def test_under_the_camera_no_autopilot_stop_is_looked_ahead_only_the_link() -> None:
+    """The touchdown under the camera asks no LAND of the autopilot: the centring goes on
+    to the ground, so only the link's round trip lies ahead."""
+    camera = MissionConfig(camera_touchdown=True)
+    assert camera.stop_lookahead_s(0.0) == 0.0
+    assert camera.stop_lookahead_s(0.2) == pytest.approx(0.4)
+    assert camera.stop_lookahead_s(math.nan) == 0.0
+
+
 @pytest.mark.parametrize(
     ("elapsed_s", "backing"),
     [  # a full turn at 0.4 rad/s takes 15.71 s, then 5 s of backing off, and again
