@@ -165,8 +165,11 @@ def trajectories_figure(
     fig = Figure(figsize=(11.0, 5.2 + legend_in), dpi=DPI)
     whole, near = fig.subplots(1, 2)
     hn, he = pad_half_m
-    reach = max((max(abs(n), abs(e)) for t in tracks if t.touchdown for n, e in [t.touchdown]),
-                default=0.0)  # fmt: skip
+    # the near view holds the touchdowns near the pad (within four pad widths); one far off
+    # is seen in the whole view and would shrink the others to a dot
+    near_m = 4.0 * 2.0 * max(hn, he)
+    reach = max((r for t in tracks if t.touchdown for r in [max(map(abs, t.touchdown))]
+                 if r <= near_m), default=0.0)  # fmt: skip
     span = max(0.4, 1.2 * reach, 1.3 * max(hn, he))
     colours = [f"C{i % 10}" for i in range(len(tracks))]
     for ax in (whole, near):

@@ -236,6 +236,17 @@ def test_the_trajectories_legend_fits_in_the_picture() -> None:
     assert box.x1 <= fig.bbox.x1 and box.y1 <= fig.bbox.y1
 
 
+def test_a_touchdown_far_off_does_not_shrink_the_view_over_the_pad() -> None:
+    tracks = [
+        Track("seed 0: landed on pad, 4.0 cm", [3.0, 0.04], [0.0, 0.0], (0.04, 0.0), "0"),
+        Track("seed 1: landed off pad, 25.3 m", [3.0, -14.0], [0.0, 21.0], (-14.0, 21.0), "1"),
+    ]
+    near = trajectories_figure(tracks, (0.25, 0.25), "2 flights").axes[1]
+    assert near.get_xlim()[1] < 1.0 and near.get_ylim()[1] < 1.0
+    whole = trajectories_figure(tracks, (0.25, 0.25), "2 flights").axes[0]
+    assert whole.get_xlim()[1] >= 21.0
+
+
 def test_deviation_graph_rows_and_early_ends() -> None:
     lines = {"teleoperation": [2, 3, 2, 1], "assistive": [2, 1, 0, 1, 0, 1, 0, 1, 0]}
     ends = {"teleoperation": "flight time up (120 s) before 8 transitions"}
