@@ -315,7 +315,8 @@ class VehicleModel:
         motors = kind != _IDLE
         heading = sy, cy = sin(x[8]), cos(x[8])
         if kind == _VEL_BODY:  # frames.heading_to_ned, inlined with the trig reused
-            fwd, right = setpoint[0], setpoint[1]
+            # limited first: turned, two commands near the float maximum would overflow
+            fwd, right = self.loop.limit_speed(setpoint[0], setpoint[1])
             setpoint = (cy * fwd - sy * right, sy * fwd + cy * right, setpoint[2], setpoint[3])
         elif kind == _POSE:
             setpoint = self.loop.position_setpoint(setpoint, x)

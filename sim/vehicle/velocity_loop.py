@@ -115,6 +115,12 @@ class VelocityLoop:
         heading_error = (target[3] - x[8] + _PI) % _TWO_PI - _PI
         return vn, ve, vd, c.yaw_p_gain_per_s * heading_error
 
+    def limit_speed(self, a: float, b: float) -> tuple[float, float]:
+        """A horizontal velocity (any frame) scaled down to the loop's top speed."""
+        if a * a + b * b > self._max_speed * self._max_speed:  # inf near the float maximum
+            return _limit_norm(a, b, self._max_speed)
+        return a, b
+
     def update(
         self,
         setpoint: tuple[float, float, float, float],
@@ -130,9 +136,7 @@ class VelocityLoop:
         ``integral`` the two integrator states (north, east, in m), updated in place when
         ``integrate`` is true.
         """
-        vn_sp, ve_sp = setpoint[0], setpoint[1]
-        if vn_sp * vn_sp + ve_sp * ve_sp > self._max_speed * self._max_speed:
-            vn_sp, ve_sp = _limit_norm(vn_sp, ve_sp, self._max_speed)
+        vn_sp, ve_sp = self.limit_speed(setpoint[0], setpoint[1])
         en, ee = vn_sp - x[3], ve_sp - x[4]
         kp, ki, i_n, i_e = self._kp, self._ki, integral[0], integral[1]
         a_n = kp * en + ki * i_n

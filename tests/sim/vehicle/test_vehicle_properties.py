@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from sim.vehicle import (
@@ -61,6 +61,10 @@ commands: st.SearchStrategy[VehicleCommand] = st.one_of(
     seed=st.integers(0, 2**32 - 1),
     start_height=st.sampled_from([0.0, 0.05, 1.0]),
 )
+# found by hypothesis: two body commands near the float maximum, turned while yawing,
+# overflowed into the NED setpoint (NaN position and attitude a step later)
+@example(plan=[(VelocityBody(1.7974721356476008e308, 1.7974721628188385e308, 0.0, 1.0), 2)],
+         seed=0, start_height=0.05)  # fmt: skip
 def test_any_finite_commands_keep_the_state_finite_and_within_limits(
     plan: list[tuple[VehicleCommand, int]], seed: int, start_height: float
 ) -> None:
