@@ -263,12 +263,8 @@ def closed_loop_touchdown(flag: str | None) -> bool:
     return camera_touchdown(cfg, "px4")
 
 
-def _distance(metres: float) -> str:
-    """A touchdown's distance from the centre: centimetres under a metre, else metres."""
-    return f"{100 * metres:.1f} cm" if metres < 1.0 else f"{metres:.1f} m"
-
-
 def write_plots(records: Sequence[FlightRecord | FirmwareFlight], folder: Path) -> None:
+    from gcs.plots import distance_text
     from gcs.plots.autonomy import Track, plot_deviation_graph, plot_trajectories
     from sim.closedloop.scenario import DEFAULT_SCENARIO
 
@@ -283,7 +279,7 @@ def write_plots(records: Sequence[FlightRecord | FirmwareFlight], folder: Path) 
     tracks = [
         Track(
             label=f"seed {r.seed}: {r.outcome.replace('_', ' ')}"
-            + (f", {_distance(r.touchdown_error_m)}" if r.landed else ""),
+            + (f", {distance_text(r.touchdown_error_m)}" if r.landed else ""),
             north_m=r.track_north_m,
             east_m=r.track_east_m,
             touchdown=(r.touchdown_north_m, r.touchdown_east_m) if r.landed else None,

@@ -82,8 +82,9 @@ class ScaledClock:
         return self.now_s() - (time.monotonic() - mono_s) * self.speed
 
     def from_vehicle(self, stamp_s: float) -> float | None:
-        """A time stamped by the vehicle (its boot clock) in this clock; None before the
-        first telemetry stamp."""
+        """A time stamped by the vehicle (its boot clock) in this clock: the reading when
+        telemetry of that stamp arrives, a link's one-way delay after the moment itself
+        (:func:`captured_at` takes it off for a frame); None before the first stamp."""
         self.now_s()  # anchors the offset to the newest stamp
         return None if self._offset is None else self._offset + stamp_s
 

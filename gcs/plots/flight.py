@@ -36,6 +36,7 @@ from gcs.flightlog.analysis import (
     wind_vector,
 )
 from gcs.flightlog.reader import FlightFolder
+from gcs.plots import distance_text
 
 __all__ = [
     "DPI",
@@ -348,7 +349,7 @@ def _zoom_on_touchdown(
         error = math.dist(mark, pad)
         zoom.plot([pad[1], mark[1]], [pad[0], mark[0]], color="tab:red", lw=0.9, ls="--",
                   zorder=6)  # fmt: skip
-        title = f"{what}: {100 * error:.1f} cm from the pad centre"
+        title = f"{what}: {distance_text(error)} from the pad centre"
     zoom.set_title(title, fontsize="medium")
     ax.indicate_inset(
         (centre[1] - half, centre[0] - half, 2 * half, 2 * half), zoom, edgecolor="0.3"

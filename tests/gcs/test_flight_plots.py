@@ -247,6 +247,14 @@ def test_a_touchdown_far_off_does_not_shrink_the_view_over_the_pad() -> None:
     assert whole.get_xlim()[1] >= 21.0
 
 
+def test_distances_are_written_in_centimetres_under_a_metre_else_in_metres() -> None:
+    from gcs.plots import distance_text
+
+    assert distance_text(0.0412) == "4.1 cm"
+    assert distance_text(0.999) == "99.9 cm"
+    assert distance_text(25.3099) == "25.3 m"
+
+
 def test_deviation_graph_rows_and_early_ends() -> None:
     lines = {"teleoperation": [2, 3, 2, 1], "assistive": [2, 1, 0, 1, 0, 1, 0, 1, 0]}
     ends = {"teleoperation": "flight time up (120 s) before 8 transitions"}
