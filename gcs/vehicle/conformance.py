@@ -29,6 +29,7 @@ from __future__ import annotations
 import asyncio
 import json
 import math
+import statistics
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -278,6 +279,7 @@ async def _velocity(vehicle: Vehicle, sitl: SitlHarness) -> None:
 
 
 STOP_WINDOW_S = 3.0  # the truth's drift after the watchdog's stop is averaged over this
+STOP_SAMPLES = 15  # telemetry's speed read this many times over the window
 
 
 async def _watchdog(vehicle: Vehicle, sitl: SitlHarness, events: _Events) -> None:
@@ -285,25 +287,29 @@ async def _watchdog(vehicle: Vehicle, sitl: SitlHarness, events: _Events) -> Non
     vehicle.set_velocity(Setpoint(forward_m_s=1.0))
     await events.wait(EventKind.SETPOINT_STALE, start, 2.0)  # the producer went silent
     await _sim_sleep(vehicle, sitl, 2.0)
-    # by telemetry (what the autopilot holds to) and by the truth's mean speed over the next
-    # STOP_WINDOW_S (what the vehicle did: an autopilot holding a wandering estimate drifts
-    # back and forth with it, one flying on keeps going; one sample would be noisier)
+    # by telemetry's speed (what the autopilot holds to: the median of STOP_SAMPLES readings
+    # over the next STOP_WINDOW_S, as one reading of a wandering estimate is noisy) and by
+    # the truth's mean speed over the same window (what the vehicle did: an autopilot
+    # holding a wandering estimate drifts back and forth with it, one flying on keeps going)
     before, t0 = sitl.truth(), vehicle.latest
-    await _sim_sleep(vehicle, sitl, STOP_WINDOW_S)
+    speeds = []
+    for _ in range(STOP_SAMPLES):
+        await _sim_sleep(vehicle, sitl, STOP_WINDOW_S / STOP_SAMPLES)
+        speeds.append(math.hypot(vehicle.latest.v_forward_m_s, vehicle.latest.v_right_m_s))
     t, after = vehicle.latest, sitl.truth()
     drift = math.dist(after.pos_ned_m[:2], before.pos_ned_m[:2]) / STOP_WINDOW_S
     held = math.hypot(t.north_m - t0.north_m, t.east_m - t0.east_m) / STOP_WINDOW_S
-    estimate = math.hypot(t.v_forward_m_s, t.v_right_m_s)
+    estimate = statistics.median(speeds)
     sitl.log.append(
-        f"stopped: telemetry {estimate:.2f} m/s, over {STOP_WINDOW_S:g} s the estimate "
-        f"{held:.2f} m/s and the truth {drift:.2f} m/s"
+        f"stopped: telemetry median {estimate:.2f} m/s (max {max(speeds):.2f}), over "
+        f"{STOP_WINDOW_S:g} s the estimate {held:.2f} m/s and the truth {drift:.2f} m/s"
     )
     tol, truth_tol = (
         sitl.stop_tolerance_m_s,
         sitl.stop_truth_tolerance_m_s or sitl.stop_tolerance_m_s,
     )
     _check(estimate < tol and drift < truth_tol,
-           f"watchdog did not stop: {estimate:.2f} m/s by telemetry (tolerance {tol:g}), "
+           f"watchdog did not stop: {estimate:.2f} m/s by telemetry's median (tolerance {tol:g}), "
            f"over {STOP_WINDOW_S:g} s {drift:.2f} m/s by the truth (tolerance {truth_tol:g}) "
            f"and {held:.2f} m/s by the estimated position; {t}")  # fmt: skip
 

@@ -48,7 +48,9 @@ MOVE_TOLERANCE_M = {"ardupilot": 0.6, "px4": 1.6}
 # its estimate vs the truth after those 6 s: ArduCopter within 0.01 m, PX4 SIH 0.25 m
 TRUTH_TOLERANCE_M = {"ardupilot": 0.3, "px4": 0.5}
 # stopped by the watchdog (from 1 m/s; not stopped, PX4 SIH flies on at ~0.85 m/s): by
-# telemetry's speed, ArduCopter < 0.05 m/s, PX4 SIH up to 0.2 m/s. By the truth's mean
+# the median of telemetry's speed read 15 times over 3 s, ArduCopter < 0.05 m/s, PX4 SIH
+# 0.05-0.16 m/s in 16 runs (8 per backend, a busy 2-core machine), its single readings up
+# to 0.30 m/s (one reading was the check once, and failed at 0.31). By the truth's mean
 # speed over the 3 s after: ArduCopter 0.00-0.01 m/s; PX4 SIH holds its own estimate,
 # which wanders off the truth by 0.14-0.33 m/s (median per flight; 90th percentile up to
 # 0.65 m/s) and jumps (once its estimated position moved 2 m in those 3 s while its
