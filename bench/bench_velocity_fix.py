@@ -87,10 +87,11 @@ class Truth:
 
 
 def ticks(
-    folder: Path, pad_height_m: float, rate: OffsetRate
+    folder: Path, pad_height_m: float, *rates: OffsetRate
 ) -> Iterator[tuple[str, dict[str, Any], float, Velocity]]:
-    """Each tick of one flight, after its downward frame (if new) went into ``rate``: the
-    phase, the telemetry, the tick's time and the true velocity (forward, right)."""
+    """Each tick of one flight, after its downward frame (if new) went into every one of
+    ``rates``: the phase, the telemetry, the tick's time and the true velocity (forward,
+    right)."""
     geometry = AutonomyConfig().geometry(CameraName.DOWN)
     truth = Truth(folder)
     history: list[tuple[float, float, dict[str, Any]]] = []  # tick time, height, telemetry
@@ -110,7 +111,8 @@ def ticks(
             )
             if offset is not None:
                 estimate = (then["v_forward_m_s"], then["v_right_m_s"])
-                rate.update(offset[0], offset[1], then["yaw_rad"], obs["stamp_s"], estimate)
+                for rate in rates:
+                    rate.update(offset[0], offset[1], then["yaw_rad"], obs["stamp_s"], estimate)
         yaw = tel["yaw_rad"]
         vn, ve = truth.velocity_ne(tel["stamp_s"])
         yield (
@@ -123,13 +125,16 @@ def ticks(
 
 def replay(folder: Path, pad_height_m: float, make: Callable[[], OffsetRate],
            combine: Combine) -> list[float]:  # fmt: skip
-    """The corrected velocity's error (m/s) at each scored tick of one flight."""
-    rate = make()
+    """The velocity's error (m/s) at each scored tick of one flight: every DESCEND and LAND
+    tick where the default filter has a correction, so that every row is scored on the
+    same ticks (a filter without a correction there is the estimate alone, as it flies)."""
+    rate, default = make(), OffsetRate()
     errors: list[float] = []
-    for phase, tel, now, (vf, vr) in ticks(folder, pad_height_m, rate):
-        v = combine(rate, tel, now) if phase in _SCORED else None
-        if v is not None:
-            errors.append(math.hypot(v[0] - vf, v[1] - vr))
+    for phase, tel, now, (vf, vr) in ticks(folder, pad_height_m, rate, default):
+        if phase not in _SCORED or default.correction(now) is None:
+            continue
+        v = combine(rate, tel, now) or (tel["v_forward_m_s"], tel["v_right_m_s"])
+        errors.append(math.hypot(v[0] - vf, v[1] - vr))
     return errors
 
 
@@ -163,8 +168,8 @@ def corrected(rate: OffsetRate, tel: dict[str, Any], now: float) -> Velocity | N
 
 
 def estimate_only(rate: OffsetRate, tel: dict[str, Any], now: float) -> Velocity | None:
-    """The estimate alone, at the ticks where a correction exists (the same ticks)."""
-    return None if rate.correction(now) is None else (tel["v_forward_m_s"], tel["v_right_m_s"])
+    """The estimate alone."""
+    return tel["v_forward_m_s"], tel["v_right_m_s"]
 
 
 def summary(errors: list[float]) -> str:
@@ -176,15 +181,16 @@ def summary(errors: list[float]) -> str:
     return f"ticks {n}, RMS {rms:.3f}, p50 {e[n // 2]:.3f}, p95 {e[min(int(0.95 * n), n - 1)]:.3f}"
 
 
-def _floats(text: str) -> list[float]:
+def _floats(text: str, zero: bool = False) -> list[float]:
     try:
         values = [float(x) for x in text.split(",") if x.strip()]
     except ValueError:
         raise argparse.ArgumentTypeError(
             f"not a comma-separated list of numbers: {text!r}"
         ) from None
-    if not values or not all(math.isfinite(v) and v > 0 for v in values):
-        raise argparse.ArgumentTypeError(f"need positive numbers, got {text!r}")
+    if not values or not all(math.isfinite(v) and (v > 0 or (zero and v == 0)) for v in values):
+        what = "non-negative" if zero else "positive"
+        raise argparse.ArgumentTypeError(f"need {what} numbers, got {text!r}")
     return values
 
 
@@ -193,6 +199,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("flights", type=Path, nargs="+")
     p.add_argument("--tau", type=_floats, default=[OffsetRate().tau_s])
     p.add_argument("--bias-tau", type=_floats, default=[OffsetRate().bias_tau_s])
+    p.add_argument("--shrink", type=partial(_floats, zero=True), default=[OffsetRate().shrink])
     p.add_argument("--pad-height", type=float, default=GuidanceConfig().pad_height_m,
                    help="taken off the logged altitude over the pad (0: a rangefinder "
                         "that sees the pad)")  # fmt: skip
@@ -205,12 +212,14 @@ def main(argv: list[str] | None = None) -> int:
 
     def row(name: str, make: Callable[[], OffsetRate], combine: Combine) -> None:
         errors = [x for f in folders for x in replay(f, args.pad_height, make, combine)]
-        print(f"{name:<28} {summary(errors)}")
+        print(f"{name:<36} {summary(errors)}")
 
     row("estimate alone", OffsetRate, estimate_only)
     for tau in args.tau:
         for bias in args.bias_tau:
-            row(f"tau {tau:g} s, bias {bias:g} s", partial(OffsetRate, tau, bias), corrected)
+            for shrink in args.shrink:
+                make = partial(OffsetRate, tau, bias, shrink=shrink)
+                row(f"tau {tau:g} s, bias {bias:g} s, shrink {shrink:g}", make, corrected)
     hold = MissionConfig().camera_blind_hold_s
     pairs = [blind_drift(f, args.pad_height, hold) for f in folders]
     print(f"blind touchdown descent (the default filter, a correction up to {hold:g} s old):")

@@ -53,19 +53,35 @@ class OffsetRate:
     more than ``max_gap_s`` between frames starts afresh; :meth:`correction` is None until
     two frames close enough have come, and ``2 * max_gap_s`` after the newest.
 
+    A correction within its own noise is shrunk towards none: by ``1 - (shrink * s / c)**2``
+    (at least 0), where ``c`` is its size and ``s`` the spread of the smoothed error about
+    it (root mean square over ``noise_tau_s``). Differentiated frame to frame, the offsets'
+    noise gives a correction that wanders by about 0.05 m/s about the truth; where the
+    estimate is good that wander is all the correction is, and it went into the setpoints.
+
     The time constants are measured: replayed on the logs of 20 PX4 SIH and 5 ArduCopter
     SITL landings against the simulators' truth, the corrected velocity over DESCEND and
     LAND was off by an RMS 0.087 m/s on PX4 (the estimate alone: 0.263) and 0.021 m/s on
     ArduCopter (0.027) with these, against 0.132 and 0.028 with 0.25 s and 0.8 s: PX4's
-    estimate error changes within half a second, so a slow bias lagged it."""
+    estimate error changes within half a second, so a slow bias lagged it. Shrinking
+    (``shrink`` 1), replayed alike: PX4 SIH 0.082 m/s RMS (0.081 without), the bundled SITL,
+    whose estimate is its truth, 0.059 (0.068), and over a 200 ms link 0.079 (0.109)."""
 
     def __init__(
-        self, tau_s: float = 0.15, bias_tau_s: float = 0.2, max_gap_s: float = 0.3
+        self,
+        tau_s: float = 0.15,
+        bias_tau_s: float = 0.2,
+        max_gap_s: float = 0.3,
+        shrink: float = 1.0,
+        noise_tau_s: float = 1.0,
     ) -> None:
-        if not (tau_s > 0.0 and bias_tau_s > 0.0 and max_gap_s > 0.0):
-            got = f"{tau_s}, {bias_tau_s}, {max_gap_s}"
-            raise ValueError(f"tau_s, bias_tau_s and max_gap_s must be > 0, got {got}")
+        times = (tau_s, bias_tau_s, max_gap_s, noise_tau_s)
+        if not (all(t > 0.0 for t in times) and shrink >= 0.0):
+            got = f"{', '.join(map(str, times))}, shrink {shrink}"
+            raise ValueError(f"the times must be > 0 and shrink >= 0, got {got}")
         self.tau_s, self.bias_tau_s, self.max_gap_s = tau_s, bias_tau_s, max_gap_s
+        self.shrink, self.noise_tau_s = shrink, noise_tau_s
+        self._noise = 0.0  # the mean square of the error about the smoothed error
         self._last: tuple[float, float, float, float] | None = None  # f, r, yaw, stamp
         self._seen: tuple[float, float] | None = None  # the camera's velocity, smoothed
         self._told: tuple[float, float] = (0.0, 0.0)  # the estimate, smoothed alike
@@ -115,17 +131,28 @@ class OffsetRate:
         error = (self._seen[0] - self._told[0], self._seen[1] - self._told[1])
         if self._bias is None:
             self._bias = error
+            self._noise = 0.0  # one frame pair: no spread known yet, taken whole
         else:
             b = dt / (self.bias_tau_s + dt)
             bf, br = turned(self._bias)
             self._bias = (bf + b * (error[0] - bf), br + b * (error[1] - br))
+            n = dt / (self.noise_tau_s + dt)
+            sq = (error[0] - bf) ** 2 + (error[1] - br) ** 2
+            self._noise += n * (sq - self._noise)
         self._at_s = stamp_s
+
+    def _shrunk(self) -> tuple[float, float] | None:
+        if self._bias is None or self.shrink <= 0.0:
+            return self._bias
+        m2 = self._bias[0] ** 2 + self._bias[1] ** 2
+        k = max(0.0, 1.0 - self.shrink**2 * self._noise / m2) if m2 > 0.0 else 0.0
+        return self._bias[0] * k, self._bias[1] * k
 
     def correction(self, now_s: float) -> tuple[float, float] | None:
         """What to add to the autopilot's velocity estimate (forward, right) m/s for the
         velocity over the pad; None when not known or its newest frame is older than
         ``2 * max_gap_s`` at ``now_s``."""
-        return None if self._stale(now_s) else self._bias
+        return None if self._stale(now_s) else self._shrunk()
 
     def held(self, now_s: float, hold_s: float) -> tuple[float, float] | None:
         """The newest correction while its frame is at most ``hold_s`` old, past the
@@ -134,7 +161,7 @@ class OffsetRate:
         about half a second to two)."""
         if self._bias is None or not now_s - self._at_s <= hold_s:
             return None
-        return self._bias
+        return self._shrunk()
 
     def _stale(self, now_s: float) -> bool:
         return self._seen is None or now_s - self._at_s > 2.0 * self.max_gap_s

@@ -165,6 +165,17 @@ def _precision_over(flight: FlightState, now_s: float) -> Pose | None:
     return Pose(target.ground_ne[0], target.ground_ne[1], flight.state.down_m, yaw)
 
 
+def _precision_descent(flight: FlightState, target: Pose) -> bool:
+    """Whether a precision landing over ``target`` descends yet: at once where the
+    firmware corrects on the way down, else from the first time it is within its radius."""
+    radius = flight.fw.precision_descent_radius_m(flight.params)
+    if radius is None or flight.precision_descending:
+        return True
+    off = math.hypot(target.north_m - flight.state.north_m, target.east_m - flight.state.east_m)
+    flight.precision_descending = off <= radius
+    return flight.precision_descending
+
+
 def vehicle_command(flight: FlightState, now_s: float) -> VehicleCommand:
     """The command for the vehicle until the next tick (may capture a hold pose)."""
     if not flight.armed:
@@ -175,9 +186,12 @@ def vehicle_command(flight: FlightState, now_s: float) -> VehicleCommand:
     ):  # fmt: skip
         return _takeoff(flight, flight.takeoff)
     if behaviour is Behaviour.LAND:
-        over = _precision_over(flight, now_s) or flight.land_over
-        over = over or stopping_pose(flight.state, flight.gains)
-        return descend_at(flight.state, over, flight.fw.land_speed_m_s(flight.params), flight.gains)
+        target = _precision_over(flight, now_s)
+        over = target or flight.land_over or stopping_pose(flight.state, flight.gains)
+        speed = flight.fw.land_speed_m_s(flight.params)
+        if target is not None and not _precision_descent(flight, target):
+            speed = 0.0  # the horizontal approach: over the target first, at its height
+        return descend_at(flight.state, over, speed, flight.gains)
     if behaviour is Behaviour.RTL:
         return _rtl(flight)
     if behaviour is Behaviour.EXTERNAL:

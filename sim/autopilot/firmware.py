@@ -134,6 +134,11 @@ class Firmware(ABC):
         came (None: this landing is not a precision landing)."""
         return None
 
+    def precision_descent_radius_m(self, params: ParamStore) -> float | None:
+        """A precision landing first flies over the target at its height and descends once
+        within this distance of it (None: it descends at once, correcting on the way)."""
+        return None
+
     @abstractmethod
     def takeoff_height(
         self, params: ParamStore, altitude_m: float, frame: AltitudeFrame, now_amsl_m: float,

@@ -113,6 +113,7 @@ class FlightState:
         self.manual_down_m: float | None = None  # altitude held while the throttle is centred
         self.landing_target: LandingTarget | None = None
         self.precision_over = False  # this landing descends over a landing target
+        self.precision_descending = False  # ... and is near enough over it to descend
         self.missions = (  # mission, fence, rally as uploaded
             MissionStore(item_check=px4_item_check, keep_partial=False)
             if firmware.personality == "px4"
@@ -129,7 +130,8 @@ class FlightState:
     @property
     def gains(self) -> Gains:
         """The guidance gains, the position gain the firmware's parameter where it has one
-        (ArduPilot ``PSC_POSXY_P``; read at every use, so a PARAM_SET applies at once)."""
+        (ArduPilot ``PSC_POSXY_P``, PX4 ``MPC_XY_P``; read at every use, so a PARAM_SET applies
+        at once)."""
         gain = self.fw.position_gain_per_s(self.params)
         return self._gains if gain is None else self._gains._replace(position_per_s=gain)
 
@@ -291,7 +293,7 @@ class FlightState:
             self.event(now_s, "mode", f"{self.mode.name} -> {spec.name}")
         self.mode = spec
         self.hold, self.land_over, self.rtl, self.manual_down_m = hold, None, None, None
-        self.precision_over = False
+        self.precision_over = self.precision_descending = False
         if spec.behaviour is not Behaviour.TAKEOFF:
             self.takeoff = None
         if spec.behaviour is Behaviour.EXTERNAL and self.fw.personality == "ardupilot":

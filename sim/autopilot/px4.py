@@ -4,8 +4,9 @@
   bits 16–23 and the sub mode in bits 24–31 (``px4_custom_mode``).
 - Modes: MANUAL 1, ALTCTL 2, POSCTL 3, AUTO 4 (sub TAKEOFF 2, LOITER 3, RTL 5, LAND 6,
   PRECLAND 9), OFFBOARD 6, STABILIZED 7. AUTO.PRECLAND descends over the newest
-  LANDING_TARGET (LOCAL_NED position) while it is younger than PLD_BTOUT, else where it
-  is, as AUTO.LAND (real PX4 would first climb and search for it). Boots in AUTO.LOITER
+  LANDING_TARGET (LOCAL_NED position) while it is younger than PLD_BTOUT, first flying
+  over it at its height until within PLD_HACC_RAD (PX4's horizontal approach), else where
+  it is, as AUTO.LAND (real PX4 would first climb and search for it). Boots in AUTO.LOITER
   ("Hold"), as PX4 SITL does without RC.
 - Take-off (MAV_CMD_NAV_TAKEOFF): switches to AUTO.TAKEOFF whether armed or not; the
   target is COMMAND_LONG param7 as AMSL, or MIS_TAKEOFF_ALT above the vehicle when it is
@@ -29,7 +30,9 @@ from sim.autopilot.firmware_params import PX4_SERVED
 from sim.autopilot.modes import Behaviour, ModeSpec
 from sim.autopilot.params import ParamSpec, ParamStore, served_specs
 
-__all__ = ["Px4", "px4_custom_mode"]
+__all__ = ["POSITION_GAIN_PER_S", "Px4", "px4_custom_mode"]
+
+POSITION_GAIN_PER_S = 0.95  # MPC_XY_P's default: LAND, RTL, holds and flights to a point
 
 _F, _I = mav.MAV_PARAM_TYPE_REAL32, mav.MAV_PARAM_TYPE_INT32
 
@@ -66,8 +69,10 @@ _PARAMS = (
     ParamSpec("MPC_Z_VEL_MAX_DN", 1.5, _F, 0.5, 4.0, "max descent rate, m/s"),
     ParamSpec("MPC_TKO_SPEED", 1.5, _F, 1.0, 5.0, "take-off climb rate, m/s"),
     ParamSpec("MPC_LAND_SPEED", 0.7, _F, 0.6, 10.0, "landing descent rate, m/s"),
+    ParamSpec("MPC_XY_P", POSITION_GAIN_PER_S, _F, 0.0, 2.0, "horizontal position gain, 1/s"),
     ParamSpec("NAV_ACC_RAD", 2.0, _F, 0.05, 200.0, "mission waypoint acceptance radius, m"),
     ParamSpec("PLD_BTOUT", 5.0, _F, 0.0, 10.0, "precision landing: target lost after, s"),
+    ParamSpec("PLD_HACC_RAD", 0.2, _F, 0.0, 10.0, "precision landing: descend within, m"),
     ParamSpec("MPC_VEL_MANUAL", 10.0, _F, 3.0, 20.0, "full-stick horizontal speed, m/s"),
     ParamSpec("MPC_MAN_Y_MAX", 150.0, _F, 0.0, 400.0, "full-stick yaw rate, deg/s"),
     ParamSpec("RTL_RETURN_ALT", 60.0, _F, 0.0, 150.0, "return altitude above home, m"),
@@ -159,8 +164,14 @@ class Px4(Firmware):
     def land_speed_m_s(self, params: ParamStore) -> float:
         return params.get("MPC_LAND_SPEED")
 
+    def position_gain_per_s(self, params: ParamStore) -> float | None:
+        return params.get("MPC_XY_P")
+
     def precision_landing_s(self, mode: str, params: ParamStore) -> float | None:
         return params.get("PLD_BTOUT") if mode == "AUTO.PRECLAND" else None
+
+    def precision_descent_radius_m(self, params: ParamStore) -> float | None:
+        return params.get("PLD_HACC_RAD")
 
     def takeoff_speed_m_s(self, params: ParamStore) -> float:
         return params.get("MPC_TKO_SPEED")

@@ -2,7 +2,7 @@
 
 The closed loop skips MAVLink: :class:`AutopilotShell` performs a decision on the vehicle
 model the way the bundled PX4 personality would (``sim.autopilot``'s guidance functions,
-PX4's default speeds):
+PX4's default speeds and position gain):
 
 - no request: stream the body-frame velocity setpoint (offboard);
 - ``TAKEOFF``: arm and climb at the take-off speed to ``takeoff_altitude_m`` above the
@@ -35,6 +35,7 @@ from sim.autopilot.guidance import (
     hold_pose,
     stopping_pose,
 )
+from sim.autopilot.px4 import POSITION_GAIN_PER_S
 from sim.vehicle import Idle, VehicleCommand, VehicleModel, VehicleState, VelocityBody
 from sim.vehicle.frames import ned_to_heading
 
@@ -99,7 +100,9 @@ class AutopilotShell:
         self.model = model
         self.config = config if config is not None else ShellConfig()
         loop = model.config.loop
-        self.gains = Gains.of(loop, model.config.airframe.climb_tau_s)
+        self.gains = Gains.of(loop, model.config.airframe.climb_tau_s)._replace(
+            position_per_s=POSITION_GAIN_PER_S  # the bundled PX4's MPC_XY_P, as it flies
+        )
         self._takeoff_gains = self.gains._replace(
             altitude_per_s=min(loop.altitude_p_gain_per_s, 0.5)
         )

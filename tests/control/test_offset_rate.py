@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
@@ -115,3 +116,53 @@ def test_a_correction_is_held_only_as_long_as_asked() -> None:
 def test_bad_settings_are_refused() -> None:
     with pytest.raises(ValueError):
         OffsetRate(tau_s=0.0)
+    with pytest.raises(ValueError):
+        OffsetRate(shrink=-1.0)
+    with pytest.raises(ValueError):
+        OffsetRate(noise_tau_s=0.0)
+
+
+def _hover_with_noise(rate: OffsetRate, error_f: float, seed: int) -> list[float]:
+    """A still vehicle 1 cm-noisy offsets at 30 Hz for 6 s, its estimate off by
+    ``error_f`` forward; the correction's forward error against the truth (-error_f) at
+    every frame after the first second."""
+    rng = np.random.default_rng(seed)
+    misses = []
+    for i in range(180):
+        t = i / 30.0
+        f, r = 0.2 + rng.normal(0.0, 0.01), -0.1 + rng.normal(0.0, 0.01)
+        rate.update(f, r, 0.0, t, (error_f, 0.0))
+        fix = rate.correction(t)
+        if t >= 1.0 and fix is not None:
+            misses.append(math.hypot(fix[0] + error_f, fix[1]))
+    return misses
+
+
+def test_a_correction_within_its_own_noise_is_shrunk_towards_none() -> None:
+    """Frame-to-frame offsets 1 cm noisy differentiate into 0.6 m/s, smoothed into a
+    correction that wanders by several cm/s about the true zero; shrunk by the spread
+    measured, most of it goes (what an exact estimate, as the bundled SITL's, got)."""
+    plain = [x for s in range(5) for x in _hover_with_noise(OffsetRate(shrink=0.0), 0.0, s)]
+    shrunk = [x for s in range(5) for x in _hover_with_noise(OffsetRate(), 0.0, s)]
+    assert np.median(shrunk) < 0.5 * np.median(plain)
+    assert np.mean(shrunk) < 0.8 * np.mean(plain)
+
+
+def test_a_correction_well_above_its_noise_is_kept() -> None:
+    """An estimate 0.3 m/s off (PX4 SIH's wander) with the same noise: the shrunk
+    correction finds nearly all of it (here 0.27 of the 0.3 m/s: the price of shrinking)."""
+    plain = [x for s in range(5) for x in _hover_with_noise(OffsetRate(shrink=0.0), 0.3, s)]
+    shrunk = [x for s in range(5) for x in _hover_with_noise(OffsetRate(), 0.3, s)]
+    assert np.median(shrunk) < 0.06
+    assert np.median(shrunk) < np.median(plain) + 0.03
+
+
+def test_without_shrinking_the_correction_is_the_smoothed_error_itself() -> None:
+    rate = OffsetRate(shrink=0.0)
+    rate.update(0.5, 0.0, 0.0, 0.0)
+    rate.update(0.49, 0.0, 0.0, 0.1)
+    rate.update(0.47, 0.0, 0.0, 0.2)  # seen 0.1 then 0.2 m/s: smoothed, then the bias
+    a, b = 0.1 / 0.25, 0.1 / 0.3
+    seen = 0.1 + a * (0.2 - 0.1)
+    assert rate.correction(0.2) == pytest.approx((0.1 + b * (seen - 0.1), 0.0))
+    assert OffsetRate().correction(0.0) is None

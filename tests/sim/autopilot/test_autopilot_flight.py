@@ -9,6 +9,7 @@ from autopilot_harness import Gcs, position_ned, velocity_body, velocity_ned
 
 from sim.autopilot import mav
 from sim.autopilot.firmware import Personality
+from sim.vehicle.command import VelocityNed
 
 
 def test_full_flight_for_each_personality(personality: Personality) -> None:
@@ -118,3 +119,31 @@ def test_return_to_launch_climbs_returns_and_lands(personality: Personality) -> 
     assert s.on_ground
     assert peak == pytest.approx(2.5, abs=0.15)
     assert math.hypot(s.north_m, s.east_m) < 0.35  # home is where it armed
+
+
+@pytest.mark.parametrize("gain", [0.5, 2.0])
+def test_a_landing_flies_to_its_spot_with_the_firmwares_position_gain(
+    personality: Personality, gain: float
+) -> None:
+    """LAND closes on its spot (the stopping point where it began) at the firmware's own
+    position gain (PX4 ``MPC_XY_P`` 0.95/s, ArduPilot ``PSC_POSXY_P`` 1.0/s by default),
+    set in flight: it is read at every use."""
+    default = {"px4": 0.95, "ardupilot": 1.0}[personality]
+    assert Gcs(personality).ap.flight.gains.position_per_s == pytest.approx(default)
+    gcs = Gcs(personality)
+    gcs.take_off(3.0)
+    gcs.start_external()
+    gcs.stream = velocity_ned(1.0)
+    gcs.run(3.0)
+    gcs.stream = None
+    gcs.set_param({"px4": "MPC_XY_P", "ardupilot": "PSC_POSXY_P"}[personality], gain)
+    mode = "AUTO.LAND" if personality == "px4" else "LAND"
+    assert gcs.set_mode(mode).result == mav.MAV_RESULT_ACCEPTED
+    for _ in range(5):  # the command of the tick just run, of the state it ended in
+        gcs.run(0.1)
+        spot, s, command = gcs.ap.flight.land_over, gcs.ap.state, gcs.ap.command
+        assert spot is not None and isinstance(command, VelocityNed)
+        off = (spot.north_m - s.north_m, spot.east_m - s.east_m)
+        assert math.hypot(*off) > 0.1  # still closing in
+        asked = (command.v_north_m_s, command.v_east_m_s)
+        assert asked == pytest.approx((gain * off[0], gain * off[1]), abs=1e-9)

@@ -37,16 +37,18 @@ pytestmark = pytest.mark.slow
 # ground truth and decisions
 _K = ("frames", "detections", "truth", "decisions")
 GOLDEN: dict[int, tuple[float | None, dict[str, str]]] = {
-    2: (25.0, dict(zip(_K, ("1d6b3f2e91f51745", "dd2fff25e596a92c", "242c3dc89cc73bc3",
-                            "f9923dba5e7dbc37"), strict=True))),
-    3: (None, dict(zip(_K, ("0d71d79e15861de0", "d707f640cdc04340", "01b56830be4e4267",
-                            "ccd1bd872a1c71dd"), strict=True))),
-    6: (None, dict(zip(_K, ("576b8df5e6df3283", "de4231100b873869", "0ecb330690d1b5c0",
-                            "6054a3e1fb7d62bb"), strict=True))),
+    2: (25.0, dict(zip(_K, ("11457485635e1423", "d3563fa67d4a11f6", "6dc9d9e3be03f26b",
+                            "4928058e94d80ca4"), strict=True))),
+    3: (None, dict(zip(_K, ("8a7b06a72bb199aa", "c28013ddbfb07094", "5cbda3003688d3b1",
+                            "93ae16b8448adb40"), strict=True))),
+    6: (None, dict(zip(_K, ("310a71193e41aef6", "f4cbb48c18480f42", "8101c7bbf05c0372",
+                            "2ba5b34025535af0"), strict=True))),
 }  # fmt: skip
-# changed by the velocity fix's quicker filter and the search closing in on a far estimate
-# (199cc84, 17a0511: what flies changed; 100 seeds re-measured, docs/benchmarks.md); the
-# cheaper renderer and detector merged after left all twelve as they were
+# changed by the camera's velocity fix shrinking a correction within its own noise
+# (control.history.OffsetRate.shrink) and the bundled PX4's own MPC_XY_P (0.95/s) in the
+# autopilot shell's LAND: what flies changed; 100 seeds re-measured, docs/benchmarks.md.
+# Before, the quicker velocity-fix filter and the search closing in on a far estimate
+# changed them; the cheaper renderer and detector merged since left all twelve as they were
 
 
 class _Digests:
