@@ -25,7 +25,6 @@ import argparse
 import contextlib
 import json
 import os
-import shutil
 import signal
 import subprocess
 import sys
@@ -89,16 +88,17 @@ def main() -> int:
     ap.add_argument("--seconds", type=float, default=20.0)
     ap.add_argument("--camera-fps", type=float, default=30.0)
     args = ap.parse_args()
-    chromium = os.environ.get("HELIPAD_CHROMIUM") or shutil.which("chromium")
+    sys.path.insert(0, str(REPO / "tests" / "fixtures"))
+    from chromium import INSTALL_HINT, find_chromium  # type: ignore[import-not-found]
+
+    chromium = find_chromium()
     if chromium is None:
-        print("Chromium is not installed: apt-get install -y chromium", file=sys.stderr)
+        print(INSTALL_HINT, file=sys.stderr)
         return 2
+    from mosquitto import free_tcp_port
     from playwright.sync_api import sync_playwright
 
     from gcs.process import die_with_parent
-
-    sys.path.insert(0, str(REPO / "tests" / "fixtures"))
-    from mosquitto import free_tcp_port
 
     with tempfile.TemporaryDirectory(prefix="bench-console-") as tmp:
         work = Path(tmp)

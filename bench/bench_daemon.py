@@ -251,14 +251,15 @@ def browser_client_main(port: int, stop: Any, result_path: str) -> None:
     """The console's live page open in Debian's Chromium (headless, Playwright), at the
     lowest CPU priority, until ``stop``; what it saw is the page's own count of the frames
     its worker drew (the forward camera) and of the WebSocket's telemetry messages."""
-    import shutil
-
     from playwright.sync_api import Error, sync_playwright
 
+    sys.path.insert(0, str(REPO / "tests" / "fixtures"))
+    from chromium import INSTALL_HINT, find_chromium  # type: ignore[import-not-found]
+
     os.nice(19)
-    chromium = os.environ.get("HELIPAD_CHROMIUM") or shutil.which("chromium")
+    chromium = find_chromium()
     if chromium is None:
-        raise SystemExit("Chromium is not installed: apt-get install -y chromium")
+        raise SystemExit(INSTALL_HINT)
     counted = "() => ({frames: window.__benchFrames || 0, telemetry: window.__benchBeats || 0})"
     watch = """() => {
       window.__benchFrames = 0; window.__benchBeats = 0;

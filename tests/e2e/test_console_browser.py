@@ -18,7 +18,6 @@ import asyncio
 import contextlib
 import json
 import os
-import shutil
 import signal
 import socket
 import subprocess
@@ -38,6 +37,7 @@ from tests.e2e.daemon_flights import REPO, policy_args, read_jsonl
 
 sys.path.insert(0, str(REPO / "tests" / "fixtures"))
 sys.path.insert(0, str(REPO / "tests" / "gcs" / "web"))
+from chromium import INSTALL_HINT, find_chromium
 from console_rig import Frame, image, rig, tick
 from mosquitto import free_tcp_port
 from openapi_check import check
@@ -46,11 +46,10 @@ pytestmark = pytest.mark.slow
 
 TOKEN = "browser-test-commander-token"
 FLYING = {"search", "approach", "switch", "align", "descend", "lost"}
-INSTALL_HINT = "Chromium is not installed: apt-get install -y chromium"
 
 
 def _chromium() -> str:
-    found = os.environ.get("HELIPAD_CHROMIUM") or shutil.which("chromium")
+    found = find_chromium()
     if found is None:
         if os.environ.get("CI") == "true":
             pytest.fail(f"CI=true and {INSTALL_HINT}", pytrace=False)
