@@ -1,7 +1,7 @@
 """How well the downward camera corrects the autopilot's velocity estimate over the pad.
 
 Run: ``.venv/bin/python bench/bench_velocity_fix.py FLIGHTS... [--tau 0.15,0.25]
-[--bias-tau 0.2,0.8] [--pad-height 0.3]``
+[--bias-tau 0.2,0.8] [--shrink 0,1] [--prior 0,0.15] [--pad-height 0.3]``
 
 ``FLIGHTS``: flight folders (or folders holding them, as ``helipad evaluate --out DIR``
 writes) with ``decisions.jsonl`` and a ground-truth ``scene-truth.jsonl`` (a firmware
@@ -10,10 +10,12 @@ detections and telemetry are replayed, in order, through the filter the autonomy
 (:class:`control.history.OffsetRate`, for every pair of ``--tau`` and ``--bias-tau``), with
 the pad offsets placed exactly as the autonomy places them (the telemetry of the frame's
 capture time, the height above the pad's face in ALIGN, DESCEND and LAND: ``--pad-height``
-is taken off the logged altitude there, as a flight without a rangefinder that sees the pad
-does). At every DESCEND and LAND tick the corrected velocity (the estimate plus the
-filter's correction) is compared with the simulator's true velocity at the telemetry's
-time. The first row is the autopilot's estimate alone, at the same ticks: the baseline.
+is taken off the logged altitude there unless the flight's altitude is a rangefinder's
+that sees the pad, by its telemetry's ``ranged`` and its ``config.toml``'s
+``autonomy.rangefinder_sees_pad``, as the autonomy does). At every DESCEND and LAND tick
+where the default filter has a correction, the velocity (the estimate plus the filter's
+correction, the estimate alone where it has none) is compared with the simulator's true
+velocity at the telemetry's time. The first row is the estimate alone: the baseline.
 
 A second table takes the touchdown's blind descent under the camera (LAND, the pad too
 close to see, no fresh correction): the autopilot holds its estimate at the setpoint, so a
@@ -42,6 +44,7 @@ from control.guidance import GuidanceConfig
 from control.history import OffsetRate
 from control.mission import MissionConfig
 from control.signals import CameraName
+from gcs.flightlog.reader import rangefinder_sees_pad
 
 _FACE_PHASES = ("align", "descend", "land")  # heights over the pad's face
 _SCORED = ("descend", "land")
@@ -94,11 +97,14 @@ def ticks(
     right)."""
     geometry = AutonomyConfig().geometry(CameraName.DOWN)
     truth = Truth(folder)
+    config = folder / "config.toml"
+    sees_pad = rangefinder_sees_pad(config.read_text() if config.is_file() else None)
     history: list[tuple[float, float, dict[str, Any]]] = []  # tick time, height, telemetry
     last_frame: float | None = None
     for row in _jsonl(folder / "decisions.jsonl"):
         tel, now, phase = row["telemetry"], row["t_s"], row["phase"]
-        over_face = pad_height_m if phase in _FACE_PHASES else 0.0
+        to_face = tel.get("ranged", True) is not False and sees_pad
+        over_face = pad_height_m if phase in _FACE_PHASES and not to_face else 0.0
         history.append((now, tel["altitude_m"] - over_face, tel))
         obs = row.get("observation")
         if obs and obs["camera"] == CameraName.DOWN.value and obs["stamp_s"] != last_frame:
@@ -200,9 +206,15 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--tau", type=_floats, default=[OffsetRate().tau_s])
     p.add_argument("--bias-tau", type=_floats, default=[OffsetRate().bias_tau_s])
     p.add_argument("--shrink", type=partial(_floats, zero=True), default=[OffsetRate().shrink])
+    p.add_argument(
+        "--prior",
+        type=partial(_floats, zero=True),
+        default=[OffsetRate().prior_spread_m_s],
+        help="the spread (m/s) assumed for a fresh start's first corrections",
+    )
     p.add_argument("--pad-height", type=float, default=GuidanceConfig().pad_height_m,
-                   help="taken off the logged altitude over the pad (0: a rangefinder "
-                        "that sees the pad)")  # fmt: skip
+                   help="the box's height, taken off the logged altitude over the pad "
+                        "unless it is a rangefinder's that sees the pad")  # fmt: skip
     args = p.parse_args(argv)
     folders = list(flight_dirs(args.flights))
     if not folders:
@@ -212,14 +224,16 @@ def main(argv: list[str] | None = None) -> int:
 
     def row(name: str, make: Callable[[], OffsetRate], combine: Combine) -> None:
         errors = [x for f in folders for x in replay(f, args.pad_height, make, combine)]
-        print(f"{name:<36} {summary(errors)}")
+        print(f"{name:<40} {summary(errors)}")
 
     row("estimate alone", OffsetRate, estimate_only)
     for tau in args.tau:
         for bias in args.bias_tau:
             for shrink in args.shrink:
-                make = partial(OffsetRate, tau, bias, shrink=shrink)
-                row(f"tau {tau:g} s, bias {bias:g} s, shrink {shrink:g}", make, corrected)
+                for prior in args.prior if shrink > 0 else args.prior[:1]:
+                    make = partial(OffsetRate, tau, bias, shrink=shrink, prior_spread_m_s=prior)
+                    name = f"tau {tau:g}, bias {bias:g}, shrink {shrink:g}"
+                    row(name + (f", prior {prior:g}" if shrink > 0 else ""), make, corrected)
     hold = MissionConfig().camera_blind_hold_s
     pairs = [blind_drift(f, args.pad_height, hold) for f in folders]
     print(f"blind touchdown descent (the default filter, a correction up to {hold:g} s old):")

@@ -55,17 +55,20 @@ class OffsetRate:
 
     A correction within its own noise is shrunk towards none: by ``1 - (shrink * s / c)**2``
     (at least 0), where ``c`` is its size and ``s`` the spread of the smoothed error about
-    it (root mean square over ``noise_tau_s``). Differentiated frame to frame, the offsets'
-    noise gives a correction that wanders by about 0.05 m/s about the truth; where the
-    estimate is good that wander is all the correction is, and it went into the setpoints.
+    it (root mean square over ``noise_tau_s``, starting from ``prior_spread_m_s`` after a
+    fresh start, when a correction rests on a pair or two of frames). Differentiated frame
+    to frame, the offsets' noise gives a correction that wanders about the truth, most
+    just after a start; where the estimate is good that wander is all the correction is,
+    and it went into the setpoints.
 
     The time constants are measured: replayed on the logs of 20 PX4 SIH and 5 ArduCopter
     SITL landings against the simulators' truth, the corrected velocity over DESCEND and
     LAND was off by an RMS 0.087 m/s on PX4 (the estimate alone: 0.263) and 0.021 m/s on
     ArduCopter (0.027) with these, against 0.132 and 0.028 with 0.25 s and 0.8 s: PX4's
     estimate error changes within half a second, so a slow bias lagged it. Shrinking
-    (``shrink`` 1), replayed alike: PX4 SIH 0.082 m/s RMS (0.081 without), the bundled SITL,
-    whose estimate is its truth, 0.059 (0.068), and over a 200 ms link 0.079 (0.109)."""
+    (``shrink`` 1, prior spread 0.15 m/s), replayed alike: PX4 SIH 0.082 m/s RMS (0.078
+    without), ArduCopter 0.026 (0.021), the bundled SITL, whose estimate is its truth,
+    0.008 (0.022), over a 200 ms link 0.034 (0.065)."""
 
     def __init__(
         self,
@@ -74,13 +77,15 @@ class OffsetRate:
         max_gap_s: float = 0.3,
         shrink: float = 1.0,
         noise_tau_s: float = 1.0,
+        prior_spread_m_s: float = 0.15,
     ) -> None:
         times = (tau_s, bias_tau_s, max_gap_s, noise_tau_s)
-        if not (all(t > 0.0 for t in times) and shrink >= 0.0):
-            got = f"{', '.join(map(str, times))}, shrink {shrink}"
-            raise ValueError(f"the times must be > 0 and shrink >= 0, got {got}")
+        if not (all(t > 0.0 for t in times) and shrink >= 0.0 and prior_spread_m_s >= 0.0):
+            got = f"{', '.join(map(str, times))}, shrink {shrink}, prior {prior_spread_m_s}"
+            raise ValueError(f"the times must be > 0, shrink and prior >= 0, got {got}")
         self.tau_s, self.bias_tau_s, self.max_gap_s = tau_s, bias_tau_s, max_gap_s
         self.shrink, self.noise_tau_s = shrink, noise_tau_s
+        self.prior_spread_m_s = prior_spread_m_s
         self._noise = 0.0  # the mean square of the error about the smoothed error
         self._last: tuple[float, float, float, float] | None = None  # f, r, yaw, stamp
         self._seen: tuple[float, float] | None = None  # the camera's velocity, smoothed
@@ -131,7 +136,9 @@ class OffsetRate:
         error = (self._seen[0] - self._told[0], self._seen[1] - self._told[1])
         if self._bias is None:
             self._bias = error
-            self._noise = 0.0  # one frame pair: no spread known yet, taken whole
+            # one frame pair: its spread not known yet, so that of a rate from so few
+            # frames is assumed, which the spread measured then replaces (over noise_tau_s)
+            self._noise = self.prior_spread_m_s**2
         else:
             b = dt / (self.bias_tau_s + dt)
             bf, br = turned(self._bias)

@@ -10,6 +10,7 @@ line.
 from __future__ import annotations
 
 import json
+import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -17,7 +18,7 @@ from typing import Any
 from gcs.flightlog.records import DECISION_SCHEMA, EVENT_SCHEMA, SUMMARY_SCHEMA
 from gcs.flightlog.writer import CONFIG, DECISIONS, EVENTS, SUMMARY, TLOG
 
-__all__ = ["FlightFolder", "FlightLogError", "read_flight", "read_jsonl"]
+__all__ = ["FlightFolder", "FlightLogError", "rangefinder_sees_pad", "read_flight", "read_jsonl"]
 
 
 class FlightLogError(ValueError):
@@ -36,6 +37,18 @@ class FlightFolder:
     tlog_path: Path | None
     torn_lines: int = 0
     notes: list[str] = field(default_factory=list)
+
+
+def rangefinder_sees_pad(config_text: str | None) -> bool:
+    """A flight's ``autonomy.rangefinder_sees_pad`` from its ``config.toml`` text (true when
+    it does not say, as the config's default)."""
+    if not config_text:
+        return True
+    try:
+        autonomy = tomllib.loads(config_text).get("autonomy", {})
+    except tomllib.TOMLDecodeError:
+        return True
+    return autonomy.get("rangefinder_sees_pad", True) is not False
 
 
 def read_jsonl(path: Path, schema: str) -> tuple[list[dict[str, Any]], int]:

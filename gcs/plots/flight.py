@@ -12,7 +12,6 @@ flight (its id, and its seed when the log records one).
 from __future__ import annotations
 
 import math
-import tomllib
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -35,7 +34,7 @@ from gcs.flightlog.analysis import (
     touchdown_point,
     wind_vector,
 )
-from gcs.flightlog.reader import FlightFolder
+from gcs.flightlog.reader import FlightFolder, rangefinder_sees_pad
 from gcs.plots import distance_text
 
 __all__ = [
@@ -454,17 +453,6 @@ def plot_altitude_velocity(flight: FlightFolder) -> Figure:
     return fig
 
 
-def rangefinder_sees_pad(flight: FlightFolder) -> bool:
-    """The flight's ``autonomy.rangefinder_sees_pad`` (true when its config does not say)."""
-    if not flight.config_text:
-        return True
-    try:
-        autonomy = tomllib.loads(flight.config_text).get("autonomy", {})
-    except tomllib.TOMLDecodeError:
-        return True
-    return autonomy.get("rangefinder_sees_pad", True) is not False
-
-
 def height_label(ranged: bool, sees_pad: bool) -> str:
     """What the logged altitude is above, for the height plot's legend."""
     if not ranged:
@@ -481,7 +469,7 @@ def _heights(ax: Axes, flight: FlightFolder, t: FloatArray) -> None:
     has_home = bool(np.isfinite(home).any())
     # logs from before the field was written were all over a rangefinder's range
     ranged = any(r.get("telemetry", {}).get("ranged", True) is not False for r in d)
-    sees_pad = rangefinder_sees_pad(flight)
+    sees_pad = rangefinder_sees_pad(flight.config_text)
     ax.plot(t, altitude, color="tab:blue", label=height_label(ranged, sees_pad), zorder=3)
     if has_home:
         ax.plot(t, home, color="0.2", lw=1.0, ls="-.", label="above the take-off point", zorder=3)

@@ -667,9 +667,11 @@ def test_the_blind_touchdown_still_subtracts_the_estimates_last_error() -> None:
     a = Autonomy(config)
     a.start(0.0)
     a.machine.go(Phase.LAND, "test", 0.0)
-    for i in range(10):  # the camera sees the vehicle move forward at 0.2 m/s: told 0
-        a._pad_rate.update(0.1 - 0.2 * i / 30, 0.0, 0.0, i / 30)
-    seen_at = 9 / 30
+    # the camera sees the vehicle move forward at 0.2 m/s for 3 s, told 0 (long enough for
+    # the correction's prior spread after a fresh start to have given way to its own)
+    for i in range(90):
+        a._pad_rate.update(0.3 - 0.2 * i / 30, 0.0, 0.0, i / 30)
+    seen_at = 89 / 30
     hold = config.mission.camera_blind_hold_s
     blind = a.step(None, tel(seen_at + 0.8, alt=0.1), None, seen_at + 0.8)
     assert any("descending straight" in r for r in blind.reasons)

@@ -78,7 +78,7 @@ def test_noise_is_smoothed_and_a_still_vehicle_needs_little_correction() -> None
 
 
 def test_nothing_before_two_frames_after_a_gap_or_once_stale() -> None:
-    rate = OffsetRate(tau_s=0.25, max_gap_s=0.3)
+    rate = OffsetRate(tau_s=0.25, max_gap_s=0.3, shrink=0.0)
     assert rate.correction(0.0) is None
     rate.update(0.5, 0.0, 0.0, 0.0)
     assert rate.correction(0.0) is None  # one frame: no rate yet
@@ -95,7 +95,7 @@ def test_nothing_before_two_frames_after_a_gap_or_once_stale() -> None:
 
 
 def test_a_jump_of_the_offset_is_no_velocity() -> None:
-    rate = OffsetRate()
+    rate = OffsetRate(shrink=0.0)
     rate.update(0.10, 0.0, 0.0, 0.0)
     rate.update(0.099, 0.0, 0.0, 1 / 30)
     rate.update(0.45, 0.0, 0.0, 2 / 30)  # 0.35 m in a frame: another fiducial, not flight
@@ -104,7 +104,7 @@ def test_a_jump_of_the_offset_is_no_velocity() -> None:
 
 
 def test_a_correction_is_held_only_as_long_as_asked() -> None:
-    rate = OffsetRate(max_gap_s=0.3)
+    rate = OffsetRate(max_gap_s=0.3, shrink=0.0)
     assert rate.held(0.0, 1.5) is None
     rate.update(0.5, 0.0, 0.0, 0.0)
     rate.update(0.49, 0.0, 0.0, 0.1)
@@ -120,6 +120,22 @@ def test_bad_settings_are_refused() -> None:
         OffsetRate(shrink=-1.0)
     with pytest.raises(ValueError):
         OffsetRate(noise_tau_s=0.0)
+    with pytest.raises(ValueError):
+        OffsetRate(prior_spread_m_s=-0.1)
+
+
+@pytest.mark.parametrize(("seen_m_s", "kept"), [(0.1, 0.0), (0.5, 1.0 - 0.15**2 / 0.5**2)])
+def test_a_first_correction_from_one_pair_of_frames_is_judged_by_the_prior_spread(
+    seen_m_s: float, kept: float
+) -> None:
+    """Right after a start the correction rests on one pair of frames, whose spread is
+    not known yet: the prior's (0.15 m/s) stands in, so 0.1 m/s from one pair is taken for
+    noise, and 0.5 m/s mostly kept."""
+    rate = OffsetRate()
+    rate.update(0.5, 0.0, 0.0, 0.0)
+    rate.update(0.5 - seen_m_s * 0.1, 0.0, 0.0, 0.1)  # told 0: all of it is the error
+    fix = rate.correction(0.1)
+    assert fix is not None and fix == pytest.approx((seen_m_s * kept, 0.0), abs=1e-9)
 
 
 def _hover_with_noise(rate: OffsetRate, error_f: float, seed: int) -> list[float]:

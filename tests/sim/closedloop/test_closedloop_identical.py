@@ -37,15 +37,16 @@ pytestmark = pytest.mark.slow
 # ground truth and decisions
 _K = ("frames", "detections", "truth", "decisions")
 GOLDEN: dict[int, tuple[float | None, dict[str, str]]] = {
-    2: (25.0, dict(zip(_K, ("11457485635e1423", "d3563fa67d4a11f6", "6dc9d9e3be03f26b",
-                            "4928058e94d80ca4"), strict=True))),
-    3: (None, dict(zip(_K, ("8a7b06a72bb199aa", "c28013ddbfb07094", "5cbda3003688d3b1",
-                            "93ae16b8448adb40"), strict=True))),
-    6: (None, dict(zip(_K, ("310a71193e41aef6", "f4cbb48c18480f42", "8101c7bbf05c0372",
-                            "2ba5b34025535af0"), strict=True))),
+    2: (25.0, dict(zip(_K, ("6f71638f7d8fc0ac", "c98115e9331b5b6a", "8635bdd1b1ae5cd6",
+                            "52bae214056e55ae"), strict=True))),
+    3: (None, dict(zip(_K, ("9978bd50757b00d0", "4625d4eaa4102042", "02c42ae896304e52",
+                            "fbeff6ca7ce196ff"), strict=True))),
+    6: (None, dict(zip(_K, ("032c4c6a9801b750", "ebf4d2a701afb167", "71a9ba73f2718e5e",
+                            "092585b3360ca80a"), strict=True))),
 }  # fmt: skip
 # changed by the camera's velocity fix shrinking a correction within its own noise
-# (control.history.OffsetRate.shrink) and the bundled PX4's own MPC_XY_P (0.95/s) in the
+# (control.history.OffsetRate.shrink, then its prior spread for a fresh start's first
+# corrections) and the bundled PX4's own MPC_XY_P (0.95/s) in the
 # autopilot shell's LAND: what flies changed; 100 seeds re-measured, docs/benchmarks.md.
 # Before, the quicker velocity-fix filter and the search closing in on a far estimate
 # changed them; the cheaper renderer and detector merged since left all twelve as they were
