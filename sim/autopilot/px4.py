@@ -32,7 +32,7 @@ from sim.autopilot.params import ParamSpec, ParamStore, served_specs
 
 __all__ = ["POSITION_GAIN_PER_S", "Px4", "px4_custom_mode"]
 
-POSITION_GAIN_PER_S = 0.95  # MPC_XY_P's default: LAND, RTL, holds and flights to a point
+POSITION_GAIN_PER_S = 0.95  # MPC_XY_P's default: LAND, RTL, flights to a point (not holds)
 
 _F, _I = mav.MAV_PARAM_TYPE_REAL32, mav.MAV_PARAM_TYPE_INT32
 
