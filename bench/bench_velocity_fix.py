@@ -34,6 +34,7 @@ import json
 import math
 import sys
 from collections.abc import Callable, Iterator
+from dataclasses import replace
 from functools import cache, partial
 from pathlib import Path
 from typing import Any
@@ -68,6 +69,15 @@ def _jsonl(path: Path) -> list[dict[str, Any]]:
     return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
 
 
+@cache
+def _guidance(folder: Path, pad_height_m: float) -> GuidanceConfig:
+    """The guidance the flight's heights were judged with: its ``config.toml``'s
+    ``autonomy.rangefinder_sees_pad`` and the box's height."""
+    config = folder / "config.toml"
+    sees_pad = rangefinder_sees_pad(config.read_text() if config.is_file() else None)
+    return replace(GuidanceConfig(), pad_height_m=pad_height_m, rangefinder_sees_pad=sees_pad)
+
+
 class Truth:
     """The simulator's true horizontal velocity (NED) at a time of its clock."""
 
@@ -97,15 +107,15 @@ def ticks(
     right)."""
     geometry = AutonomyConfig().geometry(CameraName.DOWN)
     truth = Truth(folder)
-    config = folder / "config.toml"
-    sees_pad = rangefinder_sees_pad(config.read_text() if config.is_file() else None)
+    guidance = _guidance(folder, pad_height_m)
     history: list[tuple[float, float, dict[str, Any]]] = []  # tick time, height, telemetry
     last_frame: float | None = None
     for row in _jsonl(folder / "decisions.jsonl"):
         tel, now, phase = row["telemetry"], row["t_s"], row["phase"]
-        to_face = tel.get("ranged", True) is not False and sees_pad
-        over_face = pad_height_m if phase in _FACE_PHASES and not to_face else 0.0
-        history.append((now, tel["altitude_m"] - over_face, tel))
+        height = tel["altitude_m"]
+        if phase in _FACE_PHASES:  # as the autonomy judges it (Autonomy._height_over_pad)
+            height = guidance.face_height_m(height, tel.get("ranged", True) is not False)
+        history.append((now, height, tel))
         obs = row.get("observation")
         if obs and obs["camera"] == CameraName.DOWN.value and obs["stamp_s"] != last_frame:
             last_frame = obs["stamp_s"]

@@ -689,10 +689,10 @@ class Autonomy:
         against it, a 0.3 m box under a vehicle 0.5 m up made every offset 2.5 times too
         large."""
         g = self.config.guidance
-        to_face = tel.ranged and g.rangefinder_sees_pad
-        if to_face or self.phase not in _OVER_PAD or not math.isfinite(tel.altitude_m):
+        if self.phase not in _OVER_PAD or not math.isfinite(tel.altitude_m):
             return tel
-        return replace(tel, altitude_m=tel.altitude_m - g.pad_height_m)
+        face = g.face_height_m(tel.altitude_m, tel.ranged)
+        return tel if face == tel.altitude_m else replace(tel, altitude_m=face)
 
     def _take_request(self, tel: Telemetry, now: float) -> VehicleRequest | None:
         if self._request is None:

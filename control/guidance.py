@@ -147,6 +147,15 @@ class GuidanceConfig:
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"GuidanceConfig.{name} must be in [0, 1]")
 
+    def face_height_m(self, altitude_m: float, ranged: bool) -> float:
+        """A reported altitude as the height above the pad's face, over the pad: a
+        rangefinder that sees the pad measures that; an altitude above the take-off point
+        (``ranged`` False) or a range that passes the pad (``rangefinder_sees_pad`` False)
+        is the pad's height more."""
+        if ranged and self.rangefinder_sees_pad:
+            return altitude_m
+        return altitude_m - self.pad_height_m
+
 
 def wrap_pi(angle: float) -> float:
     return (angle + math.pi) % (2.0 * math.pi) - math.pi

@@ -97,3 +97,16 @@ def test_marker_rate_follows_the_body_velocity() -> None:
     assert (marker_rate(0.3, 0.0, 1.2) or (0, 0))[1] > slow[1] > 0.0  # higher: slower
     assert marker_rate(math.nan, 0.0, 1.2) is None
     assert marker_rate(0.3, 0.0, -1.0) is None
+
+
+@pytest.mark.parametrize(
+    ("ranged", "sees_pad", "face"),
+    [(True, True, 0.8), (True, False, 0.5), (False, True, 0.5), (False, False, 0.5)],
+)
+def test_the_height_over_the_pads_face_takes_the_box_off_unless_a_rangefinder_sees_it(
+    ranged: bool, sees_pad: bool, face: float
+) -> None:
+    """One rule for the autonomy and the velocity fix's replay bench: 0.8 m reported over
+    a 0.3 m box is 0.8 m above its face only from a rangefinder that sees the box."""
+    g = GuidanceConfig(pad_height_m=0.3, rangefinder_sees_pad=sees_pad)
+    assert g.face_height_m(0.8, ranged) == pytest.approx(face)

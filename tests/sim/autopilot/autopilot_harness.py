@@ -88,7 +88,6 @@ class Gcs:
         self.received: list[tuple[float, Message]] = []
         self.stream: Message | None = None  # resent at stream_hz while set
         self.stream_hz = 20.0
-        self.track: list[tuple[float, float]] = []  # what a test keeps of the flight
         self._next_stream_s = 0.0
         self.run(0.0)
 

@@ -53,7 +53,11 @@ def test_body_from_level_inverts_level_from_body() -> None:
     assert back == pytest.approx((0.3, -0.7, 1.2))
 
 
-def _land(personality: Personality, *, precision: bool) -> Gcs:
+def _land(
+    personality: Personality, *, precision: bool, track: list[tuple[float, float]] | None = None
+) -> Gcs:
+    """Take off to 2 m and land with a target 1 m north; ``track`` gets (the distance off
+    the target, the height) every 0.1 s of the descent."""
     gcs = Gcs(personality)
     if personality == "ardupilot" and precision:
         gcs.set_param("PLND_ENABLED", 1, mav.MAV_PARAM_TYPE_INT8)
@@ -70,8 +74,9 @@ def _land(personality: Personality, *, precision: bool) -> Gcs:
     for _ in range(150):  # 10 Hz targets while it comes down
         gcs.send(_target_message(gcs, north, east))  # type: ignore[arg-type]
         gcs.run(0.1)
-        s = gcs.ap.state
-        gcs.track.append((math.hypot(north - s.north_m, east - s.east_m), -s.down_m))
+        if track is not None:
+            s = gcs.ap.state
+            track.append((math.hypot(north - s.north_m, east - s.east_m), -s.down_m))
     gcs.run(1.0)
     assert gcs.ap.state.on_ground
     return gcs
@@ -80,11 +85,14 @@ def _land(personality: Personality, *, precision: bool) -> Gcs:
 def test_px4_approaches_the_target_at_its_height_then_descends() -> None:
     """PX4's precision landing flies over the target first and descends once within
     PLD_HACC_RAD (0.2 m) of it; ArduPilot's descends at once, correcting on the way."""
-    px4, ardupilot = _land("px4", precision=True), _land("ardupilot", precision=True)
-    far = [height for off, height in px4.track if off > 0.25]
+    px4: list[tuple[float, float]] = []
+    ardupilot: list[tuple[float, float]] = []
+    _land("px4", precision=True, track=px4)
+    _land("ardupilot", precision=True, track=ardupilot)
+    far = [height for off, height in px4 if off > 0.25]
     assert far and min(far) > 1.9  # taken off to 2 m: held there while 0.25 m or more off
-    assert any(off < 0.2 and height < 1.0 for off, height in px4.track)
-    assert any(off > 0.4 and height < 1.8 for off, height in ardupilot.track)
+    assert any(off < 0.2 and height < 1.0 for off, height in px4)
+    assert any(off > 0.4 and height < 1.8 for off, height in ardupilot)
 
 
 @pytest.mark.parametrize("personality", ["px4", "ardupilot"])
