@@ -37,6 +37,7 @@ QUICK = (
     "sim/closedloop/test_closedloop_pilot.py",
     "sim/test_faults.py",
     "sim/sitl/test_sitl_scene.py",
+    "sim/sitl/test_firmware_wind.py",
     "sim/gridworld/test_world.py",
     "sim/gridworld/test_front.py",
     "sim/gridworld/test_mo_env.py",

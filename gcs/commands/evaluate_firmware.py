@@ -26,6 +26,7 @@ from typing import TYPE_CHECKING, Any
 
 from gcs.commands.autopilot import AUTOPILOT_SPEED, find_autopilot_firmware, refuse_px4_gusts
 from gcs.errors import UsageError
+from sim.sitl.firmware_wind import WIND_UPDATE_S
 
 if TYPE_CHECKING:
     from gcs.config import ServiceConfig
@@ -321,8 +322,9 @@ def firmware_summary(
         "wind": f"PX4 SIH_WIND_N/E: {scenario.wind_speed_m_s:g} m/s steady from each seed's "
         "direction, no gusts (SIH has none)"
         if px4
-        else f"ArduCopter SIM_WIND_*: {scenario.wind_speed_m_s:g} m/s steady from each seed's "
-        f"direction, turbulence {scenario.gust_sigma_m_s:g} m/s",
+        else f"ArduCopter SIM_WIND_SPD/DIR: {scenario.wind_speed_m_s:g} m/s steady from each "
+        f"seed's direction, gusts {scenario.gust_sigma_m_s:g} m/s (the scenario's, set every "
+        f"{WIND_UPDATE_S:g} s of the firmware's clock)",
         "wind_m_s": {
             "steady": scenario.wind_speed_m_s,
             "gusts": 0.0 if px4 else scenario.gust_sigma_m_s,

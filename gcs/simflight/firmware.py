@@ -7,8 +7,10 @@ firmware's simulated state and served as MJPEG, as ``helipad sitl`` serves them)
 daemon (:func:`gcs.daemon.service.run_service`) flying the firmware over its real MAVLink
 link and the scene's streams. The default scenario of ``--seed`` places the landing box
 3–8 m from the firmware's home (the firmware's home is the scenario's start point); its
-wind is the firmware's own (ArduCopter ``SIM_WIND_SPD``/``SIM_WIND_DIR``/``SIM_WIND_TURB``,
-PX4 SIH ``SIH_WIND_N``/``SIH_WIND_E``, steady only). ArduCopter boots at
+wind is flown by the firmware's own physics: ArduCopter the scenario's steady wind and
+gusts, set by the scene as ``SIM_WIND_SPD``/``SIM_WIND_DIR`` on its clock
+(:mod:`sim.sitl.firmware_wind` says why not ``SIM_WIND_TURB``), PX4 SIH its steady part
+as ``SIH_WIND_N``/``SIH_WIND_E`` (SIH has no gusts). ArduCopter boots at
 :data:`gcs.firmware.boost.BOOT_SPEED` until its EKF uses GPS, then flies at the flight's
 speed (the summary's ``boot`` says so). The touchdown comes from the scene's
 ground truth (the firmware's state): the first contact with the drawn box's top or the
@@ -19,7 +21,6 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
-import math
 import sys
 from collections.abc import Callable
 from contextlib import AbstractAsyncContextManager
@@ -43,6 +44,7 @@ from gcs.simflight.fly import (
     touchdown_finish,
 )
 from sim.closedloop.scenario import ScenarioConfig, draw_flight
+from sim.sitl.firmware_wind import BOOT_PARAMS, WIND_UPDATE_S, wind_from
 from sim.vehicle.wind import WindConfig
 
 __all__ = ["AUTOPILOTS", "LinkVia", "firmware_params", "fly_firmware", "scene_command"]
@@ -63,8 +65,10 @@ def firmware_params(
 ) -> tuple[dict[str, float], str]:
     """The boot parameters of a flight and what the summary says of its wind.
 
-    ArduCopter: the scenario's steady wind (``SIM_WIND_DIR`` is where it blows from) and
-    its gusts as ``SIM_WIND_TURB``, and its GCS failsafe watching this daemon (land after
+    ArduCopter: the scenario's steady wind (``SIM_WIND_DIR`` is where it blows from) at
+    full strength at every height and no turbulence of its own
+    (:data:`sim.sitl.firmware_wind.BOOT_PARAMS`; the scene sets the gusts on top while it
+    flies), and its GCS failsafe watching this daemon (land after
     ``FS_GCS_TIMEOUT`` without its HEARTBEAT; ArduCopter 4.7 names the watched system
     ``MAV_GCS_SYSID``), as for the bundled ArduPilot; with ``precision_landing`` its
     precision landing on LANDING_TARGET from a companion computer (``PLND_ENABLED`` 1,
@@ -75,8 +79,7 @@ def firmware_params(
     """
     wind = draw_flight(flight_scenario(opts), opts.seed).vehicle.wind
     north, east = wind.steady_north_m_s, wind.steady_east_m_s
-    speed = math.hypot(north, east)
-    from_deg = math.degrees(math.atan2(-east, -north)) % 360.0
+    speed, from_deg = wind_from(north, east)
     if kind != "ardupilot":
         said = f"{speed:.2f} m/s from {from_deg:.0f} deg, steady (PX4 SIH_WIND_N/E; no gusts)"
         px4 = {"SIH_WIND_N": round(-north, 3), "SIH_WIND_E": round(-east, 3)}
@@ -84,15 +87,21 @@ def firmware_params(
     params = {
         "SIM_WIND_SPD": round(speed, 3),
         "SIM_WIND_DIR": round(from_deg, 1),
-        "SIM_WIND_TURB": round(wind.gust_sigma_m_s, 3),
+        **BOOT_PARAMS,
         "FS_GCS_ENABLE": 5.0,
         "MAV_GCS_SYSID": float(gcs_sysid),  # SYSID_MYGCS before ArduPilot 4.7
     }
     if precision_landing:
         params |= {"PLND_ENABLED": 1.0, "PLND_TYPE": 1.0}
+    gusts = (
+        f", gusts {wind.gust_sigma_m_s:g} m/s over {wind.gust_correlation_s:g} s "
+        f"({wind.gust_model})"
+        if wind.gust_sigma_m_s > 0
+        else ""
+    )
     said = (
-        f"{speed:.2f} m/s from {from_deg:.0f} deg, turbulence {wind.gust_sigma_m_s:g} m/s "
-        "(ArduCopter SIM_WIND_*)"
+        f"{speed:.2f} m/s from {from_deg:.0f} deg{gusts} (the scenario's, set as ArduCopter "
+        f"SIM_WIND_SPD/DIR every {WIND_UPDATE_S:g} s of its clock; SIM_WIND_T 1, TURB 0)"
     )
     return params, said if speed > 0 or wind.gust_sigma_m_s > 0 else "calm (ArduCopter)"
 
@@ -105,7 +114,7 @@ def _flown_wind(kind: str, wind: WindConfig) -> WindConfig:
 def scene_command(sitl: FirmwareSitl, opts: FlyOptions, truth: Path) -> list[str]:
     """The scene process's command line: the firmware's state in, both cameras out."""
     setup = draw_flight(flight_scenario(opts), opts.seed)
-    return [
+    args = [
         sys.executable, "-m", "sim.sitl.scene",
         "--firmware", sitl.kind,
         "--port", str(sitl.truth_port),
@@ -115,6 +124,15 @@ def scene_command(sitl: FirmwareSitl, opts: FlyOptions, truth: Path) -> list[str
         "--realism" if opts.realism else "--no-realism",
         "--truth", str(truth),
     ]  # fmt: skip
+    wind = _flown_wind(sitl.kind, setup.vehicle.wind)
+    if sitl.kind == "ardupilot" and (wind.gust_sigma_m_s or wind.steady_north_m_s
+                                     or wind.steady_east_m_s):  # fmt: skip
+        args += ["--wind-north", f"{wind.steady_north_m_s:.4f}",
+                 "--wind-east", f"{wind.steady_east_m_s:.4f}",
+                 "--gusts", f"{wind.gust_sigma_m_s:g}",
+                 "--gust-model", wind.gust_model if wind.gust_model != "none" else "gauss_markov",
+                 "--gust-correlation", f"{wind.gust_correlation_s:g}"]  # fmt: skip
+    return args
 
 
 async def fly_firmware(

@@ -13,6 +13,11 @@ simulator's true state over MAVLink and renders the bundled SITL's two cameras f
   from the ``HIL_ACTUATOR_CONTROLS`` that come with it (``time_usec``; the state's own
   ``time_usec`` is 0 there).
 
+ArduCopter also flies the scenario's wind (``--wind-north``/``--wind-east``/``--gusts``):
+:mod:`sim.sitl.firmware_wind` steps the bundled wind model on the firmware's clock and
+this process sets it as ``SIM_WIND_SPD``/``SIM_WIND_DIR`` on the same link (each update
+logged to ``--truth`` as ``wind``; the firmware's echoes counted).
+
 The firmware's position is taken as metres north, east and down of its first sample (its
 home, on the ground), and that point is ``--start-north``/``--start-east`` in the world:
 the landing box stands where the scenario puts it, 3–8 m from the vehicle. A frame is
@@ -59,9 +64,11 @@ from sim.render import (
     World,
     build_world,
 )
-from sim.sitl.config import SitlConfig
+from sim.sitl.config import SitlConfig, SitlConfigError
 from sim.sitl.feeds import CameraFeed
+from sim.sitl.firmware_wind import WIND_UPDATE_S, WindParams, WindUpdate
 from sim.sitl.mjpeg import MjpegServer, StreamError
+from sim.vehicle.wind import WindConfig
 
 __all__ = ["FirmwareState", "Scene", "SceneConfig", "main", "run_scene"]
 
@@ -72,6 +79,7 @@ _SYSID, _COMPID = 245, 191  # ours on the state link
 _AIRBORNE_M = 0.5  # above the floor by this much: flying
 _CONTACT_M = 0.08  # back within this of the floor: a touchdown
 _MAX_FRAMES_PER_SAMPLE = 2
+_REAL32 = mav.MAV_PARAM_TYPE_REAL32
 
 
 @dataclass(frozen=True)
@@ -87,6 +95,8 @@ class SceneConfig:
     video_host: str = "127.0.0.1"
     video_port: int = 0
     truth_path: Path | None = None
+    # ArduCopter: the scenario's wind, set through SIM_WIND_SPD/DIR (None: its boot wind)
+    wind: WindConfig | None = None
 
 
 @dataclass(frozen=True)
@@ -171,6 +181,9 @@ class Scene:
         self.next_frame_s: float | None = None
         self.next_log_s = -math.inf
         self.samples = self.frames = self.skipped = self.touchdowns = 0
+        flies_wind = cfg.wind is not None and cfg.firmware == "ardupilot"
+        self.wind = WindParams(cfg.wind, cfg.seed) if flies_wind and cfg.wind else None
+        self.wind_echoes = 0  # the firmware's PARAM_VALUE for SIM_WIND_SPD, counted
         self.airborne = False
         self.last_pose: VehiclePose | None = None
         self.write({"t": 0.0, "kind": "world", "personality": f"{cfg.firmware} (firmware)",
@@ -203,6 +216,19 @@ class Scene:
         down = min(0.0, alt0 - s.alt_m + vd * dt)  # the floor is the home's level
         return VehiclePose(north, east, down, s.roll_rad, s.pitch_rad, s.yaw_rad, vn, ve, vd,
                            *s.rates)  # fmt: skip
+
+    def wind_update(self, s: FirmwareState) -> WindUpdate | None:
+        """The wind to set at this sample (ArduCopter flying the scenario's), logged."""
+        if self.wind is None:
+            return None
+        pose = self.pose(s)
+        update = self.wind.due(s.time_s, pose.north_m, pose.east_m)
+        if update is not None:
+            self.write({"t": round(s.time_s, 4), "kind": "wind",
+                        "air_ned_m_s": [round(v, 4) for v in update.air_ned_m_s],
+                        "SIM_WIND_SPD": round(update.speed_m_s, 4),
+                        "SIM_WIND_DIR": round(update.from_deg, 2)})  # fmt: skip
+        return update
 
     def surface(self, north: float, east: float) -> str:
         """What the vehicle stands on at (north, east): the pad, the box's footprint, floor."""
@@ -285,9 +311,18 @@ def _ask(codec: Codec, target: tuple[int, int]) -> bytes:
     return out
 
 
+def _set_wind(codec: Codec, target: tuple[int, int], update: WindUpdate) -> bytes:
+    out = b""
+    for name, value in (("SIM_WIND_SPD", update.speed_m_s), ("SIM_WIND_DIR", update.from_deg)):
+        message = mav.MAVLink_param_set_message(*target, name.encode(), value, _REAL32)
+        out += codec.encode(message)
+    return out
+
+
 async def _ardupilot_states(cfg: SceneConfig, on_state: Callable[[FirmwareState], None],
-                            stop: asyncio.Event) -> None:  # fmt: skip
-    """SIM_STATE (and ATTITUDE for the clock) over TCP, connecting until it listens."""
+                            stop: asyncio.Event, scene: Scene | None = None) -> None:  # fmt: skip
+    """SIM_STATE (and ATTITUDE for the clock) over TCP, connecting until it listens; with
+    ``scene`` flying a wind, its updates go back on the same link."""
     while not stop.is_set():
         try:
             reader, writer = await asyncio.open_connection(cfg.host, cfg.port)
@@ -316,6 +351,12 @@ async def _ardupilot_states(cfg: SceneConfig, on_state: Callable[[FirmwareState]
                     if sample is not None:
                         last = time.monotonic()
                         on_state(sample)
+                        wind = scene.wind_update(sample) if scene is not None else None
+                        if wind is not None:
+                            writer.write(_set_wind(codec, target, wind))
+                    elif (scene is not None and msg.get_type() == "PARAM_VALUE"
+                          and msg.param_id == "SIM_WIND_SPD"):  # fmt: skip
+                        scene.wind_echoes += 1
         except OSError:
             pass
         finally:
@@ -377,8 +418,12 @@ async def run_scene(
                 newest[:] = [sample]  # only the newest: a slow renderer skips, never lags
                 wake.set()
 
-            reader = _ardupilot_states if cfg.firmware == "ardupilot" else _px4_states
-            task = asyncio.create_task(reader(cfg, on_state, stop), name="firmware state")
+            reading = (
+                _ardupilot_states(cfg, on_state, stop, scene)
+                if cfg.firmware == "ardupilot"
+                else _px4_states(cfg, on_state, stop)
+            )
+            task = asyncio.create_task(reading, name="firmware state")
             if on_ready is not None:
                 on_ready({c: video.url(c) for c in CAMERAS})
             stopping = asyncio.create_task(stop.wait())
@@ -427,7 +472,35 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--camera-hz", type=float, default=30.0)
     p.add_argument("--video-port", type=int, default=0)
     p.add_argument("--truth", type=Path, default=None, help="ground truth, JSON lines")
+    wind = p.add_argument_group(
+        "ArduCopter's wind",
+        "the scenario's, set as SIM_WIND_SPD/SIM_WIND_DIR on the "
+        "firmware's clock (boot it with SIM_WIND_T 1, SIM_WIND_TURB 0); none of these: its "
+        "boot parameters' wind",
+    )
+    wind.add_argument("--wind-north", type=float, default=None, metavar="M_S",
+                      help="steady air velocity north, m/s")  # fmt: skip
+    wind.add_argument("--wind-east", type=float, default=None, metavar="M_S",
+                      help="steady air velocity east, m/s")  # fmt: skip
+    wind.add_argument("--gusts", type=float, default=0.0, metavar="M_S",
+                      help="horizontal gust sigma, m/s")  # fmt: skip
+    wind.add_argument("--gust-model", choices=("gauss_markov", "dryden"), default="gauss_markov")
+    wind.add_argument("--gust-correlation", type=float, default=2.0, metavar="S")
     return p
+
+
+def _wind(args: argparse.Namespace) -> WindConfig | None:
+    """The wind the flags ask for (SitlConfigError for a bad value; None when none)."""
+    if args.wind_north is None and args.wind_east is None and not args.gusts:
+        return None
+    if args.firmware != "ardupilot":
+        raise SitlConfigError("--wind-north/--wind-east/--gusts: ArduCopter only (PX4 SIH's "
+                              "wind is its SIH_WIND_N/E)")  # fmt: skip
+    return SitlConfig(
+        wind_north_m_s=args.wind_north or 0.0, wind_east_m_s=args.wind_east or 0.0,
+        gust_sigma_m_s=args.gusts, gust_model=args.gust_model,
+        gust_correlation_s=args.gust_correlation,
+    ).wind_config()  # fmt: skip
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -438,14 +511,28 @@ def main(argv: list[str] | None = None) -> int:
     if not (math.isfinite(args.camera_hz) and 0 < args.camera_hz <= 120):
         print("scene: --camera-hz must be above 0 and at most 120", file=sys.stderr)
         return 2
+    try:
+        wind = _wind(args)
+    except SitlConfigError as exc:
+        print(f"scene: {exc}", file=sys.stderr)
+        return 2
     cfg = SceneConfig(
         firmware=args.firmware, port=args.port, start_north_m=args.start_north,
         start_east_m=args.start_east, seed=args.seed, realism=args.realism,
         camera_hz=args.camera_hz, video_port=args.video_port, truth_path=args.truth,
+        wind=wind,
     )  # fmt: skip
 
     def announce(urls: dict[str, str]) -> None:
         print(f"scene up: {cfg.firmware} state on port {cfg.port}", flush=True)
+        if cfg.wind is not None:
+            w = cfg.wind
+            print(
+                f"  wind: {w.steady_north_m_s:g} north, {w.steady_east_m_s:g} east m/s, "
+                f"gusts {w.gust_sigma_m_s:g} m/s ({w.gust_model}, {w.gust_correlation_s:g} s),"
+                f" set as SIM_WIND_SPD/SIM_WIND_DIR every {WIND_UPDATE_S:g} s",
+                flush=True,
+            )
         for name, url in urls.items():
             print(f"  {name} camera: {url}", flush=True)
 
@@ -462,7 +549,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"scene: {exc}", file=sys.stderr)
         return 2
     print(f"scene stopped: {scene.samples} states, {scene.frames} frames, "
-          f"{scene.skipped} frame times skipped, {scene.touchdowns} touchdowns",
+          f"{scene.skipped} frame times skipped, {scene.touchdowns} touchdowns"
+          + (f", {scene.wind.updates} wind updates ({scene.wind_echoes} echoed)"
+             if scene.wind is not None else ""),
           file=sys.stderr)  # fmt: skip
     return 0
 
