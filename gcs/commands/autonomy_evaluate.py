@@ -253,14 +253,13 @@ def _evaluate_closed_loop(args: argparse.Namespace, workers: int) -> int:
 
 def closed_loop_touchdown(flag: str | None) -> bool:
     """``autonomy.touchdown`` of the effective config (``--touchdown`` over it) for the
-    closed loop, whose autopilot is the bundled PX4's (``auto``: the camera's, as the
-    daemon flies PX4)."""
+    closed loop (``auto``: the camera's, as the daemon flies it)."""
     from gcs.commands.config import config_path, effective_config
     from gcs.daemon.wiring import camera_touchdown
 
     flags = {"autonomy.touchdown": "--touchdown"}
     cfg = effective_config(config_path(None), {"autonomy.touchdown": flag}, flags)
-    return camera_touchdown(cfg, "px4")
+    return camera_touchdown(cfg)
 
 
 def write_plots(records: Sequence[FlightRecord | FirmwareFlight], folder: Path) -> None:

@@ -119,7 +119,7 @@ def evaluate_firmware(args: argparse.Namespace) -> int:
             "firmware": str(firmware.binary),
             "backend": cfg.link.backend,
             "precision_landing": cfg.link.precision_landing,
-            "touchdown": "camera" if camera_touchdown(cfg, firmware.kind) else "autopilot",
+            "touchdown": "camera" if camera_touchdown(cfg) else "autopilot",
             "speed": speed,
             "max_flight_s": max_flight,
             "policy": policy,

@@ -126,7 +126,7 @@ def add_touchdown_flag(p: argparse.ArgumentParser, prefix: str = "") -> None:
         choices=TOUCHDOWNS,
         default=None,
         help=f"{prefix}the last of the descent: autopilot (its LAND), camera (flown to the "
-        "ground under the downward camera) or auto (camera on PX4) (config "
+        "ground under the downward camera) or auto (the camera) (config "
         "autonomy.touchdown; default auto)",
     )
 

@@ -253,7 +253,7 @@ class AutonomySection:
         metadata=_help(
             "the last of the descent: autopilot (its LAND from the touchdown height), camera "
             "(velocity setpoints to the ground, centring under the downward camera; the "
-            "autopilot's land detector ends it) or auto (camera on PX4, autopilot on ArduPilot)"
+            "autopilot's land detector ends it) or auto (the camera, on either autopilot)"
         ),
     )
 

@@ -307,9 +307,7 @@ class _Flight:
         self.cfg, self.opts, self.log = cfg, opts, run.log
         self.vehicle, self.sources, self.pilot = vehicle, sources, pilot
         self.clock = ScaledClock(opts.speed, source=self._vehicle_stamp)
-        info = vehicle.info
-        autopilot = None if info is None else str(info.autopilot)
-        self.autonomy: Autonomy = build_autonomy(cfg, seed=opts.seed, autopilot=autopilot)
+        self.autonomy: Autonomy = build_autonomy(cfg, seed=opts.seed)
         self.watchdog = Watchdog(cfg.failsafe, cfg.envelope)
         self.perception = perception_from_config(cfg)
         self.supervisor = Supervisor()

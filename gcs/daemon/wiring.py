@@ -55,21 +55,19 @@ def vehicle_config(cfg: ServiceConfig, speed: float = 1.0) -> VehicleConfig:
     )
 
 
-def camera_touchdown(cfg: ServiceConfig, autopilot: str | None) -> bool:
-    """Whether the autonomy flies the touchdown itself (``autonomy.touchdown``; ``auto``:
-    on PX4, whose LAND holds a wandering position estimate). Never with the autopilot's
-    precision landing, which is a LAND of its own."""
+def camera_touchdown(cfg: ServiceConfig) -> bool:
+    """Whether the autonomy flies the touchdown itself (``autonomy.touchdown``: ``camera``,
+    and ``auto`` on either autopilot: PX4's LAND holds a wandering position estimate, and
+    ArduPilot's holds its spot but drifts in gusts with the camera no longer heard; see
+    docs/daemon.md). Never with the autopilot's precision landing, which is a LAND of its
+    own."""
     if cfg.link.precision_landing:
         return False
-    how = cfg.autonomy.touchdown
-    return how == "camera" or (how == "auto" and autopilot == "px4")
+    return cfg.autonomy.touchdown in ("camera", "auto")
 
 
-def autonomy_config(
-    cfg: ServiceConfig, grid_n: int | None = None, autopilot: str | None = None
-) -> AutonomyConfig:
-    """The autonomy's settings from the service's; ``autopilot`` (``px4``, ``ardupilot``,
-    None: not known yet) decides ``autonomy.touchdown = "auto"``."""
+def autonomy_config(cfg: ServiceConfig, grid_n: int | None = None) -> AutonomyConfig:
+    """The autonomy's settings from the service's."""
     base = AutonomyConfig()
     env = cfg.envelope
     envelope = replace(
@@ -91,7 +89,7 @@ def autonomy_config(
     mission = replace(base.mission, search_altitude_m=cfg.autonomy.takeoff_altitude_m)
     if cfg.link.precision_landing:  # the autopilot's precision landing descends the rest
         mission = replace(mission, touchdown_height_m=cfg.link.precision_landing_from_m)
-    mission = replace(mission, camera_touchdown=camera_touchdown(cfg, autopilot))
+    mission = replace(mission, camera_touchdown=camera_touchdown(cfg))
     guidance = replace(base.guidance, rangefinder_sees_pad=cfg.autonomy.rangefinder_sees_pad)
     grid = replace(base.grid, n=grid_n if grid_n is not None else cfg.autonomy.grid)
     return replace(
@@ -118,9 +116,9 @@ def load_policy(path: Path | None) -> DronePolicy:
         raise UsageError(f"policy {err}") from err  # the error names the file
 
 
-def build_autonomy(cfg: ServiceConfig, seed: int = 0, autopilot: str | None = None) -> Autonomy:
+def build_autonomy(cfg: ServiceConfig, seed: int = 0) -> Autonomy:
     policy = load_policy(cfg.autonomy.policy)
     grid: GridConfig = policy.config.grid
-    config = autonomy_config(cfg, grid_n=grid.n, autopilot=autopilot)
+    config = autonomy_config(cfg, grid_n=grid.n)
     config = replace(config, grid=grid)
     return Autonomy(config, policy=policy, rng=np.random.default_rng(seed))

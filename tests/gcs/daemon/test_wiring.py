@@ -9,29 +9,23 @@ from gcs.daemon.wiring import autonomy_config
 
 
 @pytest.mark.parametrize(
-    ("touchdown", "precision", "autopilot", "camera"),
+    ("touchdown", "precision", "camera"),
     [
-        ("autopilot", False, "px4", False),
-        ("autopilot", False, "ardupilot", False),
-        ("camera", False, "px4", True),
-        ("camera", False, "ardupilot", True),
-        ("camera", False, None, True),
-        ("auto", False, "px4", True),
-        ("auto", False, "ardupilot", False),
-        ("auto", False, None, False),  # not known yet: the autopilot's LAND
-        ("camera", True, "px4", False),  # the autopilot's precision landing is a LAND
-        ("auto", True, "px4", False),
+        ("autopilot", False, False),
+        ("camera", False, True),
+        ("auto", False, True),  # the camera on either autopilot
+        ("camera", True, False),  # the autopilot's precision landing is a LAND
+        ("auto", True, False),
+        ("autopilot", True, False),
     ],
 )
-def test_the_touchdown_table(
-    touchdown: str, precision: bool, autopilot: str | None, camera: bool
-) -> None:
+def test_the_touchdown_table(touchdown: str, precision: bool, camera: bool) -> None:
     env = {
         "HELIPAD_AUTONOMY_TOUCHDOWN": touchdown,
         "HELIPAD_LINK_PRECISION_LANDING": "true" if precision else "false",
     }
     cfg = load_config(None, env, {})
-    mission = autonomy_config(cfg, autopilot=autopilot).mission
+    mission = autonomy_config(cfg).mission
     assert mission.camera_touchdown is camera
 
 
