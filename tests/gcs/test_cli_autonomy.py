@@ -86,7 +86,7 @@ def test_evaluate_two_seeds_json_and_plots(tmp_path: Path) -> None:
     assert s["flights"] == 2 and s["geofence_breaches"] == 0
     assert s["landed_fraction"] >= 0.5  # seeds 3 and 7 land on the pad (measured: both)
     assert s["perception"] == "rendered" and s["false_detections"] == 0
-    assert s["touchdown"] == "camera"  # the default, auto: the closed loop's autopilot is PX4
+    assert s["touchdown"] == "camera"  # the default, auto
     assert s["frame_latency_s"] == [0.06, 0.12] and s["autonomy_errors"] == 0
     assert s["touchdown_error_median_m"] is not None and s["touchdown_error_median_m"] < 0.25
     assert abs(sum(s["zone_share"].values()) - 1.0) < 1e-9
