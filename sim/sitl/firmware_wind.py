@@ -67,6 +67,13 @@ class WindParams:
         self._from_deg: float | None = None
         self.updates = 0
 
+    def _noise(self) -> list[float]:
+        """One step's normals (none for a wind without gusts or lanes)."""
+        if self._rng is None:
+            return []
+        noise: list[float] = self._rng.standard_normal(self.model.noise_per_step).tolist()
+        return noise
+
     def due(self, time_s: float, north_m: float, east_m: float) -> WindUpdate | None:
         """The update whose time has come at ``time_s`` (the vehicle at north, east), else
         None. The first sample and a clock that went back (a restart) start afresh."""
@@ -78,9 +85,7 @@ class WindParams:
         else:  # the steps since the last update (the states' rate need not divide dt)
             steps = int((time_s - self._next_s + _EPS_S) // dt) + 1
             for _ in range(min(steps, _MAX_STEPS)):
-                noise = self._rng.standard_normal(self.model.noise_per_step).tolist() if (
-                    self._rng is not None) else []  # fmt: skip
-                self.model.advance(self._gust, self._lanes, noise, 0)
+                self.model.advance(self._gust, self._lanes, self._noise(), 0)
             self._next_s = self._next_s + (steps - 1) * dt if steps <= _MAX_STEPS else time_s
         self._next_s += dt
         air = self.model.air_velocity(north_m, east_m, self._gust, self._lanes)

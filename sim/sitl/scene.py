@@ -181,8 +181,8 @@ class Scene:
         self.next_frame_s: float | None = None
         self.next_log_s = -math.inf
         self.samples = self.frames = self.skipped = self.touchdowns = 0
-        flies_wind = cfg.wind is not None and cfg.firmware == "ardupilot"
-        self.wind = WindParams(cfg.wind, cfg.seed) if flies_wind and cfg.wind else None
+        wind = cfg.wind if cfg.firmware == "ardupilot" else None  # PX4 SIH: its SIH_WIND_N/E
+        self.wind = WindParams(wind, cfg.seed) if wind is not None else None
         self.wind_echoes = 0  # the firmware's PARAM_VALUE for SIM_WIND_SPD, counted
         self.airborne = False
         self.last_pose: VehiclePose | None = None
