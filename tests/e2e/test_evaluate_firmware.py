@@ -9,6 +9,7 @@ Skipped without the firmware, failed without it under ``CI=true``.
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -39,6 +40,12 @@ def test_one_arducopter_seed_is_measured_as_it_flew(tmp_path: Path) -> None:
     assert flight.parent == out / "flights" and (flight / "report").is_dir()
     own = json.loads((flight / "summary.json").read_text())  # the daemon's, with the truth's
     check_firmware_flight(own, flight, "arducopter")  # as helipad fly --autopilot says it
+    # the scenario's gusts reached the firmware: set every 0.2 s and echoed by ArduCopter
+    truth = [json.loads(line) for line in (flight / "scene-truth.jsonl").read_text().splitlines()]
+    speeds = [r["SIM_WIND_SPD"] for r in truth if r["kind"] == "wind"]
+    assert len(speeds) > 50 and max(speeds) - min(speeds) > 0.3, speeds[:20]
+    updates = re.search(r"(\d+) wind updates \((\d+) echoed\)", seed["scene"])
+    assert updates is not None and int(updates[2]) > 0.5 * int(updates[1]) > 0, seed["scene"]
     assert seed["landed"] is own["landed"] and seed["landed_on_pad"] is own["landed_on_pad"]
     assert seed["touchdown_error_m"] == own["touchdown_error_m"]
     assert s["flights"] == 1 and s["landed_fraction"] == float(own["landed_on_pad"])

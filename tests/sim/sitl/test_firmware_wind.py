@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from sim.sitl.firmware_wind import BOOT_PARAMS, WIND_UPDATE_S, WindParams, wind_from
+from sim.sitl.firmware_wind import WIND_UPDATE_S, WindParams, wind_from
 from sim.sitl.scene import FirmwareState, Scene, SceneConfig, _parser, _wind, main
 from sim.vehicle.wind import CrossWindLane, WindConfig
 
@@ -28,10 +28,6 @@ def test_the_direction_is_where_the_air_comes_from(
     speed, got = wind_from(north, east)
     assert speed == pytest.approx(1.0)
     assert got == pytest.approx(from_deg)
-
-
-def test_the_boot_parameters_take_away_the_fading_and_the_turbulence() -> None:
-    assert BOOT_PARAMS == {"SIM_WIND_T": 1.0, "SIM_WIND_TURB": 0.0}
 
 
 def test_steady_wind_is_set_every_update_and_not_between() -> None:
