@@ -65,6 +65,7 @@ from control.mission import (
     MissionConfig,
     MissionFacts,
     PhaseMachine,
+    SearchScan,
     camera_for,
     link_lead_s,
     next_phase,
@@ -220,6 +221,8 @@ class Autonomy:
         self._airborne_since: float | None = None  # TAKEOFF: when it left the ground
         self._low_since: float | None = None
         self._over_estimate_since: float | None = None  # SWITCH: over the estimate, unseen
+        self._scan = SearchScan()  # SEARCH with no estimate: the turn so far, the back-off
+        self._frame = True  # this tick brought a frame (see step)
         self._approach_integral = 0.0
         self._down_offset: tuple[float, float, float] | None = None  # (f, r, at_s)
         # ... and where that frame placed the pad in the autopilot's local frame (n, e, at_s)
@@ -339,6 +342,8 @@ class Autonomy:
             # up above (the autopilot's velocity loop holds the wind itself) flew the
             # vehicle through the centre and on, 0.1-0.2 m/s, before the pad left the view
             self._integral = (0.0, 0.0)
+        if to == Phase.SEARCH:
+            self._scan.restart()
         if to == Phase.APPROACH or to == Phase.SEARCH:
             self.near_far.reset()
             self._approach_integral = 0.0
@@ -367,9 +372,16 @@ class Autonomy:
         telemetry: Telemetry,
         pilot: PilotInput | None,
         now_s: float,
+        *,
+        frame: bool = True,
     ) -> Decision:
-        """One tick (see the module docstring). Never raises unless ``strict``."""
+        """One tick (see the module docstring). Never raises unless ``strict``.
+
+        ``frame``: the tick brought a frame from a camera (searched, the pad found in it or
+        not); False for a tick without one (the video stalled, a frame late), which the
+        search's scan does not count as having looked."""
         now = now_s if math.isfinite(now_s) else self._last_now
+        self._frame = frame
         try:
             decision = self._step(observation, telemetry, pilot, now)
         except Exception as err:  # a tick must always produce a safe decision
@@ -744,10 +756,16 @@ class Autonomy:
                     if yaw == m.search_yaw_rate_rad_s
                     else "search: turning to the pad estimate"
                 )
-                if self.estimate is None and m.search_backing(self.machine.elapsed_s(now)):
-                    yaw, back = 0.0, m.search_back_m_s
-                    reasons[-1] = "search: a full turn saw nothing, backing off"
-                elif self._closing_in(tel, now):
+                if self.estimate is None:
+                    if self._scan.backing(m, now, tel.yaw_rad, self._frame):
+                        yaw, back = 0.0, m.search_back_m_s
+                        reasons[-1] = "search: a full turn saw nothing, backing off"
+                    else:
+                        turned = math.degrees(max(self._scan.turned_rad, 0.0))
+                        reasons[-1] += f" ({turned:.0f} deg of a full turn with frames)"
+                    return Setpoint(-back, 0.0, -climb, yaw)
+                self._scan.restart()  # turning to the estimate is no scan
+                if self._closing_in(tel, now):
                     reasons[-1] = "search: facing the pad estimate, nothing seen: closing in"
                     move = self._toward_estimate(tel, m.search_close_in_m_s, reasons, False)
                     return Setpoint(move.forward_m_s, move.right_m_s, -climb, yaw)

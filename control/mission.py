@@ -41,6 +41,7 @@ __all__ = [
     "PhaseChange",
     "PhaseMachine",
     "PhaseTimeouts",
+    "SearchScan",
     "camera_for",
     "link_lead_s",
     "next_phase",
@@ -233,12 +234,9 @@ class MissionConfig:
                 f"got {self.forward_view_bottom_deg!r}"
             )
 
-    def search_backing(self, elapsed_s: float) -> bool:
-        """Whether a SEARCH without an estimate, ``elapsed_s`` in, is on a back-off leg."""
-        if min(self.search_back_s, self.search_back_m_s, self.search_yaw_rate_rad_s) <= 0.0:
-            return False
-        turn_s = 2.0 * math.pi / abs(self.search_yaw_rate_rad_s)
-        return math.fmod(max(elapsed_s, 0.0), turn_s + self.search_back_s) >= turn_s
+    def search_backs_off(self) -> bool:
+        """Whether a SEARCH with no pad estimate backs off after each full turn."""
+        return min(self.search_back_s, self.search_back_m_s, self.search_yaw_rate_rad_s) > 0.0
 
     def forward_blind_m(self, height_m: float) -> float:
         """How far the ground stays below the forward camera's view from ``height_m`` (0
@@ -268,6 +266,56 @@ class MissionConfig:
         """The stopping point's largest offset for LAND after ``low_for_s`` at the height."""
         t = low_for_s if math.isfinite(low_for_s) else 0.0
         return self.land_offset_m * (1.0 + min(max(t, 0.0) / self.land_relax_s, 1.0))
+
+
+@dataclass
+class SearchScan:
+    """SEARCH's scan with no pad estimate: turn in place until the heading turned while
+    frames came adds up to a full turn, back off for ``search_back_s``, and turn again.
+
+    The turn is counted from the heading the telemetry reports, in the scan's direction
+    and only across ticks that brought a frame, not from the time spent: a vehicle that is
+    not yet in velocity control does not turn, and a turn made while the video stalled saw
+    nothing. Timed from the start of SEARCH, a "full turn" on PX4 SIH at 40 % MAVLink loss
+    (velocity control 6.7 s late) and in a 5 s video stall covered 206 degrees or less,
+    stopped short of the pad's bearing, and the back-off then took the vehicle out of the
+    forward camera's range: it landed 14 m off. With no heading (NaN) a tick with a frame
+    counts the scan's rate over its time.
+    """
+
+    turned_rad: float = 0.0  # in the scan's direction since the last back-off
+    backing_until_s: float | None = None
+    _yaw_rad: float = math.nan
+    _at_s: float = math.nan
+
+    def restart(self) -> None:
+        """A new SEARCH: the turn begins again."""
+        self.turned_rad, self.backing_until_s = 0.0, None
+        self._yaw_rad, self._at_s = math.nan, math.nan
+
+    def backing(self, config: MissionConfig, now_s: float, yaw_rad: float, frame: bool) -> bool:
+        """One SEARCH tick with no estimate at ``now_s``, the heading ``yaw_rad``; ``frame``:
+        the tick brought a frame. True: back off (no turn) this tick."""
+        last_yaw, last_s = self._yaw_rad, self._at_s
+        self._yaw_rad, self._at_s = yaw_rad, now_s
+        if not config.search_backs_off():
+            return False
+        if self.backing_until_s is not None:
+            if now_s < self.backing_until_s:
+                return True
+            self.turned_rad, self.backing_until_s = 0.0, None
+            return False
+        if frame:
+            rate = config.search_yaw_rate_rad_s
+            if math.isfinite(yaw_rad) and math.isfinite(last_yaw):
+                step = math.remainder(yaw_rad - last_yaw, 2.0 * math.pi)
+                self.turned_rad += math.copysign(1.0, rate) * step
+            elif not math.isfinite(yaw_rad) and math.isfinite(last_s):
+                self.turned_rad += abs(rate) * max(now_s - last_s, 0.0)
+        if self.turned_rad >= 2.0 * math.pi:
+            self.backing_until_s = now_s + config.search_back_s
+            return True
+        return False
 
 
 @dataclass(frozen=True)

@@ -498,7 +498,7 @@ class _Flight:
         if pilot is not None and pressed and not self._resume_pressed and self.supervisor.final:
             self.supervise(Resume(now, f"the pilot's resume button ({pilot.source})"))
         self._resume_pressed = pressed
-        decision = self.autonomy.step(obs, tel, pilot, now)
+        decision = self.autonomy.step(obs, tel, pilot, now, frame=sight is not None)
         airborne = self.took_off and (tel.in_air or not math.isfinite(tel.altitude_m))
         frame_clock = self.last_frame_s
         if self.took_off_s is not None:  # the frame clock starts at take-off

@@ -501,18 +501,42 @@ def test_a_switch_over_the_estimate_with_nothing_in_view_climbs_to_see_wider() -
     assert any("see wider" in r for r in over.reasons)
 
 
+def scan_until_backing(a: Autonomy, stall: tuple[float, float] = (0.0, 0.0)) -> float:
+    """Ticks of a SEARCH whose vehicle turns at the scan's rate (no frames while ``stall``
+    lasts): when the first back-off came."""
+    for i in range(1, 400):
+        now = 0.1 * i
+        turned = replace(tel(now, alt=1.5), yaw_rad=math.remainder(0.4 * now, 2 * math.pi))
+        d = a.step(None, turned, None, now, frame=not stall[0] <= now < stall[1])
+        if d.setpoint.forward_m_s < 0.0:
+            assert d.phase == Phase.SEARCH and d.setpoint.yaw_rate_rad_s == 0.0
+            return now
+        assert d.setpoint.yaw_rate_rad_s > 0.0 and d.setpoint.forward_m_s == 0.0
+    raise AssertionError("no back-off in 40 s")
+
+
 def test_a_search_with_no_estimate_backs_off_after_a_full_turn() -> None:
     a = Autonomy()
     a.start(0.0)
     a.machine.go(Phase.SEARCH, "test", 0.0)
-    turning = a.step(None, tel(1.0, alt=1.5), None, 1.0)
-    assert turning.setpoint.yaw_rate_rad_s > 0.0 and turning.setpoint.forward_m_s == 0.0
-    backing = a.step(None, tel(17.0, alt=1.5), None, 17.0)
-    assert backing.phase == Phase.SEARCH
-    assert backing.setpoint.forward_m_s < 0.0 and backing.setpoint.yaw_rate_rad_s == 0.0
+    assert scan_until_backing(a) == pytest.approx(2 * math.pi / 0.4, abs=0.25)
     a.estimate = PadEstimate(3.0, 3.0, 17.0, CameraName.FORWARD)
     towards = a.step(None, tel(17.1, alt=1.5), None, 17.1)  # with an estimate: no backing
     assert towards.setpoint.forward_m_s == 0.0 and towards.setpoint.yaw_rate_rad_s != 0.0
+
+
+def test_a_search_counts_no_turn_without_frames_nor_one_the_vehicle_did_not_make() -> None:
+    stalled = Autonomy()
+    stalled.start(0.0)
+    stalled.machine.go(Phase.SEARCH, "test", 0.0)
+    assert scan_until_backing(stalled, stall=(3.0, 7.4)) == pytest.approx(15.71 + 4.4, abs=0.25)
+    still = Autonomy()  # velocity control not yet taken: frames, but the heading stays
+    still.start(0.0)
+    still.machine.go(Phase.SEARCH, "test", 0.0)
+    for i in range(1, 300):
+        d = still.step(None, tel(0.1 * i, alt=1.5), None, 0.1 * i)
+        assert d.setpoint.forward_m_s == 0.0
+    assert d.reasons[0] == "search: yaw scan (0 deg of a full turn with frames)"
 
 
 @pytest.mark.parametrize(

@@ -5,8 +5,17 @@ from __future__ import annotations
 import math
 
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
-from control.mission import MissionConfig, MissionFacts, PhaseMachine, camera_for, next_phase
+from control.mission import (
+    MissionConfig,
+    MissionFacts,
+    PhaseMachine,
+    SearchScan,
+    camera_for,
+    next_phase,
+)
 from control.signals import CameraName, Phase
 
 CFG = MissionConfig()
@@ -250,25 +259,93 @@ def test_under_the_camera_no_autopilot_stop_is_looked_ahead_only_the_link() -> N
     assert camera.stop_lookahead_s(math.nan) == 0.0
 
 
-@pytest.mark.parametrize(
-    ("elapsed_s", "backing"),
-    [  # a full turn at 0.4 rad/s takes 15.71 s, then 5 s of backing off, and again
-        (0.0, False),
-        (15.6, False),
-        (15.8, True),
-        (20.6, True),
-        (20.8, False),
-        (36.3, False),
-        (36.5, True),
-        (-1.0, False),
-    ],
+def scan_run(ticks: list[tuple[float, float, bool]], config: MissionConfig = CFG) -> list[bool]:
+    """SearchScan over (now_s, yaw_rad, frame) ticks: backing off at each."""
+    scan = SearchScan()
+    return [scan.backing(config, now, yaw, frame) for now, yaw, frame in ticks]
+
+
+def turning(t0: float, t1: float, rate: float = 0.4, frame: bool = True, hz: float = 10.0):
+    """Ticks of a vehicle turning at ``rate`` from heading 0 at ``t0`` (wrapped to +-pi)."""
+    n = round((t1 - t0) * hz)
+    return [
+        (t0 + i / hz, math.remainder(rate * (t0 + i / hz), 2 * math.pi), frame) for i in range(n)
+    ]
+
+
+def test_a_full_turn_with_frames_then_five_seconds_backing_off_then_turning_again() -> None:
+    # at 0.4 rad/s a full turn takes 15.71 s; then 5 s backing off, and the turn again
+    ticks = turning(0.0, 15.6) + turning(15.8, 15.9) + turning(20.6, 20.7) + turning(20.8, 20.9)
+    backing = scan_run(ticks)
+    assert not any(backing[:156])
+    assert backing[156]  # 15.8 s: the heading has gone round
+    assert backing[157]  # 20.6 s: still backing off
+    assert not backing[158]  # 20.8 s: turning again, the count from zero
+
+
+def test_a_vehicle_that_does_not_turn_never_backs_off() -> None:
+    # PX4 not yet in OFFBOARD: frames come, the heading stays: no "full turn" by the clock
+    still = [(i / 10, 0.3 + 0.002 * (-1) ** i, True) for i in range(400)]
+    assert not any(scan_run(still))
+
+
+def test_a_turn_made_without_frames_is_not_counted() -> None:
+    # 4.4 s of the turn with the video stalled: the scan goes on that much longer
+    ticks = turning(0.0, 5.0) + turning(5.0, 9.4, frame=False) + turning(9.4, 25.0)
+    backing = scan_run(ticks)
+    first = next(i for i, b in enumerate(backing) if b)
+    assert ticks[first][0] == pytest.approx(15.71 + 4.4, abs=0.15)
+
+
+def test_turning_back_against_the_scan_undoes_the_count() -> None:
+    there = turning(0.0, 10.0)
+    back = [(10.0 + i / 10, 4.0 - 0.4 * i / 10, True) for i in range(50)]
+    scan = SearchScan()
+    for now, yaw, frame in there + back:
+        scan.backing(CFG, now, yaw, frame)
+    assert scan.turned_rad == pytest.approx(4.0 - 0.4 * 4.9, abs=1e-6)
+
+
+def test_without_a_heading_the_scan_counts_its_rate_over_the_ticks_with_frames() -> None:
+    ticks = [(i / 10, math.nan, i < 50 or i >= 94) for i in range(250)]
+    backing = scan_run(ticks)
+    first = next(i for i, b in enumerate(backing) if b)
+    assert ticks[first][0] == pytest.approx(15.71 + 4.4, abs=0.15)
+
+
+def test_a_restart_begins_the_turn_again() -> None:
+    scan = SearchScan()
+    for now, yaw, frame in turning(0.0, 15.0):
+        scan.backing(CFG, now, yaw, frame)
+    scan.restart()
+    assert scan.turned_rad == 0.0
+    assert not any(scan.backing(CFG, now, yaw, f) for now, yaw, f in turning(15.0, 25.0))
+
+
+@given(
+    st.lists(
+        st.tuples(st.floats(0.0, 0.5), st.floats(-0.3, 0.3), st.booleans()),
+        min_size=1,
+        max_size=300,
+    )
 )
-def test_a_search_without_an_estimate_backs_off_after_each_full_turn(
-    elapsed_s: float, backing: bool
+def test_the_count_is_the_heading_turned_with_frames(
+    steps: list[tuple[float, float, bool]],
 ) -> None:
-    assert CFG.search_backing(elapsed_s) == backing
+    """Whatever the ticks, until the first back-off the count is the sum of the heading's
+    steps in the scan's direction over the ticks with a frame."""
+    scan = SearchScan()
+    now, yaw, expected = 0.0, 0.0, 0.0
+    scan.backing(CFG, now, yaw, True)
+    for dt, dyaw, frame in steps:
+        now, yaw = now + dt, yaw + dyaw
+        if scan.backing(CFG, now, math.remainder(yaw, 2 * math.pi), frame):
+            assert expected + (dyaw if frame else 0.0) >= 2 * math.pi - 1e-9
+            return
+        expected += dyaw if frame else 0.0
+        assert scan.turned_rad == pytest.approx(expected, abs=1e-9)
 
 
 @pytest.mark.parametrize("off", ["search_back_s", "search_back_m_s", "search_yaw_rate_rad_s"])
 def test_no_back_off_when_it_is_switched_off(off: str) -> None:
-    assert not MissionConfig(**{off: 0.0}).search_backing(18.0)
+    assert not any(scan_run(turning(0.0, 40.0), MissionConfig(**{off: 0.0})))
