@@ -222,7 +222,6 @@ class Autonomy:
         self._low_since: float | None = None
         self._over_estimate_since: float | None = None  # SWITCH: over the estimate, unseen
         self._scan = SearchScan()  # SEARCH with no estimate: the turn so far, the back-off
-        self._frame = True  # this tick brought a frame (see step)
         self._approach_integral = 0.0
         self._down_offset: tuple[float, float, float] | None = None  # (f, r, at_s)
         # ... and where that frame placed the pad in the autopilot's local frame (n, e, at_s)
@@ -381,9 +380,8 @@ class Autonomy:
         not); False for a tick without one (the video stalled, a frame late), which the
         search's scan does not count as having looked."""
         now = now_s if math.isfinite(now_s) else self._last_now
-        self._frame = frame
         try:
-            decision = self._step(observation, telemetry, pilot, now)
+            decision = self._step(observation, telemetry, pilot, now, frame)
         except Exception as err:  # a tick must always produce a safe decision
             if self.strict:
                 raise
@@ -407,7 +405,12 @@ class Autonomy:
         return decision
 
     def _step(
-        self, obs: Observation | None, tel: Telemetry, pilot: PilotInput | None, now: float
+        self,
+        obs: Observation | None,
+        tel: Telemetry,
+        pilot: PilotInput | None,
+        now: float,
+        frame: bool,
     ) -> Decision:
         events = self._pending
         self._pending = []
@@ -426,7 +429,7 @@ class Autonomy:
             self._advance_phase(tel, now, camera)
         reasons: list[str] = []
         if self.authority == Authority.AUTONOMY:
-            sp = self._autonomous(marker, zone, tel, now, reasons)
+            sp = self._autonomous(marker, zone, tel, now, reasons, frame)
         else:
             sp = self._piloted(marker, camera, now, reasons)
         deadman = self.arbiter.deadman_fired(now)
@@ -734,6 +737,7 @@ class Autonomy:
         tel: Telemetry,
         now: float,
         reasons: list[str],
+        frame: bool,
     ) -> Setpoint:
         phase = self.phase
         alt = self.config.altitude
@@ -757,7 +761,7 @@ class Autonomy:
                     else "search: turning to the pad estimate"
                 )
                 if self.estimate is None:
-                    if self._scan.backing(m, now, tel.yaw_rad, self._frame):
+                    if self._scan.backing(m, now, tel.yaw_rad, frame):
                         yaw, back = 0.0, m.search_back_m_s
                         reasons[-1] = "search: a full turn saw nothing, backing off"
                     else:
