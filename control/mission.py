@@ -276,8 +276,9 @@ class SearchScan:
     The turn is counted from the heading the telemetry reports, in the scan's direction
     and only across ticks that brought a frame, not from the time spent: a vehicle that is
     not yet in velocity control does not turn, and a turn made while the video stalled saw
-    nothing. Timed from the start of SEARCH, a "full turn" on PX4 SIH at 40 % MAVLink loss
-    (velocity control 6.7 s late) and in a 5 s video stall covered 206 degrees or less,
+    nothing. Timed from the start of SEARCH, a "full turn" of the bundled SITL flying as PX4,
+    at 40 % MAVLink loss (velocity control 6.7 s late) and in a 5 s video stall (the fault
+    campaign, docs/reliability.md), covered 206 degrees or less,
     stopped short of the pad's bearing, and the back-off then took the vehicle out of the
     forward camera's range: it landed 14 m off. With no heading (NaN) a tick with a frame
     counts the scan's rate over its time.
