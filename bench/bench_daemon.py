@@ -39,7 +39,8 @@ the run without it; and, at the client, each frame's age on arrival (its
 clock), the frames and telemetry messages received per second. With ``--browser`` the
 watcher is the console's live page in Debian's Chromium instead (headless, Playwright, nice
 19), which reads the camera and the WebSocket as an operator's page does; the page's worker
-counts the frames it drew and the page the telemetry messages.
+counts the frames it drew and the page the telemetry messages; ``--browser-idle`` runs it in
+the kernel's idle scheduling class (``chrt --idle 0``) as well.
 """
 
 from __future__ import annotations
@@ -247,16 +248,20 @@ def console_client_main(port: int, stop: Any, result_path: str) -> None:
                                              "frames": frames}))  # fmt: skip
 
 
-def browser_client_main(port: int, stop: Any, result_path: str) -> None:
+def browser_client_main(port: int, stop: Any, result_path: str, idle: bool = False) -> None:
     """The console's live page open in Debian's Chromium (headless, Playwright), at the
-    lowest CPU priority, until ``stop``; what it saw is the page's own count of the frames
-    its worker drew (the forward camera) and of the WebSocket's telemetry messages."""
+    lowest CPU priority (nice 19; ``idle``: the kernel's idle class, as ``chrt --idle 0``
+    starts a program, which runs only on a core nothing else wants), until ``stop``; what
+    it saw is the page's own count of the frames its worker drew (the forward camera) and
+    of the WebSocket's telemetry messages."""
     from playwright.sync_api import Error, sync_playwright
 
     sys.path.insert(0, str(REPO / "tests" / "fixtures"))
     from chromium import INSTALL_HINT, find_chromium  # type: ignore[import-not-found]
 
     os.nice(19)
+    if idle:  # inherited by the browser's every process
+        os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
     chromium = find_chromium()
     if chromium is None:
         raise SystemExit(INSTALL_HINT)
@@ -497,6 +502,7 @@ def run_one(
     console: bool = False,
     console_fps: float = FPS,
     browser: bool = False,
+    browser_idle: bool = False,
 ) -> dict[str, Any]:
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))
@@ -510,8 +516,12 @@ def run_one(
     client_path = str(work / "console-client.json")
     world = ctx.Process(target=world_main, args=(daemon_port, ports, stop, result_path))
     world.start()
-    watcher = browser_client_main if browser else console_client_main
-    client = ctx.Process(target=watcher, args=(web_port, stop, client_path))
+    if browser:
+        client = ctx.Process(
+            target=browser_client_main, args=(web_port, stop, client_path, browser_idle)
+        )
+    else:
+        client = ctx.Process(target=console_client_main, args=(web_port, stop, client_path))
     if console:
         client.start()
     try:
@@ -570,6 +580,9 @@ def main() -> None:
     p.add_argument("--browser", action="store_true",
                    help="with --console: watched by the live page in Chromium, not the "
                    "stand-in client")  # fmt: skip
+    p.add_argument("--browser-idle", action="store_true",
+                   help="with --browser: Chromium in the kernel's idle scheduling class "
+                   "(chrt --idle 0), not only at nice 19")  # fmt: skip
     args = p.parse_args()
     import tempfile
 
@@ -582,7 +595,13 @@ def main() -> None:
             **(
                 {
                     "daemon_30fps_640x480_console_watched": run_one(
-                        True, args.seconds, work, True, args.console_fps, args.browser
+                        True,
+                        args.seconds,
+                        work,
+                        True,
+                        args.console_fps,
+                        args.browser,
+                        args.browser_idle,
                     ),
                     "console_camera_fps": args.console_fps,
                 }
