@@ -761,9 +761,19 @@ class Autonomy:
                     else "search: turning to the pad estimate"
                 )
                 if self.estimate is None:
-                    if self._scan.backing(m, now, tel.yaw_rad, frame):
+                    scan = self._scan
+                    if scan.backing(m, now, tel.yaw_rad, frame, (tel.north_m, tel.east_m)):
                         yaw, back = 0.0, m.search_back_m_s
                         reasons[-1] = "search: a full turn saw nothing, backing off"
+                        if scan.target is not None:
+                            n, e = scan.target
+                            reasons[-1] = (
+                                f"search: {scan.legs} full turns saw nothing, looking from "
+                                f"({n:.1f}, {e:.1f}) m off the take-off point"
+                            )
+                            dn, de = n - tel.north_m, e - tel.east_m
+                            move = toward_move(dn, de, tel.yaw_rad, g.switch_gain_per_s, back)
+                            return Setpoint(move.forward_m_s, move.right_m_s, -climb, 0.0)
                     else:
                         turned = math.degrees(max(self._scan.turned_rad, 0.0))
                         reasons[-1] += f" ({turned:.0f} deg of a full turn with frames)"

@@ -164,6 +164,11 @@ class MissionConfig:
     # then turn again; and so on until the search timeout
     search_back_m_s: float = 0.4
     search_back_s: float = 5.0
+    # ... the first leg backwards (a pad in the blind zone); each later one to a point this
+    # far from the take-off point, 120 degrees on round it from where the vehicle is, at
+    # search_back_m_s, so that the legs look from new places near where the flight began
+    # instead of all going one way (0: every leg backwards)
+    search_ring_m: float = 2.5
     # SEARCH facing the pad estimate (within search_facing_rad) with nothing seen on either
     # camera for search_close_in_after_s: fly to the estimate at search_close_in_m_s (the
     # pad comes within the detector's range; within switch_within_m SEARCH switches)
@@ -208,6 +213,7 @@ class MissionConfig:
             "search_blind_margin_m",
             "search_back_m_s",
             "search_back_s",
+            "search_ring_m",
             "search_facing_rad",
             "search_close_in_after_s",
             "search_close_in_m_s",
@@ -286,17 +292,29 @@ class SearchScan:
 
     turned_rad: float = 0.0  # in the scan's direction since the last back-off
     backing_until_s: float | None = None
+    legs: int = 0  # back-offs begun in this SEARCH
+    # the leg's goal (north, east from the take-off point); None: backwards
+    target: tuple[float, float] | None = None
     _yaw_rad: float = math.nan
     _at_s: float = math.nan
 
     def restart(self) -> None:
         """A new SEARCH: the turn begins again."""
-        self.turned_rad, self.backing_until_s = 0.0, None
+        self.turned_rad, self.backing_until_s, self.legs, self.target = 0.0, None, 0, None
         self._yaw_rad, self._at_s = math.nan, math.nan
 
-    def backing(self, config: MissionConfig, now_s: float, yaw_rad: float, frame: bool) -> bool:
-        """One SEARCH tick with no estimate at ``now_s``, the heading ``yaw_rad``; ``frame``:
-        the tick brought a frame. True: back off (no turn) this tick."""
+    def backing(
+        self,
+        config: MissionConfig,
+        now_s: float,
+        yaw_rad: float,
+        frame: bool,
+        position: tuple[float, float] = (math.nan, math.nan),
+    ) -> bool:
+        """One SEARCH tick with no estimate at ``now_s``, the heading ``yaw_rad`` and the
+        ``position`` (north, east from the take-off point; NaN unknown); ``frame``: the tick
+        brought a frame. True: on a back-off leg this tick (no turn), to :attr:`target`, or
+        backwards where it is None."""
         last_yaw, last_s = self._yaw_rad, self._at_s
         self._yaw_rad, self._at_s = yaw_rad, now_s
         if not config.search_backs_off():
@@ -304,7 +322,7 @@ class SearchScan:
         if self.backing_until_s is not None:
             if now_s < self.backing_until_s:
                 return True
-            self.turned_rad, self.backing_until_s = 0.0, None
+            self.turned_rad, self.backing_until_s, self.target = 0.0, None, None
             return False
         if frame:
             rate = config.search_yaw_rate_rad_s
@@ -313,10 +331,30 @@ class SearchScan:
                 self.turned_rad += math.copysign(1.0, rate) * step
             elif not math.isfinite(yaw_rad) and math.isfinite(last_s):
                 self.turned_rad += abs(rate) * max(now_s - last_s, 0.0)
-        if self.turned_rad >= 2.0 * math.pi:
-            self.backing_until_s = now_s + config.search_back_s
-            return True
-        return False
+        if self.turned_rad < 2.0 * math.pi:
+            return False
+        self.legs += 1
+        self.target = self._ring_point(config, position) if self.legs > 1 else None
+        leg_s = config.search_back_s
+        if self.target is not None:  # as long as the way there takes, and a second more
+            n, e = position
+            way = math.hypot(self.target[0] - n, self.target[1] - e)
+            leg_s = way / config.search_back_m_s + 1.0
+        self.backing_until_s = now_s + leg_s
+        return True
+
+    @staticmethod
+    def _ring_point(
+        config: MissionConfig, position: tuple[float, float]
+    ) -> tuple[float, float] | None:
+        """The next leg's goal: ``search_ring_m`` from the take-off point, a third of a
+        turn on round it from the vehicle's bearing (None: no ring, or no position)."""
+        n, e = position
+        if config.search_ring_m <= 0.0 or not (math.isfinite(n) and math.isfinite(e)):
+            return None
+        bearing = math.atan2(e, n) if math.hypot(n, e) > 0.5 else 0.0
+        on = bearing + 2.0 * math.pi / 3.0
+        return config.search_ring_m * math.cos(on), config.search_ring_m * math.sin(on)
 
 
 @dataclass(frozen=True)

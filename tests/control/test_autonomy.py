@@ -14,6 +14,7 @@ from control.autonomy import Autonomy, AutonomyConfig, PadEstimate
 from control.drone_policy import DronePolicy, DronePolicyConfig
 from control.geometry import DOWN_GEOMETRY, image_from_body
 from control.grid import GridConfig, Zone
+from control.guidance import local_from_body
 from control.safety import BORDERS, near_borders
 from control.signals import (
     Authority,
@@ -523,6 +524,30 @@ def test_a_search_with_no_estimate_backs_off_after_a_full_turn() -> None:
     a.estimate = PadEstimate(3.0, 3.0, 17.0, CameraName.FORWARD)
     towards = a.step(None, tel(17.1, alt=1.5), None, 17.1)  # with an estimate: no backing
     assert towards.setpoint.forward_m_s == 0.0 and towards.setpoint.yaw_rate_rad_s != 0.0
+
+
+def test_a_second_full_turn_with_nothing_seen_flies_round_the_take_off_point() -> None:
+    a = Autonomy()
+    a.start(0.0)
+    a.machine.go(Phase.SEARCH, "test", 0.0)
+    south = replace(tel(0.0, alt=1.5), north_m=-3.0)  # 3 m south of the take-off point
+    legs: list[tuple[Decision, float]] = []
+    for i in range(1, 600):
+        now, yaw = 0.1 * i, math.remainder(0.4 * 0.1 * i, 2 * math.pi)
+        d = a.step(None, replace(south, stamp_s=now, yaw_rad=yaw), None, now)
+        if d.setpoint.yaw_rate_rad_s == 0.0 and (not legs or legs[-1][0].reasons != d.reasons):
+            legs.append((d, yaw))
+        if len(legs) == 2:
+            break
+    assert legs[0][0].reasons[0] == "search: a full turn saw nothing, backing off"
+    second, yaw = legs[1]
+    assert second.reasons[0].startswith(
+        "search: 2 full turns saw nothing, looking from (1.2, -2.2)"
+    )
+    sp = second.setpoint  # towards (1.25, -2.17) from (-3, 0)
+    assert math.hypot(sp.forward_m_s, sp.right_m_s) == pytest.approx(0.4)
+    dn, de = local_from_body(sp.forward_m_s, sp.right_m_s, yaw)
+    assert math.atan2(de, dn) == pytest.approx(math.atan2(-2.165, 4.25), abs=0.01)
 
 
 def test_a_search_counts_no_turn_without_frames_nor_one_the_vehicle_did_not_make() -> None:

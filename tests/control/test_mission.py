@@ -346,6 +346,41 @@ def test_the_count_is_the_heading_turned_with_frames(
         assert scan.turned_rad == pytest.approx(expected, abs=1e-9)
 
 
+def legs_from(position: tuple[float, float], config: MissionConfig = CFG, turns: int = 4):
+    """The back-off legs of ``turns`` full turns made at ``position``: (target, length s)."""
+    scan, now, legs = SearchScan(), 0.0, []
+    for _ in range(turns):
+        for i in range(160):  # a full turn at 0.4 rad/s, 10 ticks a second
+            now += 0.1
+            if scan.backing(config, now, math.remainder(0.04 * i, 2 * math.pi), True, position):
+                legs.append((scan.target, scan.backing_until_s - now))
+                break
+        while scan.backing(config, now, 0.0, True, position):  # the leg, then the next turn
+            now += 0.1
+    return legs
+
+
+def test_the_first_leg_goes_backwards_the_later_ones_round_the_take_off_point() -> None:
+    legs = legs_from((-3.0, 0.0))  # 3 m south of the take-off point
+    assert legs[0] == (None, pytest.approx(5.0))  # backwards, search_back_s
+    ring = [target for target, _ in legs[1:]]
+    assert all(t is not None and math.hypot(*t) == pytest.approx(2.5) for t in ring)
+    # a third of a turn on from the vehicle's bearing (south: 180 degrees) each time
+    assert math.degrees(math.atan2(ring[0][1], ring[0][0])) % 360 == pytest.approx(300.0)
+    way = math.hypot(ring[0][0] + 3.0, ring[0][1])
+    assert legs[1][1] == pytest.approx(way / CFG.search_back_m_s + 1.0)
+
+
+def test_legs_from_the_take_off_point_or_without_a_position() -> None:
+    at_home = legs_from((0.0, 0.0), turns=2)
+    assert at_home[1][0] is not None  # from the take-off point itself: bearing 0, then on
+    assert math.degrees(math.atan2(at_home[1][0][1], at_home[1][0][0])) == pytest.approx(120.0)
+    blind = legs_from((math.nan, math.nan), turns=3)
+    assert [t for t, _ in blind] == [None, None, None]  # no position: every leg backwards
+    no_ring = legs_from((-3.0, 0.0), MissionConfig(search_ring_m=0.0), turns=3)
+    assert [t for t, _ in no_ring] == [None, None, None]
+
+
 @pytest.mark.parametrize("off", ["search_back_s", "search_back_m_s", "search_yaw_rate_rad_s"])
 def test_no_back_off_when_it_is_switched_off(off: str) -> None:
     assert not any(scan_run(turning(0.0, 40.0), MissionConfig(**{off: 0.0})))
