@@ -277,7 +277,9 @@ class MissionConfig:
 @dataclass
 class SearchScan:
     """SEARCH's scan with no pad estimate: turn in place until the heading turned while
-    frames came adds up to a full turn, back off for ``search_back_s``, and turn again.
+    frames came adds up to a full turn, back off, and turn again. The first back-off goes
+    backwards for ``search_back_s``; each later one to a point round the take-off point
+    (``search_ring_m``, :attr:`target`), so the legs do not all go one way.
 
     The turn is counted from the heading the telemetry reports, in the scan's direction
     and only across ticks that brought a frame, not from the time spent: a vehicle that is
