@@ -749,41 +749,11 @@ class Autonomy:
         if phase in (Phase.IDLE, Phase.LANDED, Phase.HOLD, Phase.ABORT):
             reasons.append(f"{phase}: no motion")
             return Setpoint()
-        if phase in (Phase.TAKEOFF, Phase.SEARCH):
-            climb = self._climb(tel, ((alt.cruise, 1.0),))
-            yaw = 0.0
-            back = 0.0
-            if phase == Phase.SEARCH:
-                yaw = search_yaw_rate(g, m.search_yaw_rate_rad_s, self._bearing_error(tel))
-                reasons.append(
-                    "search: yaw scan"
-                    if yaw == m.search_yaw_rate_rad_s
-                    else "search: turning to the pad estimate"
-                )
-                if self.estimate is None:
-                    scan = self._scan
-                    if scan.backing(m, now, tel.yaw_rad, frame, (tel.north_m, tel.east_m)):
-                        yaw, back = 0.0, m.search_back_m_s
-                        reasons[-1] = "search: a full turn saw nothing, backing off"
-                        if scan.target is not None:
-                            n, e = scan.target
-                            reasons[-1] = (
-                                f"search: {scan.legs} full turns saw nothing, looking from "
-                                f"({n:.1f}, {e:.1f}) m off the take-off point"
-                            )
-                            dn, de = n - tel.north_m, e - tel.east_m
-                            move = toward_move(dn, de, tel.yaw_rad, g.switch_gain_per_s, back)
-                            return Setpoint(move.forward_m_s, move.right_m_s, -climb, 0.0)
-                    else:
-                        turned = math.degrees(max(self._scan.turned_rad, 0.0))
-                        reasons[-1] += f" ({turned:.0f} deg of a full turn with frames)"
-                    return Setpoint(-back, 0.0, -climb, yaw)
-                self._scan.restart()  # turning to the estimate is no scan
-                if self._closing_in(tel, now):
-                    reasons[-1] = "search: facing the pad estimate, nothing seen: closing in"
-                    move = self._toward_estimate(tel, m.search_close_in_m_s, reasons, False)
-                    return Setpoint(move.forward_m_s, move.right_m_s, -climb, yaw)
-            return Setpoint(-back, 0.0, -climb, yaw)
+        if phase == Phase.TAKEOFF:
+            # forward -0.0, as these setpoints have always been (the closed loop's digests)
+            return Setpoint(-0.0, 0.0, -self._climb(tel, ((alt.cruise, 1.0),)), 0.0)
+        if phase == Phase.SEARCH:
+            return self._search(tel, now, reasons, frame)
         if phase == Phase.APPROACH:
             return self._approach(marker, tel, now, reasons)
         if phase == Phase.SWITCH:
@@ -804,6 +774,38 @@ class Autonomy:
                 move.forward_m_s, move.right_m_s, -self._climb(tel, ((alt.cruise, 1.0),)), 0.0
             )
         return self._over_pad(marker, zone, tel, now, reasons)
+
+    def _search(self, tel: Telemetry, now: float, reasons: list[str], frame: bool) -> Setpoint:
+        """SEARCH at the cruise height: turn to the pad estimate and close in on it, or with
+        none scan (:class:`SearchScan`: a full turn with frames, then a back-off leg)."""
+        m, g = self.config.mission, self.config.guidance
+        climb = self._climb(tel, ((self.config.altitude.cruise, 1.0),))
+        yaw = search_yaw_rate(g, m.search_yaw_rate_rad_s, self._bearing_error(tel))
+        scan = self._scan
+        if self.estimate is None:
+            if not scan.backing(m, now, tel.yaw_rad, frame, (tel.north_m, tel.east_m)):
+                turned = math.degrees(max(scan.turned_rad, 0.0))
+                reasons.append(f"search: yaw scan ({turned:.0f} deg of a full turn with frames)")
+                return Setpoint(-0.0, 0.0, -climb, yaw)
+            if scan.target is None:
+                reasons.append("search: a full turn saw nothing, backing off")
+                return Setpoint(-m.search_back_m_s, 0.0, -climb, 0.0)
+            n, e = scan.target
+            reasons.append(
+                f"search: {scan.legs} full turns saw nothing, looking from "
+                f"({n:.1f}, {e:.1f}) m off the take-off point"
+            )
+            dn, de = n - tel.north_m, e - tel.east_m
+            move = toward_move(dn, de, tel.yaw_rad, g.switch_gain_per_s, m.search_back_m_s)
+            return Setpoint(move.forward_m_s, move.right_m_s, -climb, 0.0)
+        scan.restart()  # turning to the estimate is no scan
+        if self._closing_in(tel, now):
+            reasons.append("search: facing the pad estimate, nothing seen: closing in")
+            move = self._toward_estimate(tel, m.search_close_in_m_s, reasons, False)
+            return Setpoint(move.forward_m_s, move.right_m_s, -climb, yaw)
+        scanning = yaw == m.search_yaw_rate_rad_s
+        reasons.append("search: yaw scan" if scanning else "search: turning to the pad estimate")
+        return Setpoint(-0.0, 0.0, -climb, yaw)
 
     def _closing_in(self, tel: Telemetry, now: float) -> bool:
         """SEARCH facing the pad estimate with nothing seen for ``search_close_in_after_s``:

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, replace
 from typing import TypeVar
@@ -157,13 +157,17 @@ def landing_flight(
     wind: tuple[float, float] | None,
     grid: int = 5,
     camera_touchdown: bool = False,
+    scenario: ScenarioConfig = DEFAULT_SCENARIO,
+    mission: Mapping[str, float] | None = None,
 ) -> FlightRecord:
-    """One default-scenario flight, take-off to landing, with the real autonomy;
-    ``camera_touchdown``: the autonomy flies the touchdown (``MissionConfig``)."""
+    """One flight of ``scenario`` (the default one), take-off to landing, with the real
+    autonomy; ``camera_touchdown``: the autonomy flies the touchdown; ``mission``: other
+    ``MissionConfig`` fields to change (benchmarks of a mission rule)."""
     policy = _load(policy_path)
-    scenario = scenario_with_wind(DEFAULT_SCENARIO, wind)
+    scenario = scenario_with_wind(scenario, wind)
     config = AutonomyConfig() if policy is None else AutonomyConfig(grid=policy.config.grid)
-    config = replace(config, mission=replace(config.mission, camera_touchdown=camera_touchdown))
+    changed = {"camera_touchdown": camera_touchdown, **(mission or {})}
+    config = replace(config, mission=replace(config.mission, **changed))  # type: ignore[arg-type]
 
     def factory(rng: np.random.Generator) -> StartedAutonomy:
         return StartedAutonomy(Autonomy(config, policy=policy, strict=True))
